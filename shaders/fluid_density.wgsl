@@ -1,0 +1,71 @@
+// The fluid density loop with the half-step velocities: ρ_new = ρ + dt·(continuity + δ-SPH
+// diffusion with the hydrostatic correction). See cpu::fluid::fluid_density (its twin) for the
+// equations and why this is a loop of its own.
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include eos.wgsl
+
+@group(0) @binding(1) var<storage, read_write> clock: Clock;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(5) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(6) var<storage, read> pres: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> rho_new: array<f32>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    let rho_i = vel[i].w;
+    if !is_active(inf) { rho_new[i] = rho_i; return; }
+    let mat_i = inf.y & MATERIAL_MASK;
+    let mi = params.materials[mat_i];
+    if !is_fluid(mi.phase) { rho_new[i] = rho_i; return; }
+    let s2 = params.support * params.support;
+    let xi = pos[i].xyz;
+    let v_i = vel[i].xyz;
+    let c_s = mi.sound_speed;
+    var drho = 0.0;
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let lo = neighbour_cells_lo(c);
+    let hi = neighbour_cells_hi(c);
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            for (var x = lo.x; x <= hi.x; x++) {
+                let cell = cell_index(vec3<u32>(x, y, z));
+                let end = cell_start[cell + 1u];
+                for (var j = cell_start[cell]; j < end; j++) {
+                    if j == i { continue; }
+                    let ij = info[j];
+                    if !is_active(ij) { continue; }
+                    let mat_j = ij.y & MATERIAL_MASK;
+                    let phase_j = params.materials[mat_j].phase;
+                    let is_wall = phase_j == PHASE_WALL;
+                    if !is_wall && !is_fluid(phase_j) { continue; }
+                    let r = xi - pos[j].xyz;
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
+                    let f = kernel_grad_factor(sqrt(r2));
+                    let gw = f * r;
+                    let vj = vel[j];
+                    var vol_j: f32;
+                    if is_wall {
+                        vol_j = params.particle_volume * mi.rho0 / density_eos(mi, pres[j].x);
+                    } else {
+                        vol_j = pos[j].w / vj.w;
+                    }
+                    drho += rho_i * vol_j * dot(v_i - vj.xyz, gw);
+                    if params.density_diffusion > 0.0 && mat_j == mat_i {
+                        let drho_h = -mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s);
+                        let psi = 2.0 * (vj.w - rho_i - drho_h);
+                        drho += params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j;
+                    }
+                }
+            }
+        }
+    }
+    rho_new[i] = rho_i + clock.dt * drho;
+}

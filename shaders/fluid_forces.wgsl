@@ -1,0 +1,90 @@
+// The fused fluid force loop at the new density: pressure force (Hu & Adams 2006 form),
+// Monaghan artificial viscosity, gravity. See cpu::fluid::fluid_forces (its twin).
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include eos.wgsl
+
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(5) var<storage, read> pres: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> rho_new: array<f32>;
+@group(0) @binding(7) var<storage, read_write> acc: array<vec4<f32>>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    if !is_active(inf) { acc[i] = vec4<f32>(0.0); return; }
+    let mat_i = inf.y & MATERIAL_MASK;
+    let mi = params.materials[mat_i];
+    if !is_fluid(mi.phase) { acc[i] = vec4<f32>(0.0); return; }
+    let s2 = params.support * params.support;
+    let xi = pos[i].xyz;
+    let m_i = pos[i].w;
+    let rho_i = rho_new[i];
+    let v_i = vel[i].xyz;
+    let p_i = pres[i].x;
+    let vol_i = m_i / rho_i;
+    let c_s = mi.sound_speed;
+    let no_slip = params.wall_slip == 1u;
+    var a = vec3<f32>(0.0);
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let lo = neighbour_cells_lo(c);
+    let hi = neighbour_cells_hi(c);
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            for (var x = lo.x; x <= hi.x; x++) {
+                let cell = cell_index(vec3<u32>(x, y, z));
+                let end = cell_start[cell + 1u];
+                for (var j = cell_start[cell]; j < end; j++) {
+                    if j == i { continue; }
+                    let ij = info[j];
+                    if !is_active(ij) { continue; }
+                    let mat_j = ij.y & MATERIAL_MASK;
+                    let phase_j = params.materials[mat_j].phase;
+                    let is_wall = phase_j == PHASE_WALL;
+                    if !is_wall && !is_fluid(phase_j) { continue; }
+                    let r = xi - pos[j].xyz;
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
+                    let f = kernel_grad_factor(sqrt(r2));
+                    let gw = f * r;
+                    let pj = pres[j];
+                    let p_j = pj.x;
+                    var rho_j: f32;
+                    var vol_j: f32;
+                    var m_j: f32;
+                    if is_wall {
+                        rho_j = density_eos(mi, p_j);
+                        vol_j = params.particle_volume * mi.rho0 / rho_j;
+                        m_j = params.particle_volume * mi.rho0;
+                    } else {
+                        m_j = pos[j].w;
+                        rho_j = rho_new[j];
+                        vol_j = m_j / rho_j;
+                    }
+                    let v_ij = v_i - vel[j].xyz;
+                    let p_tilde = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+                    let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i;
+                    a -= fp * gw;
+
+                    if mi.alpha > 0.0 && (!is_wall || no_slip) {
+                        let vv = select(v_ij, v_i - pj.yzw, is_wall);
+                        let vr = dot(vv, r);
+                        if vr < 0.0 {
+                            let mu = params.h * vr / (r2 + params.eta2);
+                            let pi_ij = -mi.alpha * c_s * mu / ((rho_i + rho_j) / 2.0);
+                            a -= m_j * pi_ij * gw;
+                        }
+                    }
+
+                }
+            }
+        }
+    }
+    acc[i] = vec4<f32>(a + params.gravity.xyz, 0.0);
+}

@@ -1,0 +1,65 @@
+// Fluid particles: pressure from their equation of state. Wall particles: pressure
+// extrapolated from the surrounding fluid with the body-force term and, for no-slip walls, the
+// mirrored velocity (Adami, Hu & Adams 2012). Twin: cpu::fluid::fluid_pressure.
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include eos.wgsl
+
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(5) var<storage, read> rho_new: array<f32>;
+@group(0) @binding(6) var<storage, read_write> pres: array<vec4<f32>>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    if !is_active(inf) { pres[i] = vec4<f32>(0.0); return; }
+    let mi = material_of(inf);
+    if mi.phase != PHASE_WALL {
+        pres[i] = vec4<f32>(pressure_eos(mi, rho_new[i]), 0.0, 0.0, 0.0);
+        return;
+    }
+    let xi = pos[i].xyz;
+    let s2 = params.support * params.support;
+    var sw = 0.0;
+    var spw = 0.0;
+    var srw = vec3<f32>(0.0);
+    var svw = vec3<f32>(0.0);
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let lo = neighbour_cells_lo(c);
+    let hi = neighbour_cells_hi(c);
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            for (var x = lo.x; x <= hi.x; x++) {
+                let cell = cell_index(vec3<u32>(x, y, z));
+                let end = cell_start[cell + 1u];
+                for (var j = cell_start[cell]; j < end; j++) {
+                    let ij = info[j];
+                    if !is_active(ij) { continue; }
+                    let mj = material_of(ij);
+                    if !is_fluid(mj.phase) { continue; }
+                    let r = xi - pos[j].xyz;
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
+                    let w = kernel_w(sqrt(r2));
+                    let rho_j = rho_new[j];
+                    sw += w;
+                    spw += pressure_eos(mj, rho_j) * w;
+                    srw += rho_j * r * w;
+                    svw += vel[j].xyz * w;
+                }
+            }
+        }
+    }
+    if sw > 0.0 {
+        let pw = (spw + dot(params.gravity.xyz, srw)) / sw;
+        pres[i] = vec4<f32>(pw, -svw / sw);
+    } else {
+        pres[i] = vec4<f32>(0.0);
+    }
+}

@@ -1,0 +1,10 @@
+// Zero the cell counts (n_cells + 1 entries: the last is the sentinel cell of inactive
+// particles). Twin: cpu::grid::grid_clear.
+//#include params.wgsl
+
+@group(0) @binding(1) var<storage, read_write> cell_count: array<u32>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    if gid.x <= params.grid_dims.w { cell_count[gid.x] = 0u; }
+}

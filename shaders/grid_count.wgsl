@@ -1,0 +1,27 @@
+// Cell of each particle and the count of each cell. A particle outside the grid is
+// deactivated for good and counted in the sentinel cell. Twin: cpu::grid::grid_count.
+//#include params.wgsl
+//#include grid.wgsl
+
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> info: array<vec2<u32>>;
+@group(0) @binding(3) var<storage, read_write> cell_of: array<u32>;
+@group(0) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= params.n_particles { return; }
+    var cell = params.grid_dims.w;
+    let inf = info[i];
+    if is_active(inf) {
+        let c = cell_coords(pos[i].xyz);
+        if c.w == 1 {
+            cell = cell_index(vec3<u32>(c.xyz));
+        } else {
+            info[i] = vec2<u32>(inf.x, inf.y | INACTIVE);
+        }
+    }
+    cell_of[i] = cell;
+    atomicAdd(&cell_count[cell], 1u);
+}

@@ -1,0 +1,42 @@
+// Second half kick and the new density, the watchdog (non-finite values, speed beyond the limit, density outside
+// its band: the smallest failing id goes to clock.bad_id) and each particle's time-step
+// candidate dt_i = C·min(h/(c + |v_i|), √(h/|a_i|)). Twin: cpu::integrate::kick.
+//#include params.wgsl
+
+@group(0) @binding(1) var<storage, read_write> clock: Clock;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> vel: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> acc: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(6) var<storage, read_write> dt_cand: array<f32>;
+@group(0) @binding(7) var<storage, read> rho_new: array<f32>;
+
+fn finite(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let i = gid.x;
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    if !is_active(inf) || material_of(inf).phase == PHASE_WALL { dt_cand[i] = DT_NONE; return; }
+    let m = material_of(inf);
+    let half = clock.dt * 0.5;
+    let a = acc[i];
+    var v = vel[i];
+    v = vec4<f32>(v.xyz + half * a.xyz, rho_new[i]);
+    vel[i] = v;
+    let speed = sqrt(dot(v.xyz, v.xyz));
+    let amag = sqrt(dot(a.xyz, a.xyz));
+    let ratio = v.w / m.rho0;
+    let x = pos[i];
+    let ok_finite = finite(v.x) && finite(v.y) && finite(v.z) && finite(v.w)
+        && finite(x.x) && finite(x.y) && finite(x.z);
+    let ok = ok_finite && speed <= params.speed_limit
+        && ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi;
+    if !ok { atomicMin(&clock.bad_id, inf.x); }
+    let dt_v = params.h / (m.sound_speed + speed);
+    let dt_a = sqrt(params.h / max(amag, 1e-20));
+    dt_cand[i] = params.cfl * min(dt_v, dt_a);
+}

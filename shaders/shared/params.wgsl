@@ -1,0 +1,75 @@
+// Shared declarations of every stage. Keep in sync with `SimParams`, `MaterialParams` and
+// `Clock` in src/model.rs (a test checks sizes and offsets against naga's layout).
+
+const WG: u32 = 64u;
+const INACTIVE: u32 = 0x80000000u;
+const MATERIAL_MASK: u32 = 0x7fffffffu;
+const NO_PARTICLE: u32 = 0xffffffffu;
+const PHASE_WALL: u32 = 0u;
+const PHASE_WATER: u32 = 1u;
+const PHASE_AIR: u32 = 2u;
+const PHASE_SOIL: u32 = 3u;
+const EOS_TAIT: u32 = 0u;
+const EOS_LINEAR: u32 = 1u;
+// Time-step candidate of inert particles (keep in sync with DT_NONE in src/cpu/integrate.rs).
+const DT_NONE: f32 = 3.0e38;
+
+struct Material {
+    rho0: f32,          // reference density [kg/m³]
+    sound_speed: f32,   // c [m/s]
+    tait_b: f32,        // B = ρ0 c²/7 [Pa]
+    alpha: f32,         // artificial viscosity α [-]
+    phase: u32,
+    eos: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+struct Params {
+    gravity: vec4<f32>,      // [m/s²]
+    grid_extent: vec4<f32>,  // [m]
+    grid_dims: vec4<u32>,    // nx, ny, nz, n_cells
+    groups: vec4<u32>,       // full dispatch sizes: particles, cells + 1, scan blocks, 1
+    n_particles: u32,
+    dim: u32,
+    kernel_kind: u32,
+    wall_slip: u32,          // 0 free slip, 1 no slip
+    h: f32,                  // smoothing length [m]
+    support: f32,            // 2h [m]
+    cell_size: f32,          // [m]
+    kernel_sigma: f32,       // σ_d [m^-dim]
+    cfl: f32,
+    eta2: f32,               // 0.01 h² [m²]
+    density_diffusion: f32,  // δ [-]
+    particle_volume: f32,    // dp^dim [m^dim]
+    speed_limit: f32,        // [m/s]
+    density_ratio_lo: f32,
+    density_ratio_hi: f32,
+    dt_max: f32,             // [s]
+    materials: array<Material, 8>,
+}
+
+struct Clock {
+    elapsed: f32,            // time since frame start [s]
+    dt: f32,                 // step being taken [s]; 0 once the frame is done
+    target: f32,             // frame length [s]
+    dt_cfl: f32,             // CFL step of the last reduction [s]
+    step: u32,
+    bad_id: atomic<u32>,     // smallest id that failed the watchdog
+    bad_step: u32,
+    pad: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+
+fn material_of(info: vec2<u32>) -> Material {
+    return params.materials[info.y & MATERIAL_MASK];
+}
+
+fn is_active(info: vec2<u32>) -> bool {
+    return (info.y & INACTIVE) == 0u;
+}
+
+fn is_fluid(phase: u32) -> bool {
+    return phase == PHASE_WATER || phase == PHASE_AIR;
+}

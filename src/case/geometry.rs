@@ -1,0 +1,314 @@
+//! Geometry → particles: lattice filling of bodies, wall layers, initial state.
+
+use super::{parse_face, CaseError, CaseFile, EosKind, PhaseName};
+use crate::kernel::KernelKind;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Phase codes as written to `phase.npy` and read by the shaders (keep in sync with
+/// `PHASE_*` in `shaders/shared/params.wgsl`).
+pub const PHASE_WALL: u32 = 0;
+pub const PHASE_WATER: u32 = 1;
+pub const PHASE_AIR: u32 = 2;
+pub const PHASE_SOIL: u32 = 3;
+
+/// A material as the solver sees it. Index 0 of [`Scene::materials`] is always the wall.
+#[derive(Clone, Debug)]
+pub struct MaterialModel {
+    pub name: String,
+    pub phase: u32,
+    /// Reference density ρ0 [kg/m³].
+    pub rho0: f64,
+    /// Sound speed c [m/s].
+    pub sound_speed: f64,
+    pub eos: EosKind,
+    /// Monaghan artificial viscosity α [-].
+    pub alpha: f64,
+}
+
+impl MaterialModel {
+    /// Tait stiffness B = ρ0 c²/γ [Pa] (γ = 7); for the linear law the slope is c².
+    pub fn tait_b(&self) -> f64 {
+        self.rho0 * self.sound_speed * self.sound_speed / 7.0
+    }
+    /// Density at pressure p (the inverse equation of state) [kg/m³].
+    pub fn density_at(&self, p: f64) -> f64 {
+        match self.eos {
+            EosKind::Tait => self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / 7.0),
+            EosKind::Linear => self.rho0 + p / (self.sound_speed * self.sound_speed),
+        }
+    }
+}
+
+/// The initial state of a run: everything an engine needs, in particle-id order, world
+/// coordinates, f64.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub case: CaseFile,
+    pub dim: u32,
+    /// Initial spacing dp [m].
+    pub spacing: f64,
+    /// Smoothing length h [m].
+    pub h: f64,
+    pub kernel: KernelKind,
+    /// Gravity [m/s²] (3 components; the unused one is 0 in 2-D).
+    pub gravity: [f64; 3],
+    /// World position of the neighbour grid's lower corner [m]; engines store positions
+    /// relative to it, which keeps f32 accuracy in domains far from the origin.
+    pub grid_origin: [f64; 3],
+    /// Extent of the neighbour grid [m]; particles that leave it are deactivated.
+    pub grid_extent: [f64; 3],
+    pub materials: Vec<MaterialModel>,
+    pub pos: Vec<[f64; 3]>,
+    pub vel: Vec<[f64; 3]>,
+    /// Density ρ [kg/m³] (for fluids the partial density; equal to the true one without soil).
+    pub density: Vec<f64>,
+    /// Mass [kg] (per metre of thickness in 2-D).
+    pub mass: Vec<f64>,
+    /// Index into `materials`.
+    pub material: Vec<u32>,
+}
+
+impl Scene {
+    pub fn n(&self) -> usize {
+        self.pos.len()
+    }
+    pub fn phase_of(&self, i: usize) -> u32 {
+        self.materials[self.material[i] as usize].phase
+    }
+    /// Particle count per phase: [wall, water, air, soil].
+    pub fn counts(&self) -> [usize; 4] {
+        let mut c = [0; 4];
+        for i in 0..self.n() {
+            c[self.phase_of(i) as usize] += 1;
+        }
+        c
+    }
+    /// Largest sound speed of the scene's materials [m/s].
+    pub fn max_sound_speed(&self) -> f64 {
+        self.materials.iter().skip(1).map(|m| m.sound_speed).fold(0.0, f64::max)
+    }
+    /// The time step at rest, C·h/c [s]: an upper bound of the first steps.
+    pub fn estimated_dt(&self) -> f64 {
+        self.case.simulation.cfl * self.h / self.max_sound_speed()
+    }
+    /// The time step at rest, also bounded by the acceleration of gravity.
+    pub fn support(&self) -> f64 {
+        2.0 * self.h
+    }
+}
+
+/// Twice the signed area of a polygon (shoelace).
+pub fn polygon_area(poly: &[Vec<f64>]) -> f64 {
+    let n = poly.len();
+    (0..n).map(|i| {
+        let (a, b) = (&poly[i], &poly[(i + 1) % n]);
+        a[0] * b[1] - b[0] * a[1]
+    }).sum::<f64>() * 0.5
+}
+
+fn point_in_polygon(poly: &[Vec<f64>], x: f64, y: f64) -> bool {
+    let n = poly.len();
+    let mut inside = false;
+    let mut j = n - 1;
+    for i in 0..n {
+        let (xi, yi, xj, yj) = (poly[i][0], poly[i][1], poly[j][0], poly[j][1]);
+        if (yi > y) != (yj > y) && x < (xj - xi) * (y - yi) / (yj - yi) + xi {
+            inside = !inside;
+        }
+        j = i;
+    }
+    inside
+}
+
+/// Build the initial particle state of a validated case.
+pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
+    let s = &case.simulation;
+    let dim = s.dim as usize;
+    let dp = s.spacing;
+    let h = s.h_over_spacing * dp;
+    let mut gravity = [0.0; 3];
+    match &s.gravity {
+        Some(g) => gravity[..dim].copy_from_slice(g),
+        None => gravity[dim - 1] = -9.81,
+    }
+    let g_vert = -gravity[dim - 1];
+
+    // Materials: index 0 is the wall, then the case's materials in name order.
+    let first_fluid = case.materials.values().find(|m| m.phase != PhaseName::Soil);
+    let wall_rho0 = first_fluid.map(|m| m.density).unwrap_or(1000.0);
+    let mut materials = vec![MaterialModel {
+        name: "wall".into(),
+        phase: PHASE_WALL,
+        rho0: wall_rho0,
+        sound_speed: first_fluid.and_then(|m| m.sound_speed).unwrap_or(0.0),
+        eos: EosKind::Tait,
+        alpha: 0.0,
+    }];
+    let mut mat_index = BTreeMap::new();
+    for (name, m) in &case.materials {
+        mat_index.insert(name.clone(), materials.len() as u32);
+        materials.push(MaterialModel {
+            name: name.clone(),
+            phase: match m.phase {
+                PhaseName::Water => PHASE_WATER,
+                PhaseName::Air => PHASE_AIR,
+                PhaseName::Soil => PHASE_SOIL,
+            },
+            rho0: m.density,
+            sound_speed: m.sound_speed.unwrap_or(0.0),
+            eos: m.equation_of_state,
+            alpha: m.artificial_viscosity,
+        });
+    }
+
+    let dmin = &case.domain.min;
+    let dmax = &case.domain.max;
+    let site = |a: usize, i: i64| dmin[a] + (i as f64 + 0.5) * dp;
+    let vol = dp.powi(dim as i32);
+
+    // Fluid bodies: a later body replaces an earlier one at the same lattice site.
+    let mut sites: BTreeMap<[i64; 3], (usize, u32)> = BTreeMap::new();
+    for (bi, b) in case.bodies.iter().enumerate() {
+        let mi = mat_index[&b.material];
+        let (lo, hi): (Vec<f64>, Vec<f64>) = if let Some(bx) = &b.box_shape {
+            (bx.min.clone(), bx.max.clone())
+        } else {
+            let poly = b.polygon.as_ref().unwrap();
+            let mut lo = vec![0.0; dim];
+            let mut hi = vec![0.0; dim];
+            lo[0] = poly.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min);
+            hi[0] = poly.iter().map(|v| v[0]).fold(f64::NEG_INFINITY, f64::max);
+            lo[dim - 1] = poly.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min);
+            hi[dim - 1] = poly.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max);
+            if dim == 3 {
+                let e = b.extrude.clone().unwrap_or(vec![dmin[1], dmax[1]]);
+                lo[1] = e[0];
+                hi[1] = e[1];
+            }
+            (lo, hi)
+        };
+        let mut range = [(0i64, 0i64); 3];
+        for a in 0..dim {
+            let i0 = ((lo[a] - dmin[a]) / dp - 0.5).ceil() as i64;
+            let i1 = ((hi[a] - dmin[a]) / dp - 0.5).floor() as i64;
+            range[a] = (i0.max(0), i1);
+        }
+        for k in range[2].0..=range[2].1 {
+            for j in range[1].0..=range[1].1 {
+                for i in range[0].0..=range[0].1 {
+                    let idx = [i, j, k];
+                    let x: Vec<f64> = (0..dim).map(|a| site(a, idx[a])).collect();
+                    let inside_domain = (0..dim).all(|a| x[a] > dmin[a] && x[a] < dmax[a]);
+                    let inside = inside_domain
+                        && (0..dim).all(|a| x[a] >= lo[a] && x[a] < hi[a])
+                        && match &b.polygon {
+                            Some(poly) => point_in_polygon(poly, x[0], x[dim - 1]),
+                            None => true,
+                        };
+                    if inside {
+                        sites.insert(idx, (bi, mi));
+                    }
+                }
+            }
+        }
+    }
+    if sites.is_empty() {
+        return Err(CaseError::new(file, "bodies", "the bodies contain no particle site: make them larger than the spacing"));
+    }
+
+    // Free-surface height of each body, for the hydrostatic start.
+    let mut top = vec![f64::NEG_INFINITY; case.bodies.len()];
+    for (idx, &(bi, _)) in &sites {
+        top[bi] = top[bi].max(site(dim - 1, idx[dim - 1]) + 0.5 * dp);
+    }
+
+    let mut scene = Scene {
+        name: file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()),
+        case: case.clone(),
+        dim: s.dim,
+        spacing: dp,
+        h,
+        kernel: s.kernel,
+        gravity,
+        grid_origin: [0.0; 3],
+        grid_extent: [0.0; 3],
+        materials,
+        pos: vec![],
+        vel: vec![],
+        density: vec![],
+        mass: vec![],
+        material: vec![],
+    };
+
+    // Sites are iterated in (k, j, i) order of the BTreeMap key [i, j, k]... sort by z, y, x
+    // so that ids run along x fastest, like a lattice.
+    let mut ordered: Vec<(&[i64; 3], &(usize, u32))> = sites.iter().collect();
+    ordered.sort_by_key(|(idx, _)| (idx[2], idx[1], idx[0]));
+    for (idx, &(bi, mi)) in ordered {
+        let b = &case.bodies[bi];
+        let m = &scene.materials[mi as usize];
+        let mut x = [0.0; 3];
+        for a in 0..dim {
+            x[a] = site(a, idx[a]);
+        }
+        let p = if b.hydrostatic { m.rho0 * g_vert * (top[bi] - x[dim - 1]) } else { 0.0 };
+        let rho = m.density_at(p);
+        let mut v = [0.0; 3];
+        if let Some(bv) = &b.velocity {
+            v[..dim].copy_from_slice(bv);
+        }
+        scene.pos.push(x);
+        scene.vel.push(v);
+        scene.density.push(rho);
+        scene.mass.push(m.rho0 * vol);
+        scene.material.push(mi);
+    }
+
+    // Walls: the lattice sites of the domain box grown by `layers` on each walled face,
+    // outside the domain itself.
+    let layers = case.domain.wall_layers.map(|l| l as i64).unwrap_or(((2.0 * h) / dp - 1e-9).ceil() as i64);
+    let mut grow_lo = [0i64; 3];
+    let mut grow_hi = [0i64; 3];
+    for w in &case.domain.walls {
+        let (a, is_max) = parse_face(w, dim).unwrap();
+        if is_max {
+            grow_hi[a] = layers;
+        } else {
+            grow_lo[a] = layers;
+        }
+    }
+    let n_in: Vec<i64> = (0..dim).map(|a| ((dmax[a] - dmin[a]) / dp).round() as i64).collect();
+    let mut wall_range = [(0i64, 0i64); 3];
+    for a in 0..dim {
+        wall_range[a] = (-grow_lo[a], n_in[a] - 1 + grow_hi[a]);
+    }
+    let wall_m = &scene.materials[0];
+    let (wall_rho, wall_mass) = (wall_m.rho0, wall_m.rho0 * vol);
+    for k in wall_range[2].0..=wall_range[2].1 {
+        for j in wall_range[1].0..=wall_range[1].1 {
+            for i in wall_range[0].0..=wall_range[0].1 {
+                let idx = [i, j, k];
+                let x: Vec<f64> = (0..dim).map(|a| site(a, idx[a])).collect();
+                let inside_domain = (0..dim).all(|a| x[a] > dmin[a] && x[a] < dmax[a]);
+                if inside_domain {
+                    continue;
+                }
+                let mut p = [0.0; 3];
+                p[..dim].copy_from_slice(&x);
+                scene.pos.push(p);
+                scene.vel.push([0.0; 3]);
+                scene.density.push(wall_rho);
+                scene.mass.push(wall_mass);
+                scene.material.push(0);
+            }
+        }
+    }
+
+    for a in 0..dim {
+        scene.grid_origin[a] = dmin[a] - grow_lo[a] as f64 * dp;
+        scene.grid_extent[a] = (dmax[a] - dmin[a]) + (grow_lo[a] + grow_hi[a]) as f64 * dp;
+    }
+    Ok(scene)
+}

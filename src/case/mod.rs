@@ -1,0 +1,242 @@
+//! Case files: parsing, validation and the scene they describe.
+//!
+//! A bad case gives a [`CaseError`] naming the file, the key and the reason; nothing here panics
+//! on user input.
+
+pub mod geometry;
+pub mod schema;
+
+pub use geometry::{build_scene, Scene};
+pub use schema::*;
+
+use std::path::{Path, PathBuf};
+
+/// A problem with a case file: which file, which key (dotted path), and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: `{key}`: {reason}", file.display())]
+pub struct CaseError {
+    pub file: PathBuf,
+    pub key: String,
+    pub reason: String,
+}
+
+impl CaseError {
+    pub fn new(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
+        CaseError { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
+    }
+}
+
+/// Read and validate a case file.
+pub fn load_case(path: &Path) -> Result<CaseFile, CaseError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CaseError::new(path, "(file)", format!("cannot read the case file: {e}")))?;
+    parse_case(&text, path)
+}
+
+/// Parse and validate case text; `path` only names the source in errors.
+pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
+    let de = toml::Deserializer::new(text);
+    let case: CaseFile = serde_path_to_error::deserialize(de).map_err(|e| {
+        let key = e.path().to_string();
+        let inner = e.into_inner();
+        let mut reason = inner.message().to_string();
+        if let Some(span) = inner.span() {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            reason = format!("{reason} (line {line})");
+        }
+        CaseError::new(path, if key == "." { "(top level)".into() } else { key }, reason)
+    })?;
+    validate(&case, path)?;
+    Ok(case)
+}
+
+fn finite_pos(file: &Path, key: &str, v: f64) -> Result<(), CaseError> {
+    if !v.is_finite() || v <= 0.0 {
+        return Err(CaseError::new(file, key, format!("must be a finite number > 0, got {v}")));
+    }
+    Ok(())
+}
+
+fn vec_dim(file: &Path, key: &str, v: &[f64], dim: usize) -> Result<(), CaseError> {
+    if v.len() != dim {
+        return Err(CaseError::new(file, key, format!("needs {dim} components (dim = {dim}), got {}", v.len())));
+    }
+    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+        return Err(CaseError::new(file, key, format!("components must be finite, got {x}")));
+    }
+    Ok(())
+}
+
+pub const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Parse a face name like "x-" into (axis, is_max).
+pub fn parse_face(s: &str, dim: usize) -> Option<(usize, bool)> {
+    let axis = AXES[..dim].iter().position(|a| s.len() == 2 && s.starts_with(a))?;
+    match &s[1..] {
+        "-" => Some((axis, false)),
+        "+" => Some((axis, true)),
+        _ => None,
+    }
+}
+
+fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    let s = &c.simulation;
+    if s.dim != 2 && s.dim != 3 {
+        return Err(CaseError::new(f, "simulation.dim", format!("must be 2 or 3, got {}", s.dim)));
+    }
+    let dim = s.dim as usize;
+    finite_pos(f, "simulation.spacing", s.spacing)?;
+    finite_pos(f, "simulation.h_over_spacing", s.h_over_spacing)?;
+    if !(1.0..=3.0).contains(&s.h_over_spacing) {
+        return Err(CaseError::new(f, "simulation.h_over_spacing", format!("must lie in [1, 3], got {}", s.h_over_spacing)));
+    }
+    finite_pos(f, "simulation.end_time", s.end_time)?;
+    finite_pos(f, "simulation.frame_interval", s.frame_interval)?;
+    finite_pos(f, "simulation.cfl", s.cfl)?;
+    if s.cfl > 1.0 {
+        return Err(CaseError::new(f, "simulation.cfl", format!("must be ≤ 1 for an explicit scheme, got {}", s.cfl)));
+    }
+    if let Some(g) = &s.gravity {
+        vec_dim(f, "simulation.gravity", g, dim)?;
+    }
+    if !(s.density_diffusion.is_finite() && (0.0..=1.0).contains(&s.density_diffusion)) {
+        return Err(CaseError::new(f, "simulation.density_diffusion", format!("must lie in [0, 1], got {}", s.density_diffusion)));
+    }
+
+    let d = &c.domain;
+    vec_dim(f, "domain.min", &d.min, dim)?;
+    vec_dim(f, "domain.max", &d.max, dim)?;
+    for a in 0..dim {
+        if d.max[a] <= d.min[a] {
+            return Err(CaseError::new(f, "domain.max", format!("must exceed domain.min along {}", AXES[a])));
+        }
+        if (d.max[a] - d.min[a]) < 2.0 * s.spacing {
+            return Err(CaseError::new(f, "domain.max", format!("domain is thinner than two particle spacings along {}", AXES[a])));
+        }
+    }
+    for (i, w) in d.walls.iter().enumerate() {
+        if parse_face(w, dim).is_none() {
+            let names: Vec<String> = AXES[..dim].iter().flat_map(|a| [format!("{a}-"), format!("{a}+")]).collect();
+            return Err(CaseError::new(f, format!("domain.walls[{i}]"), format!("unknown face {w:?}; faces are {}", names.join(", "))));
+        }
+    }
+    if let Some(n) = d.wall_layers {
+        if n == 0 || n > 10 {
+            return Err(CaseError::new(f, "domain.wall_layers", format!("must lie in 1..=10, got {n}")));
+        }
+    }
+
+    if c.materials.is_empty() {
+        return Err(CaseError::new(f, "materials", "the case defines no material"));
+    }
+    for (name, m) in &c.materials {
+        let k = |x: &str| format!("materials.{name}.{x}");
+        finite_pos(f, &k("density"), m.density)?;
+        match m.phase {
+            PhaseName::Water | PhaseName::Air => {
+                let cs = m.sound_speed.ok_or_else(|| CaseError::new(f, k("sound_speed"), "a fluid needs a sound speed [m/s]"))?;
+                finite_pos(f, &k("sound_speed"), cs)?;
+            }
+            PhaseName::Soil => {
+                return Err(CaseError::new(f, k("phase"), "soil is not available in this version of sanso (water only for now)"));
+            }
+        }
+        if m.phase == PhaseName::Air {
+            return Err(CaseError::new(f, k("phase"), "air is not available in this version of sanso (water only for now)"));
+        }
+        if !(m.artificial_viscosity.is_finite() && (0.0..=2.0).contains(&m.artificial_viscosity)) {
+            return Err(CaseError::new(f, k("artificial_viscosity"), format!("must lie in [0, 2], got {}", m.artificial_viscosity)));
+        }
+    }
+
+    if c.bodies.is_empty() {
+        return Err(CaseError::new(f, "bodies", "the case has no [[bodies]]: nothing to simulate"));
+    }
+    for (i, b) in c.bodies.iter().enumerate() {
+        let k = |x: &str| format!("bodies[{i}].{x}");
+        if !c.materials.contains_key(&b.material) {
+            let names: Vec<&String> = c.materials.keys().collect();
+            return Err(CaseError::new(f, k("material"), format!("no material named {:?}; defined: {names:?}", b.material)));
+        }
+        if let Some(v) = &b.velocity {
+            vec_dim(f, &k("velocity"), v, dim)?;
+        }
+        let (lo, hi) = match (&b.box_shape, &b.polygon) {
+            (Some(_), Some(_)) => return Err(CaseError::new(f, format!("bodies[{i}]"), "give either `box` or `polygon`, not both")),
+            (None, None) => return Err(CaseError::new(f, format!("bodies[{i}]"), "needs a shape: `box` or `polygon`")),
+            (Some(bx), None) => {
+                vec_dim(f, &k("box.min"), &bx.min, dim)?;
+                vec_dim(f, &k("box.max"), &bx.max, dim)?;
+                for a in 0..dim {
+                    if bx.max[a] <= bx.min[a] {
+                        return Err(CaseError::new(f, k("box.max"), format!("must exceed box.min along {}", AXES[a])));
+                    }
+                }
+                (bx.min.clone(), bx.max.clone())
+            }
+            (None, Some(poly)) => {
+                if poly.len() < 3 {
+                    return Err(CaseError::new(f, k("polygon"), "needs at least 3 vertices"));
+                }
+                let mut lo = vec![f64::INFINITY; dim];
+                let mut hi = vec![f64::NEG_INFINITY; dim];
+                for (j, v) in poly.iter().enumerate() {
+                    vec_dim(f, &format!("bodies[{i}].polygon[{j}]"), v, 2)?;
+                    // vertex = (x, vertical)
+                    let (ax, av) = (0, dim - 1);
+                    lo[ax] = lo[ax].min(v[0]);
+                    hi[ax] = hi[ax].max(v[0]);
+                    lo[av] = lo[av].min(v[1]);
+                    hi[av] = hi[av].max(v[1]);
+                }
+                if dim == 3 {
+                    let (ylo, yhi) = match &b.extrude {
+                        Some(e) => {
+                            vec_dim(f, &k("extrude"), e, 2)?;
+                            if e[1] <= e[0] {
+                                return Err(CaseError::new(f, k("extrude"), "needs [y_min, y_max] with y_max > y_min"));
+                            }
+                            (e[0], e[1])
+                        }
+                        None => (d.min[1], d.max[1]),
+                    };
+                    lo[1] = ylo;
+                    hi[1] = yhi;
+                } else if b.extrude.is_some() {
+                    return Err(CaseError::new(f, k("extrude"), "only 3-D cases extrude polygons"));
+                }
+                if geometry::polygon_area(poly).abs() < 1e-30 {
+                    return Err(CaseError::new(f, k("polygon"), "has zero area"));
+                }
+                (lo, hi)
+            }
+        };
+        let eps = 1e-9 * (1.0 + d.max.iter().chain(d.min.iter()).fold(0.0f64, |m, x| m.max(x.abs())));
+        for a in 0..dim {
+            if lo[a] < d.min[a] - eps || hi[a] > d.max[a] + eps {
+                return Err(CaseError::new(
+                    f,
+                    format!("bodies[{i}]"),
+                    format!("lies outside the domain along {}: [{}, {}] is not inside [{}, {}]", AXES[a], lo[a], hi[a], d.min[a], d.max[a]),
+                ));
+            }
+        }
+    }
+
+    for (i, p) in c.probes.iter().enumerate() {
+        if !AXES[..dim].contains(&p.axis.as_str()) {
+            return Err(CaseError::new(f, format!("probes[{i}].axis"), format!("unknown axis {:?}", p.axis)));
+        }
+        if p.direction != "max" && p.direction != "min" {
+            return Err(CaseError::new(f, format!("probes[{i}].direction"), format!("must be \"max\" or \"min\", got {:?}", p.direction)));
+        }
+    }
+    let pf = ["p", "rho", "speed", "phase", "vx", "vy", "vz", "none"];
+    if !pf.contains(&c.output.picture_field.as_str()) {
+        return Err(CaseError::new(f, "output.picture_field", format!("unknown field {:?}; one of {pf:?}", c.output.picture_field)));
+    }
+    if !(16..=8192).contains(&c.output.picture_width) {
+        return Err(CaseError::new(f, "output.picture_width", "must lie in 16..=8192 px"));
+    }
+    Ok(())
+}

@@ -1,0 +1,214 @@
+//! The case file schema (TOML). Every key, its unit and its default is documented in
+//! `docs/CASES.md`; keep the two in step.
+
+use crate::kernel::KernelKind;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    pub simulation: Simulation,
+    pub domain: Domain,
+    pub materials: BTreeMap<String, Material>,
+    #[serde(default)]
+    pub bodies: Vec<Body>,
+    #[serde(default)]
+    pub probes: Vec<Probe>,
+    #[serde(default)]
+    pub output: Output,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Simulation {
+    /// 2 or 3. The vertical axis is the last one (y in 2-D, z in 3-D).
+    pub dim: u32,
+    /// Initial particle spacing dp [m].
+    pub spacing: f64,
+    /// Smoothing length over spacing, h/dp [-]. Default 1.3.
+    #[serde(default = "default_h_over_spacing")]
+    pub h_over_spacing: f64,
+    /// Smoothing kernel. Default cubic_spline.
+    #[serde(default)]
+    pub kernel: KernelKind,
+    /// Simulated time at which the run ends [s].
+    pub end_time: f64,
+    /// Simulated time between output frames [s].
+    pub frame_interval: f64,
+    /// Courant number C in dt = C·min(h/(c+|v|), √(h/|a|)) [-]. Default 0.2.
+    #[serde(default = "default_cfl")]
+    pub cfl: f64,
+    /// Gravity [m/s²], one component per axis. Default: −9.81 along the last axis.
+    #[serde(default)]
+    pub gravity: Option<Vec<f64>>,
+    /// δ-SPH density diffusion coefficient δ [-] (Molteni & Colagrossi 2009, with the
+    /// Fourtakas 2019 hydrostatic correction). 0 turns the effect off. Default 0.1.
+    #[serde(default = "default_density_diffusion")]
+    pub density_diffusion: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WallSlip {
+    /// Walls exert no tangential (viscous) force on the fluid.
+    #[default]
+    FreeSlip,
+    /// Fluid velocity is mirrored in the wall (Adami et al. 2012), so the wall drags the fluid.
+    NoSlip,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner of the domain [m].
+    pub min: Vec<f64>,
+    /// Upper corner of the domain [m].
+    pub max: Vec<f64>,
+    /// Faces lined with fixed wall particles: "x-", "x+", "y-", "y+", "z-", "z+".
+    #[serde(default)]
+    pub walls: Vec<String>,
+    /// Tangential condition of fluid on walls: "free_slip" (default) or "no_slip".
+    #[serde(default)]
+    pub wall_slip: WallSlip,
+    /// Number of wall particle layers. Default: enough to cover the kernel support, ⌈2h/dp⌉.
+    #[serde(default)]
+    pub wall_layers: Option<u32>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseName {
+    Water,
+    Air,
+    Soil,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum EosKind {
+    /// Tait: p = B((ρ/ρ0)^7 − 1), B = ρ0 c²/7.
+    #[default]
+    Tait,
+    /// Linear: p = c² (ρ − ρ0).
+    Linear,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    /// "water", "air" or "soil".
+    pub phase: PhaseName,
+    /// Reference (intrinsic) density ρ0 [kg/m³].
+    pub density: f64,
+    /// Numerical sound speed c [m/s] of the weakly compressible fluid. Rule of thumb: ≥ 10×
+    /// the largest flow speed, e.g. 10·√(2 g H).
+    #[serde(default)]
+    pub sound_speed: Option<f64>,
+    /// Equation of state: "tait" (default) or "linear".
+    #[serde(default)]
+    pub equation_of_state: EosKind,
+    /// Monaghan artificial viscosity α [-]. Default 0.1 (fluids).
+    #[serde(default = "default_alpha")]
+    pub artificial_viscosity: f64,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxShape {
+    /// Lower corner [m].
+    pub min: Vec<f64>,
+    /// Upper corner [m].
+    pub max: Vec<f64>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Body {
+    /// Name of a `[materials.NAME]` table.
+    pub material: String,
+    /// An axis-aligned box.
+    #[serde(default, rename = "box")]
+    pub box_shape: Option<BoxShape>,
+    /// A polygon in the (x, vertical) plane, vertices [[x, z], …] [m], counter-clockwise or not.
+    /// In 3-D it is extruded along y over `extrude` (default: the whole domain).
+    #[serde(default)]
+    pub polygon: Option<Vec<Vec<f64>>>,
+    /// 3-D polygons only: [y_min, y_max] of the extrusion [m].
+    #[serde(default)]
+    pub extrude: Option<Vec<f64>>,
+    /// Start the fluid at hydrostatic pressure below the body's top (true, default) or at
+    /// rest density everywhere (false).
+    #[serde(default = "default_true")]
+    pub hydrostatic: bool,
+    /// Initial velocity [m/s]. Default zero.
+    #[serde(default)]
+    pub velocity: Option<Vec<f64>>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ProbeKind {
+    /// The leading edge of a phase along an axis: the largest (or smallest) coordinate of its
+    /// active particles.
+    Front,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Probe {
+    pub kind: ProbeKind,
+    /// "water", "air" or "soil".
+    pub phase: PhaseName,
+    /// "x", "y" or "z".
+    pub axis: String,
+    /// "max" (default: the front moving toward +axis) or "min".
+    #[serde(default = "default_max")]
+    pub direction: String,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Output {
+    /// Field that colours the per-frame PNG pictures of 2-D runs ("p", "rho", "speed",
+    /// "phase", "vx", "vy"), or "none". Default "p".
+    #[serde(default = "default_picture_field")]
+    pub picture_field: String,
+    /// Width of the pictures [px]. Default 1000.
+    #[serde(default = "default_picture_width")]
+    pub picture_width: u32,
+    /// Draw velocity arrows on the pictures. Default false.
+    #[serde(default)]
+    pub picture_arrows: bool,
+}
+
+impl Default for Output {
+    fn default() -> Self {
+        Output { picture_field: default_picture_field(), picture_width: default_picture_width(), picture_arrows: false }
+    }
+}
+
+fn default_h_over_spacing() -> f64 {
+    1.3
+}
+fn default_cfl() -> f64 {
+    0.2
+}
+fn default_density_diffusion() -> f64 {
+    0.1
+}
+fn default_alpha() -> f64 {
+    0.1
+}
+fn default_true() -> bool {
+    true
+}
+fn default_max() -> String {
+    "max".into()
+}
+fn default_picture_field() -> String {
+    "p".into()
+}
+fn default_picture_width() -> u32 {
+    1000
+}

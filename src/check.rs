@@ -1,0 +1,175 @@
+//! GPU = CPU: stage-by-stage and N-step comparison of the two engines (`sanso check`).
+//!
+//! Tolerances (both engines run f32 and sum neighbours in the same cell-sorted order):
+//! - integer buffers (cells, counts, scans, sorted order, ids) must match exactly;
+//! - fields produced by a few arithmetic operations per particle (kicks, drift, equation of
+//!   state, clock) within 1e-5 of the field's largest magnitude: a few f32 ulps, the room WGSL
+//!   leaves for fused multiply–add and division;
+//! - neighbour sums (accelerations, density rate, wall pressure) within 2e-3 of the field's
+//!   largest magnitude: each of ~30 terms carries a relative error of ~1e-6 (FMA contraction,
+//!   the GPU's sqrt and pow), and the terms — each up to ~100× the result in a resting fluid,
+//!   where pressure balances gravity — cancel.
+//! - an N-step run: positions within 1e-3 spacing RMS (the bound), since the two
+//!   dt sequences differ in the last bits and the differences grow with the flow's sensitivity.
+
+use crate::case::Scene;
+use crate::effects::{step_passes, Pass};
+use crate::engine::{Engine, Snapshot};
+
+#[derive(Clone, Debug)]
+pub struct FieldDiff {
+    pub stage: String,
+    pub field: &'static str,
+    /// max |gpu − cpu| / max |cpu| (floats), or the fraction of differing entries (integers).
+    pub rel: f64,
+    pub tol: f64,
+}
+
+impl FieldDiff {
+    pub fn ok(&self) -> bool {
+        self.rel <= self.tol
+    }
+}
+
+fn rel4(a: &[[f32; 4]], b: &[[f32; 4]], comps: std::ops::Range<usize>) -> f64 {
+    let scale = b.iter().flat_map(|v| v[comps.clone()].iter()).fold(0f64, |m, x| m.max(x.abs() as f64)).max(1e-30);
+    let diff = a.iter().zip(b).flat_map(|(x, y)| comps.clone().map(move |k| (x[k] as f64 - y[k] as f64).abs())).fold(0f64, |m, d| if d.is_nan() { f64::INFINITY } else { m.max(d) });
+    if a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    diff / scale
+}
+
+fn rel1(a: &[f32], b: &[f32]) -> f64 {
+    let scale = b.iter().fold(0f64, |m, x| m.max(x.abs() as f64)).max(1e-30);
+    let diff = a.iter().zip(b).fold(0f64, |m, (x, y)| {
+        let d = (*x as f64 - *y as f64).abs();
+        if d.is_nan() { f64::INFINITY } else { m.max(d) }
+    });
+    diff / scale
+}
+
+fn mismatch<T: PartialEq>(a: &[T], b: &[T]) -> f64 {
+    if a.len() != b.len() {
+        return 1.0;
+    }
+    a.iter().zip(b).filter(|(x, y)| x != y).count() as f64 / a.len().max(1) as f64
+}
+
+const TOL_LOCAL: f64 = 1e-5;
+const TOL_SUM: f64 = 2e-3;
+
+/// Compare the buffers a stage writes.
+pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+    let st = pass.name().to_string();
+    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff { stage: st.clone(), field, rel, tol };
+    let clock_diff = || {
+        let (g, c) = (&gpu.clock, &cpu.clock);
+        let f = [(g.elapsed, c.elapsed), (g.dt, c.dt), (g.dt_cfl, c.dt_cfl)];
+        let r = f.iter().map(|(a, b)| ((a - b).abs() as f64) / (b.abs() as f64).max(1e-30)).fold(0f64, f64::max);
+        let ints = (g.step != c.step || g.bad_id != c.bad_id || gpu.armed != cpu.armed) as u32 as f64;
+        r.max(ints)
+    };
+    match pass {
+        Pass::FrameBegin => vec![d("clock", clock_diff(), TOL_LOCAL)],
+        Pass::KickDrift => vec![d("pos.xyz", rel4(&gpu.pos, &cpu.pos, 0..3), TOL_LOCAL), d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL)],
+        Pass::GridClear => vec![d("cell_count", mismatch(&gpu.cell_count, &cpu.cell_count), 0.0)],
+        Pass::GridCount => vec![
+            d("cell_of", mismatch(&gpu.cell_of, &cpu.cell_of), 0.0),
+            d("cell_count", mismatch(&gpu.cell_count, &cpu.cell_count), 0.0),
+            d("info", mismatch(&gpu.info, &cpu.info), 0.0),
+        ],
+        Pass::GridScanBlocks => vec![d("block_sums", mismatch(&gpu.block_sums, &cpu.block_sums), 0.0)],
+        Pass::GridScanTop => vec![d("block_sums", mismatch(&gpu.block_sums, &cpu.block_sums), 0.0)],
+        Pass::GridScanApply => vec![d("cell_start", mismatch(&gpu.cell_start, &cpu.cell_start), 0.0)],
+        // The order inside a cell after the scatter depends on thread timing: compare each
+        // cell's set of particles.
+        Pass::GridScatter => {
+            let sorted_sets = |s: &Snapshot| {
+                let mut v = s.sorted.clone();
+                for c in 0..s.cell_start.len() - 1 {
+                    let (lo, hi) = (s.cell_start[c] as usize, s.cell_start[c + 1] as usize);
+                    if lo <= hi && hi <= v.len() {
+                        v[lo..hi].sort();
+                    }
+                }
+                v
+            };
+            vec![
+                d("sorted (as sets per cell)", mismatch(&sorted_sets(gpu), &sorted_sets(cpu)), 0.0),
+                d("cell_count", mismatch(&gpu.cell_count, &cpu.cell_count), 0.0),
+            ]
+        }
+        Pass::GridSortCells => vec![d("sorted", mismatch(&gpu.sorted, &cpu.sorted), 0.0)],
+        Pass::Reorder => vec![
+            d("pos", rel4(&gpu.pos, &cpu.pos, 0..4), 0.0),
+            d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), 0.0),
+            d("info", mismatch(&gpu.info, &cpu.info), 0.0),
+        ],
+        // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
+        Pass::FluidDensity => {
+            let inc = |s: &Snapshot| s.rho_new.iter().zip(&s.vel).map(|(r, v)| r - v[3]).collect::<Vec<f32>>();
+            vec![d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM), d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL)]
+        }
+        Pass::FluidPressure => vec![d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM)],
+        Pass::FluidForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
+        Pass::Kick => vec![
+            d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
+            d("dt_cand", rel1(&gpu.dt_cand, &cpu.dt_cand), TOL_LOCAL),
+            d("clock.bad_id", (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64, 0.0),
+        ],
+        Pass::DtReduce => vec![d("clock", clock_diff(), TOL_LOCAL)],
+    }
+}
+
+/// Advance an engine by `steps` steps of its own (frame target set far ahead).
+pub fn warm_up(e: &mut dyn Engine, scene: &Scene, steps: usize) -> anyhow::Result<()> {
+    e.prime()?;
+    e.set_frame_target(1e9)?;
+    let passes = step_passes(scene);
+    for _ in 0..steps {
+        for &p in &passes {
+            e.run_stage(p)?;
+        }
+    }
+    Ok(())
+}
+
+/// Every stage of the step from one state: both engines start each stage from the CPU's
+/// state, so a disagreement points at one stage.
+pub fn check_stages(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, warm_steps: usize) -> anyhow::Result<Vec<FieldDiff>> {
+    warm_up(cpu, scene, warm_steps)?;
+    let mut state = cpu.snapshot()?;
+    let mut out = vec![];
+    for pass in step_passes(scene) {
+        gpu.load_snapshot(&state)?;
+        cpu.load_snapshot(&state)?;
+        gpu.run_stage(pass)?;
+        cpu.run_stage(pass)?;
+        let g = gpu.snapshot()?;
+        let c = cpu.snapshot()?;
+        out.extend(compare_stage(pass, &g, &c));
+        state = c;
+    }
+    Ok(out)
+}
+
+/// RMS position difference over the spacing after both engines ran the same simulated time,
+/// with the number of steps each took.
+pub fn check_run(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, steps: usize) -> anyhow::Result<(f64, u32, u32)> {
+    let c0 = cpu.prime()?;
+    gpu.prime()?;
+    let interval = c0.dt_cfl as f64 * steps as f64;
+    let a = cpu.run_frame(interval)?;
+    let b = gpu.run_frame(interval)?;
+    let fa = crate::sim::HostFrame::from_engine(scene, &a, interval);
+    let fb = crate::sim::HostFrame::from_engine(scene, &b, interval);
+    let mut s = 0.0;
+    for i in 0..scene.n() {
+        for k in 0..3 {
+            s += (fa.x[i][k] - fb.x[i][k]).powi(2);
+        }
+    }
+    let rms = (s / scene.n() as f64).sqrt() / scene.spacing;
+    Ok((rms, a.clock.step, b.clock.step))
+}

@@ -1,0 +1,258 @@
+//! Weakly compressible fluid: the CPU twins of `shaders/fluid_pressure.wgsl` and
+//! `shaders/fluid_forces.wgsl`.
+
+use super::grid::for_each_neighbour;
+use super::{MaterialR, Params, Real, State, V4};
+use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
+use crate::model::{EOS_TAIT, INACTIVE};
+use rayon::prelude::*;
+
+const MATERIAL_MASK: u32 = !INACTIVE;
+
+#[inline]
+pub fn is_fluid(phase: u32) -> bool {
+    phase == PHASE_WATER || phase == PHASE_AIR
+}
+
+/// Equation of state p(ρ) [Pa]. Tait's 7th power by multiplication, as in the shader, so the
+/// engines agree to rounding.
+#[inline]
+pub fn pressure_eos<R: Real>(m: &MaterialR<R>, rho: R) -> R {
+    if m.eos == EOS_TAIT {
+        let x = rho / m.rho0;
+        let x2 = x * x;
+        let x4 = x2 * x2;
+        m.tait_b * (x4 * x2 * x - R::one())
+    } else {
+        m.sound_speed * m.sound_speed * (rho - m.rho0)
+    }
+}
+
+/// Inverse equation of state ρ(p) [kg/m³] (used for the density of wall particles).
+#[inline]
+pub fn density_eos<R: Real>(m: &MaterialR<R>, p: R) -> R {
+    if m.eos == EOS_TAIT {
+        let base = (R::one() + p / m.tait_b).max(R::lit(1e-6));
+        m.rho0 * base.powf(R::lit(1.0 / 7.0))
+    } else {
+        m.rho0 + p / (m.sound_speed * m.sound_speed)
+    }
+}
+
+#[inline]
+fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Fluid particles: p from their equation of state. Wall particles: pressure extrapolated from
+/// the fluid around them with the body-force term, p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the
+/// mirrored ("ghost") velocity −Σ v_f W/Σ W for no-slip walls (Adami, Hu & Adams 2012, eqs. 22, 27).
+pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let out: Vec<V4<R>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let z = R::zero();
+            let info = s.info[i];
+            if info[1] & INACTIVE != 0 {
+                return [z; 4];
+            }
+            let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
+            if mi.phase != PHASE_WALL {
+                return [pressure_eos(mi, s.rho_new[i]), z, z, z];
+            }
+            let s2 = p.support * p.support;
+            let (mut sw, mut spw) = (z, z);
+            let mut srw = [z; 3];
+            let mut svw = [z; 3];
+            for_each_neighbour(p, s, i, |j| {
+                let ij = s.info[j];
+                if ij[1] & INACTIVE != 0 {
+                    return;
+                }
+                let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
+                if !is_fluid(mj.phase) {
+                    return;
+                }
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let w = p.kernel.w(r2.sqrt());
+                let rho_j = s.rho_new[j];
+                sw = sw + w;
+                spw = spw + pressure_eos(mj, rho_j) * w;
+                for a in 0..3 {
+                    srw[a] = srw[a] + rho_j * r[a] * w;
+                    svw[a] = svw[a] + s.vel[j][a] * w;
+                }
+            });
+            if sw > z {
+                let pw = (spw + dot3(p.gravity, srw)) / sw;
+                [pw, -svw[0] / sw, -svw[1] / sw, -svw[2] / sw]
+            } else {
+                [z; 4]
+            }
+        })
+        .collect();
+    s.pres = out;
+}
+
+/// The fluid density loop (continuity, DESIGN §2.3), with the half-step velocities:
+/// ρ_i ← ρ_i + dt·(ρ_i Σ V_j (v_i − v_j)·∇W_ij + D_i), where D_i is the δ-SPH density diffusion
+/// (Molteni & Colagrossi 2009) between particles of one fluid with the hydrostatic part removed
+/// (Fourtakas et al. 2019):
+/// D_i = δ h c Σ 2 (ρ_j − ρ_i − Δρ^H_ij) (r_ji·∇W_ij)/(r² + η²) V_j,  Δρ^H_ij = −ρ0 g·r_ij / c².
+/// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
+/// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
+/// Walls take the density from their extrapolated pressure (last step's) through the fluid's
+/// equation of state, and the volume dp^dim·ρ0/ρ_w.
+pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let dt = s.clock.dt;
+    let out: Vec<R> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let z = R::zero();
+            let info = s.info[i];
+            let rho_i = s.vel[i][3];
+            if info[1] & INACTIVE != 0 {
+                return rho_i;
+            }
+            let mat_i = info[1] & MATERIAL_MASK;
+            let mi = &p.materials[mat_i as usize];
+            if !is_fluid(mi.phase) {
+                return rho_i;
+            }
+            let two = R::lit(2.0);
+            let s2 = p.support * p.support;
+            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+            let c = mi.sound_speed;
+            let mut drho = z;
+            for_each_neighbour(p, s, i, |j| {
+                if j == i {
+                    return;
+                }
+                let ij = s.info[j];
+                if ij[1] & INACTIVE != 0 {
+                    return;
+                }
+                let mat_j = ij[1] & MATERIAL_MASK;
+                let phase_j = p.materials[mat_j as usize].phase;
+                let is_wall = phase_j == PHASE_WALL;
+                if !is_wall && !is_fluid(phase_j) {
+                    return;
+                }
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let f = p.kernel.grad_factor(r2.sqrt());
+                let gw = [f * r[0], f * r[1], f * r[2]];
+                let vol_j = if is_wall {
+                    p.particle_volume * mi.rho0 / density_eos(mi, s.pres[j][0])
+                } else {
+                    s.pos[j][3] / s.vel[j][3]
+                };
+                let v_ij = [v_i[0] - s.vel[j][0], v_i[1] - s.vel[j][1], v_i[2] - s.vel[j][2]];
+                drho = drho + rho_i * vol_j * dot3(v_ij, gw);
+                if p.delta > z && mat_j == mat_i {
+                    let drho_h = -mi.rho0 * dot3(p.gravity, r) / (c * c);
+                    let psi = two * (s.vel[j][3] - rho_i - drho_h);
+                    drho = drho + p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j;
+                }
+            });
+            rho_i + dt * drho
+        })
+        .collect();
+    s.rho_new = out;
+}
+
+/// The fused fluid force loop, at the new density. For fluid particle i and each neighbour j:
+/// - pressure force (Hu & Adams 2006; Adami et al. 2012):
+///   a_i −= (1/m_i) (V_i² + V_j²) p̃_ij ∇W_ij, p̃_ij = (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j)
+/// - Monaghan artificial viscosity: a_i −= m_j Π_ij ∇W_ij, Π_ij = −α c h v_ij·r_ij /(ρ̄_ij (r² + η²))
+///   when v_ij·r_ij < 0; against walls only when they are no-slip, with the ghost velocity
+/// - gravity.
+pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let out: Vec<V4<R>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let z = R::zero();
+            let info = s.info[i];
+            if info[1] & INACTIVE != 0 {
+                return [z; 4];
+            }
+            let mat_i = info[1] & MATERIAL_MASK;
+            let mi = &p.materials[mat_i as usize];
+            if !is_fluid(mi.phase) {
+                return [z; 4];
+            }
+            let two = R::lit(2.0);
+            let s2 = p.support * p.support;
+            let rho_i = s.rho_new[i];
+            let m_i = s.pos[i][3];
+            let p_i = s.pres[i][0];
+            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+            let vol_i = m_i / rho_i;
+            let c = mi.sound_speed;
+            let mut acc = [z; 3];
+            for_each_neighbour(p, s, i, |j| {
+                if j == i {
+                    return;
+                }
+                let ij = s.info[j];
+                if ij[1] & INACTIVE != 0 {
+                    return;
+                }
+                let mat_j = ij[1] & MATERIAL_MASK;
+                let phase_j = p.materials[mat_j as usize].phase;
+                let is_wall = phase_j == PHASE_WALL;
+                if !is_wall && !is_fluid(phase_j) {
+                    return;
+                }
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let f = p.kernel.grad_factor(r2.sqrt());
+                let gw = [f * r[0], f * r[1], f * r[2]];
+                let p_j = s.pres[j][0];
+                let (rho_j, vol_j, m_j) = if is_wall {
+                    let rho_w = density_eos(mi, p_j);
+                    (rho_w, p.particle_volume * mi.rho0 / rho_w, p.particle_volume * mi.rho0)
+                } else {
+                    let m_j = s.pos[j][3];
+                    (s.rho_new[j], m_j / s.rho_new[j], m_j)
+                };
+                let p_tilde = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
+                let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i;
+                for a in 0..3 {
+                    acc[a] = acc[a] - fp * gw[a];
+                }
+                if mi.alpha > z && (!is_wall || p.no_slip) {
+                    let vv = if is_wall {
+                        [v_i[0] - s.pres[j][1], v_i[1] - s.pres[j][2], v_i[2] - s.pres[j][3]]
+                    } else {
+                        [v_i[0] - s.vel[j][0], v_i[1] - s.vel[j][1], v_i[2] - s.vel[j][2]]
+                    };
+                    let vr = dot3(vv, r);
+                    if vr < z {
+                        let mu = p.h * vr / (r2 + p.eta2);
+                        let pi_ij = -mi.alpha * c * mu / ((rho_i + rho_j) / two);
+                        for a in 0..3 {
+                            acc[a] = acc[a] - m_j * pi_ij * gw[a];
+                        }
+                    }
+                }
+            });
+            [acc[0] + p.gravity[0], acc[1] + p.gravity[1], acc[2] + p.gravity[2], z]
+        })
+        .collect();
+    s.acc = out;
+}

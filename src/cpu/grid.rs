@@ -1,0 +1,139 @@
+//! Neighbour search by counting sort on a uniform grid: the CPU twins of `shaders/grid_*.wgsl`
+//! and `shaders/reorder.wgsl`.
+
+use super::{Params, Real, State};
+use crate::model::{INACTIVE, SCAN_BLOCK};
+use rayon::prelude::*;
+
+/// Cell of a position relative to the grid origin, or None when it lies outside the grid (or is
+/// not finite). Same arithmetic as `cell_of_position` in `shaders/shared/grid.wgsl`.
+pub fn cell_coords<R: Real>(p: &Params<R>, x: &[R; 4]) -> Option<[u32; 3]> {
+    let mut c = [0u32; 3];
+    for a in 0..3 {
+        let v = x[a];
+        if !(v >= R::zero() && v <= p.grid_extent[a]) {
+            return None;
+        }
+        let k = (v / p.cell_size).floor().to_u32().unwrap_or(0);
+        c[a] = k.min(p.grid_dims[a] - 1);
+    }
+    Some(c)
+}
+
+pub fn cell_index<R: Real>(p: &Params<R>, c: [u32; 3]) -> u32 {
+    c[0] + p.grid_dims[0] * (c[1] + p.grid_dims[1] * c[2])
+}
+
+pub fn grid_clear<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    s.cell_count.iter_mut().for_each(|c| *c = 0);
+}
+
+/// Cell of every particle; a particle outside the grid is deactivated for good and goes to
+/// the sentinel cell `n_cells`.
+pub fn grid_count<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let n_cells = p.n_cells;
+    for i in 0..s.pos.len() {
+        let mut cell = n_cells;
+        if s.info[i][1] & INACTIVE == 0 {
+            match cell_coords(p, &s.pos[i]) {
+                Some(c) => cell = cell_index(p, c),
+                None => s.info[i][1] |= INACTIVE,
+            }
+        }
+        s.cell_of[i] = cell;
+        s.cell_count[cell as usize] += 1;
+    }
+}
+
+/// Sum of each block of SCAN_BLOCK cell counts.
+pub fn grid_scan_blocks<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let b = SCAN_BLOCK as usize;
+    for (k, sum) in s.block_sums.iter_mut().enumerate() {
+        let lo = k * b;
+        let hi = (lo + b).min(s.cell_count.len());
+        *sum = s.cell_count[lo..hi].iter().sum();
+    }
+}
+
+/// Exclusive scan of the block sums, in place.
+pub fn grid_scan_top<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let mut acc = 0u32;
+    for v in s.block_sums.iter_mut() {
+        let x = *v;
+        *v = acc;
+        acc += x;
+    }
+}
+
+/// cell_start = exclusive scan of cell_count (plus the total at the end).
+pub fn grid_scan_apply<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let b = SCAN_BLOCK as usize;
+    let n = s.cell_count.len();
+    for (k, &offset) in s.block_sums.iter().enumerate() {
+        let mut acc = offset;
+        for c in k * b..((k + 1) * b).min(n) {
+            s.cell_start[c] = acc;
+            acc += s.cell_count[c];
+        }
+        if (k + 1) * b >= n {
+            s.cell_start[n] = acc;
+        }
+    }
+}
+
+/// Each particle takes a slot in its cell's range. The order within a cell depends on thread
+/// timing on the GPU; `grid_sort_cells` makes it deterministic. Leaves cell_count at zero.
+pub fn grid_scatter<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    for i in 0..s.pos.len() {
+        let c = s.cell_of[i] as usize;
+        s.cell_count[c] -= 1;
+        let slot = s.cell_start[c] + s.cell_count[c];
+        s.sorted[slot as usize] = i as u32;
+    }
+}
+
+/// Order each cell's particles by id (insertion sort: cells hold a few dozen particles).
+pub fn grid_sort_cells<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let n_ranges = s.cell_start.len() - 1;
+    for c in 0..n_ranges {
+        let (lo, hi) = (s.cell_start[c] as usize, s.cell_start[c + 1] as usize);
+        for k in lo + 1..hi {
+            let v = s.sorted[k];
+            let key = s.info[v as usize][0];
+            let mut m = k;
+            while m > lo && s.info[s.sorted[m - 1] as usize][0] > key {
+                s.sorted[m] = s.sorted[m - 1];
+                m -= 1;
+            }
+            s.sorted[m] = v;
+        }
+    }
+}
+
+/// Gather particle data into cell order.
+pub fn reorder<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let perm = &s.sorted;
+    let gather4 = |src: &Vec<[R; 4]>| -> Vec<[R; 4]> { perm.par_iter().map(|&j| src[j as usize]).collect() };
+    s.pos = gather4(&s.pos);
+    s.vel = gather4(&s.vel);
+    s.info = perm.iter().map(|&j| s.info[j as usize]).collect();
+}
+
+/// Visit the particles of the 3^dim cells around particle `i`'s cell, in the fixed order of
+/// `for_each_neighbour` in `shaders/shared/grid.wgsl` (z, y, x outer to inner; slots ascending).
+#[inline]
+pub fn for_each_neighbour<R: Real>(p: &Params<R>, s: &State<R>, i: usize, mut f: impl FnMut(usize)) {
+    let Some(c) = cell_coords(p, &s.pos[i]) else { return };
+    let lo = |a: usize| if c[a] > 0 { c[a] - 1 } else { 0 };
+    let hi = |a: usize| (c[a] + 1).min(p.grid_dims[a] - 1);
+    for z in lo(2)..=hi(2) {
+        for y in lo(1)..=hi(1) {
+            for x in lo(0)..=hi(0) {
+                let cell = cell_index(p, [x, y, z]) as usize;
+                for k in s.cell_start[cell]..s.cell_start[cell + 1] {
+                    f(k as usize);
+                }
+            }
+        }
+    }
+}

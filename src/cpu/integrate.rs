@@ -1,0 +1,117 @@
+//! Time integration (kick–drift–kick, DESIGN §2.6): the CPU twins of `shaders/frame_begin.wgsl`,
+//! `kick_drift.wgsl`, `kick.wgsl` and `dt_reduce.wgsl`.
+//!
+//! One step: v_{n+½} = v_n + ½dt a_n, x_{n+1} = x_n + dt v_{n+½} (kick_drift); the density
+//! ρ_{n+1} = ρ_n + dt·dρ/dt(x_{n+1}, v_{n+½}) (fluid_density); forces at x_{n+1}, ρ_{n+1};
+//! v_{n+1} = v_{n+½} + ½dt a_{n+1} (kick); the next dt from the new state (dt_reduce).
+
+use super::{Params, Real, State};
+use crate::case::geometry::PHASE_WALL;
+use crate::model::{INACTIVE, NO_PARTICLE};
+use rayon::prelude::*;
+
+/// Time step candidates of inert particles: never the minimum.
+pub const DT_NONE: f64 = 3.0e38;
+
+fn movable<R: Real>(p: &Params<R>, info: [u32; 2]) -> bool {
+    info[1] & INACTIVE == 0 && p.materials[(info[1] & !INACTIVE) as usize].phase != PHASE_WALL
+}
+
+/// Start a frame: elapsed = 0, first dt = min(dt_cfl, target), dispatches armed (unless the
+/// watchdog has fired).
+pub fn frame_begin<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let c = &mut s.clock;
+    c.elapsed = R::zero();
+    c.dt = c.dt_cfl.min(c.target);
+    s.armed = c.bad_id == NO_PARTICLE;
+    if !s.armed {
+        c.dt = R::zero();
+    }
+}
+
+pub fn kick_drift<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let dt = s.clock.dt;
+    let half = dt * R::lit(0.5);
+    let (pos, vel, acc, info) = (&mut s.pos, &mut s.vel, &s.acc, &s.info);
+    pos.par_iter_mut().zip(vel.par_iter_mut()).enumerate().for_each(|(i, (x, v))| {
+        if !movable(p, info[i]) {
+            return;
+        }
+        let a = acc[i];
+        for k in 0..3 {
+            v[k] = v[k] + half * a[k];
+            x[k] = x[k] + dt * v[k];
+        }
+    });
+}
+
+#[inline]
+fn finite_bits(x: f32) -> bool {
+    x.to_bits() & 0x7f80_0000 != 0x7f80_0000
+}
+
+/// Second half kick and the new density; the watchdog (non-finite values, speed beyond the limit, density outside
+/// its band) and each particle's time-step candidate
+/// dt_i = C·min(h/(c + |v_i|), √(h/|a_i|)).
+pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let dt = s.clock.dt;
+    let half = dt * R::lit(0.5);
+    let none = R::lit(DT_NONE);
+    let (vel, acc, info, pos, rho_new) = (&mut s.vel, &s.acc, &s.info, &s.pos, &s.rho_new);
+    let results: Vec<(R, u32)> = vel
+        .par_iter_mut()
+        .enumerate()
+        .map(|(i, v)| {
+            if !movable(p, info[i]) {
+                return (none, NO_PARTICLE);
+            }
+            let a = acc[i];
+            for k in 0..3 {
+                v[k] = v[k] + half * a[k];
+            }
+            v[3] = rho_new[i];
+            let m = &p.materials[(info[i][1] & !INACTIVE) as usize];
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            let ratio = v[3] / m.rho0;
+            let finite = [v[0], v[1], v[2], v[3], pos[i][0], pos[i][1], pos[i][2]]
+                .iter()
+                .all(|x| finite_bits(x.to_f32().unwrap_or(f32::NAN)));
+            let bad = !finite
+                || !(speed <= p.speed_limit)
+                || !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi);
+            let dt_v = p.h / (m.sound_speed + speed);
+            let dt_a = (p.h / amag.max(R::lit(1e-20))).sqrt();
+            (p.cfl * dt_v.min(dt_a), if bad { info[i][0] } else { NO_PARTICLE })
+        })
+        .collect();
+    let mut bad = s.clock.bad_id;
+    for (k, (d, b)) in results.into_iter().enumerate() {
+        s.dt_cand[k] = d;
+        bad = bad.min(b);
+    }
+    s.clock.bad_id = bad;
+}
+
+/// Advance the clock by the step just taken, reduce the next dt, and disarm at the frame's end
+/// or when the watchdog fired.
+pub fn dt_reduce<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let m = s.dt_cand.iter().fold(R::lit(DT_NONE), |a, &b| a.min(b));
+    let c = &mut s.clock;
+    c.elapsed = c.elapsed + c.dt;
+    if c.dt > R::zero() {
+        c.step += 1;
+    }
+    c.dt_cfl = m.min(p.dt_max);
+    let rem = c.target - c.elapsed;
+    if c.bad_id != NO_PARTICLE {
+        c.bad_step = c.step;
+        c.dt = R::zero();
+        s.armed = false;
+    } else if rem <= c.target * R::lit(1e-6) {
+        c.dt = R::zero();
+        s.armed = false;
+    } else {
+        c.dt = c.dt_cfl.min(rem);
+    }
+}

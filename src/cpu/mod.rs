@@ -1,0 +1,322 @@
+//! The CPU reference engine: plain Rust, f32 or f64, one module per stage, each function named
+//! like its shader in `shaders/`. Per-particle loops are gathers (a particle writes only its own
+//! outputs), so rayon's scheduling does not change results.
+
+pub mod fluid;
+pub mod grid;
+pub mod integrate;
+
+use crate::case::Scene;
+use crate::effects::{step_passes, Pass};
+use crate::engine::{Engine, FrameData, Snapshot};
+use crate::kernel::Kernel;
+use crate::model::{Clock, Constants, MaterialParams64, INACTIVE, NO_PARTICLE};
+use num_traits::Float;
+
+/// A float the CPU engine can run in.
+pub trait Real: Float + Send + Sync + std::fmt::Debug + Default + 'static {
+    fn lit(x: f64) -> Self {
+        Self::from(x).unwrap()
+    }
+}
+impl Real for f32 {}
+impl Real for f64 {}
+
+pub type V4<R> = [R; 4];
+
+/// Constants of the run in the engine's precision.
+#[derive(Clone, Debug)]
+pub struct Params<R> {
+    pub dim: u32,
+    pub gravity: [R; 3],
+    pub grid_extent: [R; 3],
+    pub grid_dims: [u32; 3],
+    pub n_cells: u32,
+    pub kernel: Kernel<R>,
+    pub no_slip: bool,
+    pub h: R,
+    pub support: R,
+    pub cell_size: R,
+    pub cfl: R,
+    pub eta2: R,
+    pub delta: R,
+    pub particle_volume: R,
+    pub speed_limit: R,
+    pub density_ratio_lo: R,
+    pub density_ratio_hi: R,
+    pub dt_max: R,
+    pub materials: Vec<MaterialR<R>>,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct MaterialR<R> {
+    pub rho0: R,
+    pub sound_speed: R,
+    pub tait_b: R,
+    pub alpha: R,
+    pub phase: u32,
+    pub eos: u32,
+}
+
+impl<R: Real> Params<R> {
+    pub fn new(c: &Constants) -> Self {
+        let l = R::lit;
+        let v3 = |v: [f64; 3]| [l(v[0]), l(v[1]), l(v[2])];
+        Params {
+            dim: c.dim,
+            gravity: v3(c.gravity),
+            grid_extent: v3(c.grid_extent),
+            grid_dims: c.grid_dims,
+            n_cells: c.n_cells(),
+            kernel: Kernel::new(c.kernel, c.dim, c.h),
+            no_slip: c.no_slip,
+            h: l(c.h),
+            support: l(c.support),
+            cell_size: l(c.cell_size),
+            cfl: l(c.cfl),
+            eta2: l(c.eta2),
+            delta: l(c.density_diffusion),
+            particle_volume: l(c.particle_volume),
+            speed_limit: l(c.speed_limit),
+            density_ratio_lo: l(c.density_ratio_lo),
+            density_ratio_hi: l(c.density_ratio_hi),
+            dt_max: l(c.dt_max),
+            materials: c
+                .materials
+                .iter()
+                .map(|m: &MaterialParams64| MaterialR {
+                    rho0: l(m.rho0),
+                    sound_speed: l(m.sound_speed),
+                    tait_b: l(m.tait_b),
+                    alpha: l(m.alpha),
+                    phase: m.phase,
+                    eos: m.eos,
+                })
+                .collect(),
+        }
+    }
+}
+
+/// The clock in the engine's precision (the twin of [`Clock`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ClockR<R> {
+    pub elapsed: R,
+    pub dt: R,
+    pub target: R,
+    pub dt_cfl: R,
+    pub step: u32,
+    pub bad_id: u32,
+    pub bad_step: u32,
+}
+
+/// All buffers of the engine, mirroring the GPU's (see [`Snapshot`] for the meaning of each).
+#[derive(Clone, Debug)]
+pub struct State<R> {
+    pub pos: Vec<V4<R>>,
+    pub vel: Vec<V4<R>>,
+    pub info: Vec<[u32; 2]>,
+    pub acc: Vec<V4<R>>,
+    pub pres: Vec<V4<R>>,
+    pub rho_new: Vec<R>,
+    pub dt_cand: Vec<R>,
+    pub cell_of: Vec<u32>,
+    pub cell_count: Vec<u32>,
+    pub cell_start: Vec<u32>,
+    pub block_sums: Vec<u32>,
+    pub sorted: Vec<u32>,
+    pub clock: ClockR<R>,
+    pub armed: bool,
+}
+
+impl<R: Real> State<R> {
+    pub fn from_scene(scene: &Scene, p: &Params<R>) -> Self {
+        let n = scene.n();
+        let l = R::lit;
+        let mut pos = Vec::with_capacity(n);
+        let mut vel = Vec::with_capacity(n);
+        let mut info = Vec::with_capacity(n);
+        for i in 0..n {
+            let x = scene.pos[i];
+            let o = scene.grid_origin;
+            pos.push([l(x[0] - o[0]), l(x[1] - o[1]), l(x[2] - o[2]), l(scene.mass[i])]);
+            let v = scene.vel[i];
+            vel.push([l(v[0]), l(v[1]), l(v[2]), l(scene.density[i])]);
+            info.push([i as u32, scene.material[i]]);
+        }
+        let nc = p.n_cells as usize;
+        let blocks = (nc + 1).div_ceil(crate::model::SCAN_BLOCK as usize);
+        State {
+            pos,
+            vel,
+            info,
+            acc: vec![[R::zero(); 4]; n],
+            pres: vec![[R::zero(); 4]; n],
+            rho_new: scene.density.iter().map(|d| l(*d)).collect(),
+            dt_cand: vec![R::zero(); n],
+            cell_of: vec![0; n],
+            cell_count: vec![0; nc + 1],
+            cell_start: vec![0; nc + 2],
+            block_sums: vec![0; blocks],
+            sorted: vec![0; n],
+            clock: ClockR { bad_id: NO_PARTICLE, ..Default::default() },
+            armed: false,
+        }
+    }
+
+    pub fn is_active(&self, i: usize) -> bool {
+        self.info[i][1] & INACTIVE == 0
+    }
+}
+
+pub struct CpuEngine<R: Real> {
+    pub params: Params<R>,
+    pub state: State<R>,
+    passes: Vec<Pass>,
+}
+
+impl<R: Real> CpuEngine<R> {
+    pub fn new(scene: &Scene) -> Self {
+        let c = Constants::from_scene(scene);
+        let params = Params::new(&c);
+        let state = State::from_scene(scene, &params);
+        CpuEngine { params, state, passes: step_passes(scene) }
+    }
+
+    fn step(&mut self) {
+        for i in 0..self.passes.len() {
+            let p = self.passes[i];
+            self.stage(p);
+        }
+    }
+
+    fn stage(&mut self, pass: Pass) {
+        let (p, s) = (&self.params, &mut self.state);
+        // Like the GPU's indirect dispatches: once disarmed only the direct dispatches
+        // (frame_begin, and dt_reduce, which is idempotent then) run.
+        if !s.armed && pass != Pass::FrameBegin && pass != Pass::DtReduce {
+            return;
+        }
+        match pass {
+            Pass::FrameBegin => integrate::frame_begin(p, s),
+            Pass::KickDrift => integrate::kick_drift(p, s),
+            Pass::GridClear => grid::grid_clear(p, s),
+            Pass::GridCount => grid::grid_count(p, s),
+            Pass::GridScanBlocks => grid::grid_scan_blocks(p, s),
+            Pass::GridScanTop => grid::grid_scan_top(p, s),
+            Pass::GridScanApply => grid::grid_scan_apply(p, s),
+            Pass::GridScatter => grid::grid_scatter(p, s),
+            Pass::GridSortCells => grid::grid_sort_cells(p, s),
+            Pass::Reorder => grid::reorder(p, s),
+            Pass::FluidDensity => fluid::fluid_density(p, s),
+            Pass::FluidPressure => fluid::fluid_pressure(p, s),
+            Pass::FluidForces => fluid::fluid_forces(p, s),
+            Pass::Kick => integrate::kick(p, s),
+            Pass::DtReduce => integrate::dt_reduce(p, s),
+        }
+    }
+
+    fn frame_data(&self) -> FrameData {
+        let s = self.snapshot_ref();
+        FrameData { clock: s.clock, pos: s.pos, vel: s.vel, info: s.info, pres: s.pres }
+    }
+
+    fn snapshot_ref(&self) -> Snapshot {
+        let s = &self.state;
+        let f = |x: R| x.to_f32().unwrap();
+        let v4 = |v: &Vec<V4<R>>| v.iter().map(|a| [f(a[0]), f(a[1]), f(a[2]), f(a[3])]).collect();
+        Snapshot {
+            pos: v4(&s.pos),
+            vel: v4(&s.vel),
+            info: s.info.clone(),
+            acc: v4(&s.acc),
+            pres: v4(&s.pres),
+            rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
+            dt_cand: s.dt_cand.iter().map(|x| f(*x)).collect(),
+            cell_of: s.cell_of.clone(),
+            cell_count: s.cell_count.clone(),
+            cell_start: s.cell_start.clone(),
+            block_sums: s.block_sums.clone(),
+            sorted: s.sorted.clone(),
+            clock: Clock {
+                elapsed: f(s.clock.elapsed),
+                dt: f(s.clock.dt),
+                target: f(s.clock.target),
+                dt_cfl: f(s.clock.dt_cfl),
+                step: s.clock.step,
+                bad_id: s.clock.bad_id,
+                bad_step: s.clock.bad_step,
+                _pad: 0,
+            },
+            armed: s.armed,
+        }
+    }
+}
+
+impl<R: Real> Engine for CpuEngine<R> {
+    fn describe(&self) -> String {
+        format!("cpu-{}", if std::mem::size_of::<R>() == 8 { "f64" } else { "f32" })
+    }
+
+    fn prime(&mut self) -> anyhow::Result<Clock> {
+        self.set_frame_target(0.0)?;
+        self.step();
+        Ok(self.snapshot_ref().clock)
+    }
+
+    fn run_frame(&mut self, interval: f64) -> anyhow::Result<FrameData> {
+        self.set_frame_target(interval)?;
+        while self.state.armed {
+            self.step();
+        }
+        Ok(self.frame_data())
+    }
+
+    fn readbacks(&self) -> u64 {
+        0
+    }
+
+    fn run_stage(&mut self, pass: Pass) -> anyhow::Result<()> {
+        self.stage(pass);
+        Ok(())
+    }
+
+    fn snapshot(&mut self) -> anyhow::Result<Snapshot> {
+        Ok(self.snapshot_ref())
+    }
+
+    fn load_snapshot(&mut self, sn: &Snapshot) -> anyhow::Result<()> {
+        let l = |x: f32| R::lit(x as f64);
+        let v4 = |v: &Vec<[f32; 4]>| v.iter().map(|a| [l(a[0]), l(a[1]), l(a[2]), l(a[3])]).collect();
+        let s = &mut self.state;
+        s.pos = v4(&sn.pos);
+        s.vel = v4(&sn.vel);
+        s.info = sn.info.clone();
+        s.acc = v4(&sn.acc);
+        s.pres = v4(&sn.pres);
+        s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
+        s.rho_new = sn.rho_new.iter().map(|x| l(*x)).collect();
+        s.cell_of = sn.cell_of.clone();
+        s.cell_count = sn.cell_count.clone();
+        s.cell_start = sn.cell_start.clone();
+        s.block_sums = sn.block_sums.clone();
+        s.sorted = sn.sorted.clone();
+        let c = sn.clock;
+        s.clock = ClockR {
+            elapsed: l(c.elapsed),
+            dt: l(c.dt),
+            target: l(c.target),
+            dt_cfl: l(c.dt_cfl),
+            step: c.step,
+            bad_id: c.bad_id,
+            bad_step: c.bad_step,
+        };
+        s.armed = sn.armed;
+        Ok(())
+    }
+
+    fn set_frame_target(&mut self, interval: f64) -> anyhow::Result<()> {
+        self.state.clock.target = R::lit(interval);
+        self.stage(Pass::FrameBegin);
+        Ok(())
+    }
+}

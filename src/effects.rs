@@ -1,0 +1,114 @@
+//! The scene decides the passes (DESIGN.md §3, "Effects").
+//!
+//! [`effects`] names the physical effects a scene calls for; [`step_passes`] turns them into the
+//! ordered stages of one time step. The GPU engine builds pipelines only for these stages and the
+//! CPU engine runs only these; `sanso info` prints both lists.
+
+use crate::case::geometry::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
+use crate::case::Scene;
+
+/// One stage of the step. Each has a WGSL file `shaders/<name>.wgsl` and a CPU twin of the same
+/// name in `src/cpu/`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Pass {
+    /// Once per frame: reset the frame clock and re-arm the indirect dispatches.
+    FrameBegin,
+    /// First half kick and drift: v += dt/2·a, x += dt·v.
+    KickDrift,
+    GridClear,
+    GridCount,
+    GridScanBlocks,
+    GridScanTop,
+    GridScanApply,
+    GridScatter,
+    GridSortCells,
+    Reorder,
+    /// Fluid density loop: ρ_{n+1} = ρ_n + dt·dρ/dt with the half-step velocities (continuity
+    /// and density diffusion). A loop of its own because the pressure force needs its result.
+    FluidDensity,
+    /// Fluid equation of state; wall pressure extrapolated from the fluid (Adami et al. 2012).
+    FluidPressure,
+    /// The fused fluid force loop: pressure force, artificial viscosity, gravity.
+    FluidForces,
+    /// Second half kick, the new density stored, watchdog, per-particle time-step candidates.
+    Kick,
+    /// Global min-reduction of the time step, clock update, stop at the frame's end.
+    DtReduce,
+}
+
+impl Pass {
+    pub fn name(self) -> &'static str {
+        match self {
+            Pass::FrameBegin => "frame_begin",
+            Pass::KickDrift => "kick_drift",
+            Pass::GridClear => "grid_clear",
+            Pass::GridCount => "grid_count",
+            Pass::GridScanBlocks => "grid_scan_blocks",
+            Pass::GridScanTop => "grid_scan_top",
+            Pass::GridScanApply => "grid_scan_apply",
+            Pass::GridScatter => "grid_scatter",
+            Pass::GridSortCells => "grid_sort_cells",
+            Pass::Reorder => "reorder",
+            Pass::FluidDensity => "fluid_density",
+            Pass::FluidPressure => "fluid_pressure",
+            Pass::FluidForces => "fluid_forces",
+            Pass::Kick => "kick",
+            Pass::DtReduce => "dt_reduce",
+        }
+    }
+
+    pub const NEIGHBOUR_GRID: [Pass; 8] = [
+        Pass::GridClear,
+        Pass::GridCount,
+        Pass::GridScanBlocks,
+        Pass::GridScanTop,
+        Pass::GridScanApply,
+        Pass::GridScatter,
+        Pass::GridSortCells,
+        Pass::Reorder,
+    ];
+}
+
+/// The physical effects present in a scene, in a fixed order.
+pub fn effects(scene: &Scene) -> Vec<&'static str> {
+    let mut phases = [false; 4];
+    for m in &scene.materials[1..] {
+        phases[m.phase as usize] = true;
+    }
+    let has_walls = scene.counts()[PHASE_WALL as usize] > 0;
+    let mut e = vec!["neighbour_grid"];
+    if phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize] {
+        e.push("weakly_compressible_fluid");
+        if scene.materials[1..].iter().any(|m| m.alpha > 0.0) {
+            e.push("artificial_viscosity");
+        }
+        if scene.case.simulation.density_diffusion > 0.0 {
+            e.push("density_diffusion");
+        }
+    }
+    if phases[PHASE_SOIL as usize] {
+        e.push("soil");
+    }
+    if has_walls {
+        e.push("walls");
+    }
+    if scene.gravity.iter().any(|g| *g != 0.0) {
+        e.push("gravity");
+    }
+    e
+}
+
+/// The ordered stages of one step for this scene.
+pub fn step_passes(scene: &Scene) -> Vec<Pass> {
+    let e = effects(scene);
+    let mut p = vec![Pass::KickDrift];
+    p.extend_from_slice(&Pass::NEIGHBOUR_GRID);
+    if e.contains(&"weakly_compressible_fluid") {
+        p.push(Pass::FluidDensity);
+        p.push(Pass::FluidPressure);
+        p.push(Pass::FluidForces);
+    }
+    p.push(Pass::Kick);
+    p.push(Pass::DtReduce);
+    p
+}

@@ -1,0 +1,630 @@
+//! The GPU engine (wgpu + WGSL): adapter, buffers, one pipeline per stage, and the step's
+//! dispatch list. Each stage's CPU twin lives in `src/cpu/` under the same name.
+
+pub mod shaders;
+
+use crate::case::Scene;
+use crate::effects::{step_passes, Pass};
+use crate::engine::{Engine, FrameData, Snapshot};
+use crate::model::{Clock, Constants, SimParams};
+use anyhow::{anyhow, bail, Context, Result};
+use std::collections::HashMap;
+use wgpu::util::DeviceExt;
+
+/// The environment variable that lets a person skip GPU tests on a machine without any adapter.
+pub const SKIP_GPU_TESTS_VAR: &str = "SANSO_SKIP_GPU_TESTS";
+
+/// A wgpu device on a chosen adapter.
+pub struct GpuContext {
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    /// Whether timestamp queries are available (for `sanso bench`).
+    pub timestamps: bool,
+}
+
+fn instance() -> wgpu::Instance {
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+/// The adapters wgpu sees (honouring `WGPU_BACKEND`).
+pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
+    let inst = instance();
+    let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+    pollster::block_on(inst.enumerate_adapters(backends)).into_iter().map(|a| a.get_info()).collect()
+}
+
+impl GpuContext {
+    /// Open a device. `adapter_name` (or `WGPU_ADAPTER_NAME`) picks an adapter by a
+    /// case-insensitive substring of its name; otherwise wgpu's default choice.
+    pub fn new(adapter_name: Option<&str>) -> Result<Self> {
+        let inst = instance();
+        let wanted = adapter_name.map(|s| s.to_string()).or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok());
+        let adapter = match wanted {
+            Some(name) => {
+                let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
+                let all = pollster::block_on(inst.enumerate_adapters(backends));
+                let names: Vec<String> = all.iter().map(|a| format!("{} ({:?})", a.get_info().name, a.get_info().backend)).collect();
+                all.into_iter()
+                    .find(|a| a.get_info().name.to_lowercase().contains(&name.to_lowercase()))
+                    .ok_or_else(|| anyhow!("no GPU adapter matches {name:?}; available: {names:?}"))?
+            }
+            None => pollster::block_on(inst.request_adapter(&wgpu::RequestAdapterOptions {
+                power_preference: wgpu::PowerPreference::from_env().unwrap_or(wgpu::PowerPreference::HighPerformance),
+                force_fallback_adapter: false,
+                compatible_surface: None,
+                apply_limit_buckets: false,
+            }))
+            .map_err(|e| {
+                anyhow!(
+                    "no GPU adapter found ({e}). On Linux install a Vulkan driver (e.g. `apt-get install -y mesa-vulkan-drivers libvulkan1`) or try WGPU_BACKEND=gl; `sanso adapters` lists what wgpu sees"
+                )
+            })?,
+        };
+        let info = adapter.get_info();
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
+        let mut features = wgpu::Features::empty();
+        if timestamps {
+            features |= wgpu::Features::TIMESTAMP_QUERY;
+        }
+        let limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("sanso"),
+            required_features: features,
+            required_limits: limits,
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .with_context(|| format!("opening a device on {}", info.name))?;
+        Ok(GpuContext { adapter, device, queue, info, timestamps })
+    }
+
+    pub fn describe(&self) -> String {
+        format!("gpu: {} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Access {
+    Read,
+    ReadWrite,
+}
+
+/// How a stage is dispatched: indirectly from the args buffer (so a finished frame turns the
+/// remaining planned steps into no-ops), or directly.
+#[derive(Clone, Copy)]
+enum Dispatch {
+    Particles,
+    Cells,
+    ScanBlocks,
+    Single,
+    Direct(u32),
+}
+
+/// A stage: its pipelines (one per entry point, run in order) and bind group.
+struct Stage {
+    pipelines: Vec<wgpu::ComputePipeline>,
+    bind_group: wgpu::BindGroup,
+    dispatch: Dispatch,
+}
+
+/// The GPU buffers; field meanings as in [`Snapshot`].
+struct Buffers {
+    params: wgpu::Buffer,
+    clock: wgpu::Buffer,
+    args: wgpu::Buffer,
+    pos: wgpu::Buffer,
+    vel: wgpu::Buffer,
+    info: wgpu::Buffer,
+    pos_tmp: wgpu::Buffer,
+    vel_tmp: wgpu::Buffer,
+    info_tmp: wgpu::Buffer,
+    acc: wgpu::Buffer,
+    pres: wgpu::Buffer,
+    rho_new: wgpu::Buffer,
+    dt_cand: wgpu::Buffer,
+    cell_of: wgpu::Buffer,
+    cell_count: wgpu::Buffer,
+    cell_start: wgpu::Buffer,
+    block_sums: wgpu::Buffer,
+    sorted: wgpu::Buffer,
+}
+
+pub struct GpuEngine {
+    ctx: GpuContext,
+    params: SimParams,
+    n: usize,
+    n_cells: usize,
+    n_blocks: usize,
+    buf: Buffers,
+    stages: HashMap<Pass, Stage>,
+    passes: Vec<Pass>,
+    readbacks: u64,
+    /// Round trips beyond one per frame (when the planned steps fell short of the frame's end).
+    pub extra_readbacks: u64,
+    /// Last known CFL step, to plan the number of steps of a frame.
+    dt_hint: f64,
+    dt_estimate: f64,
+}
+
+/// Bytes of GPU memory per particle and per grid cell (persistent buffers).
+pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
+pub const BYTES_PER_CELL: u64 = 8;
+
+/// GPU memory a scene needs [bytes].
+pub fn memory_estimate(c: &Constants) -> u64 {
+    c.n_particles as u64 * BYTES_PER_PARTICLE + (c.n_cells() as u64 + 2) * BYTES_PER_CELL + std::mem::size_of::<SimParams>() as u64 + 128
+}
+
+impl GpuEngine {
+    pub fn new(ctx: GpuContext, scene: &Scene) -> Result<Self> {
+        let consts = Constants::from_scene(scene);
+        let params = consts.sim_params();
+        let n = scene.n();
+        let n_cells = consts.n_cells() as usize;
+        let n_blocks = params.groups[2] as usize;
+        let lim = ctx.device.limits();
+        let biggest = (n as u64) * 16;
+        if biggest > lim.max_storage_buffer_binding_size || biggest > lim.max_buffer_size {
+            bail!(
+                "{n} particles need {biggest} bytes in one storage binding, above this adapter's limit of {} bytes: the largest run that fits has {} particles",
+                lim.max_storage_buffer_binding_size.min(lim.max_buffer_size),
+                lim.max_storage_buffer_binding_size.min(lim.max_buffer_size) / 16
+            );
+        }
+        for g in &params.groups[..3] {
+            if *g > lim.max_compute_workgroups_per_dimension {
+                bail!("the scene needs {g} workgroups in one dispatch, above this adapter's limit {}", lim.max_compute_workgroups_per_dimension);
+            }
+        }
+        let d = &ctx.device;
+        let storage = |label: &str, size: u64| {
+            d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: size.max(16),
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            })
+        };
+        let n64 = n as u64;
+        let buf = Buffers {
+            params: d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("params"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            }),
+            clock: storage("clock", std::mem::size_of::<Clock>() as u64),
+            args: d.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("args"),
+                size: 48,
+                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+                mapped_at_creation: false,
+            }),
+            pos: storage("pos", n64 * 16),
+            vel: storage("vel", n64 * 16),
+            info: storage("info", n64 * 8),
+            pos_tmp: storage("pos_tmp", n64 * 16),
+            vel_tmp: storage("vel_tmp", n64 * 16),
+            info_tmp: storage("info_tmp", n64 * 8),
+            acc: storage("acc", n64 * 16),
+            pres: storage("pres", n64 * 16),
+            rho_new: storage("rho_new", n64 * 4),
+            dt_cand: storage("dt_cand", n64 * 4),
+            cell_of: storage("cell_of", n64 * 4),
+            cell_count: storage("cell_count", (n_cells as u64 + 1) * 4),
+            cell_start: storage("cell_start", (n_cells as u64 + 2) * 4),
+            block_sums: storage("block_sums", n_blocks as u64 * 4),
+            sorted: storage("sorted", n64 * 4),
+        };
+        let passes = step_passes(scene);
+        let mut eng = GpuEngine {
+            ctx,
+            params,
+            n,
+            n_cells,
+            n_blocks,
+            buf,
+            stages: HashMap::new(),
+            passes: passes.clone(),
+            readbacks: 0,
+            extra_readbacks: 0,
+            dt_hint: 0.0,
+            dt_estimate: scene.estimated_dt(),
+        };
+        let mut needed = passes;
+        needed.push(Pass::FrameBegin);
+        for p in needed {
+            let st = eng.build_stage(p)?;
+            eng.stages.insert(p, st);
+        }
+        // Initial state.
+        let cpu = crate::cpu::CpuEngine::<f32>::new(scene);
+        let mut s0 = cpu_snapshot(cpu);
+        s0.armed = false;
+        eng.load_snapshot(&s0)?;
+        Ok(eng)
+    }
+
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// The stages this engine built pipelines for (the scene's effects decide).
+    pub fn built_stages(&self) -> Vec<&'static str> {
+        let mut v: Vec<&'static str> = self.stages.keys().map(|p| p.name()).collect();
+        v.sort();
+        v
+    }
+
+    fn build_stage(&self, pass: Pass) -> Result<Stage> {
+        use Access::*;
+        let b = &self.buf;
+        let (bindings, entries, dispatch): (Vec<(&wgpu::Buffer, Access)>, Vec<&str>, Dispatch) = match pass {
+            Pass::FrameBegin => (vec![(&b.clock, ReadWrite), (&b.args, ReadWrite)], vec!["main"], Dispatch::Direct(1)),
+            Pass::KickDrift => (
+                vec![(&b.clock, ReadWrite), (&b.pos, ReadWrite), (&b.vel, ReadWrite), (&b.acc, Read), (&b.info, Read)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            Pass::GridClear => (vec![(&b.cell_count, ReadWrite)], vec!["main"], Dispatch::Cells),
+            Pass::GridCount => (
+                vec![(&b.pos, Read), (&b.info, ReadWrite), (&b.cell_of, ReadWrite), (&b.cell_count, ReadWrite)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            Pass::GridScanBlocks => (vec![(&b.cell_count, Read), (&b.block_sums, ReadWrite)], vec!["main"], Dispatch::ScanBlocks),
+            // One workgroup; run even when disarmed it would only rescan the same block sums,
+            // but it is armed like the others.
+            Pass::GridScanTop => (vec![(&b.block_sums, ReadWrite)], vec!["main"], Dispatch::Single),
+            Pass::GridScanApply => (
+                vec![(&b.cell_count, Read), (&b.block_sums, Read), (&b.cell_start, ReadWrite)],
+                vec!["main"],
+                Dispatch::ScanBlocks,
+            ),
+            Pass::GridScatter => (
+                vec![(&b.cell_of, Read), (&b.cell_start, Read), (&b.cell_count, ReadWrite), (&b.sorted, ReadWrite)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            Pass::GridSortCells => (
+                vec![(&b.cell_start, Read), (&b.info, Read), (&b.sorted, ReadWrite)],
+                vec!["main"],
+                Dispatch::Cells,
+            ),
+            Pass::Reorder => (
+                vec![
+                    (&b.sorted, Read),
+                    (&b.pos, ReadWrite),
+                    (&b.vel, ReadWrite),
+                    (&b.info, ReadWrite),
+                    (&b.pos_tmp, ReadWrite),
+                    (&b.vel_tmp, ReadWrite),
+                    (&b.info_tmp, ReadWrite),
+                ],
+                vec!["gather", "copy_back"],
+                Dispatch::Particles,
+            ),
+            Pass::FluidDensity => (
+                vec![(&b.clock, ReadWrite), (&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.pres, Read), (&b.rho_new, ReadWrite)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            Pass::FluidPressure => (
+                vec![(&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.rho_new, Read), (&b.pres, ReadWrite)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            Pass::FluidForces => (
+                vec![(&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.pres, Read), (&b.rho_new, Read), (&b.acc, ReadWrite)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            Pass::Kick => (
+                vec![(&b.clock, ReadWrite), (&b.pos, Read), (&b.vel, ReadWrite), (&b.acc, Read), (&b.info, Read), (&b.dt_cand, ReadWrite), (&b.rho_new, Read)],
+                vec!["main"],
+                Dispatch::Particles,
+            ),
+            // Direct: it writes the args buffer, which cannot be its own indirect source. When
+            // disarmed it is idempotent (dt = 0, same candidates, stays disarmed).
+            Pass::DtReduce => (vec![(&b.clock, ReadWrite), (&b.args, ReadWrite), (&b.dt_cand, Read)], vec!["main"], Dispatch::Direct(1)),
+        };
+        let d = &self.ctx.device;
+        let mut layout_entries = vec![wgpu::BindGroupLayoutEntry {
+            binding: 0,
+            visibility: wgpu::ShaderStages::COMPUTE,
+            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            count: None,
+        }];
+        let mut group_entries = vec![wgpu::BindGroupEntry { binding: 0, resource: b.params.as_entire_binding() }];
+        for (k, (buffer, access)) in bindings.iter().enumerate() {
+            let ty = match access {
+                Read => wgpu::BufferBindingType::Storage { read_only: true },
+                ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+            };
+            layout_entries.push(wgpu::BindGroupLayoutEntry {
+                binding: k as u32 + 1,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+                count: None,
+            });
+            group_entries.push(wgpu::BindGroupEntry { binding: k as u32 + 1, resource: buffer.as_entire_binding() });
+        }
+        let name = pass.name();
+        let bgl = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(name), entries: &layout_entries });
+        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(name), layout: &bgl, entries: &group_entries });
+        let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(name), bind_group_layouts: &[Some(&bgl)], immediate_size: 0 });
+        let src = shaders::compose(name).map_err(|e| anyhow!(e))?;
+        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(name), source: wgpu::ShaderSource::Wgsl(src.into()) });
+        let pipelines = entries
+            .iter()
+            .map(|e| {
+                d.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(name),
+                    layout: Some(&layout),
+                    module: &module,
+                    entry_point: Some(e),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            })
+            .collect();
+        Ok(Stage { pipelines, bind_group, dispatch })
+    }
+
+    fn encode_stage(&self, cp: &mut wgpu::ComputePass, pass: Pass) {
+        let st = &self.stages[&pass];
+        cp.set_bind_group(0, &st.bind_group, &[]);
+        for p in &st.pipelines {
+            cp.set_pipeline(p);
+            match st.dispatch {
+                Dispatch::Particles => cp.dispatch_workgroups_indirect(&self.buf.args, 0),
+                Dispatch::Cells => cp.dispatch_workgroups_indirect(&self.buf.args, 12),
+                Dispatch::ScanBlocks => cp.dispatch_workgroups_indirect(&self.buf.args, 24),
+                Dispatch::Single => cp.dispatch_workgroups_indirect(&self.buf.args, 36),
+                Dispatch::Direct(g) => cp.dispatch_workgroups(g, 1, 1),
+            }
+        }
+    }
+
+    /// Encode and submit `steps` steps, in command buffers of at most 128 steps.
+    fn submit_steps(&self, steps: usize, frame_begin: bool) {
+        let mut left = steps;
+        let mut first = frame_begin;
+        while left > 0 || first {
+            let chunk = left.min(128);
+            let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("steps") });
+            {
+                let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+                if first {
+                    self.encode_stage(&mut cp, Pass::FrameBegin);
+                    first = false;
+                }
+                for _ in 0..chunk {
+                    for &p in &self.passes {
+                        self.encode_stage(&mut cp, p);
+                    }
+                }
+            }
+            self.ctx.queue.submit([enc.finish()]);
+            left -= chunk;
+        }
+    }
+
+    /// Copy buffers into one staging buffer, wait, and return their bytes: one host round trip.
+    fn read_buffers(&mut self, list: &[&wgpu::Buffer]) -> Result<Vec<Vec<u8>>> {
+        let mut offsets = vec![];
+        let mut total = 0u64;
+        for b in list {
+            offsets.push(total);
+            total += b.size().div_ceil(256) * 256;
+        }
+        let staging = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("staging"),
+            size: total,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        for (b, off) in list.iter().zip(&offsets) {
+            enc.copy_buffer_to_buffer(b, 0, &staging, *off, b.size());
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        let slice = staging.slice(..);
+        let (tx, rx) = std::sync::mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.ctx.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("GPU poll failed: {e}"))?;
+        rx.recv().map_err(|e| anyhow!("map callback lost: {e}"))?.map_err(|e| anyhow!("mapping the readback buffer failed: {e}"))?;
+        let view = slice.get_mapped_range().map_err(|e| anyhow!("{e}"))?;
+        let out = list.iter().zip(&offsets).map(|(b, off)| view[*off as usize..(*off + b.size()) as usize].to_vec()).collect();
+        drop(view);
+        staging.unmap();
+        self.readbacks += 1;
+        Ok(out)
+    }
+
+    fn read_frame(&mut self) -> Result<FrameData> {
+        let b = &self.buf;
+        let list = [&b.clock, &b.pos, &b.vel, &b.info, &b.pres];
+        let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
+        let refs: Vec<&wgpu::Buffer> = list.iter().collect();
+        let raw = self.read_buffers(&refs)?;
+        let n = self.n;
+        Ok(FrameData {
+            clock: *bytemuck::from_bytes::<Clock>(&raw[0][..std::mem::size_of::<Clock>()]),
+            pos: cast_vec(&raw[1], n),
+            vel: cast_vec(&raw[2], n),
+            info: cast_vec(&raw[3], n),
+            pres: cast_vec(&raw[4], n),
+        })
+    }
+
+    /// Run `steps` steps with every stage in its own compute pass and timestamps around each:
+    /// GPU seconds per stage (summed over steps). None when the adapter has no timestamps.
+    pub fn profile_steps(&mut self, steps: usize) -> Result<Option<Vec<(&'static str, f64)>>> {
+        if !self.ctx.timestamps {
+            return Ok(None);
+        }
+        let np = self.passes.len();
+        let qs = self.ctx.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("ts"), ty: wgpu::QueryType::Timestamp, count: (2 * np) as u32 });
+        let resolve = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("ts-resolve"),
+            size: (16 * np) as u64,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let mut totals = vec![0f64; np];
+        let period = self.ctx.queue.get_timestamp_period() as f64 * 1e-9;
+        for _ in 0..steps {
+            let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("profile") });
+            for (k, &p) in self.passes.iter().enumerate() {
+                let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some(p.name()),
+                    timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
+                        query_set: &qs,
+                        beginning_of_pass_write_index: Some(2 * k as u32),
+                        end_of_pass_write_index: Some(2 * k as u32 + 1),
+                    }),
+                });
+                self.encode_stage(&mut cp, p);
+            }
+            enc.resolve_query_set(&qs, 0..(2 * np) as u32, &resolve, 0);
+            self.ctx.queue.submit([enc.finish()]);
+            let raw = self.read_buffers(&[&resolve.clone()])?;
+            let ts: Vec<u64> = cast_vec(&raw[0], 2 * np);
+            for k in 0..np {
+                totals[k] += ts[2 * k + 1].saturating_sub(ts[2 * k]) as f64 * period;
+            }
+        }
+        Ok(Some(self.passes.iter().zip(totals).map(|(p, t)| (p.name(), t)).collect()))
+    }
+
+    /// Run `steps` steps (within the current frame) and wait for them.
+    pub fn run_steps_and_wait(&mut self, steps: usize) -> Result<Clock> {
+        self.submit_steps(steps, false);
+        let raw = self.read_buffers(&[&self.buf.clock.clone()])?;
+        Ok(*bytemuck::from_bytes::<Clock>(&raw[0][..std::mem::size_of::<Clock>()]))
+    }
+}
+
+fn cast_vec<T: bytemuck::Pod>(bytes: &[u8], n: usize) -> Vec<T> {
+    let sz = std::mem::size_of::<T>();
+    bytes[..n * sz].chunks_exact(sz).map(bytemuck::pod_read_unaligned).collect()
+}
+
+fn cpu_snapshot(mut cpu: crate::cpu::CpuEngine<f32>) -> Snapshot {
+    cpu.snapshot().expect("cpu snapshot")
+}
+
+impl Engine for GpuEngine {
+    fn describe(&self) -> String {
+        self.ctx.describe()
+    }
+
+    fn prime(&mut self) -> Result<Clock> {
+        Ok(self.run_frame(0.0)?.clock)
+    }
+
+    fn run_frame(&mut self, interval: f64) -> Result<FrameData> {
+        self.set_frame_target_only(interval);
+        let dt = if self.dt_hint > 0.0 { self.dt_hint } else { self.dt_estimate };
+        let planned = if interval <= 0.0 { 1 } else { (interval / dt * 1.1).ceil() as usize + 2 };
+        self.submit_steps(planned, true);
+        let mut data = self.read_frame()?;
+        while data.clock.dt > 0.0 {
+            // The step shrank during the frame: top up (an extra round trip).
+            let left = (data.clock.target - data.clock.elapsed) as f64;
+            let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
+            self.submit_steps(more.min(planned.max(16)), false);
+            self.extra_readbacks += 1;
+            data = self.read_frame()?;
+        }
+        if data.clock.dt_cfl > 0.0 {
+            self.dt_hint = data.clock.dt_cfl as f64;
+        }
+        Ok(data)
+    }
+
+    fn readbacks(&self) -> u64 {
+        self.readbacks
+    }
+
+    fn run_stage(&mut self, pass: Pass) -> Result<()> {
+        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("stage") });
+        {
+            let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("stage"), timestamp_writes: None });
+            self.encode_stage(&mut cp, pass);
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        Ok(())
+    }
+
+    fn snapshot(&mut self) -> Result<Snapshot> {
+        let b = &self.buf;
+        let list: Vec<wgpu::Buffer> = [
+            &b.pos, &b.vel, &b.info, &b.acc, &b.pres, &b.dt_cand, &b.cell_of, &b.cell_count, &b.cell_start, &b.block_sums, &b.sorted, &b.clock, &b.args, &b.rho_new,
+        ]
+        .iter()
+        .map(|x| (*x).clone())
+        .collect();
+        let refs: Vec<&wgpu::Buffer> = list.iter().collect();
+        let raw = self.read_buffers(&refs)?;
+        let (n, nc, nb) = (self.n, self.n_cells, self.n_blocks);
+        let args: Vec<u32> = cast_vec(&raw[12], 12);
+        Ok(Snapshot {
+            pos: cast_vec(&raw[0], n),
+            vel: cast_vec(&raw[1], n),
+            info: cast_vec(&raw[2], n),
+            acc: cast_vec(&raw[3], n),
+            pres: cast_vec(&raw[4], n),
+            dt_cand: cast_vec(&raw[5], n),
+            cell_of: cast_vec(&raw[6], n),
+            cell_count: cast_vec(&raw[7], nc + 1),
+            cell_start: cast_vec(&raw[8], nc + 2),
+            block_sums: cast_vec(&raw[9], nb),
+            sorted: cast_vec(&raw[10], n),
+            clock: *bytemuck::from_bytes::<Clock>(&raw[11][..std::mem::size_of::<Clock>()]),
+            armed: args[0] != 0,
+            rho_new: cast_vec(&raw[13], n),
+        })
+    }
+
+    fn load_snapshot(&mut self, s: &Snapshot) -> Result<()> {
+        let q = &self.ctx.queue;
+        let b = &self.buf;
+        q.write_buffer(&b.pos, 0, bytemuck::cast_slice(&s.pos));
+        q.write_buffer(&b.vel, 0, bytemuck::cast_slice(&s.vel));
+        q.write_buffer(&b.info, 0, bytemuck::cast_slice(&s.info));
+        q.write_buffer(&b.acc, 0, bytemuck::cast_slice(&s.acc));
+        q.write_buffer(&b.pres, 0, bytemuck::cast_slice(&s.pres));
+        q.write_buffer(&b.dt_cand, 0, bytemuck::cast_slice(&s.dt_cand));
+        q.write_buffer(&b.rho_new, 0, bytemuck::cast_slice(&s.rho_new));
+        q.write_buffer(&b.cell_of, 0, bytemuck::cast_slice(&s.cell_of));
+        q.write_buffer(&b.cell_count, 0, bytemuck::cast_slice(&s.cell_count));
+        q.write_buffer(&b.cell_start, 0, bytemuck::cast_slice(&s.cell_start));
+        q.write_buffer(&b.block_sums, 0, bytemuck::cast_slice(&s.block_sums));
+        q.write_buffer(&b.sorted, 0, bytemuck::cast_slice(&s.sorted));
+        q.write_buffer(&b.clock, 0, bytemuck::bytes_of(&s.clock));
+        let g = if s.armed { self.params.groups } else { [0; 4] };
+        let args: [u32; 12] = [g[0], 1, 1, g[1], 1, 1, g[2], 1, 1, g[3], 1, 1];
+        q.write_buffer(&b.args, 0, bytemuck::cast_slice(&args));
+        Ok(())
+    }
+
+    fn set_frame_target(&mut self, interval: f64) -> Result<()> {
+        self.set_frame_target_only(interval);
+        self.submit_steps(0, true);
+        Ok(())
+    }
+}
+
+impl GpuEngine {
+    fn set_frame_target_only(&mut self, interval: f64) {
+        // clock.target is the third f32 of Clock (byte offset 8).
+        self.ctx.queue.write_buffer(&self.buf.clock, 8, bytemuck::bytes_of(&(interval as f32)));
+    }
+}
+

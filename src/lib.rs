@@ -1,0 +1,17 @@
+//! sanso (三相): SPH for soil, water and air together, on WebGPU and on the CPU.
+//!
+//! The map is `DESIGN.md`-style: [`case`] reads scenes, [`model`] turns them into constants,
+//! [`effects`] decides the passes, [`cpu`] and [`gpu`] are the two engines behind
+//! [`engine::Engine`], [`sim`] drives them, [`output`] writes frames.
+
+pub mod bench;
+pub mod case;
+pub mod check;
+pub mod cpu;
+pub mod effects;
+pub mod engine;
+pub mod gpu;
+pub mod kernel;
+pub mod model;
+pub mod output;
+pub mod sim;

@@ -1,0 +1,174 @@
+//! The `sanso` command line.
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use sanso::case::{build_scene, load_case, Scene};
+use sanso::cpu::CpuEngine;
+use sanso::engine::Engine;
+use sanso::gpu::{GpuContext, GpuEngine};
+use std::path::{Path, PathBuf};
+
+#[derive(Parser)]
+#[command(name = "sanso", version, about = "SPH for soil, water and air on WebGPU and the CPU")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum Backend {
+    Gpu,
+    Cpu,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum Precision {
+    F32,
+    F64,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case and write frames (.npy), run.json and pictures.
+    Run {
+        case: PathBuf,
+        #[arg(long, value_enum, default_value = "gpu")]
+        backend: Backend,
+        /// CPU engine precision.
+        #[arg(long, value_enum, default_value = "f64")]
+        precision: Precision,
+        /// GPU adapter: a case-insensitive part of its name (see `sanso adapters`).
+        #[arg(long)]
+        adapter: Option<String>,
+        /// Output folder. Default: out/<case name>.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Stop at this simulated time [s] instead of the case's end_time.
+        #[arg(long)]
+        until: Option<f64>,
+        /// Stop after this many frames.
+        #[arg(long)]
+        frames: Option<usize>,
+        /// Do not draw PNG pictures.
+        #[arg(long)]
+        no_pictures: bool,
+    },
+    /// Compare the GPU and CPU engines stage by stage and after N steps.
+    Check {
+        case: PathBuf,
+        #[arg(long, default_value_t = 200)]
+        steps: usize,
+        #[arg(long)]
+        adapter: Option<String>,
+    },
+    /// Particle counts, effects, passes, estimated dt and memory of a case.
+    Info { case: PathBuf },
+    /// The GPU adapters wgpu sees.
+    Adapters,
+    /// Throughput of both engines on a 3-D dam break of growing size.
+    Bench {
+        /// Particle counts (approximate) to run.
+        #[arg(long, value_delimiter = ',', default_value = "10000,30000,100000")]
+        sizes: Vec<usize>,
+        /// Steps per size and engine.
+        #[arg(long, default_value_t = 20)]
+        steps: usize,
+        #[arg(long)]
+        adapter: Option<String>,
+        /// Skip the CPU engine.
+        #[arg(long)]
+        gpu_only: bool,
+    },
+}
+
+fn load(path: &Path) -> Result<Scene> {
+    let case = load_case(path)?;
+    Ok(build_scene(&case, path)?)
+}
+
+fn main() {
+    if let Err(e) = real_main() {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn real_main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run { case, backend, precision, adapter, out, until, frames, no_pictures } => {
+            let scene = load(&case)?;
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+            let mut engine: Box<dyn Engine> = match (backend, precision) {
+                (Backend::Gpu, _) => Box::new(GpuEngine::new(GpuContext::new(adapter.as_deref())?, &scene)?),
+                (Backend::Cpu, Precision::F64) => Box::new(CpuEngine::<f64>::new(&scene)),
+                (Backend::Cpu, Precision::F32) => Box::new(CpuEngine::<f32>::new(&scene)),
+            };
+            eprintln!("sanso: {} — {} particles on {}", scene.name, scene.n(), engine.describe());
+            let opts = sanso::sim::RunOptions { out_dir: out.clone(), case_path: Some(case.clone()), until, max_frames: frames, pictures: !no_pictures, progress: true };
+            let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
+            eprintln!(
+                "done: {} frames, {} steps, t = {:.4} s, {:.1} s wall ({:.0} particle-steps/s), {} host readbacks → {}",
+                s.frames,
+                s.steps,
+                s.time,
+                s.wall_s,
+                scene.n() as f64 * s.steps as f64 / s.wall_s,
+                s.readbacks,
+                out.display()
+            );
+        }
+        Command::Check { case, steps, adapter } => {
+            let scene = load(&case)?;
+            let ctx = GpuContext::new(adapter.as_deref())?;
+            println!("check {} on {} against cpu-f32", scene.name, ctx.describe());
+            let mut gpu = GpuEngine::new(ctx, &scene)?;
+            let mut cpu = CpuEngine::<f32>::new(&scene);
+            let diffs = sanso::check::check_stages(&scene, &mut gpu, &mut cpu, 20)?;
+            let mut bad = 0;
+            println!("{:<18} {:<28} {:>12} {:>10}", "stage", "field", "max rel diff", "tolerance");
+            for d in &diffs {
+                println!("{:<18} {:<28} {:>12.3e} {:>10.1e} {}", d.stage, d.field, d.rel, d.tol, if d.ok() { "ok" } else { "FAIL" });
+                bad += (!d.ok()) as usize;
+            }
+            let mut gpu = GpuEngine::new(GpuContext::new(adapter.as_deref())?, &scene)?;
+            let mut cpu = CpuEngine::<f32>::new(&scene);
+            let (rms, sc, sg) = sanso::check::check_run(&scene, &mut gpu, &mut cpu, steps)?;
+            let ok = rms <= 1e-3;
+            println!("{steps}-step run: position RMS difference {rms:.3e} spacing (tolerance 1e-3), steps cpu {sc} gpu {sg} {}", if ok { "ok" } else { "FAIL" });
+            if bad > 0 || !ok {
+                bail!("GPU and CPU disagree beyond tolerance");
+            }
+        }
+        Command::Info { case } => {
+            let scene = load(&case)?;
+            let c = scene.counts();
+            let consts = sanso::model::Constants::from_scene(&scene);
+            println!("case        {}", scene.name);
+            println!("dim         {}", scene.dim);
+            println!("particles   {} (wall {}, water {}, air {}, soil {})", scene.n(), c[0], c[1], c[2], c[3]);
+            println!("spacing     {} m, h = {} m ({:?})", scene.spacing, scene.h, scene.kernel);
+            println!("grid        {:?} cells of {:.4} m", consts.grid_dims, consts.cell_size);
+            println!("effects     {}", sanso::effects::effects(&scene).join(", "));
+            let passes: Vec<&str> = sanso::effects::step_passes(&scene).iter().map(|p| p.name()).collect();
+            println!("passes      frame_begin | {}", passes.join(" → "));
+            println!("dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time", scene.estimated_dt(), scene.case.simulation.end_time / scene.estimated_dt());
+            let mem = sanso::gpu::memory_estimate(&consts);
+            println!("GPU memory  {:.1} MiB ({} B per particle + {} B per cell)", mem as f64 / 1048576.0, sanso::gpu::BYTES_PER_PARTICLE, sanso::gpu::BYTES_PER_CELL);
+            println!("CPU memory  ≈ {:.1} MiB (f64 engine)", (scene.n() as f64 * 220.0) / 1048576.0);
+        }
+        Command::Adapters => {
+            let list = sanso::gpu::list_adapters();
+            if list.is_empty() {
+                println!("no adapters (install mesa-vulkan-drivers for Vulkan lavapipe, or try WGPU_BACKEND=gl)");
+            }
+            for a in list {
+                println!("{} — {:?}, {:?}, driver {} {}", a.name, a.backend, a.device_type, a.driver, a.driver_info);
+            }
+        }
+        Command::Bench { sizes, steps, adapter, gpu_only } => {
+            sanso::bench::run_bench(&sizes, steps, adapter.as_deref(), !gpu_only).context("benchmark")?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,247 @@
+//! Physical and numerical constants, computed once on the host from the scene.
+//!
+//! [`Constants`] holds them in f64 for the CPU engine; [`SimParams`] is the same set as the
+//! uniform struct the shaders read.
+
+use crate::case::{EosKind, Scene, WallSlip};
+use bytemuck::{Pod, Zeroable};
+
+/// Most materials a scene may have (the wall included): the size of the uniform array.
+pub const MAX_MATERIALS: usize = 8;
+/// Threads per workgroup of the per-particle and per-cell stages (keep in sync with `WG` in
+/// `shaders/shared/params.wgsl`).
+pub const WORKGROUP: u32 = 64;
+/// Elements per block of the grid scan (keep in sync with `SCAN_BLOCK` in the scan shaders).
+pub const SCAN_BLOCK: u32 = 256;
+/// Info flag: the particle left the grid and takes no further part (keep in sync with
+/// `INACTIVE` in `shaders/shared/params.wgsl`).
+pub const INACTIVE: u32 = 0x8000_0000;
+/// `Clock::bad_id` when no particle failed the watchdog.
+pub const NO_PARTICLE: u32 = 0xFFFF_FFFF;
+
+/// Equation-of-state codes (keep in sync with `EOS_*` in `shaders/shared/params.wgsl`).
+pub const EOS_TAIT: u32 = 0;
+pub const EOS_LINEAR: u32 = 1;
+
+/// One material as the shaders see it. Keep in sync with `Material` in
+/// `shaders/shared/params.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct MaterialParams {
+    /// Reference density ρ0 [kg/m³].
+    pub rho0: f32,
+    /// Sound speed c [m/s].
+    pub sound_speed: f32,
+    /// Tait stiffness B = ρ0 c²/7 [Pa].
+    pub tait_b: f32,
+    /// Monaghan artificial viscosity α [-].
+    pub alpha: f32,
+    /// Phase code (PHASE_*).
+    pub phase: u32,
+    /// Equation of state (EOS_*).
+    pub eos: u32,
+    pub _pad: [u32; 2],
+}
+
+/// The uniform block of every stage. Keep in sync with `Params` in
+/// `shaders/shared/params.wgsl` (a test checks size and offsets).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct SimParams {
+    /// Gravity [m/s²] (xyz, w unused).
+    pub gravity: [f32; 4],
+    /// Grid extent [m] (xyz, w unused). Positions are relative to the grid origin.
+    pub grid_extent: [f32; 4],
+    /// Cells along x, y, z, and their product n_cells (the sentinel cell n_cells holds
+    /// inactive particles).
+    pub grid_dims: [u32; 4],
+    /// Full dispatch sizes in workgroups: particles, cells (+ sentinel), scan blocks, 1.
+    pub groups: [u32; 4],
+    pub n_particles: u32,
+    pub dim: u32,
+    pub kernel_kind: u32,
+    /// 0 free slip, 1 no slip.
+    pub wall_slip: u32,
+    /// Smoothing length h [m].
+    pub h: f32,
+    /// Support radius 2h [m].
+    pub support: f32,
+    /// Grid cell size, ≥ the support [m].
+    pub cell_size: f32,
+    /// Kernel normalisation σ_d [m^-dim].
+    pub kernel_sigma: f32,
+    /// Courant number [-].
+    pub cfl: f32,
+    /// η² = 0.01 h², the regulariser of 1/r² [m²].
+    pub eta2: f32,
+    /// δ-SPH coefficient [-]; 0 = off.
+    pub density_diffusion: f32,
+    /// dp^dim, the initial particle volume [m^dim].
+    pub particle_volume: f32,
+    /// Watchdog: a speed above this is a blow-up [m/s].
+    pub speed_limit: f32,
+    /// Watchdog: density ratio ρ/ρ0 allowed band [-].
+    pub density_ratio_lo: f32,
+    pub density_ratio_hi: f32,
+    /// Largest allowed step [s].
+    pub dt_max: f32,
+    pub materials: [MaterialParams; MAX_MATERIALS],
+}
+
+/// Simulation clock and watchdog state, on the GPU a storage buffer written only by the
+/// `frame_begin` and `dt_reduce` stages (and `bad_id` by `kick`). Keep in sync with `Clock` in
+/// `shaders/shared/params.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq, Default)]
+pub struct Clock {
+    /// Time since the frame began [s] (f32 on the GPU is accurate enough within a frame; the
+    /// host keeps absolute time in f64).
+    pub elapsed: f32,
+    /// Step of the current step [s] (0 when the frame is done).
+    pub dt: f32,
+    /// Frame length [s], set by the host at frame start.
+    pub target: f32,
+    /// Time step from the CFL condition at the last reduction [s].
+    pub dt_cfl: f32,
+    /// Steps taken (all frames).
+    pub step: u32,
+    /// Smallest id of a particle that failed the watchdog, or NO_PARTICLE.
+    pub bad_id: u32,
+    /// Step at which the watchdog fired.
+    pub bad_step: u32,
+    pub _pad: u32,
+}
+
+/// Constants in f64, for the CPU engine and for building [`SimParams`].
+#[derive(Clone, Debug)]
+pub struct Constants {
+    pub dim: u32,
+    pub gravity: [f64; 3],
+    pub grid_extent: [f64; 3],
+    pub grid_dims: [u32; 3],
+    pub n_particles: u32,
+    pub kernel: crate::kernel::KernelKind,
+    pub no_slip: bool,
+    pub h: f64,
+    pub support: f64,
+    pub cell_size: f64,
+    pub cfl: f64,
+    pub eta2: f64,
+    pub density_diffusion: f64,
+    pub particle_volume: f64,
+    pub speed_limit: f64,
+    pub density_ratio_lo: f64,
+    pub density_ratio_hi: f64,
+    pub dt_max: f64,
+    pub materials: Vec<MaterialParams64>,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct MaterialParams64 {
+    pub rho0: f64,
+    pub sound_speed: f64,
+    pub tait_b: f64,
+    pub alpha: f64,
+    pub phase: u32,
+    pub eos: u32,
+}
+
+impl Constants {
+    pub fn from_scene(scene: &Scene) -> Self {
+        let dim = scene.dim;
+        let support = scene.support();
+        let cell_size = support;
+        let mut grid_dims = [1u32; 3];
+        for a in 0..dim as usize {
+            grid_dims[a] = ((scene.grid_extent[a] / cell_size).ceil() as u32).max(1);
+        }
+        let materials: Vec<MaterialParams64> = scene
+            .materials
+            .iter()
+            .map(|m| MaterialParams64 {
+                rho0: m.rho0,
+                sound_speed: m.sound_speed,
+                tait_b: m.tait_b(),
+                alpha: m.alpha,
+                phase: m.phase,
+                eos: match m.eos {
+                    EosKind::Tait => EOS_TAIT,
+                    EosKind::Linear => EOS_LINEAR,
+                },
+            })
+            .collect();
+        let c_max = scene.max_sound_speed();
+        Constants {
+            dim,
+            gravity: scene.gravity,
+            grid_extent: scene.grid_extent,
+            grid_dims,
+            n_particles: scene.n() as u32,
+            kernel: scene.kernel,
+            no_slip: scene.case.domain.wall_slip == WallSlip::NoSlip,
+            h: scene.h,
+            support,
+            cell_size,
+            cfl: scene.case.simulation.cfl,
+            eta2: 0.01 * scene.h * scene.h,
+            density_diffusion: scene.case.simulation.density_diffusion,
+            particle_volume: scene.spacing.powi(dim as i32),
+            speed_limit: 2.0 * c_max,
+            density_ratio_lo: 0.5,
+            density_ratio_hi: 1.5,
+            dt_max: scene.case.simulation.frame_interval,
+            materials,
+        }
+    }
+
+    pub fn n_cells(&self) -> u32 {
+        self.grid_dims[0] * self.grid_dims[1] * self.grid_dims[2]
+    }
+
+    pub fn sim_params(&self) -> SimParams {
+        let n_cells = self.n_cells();
+        let groups = |n: u32, per: u32| n.div_ceil(per).max(1);
+        let mut materials = [MaterialParams::zeroed(); MAX_MATERIALS];
+        for (d, m) in materials.iter_mut().zip(&self.materials) {
+            *d = MaterialParams {
+                rho0: m.rho0 as f32,
+                sound_speed: m.sound_speed as f32,
+                tait_b: m.tait_b as f32,
+                alpha: m.alpha as f32,
+                phase: m.phase,
+                eos: m.eos,
+                _pad: [0; 2],
+            };
+        }
+        let g = &self.gravity;
+        let e = &self.grid_extent;
+        SimParams {
+            gravity: [g[0] as f32, g[1] as f32, g[2] as f32, 0.0],
+            grid_extent: [e[0] as f32, e[1] as f32, e[2] as f32, 0.0],
+            grid_dims: [self.grid_dims[0], self.grid_dims[1], self.grid_dims[2], n_cells],
+            groups: [
+                groups(self.n_particles, WORKGROUP),
+                groups(n_cells + 1, WORKGROUP),
+                groups(n_cells + 1, SCAN_BLOCK),
+                1,
+            ],
+            n_particles: self.n_particles,
+            dim: self.dim,
+            kernel_kind: self.kernel as u32,
+            wall_slip: self.no_slip as u32,
+            h: self.h as f32,
+            support: self.support as f32,
+            cell_size: self.cell_size as f32,
+            kernel_sigma: crate::kernel::kernel_sigma(self.kernel, self.dim, self.h) as f32,
+            cfl: self.cfl as f32,
+            eta2: self.eta2 as f32,
+            density_diffusion: self.density_diffusion as f32,
+            particle_volume: self.particle_volume as f32,
+            speed_limit: self.speed_limit as f32,
+            density_ratio_lo: self.density_ratio_lo as f32,
+            density_ratio_hi: self.density_ratio_hi as f32,
+            dt_max: self.dt_max as f32,
+            materials,
+        }
+    }
+}

@@ -1,0 +1,363 @@
+//! The driver: time loop, frames, watchdog, progress. It does not know which engine it drives.
+
+use crate::case::geometry::PHASE_WALL;
+use crate::case::{ProbeKind, Scene, AXES};
+use crate::engine::{Engine, FrameData};
+use crate::model::{INACTIVE, NO_PARTICLE};
+use crate::output::{self, picture};
+use anyhow::{bail, Context, Result};
+use serde_json::json;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// A frame in particle-id order and world coordinates.
+#[derive(Clone, Debug)]
+pub struct HostFrame {
+    pub time: f64,
+    pub step: u32,
+    pub x: Vec<[f64; 3]>,
+    pub v: Vec<[f32; 3]>,
+    pub rho: Vec<f32>,
+    pub p: Vec<f32>,
+    pub phase: Vec<u8>,
+    pub active: Vec<u8>,
+}
+
+impl HostFrame {
+    pub fn from_engine(scene: &Scene, d: &FrameData, time: f64) -> Self {
+        let n = scene.n();
+        let o = scene.grid_origin;
+        let mut f = HostFrame {
+            time,
+            step: d.clock.step,
+            x: vec![[0.0; 3]; n],
+            v: vec![[0.0; 3]; n],
+            rho: vec![0.0; n],
+            p: vec![0.0; n],
+            phase: vec![0; n],
+            active: vec![0; n],
+        };
+        for k in 0..n {
+            let id = d.info[k][0] as usize;
+            let q = d.pos[k];
+            f.x[id] = [o[0] + q[0] as f64, o[1] + q[1] as f64, o[2] + q[2] as f64];
+            f.v[id] = [d.vel[k][0], d.vel[k][1], d.vel[k][2]];
+            f.rho[id] = d.vel[k][3];
+            f.p[id] = d.pres[k][0];
+            let mat = (d.info[k][1] & !INACTIVE) as usize;
+            f.phase[id] = scene.materials[mat].phase as u8;
+            f.active[id] = (d.info[k][1] & INACTIVE == 0) as u8;
+        }
+        f
+    }
+
+    /// First particle (by id) with a non-finite field, and which field.
+    pub fn first_non_finite(&self) -> Option<(usize, &'static str)> {
+        for i in 0..self.x.len() {
+            if !self.x[i].iter().all(|c| c.is_finite()) {
+                return Some((i, "x"));
+            }
+            if !self.v[i].iter().all(|c| c.is_finite()) {
+                return Some((i, "v"));
+            }
+            if !self.rho[i].is_finite() {
+                return Some((i, "rho"));
+            }
+            if !self.p[i].is_finite() {
+                return Some((i, "p"));
+            }
+        }
+        None
+    }
+
+    pub fn speed(&self, i: usize) -> f32 {
+        let v = self.v[i];
+        (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+    }
+}
+
+/// The value of a front probe: the largest (or smallest) coordinate along `axis` of the active
+/// particles of `phase`.
+pub fn front(frame: &HostFrame, phase: u8, axis: usize, max: bool) -> Option<f64> {
+    let it = (0..frame.x.len()).filter(|&i| frame.active[i] == 1 && frame.phase[i] == phase).map(|i| frame.x[i][axis]);
+    if max {
+        it.fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
+    } else {
+        it.fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.min(x))))
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    pub out_dir: PathBuf,
+    /// The case file, copied into the output folder.
+    pub case_path: Option<PathBuf>,
+    /// End time override [s].
+    pub until: Option<f64>,
+    /// Stop after this many frames (after frame 0).
+    pub max_frames: Option<usize>,
+    pub pictures: bool,
+    /// Print progress (a bar on a terminal, plain lines otherwise).
+    pub progress: bool,
+}
+
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    pub frames: usize,
+    pub steps: u32,
+    pub time: f64,
+    pub wall_s: f64,
+    pub readbacks: u64,
+    pub probes: Vec<Vec<(f64, f64)>>,
+    pub last: HostFrame,
+}
+
+fn phase_code(p: crate::case::PhaseName) -> u8 {
+    use crate::case::geometry::{PHASE_AIR, PHASE_SOIL, PHASE_WATER};
+    (match p {
+        crate::case::PhaseName::Water => PHASE_WATER,
+        crate::case::PhaseName::Air => PHASE_AIR,
+        crate::case::PhaseName::Soil => PHASE_SOIL,
+    }) as u8
+}
+
+/// Write a frame folder `frames/NNNNNN/` atomically (built under a temporary name, then renamed).
+pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Result<()> {
+    let dim = scene.dim as usize;
+    let n = scene.n() as u64;
+    let frames = out.join("frames");
+    let dir = frames.join(format!("{index:06}"));
+    let tmp = frames.join(format!(".{index:06}.tmp"));
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp)?;
+    }
+    std::fs::create_dir_all(&tmp)?;
+    let x: Vec<f32> = f.x.iter().flat_map(|p| p[..dim].iter().map(|c| *c as f32).collect::<Vec<_>>()).collect();
+    let v: Vec<f32> = f.v.iter().flat_map(|p| p[..dim].to_vec()).collect();
+    output::write_npy(&tmp.join("x.npy"), &[n, dim as u64], &x)?;
+    output::write_npy(&tmp.join("v.npy"), &[n, dim as u64], &v)?;
+    output::write_npy(&tmp.join("rho.npy"), &[n], &f.rho)?;
+    output::write_npy(&tmp.join("p.npy"), &[n], &f.p)?;
+    output::write_npy(&tmp.join("phase.npy"), &[n], &f.phase)?;
+    output::write_npy(&tmp.join("active.npy"), &[n], &f.active)?;
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir)?;
+    }
+    std::fs::rename(&tmp, &dir)?;
+    Ok(())
+}
+
+/// Draw a 2-D frame coloured by `field`.
+pub fn write_picture(path: &Path, scene: &Scene, f: &HostFrame, field: &str, arrows: bool) -> Result<()> {
+    let d = scene.dim as usize;
+    let idx: Vec<usize> = (0..f.x.len()).filter(|&i| f.active[i] == 1).collect();
+    let points: Vec<[f32; 2]> = idx.iter().map(|&i| [f.x[i][0] as f32, f.x[i][d - 1] as f32]).collect();
+    let (values, units, cmap): (Vec<f32>, &str, picture::Colormap) = match field {
+        "p" => (idx.iter().map(|&i| f.p[i]).collect(), "Pa", picture::Colormap::Viridis),
+        "rho" => (idx.iter().map(|&i| f.rho[i]).collect(), "kg/m3", picture::Colormap::Coolwarm),
+        "speed" => (idx.iter().map(|&i| f.speed(i)).collect(), "m/s", picture::Colormap::Viridis),
+        "vx" => (idx.iter().map(|&i| f.v[i][0]).collect(), "m/s", picture::Colormap::Coolwarm),
+        "vy" | "vz" => (idx.iter().map(|&i| f.v[i][d - 1]).collect(), "m/s", picture::Colormap::Coolwarm),
+        _ => (idx.iter().map(|&i| f.phase[i] as f32).collect(), "", picture::Colormap::Phase),
+    };
+    let vel: Vec<[f32; 2]> = idx.iter().map(|&i| [f.v[i][0], f.v[i][d - 1]]).collect();
+    let lo = [scene.grid_origin[0], scene.grid_origin[d - 1]];
+    let hi = [lo[0] + scene.grid_extent[0], lo[1] + scene.grid_extent[d - 1]];
+    let title = format!("{}   t = {:.4} s", scene.name, f.time);
+    let spec = picture::PictureSpec {
+        width_px: scene.case.output.picture_width,
+        box_min: lo,
+        box_max: hi,
+        points: &points,
+        values: &values,
+        radius_m: 0.5 * scene.spacing,
+        field_name: field,
+        units,
+        title: &title,
+        range: None,
+        colormap: cmap,
+        arrows: if arrows { Some(&vel) } else { None },
+    };
+    picture::write_png(&spec, path).with_context(|| format!("writing {}", path.display()))
+}
+
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    plain: bool,
+}
+
+impl Progress {
+    fn new(enabled: bool, frames: usize) -> Self {
+        if !enabled {
+            return Progress { bar: None, plain: false };
+        }
+        if std::io::stderr().is_terminal() {
+            let bar = indicatif::ProgressBar::new(frames as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template("{bar:30} frame {pos}/{len}  {msg}  ETA {eta}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            );
+            Progress { bar: Some(bar), plain: false }
+        } else {
+            Progress { bar: None, plain: true }
+        }
+    }
+    fn frame(&self, k: usize, total: usize, t: f64, steps: u32, steps_per_s: f64) {
+        let msg = format!("t = {t:.4} s  steps {steps}  {steps_per_s:.0} steps/s");
+        if let Some(b) = &self.bar {
+            b.set_position(k as u64);
+            b.set_message(msg);
+        } else if self.plain {
+            eprintln!("frame {k}/{total}  {msg}");
+        }
+    }
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
+/// Run a scene to its end time (or the options' limits), writing frames into `opts.out_dir`.
+pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<RunSummary> {
+    let sim = &scene.case.simulation;
+    let end = opts.until.unwrap_or(sim.end_time);
+    let interval = sim.frame_interval;
+    let mut n_frames = ((end / interval) - 1e-9).ceil().max(0.0) as usize;
+    if let Some(m) = opts.max_frames {
+        n_frames = n_frames.min(m);
+    }
+    let out = &opts.out_dir;
+    std::fs::create_dir_all(out.join("frames")).with_context(|| format!("creating {}", out.display()))?;
+    if let Some(cp) = &opts.case_path {
+        std::fs::copy(cp, out.join("case.toml")).with_context(|| format!("copying {}", cp.display()))?;
+    }
+    let pictures = opts.pictures && scene.dim == 2 && scene.case.output.picture_field != "none";
+    if pictures {
+        std::fs::create_dir_all(out.join("pictures"))?;
+    }
+    let counts = scene.counts();
+    let effects = crate::effects::effects(scene);
+    let passes: Vec<&str> = crate::effects::step_passes(scene).iter().map(|p| p.name()).collect();
+    let probes_spec = &scene.case.probes;
+    let mut probes: Vec<Vec<(f64, f64)>> = vec![vec![]; probes_spec.len()];
+    let mut frames_json = vec![];
+    let started = Instant::now();
+    let engine_desc = engine.describe();
+
+    let write_run_json = |status: &str, frames_json: &Vec<serde_json::Value>, probes: &Vec<Vec<(f64, f64)>>, readbacks: u64, failure: Option<String>, deactivated: usize| -> Result<()> {
+        let probe_json: Vec<serde_json::Value> = probes_spec
+            .iter()
+            .zip(probes)
+            .map(|(p, v)| json!({"kind": format!("{:?}", p.kind).to_lowercase(), "phase": format!("{:?}", p.phase).to_lowercase(), "axis": p.axis, "direction": p.direction, "unit": "m", "series": v.iter().map(|(t, x)| json!([t, x])).collect::<Vec<_>>()}))
+            .collect();
+        let doc = json!({
+            "sanso_version": env!("CARGO_PKG_VERSION"),
+            "case": scene.name,
+            "status": status,
+            "failure": failure,
+            "backend": if engine_desc.starts_with("cpu") { "cpu" } else { "gpu" },
+            "engine": engine_desc,
+            "dim": scene.dim,
+            "counts": {"wall": counts[0], "water": counts[1], "air": counts[2], "soil": counts[3], "total": scene.n()},
+            "deactivated": deactivated,
+            "effects": effects,
+            "passes": passes,
+            "spacing": scene.spacing, "h": scene.h,
+            "units": {"x": "m", "v": "m/s", "rho": "kg/m^3", "p": "Pa", "time": "s", "phase": "0 wall, 1 water, 2 air, 3 soil", "active": "1 active, 0 left the domain"},
+            "frames": frames_json,
+            "host_readbacks": readbacks,
+            "wall_time_s": started.elapsed().as_secs_f64(),
+            "probes": probe_json,
+        });
+        output::write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+        Ok(())
+    };
+
+    // Frame 0: prime (accelerations and first dt at t = 0, no time advance).
+    let d0 = engine.run_frame(0.0)?;
+    let mut frame = HostFrame::from_engine(scene, &d0, 0.0);
+    if let Some((i, field)) = frame.first_non_finite() {
+        bail!("the initial state has a non-finite {field} at particle {i}");
+    }
+    let progress = Progress::new(opts.progress, n_frames);
+    let mut t = 0.0f64;
+    let mut last_step = 0u32;
+    let mut last_wall = Instant::now();
+    for k in 0..=n_frames {
+        if k > 0 {
+            let target = (k as f64 * interval).min(end);
+            let d = engine.run_frame(target - t)?;
+            let next = HostFrame::from_engine(scene, &d, target);
+            let bad = if d.clock.bad_id != NO_PARTICLE {
+                let id = d.clock.bad_id as usize;
+                let what = describe_bad(scene, &next, id);
+                Some(format!("watchdog at step {} (t ≤ {:.6} s): particle {id}: {what}", d.clock.bad_step, target))
+            } else {
+                next.first_non_finite().map(|(i, f)| format!("non-finite {f} at particle {i} by step {} (t ≤ {target:.6} s)", d.clock.step))
+            };
+            if let Some(msg) = bad {
+                let deact = next.active.iter().filter(|a| **a == 0).count();
+                write_run_json("failed", &frames_json, &probes, engine.readbacks(), Some(msg.clone()), deact)?;
+                progress.finish();
+                bail!("{msg}; the last good frame ({}) is kept in {}", k - 1, out.display());
+            }
+            t = target;
+            frame = next;
+        }
+        write_frame(out, k, scene, &frame)?;
+        for (pi, p) in probes_spec.iter().enumerate() {
+            match p.kind {
+                ProbeKind::Front => {
+                    let axis = AXES.iter().position(|a| *a == p.axis).unwrap();
+                    if let Some(v) = front(&frame, phase_code(p.phase), axis, p.direction == "max") {
+                        probes[pi].push((t, v));
+                    }
+                }
+            }
+        }
+        if pictures {
+            let path = out.join("pictures").join(format!("{k:06}_{}.png", scene.case.output.picture_field));
+            write_picture(&path, scene, &frame, &scene.case.output.picture_field, scene.case.output.picture_arrows)?;
+        }
+        let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
+        let sps = (frame.step - last_step) as f64 / wall;
+        last_step = frame.step;
+        last_wall = Instant::now();
+        frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64()}));
+        let deact = frame.active.iter().filter(|a| **a == 0).count();
+        write_run_json("running", &frames_json, &probes, engine.readbacks(), None, deact)?;
+        progress.frame(k, n_frames, t, frame.step, sps);
+    }
+    progress.finish();
+    let deact = frame.active.iter().filter(|a| **a == 0).count();
+    write_run_json("completed", &frames_json, &probes, engine.readbacks(), None, deact)?;
+    Ok(RunSummary {
+        frames: n_frames + 1,
+        steps: frame.step,
+        time: t,
+        wall_s: started.elapsed().as_secs_f64(),
+        readbacks: engine.readbacks(),
+        probes,
+        last: frame,
+    })
+}
+
+fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {
+    if id >= f.x.len() {
+        return "unknown particle".into();
+    }
+    let rho0 = scene.materials[scene.material[id] as usize].rho0 as f32;
+    let x = f.x[id];
+    let mut s = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
+    if f.phase[id] as u32 == PHASE_WALL {
+        return s;
+    }
+    if !f.v[id].iter().all(|c| c.is_finite()) || !f.rho[id].is_finite() {
+        s += ", non-finite velocity or density";
+    } else {
+        s += &format!(", speed {:.3} m/s, density ratio ρ/ρ0 = {:.4}", f.speed(id), f.rho[id] / rho0);
+    }
+    s
+}
