@@ -24,12 +24,12 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>) {
     clock.elapsed = clock.elapsed + clock.dt;
     if clock.dt > 0.0 { clock.step += 1u; }
     clock.dt_cfl = min(mins[0], params.dt_max);
-    let rem = clock.target - clock.elapsed;
+    let rem = clock.frame_end - clock.elapsed;
     if atomicLoad(&clock.bad_id) != NO_PARTICLE {
         clock.bad_step = clock.step;
         clock.dt = 0.0;
         set_armed(false);
-    } else if rem <= clock.target * 1e-6 {
+    } else if rem <= clock.frame_end * 1e-6 {
         clock.dt = 0.0;
         set_armed(false);
     } else {

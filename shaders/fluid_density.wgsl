@@ -34,15 +34,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let hi = neighbour_cells_hi(c);
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
-            for (var x = lo.x; x <= hi.x; x++) {
-                let cell = cell_index(vec3<u32>(x, y, z));
-                let end = cell_start[cell + 1u];
-                for (var j = cell_start[cell]; j < end; j++) {
+            // The cells x−1..x+1 of a row are adjacent in the sorted order: one range.
+            let row = cell_index(vec3<u32>(0u, y, z));
+            let end = cell_start[row + hi.x + 1u];
+            for (var j = cell_start[row + lo.x]; j < end; j++) {
                     if j == i { continue; }
                     let ij = info[j];
                     if !is_active(ij) { continue; }
                     let mat_j = ij.y & MATERIAL_MASK;
-                    let phase_j = params.materials[mat_j].phase;
+                    let phase_j = phase_bits(ij);
                     let is_wall = phase_j == PHASE_WALL;
                     if !is_wall && !is_fluid(phase_j) { continue; }
                     let r = xi - pos[j].xyz;
@@ -63,7 +63,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                         let psi = 2.0 * (vj.w - rho_i - drho_h);
                         drho += params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j;
                     }
-                }
             }
         }
     }

@@ -35,14 +35,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let hi = neighbour_cells_hi(c);
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
-            for (var x = lo.x; x <= hi.x; x++) {
-                let cell = cell_index(vec3<u32>(x, y, z));
-                let end = cell_start[cell + 1u];
-                for (var j = cell_start[cell]; j < end; j++) {
+            // The cells x−1..x+1 of a row are adjacent in the sorted order: one range.
+            let row = cell_index(vec3<u32>(0u, y, z));
+            let end = cell_start[row + hi.x + 1u];
+            for (var j = cell_start[row + lo.x]; j < end; j++) {
                     let ij = info[j];
                     if !is_active(ij) { continue; }
+                    if !is_fluid(phase_bits(ij)) { continue; }
                     let mj = material_of(ij);
-                    if !is_fluid(mj.phase) { continue; }
                     let r = xi - pos[j].xyz;
                     let r2 = dot(r, r);
                     if r2 >= s2 { continue; }
@@ -52,7 +52,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     spw += pressure_eos(mj, rho_j) * w;
                     srw += rho_j * r * w;
                     svw += vel[j].xyz * w;
-                }
             }
         }
     }

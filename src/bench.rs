@@ -1,5 +1,137 @@
-//! `sanso bench`: throughput of both engines on a 3-D dam break of growing size.
+//! `sanso bench`: throughput of both engines on a 3-D dam break of growing size, with the GPU
+//! time of each pass from timestamp queries. Speed lives here, not in timed tests.
 
-pub fn run_bench(_sizes: &[usize], _steps: usize, _adapter: Option<&str>, _cpu: bool) -> anyhow::Result<()> {
-    anyhow::bail!("bench is being built")
+use crate::case::{build_scene, parse_case, Scene};
+use crate::cpu::CpuEngine;
+use crate::engine::Engine;
+use crate::gpu::{GpuContext, GpuEngine};
+use anyhow::Result;
+use std::path::Path;
+use std::time::Instant;
+
+/// The bundled 3-D dam break with its spacing chosen for about `n` particles.
+pub fn dam_break_3d(n: usize) -> Result<Scene> {
+    let text = include_str!("../cases/dam_break_3d.toml");
+    let path = Path::new("cases/dam_break_3d.toml");
+    let mut case = parse_case(text, path)?;
+    // Particles ∝ 1/dp³: scale from the case's own count.
+    let base = build_scene(&case, path)?;
+    let dp = case.simulation.spacing * (base.n() as f64 / n as f64).cbrt();
+    case.simulation.spacing = dp;
+    Ok(build_scene(&case, path)?)
+}
+
+/// Neighbour pairs within the support (both directions counted), from the CPU engine's grid.
+fn interactions(e: &CpuEngine<f32>) -> u64 {
+    let (p, s) = (&e.params, &e.state);
+    let s2 = p.support * p.support;
+    let mut count = 0u64;
+    for i in 0..s.pos.len() {
+        crate::cpu::grid::for_each_neighbour(p, s, i, |j| {
+            if j != i {
+                let d: f32 = (0..3).map(|k| (s.pos[i][k] - s.pos[j][k]).powi(2)).sum();
+                if d < s2 {
+                    count += 1;
+                }
+            }
+        });
+    }
+    count
+}
+
+pub struct BenchRow {
+    pub engine: String,
+    pub particles: usize,
+    pub steps: usize,
+    pub seconds: f64,
+    pub particle_steps_per_s: f64,
+    pub interactions_per_s: f64,
+    pub passes: Option<Vec<(&'static str, f64)>>,
+    pub bytes_per_particle: f64,
+}
+
+fn time_engine(e: &mut dyn Engine, steps: usize) -> Result<(usize, f64)> {
+    let c = e.prime()?;
+    let interval = c.dt_cfl as f64 * steps as f64;
+    let t0 = Instant::now();
+    let d = e.run_frame(interval)?;
+    Ok((d.clock.step as usize, t0.elapsed().as_secs_f64()))
+}
+
+pub fn run_bench(sizes: &[usize], steps: usize, adapter: Option<&str>, with_cpu: bool) -> Result<()> {
+    let mut rows = vec![];
+    for &n in sizes {
+        let scene = dam_break_3d(n)?;
+        let np = scene.n();
+        let mut cpu = CpuEngine::<f32>::new(&scene);
+        cpu.prime()?;
+        let pairs = interactions(&cpu) as f64;
+        {
+            let ctx = GpuContext::new(adapter)?;
+            let name = ctx.describe();
+            let mut gpu = GpuEngine::new(ctx, &scene)?;
+            let (st, secs) = time_engine(&mut gpu, steps)?;
+            gpu.set_frame_target(1e9)?;
+            let passes = gpu.profile_steps(5)?.map(|v| v.into_iter().map(|(n, t)| (n, t / 5.0)).collect());
+            let consts = crate::model::Constants::from_scene(&scene);
+            rows.push(BenchRow {
+                engine: name,
+                particles: np,
+                steps: st,
+                seconds: secs,
+                particle_steps_per_s: np as f64 * st as f64 / secs,
+                interactions_per_s: pairs * st as f64 / secs,
+                passes,
+                bytes_per_particle: crate::gpu::memory_estimate(&consts) as f64 / np as f64,
+            });
+            print_row(rows.last().unwrap());
+        }
+        if with_cpu {
+            for prec in ["f32", "f64"] {
+                let mut e: Box<dyn Engine> = if prec == "f32" { Box::new(CpuEngine::<f32>::new(&scene)) } else { Box::new(CpuEngine::<f64>::new(&scene)) };
+                let (st, secs) = time_engine(e.as_mut(), steps)?;
+                rows.push(BenchRow {
+                    engine: e.describe(),
+                    particles: np,
+                    steps: st,
+                    seconds: secs,
+                    particle_steps_per_s: np as f64 * st as f64 / secs,
+                    interactions_per_s: pairs * st as f64 / secs,
+                    passes: None,
+                    bytes_per_particle: f64::NAN,
+                });
+                print_row(rows.last().unwrap());
+            }
+        }
+    }
+    println!();
+    println!("| engine | particles | steps | wall s | particle-steps/s | interactions/s | GPU B/particle |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {} | {:.2} | {:.3e} | {:.3e} | {} |",
+            r.engine,
+            r.particles,
+            r.steps,
+            r.seconds,
+            r.particle_steps_per_s,
+            r.interactions_per_s,
+            if r.bytes_per_particle.is_finite() { format!("{:.0}", r.bytes_per_particle) } else { "–".into() }
+        );
+    }
+    for r in rows.iter().filter(|r| r.passes.is_some()) {
+        println!();
+        println!("GPU time per pass, {} particles ({}), ms per step:", r.particles, r.engine);
+        let p = r.passes.as_ref().unwrap();
+        let total: f64 = p.iter().map(|x| x.1).sum();
+        for (name, t) in p {
+            println!("  {:<18} {:>9.3} ms  {:>5.1} %", name, t * 1e3, 100.0 * t / total);
+        }
+        println!("  {:<18} {:>9.3} ms", "total", total * 1e3);
+    }
+    Ok(())
+}
+
+fn print_row(r: &BenchRow) {
+    eprintln!("{:<40} N = {:>8}  {:>6} steps  {:>8.2} s  {:.3e} particle-steps/s", r.engine, r.particles, r.steps, r.seconds, r.particle_steps_per_s);
 }

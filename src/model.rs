@@ -16,6 +16,19 @@ pub const SCAN_BLOCK: u32 = 256;
 /// Info flag: the particle left the grid and takes no further part (keep in sync with
 /// `INACTIVE` in `shaders/shared/params.wgsl`).
 pub const INACTIVE: u32 = 0x8000_0000;
+/// Info flags: bits 0–7 the material index, bits 8–10 the phase (so neighbour loops need no
+/// material lookup to skip a layer), bit 31 INACTIVE. Keep in sync with `shaders/shared/params.wgsl`.
+pub const MATERIAL_MASK: u32 = 0xff;
+pub const PHASE_SHIFT: u32 = 8;
+pub fn info_flags(material: u32, phase: u32) -> u32 {
+    material | (phase << PHASE_SHIFT)
+}
+pub fn material_index(flags: u32) -> usize {
+    (flags & MATERIAL_MASK) as usize
+}
+pub fn phase_bits(flags: u32) -> u32 {
+    (flags >> PHASE_SHIFT) & 7
+}
 /// `Clock::bad_id` when no particle failed the watchdog.
 pub const NO_PARTICLE: u32 = 0xFFFF_FFFF;
 
@@ -100,7 +113,7 @@ pub struct Clock {
     /// Step of the current step [s] (0 when the frame is done).
     pub dt: f32,
     /// Frame length [s], set by the host at frame start.
-    pub target: f32,
+    pub frame_end: f32,
     /// Time step from the CFL condition at the last reduction [s].
     pub dt_cfl: f32,
     /// Steps taken (all frames).

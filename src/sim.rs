@@ -45,7 +45,7 @@ impl HostFrame {
             f.v[id] = [d.vel[k][0], d.vel[k][1], d.vel[k][2]];
             f.rho[id] = d.vel[k][3];
             f.p[id] = d.pres[k][0];
-            let mat = (d.info[k][1] & !INACTIVE) as usize;
+            let mat = crate::model::material_index(d.info[k][1]);
             f.phase[id] = scene.materials[mat].phase as u8;
             f.active[id] = (d.info[k][1] & INACTIVE == 0) as u8;
         }

@@ -3,7 +3,8 @@
 
 const WG: u32 = 64u;
 const INACTIVE: u32 = 0x80000000u;
-const MATERIAL_MASK: u32 = 0x7fffffffu;
+const MATERIAL_MASK: u32 = 0xffu;
+const PHASE_SHIFT: u32 = 8u;
 const NO_PARTICLE: u32 = 0xffffffffu;
 const PHASE_WALL: u32 = 0u;
 const PHASE_WATER: u32 = 1u;
@@ -52,7 +53,7 @@ struct Params {
 struct Clock {
     elapsed: f32,            // time since frame start [s]
     dt: f32,                 // step being taken [s]; 0 once the frame is done
-    target: f32,             // frame length [s]
+    frame_end: f32,             // frame length [s]
     dt_cfl: f32,             // CFL step of the last reduction [s]
     step: u32,
     bad_id: atomic<u32>,     // smallest id that failed the watchdog
@@ -64,6 +65,10 @@ struct Clock {
 
 fn material_of(info: vec2<u32>) -> Material {
     return params.materials[info.y & MATERIAL_MASK];
+}
+
+fn phase_bits(info: vec2<u32>) -> u32 {
+    return (info.y >> PHASE_SHIFT) & 7u;
 }
 
 fn is_active(info: vec2<u32>) -> bool {

@@ -4,10 +4,9 @@
 use super::grid::for_each_neighbour;
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
-use crate::model::{EOS_TAIT, INACTIVE};
+use crate::model::{phase_bits, EOS_TAIT, INACTIVE, MATERIAL_MASK};
 use rayon::prelude::*;
 
-const MATERIAL_MASK: u32 = !INACTIVE;
 
 #[inline]
 pub fn is_fluid(phase: u32) -> bool {
@@ -73,10 +72,10 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if ij[1] & INACTIVE != 0 {
                     return;
                 }
-                let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
-                if !is_fluid(mj.phase) {
+                if !is_fluid(phase_bits(ij[1])) {
                     return;
                 }
+                let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
                 let r = sub3(&s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
@@ -141,7 +140,7 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 }
                 let mat_j = ij[1] & MATERIAL_MASK;
-                let phase_j = p.materials[mat_j as usize].phase;
+                let phase_j = phase_bits(ij[1]);
                 let is_wall = phase_j == PHASE_WALL;
                 if !is_wall && !is_fluid(phase_j) {
                     return;
@@ -209,8 +208,7 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if ij[1] & INACTIVE != 0 {
                     return;
                 }
-                let mat_j = ij[1] & MATERIAL_MASK;
-                let phase_j = p.materials[mat_j as usize].phase;
+                let phase_j = phase_bits(ij[1]);
                 let is_wall = phase_j == PHASE_WALL;
                 if !is_wall && !is_fluid(phase_j) {
                     return;

@@ -120,19 +120,18 @@ pub fn reorder<R: Real>(_p: &Params<R>, s: &mut State<R>) {
 }
 
 /// Visit the particles of the 3^dim cells around particle `i`'s cell, in the fixed order of
-/// `for_each_neighbour` in `shaders/shared/grid.wgsl` (z, y, x outer to inner; slots ascending).
+/// the shaders' neighbour loops (z, y outer; one contiguous slot range per row of cells).
 #[inline]
 pub fn for_each_neighbour<R: Real>(p: &Params<R>, s: &State<R>, i: usize, mut f: impl FnMut(usize)) {
     let Some(c) = cell_coords(p, &s.pos[i]) else { return };
     let lo = |a: usize| if c[a] > 0 { c[a] - 1 } else { 0 };
     let hi = |a: usize| (c[a] + 1).min(p.grid_dims[a] - 1);
+    // The cells x−1..x+1 of a row are adjacent in the sorted order: one range per row.
     for z in lo(2)..=hi(2) {
         for y in lo(1)..=hi(1) {
-            for x in lo(0)..=hi(0) {
-                let cell = cell_index(p, [x, y, z]) as usize;
-                for k in s.cell_start[cell]..s.cell_start[cell + 1] {
-                    f(k as usize);
-                }
+            let row = cell_index(p, [0, y, z]) as usize;
+            for k in s.cell_start[row + lo(0) as usize]..s.cell_start[row + hi(0) as usize + 1] {
+                f(k as usize);
             }
         }
     }

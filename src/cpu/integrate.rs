@@ -7,14 +7,14 @@
 
 use super::{Params, Real, State};
 use crate::case::geometry::PHASE_WALL;
-use crate::model::{INACTIVE, NO_PARTICLE};
+use crate::model::{material_index, phase_bits, INACTIVE, NO_PARTICLE};
 use rayon::prelude::*;
 
 /// Time step candidates of inert particles: never the minimum.
 pub const DT_NONE: f64 = 3.0e38;
 
-fn movable<R: Real>(p: &Params<R>, info: [u32; 2]) -> bool {
-    info[1] & INACTIVE == 0 && p.materials[(info[1] & !INACTIVE) as usize].phase != PHASE_WALL
+fn movable<R: Real>(_p: &Params<R>, info: [u32; 2]) -> bool {
+    info[1] & INACTIVE == 0 && phase_bits(info[1]) != PHASE_WALL
 }
 
 /// Start a frame: elapsed = 0, first dt = min(dt_cfl, target), dispatches armed (unless the
@@ -22,7 +22,7 @@ fn movable<R: Real>(p: &Params<R>, info: [u32; 2]) -> bool {
 pub fn frame_begin<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let c = &mut s.clock;
     c.elapsed = R::zero();
-    c.dt = c.dt_cfl.min(c.target);
+    c.dt = c.dt_cfl.min(c.frame_end);
     s.armed = c.bad_id == NO_PARTICLE;
     if !s.armed {
         c.dt = R::zero();
@@ -70,7 +70,7 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 v[k] = v[k] + half * a[k];
             }
             v[3] = rho_new[i];
-            let m = &p.materials[(info[i][1] & !INACTIVE) as usize];
+            let m = &p.materials[material_index(info[i][1])];
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
             let ratio = v[3] / m.rho0;
@@ -103,12 +103,12 @@ pub fn dt_reduce<R: Real>(p: &Params<R>, s: &mut State<R>) {
         c.step += 1;
     }
     c.dt_cfl = m.min(p.dt_max);
-    let rem = c.target - c.elapsed;
+    let rem = c.frame_end - c.elapsed;
     if c.bad_id != NO_PARTICLE {
         c.bad_step = c.step;
         c.dt = R::zero();
         s.armed = false;
-    } else if rem <= c.target * R::lit(1e-6) {
+    } else if rem <= c.frame_end * R::lit(1e-6) {
         c.dt = R::zero();
         s.armed = false;
     } else {

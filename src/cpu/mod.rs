@@ -102,7 +102,7 @@ impl<R: Real> Params<R> {
 pub struct ClockR<R> {
     pub elapsed: R,
     pub dt: R,
-    pub target: R,
+    pub frame_end: R,
     pub dt_cfl: R,
     pub step: u32,
     pub bad_id: u32,
@@ -141,7 +141,7 @@ impl<R: Real> State<R> {
             pos.push([l(x[0] - o[0]), l(x[1] - o[1]), l(x[2] - o[2]), l(scene.mass[i])]);
             let v = scene.vel[i];
             vel.push([l(v[0]), l(v[1]), l(v[2]), l(scene.density[i])]);
-            info.push([i as u32, scene.material[i]]);
+            info.push([i as u32, crate::model::info_flags(scene.material[i], scene.phase_of(i))]);
         }
         let nc = p.n_cells as usize;
         let blocks = (nc + 1).div_ceil(crate::model::SCAN_BLOCK as usize);
@@ -240,7 +240,7 @@ impl<R: Real> CpuEngine<R> {
             clock: Clock {
                 elapsed: f(s.clock.elapsed),
                 dt: f(s.clock.dt),
-                target: f(s.clock.target),
+                frame_end: f(s.clock.frame_end),
                 dt_cfl: f(s.clock.dt_cfl),
                 step: s.clock.step,
                 bad_id: s.clock.bad_id,
@@ -304,7 +304,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.clock = ClockR {
             elapsed: l(c.elapsed),
             dt: l(c.dt),
-            target: l(c.target),
+            frame_end: l(c.frame_end),
             dt_cfl: l(c.dt_cfl),
             step: c.step,
             bad_id: c.bad_id,
@@ -315,7 +315,7 @@ impl<R: Real> Engine for CpuEngine<R> {
     }
 
     fn set_frame_target(&mut self, interval: f64) -> anyhow::Result<()> {
-        self.state.clock.target = R::lit(interval);
+        self.state.clock.frame_end = R::lit(interval);
         self.stage(Pass::FrameBegin);
         Ok(())
     }

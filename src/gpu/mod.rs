@@ -536,7 +536,7 @@ impl Engine for GpuEngine {
         let mut data = self.read_frame()?;
         while data.clock.dt > 0.0 {
             // The step shrank during the frame: top up (an extra round trip).
-            let left = (data.clock.target - data.clock.elapsed) as f64;
+            let left = (data.clock.frame_end - data.clock.elapsed) as f64;
             let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
             self.submit_steps(more.min(planned.max(16)), false);
             self.extra_readbacks += 1;
@@ -623,7 +623,7 @@ impl Engine for GpuEngine {
 
 impl GpuEngine {
     fn set_frame_target_only(&mut self, interval: f64) {
-        // clock.target is the third f32 of Clock (byte offset 8).
+        // clock.frame_end is the third f32 of Clock (byte offset 8).
         self.ctx.queue.write_buffer(&self.buf.clock, 8, bytemuck::bytes_of(&(interval as f32)));
     }
 }
