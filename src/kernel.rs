@@ -191,13 +191,15 @@ mod tests {
                                 grad[a] += vol * f * (-p[a]);
                             }
                         }
-                        // Lattice sums of a kernel are not exactly one; the error is set by h/dp.
-                        let tol = if h_over_dp < 1.25 { 0.03 } else { 0.01 };
+                        // Lattice sums of a kernel are not exactly one; the error is set by h/dp
+                        // (measured: ≤ 1.8 % at h/dp = 1.2, ≤ 0.12 % at h/dp = 2) and falls as
+                        // h/dp grows, SPH's convergence variable.
+                        let (tol, gtol) = if h_over_dp >= 2.0 { (0.0015, 0.01) } else { (0.02, 0.05) };
                         assert!((sum - 1.0).abs() < tol, "{kind:?} dim {dim} h/dp {h_over_dp}: ΣVW = {sum}");
                         let gmag = (grad[0].powi(2) + grad[1].powi(2) + grad[2].powi(2)).sqrt();
                         // Gradient sums vanish by symmetry at offset 0; off-lattice they are small
                         // against the scale 1/h.
-                        assert!(gmag * k.h < 0.05, "{kind:?} dim {dim}: |ΣV∇W| h = {}", gmag * k.h);
+                        assert!(gmag * k.h < gtol, "{kind:?} dim {dim} h/dp {h_over_dp}: |ΣV∇W| h = {}", gmag * k.h);
                     }
                 }
             }

@@ -37,12 +37,21 @@ pub fn load_case(path: &Path) -> Result<CaseFile, CaseError> {
 pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
     let de = toml::Deserializer::new(text);
     let case: CaseFile = serde_path_to_error::deserialize(de).map_err(|e| {
-        let key = e.path().to_string();
+        let mut key = e.path().to_string();
         let inner = e.into_inner();
-        let mut reason = inner.message().to_string();
-        if let Some(span) = inner.span() {
+        // TOML syntax messages span several lines: keep the error on one.
+        let mut reason = inner.message().trim().replace('\n', ": ");
+        let mut at = Some("line");
+        // "missing field `end_time`" at `simulation`: name the missing key itself.
+        if let Some(field) = reason.strip_prefix("missing field `").and_then(|r| r.strip_suffix('`')) {
+            let top = key == ".";
+            at = if top { None } else { Some("in the table at line") };
+            key = if top { field.to_string() } else { format!("{key}.{field}") };
+            reason = if top { "required table is missing" } else { "required key is missing" }.into();
+        }
+        if let (Some(span), Some(at)) = (inner.span(), at) {
             let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            reason = format!("{reason} (line {line})");
+            reason = format!("{reason} ({at} {line})");
         }
         CaseError::new(path, if key == "." { "(top level)".into() } else { key }, reason)
     })?;
@@ -236,7 +245,7 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         return Err(CaseError::new(f, "output.picture_field", format!("unknown field {:?}; one of {pf:?}", c.output.picture_field)));
     }
     if !(16..=8192).contains(&c.output.picture_width) {
-        return Err(CaseError::new(f, "output.picture_width", "must lie in 16..=8192 px"));
+        return Err(CaseError::new(f, "output.picture_width", format!("must lie in 16..=8192 px, got {}", c.output.picture_width)));
     }
     Ok(())
 }

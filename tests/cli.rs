@@ -1,0 +1,332 @@
+//! The `sanso` command line, driven as a user drives it: the real binary, real case files.
+//!
+//! Bad cases must fail with a non-zero status and one line `error: FILE: `KEY`: REASON` on stderr
+//! (never a panic); `sanso info` must describe every bundled case; a short CPU run must leave a
+//! complete output folder. No test here touches the GPU (`run --backend cpu` only).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root: the working directory of every command.
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh, empty folder for one test under the system temporary folder.
+fn scratch(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sanso-cli-{}-{test}", std::process::id()));
+    if dir.exists() {
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn sanso(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sanso"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("cannot start the sanso binary")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A small valid 2-D case. Line numbers matter to the syntax and key tests:
+/// line 3 is `spacing`, line 7 is `[domain]`.
+const BASE: &str = r#"[simulation]
+dim = 2
+spacing = 0.01
+end_time = 0.1
+frame_interval = 0.05
+
+[domain]
+min = [0.0, 0.0]
+max = [0.4, 0.5]
+walls = ["x-", "x+", "y-"]
+
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 20.0
+
+[[bodies]]
+material = "water"
+box = { min = [0.0, 0.0], max = [0.4, 0.3] }
+"#;
+
+/// `BASE` with `from` (which must occur exactly once) replaced by `to`.
+fn edit(from: &str, to: &str) -> String {
+    assert_eq!(BASE.matches(from).count(), 1, "{from:?} must occur once in the base case");
+    BASE.replacen(from, to, 1)
+}
+
+/// Write `case` into the test's folder and run `sanso info` on it.
+fn info_of(test: &str, case: &str) -> (PathBuf, Output) {
+    let path = scratch(test).join(format!("{test}.toml"));
+    std::fs::write(&path, case).unwrap();
+    let out = sanso(&["info", path.to_str().unwrap()]);
+    (path, out)
+}
+
+/// `sanso info` on a bad case fails with one line naming the file, the key and a reason.
+fn assert_case_error(test: &str, case: &str, key: &str, reason_words: &[&str]) {
+    let (path, out) = info_of(test, case);
+    assert_rejected(&path, &out, key, reason_words);
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+fn assert_rejected(path: &Path, out: &Output, key: &str, reason_words: &[&str]) {
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "a bad case must fail; stdout:\n{}\nstderr:\n{err}", text(&out.stdout));
+    assert!(!err.contains("panicked"), "a bad case must not panic:\n{err}");
+    let head = format!("{}: `{key}`: ", path.display());
+    assert!(err.contains(&head), "stderr must name the file and the key as {head:?}:\n{err}");
+    let reason = &err[err.find(&head).unwrap() + head.len()..];
+    for w in reason_words {
+        assert!(reason.contains(w), "the reason must say {w:?}:\n{err}");
+    }
+    assert_eq!(err.trim_end().lines().count(), 1, "the error must be one line:\n{err}");
+    assert!(err.starts_with("error: "), "{err}");
+}
+
+// ---------------------------------------------------------------- bad cases
+
+#[test]
+fn base_case_is_valid() {
+    let (_, out) = info_of("base_case_is_valid", BASE);
+    assert!(out.status.success(), "the base case of these tests must be valid:\n{}", text(&out.stderr));
+}
+
+#[test]
+fn unknown_key_is_rejected() {
+    let case = edit("spacing = 0.01\n", "spacing = 0.01\nspacng = 0.01\n");
+    assert_case_error("unknown_key", &case, "simulation.spacng", &["unknown field", "spacing", "(line 4)"]);
+}
+
+#[test]
+fn missing_required_key_is_rejected() {
+    let case = edit("end_time = 0.1\n", "");
+    assert_case_error("missing_key", &case, "simulation.end_time", &["missing"]);
+}
+
+#[test]
+fn missing_required_table_is_rejected() {
+    let case = edit("[domain]\nmin = [0.0, 0.0]\nmax = [0.4, 0.5]\nwalls = [\"x-\", \"x+\", \"y-\"]\n", "");
+    assert_case_error("missing_table", &case, "domain", &["missing"]);
+}
+
+#[test]
+fn wrong_type_is_rejected() {
+    let case = edit("spacing = 0.01", "spacing = \"fine\"");
+    assert_case_error("wrong_type", &case, "simulation.spacing", &["invalid type", "(line 3)"]);
+}
+
+#[test]
+fn negative_spacing_is_rejected() {
+    let case = edit("spacing = 0.01", "spacing = -0.01");
+    assert_case_error("negative_spacing", &case, "simulation.spacing", &["> 0", "-0.01"]);
+}
+
+#[test]
+fn zero_spacing_is_rejected() {
+    let case = edit("spacing = 0.01", "spacing = 0.0");
+    assert_case_error("zero_spacing", &case, "simulation.spacing", &["> 0"]);
+}
+
+#[test]
+fn nan_spacing_is_rejected() {
+    // TOML 1.0 has `nan` and `inf` float literals.
+    let case = edit("spacing = 0.01", "spacing = nan");
+    assert_case_error("nan_spacing", &case, "simulation.spacing", &["finite", "NaN"]);
+}
+
+#[test]
+fn zero_density_is_rejected() {
+    let case = edit("density = 1000.0", "density = 0.0");
+    assert_case_error("zero_density", &case, "materials.water.density", &["> 0"]);
+}
+
+#[test]
+fn negative_density_is_rejected() {
+    let case = edit("density = 1000.0", "density = -1000.0");
+    assert_case_error("negative_density", &case, "materials.water.density", &["> 0", "-1000"]);
+}
+
+#[test]
+fn infinite_density_is_rejected() {
+    let case = edit("density = 1000.0", "density = inf");
+    assert_case_error("infinite_density", &case, "materials.water.density", &["finite"]);
+}
+
+#[test]
+fn body_outside_the_domain_is_rejected() {
+    let case = edit("max = [0.4, 0.3]", "max = [0.6, 0.3]");
+    assert_case_error("body_outside", &case, "bodies[0]", &["outside the domain", "along x"]);
+}
+
+#[test]
+fn unknown_material_in_a_body_is_rejected() {
+    let case = edit("material = \"water\"", "material = \"mud\"");
+    assert_case_error("unknown_material", &case, "bodies[0].material", &["no material named", "mud", "water"]);
+}
+
+#[test]
+fn unknown_wall_face_is_rejected() {
+    let case = edit("walls = [\"x-\", \"x+\", \"y-\"]", "walls = [\"x-\", \"w-\"]");
+    assert_case_error("unknown_face", &case, "domain.walls[1]", &["unknown face", "w-", "x+"]);
+}
+
+#[test]
+fn dim_4_is_rejected() {
+    let case = edit("dim = 2", "dim = 4");
+    assert_case_error("dim_4", &case, "simulation.dim", &["must be 2 or 3", "4"]);
+}
+
+#[test]
+fn toml_syntax_error_names_the_file_and_the_line() {
+    let case = edit("[domain]\n", "[domain\n");
+    let (path, out) = info_of("syntax_error", &case);
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains(&format!("{}: ", path.display())), "stderr must name the file:\n{err}");
+    assert!(err.contains("(line 7)"), "stderr must give the line of the broken header:\n{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "the error must be one line:\n{err}");
+}
+
+#[test]
+fn missing_case_file_is_reported() {
+    let path = scratch("missing_file").join("no_such_case.toml");
+    let out = sanso(&["info", path.to_str().unwrap()]);
+    assert_rejected(&path, &out, "(file)", &["cannot read"]);
+}
+
+#[test]
+fn run_of_a_bad_case_fails_before_writing_anything() {
+    let dir = scratch("run_bad_case");
+    let path = dir.join("bad.toml");
+    std::fs::write(&path, edit("density = 1000.0", "density = 0.0")).unwrap();
+    let out_dir = dir.join("out");
+    let out = sanso(&["run", path.to_str().unwrap(), "--backend", "cpu", "--no-pictures", "--out", out_dir.to_str().unwrap()]);
+    assert_rejected(&path, &out, "materials.water.density", &["> 0"]);
+    assert!(!out_dir.exists(), "a rejected case must leave no output folder");
+}
+
+// ---------------------------------------------------------------- bundled cases
+
+fn bundled_cases() -> Vec<PathBuf> {
+    let mut cases: Vec<PathBuf> = std::fs::read_dir(root().join("cases"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|p| p.strip_prefix(root()).unwrap().to_path_buf())
+        .collect();
+    cases.sort();
+    cases
+}
+
+/// Whether every material of a case is water.
+fn water_only(case: &Path) -> bool {
+    let table: toml::Table = std::fs::read_to_string(root().join(case)).unwrap().parse().unwrap();
+    let materials = table["materials"].as_table().unwrap();
+    materials.values().all(|m| m["phase"].as_str() == Some("water"))
+}
+
+/// The rest of the stdout line that starts with `label`.
+fn line_of<'a>(stdout: &'a str, label: &str) -> Option<&'a str> {
+    stdout.lines().find_map(|l| l.strip_prefix(label)).map(str::trim)
+}
+
+#[test]
+fn info_describes_every_bundled_case() {
+    let cases = bundled_cases();
+    for name in ["dam_break_2d", "dam_break_3d", "hydrostatic_2d"] {
+        assert!(cases.iter().any(|c| c.file_stem().unwrap() == name), "cases/{name}.toml is missing");
+    }
+    for case in &cases {
+        let out = sanso(&["info", case.to_str().unwrap()]);
+        let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
+        assert!(out.status.success(), "sanso info {}:\n{stderr}", case.display());
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        let effects = line_of(&stdout, "effects").unwrap_or_else(|| panic!("{}: no effects line:\n{stdout}", case.display()));
+        let passes = line_of(&stdout, "passes").unwrap_or_else(|| panic!("{}: no passes line:\n{stdout}", case.display()));
+        assert!(effects.contains("neighbour_grid"), "{}: {effects}", case.display());
+        let names: Vec<&str> = passes.split(|c: char| c.is_whitespace() || c == '|' || c == '→').filter(|s| !s.is_empty()).collect();
+        for p in ["frame_begin", "kick_drift", "kick", "dt_reduce"] {
+            assert!(names.contains(&p), "{}: pass {p} missing from {passes}", case.display());
+        }
+        if water_only(case) {
+            assert!(effects.contains("weakly_compressible_fluid"), "{}: {effects}", case.display());
+            let at = |p: &str| names.iter().position(|n| *n == p).unwrap_or_else(|| panic!("{}: pass {p} missing from {passes}", case.display()));
+            assert!(at("fluid_density") < at("fluid_pressure") && at("fluid_pressure") < at("fluid_forces"), "{}: {passes}", case.display());
+            for n in &names {
+                for w in ["soil", "drag", "air"] {
+                    assert!(!n.contains(w), "{}: a water-only case runs pass {n}: {passes}", case.display());
+                }
+            }
+        }
+    }
+}
+
+// ---------------------------------------------------------------- a short CPU run
+
+/// Every path under `dir`, recursively.
+fn walk(dir: &Path, into: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            walk(&p, into);
+        }
+        into.push(p);
+    }
+}
+
+#[test]
+fn cpu_run_writes_a_complete_output_folder() {
+    let out_dir = scratch("cpu_run").join("out");
+    let out = sanso(&[
+        "run",
+        "cases/hydrostatic_2d.toml",
+        "--backend",
+        "cpu",
+        "--until",
+        "0.02",
+        "--no-pictures",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
+    let stderr = text(&out.stderr);
+    assert!(out.status.success(), "sanso run --backend cpu failed:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+
+    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("run.json")).expect("run.json")).expect("run.json is not JSON");
+    assert_eq!(run["status"], "completed", "{run:#}");
+    assert_eq!(run["backend"], "cpu");
+    let frames = run["frames"].as_array().expect("run.json lists no frames");
+    // frame_interval 0.05 s, --until 0.02 s: frame 0 at t = 0 and frame 1 at t = 0.02 s.
+    assert_eq!(frames.len(), 2, "{frames:?}");
+    for (k, f) in frames.iter().enumerate() {
+        assert_eq!(f["index"], k as u64);
+    }
+    assert_eq!(frames[0]["time"], 0.0);
+    assert!((frames[1]["time"].as_f64().unwrap() - 0.02).abs() < 1e-12, "{frames:?}");
+    assert!(run["counts"]["total"].as_u64().unwrap() > 0);
+
+    for k in 0..frames.len() {
+        let dir = out_dir.join("frames").join(format!("{k:06}"));
+        for field in ["x", "v", "rho", "p", "phase", "active"] {
+            let f = dir.join(format!("{field}.npy"));
+            let bytes = std::fs::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
+            assert!(bytes.starts_with(b"\x93NUMPY"), "{} is not a .npy file", f.display());
+        }
+    }
+
+    let mut all = vec![];
+    walk(&out_dir, &mut all);
+    let leftovers: Vec<&PathBuf> = all.iter().filter(|p| p.file_name().unwrap().to_string_lossy().ends_with(".tmp")).collect();
+    assert!(leftovers.is_empty(), "temporary files left behind: {leftovers:?}");
+    std::fs::remove_dir_all(out_dir.parent().unwrap()).ok();
+}

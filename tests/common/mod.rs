@@ -1,0 +1,50 @@
+//! Shared helpers of the integration tests.
+#![allow(dead_code)]
+
+use sanso::case::{build_scene, parse_case, Scene};
+use sanso::gpu::{GpuContext, SKIP_GPU_TESTS_VAR};
+use std::path::Path;
+
+/// A GPU device, or — only when the person explicitly set SANSO_SKIP_GPU_TESTS=1 — None, said
+/// loudly. Without an adapter and without that variable the test fails with the reason.
+pub fn gpu() -> Option<GpuContext> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // Mesa warns on stderr without it; any writable folder quiets it.
+        let dir = std::env::temp_dir().join("sanso-xdg");
+        let _ = std::fs::create_dir_all(&dir);
+        std::env::set_var("XDG_RUNTIME_DIR", dir);
+    }
+    match GpuContext::new(None) {
+        Ok(c) => Some(c),
+        Err(e) => {
+            if std::env::var(SKIP_GPU_TESTS_VAR).map(|v| v == "1").unwrap_or(false) {
+                eprintln!("\n!!!!!!!! GPU TESTS SKIPPED ({SKIP_GPU_TESTS_VAR}=1): {e:#} !!!!!!!!\n");
+                None
+            } else {
+                panic!(
+                    "no GPU adapter: {e:#}\nGPU tests need one (CI installs Mesa lavapipe: apt-get install -y mesa-vulkan-drivers libvulkan1). \
+                     Set {SKIP_GPU_TESTS_VAR}=1 to skip them explicitly."
+                );
+            }
+        }
+    }
+}
+
+/// A bundled case with `edits` applied: (old text, new text) replacements, each required to match.
+pub fn case_with(name: &str, edits: &[(&str, &str)]) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases").join(name);
+    let mut text = std::fs::read_to_string(&path).unwrap();
+    for (a, b) in edits {
+        assert!(text.contains(a), "{name}: edit target {a:?} not found");
+        text = text.replacen(a, b, 1);
+    }
+    let case = parse_case(&text, &path).unwrap_or_else(|e| panic!("{e}"));
+    build_scene(&case, &path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn tmp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("sanso-test-{}-{}", name, std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}

@@ -1,0 +1,155 @@
+//! Neighbour search (count, scan, scatter, sort within cells, reorder): the GPU against its CPU
+//! twin, and both against the definition (a permutation, cells ascending, ids ascending within a
+//! cell, cell_start = exclusive scan of a brute-force histogram).
+
+mod common;
+use sanso::case::{build_scene, parse_case, Scene};
+use sanso::cpu::CpuEngine;
+use sanso::effects::Pass;
+use sanso::engine::{Engine, Snapshot};
+use sanso::gpu::GpuEngine;
+use sanso::model::{Constants, INACTIVE};
+use std::path::Path;
+
+/// A water scene of `n` particles at the given positions in a box [0, size]².
+fn scene_at(size: f64, positions: &[[f64; 2]]) -> Scene {
+    let text = format!(
+        r#"
+[simulation]
+dim = 2
+spacing = 0.01
+end_time = 1.0
+frame_interval = 0.1
+[domain]
+min = [0.0, 0.0]
+max = [{size}, {size}]
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 20.0
+[[bodies]]
+material = "water"
+box = {{ min = [0.0, 0.0], max = [0.05, 0.05] }}
+"#
+    );
+    let path = Path::new("grid-test.toml");
+    let case = parse_case(&text, path).unwrap();
+    let mut s = build_scene(&case, path).unwrap();
+    let n = positions.len();
+    s.pos = positions.iter().map(|p| [p[0], p[1], 0.0]).collect();
+    s.vel = vec![[0.0; 3]; n];
+    s.density = vec![1000.0; n];
+    s.mass = vec![0.1; n];
+    s.material = vec![1; n];
+    s
+}
+
+/// Deterministic pseudo-random numbers in [0, 1).
+fn lcg(seed: &mut u64) -> f64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*seed >> 11) as f64 / (1u64 << 53) as f64
+}
+
+fn run_grid(e: &mut dyn Engine) -> Snapshot {
+    e.set_frame_target(1.0).unwrap();
+    for p in Pass::NEIGHBOUR_GRID {
+        e.run_stage(p).unwrap();
+    }
+    e.snapshot().unwrap()
+}
+
+fn check_definition(scene: &Scene, s: &Snapshot) {
+    let c = Constants::from_scene(scene);
+    let n = scene.n();
+    let nc = c.n_cells() as usize;
+    // Brute-force histogram of the cells of the (pre-reorder) positions, in the engines'
+    // f32 arithmetic (positions relative to the grid origin).
+    let cell_of = |x: [f64; 3]| -> usize {
+        let mut idx = [0usize; 3];
+        for a in 0..3 {
+            let v = (x[a] - scene.grid_origin[a]) as f32;
+            if !(v >= 0.0 && v <= scene.grid_extent[a] as f32) {
+                return nc;
+            }
+            idx[a] = ((v / c.cell_size as f32).floor() as usize).min(c.grid_dims[a] as usize - 1);
+        }
+        idx[0] + c.grid_dims[0] as usize * (idx[1] + c.grid_dims[1] as usize * idx[2])
+    };
+    let mut hist = vec![0u32; nc + 1];
+    for i in 0..n {
+        hist[cell_of(scene.pos[i])] += 1;
+    }
+    let mut acc = 0;
+    for k in 0..=nc {
+        assert_eq!(s.cell_start[k], acc, "cell_start[{k}]");
+        acc += hist[k];
+    }
+    assert_eq!(s.cell_start[nc + 1], n as u32);
+    // After reorder: a permutation, sorted by (cell, id).
+    let mut seen = vec![false; n];
+    let mut last = (0usize, 0u32);
+    for k in 0..n {
+        let id = s.info[k][0] as usize;
+        assert!(!seen[id], "id {id} twice");
+        seen[id] = true;
+        let cell = cell_of(scene.pos[id]);
+        assert!(s.cell_start[cell] as usize <= k && k < s.cell_start[cell + 1] as usize, "slot {k} outside its cell's range");
+        if k > 0 {
+            assert!((cell, id as u32) > last, "order broken at slot {k}");
+        }
+        last = (cell, id as u32);
+        assert_eq!(s.info[k][1] & INACTIVE != 0, cell == nc, "inactive flag of id {id}");
+    }
+}
+
+fn compare(scene: &Scene) {
+    let mut cpu = CpuEngine::<f32>::new(scene);
+    let c = run_grid(&mut cpu);
+    check_definition(scene, &c);
+    let Some(ctx) = common::gpu() else { return };
+    let mut gpu = GpuEngine::new(ctx, scene).unwrap();
+    let g = run_grid(&mut gpu);
+    assert_eq!(g.cell_start, c.cell_start, "cell_start");
+    assert_eq!(g.sorted, c.sorted, "sorted");
+    assert_eq!(g.info, c.info, "info");
+    assert_eq!(g.pos, c.pos, "pos");
+    assert_eq!(g.vel, c.vel, "vel");
+}
+
+fn random(n: usize, size: f64, seed: u64) -> Vec<[f64; 2]> {
+    let mut s = seed;
+    (0..n).map(|_| [lcg(&mut s) * size, lcg(&mut s) * size]).collect()
+}
+
+#[test]
+fn one_particle() {
+    compare(&scene_at(0.5, &[[0.2, 0.3]]));
+}
+
+#[test]
+fn lengths_not_multiples_of_the_workgroup() {
+    for n in [63, 65, 257, 1000] {
+        compare(&scene_at(0.5, &random(n, 0.5, n as u64)));
+    }
+}
+
+#[test]
+fn all_particles_in_one_cell() {
+    let pts: Vec<[f64; 2]> = (0..300).map(|i| [0.101 + 1e-5 * (i % 17) as f64, 0.102 + 1e-5 * (i / 17) as f64]).collect();
+    compare(&scene_at(0.5, &pts));
+}
+
+#[test]
+fn empty_cells_between_clusters_and_particles_outside() {
+    let mut pts = random(200, 0.05, 7);
+    pts.extend(random(200, 0.05, 8).iter().map(|p| [p[0] + 0.9, p[1] + 0.9]));
+    pts.push([-0.01, 0.2]); // outside: deactivated, sent to the sentinel cell
+    pts.push([0.5, 1.2]);
+    compare(&scene_at(1.0, &pts));
+}
+
+#[test]
+fn a_million_particles_and_many_scan_blocks() {
+    // 10 m box, cells of 2h = 0.026 m: 385² ≈ 148 000 cells, 580 scan blocks.
+    compare(&scene_at(10.0, &random(1_000_000, 10.0, 42)));
+}

@@ -1,0 +1,72 @@
+//! Every WGSL stage parses and validates with naga (so a shader error fails CI even where no
+//! adapter runs), and the shared structs match their Rust mirrors byte for byte.
+
+use sanso::gpu::shaders::{validate, STAGES};
+use sanso::model::{Clock, MaterialParams, SimParams};
+
+#[test]
+fn every_stage_validates_with_naga() {
+    let mut failures = vec![];
+    for (name, _) in STAGES {
+        if let Err(e) = validate(name) {
+            failures.push(e);
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+}
+
+#[test]
+fn every_pass_has_a_shader() {
+    use sanso::effects::Pass::*;
+    for p in [FrameBegin, KickDrift, GridClear, GridCount, GridScanBlocks, GridScanTop, GridScanApply, GridScatter, GridSortCells, Reorder, FluidDensity, FluidPressure, FluidForces, Kick, DtReduce] {
+        assert!(STAGES.iter().any(|(n, _)| *n == p.name()), "no shaders/{}.wgsl", p.name());
+    }
+}
+
+/// Offsets of a WGSL struct's members as naga lays them out.
+fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    for (h, ty) in module.types.iter() {
+        if ty.name.as_deref() == Some(name) {
+            if let naga::TypeInner::Struct { members, span } = &ty.inner {
+                let _ = h;
+                return (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect());
+            }
+        }
+    }
+    panic!("struct {name} not found");
+}
+
+#[test]
+fn shared_structs_match_rust_layouts() {
+    let module = validate("fluid_forces").unwrap();
+    let (size, m) = wgsl_layout(&module, "Params");
+    assert_eq!(size as usize, std::mem::size_of::<SimParams>(), "Params size");
+    let off = |n: &str| m.iter().find(|(k, _)| k == n).unwrap_or_else(|| panic!("no member {n}")).1 as usize;
+    assert_eq!(off("gravity"), std::mem::offset_of!(SimParams, gravity));
+    assert_eq!(off("grid_dims"), std::mem::offset_of!(SimParams, grid_dims));
+    assert_eq!(off("groups"), std::mem::offset_of!(SimParams, groups));
+    assert_eq!(off("n_particles"), std::mem::offset_of!(SimParams, n_particles));
+    assert_eq!(off("wall_slip"), std::mem::offset_of!(SimParams, wall_slip));
+    assert_eq!(off("h"), std::mem::offset_of!(SimParams, h));
+    assert_eq!(off("kernel_sigma"), std::mem::offset_of!(SimParams, kernel_sigma));
+    assert_eq!(off("cfl"), std::mem::offset_of!(SimParams, cfl));
+    assert_eq!(off("particle_volume"), std::mem::offset_of!(SimParams, particle_volume));
+    assert_eq!(off("speed_limit"), std::mem::offset_of!(SimParams, speed_limit));
+    assert_eq!(off("dt_max"), std::mem::offset_of!(SimParams, dt_max));
+    assert_eq!(off("materials"), std::mem::offset_of!(SimParams, materials));
+    let (msize, mm) = wgsl_layout(&module, "Material");
+    assert_eq!(msize as usize, std::mem::size_of::<MaterialParams>());
+    let moff = |n: &str| mm.iter().find(|(k, _)| k == n).unwrap().1 as usize;
+    assert_eq!(moff("tait_b"), std::mem::offset_of!(MaterialParams, tait_b));
+    assert_eq!(moff("phase"), std::mem::offset_of!(MaterialParams, phase));
+    assert_eq!(moff("eos"), std::mem::offset_of!(MaterialParams, eos));
+    let (csize, cm) = wgsl_layout(&module, "Clock");
+    assert_eq!(csize as usize, std::mem::size_of::<Clock>());
+    let coff = |n: &str| cm.iter().find(|(k, _)| k == n).unwrap().1 as usize;
+    assert_eq!(coff("frame_end"), std::mem::offset_of!(Clock, frame_end));
+    assert_eq!(coff("step"), std::mem::offset_of!(Clock, step));
+    assert_eq!(coff("bad_id"), std::mem::offset_of!(Clock, bad_id));
+    assert_eq!(coff("bad_step"), std::mem::offset_of!(Clock, bad_step));
+}
