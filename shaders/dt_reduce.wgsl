@@ -27,6 +27,7 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>) {
     let rem = clock.frame_end - clock.elapsed;
     if atomicLoad(&clock.bad_id) != NO_PARTICLE {
         clock.bad_step = clock.step;
+        clock.bad_elapsed = clock.elapsed;
         clock.dt = 0.0;
         set_armed(false);
     } else if rem <= clock.frame_end * 1e-6 {

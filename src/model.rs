@@ -122,7 +122,8 @@ pub struct Clock {
     pub bad_id: u32,
     /// Step at which the watchdog fired.
     pub bad_step: u32,
-    pub _pad: u32,
+    /// Time into the frame at which the watchdog fired [s].
+    pub bad_elapsed: f32,
 }
 
 /// Constants in f64, for the CPU engine and for building [`SimParams`].

@@ -153,12 +153,14 @@ pub fn write_picture(path: &Path, scene: &Scene, f: &HostFrame, field: &str, arr
     let d = scene.dim as usize;
     let idx: Vec<usize> = (0..f.x.len()).filter(|&i| f.active[i] == 1).collect();
     let points: Vec<[f32; 2]> = idx.iter().map(|&i| [f.x[i][0] as f32, f.x[i][d - 1] as f32]).collect();
+    // Walls are drawn grey (NaN) in every field but "phase", and stay out of the colour range.
+    let wall = |i: usize, v: f32| if f.phase[i] as u32 == PHASE_WALL { f32::NAN } else { v };
     let (values, units, cmap): (Vec<f32>, &str, picture::Colormap) = match field {
-        "p" => (idx.iter().map(|&i| f.p[i]).collect(), "Pa", picture::Colormap::Viridis),
-        "rho" => (idx.iter().map(|&i| f.rho[i]).collect(), "kg/m3", picture::Colormap::Coolwarm),
-        "speed" => (idx.iter().map(|&i| f.speed(i)).collect(), "m/s", picture::Colormap::Viridis),
-        "vx" => (idx.iter().map(|&i| f.v[i][0]).collect(), "m/s", picture::Colormap::Coolwarm),
-        "vy" | "vz" => (idx.iter().map(|&i| f.v[i][d - 1]).collect(), "m/s", picture::Colormap::Coolwarm),
+        "p" => (idx.iter().map(|&i| wall(i, f.p[i])).collect(), "Pa", picture::Colormap::Viridis),
+        "rho" => (idx.iter().map(|&i| wall(i, f.rho[i])).collect(), "kg/m3", picture::Colormap::Coolwarm),
+        "speed" => (idx.iter().map(|&i| wall(i, f.speed(i))).collect(), "m/s", picture::Colormap::Viridis),
+        "vx" => (idx.iter().map(|&i| wall(i, f.v[i][0])).collect(), "m/s", picture::Colormap::Coolwarm),
+        "vy" | "vz" => (idx.iter().map(|&i| wall(i, f.v[i][d - 1])).collect(), "m/s", picture::Colormap::Coolwarm),
         _ => (idx.iter().map(|&i| f.phase[i] as f32).collect(), "", picture::Colormap::Phase),
     };
     let vel: Vec<[f32; 2]> = idx.iter().map(|&i| [f.v[i][0], f.v[i][d - 1]]).collect();
@@ -171,7 +173,7 @@ pub fn write_picture(path: &Path, scene: &Scene, f: &HostFrame, field: &str, arr
         box_max: hi,
         points: &points,
         values: &values,
-        radius_m: 0.5 * scene.spacing,
+        radius_m: 0.65 * scene.spacing,
         field_name: field,
         units,
         title: &title,
@@ -293,7 +295,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             let bad = if d.clock.bad_id != NO_PARTICLE {
                 let id = d.clock.bad_id as usize;
                 let what = describe_bad(scene, &next, id);
-                Some(format!("watchdog at step {} (t ≤ {:.6} s): particle {id}: {what}", d.clock.bad_step, target))
+                let when = t + d.clock.bad_elapsed as f64;
+                Some(format!("watchdog at step {} (t = {when:.6} s): particle {id}: {what}", d.clock.bad_step))
             } else {
                 next.first_non_finite().map(|(i, f)| format!("non-finite {f} at particle {i} by step {} (t ≤ {target:.6} s)", d.clock.step))
             };
@@ -348,16 +351,17 @@ fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {
     if id >= f.x.len() {
         return "unknown particle".into();
     }
+    let c = crate::model::Constants::from_scene(scene);
     let rho0 = scene.materials[scene.material[id] as usize].rho0 as f32;
     let x = f.x[id];
-    let mut s = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
-    if f.phase[id] as u32 == PHASE_WALL {
-        return s;
-    }
-    if !f.v[id].iter().all(|c| c.is_finite()) || !f.rho[id].is_finite() {
-        s += ", non-finite velocity or density";
+    let at = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
+    let (speed, ratio) = (f.speed(id), f.rho[id] / rho0);
+    let field = if !f.v[id].iter().all(|c| c.is_finite()) || !f.rho[id].is_finite() || !x.iter().all(|c| c.is_finite()) {
+        "non-finite position, velocity or density".to_string()
+    } else if speed as f64 > c.speed_limit {
+        format!("speed {speed:.3} m/s above the limit {:.3} m/s (2× the largest sound speed)", c.speed_limit)
     } else {
-        s += &format!(", speed {:.3} m/s, density ratio ρ/ρ0 = {:.4}", f.speed(id), f.rho[id] / rho0);
-    }
-    s
+        format!("density ratio ρ/ρ0 = {ratio:.4} outside [{}, {}]", c.density_ratio_lo, c.density_ratio_hi)
+    };
+    format!("{field}, {at}")
 }

@@ -69,4 +69,5 @@ fn shared_structs_match_rust_layouts() {
     assert_eq!(coff("step"), std::mem::offset_of!(Clock, step));
     assert_eq!(coff("bad_id"), std::mem::offset_of!(Clock, bad_id));
     assert_eq!(coff("bad_step"), std::mem::offset_of!(Clock, bad_step));
+    assert_eq!(coff("bad_elapsed"), std::mem::offset_of!(Clock, bad_elapsed));
 }

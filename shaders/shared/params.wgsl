@@ -58,7 +58,7 @@ struct Clock {
     step: u32,
     bad_id: atomic<u32>,     // smallest id that failed the watchdog
     bad_step: u32,
-    pad: u32,
+    bad_elapsed: f32,        // time into the frame when the watchdog fired [s]
 }
 
 @group(0) @binding(0) var<uniform> params: Params;

@@ -106,6 +106,7 @@ pub fn dt_reduce<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let rem = c.frame_end - c.elapsed;
     if c.bad_id != NO_PARTICLE {
         c.bad_step = c.step;
+        c.bad_elapsed = c.elapsed;
         c.dt = R::zero();
         s.armed = false;
     } else if rem <= c.frame_end * R::lit(1e-6) {

@@ -107,6 +107,7 @@ pub struct ClockR<R> {
     pub step: u32,
     pub bad_id: u32,
     pub bad_step: u32,
+    pub bad_elapsed: R,
 }
 
 /// All buffers of the engine, mirroring the GPU's (see [`Snapshot`] for the meaning of each).
@@ -245,7 +246,7 @@ impl<R: Real> CpuEngine<R> {
                 step: s.clock.step,
                 bad_id: s.clock.bad_id,
                 bad_step: s.clock.bad_step,
-                _pad: 0,
+                bad_elapsed: f(s.clock.bad_elapsed),
             },
             armed: s.armed,
         }
@@ -309,6 +310,7 @@ impl<R: Real> Engine for CpuEngine<R> {
             step: c.step,
             bad_id: c.bad_id,
             bad_step: c.bad_step,
+            bad_elapsed: l(c.bad_elapsed),
         };
         s.armed = sn.armed;
         Ok(())
