@@ -9,14 +9,32 @@ use anyhow::Result;
 use std::path::Path;
 use std::time::Instant;
 
-/// The bundled 3-D dam break with its spacing chosen for about `n` particles.
-pub fn dam_break_3d(n: usize) -> Result<Scene> {
-    let text = include_str!("../cases/dam_break_3d.toml");
-    let path = Path::new("cases/dam_break_3d.toml");
+/// Which scene and numerics a benchmark runs.
+#[derive(Clone, Debug)]
+pub struct BenchSetup {
+    /// 2 (dam_break_2d) or 3 (dam_break_3d).
+    pub dim: u32,
+    pub h_over_spacing: Option<f64>,
+    pub kernel: Option<crate::kernel::KernelKind>,
+}
+
+/// The bundled dam break (2-D or 3-D) with its spacing chosen for about `n` particles.
+pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
+    let (text, path) = if setup.dim == 2 {
+        (include_str!("../cases/dam_break_2d.toml"), Path::new("cases/dam_break_2d.toml"))
+    } else {
+        (include_str!("../cases/dam_break_3d.toml"), Path::new("cases/dam_break_3d.toml"))
+    };
     let mut case = parse_case(text, path)?;
-    // Particles ∝ 1/dp³: scale from the case's own count.
+    if let Some(h) = setup.h_over_spacing {
+        case.simulation.h_over_spacing = h;
+    }
+    if let Some(k) = setup.kernel {
+        case.simulation.kernel = k;
+    }
+    // Particles ∝ dp^-dim: scale from the case's own count.
     let base = build_scene(&case, path)?;
-    let dp = case.simulation.spacing * (base.n() as f64 / n as f64).cbrt();
+    let dp = case.simulation.spacing * (base.n() as f64 / n as f64).powf(1.0 / setup.dim as f64);
     case.simulation.spacing = dp;
     Ok(build_scene(&case, path)?)
 }
@@ -58,10 +76,11 @@ fn time_engine(e: &mut dyn Engine, steps: usize) -> Result<(usize, f64)> {
     Ok((d.clock.step as usize, t0.elapsed().as_secs_f64()))
 }
 
-pub fn run_bench(sizes: &[usize], steps: usize, adapter: Option<&str>, with_cpu: bool) -> Result<()> {
+pub fn run_bench(setup: &BenchSetup, sizes: &[usize], steps: usize, adapter: Option<&str>, with_cpu: bool) -> Result<()> {
     let mut rows = vec![];
     for &n in sizes {
-        let scene = dam_break_3d(n)?;
+        let scene = dam_break(setup, n)?;
+        eprintln!("dam break {}-D, {} particles ({} water), {:?}, h/dp = {:.3}", scene.dim, scene.n(), scene.counts()[1], scene.kernel, scene.h / scene.spacing);
         let np = scene.n();
         let mut cpu = CpuEngine::<f32>::new(&scene);
         cpu.prime()?;

@@ -78,6 +78,15 @@ enum Command {
         /// Skip the CPU engine.
         #[arg(long)]
         gpu_only: bool,
+        /// 2 (dam_break_2d) or 3 (dam_break_3d).
+        #[arg(long, default_value_t = 3)]
+        dim: u32,
+        /// Override the case's h/spacing (DualSPHysics uses √3 in 3-D, √2 in 2-D).
+        #[arg(long)]
+        h_over_spacing: Option<f64>,
+        /// Override the kernel: cubic_spline or wendland_c2.
+        #[arg(long)]
+        kernel: Option<String>,
     },
 }
 
@@ -166,8 +175,18 @@ fn real_main() -> Result<()> {
                 println!("{} — {:?}, {:?}, driver {} {}", a.name, a.backend, a.device_type, a.driver, a.driver_info);
             }
         }
-        Command::Bench { sizes, steps, adapter, gpu_only } => {
-            sanso::bench::run_bench(&sizes, steps, adapter.as_deref(), !gpu_only).context("benchmark")?;
+        Command::Bench { sizes, steps, adapter, gpu_only, dim, h_over_spacing, kernel } => {
+            if dim != 2 && dim != 3 {
+                bail!("--dim must be 2 or 3");
+            }
+            let kernel = match kernel.as_deref() {
+                None => None,
+                Some("cubic_spline") => Some(sanso::kernel::KernelKind::CubicSpline),
+                Some("wendland_c2") => Some(sanso::kernel::KernelKind::WendlandC2),
+                Some(k) => bail!("unknown kernel {k:?}: cubic_spline or wendland_c2"),
+            };
+            let setup = sanso::bench::BenchSetup { dim, h_over_spacing, kernel };
+            sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only).context("benchmark")?;
         }
     }
     Ok(())
