@@ -13,6 +13,10 @@ pub const MAX_MATERIALS: usize = 8;
 pub const WORKGROUP: u32 = 64;
 /// Elements per block of the grid scan (keep in sync with `SCAN_BLOCK` in the scan shaders).
 pub const SCAN_BLOCK: u32 = 256;
+/// Grid cells per support radius. Cells of h (not 2h) with loops over ±2 cells visit 42 % fewer
+/// candidate pairs in 3-D (31 % in 2-D); measured 1.3–1.6× faster on both engines
+/// (docs/BENCHMARKS.md).
+pub const CELL_REACH: u32 = 2;
 /// Info flag: the particle left the grid and takes no further part (keep in sync with
 /// `INACTIVE` in `shaders/shared/params.wgsl`).
 pub const INACTIVE: u32 = 0x8000_0000;
@@ -98,6 +102,9 @@ pub struct SimParams {
     pub density_ratio_hi: f32,
     /// Largest allowed step [s].
     pub dt_max: f32,
+    /// Cells per support radius: neighbour loops visit ±cell_reach cells (cell = 2h/cell_reach).
+    pub cell_reach: u32,
+    pub _pad: [u32; 3],
     pub materials: [MaterialParams; MAX_MATERIALS],
 }
 
@@ -147,6 +154,8 @@ pub struct Constants {
     pub density_ratio_lo: f64,
     pub density_ratio_hi: f64,
     pub dt_max: f64,
+    /// Cells per support radius (see [`SimParams::cell_reach`]).
+    pub cell_reach: u32,
     pub materials: Vec<MaterialParams64>,
 }
 
@@ -164,7 +173,8 @@ impl Constants {
     pub fn from_scene(scene: &Scene) -> Self {
         let dim = scene.dim;
         let support = scene.support();
-        let cell_size = support;
+        let cell_reach = CELL_REACH;
+        let cell_size = support / cell_reach as f64;
         let mut grid_dims = [1u32; 3];
         for a in 0..dim as usize {
             grid_dims[a] = ((scene.grid_extent[a] / cell_size).ceil() as u32).max(1);
@@ -204,6 +214,7 @@ impl Constants {
             density_ratio_lo: 0.5,
             density_ratio_hi: 1.5,
             dt_max: scene.case.simulation.frame_interval,
+            cell_reach,
             materials,
         }
     }
@@ -255,6 +266,8 @@ impl Constants {
             density_ratio_lo: self.density_ratio_lo as f32,
             density_ratio_hi: self.density_ratio_hi as f32,
             dt_max: self.dt_max as f32,
+            cell_reach: self.cell_reach,
+            _pad: [0; 3],
             materials,
         }
     }

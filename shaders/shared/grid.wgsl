@@ -18,8 +18,9 @@ fn cell_index(c: vec3<u32>) -> u32 {
 
 // The block of cells around cell c: lower and upper corners (inclusive).
 fn neighbour_cells_lo(c: vec3<u32>) -> vec3<u32> {
-    return select(vec3<u32>(0u), c - vec3<u32>(1u), c > vec3<u32>(0u));
+    let r = vec3<u32>(params.cell_reach);
+    return select(vec3<u32>(0u), c - r, c > r);
 }
 fn neighbour_cells_hi(c: vec3<u32>) -> vec3<u32> {
-    return min(c + vec3<u32>(1u), params.grid_dims.xyz - vec3<u32>(1u));
+    return min(c + vec3<u32>(params.cell_reach), params.grid_dims.xyz - vec3<u32>(1u));
 }

@@ -47,6 +47,10 @@ struct Params {
     density_ratio_lo: f32,
     density_ratio_hi: f32,
     dt_max: f32,             // [s]
+    cell_reach: u32,         // neighbour loops visit ±cell_reach cells
+    pad_a: u32,
+    pad_b: u32,
+    pad_c: u32,
     materials: array<Material, 8>,
 }
 

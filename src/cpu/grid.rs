@@ -124,8 +124,9 @@ pub fn reorder<R: Real>(_p: &Params<R>, s: &mut State<R>) {
 #[inline]
 pub fn for_each_neighbour<R: Real>(p: &Params<R>, s: &State<R>, i: usize, mut f: impl FnMut(usize)) {
     let Some(c) = cell_coords(p, &s.pos[i]) else { return };
-    let lo = |a: usize| if c[a] > 0 { c[a] - 1 } else { 0 };
-    let hi = |a: usize| (c[a] + 1).min(p.grid_dims[a] - 1);
+    let reach = p.cell_reach;
+    let lo = |a: usize| if c[a] > reach { c[a] - reach } else { 0 };
+    let hi = |a: usize| (c[a] + reach).min(p.grid_dims[a] - 1);
     // The cells x−1..x+1 of a row are adjacent in the sorted order: one range per row.
     for z in lo(2)..=hi(2) {
         for y in lo(1)..=hi(1) {

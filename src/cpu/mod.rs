@@ -45,6 +45,7 @@ pub struct Params<R> {
     pub density_ratio_lo: R,
     pub density_ratio_hi: R,
     pub dt_max: R,
+    pub cell_reach: u32,
     pub materials: Vec<MaterialR<R>>,
 }
 
@@ -81,6 +82,7 @@ impl<R: Real> Params<R> {
             density_ratio_lo: l(c.density_ratio_lo),
             density_ratio_hi: l(c.density_ratio_hi),
             dt_max: l(c.dt_max),
+            cell_reach: c.cell_reach,
             materials: c
                 .materials
                 .iter()
