@@ -4,15 +4,13 @@
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
-//#include eos.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(5) var<storage, read> cell_start: array<u32>;
-@group(0) @binding(6) var<storage, read> pres: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> rho_new: array<f32>;
+@group(0) @binding(6) var<storage, read_write> rho_new: array<f32>;
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -51,12 +49,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let f = kernel_grad_factor(sqrt(r2));
                     let gw = f * r;
                     let vj = vel[j];
-                    var vol_j: f32;
-                    if is_wall {
-                        vol_j = params.particle_volume * mi.rho0 / density_eos(mi, pres[j].x);
-                    } else {
-                        vol_j = pos[j].w / vj.w;
-                    }
+                    // Walls carry their last extrapolated density in vel.w.
+                    let vol_j = pos[j].w / vj.w;
                     drho += rho_i * vol_j * dot(v_i - vj.xyz, gw);
                     if params.density_diffusion > 0.0 && mat_j == mat_i {
                         let drho_h = -mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s);

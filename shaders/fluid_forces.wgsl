@@ -55,18 +55,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
                     let gw = f * r;
                     let pj = pres[j];
                     let p_j = pj.x;
-                    var rho_j: f32;
-                    var vol_j: f32;
-                    var m_j: f32;
-                    if is_wall {
-                        rho_j = density_eos(mi, p_j);
-                        vol_j = params.particle_volume * mi.rho0 / rho_j;
-                        m_j = params.particle_volume * mi.rho0;
-                    } else {
-                        m_j = pos[j].w;
-                        rho_j = rho_new[j];
-                        vol_j = m_j / rho_j;
-                    }
+                    let m_j = pos[j].w;
+                    // Walls: this step's extrapolated density, stored in vel.w.
+                    let rho_j = select(rho_new[j], vel[j].w, is_wall);
+                    let vol_j = m_j / rho_j;
                     let v_ij = v_i - vel[j].xyz;
                     let p_tilde = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
                     let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i;

@@ -1,13 +1,14 @@
 // Fluid particles: pressure from their equation of state. Wall particles: pressure
 // extrapolated from the surrounding fluid with the body-force term and, for no-slip walls, the
-// mirrored velocity (Adami, Hu & Adams 2012). Twin: cpu::fluid::fluid_pressure.
+// mirrored velocity (Adami, Hu & Adams 2012), and the wall density ρ(p_w) into vel.w (a wall
+// writes only its own vel.w and reads only fluid neighbours). Twin: cpu::fluid::fluid_pressure.
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
 //#include eos.wgsl
 
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
-@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read_write> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(5) var<storage, read> rho_new: array<f32>;
@@ -58,7 +59,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     if sw > 0.0 {
         let pw = (spw + dot(params.gravity.xyz, srw)) / sw;
         pres[i] = vec4<f32>(pw, -svw / sw);
+        vel[i].w = density_eos(mi, pw);
     } else {
         pres[i] = vec4<f32>(0.0);
+        vel[i].w = density_eos(mi, 0.0);
     }
 }

@@ -111,7 +111,7 @@ pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDif
             let inc = |s: &Snapshot| s.rho_new.iter().zip(&s.vel).map(|(r, v)| r - v[3]).collect::<Vec<f32>>();
             vec![d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM), d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL)]
         }
-        Pass::FluidPressure => vec![d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM)],
+        Pass::FluidPressure => vec![d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM), d("vel.w (wall density)", rel4(&gpu.vel, &cpu.vel, 3..4), TOL_SUM)],
         Pass::FluidForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
         Pass::Kick => vec![
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),

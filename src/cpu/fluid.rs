@@ -50,6 +50,8 @@ fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
 /// Fluid particles: p from their equation of state. Wall particles: pressure extrapolated from
 /// the fluid around them with the body-force term, p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the
 /// mirrored ("ghost") velocity −Σ v_f W/Σ W for no-slip walls (Adami, Hu & Adams 2012, eqs. 22, 27).
+/// A wall also stores its density ρ_w = ρ(p_w) (its own material's equation of state) in
+/// `vel.w`, so the fluid loops read it like a fluid particle's.
 pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<V4<R>> = (0..s.pos.len())
         .into_par_iter()
@@ -98,6 +100,12 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
         })
         .collect();
+    for i in 0..s.pos.len() {
+        let info = s.info[i];
+        if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
+            s.vel[i][3] = density_eos(&p.materials[(info[1] & MATERIAL_MASK) as usize], out[i][0]);
+        }
+    }
     s.pres = out;
 }
 
@@ -108,8 +116,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// D_i = δ h c Σ 2 (ρ_j − ρ_i − Δρ^H_ij) (r_ji·∇W_ij)/(r² + η²) V_j,  Δρ^H_ij = −ρ0 g·r_ij / c².
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
-/// Walls take the density from their extrapolated pressure (last step's) through the fluid's
-/// equation of state, and the volume dp^dim·ρ0/ρ_w.
+/// Walls take the density of their last pressure extrapolation (`fluid_pressure`).
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let out: Vec<R> = (0..s.pos.len())
@@ -152,11 +159,8 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
                 let gw = [f * r[0], f * r[1], f * r[2]];
-                let vol_j = if is_wall {
-                    p.particle_volume * mi.rho0 / density_eos(mi, s.pres[j][0])
-                } else {
-                    s.pos[j][3] / s.vel[j][3]
-                };
+                // Walls carry their density from the last extrapolation in vel.w.
+                let vol_j = s.pos[j][3] / s.vel[j][3];
                 let v_ij = [v_i[0] - s.vel[j][0], v_i[1] - s.vel[j][1], v_i[2] - s.vel[j][2]];
                 drho = drho + rho_i * vol_j * dot3(v_ij, gw);
                 if p.delta > z && mat_j == mat_i {
@@ -221,13 +225,10 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let f = p.kernel.grad_factor(r2.sqrt());
                 let gw = [f * r[0], f * r[1], f * r[2]];
                 let p_j = s.pres[j][0];
-                let (rho_j, vol_j, m_j) = if is_wall {
-                    let rho_w = density_eos(mi, p_j);
-                    (rho_w, p.particle_volume * mi.rho0 / rho_w, p.particle_volume * mi.rho0)
-                } else {
-                    let m_j = s.pos[j][3];
-                    (s.rho_new[j], m_j / s.rho_new[j], m_j)
-                };
+                let m_j = s.pos[j][3];
+                // Walls: the density of this step's extrapolation, stored in vel.w.
+                let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
+                let vol_j = m_j / rho_j;
                 let p_tilde = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
                 let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i;
                 for a in 0..3 {

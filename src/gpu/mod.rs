@@ -307,12 +307,12 @@ impl GpuEngine {
                 Dispatch::Particles,
             ),
             Pass::FluidDensity => (
-                vec![(&b.clock, ReadWrite), (&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.pres, Read), (&b.rho_new, ReadWrite)],
+                vec![(&b.clock, ReadWrite), (&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.rho_new, ReadWrite)],
                 vec!["main"],
                 Dispatch::Particles,
             ),
             Pass::FluidPressure => (
-                vec![(&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.rho_new, Read), (&b.pres, ReadWrite)],
+                vec![(&b.pos, Read), (&b.vel, ReadWrite), (&b.info, Read), (&b.cell_start, Read), (&b.rho_new, Read), (&b.pres, ReadWrite)],
                 vec!["main"],
                 Dispatch::Particles,
             ),
