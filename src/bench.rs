@@ -32,11 +32,13 @@ pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
     if let Some(k) = setup.kernel {
         case.simulation.kernel = k;
     }
-    // Particles ∝ dp^-dim: scale from the case's own count.
-    let base = build_scene(&case, path)?;
-    let dp = case.simulation.spacing * (base.n() as f64 / n as f64).powf(1.0 / setup.dim as f64);
-    case.simulation.spacing = dp;
-    Ok(build_scene(&case, path)?)
+    // Water ∝ dp^-dim, walls ∝ dp^-(dim-1): a few fixed-point steps on the total count.
+    let mut scene = build_scene(&case, path)?;
+    for _ in 0..4 {
+        case.simulation.spacing *= (scene.n() as f64 / n as f64).powf(1.0 / setup.dim as f64);
+        scene = build_scene(&case, path)?;
+    }
+    Ok(scene)
 }
 
 /// Neighbour pairs within the support (both directions counted), from the CPU engine's grid.
