@@ -5,10 +5,11 @@
 //! - fields produced by a few arithmetic operations per particle (kicks, drift, equation of
 //!   state, clock) within 1e-5 of the field's largest magnitude: a few f32 ulps, the room WGSL
 //!   leaves for fused multiply–add and division;
-//! - neighbour sums (accelerations, density rate, wall pressure) within 2e-3 of the field's
-//!   largest magnitude: each of ~30 terms carries a relative error of ~1e-6 (FMA contraction,
-//!   the GPU's sqrt and pow), and the terms — each up to ~100× the result in a resting fluid,
-//!   where pressure balances gravity — cancel.
+//! - neighbour sums (accelerations, density rate, wall pressure) within 5e-4 of the field's
+//!   largest magnitude: each of ~30 terms may carry a relative error of ~1e-7 (FMA contraction,
+//!   the GPU's pow), and the terms — each up to ~100× the result in a resting fluid, where
+//!   pressure balances gravity — cancel. Measured on lavapipe: 0 to 2.4e-4. A 2 % change of the
+//!   artificial viscosity in the shader alone shows as 9.5e-4 and fails.
 //! - an N-step run: positions within 1e-3 spacing RMS (the bound), since the two
 //!   dt sequences differ in the last bits and the differences grow with the flow's sensitivity.
 
@@ -57,7 +58,7 @@ fn mismatch<T: PartialEq>(a: &[T], b: &[T]) -> f64 {
 }
 
 const TOL_LOCAL: f64 = 1e-5;
-const TOL_SUM: f64 = 2e-3;
+const TOL_SUM: f64 = 5e-4;
 
 /// Compare the buffers a stage writes.
 pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
@@ -149,6 +150,13 @@ pub fn check_stages(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, w
         let g = gpu.snapshot()?;
         let c = cpu.snapshot()?;
         out.extend(compare_stage(pass, &g, &c));
+        // A comparison of two no-ops proves nothing: stages that always change the state must.
+        // (The grid stages may legitimately rebuild what the last step left when no particle
+        // changed cells.)
+        let must_change = !matches!(pass, Pass::GridClear | Pass::GridScanApply | Pass::GridSortCells | Pass::Reorder);
+        if must_change && c == state {
+            out.push(FieldDiff { stage: pass.name().into(), field: "(stage changed nothing)", rel: 1.0, tol: 0.0 });
+        }
         state = c;
     }
     Ok(out)
