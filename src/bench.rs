@@ -21,9 +21,15 @@ pub struct BenchSetup {
 /// The bundled dam break (2-D or 3-D) with its spacing chosen for about `n` particles.
 pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
     let (text, path) = if setup.dim == 2 {
-        (include_str!("../cases/dam_break_2d.toml"), Path::new("cases/dam_break_2d.toml"))
+        (
+            include_str!("../cases/dam_break_2d.toml"),
+            Path::new("cases/dam_break_2d.toml"),
+        )
     } else {
-        (include_str!("../cases/dam_break_3d.toml"), Path::new("cases/dam_break_3d.toml"))
+        (
+            include_str!("../cases/dam_break_3d.toml"),
+            Path::new("cases/dam_break_3d.toml"),
+        )
     };
     let mut case = parse_case(text, path)?;
     if let Some(h) = setup.h_over_spacing {
@@ -78,11 +84,24 @@ fn time_engine(e: &mut dyn Engine, steps: usize) -> Result<(usize, f64)> {
     Ok((d.clock.step as usize, t0.elapsed().as_secs_f64()))
 }
 
-pub fn run_bench(setup: &BenchSetup, sizes: &[usize], steps: usize, adapter: Option<&str>, with_cpu: bool) -> Result<()> {
+pub fn run_bench(
+    setup: &BenchSetup,
+    sizes: &[usize],
+    steps: usize,
+    adapter: Option<&str>,
+    with_cpu: bool,
+) -> Result<()> {
     let mut rows = vec![];
     for &n in sizes {
         let scene = dam_break(setup, n)?;
-        eprintln!("dam break {}-D, {} particles ({} water), {:?}, h/dp = {:.3}", scene.dim, scene.n(), scene.counts()[1], scene.kernel, scene.h / scene.spacing);
+        eprintln!(
+            "dam break {}-D, {} particles ({} water), {:?}, h/dp = {:.3}",
+            scene.dim,
+            scene.n(),
+            scene.counts()[1],
+            scene.kernel,
+            scene.h / scene.spacing
+        );
         let np = scene.n();
         let mut cpu = CpuEngine::<f32>::new(&scene);
         cpu.prime()?;
@@ -93,7 +112,9 @@ pub fn run_bench(setup: &BenchSetup, sizes: &[usize], steps: usize, adapter: Opt
             let mut gpu = GpuEngine::new(ctx, &scene)?;
             let (st, secs) = time_engine(&mut gpu, steps)?;
             gpu.set_frame_target(1e9)?;
-            let passes = gpu.profile_steps(5)?.map(|v| v.into_iter().map(|(n, t)| (n, t / 5.0)).collect());
+            let passes = gpu
+                .profile_steps(5)?
+                .map(|v| v.into_iter().map(|(n, t)| (n, t / 5.0)).collect());
             let consts = crate::model::Constants::from_scene(&scene);
             rows.push(BenchRow {
                 engine: name,
@@ -109,7 +130,11 @@ pub fn run_bench(setup: &BenchSetup, sizes: &[usize], steps: usize, adapter: Opt
         }
         if with_cpu {
             for prec in ["f32", "f64"] {
-                let mut e: Box<dyn Engine> = if prec == "f32" { Box::new(CpuEngine::<f32>::new(&scene)) } else { Box::new(CpuEngine::<f64>::new(&scene)) };
+                let mut e: Box<dyn Engine> = if prec == "f32" {
+                    Box::new(CpuEngine::<f32>::new(&scene))
+                } else {
+                    Box::new(CpuEngine::<f64>::new(&scene))
+                };
                 let (st, secs) = time_engine(e.as_mut(), steps)?;
                 rows.push(BenchRow {
                     engine: e.describe(),
@@ -137,16 +162,28 @@ pub fn run_bench(setup: &BenchSetup, sizes: &[usize], steps: usize, adapter: Opt
             r.seconds,
             r.particle_steps_per_s,
             r.interactions_per_s,
-            if r.bytes_per_particle.is_finite() { format!("{:.0}", r.bytes_per_particle) } else { "–".into() }
+            if r.bytes_per_particle.is_finite() {
+                format!("{:.0}", r.bytes_per_particle)
+            } else {
+                "–".into()
+            }
         );
     }
     for r in rows.iter().filter(|r| r.passes.is_some()) {
         println!();
-        println!("GPU time per pass, {} particles ({}), ms per step:", r.particles, r.engine);
+        println!(
+            "GPU time per pass, {} particles ({}), ms per step:",
+            r.particles, r.engine
+        );
         let p = r.passes.as_ref().unwrap();
         let total: f64 = p.iter().map(|x| x.1).sum();
         for (name, t) in p {
-            println!("  {:<18} {:>9.3} ms  {:>5.1} %", name, t * 1e3, 100.0 * t / total);
+            println!(
+                "  {:<18} {:>9.3} ms  {:>5.1} %",
+                name,
+                t * 1e3,
+                100.0 * t / total
+            );
         }
         println!("  {:<18} {:>9.3} ms", "total", total * 1e3);
     }
@@ -154,5 +191,8 @@ pub fn run_bench(setup: &BenchSetup, sizes: &[usize], steps: usize, adapter: Opt
 }
 
 fn print_row(r: &BenchRow) {
-    eprintln!("{:<40} N = {:>8}  {:>6} steps  {:>8.2} s  {:.3e} particle-steps/s", r.engine, r.particles, r.steps, r.seconds, r.particle_steps_per_s);
+    eprintln!(
+        "{:<40} N = {:>8}  {:>6} steps  {:>8.2} s  {:.3e} particle-steps/s",
+        r.engine, r.particles, r.steps, r.seconds, r.particle_steps_per_s
+    );
 }

@@ -33,8 +33,23 @@ impl FieldDiff {
 }
 
 fn rel4(a: &[[f32; 4]], b: &[[f32; 4]], comps: std::ops::Range<usize>) -> f64 {
-    let scale = b.iter().flat_map(|v| v[comps.clone()].iter()).fold(0f64, |m, x| m.max(x.abs() as f64)).max(1e-30);
-    let diff = a.iter().zip(b).flat_map(|(x, y)| comps.clone().map(move |k| (x[k] as f64 - y[k] as f64).abs())).fold(0f64, |m, d| if d.is_nan() { f64::INFINITY } else { m.max(d) });
+    let scale = b
+        .iter()
+        .flat_map(|v| v[comps.clone()].iter())
+        .fold(0f64, |m, x| m.max(x.abs() as f64))
+        .max(1e-30);
+    let diff = a
+        .iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            comps
+                .clone()
+                .map(move |k| (x[k] as f64 - y[k] as f64).abs())
+        })
+        .fold(
+            0f64,
+            |m, d| if d.is_nan() { f64::INFINITY } else { m.max(d) },
+        );
     if a.len() != b.len() {
         return f64::INFINITY;
     }
@@ -45,7 +60,11 @@ fn rel1(a: &[f32], b: &[f32]) -> f64 {
     let scale = b.iter().fold(0f64, |m, x| m.max(x.abs() as f64)).max(1e-30);
     let diff = a.iter().zip(b).fold(0f64, |m, (x, y)| {
         let d = (*x as f64 - *y as f64).abs();
-        if d.is_nan() { f64::INFINITY } else { m.max(d) }
+        if d.is_nan() {
+            f64::INFINITY
+        } else {
+            m.max(d)
+        }
     });
     diff / scale
 }
@@ -63,26 +82,58 @@ const TOL_SUM: f64 = 5e-4;
 /// Compare the buffers a stage writes.
 pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
     let st = pass.name().to_string();
-    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff { stage: st.clone(), field, rel, tol };
+    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
+        stage: st.clone(),
+        field,
+        rel,
+        tol,
+    };
     let clock_diff = || {
         let (g, c) = (&gpu.clock, &cpu.clock);
         let f = [(g.elapsed, c.elapsed), (g.dt, c.dt), (g.dt_cfl, c.dt_cfl)];
-        let r = f.iter().map(|(a, b)| ((a - b).abs() as f64) / (b.abs() as f64).max(1e-30)).fold(0f64, f64::max);
-        let ints = (g.step != c.step || g.bad_id != c.bad_id || gpu.armed != cpu.armed) as u32 as f64;
+        let r = f
+            .iter()
+            .map(|(a, b)| ((a - b).abs() as f64) / (b.abs() as f64).max(1e-30))
+            .fold(0f64, f64::max);
+        let ints =
+            (g.step != c.step || g.bad_id != c.bad_id || gpu.armed != cpu.armed) as u32 as f64;
         r.max(ints)
     };
     match pass {
         Pass::FrameBegin => vec![d("clock", clock_diff(), TOL_LOCAL)],
-        Pass::KickDrift => vec![d("pos.xyz", rel4(&gpu.pos, &cpu.pos, 0..3), TOL_LOCAL), d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL)],
-        Pass::GridClear => vec![d("cell_count", mismatch(&gpu.cell_count, &cpu.cell_count), 0.0)],
+        Pass::KickDrift => vec![
+            d("pos.xyz", rel4(&gpu.pos, &cpu.pos, 0..3), TOL_LOCAL),
+            d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
+        ],
+        Pass::GridClear => vec![d(
+            "cell_count",
+            mismatch(&gpu.cell_count, &cpu.cell_count),
+            0.0,
+        )],
         Pass::GridCount => vec![
             d("cell_of", mismatch(&gpu.cell_of, &cpu.cell_of), 0.0),
-            d("cell_count", mismatch(&gpu.cell_count, &cpu.cell_count), 0.0),
+            d(
+                "cell_count",
+                mismatch(&gpu.cell_count, &cpu.cell_count),
+                0.0,
+            ),
             d("info", mismatch(&gpu.info, &cpu.info), 0.0),
         ],
-        Pass::GridScanBlocks => vec![d("block_sums", mismatch(&gpu.block_sums, &cpu.block_sums), 0.0)],
-        Pass::GridScanTop => vec![d("block_sums", mismatch(&gpu.block_sums, &cpu.block_sums), 0.0)],
-        Pass::GridScanApply => vec![d("cell_start", mismatch(&gpu.cell_start, &cpu.cell_start), 0.0)],
+        Pass::GridScanBlocks => vec![d(
+            "block_sums",
+            mismatch(&gpu.block_sums, &cpu.block_sums),
+            0.0,
+        )],
+        Pass::GridScanTop => vec![d(
+            "block_sums",
+            mismatch(&gpu.block_sums, &cpu.block_sums),
+            0.0,
+        )],
+        Pass::GridScanApply => vec![d(
+            "cell_start",
+            mismatch(&gpu.cell_start, &cpu.cell_start),
+            0.0,
+        )],
         // The order inside a cell after the scatter depends on thread timing: compare each
         // cell's set of particles.
         Pass::GridScatter => {
@@ -97,8 +148,16 @@ pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDif
                 v
             };
             vec![
-                d("sorted (as sets per cell)", mismatch(&sorted_sets(gpu), &sorted_sets(cpu)), 0.0),
-                d("cell_count", mismatch(&gpu.cell_count, &cpu.cell_count), 0.0),
+                d(
+                    "sorted (as sets per cell)",
+                    mismatch(&sorted_sets(gpu), &sorted_sets(cpu)),
+                    0.0,
+                ),
+                d(
+                    "cell_count",
+                    mismatch(&gpu.cell_count, &cpu.cell_count),
+                    0.0,
+                ),
             ]
         }
         Pass::GridSortCells => vec![d("sorted", mismatch(&gpu.sorted, &cpu.sorted), 0.0)],
@@ -109,15 +168,35 @@ pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDif
         ],
         // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
         Pass::FluidDensity => {
-            let inc = |s: &Snapshot| s.rho_new.iter().zip(&s.vel).map(|(r, v)| r - v[3]).collect::<Vec<f32>>();
-            vec![d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM), d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL)]
+            let inc = |s: &Snapshot| {
+                s.rho_new
+                    .iter()
+                    .zip(&s.vel)
+                    .map(|(r, v)| r - v[3])
+                    .collect::<Vec<f32>>()
+            };
+            vec![
+                d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM),
+                d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL),
+            ]
         }
-        Pass::FluidPressure => vec![d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM), d("vel.w (wall density)", rel4(&gpu.vel, &cpu.vel, 3..4), TOL_SUM)],
+        Pass::FluidPressure => vec![
+            d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM),
+            d(
+                "vel.w (wall density)",
+                rel4(&gpu.vel, &cpu.vel, 3..4),
+                TOL_SUM,
+            ),
+        ],
         Pass::FluidForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
         Pass::Kick => vec![
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
             d("dt_cand", rel1(&gpu.dt_cand, &cpu.dt_cand), TOL_LOCAL),
-            d("clock.bad_id", (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64, 0.0),
+            d(
+                "clock.bad_id",
+                (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
+                0.0,
+            ),
         ],
         Pass::DtReduce => vec![d("clock", clock_diff(), TOL_LOCAL)],
     }
@@ -138,7 +217,12 @@ pub fn warm_up(e: &mut dyn Engine, scene: &Scene, steps: usize) -> anyhow::Resul
 
 /// Every stage of the step from one state: both engines start each stage from the CPU's
 /// state, so a disagreement points at one stage.
-pub fn check_stages(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, warm_steps: usize) -> anyhow::Result<Vec<FieldDiff>> {
+pub fn check_stages(
+    scene: &Scene,
+    gpu: &mut dyn Engine,
+    cpu: &mut dyn Engine,
+    warm_steps: usize,
+) -> anyhow::Result<Vec<FieldDiff>> {
     warm_up(cpu, scene, warm_steps)?;
     let mut state = cpu.snapshot()?;
     let mut out = vec![];
@@ -153,9 +237,17 @@ pub fn check_stages(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, w
         // A comparison of two no-ops proves nothing: stages that always change the state must.
         // (The grid stages may legitimately rebuild what the last step left when no particle
         // changed cells.)
-        let must_change = !matches!(pass, Pass::GridClear | Pass::GridScanApply | Pass::GridSortCells | Pass::Reorder);
+        let must_change = !matches!(
+            pass,
+            Pass::GridClear | Pass::GridScanApply | Pass::GridSortCells | Pass::Reorder
+        );
         if must_change && c == state {
-            out.push(FieldDiff { stage: pass.name().into(), field: "(stage changed nothing)", rel: 1.0, tol: 0.0 });
+            out.push(FieldDiff {
+                stage: pass.name().into(),
+                field: "(stage changed nothing)",
+                rel: 1.0,
+                tol: 0.0,
+            });
         }
         state = c;
     }
@@ -164,7 +256,12 @@ pub fn check_stages(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, w
 
 /// RMS position difference over the spacing after both engines ran the same simulated time,
 /// with the number of steps each took.
-pub fn check_run(scene: &Scene, gpu: &mut dyn Engine, cpu: &mut dyn Engine, steps: usize) -> anyhow::Result<(f64, u32, u32)> {
+pub fn check_run(
+    scene: &Scene,
+    gpu: &mut dyn Engine,
+    cpu: &mut dyn Engine,
+    steps: usize,
+) -> anyhow::Result<(f64, u32, u32)> {
     let c0 = cpu.prime()?;
     gpu.prime()?;
     let interval = c0.dt_cfl as f64 * steps as f64;

@@ -57,6 +57,25 @@ impl Pass {
         }
     }
 
+    /// Every stage, in step order (frame_begin first).
+    pub const ALL: [Pass; 15] = [
+        Pass::FrameBegin,
+        Pass::KickDrift,
+        Pass::GridClear,
+        Pass::GridCount,
+        Pass::GridScanBlocks,
+        Pass::GridScanTop,
+        Pass::GridScanApply,
+        Pass::GridScatter,
+        Pass::GridSortCells,
+        Pass::Reorder,
+        Pass::FluidDensity,
+        Pass::FluidPressure,
+        Pass::FluidForces,
+        Pass::Kick,
+        Pass::DtReduce,
+    ];
+
     pub const NEIGHBOUR_GRID: [Pass; 8] = [
         Pass::GridClear,
         Pass::GridCount,

@@ -45,7 +45,12 @@ pub fn kernel_sigma(kind: KernelKind, dim: u32, h: f64) -> f64 {
 
 impl<R: Float> Kernel<R> {
     pub fn new(kind: KernelKind, dim: u32, h: f64) -> Self {
-        Kernel { kind, dim, h: R::from(h).unwrap(), sigma: R::from(kernel_sigma(kind, dim, h)).unwrap() }
+        Kernel {
+            kind,
+            dim,
+            h: R::from(h).unwrap(),
+            sigma: R::from(kernel_sigma(kind, dim, h)).unwrap(),
+        }
     }
 
     /// Support radius 2h [m]: W and ∇W vanish beyond it.
@@ -154,8 +159,16 @@ mod tests {
         let n = (reach / dp).ceil() as i64 + 1;
         let mut out = Vec::new();
         let r = |i: i64| (i as f64 + offset) * dp;
-        let zs: Vec<i64> = if dim == 3 { (-n..=n).collect() } else { vec![0] };
-        let ys: Vec<i64> = if dim >= 2 { (-n..=n).collect() } else { vec![0] };
+        let zs: Vec<i64> = if dim == 3 {
+            (-n..=n).collect()
+        } else {
+            vec![0]
+        };
+        let ys: Vec<i64> = if dim >= 2 {
+            (-n..=n).collect()
+        } else {
+            vec![0]
+        };
         for &k in &zs {
             for &j in &ys {
                 for i in -n..=n {
@@ -194,12 +207,23 @@ mod tests {
                         // Lattice sums of a kernel are not exactly one; the error is set by h/dp
                         // (measured: ≤ 1.8 % at h/dp = 1.2, ≤ 0.12 % at h/dp = 2) and falls as
                         // h/dp grows, SPH's convergence variable.
-                        let (tol, gtol) = if h_over_dp >= 2.0 { (0.0015, 0.01) } else { (0.02, 0.05) };
-                        assert!((sum - 1.0).abs() < tol, "{kind:?} dim {dim} h/dp {h_over_dp}: ΣVW = {sum}");
+                        let (tol, gtol) = if h_over_dp >= 2.0 {
+                            (0.0015, 0.01)
+                        } else {
+                            (0.02, 0.05)
+                        };
+                        assert!(
+                            (sum - 1.0).abs() < tol,
+                            "{kind:?} dim {dim} h/dp {h_over_dp}: ΣVW = {sum}"
+                        );
                         let gmag = (grad[0].powi(2) + grad[1].powi(2) + grad[2].powi(2)).sqrt();
                         // Gradient sums vanish by symmetry at offset 0; off-lattice they are small
                         // against the scale 1/h.
-                        assert!(gmag * k.h < gtol, "{kind:?} dim {dim} h/dp {h_over_dp}: |ΣV∇W| h = {}", gmag * k.h);
+                        assert!(
+                            gmag * k.h < gtol,
+                            "{kind:?} dim {dim} h/dp {h_over_dp}: |ΣV∇W| h = {}",
+                            gmag * k.h
+                        );
                     }
                 }
             }
@@ -239,7 +263,10 @@ mod tests {
                     let e = 1e-6;
                     let fd = (k.w(r + e) - k.w(r - e)) / (2.0 * e);
                     let an = k.dw_dr(r);
-                    assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "{kind:?} {dim} r={r}: {fd} vs {an}");
+                    assert!(
+                        (fd - an).abs() < 1e-5 * (1.0 + an.abs()),
+                        "{kind:?} {dim} r={r}: {fd} vs {an}"
+                    );
                     assert!(an <= 0.0);
                     assert!((k.grad_factor(r) * r - an).abs() < 1e-9 * (1.0 + an.abs()));
                 }

@@ -4,6 +4,9 @@
 //! [`effects`] decides the passes, [`cpu`] and [`gpu`] are the two engines behind
 //! [`engine::Engine`], [`sim`] drives them, [`output`] writes frames.
 
+// Numerical loops over components and particles read best with their indices.
+#![allow(clippy::needless_range_loop)]
+
 pub mod bench;
 pub mod case;
 pub mod check;

@@ -9,7 +9,11 @@ use sanso::gpu::{GpuContext, GpuEngine};
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
-#[command(name = "sanso", version, about = "SPH for soil, water and air on WebGPU and the CPU")]
+#[command(
+    name = "sanso",
+    version,
+    about = "SPH for soil, water and air on WebGPU and the CPU"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -105,16 +109,40 @@ fn main() {
 fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { case, backend, precision, adapter, out, until, frames, no_pictures } => {
+        Command::Run {
+            case,
+            backend,
+            precision,
+            adapter,
+            out,
+            until,
+            frames,
+            no_pictures,
+        } => {
             let scene = load(&case)?;
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
             let mut engine: Box<dyn Engine> = match (backend, precision) {
-                (Backend::Gpu, _) => Box::new(GpuEngine::new(GpuContext::new(adapter.as_deref())?, &scene)?),
+                (Backend::Gpu, _) => Box::new(GpuEngine::new(
+                    GpuContext::new(adapter.as_deref())?,
+                    &scene,
+                )?),
                 (Backend::Cpu, Precision::F64) => Box::new(CpuEngine::<f64>::new(&scene)),
                 (Backend::Cpu, Precision::F32) => Box::new(CpuEngine::<f32>::new(&scene)),
             };
-            eprintln!("sanso: {} — {} particles on {}", scene.name, scene.n(), engine.describe());
-            let opts = sanso::sim::RunOptions { out_dir: out.clone(), case_path: Some(case.clone()), until, max_frames: frames, pictures: !no_pictures, progress: true };
+            eprintln!(
+                "sanso: {} — {} particles on {}",
+                scene.name,
+                scene.n(),
+                engine.describe()
+            );
+            let opts = sanso::sim::RunOptions {
+                out_dir: out.clone(),
+                case_path: Some(case.clone()),
+                until,
+                max_frames: frames,
+                pictures: !no_pictures,
+                progress: true,
+            };
             let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
             eprintln!(
                 "done: {} frames, {} steps, t = {:.4} s, {:.1} s wall ({:.0} particle-steps/s), {} host readbacks → {}",
@@ -127,7 +155,11 @@ fn real_main() -> Result<()> {
                 out.display()
             );
         }
-        Command::Check { case, steps, adapter } => {
+        Command::Check {
+            case,
+            steps,
+            adapter,
+        } => {
             let scene = load(&case)?;
             let ctx = GpuContext::new(adapter.as_deref())?;
             println!("check {} on {} against cpu-f32", scene.name, ctx.describe());
@@ -135,9 +167,19 @@ fn real_main() -> Result<()> {
             let mut cpu = CpuEngine::<f32>::new(&scene);
             let diffs = sanso::check::check_stages(&scene, &mut gpu, &mut cpu, 20)?;
             let mut bad = 0;
-            println!("{:<18} {:<28} {:>12} {:>10}", "stage", "field", "max rel diff", "tolerance");
+            println!(
+                "{:<18} {:<28} {:>12} {:>10}",
+                "stage", "field", "max rel diff", "tolerance"
+            );
             for d in &diffs {
-                println!("{:<18} {:<28} {:>12.3e} {:>10.1e} {}", d.stage, d.field, d.rel, d.tol, if d.ok() { "ok" } else { "FAIL" });
+                println!(
+                    "{:<18} {:<28} {:>12.3e} {:>10.1e} {}",
+                    d.stage,
+                    d.field,
+                    d.rel,
+                    d.tol,
+                    if d.ok() { "ok" } else { "FAIL" }
+                );
                 bad += (!d.ok()) as usize;
             }
             let mut gpu = GpuEngine::new(GpuContext::new(adapter.as_deref())?, &scene)?;
@@ -155,16 +197,44 @@ fn real_main() -> Result<()> {
             let consts = sanso::model::Constants::from_scene(&scene);
             println!("case        {}", scene.name);
             println!("dim         {}", scene.dim);
-            println!("particles   {} (wall {}, water {}, air {}, soil {})", scene.n(), c[0], c[1], c[2], c[3]);
-            println!("spacing     {} m, h = {} m ({:?})", scene.spacing, scene.h, scene.kernel);
-            println!("grid        {:?} cells of {:.4} m", consts.grid_dims, consts.cell_size);
+            println!(
+                "particles   {} (wall {}, water {}, air {}, soil {})",
+                scene.n(),
+                c[0],
+                c[1],
+                c[2],
+                c[3]
+            );
+            println!(
+                "spacing     {} m, h = {} m ({:?})",
+                scene.spacing, scene.h, scene.kernel
+            );
+            println!(
+                "grid        {:?} cells of {:.4} m",
+                consts.grid_dims, consts.cell_size
+            );
             println!("effects     {}", sanso::effects::effects(&scene).join(", "));
-            let passes: Vec<&str> = sanso::effects::step_passes(&scene).iter().map(|p| p.name()).collect();
+            let passes: Vec<&str> = sanso::effects::step_passes(&scene)
+                .iter()
+                .map(|p| p.name())
+                .collect();
             println!("passes      frame_begin | {}", passes.join(" → "));
-            println!("dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time", scene.estimated_dt(), scene.case.simulation.end_time / scene.estimated_dt());
+            println!(
+                "dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time",
+                scene.estimated_dt(),
+                scene.case.simulation.end_time / scene.estimated_dt()
+            );
             let mem = sanso::gpu::memory_estimate(&consts);
-            println!("GPU memory  {:.1} MiB ({} B per particle + {} B per cell)", mem as f64 / 1048576.0, sanso::gpu::BYTES_PER_PARTICLE, sanso::gpu::BYTES_PER_CELL);
-            println!("CPU memory  ≈ {:.1} MiB (f64 engine)", (scene.n() as f64 * 220.0) / 1048576.0);
+            println!(
+                "GPU memory  {:.1} MiB ({} B per particle + {} B per cell)",
+                mem as f64 / 1048576.0,
+                sanso::gpu::BYTES_PER_PARTICLE,
+                sanso::gpu::BYTES_PER_CELL
+            );
+            println!(
+                "CPU memory  ≈ {:.1} MiB (f64 engine)",
+                (scene.n() as f64 * 220.0) / 1048576.0
+            );
         }
         Command::Adapters => {
             let list = sanso::gpu::list_adapters();
@@ -172,10 +242,21 @@ fn real_main() -> Result<()> {
                 println!("no adapters (install mesa-vulkan-drivers for Vulkan lavapipe, or try WGPU_BACKEND=gl)");
             }
             for a in list {
-                println!("{} — {:?}, {:?}, driver {} {}", a.name, a.backend, a.device_type, a.driver, a.driver_info);
+                println!(
+                    "{} — {:?}, {:?}, driver {} {}",
+                    a.name, a.backend, a.device_type, a.driver, a.driver_info
+                );
             }
         }
-        Command::Bench { sizes, steps, adapter, gpu_only, dim, h_over_spacing, kernel } => {
+        Command::Bench {
+            sizes,
+            steps,
+            adapter,
+            gpu_only,
+            dim,
+            h_over_spacing,
+            kernel,
+        } => {
             if dim != 2 && dim != 3 {
                 bail!("--dim must be 2 or 3");
             }
@@ -185,8 +266,13 @@ fn real_main() -> Result<()> {
                 Some("wendland_c2") => Some(sanso::kernel::KernelKind::WendlandC2),
                 Some(k) => bail!("unknown kernel {k:?}: cubic_spline or wendland_c2"),
             };
-            let setup = sanso::bench::BenchSetup { dim, h_over_spacing, kernel };
-            sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only).context("benchmark")?;
+            let setup = sanso::bench::BenchSetup {
+                dim,
+                h_over_spacing,
+                kernel,
+            };
+            sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only)
+                .context("benchmark")?;
         }
     }
     Ok(())

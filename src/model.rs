@@ -243,7 +243,12 @@ impl Constants {
         SimParams {
             gravity: [g[0] as f32, g[1] as f32, g[2] as f32, 0.0],
             grid_extent: [e[0] as f32, e[1] as f32, e[2] as f32, 0.0],
-            grid_dims: [self.grid_dims[0], self.grid_dims[1], self.grid_dims[2], n_cells],
+            grid_dims: [
+                self.grid_dims[0],
+                self.grid_dims[1],
+                self.grid_dims[2],
+                n_cells,
+            ],
             groups: [
                 groups(self.n_particles, WORKGROUP),
                 groups(n_cells + 1, WORKGROUP),

@@ -80,7 +80,9 @@ impl HostFrame {
 /// The value of a front probe: the largest (or smallest) coordinate along `axis` of the active
 /// particles of `phase`.
 pub fn front(frame: &HostFrame, phase: u8, axis: usize, max: bool) -> Option<f64> {
-    let it = (0..frame.x.len()).filter(|&i| frame.active[i] == 1 && frame.phase[i] == phase).map(|i| frame.x[i][axis]);
+    let it = (0..frame.x.len())
+        .filter(|&i| frame.active[i] == 1 && frame.phase[i] == phase)
+        .map(|i| frame.x[i][axis]);
     if max {
         it.fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))))
     } else {
@@ -133,7 +135,10 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
         std::fs::remove_dir_all(&tmp)?;
     }
     std::fs::create_dir_all(&tmp)?;
-    let x: Vec<f32> = f.x.iter().flat_map(|p| p[..dim].iter().map(|c| *c as f32).collect::<Vec<_>>()).collect();
+    let x: Vec<f32> =
+        f.x.iter()
+            .flat_map(|p| p[..dim].iter().map(|c| *c as f32).collect::<Vec<_>>())
+            .collect();
     let v: Vec<f32> = f.v.iter().flat_map(|p| p[..dim].to_vec()).collect();
     output::write_npy(&tmp.join("x.npy"), &[n, dim as u64], &x)?;
     output::write_npy(&tmp.join("v.npy"), &[n, dim as u64], &v)?;
@@ -149,23 +154,65 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
 }
 
 /// Draw a 2-D frame coloured by `field`.
-pub fn write_picture(path: &Path, scene: &Scene, f: &HostFrame, field: &str, arrows: bool) -> Result<()> {
+pub fn write_picture(
+    path: &Path,
+    scene: &Scene,
+    f: &HostFrame,
+    field: &str,
+    arrows: bool,
+) -> Result<()> {
     let d = scene.dim as usize;
     let idx: Vec<usize> = (0..f.x.len()).filter(|&i| f.active[i] == 1).collect();
-    let points: Vec<[f32; 2]> = idx.iter().map(|&i| [f.x[i][0] as f32, f.x[i][d - 1] as f32]).collect();
+    let points: Vec<[f32; 2]> = idx
+        .iter()
+        .map(|&i| [f.x[i][0] as f32, f.x[i][d - 1] as f32])
+        .collect();
     // Walls are drawn grey (NaN) in every field but "phase", and stay out of the colour range.
-    let wall = |i: usize, v: f32| if f.phase[i] as u32 == PHASE_WALL { f32::NAN } else { v };
+    let wall = |i: usize, v: f32| {
+        if f.phase[i] as u32 == PHASE_WALL {
+            f32::NAN
+        } else {
+            v
+        }
+    };
     let (values, units, cmap): (Vec<f32>, &str, picture::Colormap) = match field {
-        "p" => (idx.iter().map(|&i| wall(i, f.p[i])).collect(), "Pa", picture::Colormap::Viridis),
-        "rho" => (idx.iter().map(|&i| wall(i, f.rho[i])).collect(), "kg/m3", picture::Colormap::Coolwarm),
-        "speed" => (idx.iter().map(|&i| wall(i, f.speed(i))).collect(), "m/s", picture::Colormap::Viridis),
-        "vx" => (idx.iter().map(|&i| wall(i, f.v[i][0])).collect(), "m/s", picture::Colormap::Coolwarm),
-        "vy" | "vz" => (idx.iter().map(|&i| wall(i, f.v[i][d - 1])).collect(), "m/s", picture::Colormap::Coolwarm),
-        _ => (idx.iter().map(|&i| f.phase[i] as f32).collect(), "", picture::Colormap::Phase),
+        "p" => (
+            idx.iter().map(|&i| wall(i, f.p[i])).collect(),
+            "Pa",
+            picture::Colormap::Viridis,
+        ),
+        "rho" => (
+            idx.iter().map(|&i| wall(i, f.rho[i])).collect(),
+            "kg/m3",
+            picture::Colormap::Coolwarm,
+        ),
+        "speed" => (
+            idx.iter().map(|&i| wall(i, f.speed(i))).collect(),
+            "m/s",
+            picture::Colormap::Viridis,
+        ),
+        "vx" => (
+            idx.iter().map(|&i| wall(i, f.v[i][0])).collect(),
+            "m/s",
+            picture::Colormap::Coolwarm,
+        ),
+        "vy" | "vz" => (
+            idx.iter().map(|&i| wall(i, f.v[i][d - 1])).collect(),
+            "m/s",
+            picture::Colormap::Coolwarm,
+        ),
+        _ => (
+            idx.iter().map(|&i| f.phase[i] as f32).collect(),
+            "",
+            picture::Colormap::Phase,
+        ),
     };
     let vel: Vec<[f32; 2]> = idx.iter().map(|&i| [f.v[i][0], f.v[i][d - 1]]).collect();
     let lo = [scene.grid_origin[0], scene.grid_origin[d - 1]];
-    let hi = [lo[0] + scene.grid_extent[0], lo[1] + scene.grid_extent[d - 1]];
+    let hi = [
+        lo[0] + scene.grid_extent[0],
+        lo[1] + scene.grid_extent[d - 1],
+    ];
     let title = format!("{}   t = {:.4} s", scene.name, f.time);
     let spec = picture::PictureSpec {
         width_px: scene.case.output.picture_width,
@@ -192,17 +239,28 @@ struct Progress {
 impl Progress {
     fn new(enabled: bool, frames: usize) -> Self {
         if !enabled {
-            return Progress { bar: None, plain: false };
+            return Progress {
+                bar: None,
+                plain: false,
+            };
         }
         if std::io::stderr().is_terminal() {
             let bar = indicatif::ProgressBar::new(frames as u64);
             bar.set_style(
-                indicatif::ProgressStyle::with_template("{bar:30} frame {pos}/{len}  {msg}  ETA {eta}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template(
+                    "{bar:30} frame {pos}/{len}  {msg}  ETA {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
-            Progress { bar: Some(bar), plain: false }
+            Progress {
+                bar: Some(bar),
+                plain: false,
+            }
         } else {
-            Progress { bar: None, plain: true }
+            Progress {
+                bar: None,
+                plain: true,
+            }
         }
     }
     fn frame(&self, k: usize, total: usize, t: f64, steps: u32, steps_per_s: f64) {
@@ -231,9 +289,11 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         n_frames = n_frames.min(m);
     }
     let out = &opts.out_dir;
-    std::fs::create_dir_all(out.join("frames")).with_context(|| format!("creating {}", out.display()))?;
+    std::fs::create_dir_all(out.join("frames"))
+        .with_context(|| format!("creating {}", out.display()))?;
     if let Some(cp) = &opts.case_path {
-        std::fs::copy(cp, out.join("case.toml")).with_context(|| format!("copying {}", cp.display()))?;
+        std::fs::copy(cp, out.join("case.toml"))
+            .with_context(|| format!("copying {}", cp.display()))?;
     }
     let pictures = opts.pictures && scene.dim == 2 && scene.case.output.picture_field != "none";
     if pictures {
@@ -241,14 +301,23 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     }
     let counts = scene.counts();
     let effects = crate::effects::effects(scene);
-    let passes: Vec<&str> = crate::effects::step_passes(scene).iter().map(|p| p.name()).collect();
+    let passes: Vec<&str> = crate::effects::step_passes(scene)
+        .iter()
+        .map(|p| p.name())
+        .collect();
     let probes_spec = &scene.case.probes;
     let mut probes: Vec<Vec<(f64, f64)>> = vec![vec![]; probes_spec.len()];
     let mut frames_json = vec![];
     let started = Instant::now();
     let engine_desc = engine.describe();
 
-    let write_run_json = |status: &str, frames_json: &Vec<serde_json::Value>, probes: &Vec<Vec<(f64, f64)>>, readbacks: u64, failure: Option<String>, deactivated: usize| -> Result<()> {
+    let write_run_json = |status: &str,
+                          frames_json: &Vec<serde_json::Value>,
+                          probes: &Vec<Vec<(f64, f64)>>,
+                          readbacks: u64,
+                          failure: Option<String>,
+                          deactivated: usize|
+     -> Result<()> {
         let probe_json: Vec<serde_json::Value> = probes_spec
             .iter()
             .zip(probes)
@@ -273,7 +342,10 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "wall_time_s": started.elapsed().as_secs_f64(),
             "probes": probe_json,
         });
-        output::write_atomic(&out.join("run.json"), serde_json::to_string_pretty(&doc)?.as_bytes())?;
+        output::write_atomic(
+            &out.join("run.json"),
+            serde_json::to_string_pretty(&doc)?.as_bytes(),
+        )?;
         Ok(())
     };
 
@@ -296,15 +368,34 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 let id = d.clock.bad_id as usize;
                 let what = describe_bad(scene, &next, id);
                 let when = t + d.clock.bad_elapsed as f64;
-                Some(format!("watchdog at step {} (t = {when:.6} s): particle {id}: {what}", d.clock.bad_step))
+                Some(format!(
+                    "watchdog at step {} (t = {when:.6} s): particle {id}: {what}",
+                    d.clock.bad_step
+                ))
             } else {
-                next.first_non_finite().map(|(i, f)| format!("non-finite {f} at particle {i} by step {} (t ≤ {target:.6} s)", d.clock.step))
+                next.first_non_finite().map(|(i, f)| {
+                    format!(
+                        "non-finite {f} at particle {i} by step {} (t ≤ {target:.6} s)",
+                        d.clock.step
+                    )
+                })
             };
             if let Some(msg) = bad {
                 let deact = next.active.iter().filter(|a| **a == 0).count();
-                write_run_json("failed", &frames_json, &probes, engine.readbacks(), Some(msg.clone()), deact)?;
+                write_run_json(
+                    "failed",
+                    &frames_json,
+                    &probes,
+                    engine.readbacks(),
+                    Some(msg.clone()),
+                    deact,
+                )?;
                 progress.finish();
-                bail!("{msg}; the last good frame ({}) is kept in {}", k - 1, out.display());
+                bail!(
+                    "{msg}; the last good frame ({}) is kept in {}",
+                    k - 1,
+                    out.display()
+                );
             }
             t = target;
             frame = next;
@@ -314,15 +405,24 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             match p.kind {
                 ProbeKind::Front => {
                     let axis = AXES.iter().position(|a| *a == p.axis).unwrap();
-                    if let Some(v) = front(&frame, phase_code(p.phase), axis, p.direction == "max") {
+                    if let Some(v) = front(&frame, phase_code(p.phase), axis, p.direction == "max")
+                    {
                         probes[pi].push((t, v));
                     }
                 }
             }
         }
         if pictures {
-            let path = out.join("pictures").join(format!("{k:06}_{}.png", scene.case.output.picture_field));
-            write_picture(&path, scene, &frame, &scene.case.output.picture_field, scene.case.output.picture_arrows)?;
+            let path = out
+                .join("pictures")
+                .join(format!("{k:06}_{}.png", scene.case.output.picture_field));
+            write_picture(
+                &path,
+                scene,
+                &frame,
+                &scene.case.output.picture_field,
+                scene.case.output.picture_arrows,
+            )?;
         }
         let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
         let sps = (frame.step - last_step) as f64 / wall;
@@ -330,12 +430,26 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         last_wall = Instant::now();
         frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64()}));
         let deact = frame.active.iter().filter(|a| **a == 0).count();
-        write_run_json("running", &frames_json, &probes, engine.readbacks(), None, deact)?;
+        write_run_json(
+            "running",
+            &frames_json,
+            &probes,
+            engine.readbacks(),
+            None,
+            deact,
+        )?;
         progress.frame(k, n_frames, t, frame.step, sps);
     }
     progress.finish();
     let deact = frame.active.iter().filter(|a| **a == 0).count();
-    write_run_json("completed", &frames_json, &probes, engine.readbacks(), None, deact)?;
+    write_run_json(
+        "completed",
+        &frames_json,
+        &probes,
+        engine.readbacks(),
+        None,
+        deact,
+    )?;
     Ok(RunSummary {
         frames: n_frames + 1,
         steps: frame.step,
@@ -356,12 +470,21 @@ fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {
     let x = f.x[id];
     let at = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
     let (speed, ratio) = (f.speed(id), f.rho[id] / rho0);
-    let field = if !f.v[id].iter().all(|c| c.is_finite()) || !f.rho[id].is_finite() || !x.iter().all(|c| c.is_finite()) {
+    let field = if !f.v[id].iter().all(|c| c.is_finite())
+        || !f.rho[id].is_finite()
+        || !x.iter().all(|c| c.is_finite())
+    {
         "non-finite position, velocity or density".to_string()
     } else if speed as f64 > c.speed_limit {
-        format!("speed {speed:.3} m/s above the limit {:.3} m/s (2× the largest sound speed)", c.speed_limit)
+        format!(
+            "speed {speed:.3} m/s above the limit {:.3} m/s (2× the largest sound speed)",
+            c.speed_limit
+        )
     } else {
-        format!("density ratio ρ/ρ0 = {ratio:.4} outside [{}, {}]", c.density_ratio_lo, c.density_ratio_hi)
+        format!(
+            "density ratio ρ/ρ0 = {ratio:.4} outside [{}, {}]",
+            c.density_ratio_lo, c.density_ratio_hi
+        )
     };
     format!("{field}, {at}")
 }

@@ -4,6 +4,7 @@
 //! (never a panic); `sanso info` must describe every bundled case; a short CPU run must leave a
 //! complete output folder. No test here touches the GPU (`run --backend cpu` only).
 
+mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -59,7 +60,11 @@ box = { min = [0.0, 0.0], max = [0.4, 0.3] }
 
 /// `BASE` with `from` (which must occur exactly once) replaced by `to`.
 fn edit(from: &str, to: &str) -> String {
-    assert_eq!(BASE.matches(from).count(), 1, "{from:?} must occur once in the base case");
+    assert_eq!(
+        BASE.matches(from).count(),
+        1,
+        "{from:?} must occur once in the base case"
+    );
     BASE.replacen(from, to, 1)
 }
 
@@ -80,15 +85,29 @@ fn assert_case_error(test: &str, case: &str, key: &str, reason_words: &[&str]) {
 
 fn assert_rejected(path: &Path, out: &Output, key: &str, reason_words: &[&str]) {
     let err = text(&out.stderr);
-    assert!(!out.status.success(), "a bad case must fail; stdout:\n{}\nstderr:\n{err}", text(&out.stdout));
-    assert!(!err.contains("panicked"), "a bad case must not panic:\n{err}");
+    assert!(
+        !out.status.success(),
+        "a bad case must fail; stdout:\n{}\nstderr:\n{err}",
+        text(&out.stdout)
+    );
+    assert!(
+        !err.contains("panicked"),
+        "a bad case must not panic:\n{err}"
+    );
     let head = format!("{}: `{key}`: ", path.display());
-    assert!(err.contains(&head), "stderr must name the file and the key as {head:?}:\n{err}");
+    assert!(
+        err.contains(&head),
+        "stderr must name the file and the key as {head:?}:\n{err}"
+    );
     let reason = &err[err.find(&head).unwrap() + head.len()..];
     for w in reason_words {
         assert!(reason.contains(w), "the reason must say {w:?}:\n{err}");
     }
-    assert_eq!(err.trim_end().lines().count(), 1, "the error must be one line:\n{err}");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "the error must be one line:\n{err}"
+    );
     assert!(err.starts_with("error: "), "{err}");
 }
 
@@ -97,13 +116,22 @@ fn assert_rejected(path: &Path, out: &Output, key: &str, reason_words: &[&str]) 
 #[test]
 fn base_case_is_valid() {
     let (_, out) = info_of("base_case_is_valid", BASE);
-    assert!(out.status.success(), "the base case of these tests must be valid:\n{}", text(&out.stderr));
+    assert!(
+        out.status.success(),
+        "the base case of these tests must be valid:\n{}",
+        text(&out.stderr)
+    );
 }
 
 #[test]
 fn unknown_key_is_rejected() {
     let case = edit("spacing = 0.01\n", "spacing = 0.01\nspacng = 0.01\n");
-    assert_case_error("unknown_key", &case, "simulation.spacng", &["unknown field", "spacing", "(line 4)"]);
+    assert_case_error(
+        "unknown_key",
+        &case,
+        "simulation.spacng",
+        &["unknown field", "spacing", "(line 4)"],
+    );
 }
 
 #[test]
@@ -114,20 +142,33 @@ fn missing_required_key_is_rejected() {
 
 #[test]
 fn missing_required_table_is_rejected() {
-    let case = edit("[domain]\nmin = [0.0, 0.0]\nmax = [0.4, 0.5]\nwalls = [\"x-\", \"x+\", \"y-\"]\n", "");
+    let case = edit(
+        "[domain]\nmin = [0.0, 0.0]\nmax = [0.4, 0.5]\nwalls = [\"x-\", \"x+\", \"y-\"]\n",
+        "",
+    );
     assert_case_error("missing_table", &case, "domain", &["missing"]);
 }
 
 #[test]
 fn wrong_type_is_rejected() {
     let case = edit("spacing = 0.01", "spacing = \"fine\"");
-    assert_case_error("wrong_type", &case, "simulation.spacing", &["invalid type", "(line 3)"]);
+    assert_case_error(
+        "wrong_type",
+        &case,
+        "simulation.spacing",
+        &["invalid type", "(line 3)"],
+    );
 }
 
 #[test]
 fn negative_spacing_is_rejected() {
     let case = edit("spacing = 0.01", "spacing = -0.01");
-    assert_case_error("negative_spacing", &case, "simulation.spacing", &["> 0", "-0.01"]);
+    assert_case_error(
+        "negative_spacing",
+        &case,
+        "simulation.spacing",
+        &["> 0", "-0.01"],
+    );
 }
 
 #[test]
@@ -140,7 +181,12 @@ fn zero_spacing_is_rejected() {
 fn nan_spacing_is_rejected() {
     // TOML 1.0 has `nan` and `inf` float literals.
     let case = edit("spacing = 0.01", "spacing = nan");
-    assert_case_error("nan_spacing", &case, "simulation.spacing", &["finite", "NaN"]);
+    assert_case_error(
+        "nan_spacing",
+        &case,
+        "simulation.spacing",
+        &["finite", "NaN"],
+    );
 }
 
 #[test]
@@ -152,31 +198,59 @@ fn zero_density_is_rejected() {
 #[test]
 fn negative_density_is_rejected() {
     let case = edit("density = 1000.0", "density = -1000.0");
-    assert_case_error("negative_density", &case, "materials.water.density", &["> 0", "-1000"]);
+    assert_case_error(
+        "negative_density",
+        &case,
+        "materials.water.density",
+        &["> 0", "-1000"],
+    );
 }
 
 #[test]
 fn infinite_density_is_rejected() {
     let case = edit("density = 1000.0", "density = inf");
-    assert_case_error("infinite_density", &case, "materials.water.density", &["finite"]);
+    assert_case_error(
+        "infinite_density",
+        &case,
+        "materials.water.density",
+        &["finite"],
+    );
 }
 
 #[test]
 fn body_outside_the_domain_is_rejected() {
     let case = edit("max = [0.4, 0.3]", "max = [0.6, 0.3]");
-    assert_case_error("body_outside", &case, "bodies[0]", &["outside the domain", "along x"]);
+    assert_case_error(
+        "body_outside",
+        &case,
+        "bodies[0]",
+        &["outside the domain", "along x"],
+    );
 }
 
 #[test]
 fn unknown_material_in_a_body_is_rejected() {
     let case = edit("material = \"water\"", "material = \"mud\"");
-    assert_case_error("unknown_material", &case, "bodies[0].material", &["no material named", "mud", "water"]);
+    assert_case_error(
+        "unknown_material",
+        &case,
+        "bodies[0].material",
+        &["no material named", "mud", "water"],
+    );
 }
 
 #[test]
 fn unknown_wall_face_is_rejected() {
-    let case = edit("walls = [\"x-\", \"x+\", \"y-\"]", "walls = [\"x-\", \"w-\"]");
-    assert_case_error("unknown_face", &case, "domain.walls[1]", &["unknown face", "w-", "x+"]);
+    let case = edit(
+        "walls = [\"x-\", \"x+\", \"y-\"]",
+        "walls = [\"x-\", \"w-\"]",
+    );
+    assert_case_error(
+        "unknown_face",
+        &case,
+        "domain.walls[1]",
+        &["unknown face", "w-", "x+"],
+    );
 }
 
 #[test]
@@ -192,9 +266,19 @@ fn toml_syntax_error_names_the_file_and_the_line() {
     let err = text(&out.stderr);
     assert!(!out.status.success(), "{err}");
     assert!(!err.contains("panicked"), "{err}");
-    assert!(err.contains(&format!("{}: ", path.display())), "stderr must name the file:\n{err}");
-    assert!(err.contains("(line 7)"), "stderr must give the line of the broken header:\n{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "the error must be one line:\n{err}");
+    assert!(
+        err.contains(&format!("{}: ", path.display())),
+        "stderr must name the file:\n{err}"
+    );
+    assert!(
+        err.contains("(line 7)"),
+        "stderr must give the line of the broken header:\n{err}"
+    );
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "the error must be one line:\n{err}"
+    );
 }
 
 #[test]
@@ -210,9 +294,20 @@ fn run_of_a_bad_case_fails_before_writing_anything() {
     let path = dir.join("bad.toml");
     std::fs::write(&path, edit("density = 1000.0", "density = 0.0")).unwrap();
     let out_dir = dir.join("out");
-    let out = sanso(&["run", path.to_str().unwrap(), "--backend", "cpu", "--no-pictures", "--out", out_dir.to_str().unwrap()]);
+    let out = sanso(&[
+        "run",
+        path.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--no-pictures",
+        "--out",
+        out_dir.to_str().unwrap(),
+    ]);
     assert_rejected(&path, &out, "materials.water.density", &["> 0"]);
-    assert!(!out_dir.exists(), "a rejected case must leave no output folder");
+    assert!(
+        !out_dir.exists(),
+        "a rejected case must leave no output folder"
+    );
 }
 
 // ---------------------------------------------------------------- bundled cases
@@ -230,41 +325,87 @@ fn bundled_cases() -> Vec<PathBuf> {
 
 /// Whether every material of a case is water.
 fn water_only(case: &Path) -> bool {
-    let table: toml::Table = std::fs::read_to_string(root().join(case)).unwrap().parse().unwrap();
+    let table: toml::Table = std::fs::read_to_string(root().join(case))
+        .unwrap()
+        .parse()
+        .unwrap();
     let materials = table["materials"].as_table().unwrap();
-    materials.values().all(|m| m["phase"].as_str() == Some("water"))
+    materials
+        .values()
+        .all(|m| m["phase"].as_str() == Some("water"))
 }
 
 /// The rest of the stdout line that starts with `label`.
 fn line_of<'a>(stdout: &'a str, label: &str) -> Option<&'a str> {
-    stdout.lines().find_map(|l| l.strip_prefix(label)).map(str::trim)
+    stdout
+        .lines()
+        .find_map(|l| l.strip_prefix(label))
+        .map(str::trim)
 }
 
 #[test]
 fn info_describes_every_bundled_case() {
     let cases = bundled_cases();
     for name in ["dam_break_2d", "dam_break_3d", "hydrostatic_2d"] {
-        assert!(cases.iter().any(|c| c.file_stem().unwrap() == name), "cases/{name}.toml is missing");
+        assert!(
+            cases.iter().any(|c| c.file_stem().unwrap() == name),
+            "cases/{name}.toml is missing"
+        );
     }
     for case in &cases {
         let out = sanso(&["info", case.to_str().unwrap()]);
         let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
-        assert!(out.status.success(), "sanso info {}:\n{stderr}", case.display());
+        assert!(
+            out.status.success(),
+            "sanso info {}:\n{stderr}",
+            case.display()
+        );
         assert!(!stderr.contains("panicked"), "{stderr}");
-        let effects = line_of(&stdout, "effects").unwrap_or_else(|| panic!("{}: no effects line:\n{stdout}", case.display()));
-        let passes = line_of(&stdout, "passes").unwrap_or_else(|| panic!("{}: no passes line:\n{stdout}", case.display()));
-        assert!(effects.contains("neighbour_grid"), "{}: {effects}", case.display());
-        let names: Vec<&str> = passes.split(|c: char| c.is_whitespace() || c == '|' || c == '→').filter(|s| !s.is_empty()).collect();
+        let effects = line_of(&stdout, "effects")
+            .unwrap_or_else(|| panic!("{}: no effects line:\n{stdout}", case.display()));
+        let passes = line_of(&stdout, "passes")
+            .unwrap_or_else(|| panic!("{}: no passes line:\n{stdout}", case.display()));
+        assert!(
+            effects.contains("neighbour_grid"),
+            "{}: {effects}",
+            case.display()
+        );
+        let names: Vec<&str> = passes
+            .split(|c: char| c.is_whitespace() || c == '|' || c == '→')
+            .filter(|s| !s.is_empty())
+            .collect();
         for p in ["frame_begin", "kick_drift", "kick", "dt_reduce"] {
-            assert!(names.contains(&p), "{}: pass {p} missing from {passes}", case.display());
+            assert!(
+                names.contains(&p),
+                "{}: pass {p} missing from {passes}",
+                case.display()
+            );
         }
         if water_only(case) {
-            assert!(effects.contains("weakly_compressible_fluid"), "{}: {effects}", case.display());
-            let at = |p: &str| names.iter().position(|n| *n == p).unwrap_or_else(|| panic!("{}: pass {p} missing from {passes}", case.display()));
-            assert!(at("fluid_density") < at("fluid_pressure") && at("fluid_pressure") < at("fluid_forces"), "{}: {passes}", case.display());
+            assert!(
+                effects.contains("weakly_compressible_fluid"),
+                "{}: {effects}",
+                case.display()
+            );
+            let at = |p: &str| {
+                names
+                    .iter()
+                    .position(|n| *n == p)
+                    .unwrap_or_else(|| panic!("{}: pass {p} missing from {passes}", case.display()))
+            };
+            assert!(
+                at("fluid_density") < at("fluid_pressure")
+                    && at("fluid_pressure") < at("fluid_forces"),
+                "{}: {passes}",
+                case.display()
+            );
             for n in &names {
                 for w in ["soil", "drag", "air"] {
-                    assert!(!n.contains(w), "{}: a water-only case runs pass {n}: {passes}", case.display());
+                    assert!(
+                        !n.contains(w),
+                        "{}: a water-only case runs pass {n}: {passes}",
+                        case.display()
+                    );
                 }
             }
         }
@@ -299,10 +440,15 @@ fn cpu_run_writes_a_complete_output_folder() {
         out_dir.to_str().unwrap(),
     ]);
     let stderr = text(&out.stderr);
-    assert!(out.status.success(), "sanso run --backend cpu failed:\n{stderr}");
+    assert!(
+        out.status.success(),
+        "sanso run --backend cpu failed:\n{stderr}"
+    );
     assert!(!stderr.contains("panicked"), "{stderr}");
 
-    let run: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("run.json")).expect("run.json")).expect("run.json is not JSON");
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("run.json")).expect("run.json"))
+            .expect("run.json is not JSON");
     assert_eq!(run["status"], "completed", "{run:#}");
     assert_eq!(run["backend"], "cpu");
     let frames = run["frames"].as_array().expect("run.json lists no frames");
@@ -312,7 +458,10 @@ fn cpu_run_writes_a_complete_output_folder() {
         assert_eq!(f["index"], k as u64);
     }
     assert_eq!(frames[0]["time"], 0.0);
-    assert!((frames[1]["time"].as_f64().unwrap() - 0.02).abs() < 1e-12, "{frames:?}");
+    assert!(
+        (frames[1]["time"].as_f64().unwrap() - 0.02).abs() < 1e-12,
+        "{frames:?}"
+    );
     assert!(run["counts"]["total"].as_u64().unwrap() > 0);
 
     for k in 0..frames.len() {
@@ -320,13 +469,93 @@ fn cpu_run_writes_a_complete_output_folder() {
         for field in ["x", "v", "rho", "p", "phase", "active"] {
             let f = dir.join(format!("{field}.npy"));
             let bytes = std::fs::read(&f).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
-            assert!(bytes.starts_with(b"\x93NUMPY"), "{} is not a .npy file", f.display());
+            assert!(
+                bytes.starts_with(b"\x93NUMPY"),
+                "{} is not a .npy file",
+                f.display()
+            );
         }
     }
 
     let mut all = vec![];
     walk(&out_dir, &mut all);
-    let leftovers: Vec<&PathBuf> = all.iter().filter(|p| p.file_name().unwrap().to_string_lossy().ends_with(".tmp")).collect();
-    assert!(leftovers.is_empty(), "temporary files left behind: {leftovers:?}");
+    let leftovers: Vec<&PathBuf> = all
+        .iter()
+        .filter(|p| p.file_name().unwrap().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(
+        leftovers.is_empty(),
+        "temporary files left behind: {leftovers:?}"
+    );
     std::fs::remove_dir_all(out_dir.parent().unwrap()).ok();
+}
+
+/// Polygon bodies: the lattice sites inside a triangle are filled (even–odd rule), and none
+/// outside it; in 3-D the polygon is extruded along y.
+#[test]
+fn polygon_bodies_fill_the_polygon_only() {
+    use sanso::case::{build_scene, parse_case};
+    let text = r#"
+[simulation]
+dim = 2
+spacing = 0.01
+end_time = 0.1
+frame_interval = 0.1
+[domain]
+min = [0.0, 0.0]
+max = [1.0, 1.0]
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 20.0
+[[bodies]]
+material = "water"
+polygon = [[0.0, 0.0], [0.995, 0.0], [0.0, 0.995]]
+"#;
+    let path = std::path::Path::new("poly.toml");
+    let scene = build_scene(&parse_case(text, path).unwrap(), path).unwrap();
+    // Sites (i+½, j+½)·dp with x + y < 0.995: i + j + 1 < 99.5, i.e. i + j ≤ 98: 99·100/2 sites
+    // (no site lies on the hypotenuse).
+    assert_eq!(scene.n(), 4950);
+    assert!(scene.pos.iter().all(|p| p[0] + p[1] < 1.0));
+    let text3 = text
+        .replace("dim = 2", "dim = 3")
+        .replace("min = [0.0, 0.0]", "min = [0.0, 0.0, 0.0]")
+        .replace("max = [1.0, 1.0]", "max = [1.0, 0.05, 1.0]")
+        .replace(
+            "polygon = [[0.0, 0.0], [0.995, 0.0], [0.0, 0.995]]",
+            "polygon = [[0.0, 0.0], [0.995, 0.0], [0.0, 0.995]]\nextrude = [0.0, 0.03]",
+        );
+    let scene3 = build_scene(&parse_case(&text3, path).unwrap(), path).unwrap();
+    assert_eq!(scene3.n(), 4950 * 3);
+    assert!(scene3.pos.iter().all(|p| p[0] + p[2] < 1.0 && p[1] < 0.03));
+}
+
+/// A water-only scene builds no soil, drag or air pipeline: the GPU engine builds exactly the
+/// scene's passes (plus frame_begin).
+#[test]
+fn gpu_builds_only_the_scene_passes() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for name in [
+        "hydrostatic_2d.toml",
+        "dam_break_2d.toml",
+        "dam_break_3d.toml",
+    ] {
+        let path = root.join("cases").join(name);
+        let mut case = sanso::case::load_case(&path).unwrap();
+        case.simulation.spacing *= 2.0;
+        let scene = sanso::case::build_scene(&case, &path).unwrap();
+        let Some(ctx) = common::gpu() else { return };
+        let engine = sanso::gpu::GpuEngine::new(ctx, &scene).unwrap();
+        let mut want: Vec<&str> = sanso::effects::step_passes(&scene)
+            .iter()
+            .map(|p| p.name())
+            .collect();
+        want.push("frame_begin");
+        want.sort();
+        assert_eq!(engine.built_stages(), want, "{name}");
+        assert!(!want
+            .iter()
+            .any(|p| p.contains("soil") || p.contains("drag") || p.contains("air")));
+    }
 }

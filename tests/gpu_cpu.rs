@@ -13,14 +13,25 @@ fn stages_agree(case: &str, edits: &[(&str, &str)]) {
     let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
     let mut cpu = CpuEngine::<f32>::new(&scene);
     let diffs = check_stages(&scene, &mut gpu, &mut cpu, 20).unwrap();
-    let bad: Vec<String> = diffs.iter().filter(|d| !d.ok()).map(|d| format!("{} {}: {:.3e} > {:.1e}", d.stage, d.field, d.rel, d.tol)).collect();
+    let bad: Vec<String> = diffs
+        .iter()
+        .filter(|d| !d.ok())
+        .map(|d| format!("{} {}: {:.3e} > {:.1e}", d.stage, d.field, d.rel, d.tol))
+        .collect();
     for d in &diffs {
-        eprintln!("{case} {:<16} {:<26} {:.3e} (tol {:.0e})", d.stage, d.field, d.rel, d.tol);
+        eprintln!(
+            "{case} {:<16} {:<26} {:.3e} (tol {:.0e})",
+            d.stage, d.field, d.rel, d.tol
+        );
     }
     assert!(bad.is_empty(), "{case}: {bad:?}");
     // Every stage of the step was compared.
     for p in sanso::effects::step_passes(&scene) {
-        assert!(diffs.iter().any(|d| d.stage == p.name()), "stage {} not compared", p.name());
+        assert!(
+            diffs.iter().any(|d| d.stage == p.name()),
+            "stage {} not compared",
+            p.name()
+        );
     }
 }
 
@@ -36,14 +47,24 @@ fn every_stage_agrees_dam_break_2d_no_slip() {
 
 #[test]
 fn every_stage_agrees_dam_break_3d() {
-    stages_agree("dam_break_3d.toml", &[("spacing = 0.01 ", "spacing = 0.02 ")]);
+    stages_agree(
+        "dam_break_3d.toml",
+        &[("spacing = 0.01 ", "spacing = 0.02 ")],
+    );
 }
 
 #[test]
 fn every_stage_agrees_wendland_linear_eos_free_slip() {
     stages_agree(
         "dam_break_2d.toml",
-        &[("kernel = \"cubic_spline\"", "kernel = \"wendland_c2\""), ("equation_of_state = \"tait\"", "equation_of_state = \"linear\""), ("wall_slip = \"no_slip\"", "wall_slip = \"free_slip\"")],
+        &[
+            ("kernel = \"cubic_spline\"", "kernel = \"wendland_c2\""),
+            (
+                "equation_of_state = \"tait\"",
+                "equation_of_state = \"linear\"",
+            ),
+            ("wall_slip = \"no_slip\"", "wall_slip = \"free_slip\""),
+        ],
     );
 }
 
@@ -70,15 +91,25 @@ fn repeat_runs_are_bit_identical() {
     let a = run_frames(&mut CpuEngine::<f64>::new(&scene));
     let b = run_frames(&mut CpuEngine::<f64>::new(&scene));
     for (x, y) in a.iter().zip(&b) {
-        assert!(x.pos == y.pos && x.vel == y.vel && x.pres == y.pres && x.info == y.info, "CPU runs differ");
+        assert!(
+            x.pos == y.pos && x.vel == y.vel && x.pres == y.pres && x.info == y.info,
+            "CPU runs differ"
+        );
     }
     let Some(ctx) = common::gpu() else { return };
     let ga = run_frames(&mut GpuEngine::new(ctx, &scene).unwrap());
     let gb = run_frames(&mut GpuEngine::new(common::gpu().unwrap(), &scene).unwrap());
     for (k, (x, y)) in ga.iter().zip(&gb).enumerate() {
         assert_eq!(x.clock, y.clock, "frame {k}: clocks differ");
-        let same = x.pos.iter().zip(&y.pos).all(|(p, q)| p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits()))
-            && x.vel.iter().zip(&y.vel).all(|(p, q)| p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits()))
+        let same = x
+            .pos
+            .iter()
+            .zip(&y.pos)
+            .all(|(p, q)| p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits()))
+            && x.vel
+                .iter()
+                .zip(&y.vel)
+                .all(|(p, q)| p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits()))
             && x.info == y.info;
         assert!(same, "frame {k}: GPU runs are not bit-identical");
     }

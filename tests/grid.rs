@@ -2,6 +2,8 @@
 //! twin, and both against the definition (a permutation, cells ascending, ids ascending within a
 //! cell, cell_start = exclusive scan of a brute-force histogram).
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use sanso::case::{build_scene, parse_case, Scene};
 use sanso::cpu::CpuEngine;
@@ -46,7 +48,9 @@ box = {{ min = [0.0, 0.0], max = [0.05, 0.05] }}
 
 /// Deterministic pseudo-random numbers in [0, 1).
 fn lcg(seed: &mut u64) -> f64 {
-    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64
 }
 
@@ -93,12 +97,19 @@ fn check_definition(scene: &Scene, s: &Snapshot) {
         assert!(!seen[id], "id {id} twice");
         seen[id] = true;
         let cell = cell_of(scene.pos[id]);
-        assert!(s.cell_start[cell] as usize <= k && k < s.cell_start[cell + 1] as usize, "slot {k} outside its cell's range");
+        assert!(
+            s.cell_start[cell] as usize <= k && k < s.cell_start[cell + 1] as usize,
+            "slot {k} outside its cell's range"
+        );
         if k > 0 {
             assert!((cell, id as u32) > last, "order broken at slot {k}");
         }
         last = (cell, id as u32);
-        assert_eq!(s.info[k][1] & INACTIVE != 0, cell == nc, "inactive flag of id {id}");
+        assert_eq!(
+            s.info[k][1] & INACTIVE != 0,
+            cell == nc,
+            "inactive flag of id {id}"
+        );
     }
 }
 
@@ -118,7 +129,9 @@ fn compare(scene: &Scene) {
 
 fn random(n: usize, size: f64, seed: u64) -> Vec<[f64; 2]> {
     let mut s = seed;
-    (0..n).map(|_| [lcg(&mut s) * size, lcg(&mut s) * size]).collect()
+    (0..n)
+        .map(|_| [lcg(&mut s) * size, lcg(&mut s) * size])
+        .collect()
 }
 
 #[test]
@@ -135,14 +148,25 @@ fn lengths_not_multiples_of_the_workgroup() {
 
 #[test]
 fn all_particles_in_one_cell() {
-    let pts: Vec<[f64; 2]> = (0..300).map(|i| [0.101 + 1e-5 * (i % 17) as f64, 0.102 + 1e-5 * (i / 17) as f64]).collect();
+    let pts: Vec<[f64; 2]> = (0..300)
+        .map(|i| {
+            [
+                0.101 + 1e-5 * (i % 17) as f64,
+                0.102 + 1e-5 * (i / 17) as f64,
+            ]
+        })
+        .collect();
     compare(&scene_at(0.5, &pts));
 }
 
 #[test]
 fn empty_cells_between_clusters_and_particles_outside() {
     let mut pts = random(200, 0.05, 7);
-    pts.extend(random(200, 0.05, 8).iter().map(|p| [p[0] + 0.9, p[1] + 0.9]));
+    pts.extend(
+        random(200, 0.05, 8)
+            .iter()
+            .map(|p| [p[0] + 0.9, p[1] + 0.9]),
+    );
     pts.push([-0.01, 0.2]); // outside: deactivated, sent to the sentinel cell
     pts.push([0.5, 1.2]);
     compare(&scene_at(1.0, &pts));

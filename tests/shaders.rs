@@ -17,10 +17,18 @@ fn every_stage_validates_with_naga() {
 
 #[test]
 fn every_pass_has_a_shader() {
-    use sanso::effects::Pass::*;
-    for p in [FrameBegin, KickDrift, GridClear, GridCount, GridScanBlocks, GridScanTop, GridScanApply, GridScatter, GridSortCells, Reorder, FluidDensity, FluidPressure, FluidForces, Kick, DtReduce] {
-        assert!(STAGES.iter().any(|(n, _)| *n == p.name()), "no shaders/{}.wgsl", p.name());
+    for p in sanso::effects::Pass::ALL {
+        assert!(
+            STAGES.iter().any(|(n, _)| *n == p.name()),
+            "no shaders/{}.wgsl",
+            p.name()
+        );
     }
+    assert_eq!(
+        STAGES.len(),
+        sanso::effects::Pass::ALL.len(),
+        "a shader without a pass"
+    );
 }
 
 /// Offsets of a WGSL struct's members as naga lays them out.
@@ -31,7 +39,13 @@ fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
         if ty.name.as_deref() == Some(name) {
             if let naga::TypeInner::Struct { members, span } = &ty.inner {
                 let _ = h;
-                return (*span, members.iter().map(|m| (m.name.clone().unwrap(), m.offset)).collect());
+                return (
+                    *span,
+                    members
+                        .iter()
+                        .map(|m| (m.name.clone().unwrap(), m.offset))
+                        .collect(),
+                );
             }
         }
     }
@@ -42,18 +56,39 @@ fn wgsl_layout(module: &naga::Module, name: &str) -> (u32, Vec<(String, u32)>) {
 fn shared_structs_match_rust_layouts() {
     let module = validate("fluid_forces").unwrap();
     let (size, m) = wgsl_layout(&module, "Params");
-    assert_eq!(size as usize, std::mem::size_of::<SimParams>(), "Params size");
-    let off = |n: &str| m.iter().find(|(k, _)| k == n).unwrap_or_else(|| panic!("no member {n}")).1 as usize;
+    assert_eq!(
+        size as usize,
+        std::mem::size_of::<SimParams>(),
+        "Params size"
+    );
+    let off = |n: &str| {
+        m.iter()
+            .find(|(k, _)| k == n)
+            .unwrap_or_else(|| panic!("no member {n}"))
+            .1 as usize
+    };
     assert_eq!(off("gravity"), std::mem::offset_of!(SimParams, gravity));
     assert_eq!(off("grid_dims"), std::mem::offset_of!(SimParams, grid_dims));
     assert_eq!(off("groups"), std::mem::offset_of!(SimParams, groups));
-    assert_eq!(off("n_particles"), std::mem::offset_of!(SimParams, n_particles));
+    assert_eq!(
+        off("n_particles"),
+        std::mem::offset_of!(SimParams, n_particles)
+    );
     assert_eq!(off("wall_slip"), std::mem::offset_of!(SimParams, wall_slip));
     assert_eq!(off("h"), std::mem::offset_of!(SimParams, h));
-    assert_eq!(off("kernel_sigma"), std::mem::offset_of!(SimParams, kernel_sigma));
+    assert_eq!(
+        off("kernel_sigma"),
+        std::mem::offset_of!(SimParams, kernel_sigma)
+    );
     assert_eq!(off("cfl"), std::mem::offset_of!(SimParams, cfl));
-    assert_eq!(off("particle_volume"), std::mem::offset_of!(SimParams, particle_volume));
-    assert_eq!(off("speed_limit"), std::mem::offset_of!(SimParams, speed_limit));
+    assert_eq!(
+        off("particle_volume"),
+        std::mem::offset_of!(SimParams, particle_volume)
+    );
+    assert_eq!(
+        off("speed_limit"),
+        std::mem::offset_of!(SimParams, speed_limit)
+    );
     assert_eq!(off("dt_max"), std::mem::offset_of!(SimParams, dt_max));
     assert_eq!(off("materials"), std::mem::offset_of!(SimParams, materials));
     let (msize, mm) = wgsl_layout(&module, "Material");
@@ -69,5 +104,8 @@ fn shared_structs_match_rust_layouts() {
     assert_eq!(coff("step"), std::mem::offset_of!(Clock, step));
     assert_eq!(coff("bad_id"), std::mem::offset_of!(Clock, bad_id));
     assert_eq!(coff("bad_step"), std::mem::offset_of!(Clock, bad_step));
-    assert_eq!(coff("bad_elapsed"), std::mem::offset_of!(Clock, bad_elapsed));
+    assert_eq!(
+        coff("bad_elapsed"),
+        std::mem::offset_of!(Clock, bad_elapsed)
+    );
 }

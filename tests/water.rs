@@ -7,11 +7,11 @@ use sanso::case::Scene;
 use sanso::cpu::CpuEngine;
 use sanso::engine::Engine;
 use sanso::gpu::GpuEngine;
-use sanso::sim::{run, RunOptions, RunSummary};
+use sanso::sim::{run, RunSummary};
 
 fn run_scene(scene: &Scene, engine: &mut dyn Engine, tag: &str) -> RunSummary {
-    let opts = RunOptions { out_dir: common::tmp_dir(tag), case_path: None, until: None, max_frames: None, pictures: false, progress: false };
-    run(scene, engine, &opts).unwrap_or_else(|e| panic!("{tag}: {e:#}"))
+    run(scene, engine, &common::quiet(&common::tmp_dir(tag)))
+        .unwrap_or_else(|e| panic!("{tag}: {e:#}"))
 }
 
 /// Largest |p − p_exact| / (ρ0 g H) over water particles at least 3h below the surface, and the
@@ -39,7 +39,13 @@ fn hydrostatic_error(scene: &Scene, s: &RunSummary) -> (f64, f64) {
 }
 
 fn hydrostatic(spacing: &str, until: &str) -> Scene {
-    common::case_with("hydrostatic_2d.toml", &[("spacing = 0.01 ", &format!("spacing = {spacing} ")), ("end_time = 1.0 ", &format!("end_time = {until} "))])
+    common::case_with(
+        "hydrostatic_2d.toml",
+        &[
+            ("spacing = 0.01 ", &format!("spacing = {spacing} ")),
+            ("end_time = 1.0 ", &format!("end_time = {until} ")),
+        ],
+    )
 }
 
 #[test]
@@ -47,7 +53,11 @@ fn hydrostatic_tank_cpu_matches_exact_pressure_and_converges() {
     let mut errs = vec![];
     for dp in ["0.02", "0.01"] {
         let scene = hydrostatic(dp, "1.0");
-        let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), &format!("hs-cpu-{dp}"));
+        let s = run_scene(
+            &scene,
+            &mut CpuEngine::<f64>::new(&scene),
+            &format!("hs-cpu-{dp}"),
+        );
         let (err, v) = hydrostatic_error(&scene, &s);
         eprintln!("hydrostatic cpu-f64 dp = {dp}: max |p − ρg(H−z)|/(ρgH) = {err:.4}, max speed/√(gH) = {v:.4}");
         assert!(err < 0.02, "dp = {dp}: pressure error {err:.4} ≥ 2 %");
@@ -57,7 +67,10 @@ fn hydrostatic_tank_cpu_matches_exact_pressure_and_converges() {
     // At a fixed h/dp the SPH pressure gradient keeps an O(1) lattice error, and this error is
     // dominated by a slow drift (≈0.1 %/s, see docs/VERIFICATION.md): it does not fall with dp,
     // but it must not grow either.
-    assert!(errs[1] < 1.5 * errs[0], "error grows with resolution: {errs:?}");
+    assert!(
+        errs[1] < 1.5 * errs[0],
+        "error grows with resolution: {errs:?}"
+    );
 }
 
 #[test]
@@ -71,12 +84,22 @@ fn hydrostatic_tank_gpu_matches_exact_pressure() {
     assert!(err < 0.02, "pressure error {err:.4} ≥ 2 %");
     assert!(v < 0.01, "speeds have not decayed: {v:.4} √(gH)");
     // One round trip per frame plus at most a few top-ups, never one per step.
-    assert!(s.readbacks <= s.frames as u64 + 3, "{} readbacks for {} frames, {} steps", s.readbacks, s.frames, s.steps);
+    assert!(
+        s.readbacks <= s.frames as u64 + 3,
+        "{} readbacks for {} frames, {} steps",
+        s.readbacks,
+        s.frames,
+        s.steps
+    );
 }
 
 /// The Martin & Moyce (1952) front, Z = x/a against T = n t √(g/a), bundled in data/.
 fn martin_moyce() -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/data/martin_moyce_1952_front.csv")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/data/martin_moyce_1952_front.csv"
+    ))
+    .unwrap();
     text.lines()
         .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
         .map(|l| {
@@ -89,9 +112,15 @@ fn martin_moyce() -> Vec<(f64, f64)> {
 /// Largest relative error of the simulated front against the experiment over its range.
 fn front_error(s: &RunSummary) -> f64 {
     let (a, n, g): (f64, f64, f64) = (0.1, 2f64.sqrt(), 9.81);
-    let series: Vec<(f64, f64)> = s.probes[0].iter().map(|(t, x)| (n * t * (g / a).sqrt(), x / a)).collect();
+    let series: Vec<(f64, f64)> = s.probes[0]
+        .iter()
+        .map(|(t, x)| (n * t * (g / a).sqrt(), x / a))
+        .collect();
     let interp = |t: f64| {
-        let k = series.iter().position(|(tt, _)| *tt >= t).expect("run too short for the experiment's range");
+        let k = series
+            .iter()
+            .position(|(tt, _)| *tt >= t)
+            .expect("run too short for the experiment's range");
         let (t0, z0) = series[k - 1];
         let (t1, z1) = series[k];
         z0 + (z1 - z0) * (t - t0) / (t1 - t0)
@@ -99,7 +128,11 @@ fn front_error(s: &RunSummary) -> f64 {
     let mut worst: f64 = 0.0;
     for (t, z) in martin_moyce() {
         let e = (interp(t) - z) / z;
-        eprintln!("  T = {t:.2}: experiment Z = {z:.2}, sanso Z = {:.3} ({:+.1} %)", interp(t), 100.0 * e);
+        eprintln!(
+            "  T = {t:.2}: experiment Z = {z:.2}, sanso Z = {:.3} ({:+.1} %)",
+            interp(t),
+            100.0 * e
+        );
         worst = worst.max(e.abs());
     }
     worst
@@ -107,7 +140,10 @@ fn front_error(s: &RunSummary) -> f64 {
 
 #[test]
 fn dam_break_front_cpu_matches_martin_moyce() {
-    let scene = common::case_with("dam_break_2d.toml", &[("end_time = 0.3 ", "end_time = 0.25 ")]);
+    let scene = common::case_with(
+        "dam_break_2d.toml",
+        &[("end_time = 0.3 ", "end_time = 0.25 ")],
+    );
     let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), "db-cpu");
     let e = front_error(&s);
     assert!(e < 0.10, "front error {:.1} % ≥ 10 %", 100.0 * e);
@@ -116,7 +152,10 @@ fn dam_break_front_cpu_matches_martin_moyce() {
 #[test]
 fn dam_break_front_gpu_matches_martin_moyce() {
     let Some(ctx) = common::gpu() else { return };
-    let scene = common::case_with("dam_break_2d.toml", &[("end_time = 0.3 ", "end_time = 0.25 ")]);
+    let scene = common::case_with(
+        "dam_break_2d.toml",
+        &[("end_time = 0.3 ", "end_time = 0.25 ")],
+    );
     let mut g = GpuEngine::new(ctx, &scene).unwrap();
     let s = run_scene(&scene, &mut g, "db-gpu");
     let e = front_error(&s);

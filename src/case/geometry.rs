@@ -87,7 +87,11 @@ impl Scene {
     }
     /// Largest sound speed of the scene's materials [m/s].
     pub fn max_sound_speed(&self) -> f64 {
-        self.materials.iter().skip(1).map(|m| m.sound_speed).fold(0.0, f64::max)
+        self.materials
+            .iter()
+            .skip(1)
+            .map(|m| m.sound_speed)
+            .fold(0.0, f64::max)
     }
     /// The time step at rest, C·h/c [s]: an upper bound of the first steps.
     pub fn estimated_dt(&self) -> f64 {
@@ -102,10 +106,13 @@ impl Scene {
 /// Twice the signed area of a polygon (shoelace).
 pub fn polygon_area(poly: &[Vec<f64>]) -> f64 {
     let n = poly.len();
-    (0..n).map(|i| {
-        let (a, b) = (&poly[i], &poly[(i + 1) % n]);
-        a[0] * b[1] - b[0] * a[1]
-    }).sum::<f64>() * 0.5
+    (0..n)
+        .map(|i| {
+            let (a, b) = (&poly[i], &poly[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        * 0.5
 }
 
 fn point_in_polygon(poly: &[Vec<f64>], x: f64, y: f64) -> bool {
@@ -215,7 +222,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         }
     }
     if sites.is_empty() {
-        return Err(CaseError::new(file, "bodies", "the bodies contain no particle site: make them larger than the spacing"));
+        return Err(CaseError::new(
+            file,
+            "bodies",
+            "the bodies contain no particle site: make them larger than the spacing",
+        ));
     }
 
     // Free-surface height of each body, for the hydrostatic start.
@@ -225,7 +236,10 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     }
 
     let mut scene = Scene {
-        name: file.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "case".into()),
+        name: file
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "case".into()),
         case: case.clone(),
         dim: s.dim,
         spacing: dp,
@@ -253,7 +267,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         for a in 0..dim {
             x[a] = site(a, idx[a]);
         }
-        let p = if b.hydrostatic { m.rho0 * g_vert * (top[bi] - x[dim - 1]) } else { 0.0 };
+        let p = if b.hydrostatic {
+            m.rho0 * g_vert * (top[bi] - x[dim - 1])
+        } else {
+            0.0
+        };
         let rho = m.density_at(p);
         let mut v = [0.0; 3];
         if let Some(bv) = &b.velocity {
@@ -268,7 +286,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
 
     // Walls: the lattice sites of the domain box grown by `layers` on each walled face,
     // outside the domain itself.
-    let layers = case.domain.wall_layers.map(|l| l as i64).unwrap_or(((2.0 * h) / dp - 1e-9).ceil() as i64);
+    let layers = case
+        .domain
+        .wall_layers
+        .map(|l| l as i64)
+        .unwrap_or(((2.0 * h) / dp - 1e-9).ceil() as i64);
     let mut grow_lo = [0i64; 3];
     let mut grow_hi = [0i64; 3];
     for w in &case.domain.walls {
@@ -279,7 +301,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             grow_lo[a] = layers;
         }
     }
-    let n_in: Vec<i64> = (0..dim).map(|a| ((dmax[a] - dmin[a]) / dp).round() as i64).collect();
+    let n_in: Vec<i64> = (0..dim)
+        .map(|a| ((dmax[a] - dmin[a]) / dp).round() as i64)
+        .collect();
     let mut wall_range = [(0i64, 0i64); 3];
     for a in 0..dim {
         wall_range[a] = (-grow_lo[a], n_in[a] - 1 + grow_hi[a]);

@@ -22,7 +22,11 @@ pub struct CaseError {
 
 impl CaseError {
     pub fn new(file: &Path, key: impl Into<String>, reason: impl Into<String>) -> Self {
-        CaseError { file: file.to_path_buf(), key: key.into(), reason: reason.into() }
+        CaseError {
+            file: file.to_path_buf(),
+            key: key.into(),
+            reason: reason.into(),
+        }
     }
 }
 
@@ -43,17 +47,41 @@ pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
         let mut reason = inner.message().trim().replace('\n', ": ");
         let mut at = Some("line");
         // "missing field `end_time`" at `simulation`: name the missing key itself.
-        if let Some(field) = reason.strip_prefix("missing field `").and_then(|r| r.strip_suffix('`')) {
+        if let Some(field) = reason
+            .strip_prefix("missing field `")
+            .and_then(|r| r.strip_suffix('`'))
+        {
             let top = key == ".";
-            at = if top { None } else { Some("in the table at line") };
-            key = if top { field.to_string() } else { format!("{key}.{field}") };
-            reason = if top { "required table is missing" } else { "required key is missing" }.into();
+            at = if top {
+                None
+            } else {
+                Some("in the table at line")
+            };
+            key = if top {
+                field.to_string()
+            } else {
+                format!("{key}.{field}")
+            };
+            reason = if top {
+                "required table is missing"
+            } else {
+                "required key is missing"
+            }
+            .into();
         }
         if let (Some(span), Some(at)) = (inner.span(), at) {
             let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
             reason = format!("{reason} ({at} {line})");
         }
-        CaseError::new(path, if key == "." { "(top level)".into() } else { key }, reason)
+        CaseError::new(
+            path,
+            if key == "." {
+                "(top level)".into()
+            } else {
+                key
+            },
+            reason,
+        )
     })?;
     validate(&case, path)?;
     Ok(case)
@@ -61,17 +89,29 @@ pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
 
 fn finite_pos(file: &Path, key: &str, v: f64) -> Result<(), CaseError> {
     if !v.is_finite() || v <= 0.0 {
-        return Err(CaseError::new(file, key, format!("must be a finite number > 0, got {v}")));
+        return Err(CaseError::new(
+            file,
+            key,
+            format!("must be a finite number > 0, got {v}"),
+        ));
     }
     Ok(())
 }
 
 fn vec_dim(file: &Path, key: &str, v: &[f64], dim: usize) -> Result<(), CaseError> {
     if v.len() != dim {
-        return Err(CaseError::new(file, key, format!("needs {dim} components (dim = {dim}), got {}", v.len())));
+        return Err(CaseError::new(
+            file,
+            key,
+            format!("needs {dim} components (dim = {dim}), got {}", v.len()),
+        ));
     }
     if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-        return Err(CaseError::new(file, key, format!("components must be finite, got {x}")));
+        return Err(CaseError::new(
+            file,
+            key,
+            format!("components must be finite, got {x}"),
+        ));
     }
     Ok(())
 }
@@ -80,7 +120,9 @@ pub const AXES: [&str; 3] = ["x", "y", "z"];
 
 /// Parse a face name like "x-" into (axis, is_max).
 pub fn parse_face(s: &str, dim: usize) -> Option<(usize, bool)> {
-    let axis = AXES[..dim].iter().position(|a| s.len() == 2 && s.starts_with(a))?;
+    let axis = AXES[..dim]
+        .iter()
+        .position(|a| s.len() == 2 && s.starts_with(a))?;
     match &s[1..] {
         "-" => Some((axis, false)),
         "+" => Some((axis, true)),
@@ -91,25 +133,41 @@ pub fn parse_face(s: &str, dim: usize) -> Option<(usize, bool)> {
 fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     let s = &c.simulation;
     if s.dim != 2 && s.dim != 3 {
-        return Err(CaseError::new(f, "simulation.dim", format!("must be 2 or 3, got {}", s.dim)));
+        return Err(CaseError::new(
+            f,
+            "simulation.dim",
+            format!("must be 2 or 3, got {}", s.dim),
+        ));
     }
     let dim = s.dim as usize;
     finite_pos(f, "simulation.spacing", s.spacing)?;
     finite_pos(f, "simulation.h_over_spacing", s.h_over_spacing)?;
     if !(1.0..=3.0).contains(&s.h_over_spacing) {
-        return Err(CaseError::new(f, "simulation.h_over_spacing", format!("must lie in [1, 3], got {}", s.h_over_spacing)));
+        return Err(CaseError::new(
+            f,
+            "simulation.h_over_spacing",
+            format!("must lie in [1, 3], got {}", s.h_over_spacing),
+        ));
     }
     finite_pos(f, "simulation.end_time", s.end_time)?;
     finite_pos(f, "simulation.frame_interval", s.frame_interval)?;
     finite_pos(f, "simulation.cfl", s.cfl)?;
     if s.cfl > 1.0 {
-        return Err(CaseError::new(f, "simulation.cfl", format!("must be ≤ 1 for an explicit scheme, got {}", s.cfl)));
+        return Err(CaseError::new(
+            f,
+            "simulation.cfl",
+            format!("must be ≤ 1 for an explicit scheme, got {}", s.cfl),
+        ));
     }
     if let Some(g) = &s.gravity {
         vec_dim(f, "simulation.gravity", g, dim)?;
     }
     if !(s.density_diffusion.is_finite() && (0.0..=1.0).contains(&s.density_diffusion)) {
-        return Err(CaseError::new(f, "simulation.density_diffusion", format!("must lie in [0, 1], got {}", s.density_diffusion)));
+        return Err(CaseError::new(
+            f,
+            "simulation.density_diffusion",
+            format!("must lie in [0, 1], got {}", s.density_diffusion),
+        ));
     }
 
     let d = &c.domain;
@@ -117,68 +175,132 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     vec_dim(f, "domain.max", &d.max, dim)?;
     for a in 0..dim {
         if d.max[a] <= d.min[a] {
-            return Err(CaseError::new(f, "domain.max", format!("must exceed domain.min along {}", AXES[a])));
+            return Err(CaseError::new(
+                f,
+                "domain.max",
+                format!("must exceed domain.min along {}", AXES[a]),
+            ));
         }
         if (d.max[a] - d.min[a]) < 2.0 * s.spacing {
-            return Err(CaseError::new(f, "domain.max", format!("domain is thinner than two particle spacings along {}", AXES[a])));
+            return Err(CaseError::new(
+                f,
+                "domain.max",
+                format!(
+                    "domain is thinner than two particle spacings along {}",
+                    AXES[a]
+                ),
+            ));
         }
     }
     for (i, w) in d.walls.iter().enumerate() {
         if parse_face(w, dim).is_none() {
-            let names: Vec<String> = AXES[..dim].iter().flat_map(|a| [format!("{a}-"), format!("{a}+")]).collect();
-            return Err(CaseError::new(f, format!("domain.walls[{i}]"), format!("unknown face {w:?}; faces are {}", names.join(", "))));
+            let names: Vec<String> = AXES[..dim]
+                .iter()
+                .flat_map(|a| [format!("{a}-"), format!("{a}+")])
+                .collect();
+            return Err(CaseError::new(
+                f,
+                format!("domain.walls[{i}]"),
+                format!("unknown face {w:?}; faces are {}", names.join(", ")),
+            ));
         }
     }
     if let Some(n) = d.wall_layers {
         if n == 0 || n > 10 {
-            return Err(CaseError::new(f, "domain.wall_layers", format!("must lie in 1..=10, got {n}")));
+            return Err(CaseError::new(
+                f,
+                "domain.wall_layers",
+                format!("must lie in 1..=10, got {n}"),
+            ));
         }
     }
 
     if c.materials.is_empty() {
-        return Err(CaseError::new(f, "materials", "the case defines no material"));
+        return Err(CaseError::new(
+            f,
+            "materials",
+            "the case defines no material",
+        ));
     }
     for (name, m) in &c.materials {
         let k = |x: &str| format!("materials.{name}.{x}");
         finite_pos(f, &k("density"), m.density)?;
         match m.phase {
             PhaseName::Water | PhaseName::Air => {
-                let cs = m.sound_speed.ok_or_else(|| CaseError::new(f, k("sound_speed"), "a fluid needs a sound speed [m/s]"))?;
+                let cs = m.sound_speed.ok_or_else(|| {
+                    CaseError::new(f, k("sound_speed"), "a fluid needs a sound speed [m/s]")
+                })?;
                 finite_pos(f, &k("sound_speed"), cs)?;
             }
             PhaseName::Soil => {
-                return Err(CaseError::new(f, k("phase"), "soil is not available in this version of sanso (water only for now)"));
+                return Err(CaseError::new(
+                    f,
+                    k("phase"),
+                    "soil is not available in this version of sanso (water only for now)",
+                ));
             }
         }
         if m.phase == PhaseName::Air {
-            return Err(CaseError::new(f, k("phase"), "air is not available in this version of sanso (water only for now)"));
+            return Err(CaseError::new(
+                f,
+                k("phase"),
+                "air is not available in this version of sanso (water only for now)",
+            ));
         }
         if !(m.artificial_viscosity.is_finite() && (0.0..=2.0).contains(&m.artificial_viscosity)) {
-            return Err(CaseError::new(f, k("artificial_viscosity"), format!("must lie in [0, 2], got {}", m.artificial_viscosity)));
+            return Err(CaseError::new(
+                f,
+                k("artificial_viscosity"),
+                format!("must lie in [0, 2], got {}", m.artificial_viscosity),
+            ));
         }
     }
 
     if c.bodies.is_empty() {
-        return Err(CaseError::new(f, "bodies", "the case has no [[bodies]]: nothing to simulate"));
+        return Err(CaseError::new(
+            f,
+            "bodies",
+            "the case has no [[bodies]]: nothing to simulate",
+        ));
     }
     for (i, b) in c.bodies.iter().enumerate() {
         let k = |x: &str| format!("bodies[{i}].{x}");
         if !c.materials.contains_key(&b.material) {
             let names: Vec<&String> = c.materials.keys().collect();
-            return Err(CaseError::new(f, k("material"), format!("no material named {:?}; defined: {names:?}", b.material)));
+            return Err(CaseError::new(
+                f,
+                k("material"),
+                format!("no material named {:?}; defined: {names:?}", b.material),
+            ));
         }
         if let Some(v) = &b.velocity {
             vec_dim(f, &k("velocity"), v, dim)?;
         }
         let (lo, hi) = match (&b.box_shape, &b.polygon) {
-            (Some(_), Some(_)) => return Err(CaseError::new(f, format!("bodies[{i}]"), "give either `box` or `polygon`, not both")),
-            (None, None) => return Err(CaseError::new(f, format!("bodies[{i}]"), "needs a shape: `box` or `polygon`")),
+            (Some(_), Some(_)) => {
+                return Err(CaseError::new(
+                    f,
+                    format!("bodies[{i}]"),
+                    "give either `box` or `polygon`, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(CaseError::new(
+                    f,
+                    format!("bodies[{i}]"),
+                    "needs a shape: `box` or `polygon`",
+                ))
+            }
             (Some(bx), None) => {
                 vec_dim(f, &k("box.min"), &bx.min, dim)?;
                 vec_dim(f, &k("box.max"), &bx.max, dim)?;
                 for a in 0..dim {
                     if bx.max[a] <= bx.min[a] {
-                        return Err(CaseError::new(f, k("box.max"), format!("must exceed box.min along {}", AXES[a])));
+                        return Err(CaseError::new(
+                            f,
+                            k("box.max"),
+                            format!("must exceed box.min along {}", AXES[a]),
+                        ));
                     }
                 }
                 (bx.min.clone(), bx.max.clone())
@@ -203,7 +325,11 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                         Some(e) => {
                             vec_dim(f, &k("extrude"), e, 2)?;
                             if e[1] <= e[0] {
-                                return Err(CaseError::new(f, k("extrude"), "needs [y_min, y_max] with y_max > y_min"));
+                                return Err(CaseError::new(
+                                    f,
+                                    k("extrude"),
+                                    "needs [y_min, y_max] with y_max > y_min",
+                                ));
                             }
                             (e[0], e[1])
                         }
@@ -212,7 +338,11 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                     lo[1] = ylo;
                     hi[1] = yhi;
                 } else if b.extrude.is_some() {
-                    return Err(CaseError::new(f, k("extrude"), "only 3-D cases extrude polygons"));
+                    return Err(CaseError::new(
+                        f,
+                        k("extrude"),
+                        "only 3-D cases extrude polygons",
+                    ));
                 }
                 if geometry::polygon_area(poly).abs() < 1e-30 {
                     return Err(CaseError::new(f, k("polygon"), "has zero area"));
@@ -220,13 +350,21 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 (lo, hi)
             }
         };
-        let eps = 1e-9 * (1.0 + d.max.iter().chain(d.min.iter()).fold(0.0f64, |m, x| m.max(x.abs())));
+        let eps = 1e-9
+            * (1.0
+                + d.max
+                    .iter()
+                    .chain(d.min.iter())
+                    .fold(0.0f64, |m, x| m.max(x.abs())));
         for a in 0..dim {
             if lo[a] < d.min[a] - eps || hi[a] > d.max[a] + eps {
                 return Err(CaseError::new(
                     f,
                     format!("bodies[{i}]"),
-                    format!("lies outside the domain along {}: [{}, {}] is not inside [{}, {}]", AXES[a], lo[a], hi[a], d.min[a], d.max[a]),
+                    format!(
+                        "lies outside the domain along {}: [{}, {}] is not inside [{}, {}]",
+                        AXES[a], lo[a], hi[a], d.min[a], d.max[a]
+                    ),
                 ));
             }
         }
@@ -234,18 +372,34 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
 
     for (i, p) in c.probes.iter().enumerate() {
         if !AXES[..dim].contains(&p.axis.as_str()) {
-            return Err(CaseError::new(f, format!("probes[{i}].axis"), format!("unknown axis {:?}", p.axis)));
+            return Err(CaseError::new(
+                f,
+                format!("probes[{i}].axis"),
+                format!("unknown axis {:?}", p.axis),
+            ));
         }
         if p.direction != "max" && p.direction != "min" {
-            return Err(CaseError::new(f, format!("probes[{i}].direction"), format!("must be \"max\" or \"min\", got {:?}", p.direction)));
+            return Err(CaseError::new(
+                f,
+                format!("probes[{i}].direction"),
+                format!("must be \"max\" or \"min\", got {:?}", p.direction),
+            ));
         }
     }
     let pf = ["p", "rho", "speed", "phase", "vx", "vy", "vz", "none"];
     if !pf.contains(&c.output.picture_field.as_str()) {
-        return Err(CaseError::new(f, "output.picture_field", format!("unknown field {:?}; one of {pf:?}", c.output.picture_field)));
+        return Err(CaseError::new(
+            f,
+            "output.picture_field",
+            format!("unknown field {:?}; one of {pf:?}", c.output.picture_field),
+        ));
     }
     if !(16..=8192).contains(&c.output.picture_width) {
-        return Err(CaseError::new(f, "output.picture_width", format!("must lie in 16..=8192 px, got {}", c.output.picture_width)));
+        return Err(CaseError::new(
+            f,
+            "output.picture_width",
+            format!("must lie in 16..=8192 px, got {}", c.output.picture_width),
+        ));
     }
     Ok(())
 }

@@ -184,7 +184,11 @@ pub struct Output {
 
 impl Default for Output {
     fn default() -> Self {
-        Output { picture_field: default_picture_field(), picture_width: default_picture_width(), picture_arrows: false }
+        Output {
+            picture_field: default_picture_field(),
+            picture_width: default_picture_width(),
+            picture_arrows: false,
+        }
     }
 }
 

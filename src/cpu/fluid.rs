@@ -7,7 +7,6 @@ use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, EOS_TAIT, INACTIVE, MATERIAL_MASK};
 use rayon::prelude::*;
 
-
 #[inline]
 pub fn is_fluid(phase: u32) -> bool {
     phase == PHASE_WATER || phase == PHASE_AIR
@@ -161,7 +160,11 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let gw = [f * r[0], f * r[1], f * r[2]];
                 // Walls carry their density from the last extrapolation in vel.w.
                 let vol_j = s.pos[j][3] / s.vel[j][3];
-                let v_ij = [v_i[0] - s.vel[j][0], v_i[1] - s.vel[j][1], v_i[2] - s.vel[j][2]];
+                let v_ij = [
+                    v_i[0] - s.vel[j][0],
+                    v_i[1] - s.vel[j][1],
+                    v_i[2] - s.vel[j][2],
+                ];
                 drho = drho + rho_i * vol_j * dot3(v_ij, gw);
                 if p.delta > z && mat_j == mat_i {
                     let drho_h = -mi.rho0 * dot3(p.gravity, r) / (c * c);
@@ -236,9 +239,17 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 if mi.alpha > z && (!is_wall || p.no_slip) {
                     let vv = if is_wall {
-                        [v_i[0] - s.pres[j][1], v_i[1] - s.pres[j][2], v_i[2] - s.pres[j][3]]
+                        [
+                            v_i[0] - s.pres[j][1],
+                            v_i[1] - s.pres[j][2],
+                            v_i[2] - s.pres[j][3],
+                        ]
                     } else {
-                        [v_i[0] - s.vel[j][0], v_i[1] - s.vel[j][1], v_i[2] - s.vel[j][2]]
+                        [
+                            v_i[0] - s.vel[j][0],
+                            v_i[1] - s.vel[j][1],
+                            v_i[2] - s.vel[j][2],
+                        ]
                     };
                     let vr = dot3(vv, r);
                     if vr < z {
@@ -250,7 +261,12 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     }
                 }
             });
-            [acc[0] + p.gravity[0], acc[1] + p.gravity[1], acc[2] + p.gravity[2], z]
+            [
+                acc[0] + p.gravity[0],
+                acc[1] + p.gravity[1],
+                acc[2] + p.gravity[2],
+                z,
+            ]
         })
         .collect();
     s.acc = out;

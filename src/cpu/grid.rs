@@ -113,7 +113,8 @@ pub fn grid_sort_cells<R: Real>(_p: &Params<R>, s: &mut State<R>) {
 /// Gather particle data into cell order.
 pub fn reorder<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
-    let gather4 = |src: &Vec<[R; 4]>| -> Vec<[R; 4]> { perm.par_iter().map(|&j| src[j as usize]).collect() };
+    let gather4 =
+        |src: &Vec<[R; 4]>| -> Vec<[R; 4]> { perm.par_iter().map(|&j| src[j as usize]).collect() };
     s.pos = gather4(&s.pos);
     s.vel = gather4(&s.vel);
     s.info = perm.iter().map(|&j| s.info[j as usize]).collect();
@@ -122,10 +123,17 @@ pub fn reorder<R: Real>(_p: &Params<R>, s: &mut State<R>) {
 /// Visit the particles of the 3^dim cells around particle `i`'s cell, in the fixed order of
 /// the shaders' neighbour loops (z, y outer; one contiguous slot range per row of cells).
 #[inline]
-pub fn for_each_neighbour<R: Real>(p: &Params<R>, s: &State<R>, i: usize, mut f: impl FnMut(usize)) {
-    let Some(c) = cell_coords(p, &s.pos[i]) else { return };
+pub fn for_each_neighbour<R: Real>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+    mut f: impl FnMut(usize),
+) {
+    let Some(c) = cell_coords(p, &s.pos[i]) else {
+        return;
+    };
     let reach = p.cell_reach;
-    let lo = |a: usize| if c[a] > reach { c[a] - reach } else { 0 };
+    let lo = |a: usize| c[a].saturating_sub(reach);
     let hi = |a: usize| (c[a] + reach).min(p.grid_dims[a] - 1);
     // The cells x−1..x+1 of a row are adjacent in the sorted order: one range per row.
     for z in lo(2)..=hi(2) {

@@ -33,16 +33,19 @@ pub fn kick_drift<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let half = dt * R::lit(0.5);
     let (pos, vel, acc, info) = (&mut s.pos, &mut s.vel, &s.acc, &s.info);
-    pos.par_iter_mut().zip(vel.par_iter_mut()).enumerate().for_each(|(i, (x, v))| {
-        if !movable(p, info[i]) {
-            return;
-        }
-        let a = acc[i];
-        for k in 0..3 {
-            v[k] = v[k] + half * a[k];
-            x[k] = x[k] + dt * v[k];
-        }
-    });
+    pos.par_iter_mut()
+        .zip(vel.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (x, v))| {
+            if !movable(p, info[i]) {
+                return;
+            }
+            let a = acc[i];
+            for k in 0..3 {
+                v[k] = v[k] + half * a[k];
+                x[k] = x[k] + dt * v[k];
+            }
+        });
 }
 
 #[inline]
@@ -77,12 +80,17 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let finite = [v[0], v[1], v[2], v[3], pos[i][0], pos[i][1], pos[i][2]]
                 .iter()
                 .all(|x| finite_bits(x.to_f32().unwrap_or(f32::NAN)));
+            // Negated comparisons on purpose: a NaN fails them.
+            #[allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
             let bad = !finite
                 || !(speed <= p.speed_limit)
                 || !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi);
             let dt_v = p.h / (m.sound_speed + speed);
             let dt_a = (p.h / amag.max(R::lit(1e-20))).sqrt();
-            (p.cfl * dt_v.min(dt_a), if bad { info[i][0] } else { NO_PARTICLE })
+            (
+                p.cfl * dt_v.min(dt_a),
+                if bad { info[i][0] } else { NO_PARTICLE },
+            )
         })
         .collect();
     let mut bad = s.clock.bad_id;

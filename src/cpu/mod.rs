@@ -141,10 +141,18 @@ impl<R: Real> State<R> {
         for i in 0..n {
             let x = scene.pos[i];
             let o = scene.grid_origin;
-            pos.push([l(x[0] - o[0]), l(x[1] - o[1]), l(x[2] - o[2]), l(scene.mass[i])]);
+            pos.push([
+                l(x[0] - o[0]),
+                l(x[1] - o[1]),
+                l(x[2] - o[2]),
+                l(scene.mass[i]),
+            ]);
             let v = scene.vel[i];
             vel.push([l(v[0]), l(v[1]), l(v[2]), l(scene.density[i])]);
-            info.push([i as u32, crate::model::info_flags(scene.material[i], scene.phase_of(i))]);
+            info.push([
+                i as u32,
+                crate::model::info_flags(scene.material[i], scene.phase_of(i)),
+            ]);
         }
         let nc = p.n_cells as usize;
         let blocks = (nc + 1).div_ceil(crate::model::SCAN_BLOCK as usize);
@@ -161,7 +169,10 @@ impl<R: Real> State<R> {
             cell_start: vec![0; nc + 2],
             block_sums: vec![0; blocks],
             sorted: vec![0; n],
-            clock: ClockR { bad_id: NO_PARTICLE, ..Default::default() },
+            clock: ClockR {
+                bad_id: NO_PARTICLE,
+                ..Default::default()
+            },
             armed: false,
         }
     }
@@ -182,7 +193,11 @@ impl<R: Real> CpuEngine<R> {
         let c = Constants::from_scene(scene);
         let params = Params::new(&c);
         let state = State::from_scene(scene, &params);
-        CpuEngine { params, state, passes: step_passes(scene) }
+        CpuEngine {
+            params,
+            state,
+            passes: step_passes(scene),
+        }
     }
 
     fn step(&mut self) {
@@ -220,13 +235,23 @@ impl<R: Real> CpuEngine<R> {
 
     fn frame_data(&self) -> FrameData {
         let s = self.snapshot_ref();
-        FrameData { clock: s.clock, pos: s.pos, vel: s.vel, info: s.info, pres: s.pres }
+        FrameData {
+            clock: s.clock,
+            pos: s.pos,
+            vel: s.vel,
+            info: s.info,
+            pres: s.pres,
+        }
     }
 
     fn snapshot_ref(&self) -> Snapshot {
         let s = &self.state;
         let f = |x: R| x.to_f32().unwrap();
-        let v4 = |v: &Vec<V4<R>>| v.iter().map(|a| [f(a[0]), f(a[1]), f(a[2]), f(a[3])]).collect();
+        let v4 = |v: &Vec<V4<R>>| {
+            v.iter()
+                .map(|a| [f(a[0]), f(a[1]), f(a[2]), f(a[3])])
+                .collect()
+        };
         Snapshot {
             pos: v4(&s.pos),
             vel: v4(&s.vel),
@@ -257,7 +282,14 @@ impl<R: Real> CpuEngine<R> {
 
 impl<R: Real> Engine for CpuEngine<R> {
     fn describe(&self) -> String {
-        format!("cpu-{}", if std::mem::size_of::<R>() == 8 { "f64" } else { "f32" })
+        format!(
+            "cpu-{}",
+            if std::mem::size_of::<R>() == 8 {
+                "f64"
+            } else {
+                "f32"
+            }
+        )
     }
 
     fn prime(&mut self) -> anyhow::Result<Clock> {
@@ -289,7 +321,11 @@ impl<R: Real> Engine for CpuEngine<R> {
 
     fn load_snapshot(&mut self, sn: &Snapshot) -> anyhow::Result<()> {
         let l = |x: f32| R::lit(x as f64);
-        let v4 = |v: &Vec<[f32; 4]>| v.iter().map(|a| [l(a[0]), l(a[1]), l(a[2]), l(a[3])]).collect();
+        let v4 = |v: &Vec<[f32; 4]>| {
+            v.iter()
+                .map(|a| [l(a[0]), l(a[1]), l(a[2]), l(a[3])])
+                .collect()
+        };
         let s = &mut self.state;
         s.pos = v4(&sn.pos);
         s.vel = v4(&sn.vel);

@@ -32,7 +32,10 @@ fn instance() -> wgpu::Instance {
 pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
     let inst = instance();
     let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
-    pollster::block_on(inst.enumerate_adapters(backends)).into_iter().map(|a| a.get_info()).collect()
+    pollster::block_on(inst.enumerate_adapters(backends))
+        .into_iter()
+        .map(|a| a.get_info())
+        .collect()
 }
 
 impl GpuContext {
@@ -40,7 +43,9 @@ impl GpuContext {
     /// case-insensitive substring of its name; otherwise wgpu's default choice.
     pub fn new(adapter_name: Option<&str>) -> Result<Self> {
         let inst = instance();
-        let wanted = adapter_name.map(|s| s.to_string()).or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok());
+        let wanted = adapter_name
+            .map(|s| s.to_string())
+            .or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok());
         let adapter = match wanted {
             Some(name) => {
                 let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
@@ -78,11 +83,20 @@ impl GpuContext {
             trace: wgpu::Trace::Off,
         }))
         .with_context(|| format!("opening a device on {}", info.name))?;
-        Ok(GpuContext { adapter, device, queue, info, timestamps })
+        Ok(GpuContext {
+            adapter,
+            device,
+            queue,
+            info,
+            timestamps,
+        })
     }
 
     pub fn describe(&self) -> String {
-        format!("gpu: {} ({:?}, {:?})", self.info.name, self.info.backend, self.info.device_type)
+        format!(
+            "gpu: {} ({:?}, {:?})",
+            self.info.name, self.info.backend, self.info.device_type
+        )
     }
 }
 
@@ -155,7 +169,10 @@ pub const BYTES_PER_CELL: u64 = 8;
 
 /// GPU memory a scene needs [bytes].
 pub fn memory_estimate(c: &Constants) -> u64 {
-    c.n_particles as u64 * BYTES_PER_PARTICLE + (c.n_cells() as u64 + 2) * BYTES_PER_CELL + std::mem::size_of::<SimParams>() as u64 + 128
+    c.n_particles as u64 * BYTES_PER_PARTICLE
+        + (c.n_cells() as u64 + 2) * BYTES_PER_CELL
+        + std::mem::size_of::<SimParams>() as u64
+        + 128
 }
 
 impl GpuEngine {
@@ -176,7 +193,10 @@ impl GpuEngine {
         }
         for g in &params.groups[..3] {
             if *g > lim.max_compute_workgroups_per_dimension {
-                bail!("the scene needs {g} workgroups in one dispatch, above this adapter's limit {}", lim.max_compute_workgroups_per_dimension);
+                bail!(
+                    "the scene needs {g} workgroups in one dispatch, above this adapter's limit {}",
+                    lim.max_compute_workgroups_per_dimension
+                );
             }
         }
         let d = &ctx.device;
@@ -184,7 +204,9 @@ impl GpuEngine {
             d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(label),
                 size: size.max(16),
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_DST
+                    | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             })
         };
@@ -199,7 +221,10 @@ impl GpuEngine {
             args: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("args"),
                 size: 48,
-                usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::INDIRECT | wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::COPY_SRC,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::INDIRECT
+                    | wgpu::BufferUsages::COPY_DST
+                    | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             }),
             pos: storage("pos", n64 * 16),
@@ -261,83 +286,169 @@ impl GpuEngine {
     fn build_stage(&self, pass: Pass) -> Result<Stage> {
         use Access::*;
         let b = &self.buf;
-        let (bindings, entries, dispatch): (Vec<(&wgpu::Buffer, Access)>, Vec<&str>, Dispatch) = match pass {
-            Pass::FrameBegin => (vec![(&b.clock, ReadWrite), (&b.args, ReadWrite)], vec!["main"], Dispatch::Direct(1)),
-            Pass::KickDrift => (
-                vec![(&b.clock, ReadWrite), (&b.pos, ReadWrite), (&b.vel, ReadWrite), (&b.acc, Read), (&b.info, Read)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            Pass::GridClear => (vec![(&b.cell_count, ReadWrite)], vec!["main"], Dispatch::Cells),
-            Pass::GridCount => (
-                vec![(&b.pos, Read), (&b.info, ReadWrite), (&b.cell_of, ReadWrite), (&b.cell_count, ReadWrite)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            Pass::GridScanBlocks => (vec![(&b.cell_count, Read), (&b.block_sums, ReadWrite)], vec!["main"], Dispatch::ScanBlocks),
-            // One workgroup; run even when disarmed it would only rescan the same block sums,
-            // but it is armed like the others.
-            Pass::GridScanTop => (vec![(&b.block_sums, ReadWrite)], vec!["main"], Dispatch::Single),
-            Pass::GridScanApply => (
-                vec![(&b.cell_count, Read), (&b.block_sums, Read), (&b.cell_start, ReadWrite)],
-                vec!["main"],
-                Dispatch::ScanBlocks,
-            ),
-            Pass::GridScatter => (
-                vec![(&b.cell_of, Read), (&b.cell_start, Read), (&b.cell_count, ReadWrite), (&b.sorted, ReadWrite)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            Pass::GridSortCells => (
-                vec![(&b.cell_start, Read), (&b.info, Read), (&b.sorted, ReadWrite)],
-                vec!["main"],
-                Dispatch::Cells,
-            ),
-            Pass::Reorder => (
-                vec![
-                    (&b.sorted, Read),
-                    (&b.pos, ReadWrite),
-                    (&b.vel, ReadWrite),
-                    (&b.info, ReadWrite),
-                    (&b.pos_tmp, ReadWrite),
-                    (&b.vel_tmp, ReadWrite),
-                    (&b.info_tmp, ReadWrite),
-                ],
-                vec!["gather", "copy_back"],
-                Dispatch::Particles,
-            ),
-            Pass::FluidDensity => (
-                vec![(&b.clock, ReadWrite), (&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.rho_new, ReadWrite)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            Pass::FluidPressure => (
-                vec![(&b.pos, Read), (&b.vel, ReadWrite), (&b.info, Read), (&b.cell_start, Read), (&b.rho_new, Read), (&b.pres, ReadWrite)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            Pass::FluidForces => (
-                vec![(&b.pos, Read), (&b.vel, Read), (&b.info, Read), (&b.cell_start, Read), (&b.pres, Read), (&b.rho_new, Read), (&b.acc, ReadWrite)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            Pass::Kick => (
-                vec![(&b.clock, ReadWrite), (&b.pos, Read), (&b.vel, ReadWrite), (&b.acc, Read), (&b.info, Read), (&b.dt_cand, ReadWrite), (&b.rho_new, Read)],
-                vec!["main"],
-                Dispatch::Particles,
-            ),
-            // Direct: it writes the args buffer, which cannot be its own indirect source. When
-            // disarmed it is idempotent (dt = 0, same candidates, stays disarmed).
-            Pass::DtReduce => (vec![(&b.clock, ReadWrite), (&b.args, ReadWrite), (&b.dt_cand, Read)], vec!["main"], Dispatch::Direct(1)),
-        };
+        let (bindings, entries, dispatch): (Vec<(&wgpu::Buffer, Access)>, Vec<&str>, Dispatch) =
+            match pass {
+                Pass::FrameBegin => (
+                    vec![(&b.clock, ReadWrite), (&b.args, ReadWrite)],
+                    vec!["main"],
+                    Dispatch::Direct(1),
+                ),
+                Pass::KickDrift => (
+                    vec![
+                        (&b.clock, ReadWrite),
+                        (&b.pos, ReadWrite),
+                        (&b.vel, ReadWrite),
+                        (&b.acc, Read),
+                        (&b.info, Read),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::GridClear => (
+                    vec![(&b.cell_count, ReadWrite)],
+                    vec!["main"],
+                    Dispatch::Cells,
+                ),
+                Pass::GridCount => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.info, ReadWrite),
+                        (&b.cell_of, ReadWrite),
+                        (&b.cell_count, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::GridScanBlocks => (
+                    vec![(&b.cell_count, Read), (&b.block_sums, ReadWrite)],
+                    vec!["main"],
+                    Dispatch::ScanBlocks,
+                ),
+                // One workgroup; run even when disarmed it would only rescan the same block sums,
+                // but it is armed like the others.
+                Pass::GridScanTop => (
+                    vec![(&b.block_sums, ReadWrite)],
+                    vec!["main"],
+                    Dispatch::Single,
+                ),
+                Pass::GridScanApply => (
+                    vec![
+                        (&b.cell_count, Read),
+                        (&b.block_sums, Read),
+                        (&b.cell_start, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::ScanBlocks,
+                ),
+                Pass::GridScatter => (
+                    vec![
+                        (&b.cell_of, Read),
+                        (&b.cell_start, Read),
+                        (&b.cell_count, ReadWrite),
+                        (&b.sorted, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::GridSortCells => (
+                    vec![
+                        (&b.cell_start, Read),
+                        (&b.info, Read),
+                        (&b.sorted, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Cells,
+                ),
+                Pass::Reorder => (
+                    vec![
+                        (&b.sorted, Read),
+                        (&b.pos, ReadWrite),
+                        (&b.vel, ReadWrite),
+                        (&b.info, ReadWrite),
+                        (&b.pos_tmp, ReadWrite),
+                        (&b.vel_tmp, ReadWrite),
+                        (&b.info_tmp, ReadWrite),
+                    ],
+                    vec!["gather", "copy_back"],
+                    Dispatch::Particles,
+                ),
+                Pass::FluidDensity => (
+                    vec![
+                        (&b.clock, ReadWrite),
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.rho_new, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::FluidPressure => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.vel, ReadWrite),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.rho_new, Read),
+                        (&b.pres, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::FluidForces => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.pres, Read),
+                        (&b.rho_new, Read),
+                        (&b.acc, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::Kick => (
+                    vec![
+                        (&b.clock, ReadWrite),
+                        (&b.pos, Read),
+                        (&b.vel, ReadWrite),
+                        (&b.acc, Read),
+                        (&b.info, Read),
+                        (&b.dt_cand, ReadWrite),
+                        (&b.rho_new, Read),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                // Direct: it writes the args buffer, which cannot be its own indirect source. When
+                // disarmed it is idempotent (dt = 0, same candidates, stays disarmed).
+                Pass::DtReduce => (
+                    vec![
+                        (&b.clock, ReadWrite),
+                        (&b.args, ReadWrite),
+                        (&b.dt_cand, Read),
+                    ],
+                    vec!["main"],
+                    Dispatch::Direct(1),
+                ),
+            };
         let d = &self.ctx.device;
         let mut layout_entries = vec![wgpu::BindGroupLayoutEntry {
             binding: 0,
             visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Uniform, has_dynamic_offset: false, min_binding_size: None },
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
             count: None,
         }];
-        let mut group_entries = vec![wgpu::BindGroupEntry { binding: 0, resource: b.params.as_entire_binding() }];
+        let mut group_entries = vec![wgpu::BindGroupEntry {
+            binding: 0,
+            resource: b.params.as_entire_binding(),
+        }];
         for (k, (buffer, access)) in bindings.iter().enumerate() {
             let ty = match access {
                 Read => wgpu::BufferBindingType::Storage { read_only: true },
@@ -346,17 +457,38 @@ impl GpuEngine {
             layout_entries.push(wgpu::BindGroupLayoutEntry {
                 binding: k as u32 + 1,
                 visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer { ty, has_dynamic_offset: false, min_binding_size: None },
+                ty: wgpu::BindingType::Buffer {
+                    ty,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
                 count: None,
             });
-            group_entries.push(wgpu::BindGroupEntry { binding: k as u32 + 1, resource: buffer.as_entire_binding() });
+            group_entries.push(wgpu::BindGroupEntry {
+                binding: k as u32 + 1,
+                resource: buffer.as_entire_binding(),
+            });
         }
         let name = pass.name();
-        let bgl = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some(name), entries: &layout_entries });
-        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor { label: Some(name), layout: &bgl, entries: &group_entries });
-        let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor { label: Some(name), bind_group_layouts: &[Some(&bgl)], immediate_size: 0 });
+        let bgl = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(name),
+            entries: &layout_entries,
+        });
+        let bind_group = d.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(name),
+            layout: &bgl,
+            entries: &group_entries,
+        });
+        let layout = d.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(name),
+            bind_group_layouts: &[Some(&bgl)],
+            immediate_size: 0,
+        });
         let src = shaders::compose(name).map_err(|e| anyhow!(e))?;
-        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor { label: Some(name), source: wgpu::ShaderSource::Wgsl(src.into()) });
+        let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(name),
+            source: wgpu::ShaderSource::Wgsl(src.into()),
+        });
         let pipelines = entries
             .iter()
             .map(|e| {
@@ -370,7 +502,11 @@ impl GpuEngine {
                 })
             })
             .collect();
-        Ok(Stage { pipelines, bind_group, dispatch })
+        Ok(Stage {
+            pipelines,
+            bind_group,
+            dispatch,
+        })
     }
 
     fn encode_stage(&self, cp: &mut wgpu::ComputePass, pass: Pass) {
@@ -394,9 +530,17 @@ impl GpuEngine {
         let mut first = frame_begin;
         while left > 0 || first {
             let chunk = left.min(128);
-            let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("steps") });
+            let mut enc = self
+                .ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("steps"),
+                });
             {
-                let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("steps"), timestamp_writes: None });
+                let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("steps"),
+                    timestamp_writes: None,
+                });
                 if first {
                     self.encode_stage(&mut cp, Pass::FrameBegin);
                     first = false;
@@ -426,7 +570,12 @@ impl GpuEngine {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("readback") });
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback"),
+            });
         for (b, off) in list.iter().zip(&offsets) {
             enc.copy_buffer_to_buffer(b, 0, &staging, *off, b.size());
         }
@@ -436,10 +585,19 @@ impl GpuEngine {
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        self.ctx.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("GPU poll failed: {e}"))?;
-        rx.recv().map_err(|e| anyhow!("map callback lost: {e}"))?.map_err(|e| anyhow!("mapping the readback buffer failed: {e}"))?;
+        self.ctx
+            .device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| anyhow!("GPU poll failed: {e}"))?;
+        rx.recv()
+            .map_err(|e| anyhow!("map callback lost: {e}"))?
+            .map_err(|e| anyhow!("mapping the readback buffer failed: {e}"))?;
         let view = slice.get_mapped_range().map_err(|e| anyhow!("{e}"))?;
-        let out = list.iter().zip(&offsets).map(|(b, off)| view[*off as usize..(*off + b.size()) as usize].to_vec()).collect();
+        let out = list
+            .iter()
+            .zip(&offsets)
+            .map(|(b, off)| view[*off as usize..(*off + b.size()) as usize].to_vec())
+            .collect();
         drop(view);
         staging.unmap();
         self.readbacks += 1;
@@ -469,7 +627,11 @@ impl GpuEngine {
             return Ok(None);
         }
         let np = self.passes.len();
-        let qs = self.ctx.device.create_query_set(&wgpu::QuerySetDescriptor { label: Some("ts"), ty: wgpu::QueryType::Timestamp, count: (2 * np) as u32 });
+        let qs = self.ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("ts"),
+            ty: wgpu::QueryType::Timestamp,
+            count: (2 * np) as u32,
+        });
         let resolve = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("ts-resolve"),
             size: (16 * np) as u64,
@@ -479,7 +641,12 @@ impl GpuEngine {
         let mut totals = vec![0f64; np];
         let period = self.ctx.queue.get_timestamp_period() as f64 * 1e-9;
         for _ in 0..steps {
-            let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("profile") });
+            let mut enc = self
+                .ctx
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("profile"),
+                });
             for (k, &p) in self.passes.iter().enumerate() {
                 let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some(p.name()),
@@ -499,20 +666,31 @@ impl GpuEngine {
                 totals[k] += ts[2 * k + 1].saturating_sub(ts[2 * k]) as f64 * period;
             }
         }
-        Ok(Some(self.passes.iter().zip(totals).map(|(p, t)| (p.name(), t)).collect()))
+        Ok(Some(
+            self.passes
+                .iter()
+                .zip(totals)
+                .map(|(p, t)| (p.name(), t))
+                .collect(),
+        ))
     }
 
     /// Run `steps` steps (within the current frame) and wait for them.
     pub fn run_steps_and_wait(&mut self, steps: usize) -> Result<Clock> {
         self.submit_steps(steps, false);
         let raw = self.read_buffers(&[&self.buf.clock.clone()])?;
-        Ok(*bytemuck::from_bytes::<Clock>(&raw[0][..std::mem::size_of::<Clock>()]))
+        Ok(*bytemuck::from_bytes::<Clock>(
+            &raw[0][..std::mem::size_of::<Clock>()],
+        ))
     }
 }
 
 fn cast_vec<T: bytemuck::Pod>(bytes: &[u8], n: usize) -> Vec<T> {
     let sz = std::mem::size_of::<T>();
-    bytes[..n * sz].chunks_exact(sz).map(bytemuck::pod_read_unaligned).collect()
+    bytes[..n * sz]
+        .chunks_exact(sz)
+        .map(bytemuck::pod_read_unaligned)
+        .collect()
 }
 
 fn cpu_snapshot(mut cpu: crate::cpu::CpuEngine<f32>) -> Snapshot {
@@ -530,8 +708,16 @@ impl Engine for GpuEngine {
 
     fn run_frame(&mut self, interval: f64) -> Result<FrameData> {
         self.set_frame_target_only(interval);
-        let dt = if self.dt_hint > 0.0 { self.dt_hint } else { self.dt_estimate };
-        let planned = if interval <= 0.0 { 1 } else { (interval / dt * 1.1).ceil() as usize + 2 };
+        let dt = if self.dt_hint > 0.0 {
+            self.dt_hint
+        } else {
+            self.dt_estimate
+        };
+        let planned = if interval <= 0.0 {
+            1
+        } else {
+            (interval / dt * 1.1).ceil() as usize + 2
+        };
         self.submit_steps(planned, true);
         let mut data = self.read_frame()?;
         while data.clock.dt > 0.0 {
@@ -553,9 +739,17 @@ impl Engine for GpuEngine {
     }
 
     fn run_stage(&mut self, pass: Pass) -> Result<()> {
-        let mut enc = self.ctx.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("stage") });
+        let mut enc = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("stage"),
+            });
         {
-            let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("stage"), timestamp_writes: None });
+            let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("stage"),
+                timestamp_writes: None,
+            });
             self.encode_stage(&mut cp, pass);
         }
         self.ctx.queue.submit([enc.finish()]);
@@ -565,7 +759,20 @@ impl Engine for GpuEngine {
     fn snapshot(&mut self) -> Result<Snapshot> {
         let b = &self.buf;
         let list: Vec<wgpu::Buffer> = [
-            &b.pos, &b.vel, &b.info, &b.acc, &b.pres, &b.dt_cand, &b.cell_of, &b.cell_count, &b.cell_start, &b.block_sums, &b.sorted, &b.clock, &b.args, &b.rho_new,
+            &b.pos,
+            &b.vel,
+            &b.info,
+            &b.acc,
+            &b.pres,
+            &b.dt_cand,
+            &b.cell_of,
+            &b.cell_count,
+            &b.cell_start,
+            &b.block_sums,
+            &b.sorted,
+            &b.clock,
+            &b.args,
+            &b.rho_new,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -624,7 +831,8 @@ impl Engine for GpuEngine {
 impl GpuEngine {
     fn set_frame_target_only(&mut self, interval: f64) {
         // clock.frame_end is the third f32 of Clock (byte offset 8).
-        self.ctx.queue.write_buffer(&self.buf.clock, 8, bytemuck::bytes_of(&(interval as f32)));
+        self.ctx
+            .queue
+            .write_buffer(&self.buf.clock, 8, bytemuck::bytes_of(&(interval as f32)));
     }
 }
-

@@ -3,35 +3,75 @@
 
 /// Shared WGSL, by file name.
 pub const SHARED: &[(&str, &str)] = &[
-    ("params.wgsl", include_str!("../../shaders/shared/params.wgsl")),
-    ("kernel.wgsl", include_str!("../../shaders/shared/kernel.wgsl")),
+    (
+        "params.wgsl",
+        include_str!("../../shaders/shared/params.wgsl"),
+    ),
+    (
+        "kernel.wgsl",
+        include_str!("../../shaders/shared/kernel.wgsl"),
+    ),
     ("grid.wgsl", include_str!("../../shaders/shared/grid.wgsl")),
     ("eos.wgsl", include_str!("../../shaders/shared/eos.wgsl")),
-    ("dispatch.wgsl", include_str!("../../shaders/shared/dispatch.wgsl")),
+    (
+        "dispatch.wgsl",
+        include_str!("../../shaders/shared/dispatch.wgsl"),
+    ),
 ];
 
 /// Stage shaders, by stage name (= file stem in `shaders/`).
 pub const STAGES: &[(&str, &str)] = &[
-    ("frame_begin", include_str!("../../shaders/frame_begin.wgsl")),
+    (
+        "frame_begin",
+        include_str!("../../shaders/frame_begin.wgsl"),
+    ),
     ("kick_drift", include_str!("../../shaders/kick_drift.wgsl")),
     ("grid_clear", include_str!("../../shaders/grid_clear.wgsl")),
     ("grid_count", include_str!("../../shaders/grid_count.wgsl")),
-    ("grid_scan_blocks", include_str!("../../shaders/grid_scan_blocks.wgsl")),
-    ("grid_scan_top", include_str!("../../shaders/grid_scan_top.wgsl")),
-    ("grid_scan_apply", include_str!("../../shaders/grid_scan_apply.wgsl")),
-    ("grid_scatter", include_str!("../../shaders/grid_scatter.wgsl")),
-    ("grid_sort_cells", include_str!("../../shaders/grid_sort_cells.wgsl")),
+    (
+        "grid_scan_blocks",
+        include_str!("../../shaders/grid_scan_blocks.wgsl"),
+    ),
+    (
+        "grid_scan_top",
+        include_str!("../../shaders/grid_scan_top.wgsl"),
+    ),
+    (
+        "grid_scan_apply",
+        include_str!("../../shaders/grid_scan_apply.wgsl"),
+    ),
+    (
+        "grid_scatter",
+        include_str!("../../shaders/grid_scatter.wgsl"),
+    ),
+    (
+        "grid_sort_cells",
+        include_str!("../../shaders/grid_sort_cells.wgsl"),
+    ),
     ("reorder", include_str!("../../shaders/reorder.wgsl")),
-    ("fluid_density", include_str!("../../shaders/fluid_density.wgsl")),
-    ("fluid_pressure", include_str!("../../shaders/fluid_pressure.wgsl")),
-    ("fluid_forces", include_str!("../../shaders/fluid_forces.wgsl")),
+    (
+        "fluid_density",
+        include_str!("../../shaders/fluid_density.wgsl"),
+    ),
+    (
+        "fluid_pressure",
+        include_str!("../../shaders/fluid_pressure.wgsl"),
+    ),
+    (
+        "fluid_forces",
+        include_str!("../../shaders/fluid_forces.wgsl"),
+    ),
     ("kick", include_str!("../../shaders/kick.wgsl")),
     ("dt_reduce", include_str!("../../shaders/dt_reduce.wgsl")),
 ];
 
 /// The full source of a stage with its includes expanded.
 pub fn compose(stage: &str) -> Result<String, String> {
-    let src = STAGES.iter().find(|(n, _)| *n == stage).map(|(_, s)| *s).ok_or_else(|| format!("no shader stage {stage:?}"))?;
+    let src = STAGES
+        .iter()
+        .find(|(n, _)| *n == stage)
+        .map(|(_, s)| *s)
+        .ok_or_else(|| format!("no shader stage {stage:?}"))?;
     let mut out = String::new();
     let mut included: Vec<&str> = vec![];
     for line in src.lines() {
@@ -40,9 +80,15 @@ pub fn compose(stage: &str) -> Result<String, String> {
             if included.contains(&name) {
                 continue;
             }
-            let body = SHARED.iter().find(|(n, _)| *n == name).map(|(_, s)| *s).ok_or_else(|| format!("{stage}.wgsl includes unknown {name:?}"))?;
+            let body = SHARED
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(_, s)| *s)
+                .ok_or_else(|| format!("{stage}.wgsl includes unknown {name:?}"))?;
             included.push(SHARED.iter().find(|(n, _)| *n == name).unwrap().0);
-            out.push_str(&format!("// ---- begin {name}\n{body}\n// ---- end {name}\n"));
+            out.push_str(&format!(
+                "// ---- begin {name}\n{body}\n// ---- end {name}\n"
+            ));
         } else {
             out.push_str(line);
             out.push('\n');
@@ -54,9 +100,13 @@ pub fn compose(stage: &str) -> Result<String, String> {
 /// Parse and validate a composed stage with naga (what `cargo test` runs on every stage).
 pub fn validate(stage: &str) -> Result<naga::Module, String> {
     let src = compose(stage)?;
-    let module = naga::front::wgsl::parse_str(&src).map_err(|e| format!("{stage}.wgsl: {}", e.emit_to_string(&src)))?;
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-        .validate(&module)
+    let module = naga::front::wgsl::parse_str(&src)
         .map_err(|e| format!("{stage}.wgsl: {}", e.emit_to_string(&src)))?;
+    naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::empty(),
+    )
+    .validate(&module)
+    .map_err(|e| format!("{stage}.wgsl: {}", e.emit_to_string(&src)))?;
     Ok(module)
 }

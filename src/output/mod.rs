@@ -25,16 +25,27 @@ fn tmp_path(path: &Path) -> PathBuf {
 }
 
 /// Encode an n-d array of `T` as `.npy` bytes.
-pub fn npy_bytes<T: npyz::AutoSerialize + Copy>(shape: &[u64], data: &[T]) -> std::io::Result<Vec<u8>> {
+pub fn npy_bytes<T: npyz::AutoSerialize + Copy>(
+    shape: &[u64],
+    data: &[T],
+) -> std::io::Result<Vec<u8>> {
     let mut buf = Vec::new();
     {
-        let mut w = npyz::WriteOptions::new().default_dtype().shape(shape).writer(&mut buf).begin_nd()?;
+        let mut w = npyz::WriteOptions::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(&mut buf)
+            .begin_nd()?;
         w.extend(data.iter().copied())?;
         w.finish()?;
     }
     Ok(buf)
 }
 
-pub fn write_npy<T: npyz::AutoSerialize + Copy>(path: &Path, shape: &[u64], data: &[T]) -> std::io::Result<()> {
+pub fn write_npy<T: npyz::AutoSerialize + Copy>(
+    path: &Path,
+    shape: &[u64],
+    data: &[T],
+) -> std::io::Result<()> {
     write_atomic(path, &npy_bytes(shape, data)?)
 }

@@ -17,8 +17,13 @@ pub fn gpu() -> Option<GpuContext> {
     match GpuContext::new(None) {
         Ok(c) => Some(c),
         Err(e) => {
-            if std::env::var(SKIP_GPU_TESTS_VAR).map(|v| v == "1").unwrap_or(false) {
-                eprintln!("\n!!!!!!!! GPU TESTS SKIPPED ({SKIP_GPU_TESTS_VAR}=1): {e:#} !!!!!!!!\n");
+            if std::env::var(SKIP_GPU_TESTS_VAR)
+                .map(|v| v == "1")
+                .unwrap_or(false)
+            {
+                eprintln!(
+                    "\n!!!!!!!! GPU TESTS SKIPPED ({SKIP_GPU_TESTS_VAR}=1): {e:#} !!!!!!!!\n"
+                );
                 None
             } else {
                 panic!(
@@ -32,7 +37,9 @@ pub fn gpu() -> Option<GpuContext> {
 
 /// A bundled case with `edits` applied: (old text, new text) replacements, each required to match.
 pub fn case_with(name: &str, edits: &[(&str, &str)]) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("cases")
+        .join(name);
     let mut text = std::fs::read_to_string(&path).unwrap();
     for (a, b) in edits {
         assert!(text.contains(a), "{name}: edit target {a:?} not found");
@@ -47,4 +54,16 @@ pub fn tmp_dir(name: &str) -> std::path::PathBuf {
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+/// Run options for tests: output in `out`, no pictures, no progress.
+pub fn quiet(out: &Path) -> sanso::sim::RunOptions {
+    sanso::sim::RunOptions {
+        out_dir: out.to_path_buf(),
+        case_path: None,
+        until: None,
+        max_frames: None,
+        pictures: false,
+        progress: false,
+    }
 }
