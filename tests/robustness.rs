@@ -116,3 +116,141 @@ fn particles_leaving_the_domain_are_deactivated_and_counted_gpu() {
     let scene = leaving_scene();
     check_leaving(&mut GpuEngine::new(ctx, &scene).unwrap(), "leave-gpu");
 }
+
+/// A dam break 1000 m from the origin (in x and in the vertical) gives the same front as at the
+/// origin within 1 %: positions are stored relative to the grid's corner, so f32 keeps its
+/// resolution (a plain f32 position there would have a resolution of 6e-5 m, 1 % of dp).
+fn shifted_front(engine_for: &dyn Fn(&Scene) -> Box<dyn Engine>, tag: &str) {
+    let base = [
+        ("spacing = 0.005 ", "spacing = 0.01 "),
+        ("end_time = 0.3 ", "end_time = 0.15 "),
+    ];
+    let at_origin = common::case_with("dam_break_2d.toml", &base);
+    let mut shifted_edits = base.to_vec();
+    shifted_edits.extend([
+        ("min = [0.0, 0.0]", "min = [1000.0, 1000.0]"),
+        ("max = [0.5, 0.3]", "max = [1000.5, 1000.3]"),
+        (
+            "box = { min = [0.0, 0.0], max = [0.1, 0.2] }",
+            "box = { min = [1000.0, 1000.0], max = [1000.1, 1000.2] }",
+        ),
+    ]);
+    let far = common::case_with("dam_break_2d.toml", &shifted_edits);
+    let a = run(
+        &at_origin,
+        engine_for(&at_origin).as_mut(),
+        &common::quiet(&common::tmp_dir(&format!("{tag}-0"))),
+    )
+    .unwrap();
+    let b = run(
+        &far,
+        engine_for(&far).as_mut(),
+        &common::quiet(&common::tmp_dir(&format!("{tag}-far"))),
+    )
+    .unwrap();
+    assert_eq!(a.probes[0].len(), b.probes[0].len());
+    let mut worst: f64 = 0.0;
+    for ((t, xa), (_, xb)) in a.probes[0].iter().zip(&b.probes[0]) {
+        let rel = ((xb - 1000.0) - xa).abs() / xa;
+        worst = worst.max(rel);
+        assert!(
+            rel < 0.01,
+            "t = {t}: front {xa} at the origin, {} far away",
+            xb - 1000.0
+        );
+    }
+    eprintln!("{tag}: largest relative front difference {worst:.2e}");
+}
+
+#[test]
+fn far_from_the_origin_cpu_f32() {
+    shifted_front(&|s| Box::new(CpuEngine::<f32>::new(s)), "far-cpu");
+}
+
+#[test]
+fn far_from_the_origin_gpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    shifted_front(
+        &|s| Box::new(GpuEngine::new(common::gpu().unwrap(), s).unwrap()),
+        "far-gpu",
+    );
+}
+
+/// Total energy (kinetic + gravitational + the Tait fluid's internal energy) of a tank at rest
+/// stays bounded over 10^5 steps: artificial viscosity may only dissipate.
+#[test]
+fn hundred_thousand_steps_keep_the_energy_bounded() {
+    let scene = common::case_with(
+        "hydrostatic_2d.toml",
+        &[
+            ("spacing = 0.01 ", "spacing = 0.02 "),
+            ("end_time = 1.0 ", "end_time = 27.0 "),
+            ("frame_interval = 0.05 ", "frame_interval = 1.0 "),
+        ],
+    );
+    let water = &scene.materials[1];
+    let (rho0, b) = (water.rho0, water.tait_b());
+    let g = 9.81;
+    let energy = |f: &sanso::sim::HostFrame| -> (f64, f64) {
+        let (mut kin, mut tot) = (0.0, 0.0);
+        for i in 0..scene.n() {
+            if f.phase[i] != 1 {
+                continue;
+            }
+            let m = scene.mass[i];
+            let v2 = f.v[i].iter().map(|c| (*c as f64).powi(2)).sum::<f64>();
+            let x = f.rho[i] as f64 / rho0;
+            let internal = b / rho0 * (x.powi(6) / 6.0 + 1.0 / x - 7.0 / 6.0);
+            kin += 0.5 * m * v2;
+            tot += 0.5 * m * v2 + m * g * f.x[i][1] + m * internal;
+        }
+        (kin, tot)
+    };
+    let mut engine = CpuEngine::<f64>::new(&scene);
+    let out = common::tmp_dir("energy");
+    // Frame by frame, keeping the energies.
+    engine.prime().unwrap();
+    let mut series = vec![];
+    let mut steps = 0;
+    let mut t = 0.0;
+    while steps < 100_000 {
+        let d = engine.run_frame(1.0).unwrap();
+        t += 1.0;
+        steps = d.clock.step;
+        let f = sanso::sim::HostFrame::from_engine(&scene, &d, t);
+        assert!(
+            f.first_non_finite().is_none(),
+            "non-finite state at t = {t}"
+        );
+        assert_eq!(
+            d.clock.bad_id,
+            sanso::model::NO_PARTICLE,
+            "watchdog fired at t = {t}"
+        );
+        series.push(energy(&f));
+        assert!(t < 60.0, "too few steps per second of simulated time");
+    }
+    let _ = out;
+    let mass: f64 = (0..scene.n())
+        .filter(|&i| scene.phase_of(i) == 1)
+        .map(|i| scene.mass[i])
+        .sum();
+    let scale = mass * g * 0.3; // the column's potential energy
+    let e0 = series[0].1;
+    let drift = series
+        .iter()
+        .map(|(_, e)| (e - e0) / scale)
+        .fold(0f64, |m, d| m.max(d));
+    let kin = series.iter().map(|(k, _)| k / scale).fold(0f64, f64::max);
+    let at = |k: usize| (series[k].1 - e0) / scale;
+    eprintln!(
+        "{steps} steps over {t} s: energy rise {drift:.2e} (after 1, 9, 18, 26 s: {:.2e} {:.2e} {:.2e} {:.2e}), largest kinetic energy {kin:.2e} of m g H",
+        at(0), at(8), at(17), at(series.len() - 1)
+    );
+    // Artificial viscosity only dissipates; the slow density drift of the tank (see
+    // docs/VERIFICATION.md) stores ~5e-5 m g H per second as compression energy: bounded by 5e-3.
+    assert!(drift < 5e-3, "total energy rose by {drift:.2e} m g H");
+    assert!(kin < 1e-4, "kinetic energy reached {kin:.2e} m g H");
+}

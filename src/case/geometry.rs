@@ -12,6 +12,10 @@ pub const PHASE_WATER: u32 = 1;
 pub const PHASE_AIR: u32 = 2;
 pub const PHASE_SOIL: u32 = 3;
 
+/// Most particles a scene may have (ids and counts are u32 on the GPU; beyond this the host
+/// memory of the scene alone exceeds ~10 GB).
+pub const MAX_PARTICLES: u64 = 100_000_000;
+
 /// A material as the solver sees it. Index 0 of [`Scene::materials`] is always the wall.
 #[derive(Clone, Debug)]
 pub struct MaterialModel {
@@ -176,6 +180,25 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let vol = dp.powi(dim as i32);
 
     // Fluid bodies: a later body replaces an earlier one at the same lattice site.
+    // Before filling anything: the lattice of the domain grown by its walls bounds the particle
+    // count; refuse scenes that cannot be stored (a mistyped spacing must not hang the machine).
+    let layers_est = case
+        .domain
+        .wall_layers
+        .map(|l| l as f64)
+        .unwrap_or((2.0 * h / dp).ceil());
+    let sites_bound: f64 = (0..dim)
+        .map(|a| (dmax[a] - dmin[a]) / dp + 2.0 * layers_est + 1.0)
+        .product();
+    if !(sites_bound <= MAX_PARTICLES as f64) {
+        return Err(CaseError::new(
+            file,
+            "simulation.spacing",
+            format!(
+                "the domain holds up to {sites_bound:.3e} particles at this spacing, above the limit of {MAX_PARTICLES}: use a larger spacing or a smaller domain"
+            ),
+        ));
+    }
     let mut sites: BTreeMap<[i64; 3], (usize, u32)> = BTreeMap::new();
     for (bi, b) in case.bodies.iter().enumerate() {
         let mi = mat_index[&b.material];

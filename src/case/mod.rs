@@ -222,6 +222,17 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             "the case defines no material",
         ));
     }
+    let max_materials = crate::model::MAX_MATERIALS - 1;
+    if c.materials.len() > max_materials {
+        return Err(CaseError::new(
+            f,
+            "materials",
+            format!(
+                "at most {max_materials} materials (the walls take one more slot), got {}",
+                c.materials.len()
+            ),
+        ));
+    }
     for (name, m) in &c.materials {
         let k = |x: &str| format!("materials.{name}.{x}");
         finite_pos(f, &k("density"), m.density)?;

@@ -1,0 +1,153 @@
+//! The case parser never panics: random and mutated TOML gives an error naming the problem, or a
+//! valid scene. A deterministic mutation fuzzer over the bundled cases (no extra dependency).
+
+use sanso::case::{build_scene, parse_case};
+use std::path::Path;
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> u64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        self.0 >> 33
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+const TOKENS: &[&str] = &[
+    "0",
+    "-1",
+    "1e-12",
+    "1e30",
+    "nan",
+    "inf",
+    "-inf",
+    "\"x\"",
+    "[]",
+    "[1.0]",
+    "[1.0, 2.0, 3.0, 4.0]",
+    "{}",
+    "true",
+    "=",
+    "[",
+    "]",
+    "\"",
+    "\n",
+    "[[bodies]]",
+    "[materials.x]",
+    "phase = \"air\"",
+    "dim = 3",
+    "dim = 1",
+    "spacing = 0.0000001",
+    "polygon = [[0.0, 0.0]]",
+    "ü",
+    "\u{0}",
+];
+
+fn mutate(text: &str, rng: &mut Lcg) -> String {
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    for _ in 0..1 + rng.below(4) {
+        let n = lines.len().max(1);
+        match rng.below(6) {
+            0 if !lines.is_empty() => {
+                lines.remove(rng.below(n));
+            }
+            1 if !lines.is_empty() => {
+                let l = lines[rng.below(n)].clone();
+                lines.insert(rng.below(n), l);
+            }
+            2 if !lines.is_empty() => {
+                // Replace a value after '='.
+                let k = rng.below(n);
+                if let Some(eq) = lines[k].find('=') {
+                    let tok = TOKENS[rng.below(TOKENS.len())];
+                    lines[k] = format!("{}= {}", &lines[k][..eq], tok);
+                }
+            }
+            3 => {
+                let tok = TOKENS[rng.below(TOKENS.len())];
+                lines.insert(rng.below(n + 1), tok.to_string());
+            }
+            4 if !lines.is_empty() => {
+                // Flip a character.
+                let k = rng.below(n);
+                let mut chars: Vec<char> = lines[k].chars().collect();
+                if !chars.is_empty() {
+                    let c = rng.below(chars.len());
+                    chars[c] = ['0', '9', '-', '.', '"', '[', ']', '=', 'e', ' '][rng.below(10)];
+                }
+                lines[k] = chars.into_iter().collect();
+            }
+            _ => {
+                // Scale a number by a power of ten.
+                let k = rng.below(n);
+                lines[k] =
+                    lines[k].replace("0.", &format!("{}0.", ["", "-", "1", "9"][rng.below(4)]));
+            }
+        }
+    }
+    lines.join("\n")
+}
+
+#[test]
+fn mutated_cases_never_panic() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases");
+    let mut rng = Lcg(2026);
+    let mut outcomes = [0usize; 2];
+    for entry in std::fs::read_dir(&root).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path).unwrap();
+        for _ in 0..400 {
+            let m = mutate(&text, &mut rng);
+            let result = std::panic::catch_unwind(|| match parse_case(&m, &path) {
+                Ok(case) => build_scene(&case, &path)
+                    .map(|s| s.n())
+                    .map_err(|e| e.to_string()),
+                Err(e) => Err(e.to_string()),
+            });
+            match result {
+                Ok(Ok(_)) => outcomes[0] += 1,
+                Ok(Err(msg)) => {
+                    assert!(
+                        msg.contains(&*path.to_string_lossy()) && msg.contains('`'),
+                        "error without file or key: {msg}"
+                    );
+                    outcomes[1] += 1;
+                }
+                Err(_) => panic!("the parser panicked on:\n{m}"),
+            }
+        }
+    }
+    eprintln!(
+        "mutations: {} valid scenes, {} errors",
+        outcomes[0], outcomes[1]
+    );
+    assert!(
+        outcomes[1] > outcomes[0] / 10,
+        "the mutations hardly ever produced an error: {outcomes:?}"
+    );
+}
+
+#[test]
+fn random_bytes_never_panic() {
+    let mut rng = Lcg(7);
+    let alphabet = b"[]{}=\"'.,-+_ \n\tabcdefghijklmnopqrstuvwxyz0123456789#";
+    for _ in 0..2000 {
+        let len = rng.below(300);
+        let text: String = (0..len)
+            .map(|_| alphabet[rng.below(alphabet.len())] as char)
+            .collect();
+        let r = std::panic::catch_unwind(|| {
+            parse_case(&text, Path::new("random.toml"))
+                .map(|c| build_scene(&c, Path::new("random.toml")).map(|s| s.n()))
+        });
+        assert!(r.is_ok(), "the parser panicked on {text:?}");
+    }
+}
