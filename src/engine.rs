@@ -40,6 +40,68 @@ pub struct FrameData {
     pub vel: Vec<[f32; 4]>,
     pub info: Vec<[u32; 2]>,
     pub pres: Vec<[f32; 4]>,
+    /// Accelerations of the last force evaluation (the next step's first kick needs them):
+    /// with pos, vel, info and clock, the complete state between frames.
+    pub acc: Vec<[f32; 4]>,
+}
+
+/// A checkpoint: named byte sections behind a magic and the engine's name, so that a resume on
+/// another engine or precision is refused rather than silently inexact.
+pub struct Checkpoint {
+    pub engine: String,
+    pub sections: Vec<(String, Vec<u8>)>,
+}
+
+const CHECKPOINT_MAGIC: &[u8; 8] = b"SANSOCK1";
+
+impl Checkpoint {
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = CHECKPOINT_MAGIC.to_vec();
+        let put = |out: &mut Vec<u8>, b: &[u8]| {
+            out.extend_from_slice(&(b.len() as u64).to_le_bytes());
+            out.extend_from_slice(b);
+        };
+        put(&mut out, self.engine.as_bytes());
+        out.extend_from_slice(&(self.sections.len() as u64).to_le_bytes());
+        for (name, bytes) in &self.sections {
+            put(&mut out, name.as_bytes());
+            put(&mut out, bytes);
+        }
+        out
+    }
+
+    pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
+        use anyhow::{bail, Context};
+        if b.len() < 8 || &b[..8] != CHECKPOINT_MAGIC {
+            bail!("not a sanso checkpoint");
+        }
+        let mut at = 8usize;
+        let mut take = |n: usize| -> anyhow::Result<&[u8]> {
+            let s = b.get(at..at + n).context("truncated checkpoint")?;
+            at += n;
+            Ok(s)
+        };
+        let len = |x: &[u8]| u64::from_le_bytes(x.try_into().unwrap()) as usize;
+        let n = len(take(8)?);
+        let engine = String::from_utf8(take(n)?.to_vec())?;
+        let count = len(take(8)?);
+        let mut sections = vec![];
+        for _ in 0..count {
+            let n = len(take(8)?);
+            let name = String::from_utf8(take(n)?.to_vec())?;
+            let n = len(take(8)?);
+            sections.push((name, take(n)?.to_vec()));
+        }
+        Ok(Checkpoint { engine, sections })
+    }
+
+    pub fn section(&self, name: &str) -> anyhow::Result<&[u8]> {
+        self.sections
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, b)| b.as_slice())
+            .ok_or_else(|| anyhow::anyhow!("checkpoint lacks {name}"))
+    }
 }
 
 pub trait Engine {
@@ -58,4 +120,9 @@ pub trait Engine {
     fn load_snapshot(&mut self, s: &Snapshot) -> anyhow::Result<()>;
     /// Arm a frame of length `interval` (the `frame_begin` stage with its host-set target).
     fn set_frame_target(&mut self, interval: f64) -> anyhow::Result<()>;
+    /// The exact state after a frame (`last` is that frame's data, which on the GPU already
+    /// holds everything: no extra readback).
+    fn save_state(&mut self, last: &FrameData) -> anyhow::Result<Checkpoint>;
+    /// Continue from a checkpoint of the same engine and precision.
+    fn restore_state(&mut self, c: &Checkpoint) -> anyhow::Result<()>;
 }

@@ -56,6 +56,10 @@ enum Command {
         /// Do not draw PNG pictures.
         #[arg(long)]
         no_pictures: bool,
+        /// Continue the run in this output folder from its last frame (bit-identical to an
+        /// uninterrupted run on the same engine and adapter); combine with --until to go further.
+        #[arg(long, value_name = "OUTDIR", conflicts_with = "out")]
+        resume: Option<PathBuf>,
     },
     /// Compare the GPU and CPU engines stage by stage and after N steps.
     Check {
@@ -118,9 +122,15 @@ fn real_main() -> Result<()> {
             until,
             frames,
             no_pictures,
+            resume,
         } => {
             let scene = load(&case)?;
-            let out = out.unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+            let out = resume
+                .clone()
+                .or(out)
+                .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+            // Ctrl-C / SIGTERM: finish with a final frame and run.json marked "interrupted".
+            let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
             let mut engine: Box<dyn Engine> = match (backend, precision) {
                 (Backend::Gpu, _) => Box::new(GpuEngine::new(
                     GpuContext::new(adapter.as_deref())?,
@@ -142,6 +152,7 @@ fn real_main() -> Result<()> {
                 max_frames: frames,
                 pictures: !no_pictures,
                 progress: true,
+                resume: resume.is_some(),
             };
             let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
             eprintln!(
@@ -154,6 +165,15 @@ fn real_main() -> Result<()> {
                 s.readbacks,
                 out.display()
             );
+            if s.status == "interrupted" {
+                eprintln!(
+                    "interrupted at t = {:.6} s; continue with `sanso run {} --resume {}`",
+                    s.time,
+                    case.display(),
+                    out.display()
+                );
+                std::process::exit(130);
+            }
         }
         Command::Check {
             case,

@@ -11,6 +11,18 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+static INTERRUPT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Ask the running simulation to stop (Ctrl-C, SIGTERM): the engines end the frame early and
+/// the driver writes that state as a final frame, marks run.json "interrupted" and returns.
+pub fn request_interrupt() {
+    INTERRUPT.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+pub fn interrupted() -> bool {
+    INTERRUPT.load(std::sync::atomic::Ordering::Relaxed)
+}
+
 /// A frame in particle-id order and world coordinates.
 #[derive(Clone, Debug)]
 pub struct HostFrame {
@@ -102,10 +114,14 @@ pub struct RunOptions {
     pub pictures: bool,
     /// Print progress (a bar on a terminal, plain lines otherwise).
     pub progress: bool,
+    /// Continue the run in `out_dir` from its checkpoint.
+    pub resume: bool,
 }
 
 #[derive(Clone, Debug)]
 pub struct RunSummary {
+    /// "completed" or "interrupted".
+    pub status: String,
     pub frames: usize,
     pub steps: u32,
     pub time: f64,
@@ -349,58 +365,69 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         Ok(())
     };
 
-    // Frame 0: prime (accelerations and first dt at t = 0, no time advance).
-    let d0 = engine.run_frame(0.0)?;
-    let mut frame = HostFrame::from_engine(scene, &d0, 0.0);
-    if let Some((i, field)) = frame.first_non_finite() {
-        bail!("the initial state has a non-finite {field} at particle {i}");
-    }
     let progress = Progress::new(opts.progress, n_frames);
-    let mut t = 0.0f64;
-    let mut last_step = 0u32;
+    // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
+    let (first_k, mut t, mut last_step) = if opts.resume {
+        let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes, interval)?;
+        eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
+        (k + 1, t0, step)
+    } else {
+        (0, 0.0f64, 0u32)
+    };
+    let mut last: Option<HostFrame> = None;
     let mut last_wall = Instant::now();
-    for k in 0..=n_frames {
-        if k > 0 {
-            let target = (k as f64 * interval).min(end);
-            let d = engine.run_frame(target - t)?;
-            let next = HostFrame::from_engine(scene, &d, target);
-            let bad = if d.clock.bad_id != NO_PARTICLE {
-                let id = d.clock.bad_id as usize;
-                let what = describe_bad(scene, &next, id);
-                let when = t + d.clock.bad_elapsed as f64;
-                Some(format!(
-                    "watchdog at step {} (t = {when:.6} s): particle {id}: {what}",
-                    d.clock.bad_step
-                ))
-            } else {
-                next.first_non_finite().map(|(i, f)| {
-                    format!(
-                        "non-finite {f} at particle {i} by step {} (t ≤ {target:.6} s)",
-                        d.clock.step
-                    )
-                })
-            };
-            if let Some(msg) = bad {
-                let deact = next.active.iter().filter(|a| **a == 0).count();
-                write_run_json(
-                    "failed",
-                    &frames_json,
-                    &probes,
-                    engine.readbacks(),
-                    Some(msg.clone()),
-                    deact,
-                )?;
-                progress.finish();
-                bail!(
-                    "{msg}; the last good frame ({}) is kept in {}",
-                    k - 1,
-                    out.display()
-                );
+    let mut status = "completed";
+    for k in first_k..=n_frames {
+        let target = (k as f64 * interval).min(end);
+        // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
+        let d = engine.run_frame(if k == 0 { 0.0 } else { target - t })?;
+        let cut_short = d.clock.dt > 0.0 && interrupted();
+        let time = if cut_short {
+            t + d.clock.elapsed as f64
+        } else {
+            target
+        };
+        let frame = HostFrame::from_engine(scene, &d, time);
+        let bad = if d.clock.bad_id != NO_PARTICLE {
+            let id = d.clock.bad_id as usize;
+            let what = describe_bad(scene, &frame, id);
+            let when = t + d.clock.bad_elapsed as f64;
+            Some(format!(
+                "watchdog at step {} (t = {when:.6} s): particle {id}: {what}",
+                d.clock.bad_step
+            ))
+        } else {
+            frame.first_non_finite().map(|(i, f)| {
+                format!(
+                    "non-finite {f} at particle {i} by step {} (t ≤ {time:.6} s)",
+                    d.clock.step
+                )
+            })
+        };
+        if let Some(msg) = bad {
+            let deact = frame.active.iter().filter(|a| **a == 0).count();
+            write_run_json(
+                "failed",
+                &frames_json,
+                &probes,
+                engine.readbacks(),
+                Some(msg.clone()),
+                deact,
+            )?;
+            progress.finish();
+            if k == 0 {
+                bail!("the initial state is invalid: {msg}");
             }
-            t = target;
-            frame = next;
+            bail!(
+                "{msg}; the last good frame ({}) is kept in {}",
+                k - 1,
+                out.display()
+            );
         }
+        t = time;
         write_frame(out, k, scene, &frame)?;
+        // The exact engine state, so that `--resume` continues bit-identically.
+        output::write_atomic(&out.join(CHECKPOINT), &engine.save_state(&d)?.to_bytes())?;
         for (pi, p) in probes_spec.iter().enumerate() {
             match p.kind {
                 ProbeKind::Front => {
@@ -425,11 +452,25 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             )?;
         }
         let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
-        let sps = (frame.step - last_step) as f64 / wall;
+        let sps = frame.step.saturating_sub(last_step) as f64 / wall;
         last_step = frame.step;
         last_wall = Instant::now();
-        frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64()}));
+        frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short}));
         let deact = frame.active.iter().filter(|a| **a == 0).count();
+        progress.frame(k, n_frames, t, frame.step, sps);
+        if cut_short || interrupted() {
+            status = "interrupted";
+            write_run_json(
+                status,
+                &frames_json,
+                &probes,
+                engine.readbacks(),
+                None,
+                deact,
+            )?;
+            last = Some(frame);
+            break;
+        }
         write_run_json(
             "running",
             &frames_json,
@@ -438,12 +479,13 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             None,
             deact,
         )?;
-        progress.frame(k, n_frames, t, frame.step, sps);
+        last = Some(frame);
     }
     progress.finish();
-    let deact = frame.active.iter().filter(|a| **a == 0).count();
+    let last = last.ok_or_else(|| anyhow::anyhow!("nothing to run: the output folder already reaches t = {t} s (use --until to go further)"))?;
+    let deact = last.active.iter().filter(|a| **a == 0).count();
     write_run_json(
-        "completed",
+        status,
         &frames_json,
         &probes,
         engine.readbacks(),
@@ -451,14 +493,66 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         deact,
     )?;
     Ok(RunSummary {
-        frames: n_frames + 1,
-        steps: frame.step,
+        status: status.into(),
+        frames: frames_json.len(),
+        steps: last.step,
         time: t,
         wall_s: started.elapsed().as_secs_f64(),
         readbacks: engine.readbacks(),
         probes,
-        last: frame,
+        last,
     })
+}
+
+/// The checkpoint file of an output folder: the exact engine state after its last frame.
+pub const CHECKPOINT: &str = "checkpoint.bin";
+
+/// Restore an engine from `out`'s checkpoint and its run.json (frames, probe series). Returns the
+/// index, time and step of the last frame. A frame cut short by an interrupt is run again.
+fn resume_from(
+    out: &Path,
+    engine: &mut dyn Engine,
+    frames_json: &mut Vec<serde_json::Value>,
+    probes: &mut [Vec<(f64, f64)>],
+    interval: f64,
+) -> Result<(usize, f64, u32)> {
+    let doc: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("run.json"))
+            .with_context(|| format!("reading {}/run.json to resume", out.display()))?,
+    )
+    .context("run.json is not valid JSON")?;
+    let bytes = std::fs::read(out.join(CHECKPOINT))
+        .with_context(|| format!("reading {}/{CHECKPOINT} to resume", out.display()))?;
+    engine.restore_state(&crate::engine::Checkpoint::from_bytes(&bytes)?)?;
+    *frames_json = doc["frames"].as_array().cloned().unwrap_or_default();
+    let last = frames_json
+        .last()
+        .cloned()
+        .ok_or_else(|| anyhow::anyhow!("run.json lists no frame"))?;
+    let k = last["index"].as_u64().unwrap_or(0) as usize;
+    let t = last["time"].as_f64().unwrap_or(0.0);
+    let step = last["step"].as_u64().unwrap_or(0) as u32;
+    for (p, saved) in probes
+        .iter_mut()
+        .zip(doc["probes"].as_array().into_iter().flatten())
+    {
+        *p = saved["series"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|v| Some((v[0].as_f64()?, v[1].as_f64()?)))
+            .collect();
+    }
+    if last["complete"].as_bool() == Some(false) {
+        // Redo the interrupted frame k from its partial state.
+        frames_json.pop();
+        for p in probes.iter_mut() {
+            p.pop();
+        }
+        return Ok((k - 1, t, step));
+    }
+    let _ = interval;
+    Ok((k, t, step))
 }
 
 fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {

@@ -8,13 +8,13 @@ pub mod integrate;
 
 use crate::case::Scene;
 use crate::effects::{step_passes, Pass};
-use crate::engine::{Engine, FrameData, Snapshot};
+use crate::engine::{Checkpoint, Engine, FrameData, Snapshot};
 use crate::kernel::Kernel;
 use crate::model::{Clock, Constants, MaterialParams64, INACTIVE, NO_PARTICLE};
 use num_traits::Float;
 
 /// A float the CPU engine can run in.
-pub trait Real: Float + Send + Sync + std::fmt::Debug + Default + 'static {
+pub trait Real: Float + Send + Sync + std::fmt::Debug + Default + bytemuck::Pod + 'static {
     fn lit(x: f64) -> Self {
         Self::from(x).unwrap()
     }
@@ -241,6 +241,7 @@ impl<R: Real> CpuEngine<R> {
             vel: s.vel,
             info: s.info,
             pres: s.pres,
+            acc: s.acc,
         }
     }
 
@@ -300,7 +301,8 @@ impl<R: Real> Engine for CpuEngine<R> {
 
     fn run_frame(&mut self, interval: f64) -> anyhow::Result<FrameData> {
         self.set_frame_target(interval)?;
-        while self.state.armed {
+        // An interrupt (Ctrl-C) ends the frame early; the driver writes that state.
+        while self.state.armed && !crate::sim::interrupted() {
             self.step();
         }
         Ok(self.frame_data())
@@ -357,6 +359,66 @@ impl<R: Real> Engine for CpuEngine<R> {
     fn set_frame_target(&mut self, interval: f64) -> anyhow::Result<()> {
         self.state.clock.frame_end = R::lit(interval);
         self.stage(Pass::FrameBegin);
+        Ok(())
+    }
+
+    fn save_state(&mut self, _last: &FrameData) -> anyhow::Result<Checkpoint> {
+        let s = &self.state;
+        let c = &s.clock;
+        let clock: Vec<R> = vec![c.elapsed, c.dt, c.frame_end, c.dt_cfl, c.bad_elapsed];
+        let ints = [c.step, c.bad_id, c.bad_step, s.armed as u32];
+        Ok(Checkpoint {
+            engine: self.describe(),
+            sections: vec![
+                ("pos".into(), bytemuck::cast_slice(&s.pos).to_vec()),
+                ("vel".into(), bytemuck::cast_slice(&s.vel).to_vec()),
+                ("info".into(), bytemuck::cast_slice(&s.info).to_vec()),
+                ("acc".into(), bytemuck::cast_slice(&s.acc).to_vec()),
+                ("pres".into(), bytemuck::cast_slice(&s.pres).to_vec()),
+                ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
+                ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
+            ],
+        })
+    }
+
+    fn restore_state(&mut self, c: &Checkpoint) -> anyhow::Result<()> {
+        anyhow::ensure!(
+            c.engine == self.describe(),
+            "the checkpoint is of engine {:?}, this run is {:?}",
+            c.engine,
+            self.describe()
+        );
+        let n = self.state.pos.len();
+        let v4 = |name: &str| -> anyhow::Result<Vec<V4<R>>> {
+            let v: Vec<V4<R>> = bytemuck::pod_collect_to_vec(c.section(name)?);
+            anyhow::ensure!(
+                v.len() == n,
+                "checkpoint has {} particles, the scene {n}",
+                v.len()
+            );
+            Ok(v)
+        };
+        let (pos, vel, acc, pres) = (v4("pos")?, v4("vel")?, v4("acc")?, v4("pres")?);
+        let info: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(c.section("info")?);
+        let cr: Vec<R> = bytemuck::pod_collect_to_vec(c.section("clock_real")?);
+        let ci: Vec<u32> = bytemuck::pod_collect_to_vec(c.section("clock_int")?);
+        anyhow::ensure!(
+            cr.len() == 5 && ci.len() == 4 && info.len() == n,
+            "malformed checkpoint"
+        );
+        let s = &mut self.state;
+        (s.pos, s.vel, s.acc, s.pres, s.info) = (pos, vel, acc, pres, info);
+        s.clock = ClockR {
+            elapsed: cr[0],
+            dt: cr[1],
+            frame_end: cr[2],
+            dt_cfl: cr[3],
+            bad_elapsed: cr[4],
+            step: ci[0],
+            bad_id: ci[1],
+            bad_step: ci[2],
+        };
+        s.armed = ci[3] != 0;
         Ok(())
     }
 }

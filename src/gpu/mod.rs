@@ -528,7 +528,20 @@ impl GpuEngine {
     fn submit_steps(&self, steps: usize, frame_begin: bool) {
         let mut left = steps;
         let mut first = frame_begin;
+        // At most two command buffers in flight (a wait, not a readback), so that an interrupt
+        // stops the frame within ~256 steps.
+        let mut in_flight: std::collections::VecDeque<wgpu::SubmissionIndex> = Default::default();
         while left > 0 || first {
+            if in_flight.len() >= 2 {
+                let idx = in_flight.pop_front().unwrap();
+                let _ = self.ctx.device.poll(wgpu::PollType::Wait {
+                    submission_index: Some(idx),
+                    timeout: None,
+                });
+            }
+            if !first && crate::sim::interrupted() {
+                return;
+            }
             let chunk = left.min(128);
             let mut enc = self
                 .ctx
@@ -551,7 +564,7 @@ impl GpuEngine {
                     }
                 }
             }
-            self.ctx.queue.submit([enc.finish()]);
+            in_flight.push_back(self.ctx.queue.submit([enc.finish()]));
             left -= chunk;
         }
     }
@@ -606,7 +619,7 @@ impl GpuEngine {
 
     fn read_frame(&mut self) -> Result<FrameData> {
         let b = &self.buf;
-        let list = [&b.clock, &b.pos, &b.vel, &b.info, &b.pres];
+        let list = [&b.clock, &b.pos, &b.vel, &b.info, &b.pres, &b.acc];
         let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
         let refs: Vec<&wgpu::Buffer> = list.iter().collect();
         let raw = self.read_buffers(&refs)?;
@@ -617,6 +630,7 @@ impl GpuEngine {
             vel: cast_vec(&raw[2], n),
             info: cast_vec(&raw[3], n),
             pres: cast_vec(&raw[4], n),
+            acc: cast_vec(&raw[5], n),
         })
     }
 
@@ -720,7 +734,7 @@ impl Engine for GpuEngine {
         };
         self.submit_steps(planned, true);
         let mut data = self.read_frame()?;
-        while data.clock.dt > 0.0 {
+        while data.clock.dt > 0.0 && !crate::sim::interrupted() {
             // The step shrank during the frame: top up (an extra round trip).
             let left = (data.clock.frame_end - data.clock.elapsed) as f64;
             let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
@@ -824,6 +838,61 @@ impl Engine for GpuEngine {
     fn set_frame_target(&mut self, interval: f64) -> Result<()> {
         self.set_frame_target_only(interval);
         self.submit_steps(0, true);
+        Ok(())
+    }
+
+    fn save_state(&mut self, last: &FrameData) -> Result<crate::engine::Checkpoint> {
+        Ok(crate::engine::Checkpoint {
+            engine: "gpu".into(),
+            sections: vec![
+                ("clock".into(), bytemuck::bytes_of(&last.clock).to_vec()),
+                ("pos".into(), bytemuck::cast_slice(&last.pos).to_vec()),
+                ("vel".into(), bytemuck::cast_slice(&last.vel).to_vec()),
+                ("info".into(), bytemuck::cast_slice(&last.info).to_vec()),
+                ("pres".into(), bytemuck::cast_slice(&last.pres).to_vec()),
+                ("acc".into(), bytemuck::cast_slice(&last.acc).to_vec()),
+            ],
+        })
+    }
+
+    fn restore_state(&mut self, c: &crate::engine::Checkpoint) -> Result<()> {
+        anyhow::ensure!(
+            c.engine == "gpu",
+            "the checkpoint is of engine {:?}, this run is on the GPU",
+            c.engine
+        );
+        let n = self.n;
+        for (name, size) in [
+            ("pos", 16),
+            ("vel", 16),
+            ("info", 8),
+            ("pres", 16),
+            ("acc", 16),
+        ] {
+            anyhow::ensure!(
+                c.section(name)?.len() == n * size,
+                "checkpoint {name} is not of {n} particles"
+            );
+        }
+        let clock = c.section("clock")?;
+        anyhow::ensure!(
+            clock.len() == std::mem::size_of::<Clock>(),
+            "malformed checkpoint clock"
+        );
+        let q = &self.ctx.queue;
+        let b = &self.buf;
+        for (name, buffer) in [
+            ("pos", &b.pos),
+            ("vel", &b.vel),
+            ("info", &b.info),
+            ("pres", &b.pres),
+            ("acc", &b.acc),
+        ] {
+            q.write_buffer(buffer, 0, c.section(name)?);
+        }
+        q.write_buffer(&b.clock, 0, clock);
+        q.write_buffer(&b.args, 0, &[0u8; 48]);
+        self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
         Ok(())
     }
 }

@@ -65,5 +65,6 @@ pub fn quiet(out: &Path) -> sanso::sim::RunOptions {
         max_frames: None,
         pictures: false,
         progress: false,
+        resume: false,
     }
 }

@@ -1,0 +1,284 @@
+//! Checkpoint and restart, interrupts, killed writers (nothing lost, nothing silent):
+//! - `--resume` continues a stopped run bit-identically to an uninterrupted one (CPU and GPU);
+//! - Ctrl-C (SIGINT) ends a run with a final frame and run.json "interrupted", exit code 130,
+//!   and `--resume` then completes it;
+//! - a writer killed with SIGKILL leaves no partial `.npy` that looks complete.
+
+mod common;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn sanso() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_sanso"));
+    c.current_dir(env!("CARGO_MANIFEST_DIR"));
+    c
+}
+
+/// A small dam break case file in `dir`.
+fn small_case(dir: &Path, end: f64) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/dam_break_2d.toml"),
+    )
+    .unwrap();
+    let text = text
+        .replacen("spacing = 0.005 ", "spacing = 0.01 ", 1)
+        .replacen("end_time = 0.3 ", &format!("end_time = {end} "), 1);
+    let p = dir.join("small_dam_break.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn run_ok(args: &[&str]) {
+    let o = sanso().args(args).output().unwrap();
+    assert!(
+        o.status.success(),
+        "sanso {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn frame_bytes(out: &Path, k: usize) -> Vec<(String, Vec<u8>)> {
+    ["x", "v", "rho", "p", "phase", "active"]
+        .iter()
+        .map(|f| {
+            (
+                f.to_string(),
+                std::fs::read(out.join(format!("frames/{k:06}/{f}.npy"))).unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn resume_is_bit_identical(backend: &str) {
+    let dir = common::tmp_dir(&format!("resume-{backend}"));
+    let case = small_case(&dir, 0.04);
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let c = case.to_str().unwrap();
+    run_ok(&[
+        "run",
+        c,
+        "--backend",
+        backend,
+        "--no-pictures",
+        "--out",
+        a.to_str().unwrap(),
+    ]);
+    run_ok(&[
+        "run",
+        c,
+        "--backend",
+        backend,
+        "--no-pictures",
+        "--out",
+        b.to_str().unwrap(),
+        "--frames",
+        "2",
+    ]);
+    assert!(!b.join("frames/000003").exists());
+    run_ok(&[
+        "run",
+        c,
+        "--backend",
+        backend,
+        "--no-pictures",
+        "--resume",
+        b.to_str().unwrap(),
+    ]);
+    for k in [3, 4] {
+        for ((name, x), (_, y)) in frame_bytes(&a, k).iter().zip(frame_bytes(&b, k)) {
+            assert!(
+                *x == y,
+                "{backend}: frame {k} {name}.npy differs after resume"
+            );
+        }
+    }
+    let ja: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("run.json")).unwrap()).unwrap();
+    let jb: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("run.json")).unwrap()).unwrap();
+    assert_eq!(jb["status"], "completed");
+    let steps = |j: &serde_json::Value| {
+        j["frames"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["step"].as_u64().unwrap())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(steps(&ja), steps(&jb), "{backend}: step counts differ");
+    assert_eq!(
+        ja["probes"][0]["series"], jb["probes"][0]["series"],
+        "{backend}: probe series differ"
+    );
+}
+
+#[test]
+fn resume_is_bit_identical_cpu() {
+    resume_is_bit_identical("cpu");
+}
+
+#[test]
+fn resume_is_bit_identical_gpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    resume_is_bit_identical("gpu");
+}
+
+#[test]
+fn resume_on_another_engine_is_refused() {
+    let dir = common::tmp_dir("resume-other");
+    let case = small_case(&dir, 0.02);
+    let out = dir.join("o");
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--no-pictures",
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "1",
+    ]);
+    let o = sanso()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--precision",
+            "f32",
+            "--resume",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("checkpoint is of engine"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// Start a CPU run of a case long enough to be caught mid-way, once a frame exists.
+fn start_long_run(out: &Path, dir: &Path) -> (std::process::Child, PathBuf) {
+    let case = small_case(dir, 5.0);
+    let child = sanso()
+        .args([
+            "run",
+            case.to_str().unwrap(),
+            "--backend",
+            "cpu",
+            "--no-pictures",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !out.join("frames/000002").exists() {
+        assert!(
+            t0.elapsed() < Duration::from_secs(60),
+            "the run wrote no frame"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    (child, case)
+}
+
+#[test]
+fn sigint_writes_a_final_frame_and_resume_completes() {
+    let dir = common::tmp_dir("sigint");
+    let out = dir.join("o");
+    let (mut child, case) = start_long_run(&out, &dir);
+    Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "exit status after SIGINT: {status:?}"
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(doc["status"], "interrupted");
+    let frames = doc["frames"].as_array().unwrap();
+    let last = frames.last().unwrap()["index"].as_u64().unwrap() as usize;
+    frame_bytes(&out, last); // the final frame is complete
+    assert!(last < 500, "the run was not interrupted");
+    // Resume to a shorter end than the case's, to keep the test short.
+    let until = ((last + 3) as f64 * 0.01).to_string();
+    run_ok(&[
+        "run",
+        case.to_str().unwrap(),
+        "--backend",
+        "cpu",
+        "--no-pictures",
+        "--resume",
+        out.to_str().unwrap(),
+        "--until",
+        &until,
+    ]);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert_eq!(doc["status"], "completed");
+    let times: Vec<f64> = doc["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["time"].as_f64().unwrap())
+        .collect();
+    assert!(
+        times.windows(2).all(|w| w[1] > w[0]),
+        "frame times not increasing: {times:?}"
+    );
+    assert!((times.last().unwrap() - (last + 3) as f64 * 0.01).abs() < 1e-9);
+}
+
+#[test]
+fn a_killed_writer_leaves_no_partial_npy() {
+    let dir = common::tmp_dir("sigkill");
+    let out = dir.join("o");
+    let (mut child, _) = start_long_run(&out, &dir);
+    std::thread::sleep(Duration::from_millis(300));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // Every frame folder with a final name is complete and every .npy in it parses to its full
+    // length; unfinished work only ever carries a temporary name.
+    let mut complete = 0;
+    for entry in std::fs::read_dir(out.join("frames")).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        if name.starts_with('.') {
+            assert!(name.ends_with(".tmp"), "unexpected {name}");
+            continue;
+        }
+        for f in ["x", "v", "rho", "p", "phase", "active"] {
+            let bytes = std::fs::read(path.join(format!("{f}.npy")))
+                .unwrap_or_else(|_| panic!("{name} lacks {f}.npy"));
+            let npy = npyz::NpyFile::new(&bytes[..]).unwrap();
+            let expected: u64 = npy.shape().iter().product();
+            assert_eq!(npy.len(), expected, "{name}/{f}.npy");
+            let size = match f {
+                "phase" | "active" => 1,
+                _ => 4,
+            };
+            assert!(
+                bytes.len() as u64 >= expected * size,
+                "{name}/{f}.npy is truncated"
+            );
+        }
+        complete += 1;
+    }
+    assert!(complete >= 3);
+    serde_json::from_str::<serde_json::Value>(
+        &std::fs::read_to_string(out.join("run.json")).unwrap(),
+    )
+    .expect("run.json is whole");
+}
