@@ -33,7 +33,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let x = pos[i];
     let ok_finite = finite(v.x) && finite(v.y) && finite(v.z) && finite(v.w)
         && finite(x.x) && finite(x.y) && finite(x.z);
-    let ok = ok_finite && speed <= params.speed_limit
+    // Penetration: past the first wall layer (half a spacing beyond a walled face).
+    var inside = true;
+    for (var a = 0u; a < params.dim; a++) {
+        let margin = 0.5 * params.spacing;
+        if (params.walled_faces & (1u << (2u * a))) != 0u && x[a] < params.domain_lo[a] - margin { inside = false; }
+        if (params.walled_faces & (1u << (2u * a + 1u))) != 0u && x[a] > params.domain_hi[a] + margin { inside = false; }
+    }
+    let ok = ok_finite && inside && speed <= params.speed_limit
         && ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi;
     if !ok { atomicMin(&clock.bad_id, inf.x); }
     let dt_v = params.h / (m.sound_speed + speed);

@@ -104,7 +104,15 @@ pub struct SimParams {
     pub dt_max: f32,
     /// Cells per support radius: neighbour loops visit ±cell_reach cells (cell = 2h/cell_reach).
     pub cell_reach: u32,
-    pub _pad: [u32; 3],
+    /// Bit 2a (2a+1): the min (max) face of axis a is lined with walls.
+    pub walled_faces: u32,
+    /// Initial particle spacing dp [m].
+    pub spacing: f32,
+    pub _pad: u32,
+    /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
+    /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
+    pub domain_lo: [f32; 4],
+    pub domain_hi: [f32; 4],
     pub materials: [MaterialParams; MAX_MATERIALS],
 }
 
@@ -156,6 +164,11 @@ pub struct Constants {
     pub dt_max: f64,
     /// Cells per support radius (see [`SimParams::cell_reach`]).
     pub cell_reach: u32,
+    /// See [`SimParams::walled_faces`], [`SimParams::domain_lo`].
+    pub walled_faces: u32,
+    pub spacing: f64,
+    pub domain_lo: [f64; 3],
+    pub domain_hi: [f64; 3],
     pub materials: Vec<MaterialParams64>,
 }
 
@@ -195,6 +208,17 @@ impl Constants {
             })
             .collect();
         let c_max = scene.max_sound_speed();
+        let mut walled_faces = 0u32;
+        for w in &scene.case.domain.walls {
+            if let Some((axis, is_max)) = crate::case::parse_face(w, dim as usize) {
+                walled_faces |= 1 << (2 * axis + is_max as usize);
+            }
+        }
+        let (mut domain_lo, mut domain_hi) = ([0.0; 3], [0.0; 3]);
+        for a in 0..dim as usize {
+            domain_lo[a] = scene.case.domain.min[a] - scene.grid_origin[a];
+            domain_hi[a] = scene.case.domain.max[a] - scene.grid_origin[a];
+        }
         Constants {
             dim,
             gravity: scene.gravity,
@@ -215,6 +239,10 @@ impl Constants {
             density_ratio_hi: 1.5,
             dt_max: scene.case.simulation.frame_interval,
             cell_reach,
+            walled_faces,
+            spacing: scene.spacing,
+            domain_lo,
+            domain_hi,
             materials,
         }
     }
@@ -272,7 +300,21 @@ impl Constants {
             density_ratio_hi: self.density_ratio_hi as f32,
             dt_max: self.dt_max as f32,
             cell_reach: self.cell_reach,
-            _pad: [0; 3],
+            walled_faces: self.walled_faces,
+            spacing: self.spacing as f32,
+            _pad: 0,
+            domain_lo: [
+                self.domain_lo[0] as f32,
+                self.domain_lo[1] as f32,
+                self.domain_lo[2] as f32,
+                0.0,
+            ],
+            domain_hi: [
+                self.domain_hi[0] as f32,
+                self.domain_hi[1] as f32,
+                self.domain_hi[2] as f32,
+                0.0,
+            ],
             materials,
         }
     }

@@ -564,7 +564,23 @@ fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {
     let x = f.x[id];
     let at = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
     let (speed, ratio) = (f.speed(id), f.rho[id] / rho0);
-    let field = if !f.v[id].iter().all(|c| c.is_finite())
+    let dim = scene.dim as usize;
+    let d = &scene.case.domain;
+    let half = 0.5 * scene.spacing;
+    let penetrated = d
+        .walls
+        .iter()
+        .filter_map(|w| crate::case::parse_face(w, dim).map(|(a, mx)| (w, a, mx)))
+        .find(|&(_, a, mx)| {
+            if mx {
+                x[a] > d.max[a] + half
+            } else {
+                x[a] < d.min[a] - half
+            }
+        });
+    let field = if let Some((w, _, _)) = penetrated {
+        format!("penetrated the wall {w} (past its first layer of particles), speed {speed:.3} m/s")
+    } else if !f.v[id].iter().all(|c| c.is_finite())
         || !f.rho[id].is_finite()
         || !x.iter().all(|c| c.is_finite())
     {

@@ -254,3 +254,60 @@ fn hundred_thousand_steps_keep_the_energy_bounded() {
     assert!(drift < 5e-3, "total energy rose by {drift:.2e} m g H");
     assert!(kin < 1e-4, "kinetic energy reached {kin:.2e} m g H");
 }
+
+/// A fluid particle past the first wall layer is a penetration: the watchdog names the wall.
+fn check_penetration(make: &dyn Fn(&Scene) -> Box<dyn Engine>, tag: &str) {
+    let mut scene = common::case_with(
+        "dam_break_2d.toml",
+        &[("spacing = 0.005 ", "spacing = 0.01 ")],
+    );
+    // Put the first water particle 0.8 dp below the floor (the first wall layer is at 0.5 dp).
+    scene.pos[0][1] = -0.008;
+    let out = common::tmp_dir(tag);
+    let err = run(&scene, make(&scene).as_mut(), &common::quiet(&out))
+        .expect_err("penetration not caught");
+    let msg = format!("{err:#}");
+    eprintln!("{tag}: {msg}");
+    assert!(
+        msg.contains("penetrated the wall y-") && msg.contains("particle 0"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn wall_penetration_stops_the_run_cpu() {
+    check_penetration(&|s| Box::new(CpuEngine::<f64>::new(s)), "pen-cpu");
+}
+
+#[test]
+fn wall_penetration_stops_the_run_gpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    check_penetration(
+        &|s| Box::new(GpuEngine::new(common::gpu().unwrap(), s).unwrap()),
+        "pen-gpu",
+    );
+}
+
+/// A scene too large for the adapter is refused before allocating, with the numbers and the
+/// largest run that fits.
+#[test]
+fn too_large_for_the_adapter_is_a_clear_error() {
+    let scene = common::case_with("hydrostatic_2d.toml", &[]);
+    let mut c = sanso::model::Constants::from_scene(&scene);
+    let limits = wgpu::Limits {
+        max_storage_buffer_binding_size: 128 << 20,
+        ..wgpu::Limits::downlevel_defaults()
+    };
+    assert!(sanso::gpu::check_fits(&limits, &c).is_ok());
+    c.n_particles = 10_000_000;
+    let msg = format!("{:#}", sanso::gpu::check_fits(&limits, &c).unwrap_err());
+    eprintln!("{msg}");
+    assert!(
+        msg.contains("10000000 particles")
+            && msg.contains("134217728")
+            && msg.contains("largest run that fits has about 8388608"),
+        "{msg}"
+    );
+}

@@ -48,9 +48,11 @@ struct Params {
     density_ratio_hi: f32,
     dt_max: f32,             // [s]
     cell_reach: u32,         // neighbour loops visit ±cell_reach cells
+    walled_faces: u32,       // bit 2a (2a+1): min (max) face of axis a has walls
+    spacing: f32,            // dp [m]
     pad_a: u32,
-    pad_b: u32,
-    pad_c: u32,
+    domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
+    domain_hi: vec4<f32>,
     materials: array<Material, 8>,
 }
 

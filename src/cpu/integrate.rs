@@ -82,7 +82,14 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 .all(|x| finite_bits(x.to_f32().unwrap_or(f32::NAN)));
             // Negated comparisons on purpose: a NaN fails them.
             #[allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
+            let margin = R::lit(0.5) * p.spacing;
+            let inside = (0..p.dim as usize).all(|a| {
+                let x = pos[i][a];
+                !((p.walled_faces & (1 << (2 * a)) != 0 && x < p.domain_lo[a] - margin)
+                    || (p.walled_faces & (1 << (2 * a + 1)) != 0 && x > p.domain_hi[a] + margin))
+            });
             let bad = !finite
+                || !inside
                 || !(speed <= p.speed_limit)
                 || !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi);
             let dt_v = p.h / (m.sound_speed + speed);

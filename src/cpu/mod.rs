@@ -46,6 +46,10 @@ pub struct Params<R> {
     pub density_ratio_hi: R,
     pub dt_max: R,
     pub cell_reach: u32,
+    pub walled_faces: u32,
+    pub spacing: R,
+    pub domain_lo: [R; 3],
+    pub domain_hi: [R; 3],
     pub materials: Vec<MaterialR<R>>,
 }
 
@@ -83,6 +87,10 @@ impl<R: Real> Params<R> {
             density_ratio_hi: l(c.density_ratio_hi),
             dt_max: l(c.dt_max),
             cell_reach: c.cell_reach,
+            walled_faces: c.walled_faces,
+            spacing: l(c.spacing),
+            domain_lo: v3(c.domain_lo),
+            domain_hi: v3(c.domain_hi),
             materials: c
                 .materials
                 .iter()

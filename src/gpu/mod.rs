@@ -167,6 +167,37 @@ pub struct GpuEngine {
 pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
 pub const BYTES_PER_CELL: u64 = 8;
 
+/// Check a scene against an adapter's limits before allocating anything: the largest single
+/// binding (particle arrays of 16 B, the cell arrays) and the dispatch sizes. The error gives the
+/// numbers and the largest run that fits.
+pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
+    let n = c.n_particles as u64;
+    let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
+    let per_particle = 16u64;
+    let biggest = (n * per_particle).max((c.n_cells() as u64 + 2) * 4);
+    let total = memory_estimate(c);
+    if biggest > binding {
+        bail!(
+            "{n} particles ({} cells) need {biggest} bytes ({:.1} MiB) in one storage binding, above this adapter's limit of {binding} bytes ({:.1} MiB); in all the run needs {:.1} MiB. The largest run that fits has about {} particles",
+            c.n_cells(),
+            biggest as f64 / 1048576.0,
+            binding as f64 / 1048576.0,
+            total as f64 / 1048576.0,
+            binding / per_particle
+        );
+    }
+    let groups = c.sim_params().groups;
+    let wg_limit = lim.max_compute_workgroups_per_dimension;
+    if groups[..3].iter().any(|g| *g > wg_limit) {
+        bail!(
+            "{n} particles need {} workgroups in one dispatch, above this adapter's limit of {wg_limit}: the largest run that fits has {} particles",
+            groups[0].max(groups[1]).max(groups[2]),
+            wg_limit as u64 * crate::model::WORKGROUP as u64
+        );
+    }
+    Ok(())
+}
+
 /// GPU memory a scene needs [bytes].
 pub fn memory_estimate(c: &Constants) -> u64 {
     c.n_particles as u64 * BYTES_PER_PARTICLE
@@ -182,23 +213,7 @@ impl GpuEngine {
         let n = scene.n();
         let n_cells = consts.n_cells() as usize;
         let n_blocks = params.groups[2] as usize;
-        let lim = ctx.device.limits();
-        let biggest = (n as u64) * 16;
-        if biggest > lim.max_storage_buffer_binding_size || biggest > lim.max_buffer_size {
-            bail!(
-                "{n} particles need {biggest} bytes in one storage binding, above this adapter's limit of {} bytes: the largest run that fits has {} particles",
-                lim.max_storage_buffer_binding_size.min(lim.max_buffer_size),
-                lim.max_storage_buffer_binding_size.min(lim.max_buffer_size) / 16
-            );
-        }
-        for g in &params.groups[..3] {
-            if *g > lim.max_compute_workgroups_per_dimension {
-                bail!(
-                    "the scene needs {g} workgroups in one dispatch, above this adapter's limit {}",
-                    lim.max_compute_workgroups_per_dimension
-                );
-            }
-        }
+        check_fits(&ctx.device.limits(), &consts)?;
         let d = &ctx.device;
         let storage = |label: &str, size: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
