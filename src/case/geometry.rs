@@ -134,6 +134,8 @@ fn point_in_polygon(poly: &[Vec<f64>], x: f64, y: f64) -> bool {
 }
 
 /// Build the initial particle state of a validated case.
+// `!(x <= limit)` on purpose: a NaN bound is refused too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let s = &case.simulation;
     let dim = s.dim as usize;

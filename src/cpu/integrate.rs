@@ -56,6 +56,8 @@ fn finite_bits(x: f32) -> bool {
 /// Second half kick and the new density; the watchdog (non-finite values, speed beyond the limit, density outside
 /// its band) and each particle's time-step candidate
 /// dt_i = C·min(h/(c + |v_i|), √(h/|a_i|)).
+// Negated comparisons on purpose in the watchdog: a NaN fails them.
+#[allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
 pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let half = dt * R::lit(0.5);
@@ -80,8 +82,6 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let finite = [v[0], v[1], v[2], v[3], pos[i][0], pos[i][1], pos[i][2]]
                 .iter()
                 .all(|x| finite_bits(x.to_f32().unwrap_or(f32::NAN)));
-            // Negated comparisons on purpose: a NaN fails them.
-            #[allow(clippy::neg_cmp_op_on_partial_ord, clippy::nonminimal_bool)]
             let margin = R::lit(0.5) * p.spacing;
             let inside = (0..p.dim as usize).all(|a| {
                 let x = pos[i][a];
