@@ -37,15 +37,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let end = cell_start[row + hi.x + 1u];
             for (var j = cell_start[row + lo.x]; j < end; j++) {
                     if j == i { continue; }
+                    // Distance first: most candidates lie outside the support. (Inactive
+                    // particles sit in the sentinel cell, which no loop visits.)
+                    let r = xi - pos[j].xyz;
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
                     let ij = info[j];
-                    if !is_active(ij) { continue; }
                     let mat_j = ij.y & MATERIAL_MASK;
                     let phase_j = phase_bits(ij);
                     let is_wall = phase_j == PHASE_WALL;
                     if !is_wall && !is_fluid(phase_j) { continue; }
-                    let r = xi - pos[j].xyz;
-                    let r2 = dot(r, r);
-                    if r2 >= s2 { continue; }
                     let f = kernel_grad_factor(sqrt(r2));
                     let gw = f * r;
                     let vj = vel[j];

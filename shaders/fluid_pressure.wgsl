@@ -40,13 +40,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             let row = cell_index(vec3<u32>(0u, y, z));
             let end = cell_start[row + hi.x + 1u];
             for (var j = cell_start[row + lo.x]; j < end; j++) {
-                    let ij = info[j];
-                    if !is_active(ij) { continue; }
-                    if !is_fluid(phase_bits(ij)) { continue; }
-                    let mj = material_of(ij);
                     let r = xi - pos[j].xyz;
                     let r2 = dot(r, r);
                     if r2 >= s2 { continue; }
+                    let ij = info[j];
+                    if !is_fluid(phase_bits(ij)) { continue; }
+                    let mj = material_of(ij);
                     let w = kernel_w(sqrt(r2));
                     let rho_j = rho_new[j];
                     sw += w;

@@ -69,19 +69,16 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut srw = [z; 3];
             let mut svw = [z; 3];
             for_each_neighbour(p, s, i, |j| {
-                let ij = s.info[j];
-                if ij[1] & INACTIVE != 0 {
-                    return;
-                }
-                if !is_fluid(phase_bits(ij[1])) {
-                    return;
-                }
-                let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
                 let r = sub3(&s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;
                 }
+                let ij = s.info[j];
+                if !is_fluid(phase_bits(ij[1])) {
+                    return;
+                }
+                let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
                 let w = p.kernel.w(r2.sqrt());
                 let rho_j = s.rho_new[j];
                 sw = sw + w;
@@ -141,19 +138,18 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if j == i {
                     return;
                 }
-                let ij = s.info[j];
-                if ij[1] & INACTIVE != 0 {
+                // Distance first: most candidates lie outside the support. (Inactive
+                // particles sit in the sentinel cell, which no loop visits.)
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
                     return;
                 }
+                let ij = s.info[j];
                 let mat_j = ij[1] & MATERIAL_MASK;
                 let phase_j = phase_bits(ij[1]);
                 let is_wall = phase_j == PHASE_WALL;
                 if !is_wall && !is_fluid(phase_j) {
-                    return;
-                }
-                let r = sub3(&s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
-                if r2 >= s2 {
                     return;
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
@@ -211,18 +207,17 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if j == i {
                     return;
                 }
-                let ij = s.info[j];
-                if ij[1] & INACTIVE != 0 {
-                    return;
-                }
-                let phase_j = phase_bits(ij[1]);
-                let is_wall = phase_j == PHASE_WALL;
-                if !is_wall && !is_fluid(phase_j) {
-                    return;
-                }
+                // Distance first: most candidates lie outside the support. (Inactive
+                // particles sit in the sentinel cell, which no loop visits.)
                 let r = sub3(&s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
+                    return;
+                }
+                let ij = s.info[j];
+                let phase_j = phase_bits(ij[1]);
+                let is_wall = phase_j == PHASE_WALL;
+                if !is_wall && !is_fluid(phase_j) {
                     return;
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
