@@ -5,6 +5,7 @@
 pub mod fluid;
 pub mod grid;
 pub mod integrate;
+pub mod soil;
 
 use crate::case::Scene;
 use crate::effects::{step_passes, Pass};
