@@ -319,3 +319,31 @@ impl Constants {
         }
     }
 }
+
+/// A soil material as the shaders see it. Keep in sync with `SoilMaterial` in
+/// `shaders/shared/soil.wgsl` (a test checks the layout).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct SoilMaterialParams {
+    pub bulk: f32,
+    pub shear: f32,
+    pub alpha_phi: f32,
+    pub k_c: f32,
+    pub alpha_psi: f32,
+    pub elastic_only: u32,
+    pub _pad: [u32; 2],
+}
+
+impl From<&crate::cpu::soil::SoilParams<f64>> for SoilMaterialParams {
+    fn from(m: &crate::cpu::soil::SoilParams<f64>) -> Self {
+        SoilMaterialParams {
+            bulk: m.bulk as f32,
+            shear: m.shear as f32,
+            alpha_phi: m.alpha_phi as f32,
+            k_c: m.k_c as f32,
+            alpha_psi: m.alpha_psi as f32,
+            elastic_only: m.elastic_only as u32,
+            _pad: [0; 2],
+        }
+    }
+}

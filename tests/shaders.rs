@@ -1,13 +1,13 @@
 //! Every WGSL stage parses and validates with naga (so a shader error fails CI even where no
 //! adapter runs), and the shared structs match their Rust mirrors byte for byte.
 
-use sanso::gpu::shaders::{validate, STAGES};
+use sanso::gpu::shaders::{validate, STAGES, TEST_SHADERS};
 use sanso::model::{Clock, MaterialParams, SimParams};
 
 #[test]
 fn every_stage_validates_with_naga() {
     let mut failures = vec![];
-    for (name, _) in STAGES {
+    for (name, _) in STAGES.iter().chain(TEST_SHADERS) {
         if let Err(e) = validate(name) {
             failures.push(e);
         }
@@ -97,6 +97,21 @@ fn shared_structs_match_rust_layouts() {
     assert_eq!(moff("tait_b"), std::mem::offset_of!(MaterialParams, tait_b));
     assert_eq!(moff("phase"), std::mem::offset_of!(MaterialParams, phase));
     assert_eq!(moff("eos"), std::mem::offset_of!(MaterialParams, eos));
+    let soil = validate("test_soil_constitutive").unwrap();
+    let (ssize, sm) = wgsl_layout(&soil, "SoilMaterial");
+    assert_eq!(
+        ssize as usize,
+        std::mem::size_of::<sanso::model::SoilMaterialParams>()
+    );
+    let soff = |n: &str| sm.iter().find(|(k, _)| k == n).unwrap().1 as usize;
+    assert_eq!(
+        soff("alpha_psi"),
+        std::mem::offset_of!(sanso::model::SoilMaterialParams, alpha_psi)
+    );
+    assert_eq!(
+        soff("elastic_only"),
+        std::mem::offset_of!(sanso::model::SoilMaterialParams, elastic_only)
+    );
     let (csize, cm) = wgsl_layout(&module, "Clock");
     assert_eq!(csize as usize, std::mem::size_of::<Clock>());
     let coff = |n: &str| cm.iter().find(|(k, _)| k == n).unwrap().1 as usize;

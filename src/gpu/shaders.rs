@@ -17,6 +17,7 @@ pub const SHARED: &[(&str, &str)] = &[
         "dispatch.wgsl",
         include_str!("../../shaders/shared/dispatch.wgsl"),
     ),
+    ("soil.wgsl", include_str!("../../shaders/shared/soil.wgsl")),
 ];
 
 /// Stage shaders, by stage name (= file stem in `shaders/`).
@@ -65,10 +66,18 @@ pub const STAGES: &[(&str, &str)] = &[
     ("dt_reduce", include_str!("../../shaders/dt_reduce.wgsl")),
 ];
 
+/// Test harnesses (not solver stages) that exercise shared WGSL functions against their CPU
+/// twins, e.g. the soil constitutive update.
+pub const TEST_SHADERS: &[(&str, &str)] = &[(
+    "test_soil_constitutive",
+    include_str!("../../shaders/tests/soil_constitutive.wgsl"),
+)];
+
 /// The full source of a stage with its includes expanded.
 pub fn compose(stage: &str) -> Result<String, String> {
     let src = STAGES
         .iter()
+        .chain(TEST_SHADERS.iter())
         .find(|(n, _)| *n == stage)
         .map(|(_, s)| *s)
         .ok_or_else(|| format!("no shader stage {stage:?}"))?;

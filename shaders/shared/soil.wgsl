@@ -1,0 +1,100 @@
+// The soil skeleton's constitutive update: Jaumann stress rate and the Drucker–Prager return
+// with a tension cut-off. The twin of src/cpu/soil.rs (same formulas, same branches; see there
+// for the equations). Stress is tension-positive, [xx, yy, zz, xy, yz, zx].
+
+// Keep in sync with SoilParams in src/cpu/soil.rs.
+struct SoilMaterial {
+    bulk: f32,          // K [Pa]
+    shear: f32,         // G [Pa]
+    alpha_phi: f32,     // α_φ [-]
+    k_c: f32,           // k_c [Pa]
+    alpha_psi: f32,     // α_ψ [-]
+    elastic_only: u32,
+    pad0: u32,
+    pad1: u32,
+}
+
+struct StressUpdate {
+    stress: array<f32, 6>,
+    plastic_strain: f32,
+}
+
+// (I₁, √J₂)
+fn stress_invariants(s: array<f32, 6>) -> vec2<f32> {
+    let i1 = s[0] + s[1] + s[2];
+    let m = i1 / 3.0;
+    let dx = s[0] - m;
+    let dy = s[1] - m;
+    let dz = s[2] - m;
+    let j2 = 0.5 * (dx * dx + dy * dy + dz * dz) + s[3] * s[3] + s[4] * s[4] + s[5] * s[5];
+    return vec2<f32>(i1, sqrt(max(j2, 0.0)));
+}
+
+fn soil_stress_update(m: SoilMaterial, s: array<f32, 6>, e: array<f32, 6>, spin: vec3<f32>, dt: f32) -> StressUpdate {
+    let tr = e[0] + e[1] + e[2];
+    let sg = mat3x3<f32>(vec3<f32>(s[0], s[3], s[5]), vec3<f32>(s[3], s[1], s[4]), vec3<f32>(s[5], s[4], s[2]));
+    let wxy = spin.x;
+    let wyz = spin.y;
+    let wzx = spin.z;
+    // Row-major ω as in the CPU twin: w[a][b]; WGSL matrices are column-major, so build the
+    // products element by element.
+    var w: array<array<f32, 3>, 3>;
+    w[0] = array<f32, 3>(0.0, wxy, -wzx);
+    w[1] = array<f32, 3>(-wxy, 0.0, wyz);
+    w[2] = array<f32, 3>(wzx, -wyz, 0.0);
+    var rot: array<array<f32, 3>, 3>;
+    for (var a = 0u; a < 3u; a++) {
+        for (var b = 0u; b < 3u; b++) {
+            var acc = 0.0;
+            for (var k = 0u; k < 3u; k++) {
+                acc = acc + w[a][k] * sg[b][k] - sg[k][a] * w[k][b];
+            }
+            rot[a][b] = acc;
+        }
+    }
+    let lam = m.bulk - 2.0 * m.shear / 3.0;
+    var t: array<f32, 6>;
+    t[0] = s[0] + dt * (2.0 * m.shear * e[0] + lam * tr + rot[0][0]);
+    t[1] = s[1] + dt * (2.0 * m.shear * e[1] + lam * tr + rot[1][1]);
+    t[2] = s[2] + dt * (2.0 * m.shear * e[2] + lam * tr + rot[2][2]);
+    t[3] = s[3] + dt * (2.0 * m.shear * e[3] + rot[0][1]);
+    t[4] = s[4] + dt * (2.0 * m.shear * e[4] + rot[1][2]);
+    t[5] = s[5] + dt * (2.0 * m.shear * e[5] + rot[0][2]);
+    if m.elastic_only != 0u {
+        return StressUpdate(t, 0.0);
+    }
+    let inv = stress_invariants(t);
+    var i1 = inv.x;
+    let sj2 = inv.y;
+    var apex = 3.4e38;
+    if m.alpha_phi > 0.0 { apex = m.k_c / m.alpha_phi; }
+    if m.alpha_phi > 0.0 && i1 > apex {
+        let shift = (i1 - apex) / 3.0;
+        t[0] = t[0] - shift;
+        t[1] = t[1] - shift;
+        t[2] = t[2] - shift;
+        i1 = apex;
+    }
+    let f = m.alpha_phi * i1 + sj2 - m.k_c;
+    if f <= 0.0 {
+        return StressUpdate(t, 0.0);
+    }
+    let dl = f / (m.shear + 9.0 * m.bulk * m.alpha_phi * m.alpha_psi);
+    var sj2_new = sj2 - m.shear * dl;
+    var i1_new = i1 - 9.0 * m.bulk * m.alpha_psi * dl;
+    var dl_used = dl;
+    if sj2_new <= 0.0 || m.alpha_phi * i1_new + sj2_new - m.k_c > 1e-6 * (abs(m.k_c) + abs(i1_new)) {
+        sj2_new = 0.0;
+        if m.alpha_phi > 0.0 { i1_new = apex; }
+        dl_used = sj2 / m.shear;
+    }
+    let mean_old = i1 / 3.0;
+    let mean_new = i1_new / 3.0;
+    var scale = 0.0;
+    if sj2 > 0.0 { scale = sj2_new / sj2; }
+    var out: array<f32, 6>;
+    for (var k = 0u; k < 3u; k++) { out[k] = mean_new + (t[k] - mean_old) * scale; }
+    for (var k = 3u; k < 6u; k++) { out[k] = t[k] * scale; }
+    let eq = dl_used * sqrt(2.0 / 3.0 * (3.0 * m.alpha_psi * m.alpha_psi + 0.5));
+    return StressUpdate(out, eq);
+}
