@@ -368,7 +368,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     let progress = Progress::new(opts.progress, n_frames);
     // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
     let (first_k, mut t, mut last_step) = if opts.resume {
-        let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes, interval)?;
+        let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes)?;
         eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
         (k + 1, t0, step)
     } else {
@@ -514,7 +514,6 @@ fn resume_from(
     engine: &mut dyn Engine,
     frames_json: &mut Vec<serde_json::Value>,
     probes: &mut [Vec<(f64, f64)>],
-    interval: f64,
 ) -> Result<(usize, f64, u32)> {
     let doc: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("run.json"))
@@ -551,7 +550,6 @@ fn resume_from(
         }
         return Ok((k - 1, t, step));
     }
-    let _ = interval;
     Ok((k, t, step))
 }
 
