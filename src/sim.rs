@@ -458,17 +458,10 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short}));
         let deact = frame.active.iter().filter(|a| **a == 0).count();
         progress.frame(k, n_frames, t, frame.step, sps);
+        last = Some(frame);
         if cut_short || interrupted() {
+            // run.json is written once more below, marked "interrupted".
             status = "interrupted";
-            write_run_json(
-                status,
-                &frames_json,
-                &probes,
-                engine.readbacks(),
-                None,
-                deact,
-            )?;
-            last = Some(frame);
             break;
         }
         write_run_json(
@@ -479,7 +472,6 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             None,
             deact,
         )?;
-        last = Some(frame);
     }
     progress.finish();
     let last = last.ok_or_else(|| anyhow::anyhow!("nothing to run: the output folder already reaches t = {t} s (use --until to go further)"))?;
