@@ -21,10 +21,14 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>) {
         workgroupBarrier();
     }
     if lid.x != 0u { return; }
-    clock.elapsed = clock.elapsed + clock.dt;
+    // Kahan summation of the frame clock (true time = elapsed − elapsed_lo).
+    let y = clock.dt - clock.elapsed_lo;
+    let t = clock.elapsed + y;
+    clock.elapsed_lo = (t - clock.elapsed) - y;
+    clock.elapsed = t;
     if clock.dt > 0.0 { clock.step += 1u; }
     clock.dt_cfl = min(mins[0], params.dt_max);
-    let rem = clock.frame_end - clock.elapsed;
+    let rem = (clock.frame_end - clock.elapsed) + clock.elapsed_lo;
     if atomicLoad(&clock.bad_id) != NO_PARTICLE {
         clock.bad_step = clock.step;
         clock.bad_elapsed = clock.elapsed;

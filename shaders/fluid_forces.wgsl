@@ -37,7 +37,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let hi = neighbour_cells_hi(c);
     for (var z = lo.z; z <= hi.z; z++) {
         for (var y = lo.y; y <= hi.y; y++) {
-            // The cells x−1..x+1 of a row are adjacent in the sorted order: one range.
+            // The cells x−2..x+2 of a row are adjacent in the sorted order: one range.
             let row = cell_index(vec3<u32>(0u, y, z));
             let end = cell_start[row + hi.x + 1u];
             for (var j = cell_start[row + lo.x]; j < end; j++) {

@@ -6,6 +6,7 @@
 @compute @workgroup_size(1)
 fn main() {
     clock.elapsed = 0.0;
+    clock.elapsed_lo = 0.0;
     let ok = atomicLoad(&clock.bad_id) == NO_PARTICLE;
     clock.dt = select(0.0, min(clock.dt_cfl, clock.frame_end), ok);
     set_armed(ok);

@@ -7,6 +7,12 @@
 @group(0) @binding(2) var<storage, read_write> info: array<vec2<u32>>;
 @group(0) @binding(3) var<storage, read_write> cell_of: array<u32>;
 @group(0) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
+@group(0) @binding(5) var<storage, read_write> clock: Clock;
+
+fn finite3(x: vec3<f32>) -> bool {
+    let b = bitcast<vec3<u32>>(x) & vec3<u32>(0x7f800000u);
+    return all(b != vec3<u32>(0x7f800000u));
+}
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
@@ -20,6 +26,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
             cell = cell_index(vec3<u32>(c.xyz));
         } else {
             info[i] = vec2<u32>(inf.x, inf.y | INACTIVE);
+            // Leaving the grid is allowed; a non-finite position is a numerical failure.
+            if !finite3(pos[i].xyz) { atomicMin(&clock.bad_id, inf.x); }
         }
     }
     cell_of[i] = cell;

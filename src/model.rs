@@ -139,6 +139,9 @@ pub struct Clock {
     pub bad_step: u32,
     /// Time into the frame at which the watchdog fired [s].
     pub bad_elapsed: f32,
+    /// Kahan compensation of `elapsed` (the negated low-order part lost by the last additions),
+    /// so that long frames of small steps do not stall or drift in f32.
+    pub elapsed_lo: f32,
 }
 
 /// Constants in f64, for the CPU engine and for building [`SimParams`].

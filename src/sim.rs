@@ -162,10 +162,19 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
     output::write_npy(&tmp.join("p.npy"), &[n], &f.p)?;
     output::write_npy(&tmp.join("phase.npy"), &[n], &f.phase)?;
     output::write_npy(&tmp.join("active.npy"), &[n], &f.active)?;
+    // Replacing a frame (a resumed run redoes one): move the old one aside first, so that a
+    // crash never leaves frame `index` missing.
+    let old = frames.join(format!(".{index:06}.old"));
     if dir.exists() {
-        std::fs::remove_dir_all(&dir)?;
+        if old.exists() {
+            std::fs::remove_dir_all(&old)?;
+        }
+        std::fs::rename(&dir, &old)?;
     }
     std::fs::rename(&tmp, &dir)?;
+    if old.exists() {
+        std::fs::remove_dir_all(&old)?;
+    }
     Ok(())
 }
 
@@ -427,7 +436,13 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         t = time;
         write_frame(out, k, scene, &frame)?;
         // The exact engine state, so that `--resume` continues bit-identically.
-        output::write_atomic(&out.join(CHECKPOINT), &engine.save_state(&d)?.to_bytes())?;
+        let mut ck = engine.save_state(&d)?;
+        let frame_tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
+        ck.sections.push((
+            "frame".into(),
+            frame_tag.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        ));
+        output::write_atomic(&out.join(CHECKPOINT), &ck.to_bytes())?;
         for (pi, p) in probes_spec.iter().enumerate() {
             match p.kind {
                 ProbeKind::Front => {
@@ -499,8 +514,10 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
 /// The checkpoint file of an output folder: the exact engine state after its last frame.
 pub const CHECKPOINT: &str = "checkpoint.bin";
 
-/// Restore an engine from `out`'s checkpoint and its run.json (frames, probe series). Returns the
-/// index, time and step of the last frame. A frame cut short by an interrupt is run again.
+/// Restore an engine from `out`'s checkpoint and take run.json's frames and probe series up to the
+/// checkpoint's frame (a kill between the two writes leaves run.json a frame behind or ahead; the
+/// checkpoint decides). Returns the index, time and step of the last frame to keep; a frame cut
+/// short by an interrupt is run again.
 fn resume_from(
     out: &Path,
     engine: &mut dyn Engine,
@@ -514,15 +531,25 @@ fn resume_from(
     .context("run.json is not valid JSON")?;
     let bytes = std::fs::read(out.join(CHECKPOINT))
         .with_context(|| format!("reading {}/{CHECKPOINT} to resume", out.display()))?;
-    engine.restore_state(&crate::engine::Checkpoint::from_bytes(&bytes)?)?;
-    *frames_json = doc["frames"].as_array().cloned().unwrap_or_default();
-    let last = frames_json
-        .last()
+    let ck = crate::engine::Checkpoint::from_bytes(&bytes)?;
+    engine.restore_state(&ck)?;
+    let tag: Vec<f64> = ck
+        .section("frame")?
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
+        .collect();
+    anyhow::ensure!(tag.len() == 4, "malformed checkpoint frame tag");
+    let (k, t, step, complete) = (tag[0] as usize, tag[1], tag[2] as u32, tag[3] != 0.0);
+    // Keep the frames before the checkpoint's, and that one itself if it was complete.
+    let keep = |i: usize| i < k || (complete && i == k);
+    *frames_json = doc["frames"]
+        .as_array()
         .cloned()
-        .ok_or_else(|| anyhow::anyhow!("run.json lists no frame"))?;
-    let k = last["index"].as_u64().unwrap_or(0) as usize;
-    let t = last["time"].as_f64().unwrap_or(0.0);
-    let step = last["step"].as_u64().unwrap_or(0) as u32;
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|f| keep(f["index"].as_u64().unwrap_or(u64::MAX) as usize))
+        .collect();
+    let t_keep = |time: f64| if complete { time <= t } else { time < t };
     for (p, saved) in probes
         .iter_mut()
         .zip(doc["probes"].as_array().into_iter().flatten())
@@ -532,17 +559,16 @@ fn resume_from(
             .into_iter()
             .flatten()
             .filter_map(|v| Some((v[0].as_f64()?, v[1].as_f64()?)))
+            .filter(|(time, _)| t_keep(*time))
             .collect();
     }
-    if last["complete"].as_bool() == Some(false) {
-        // Redo the interrupted frame k from its partial state.
-        frames_json.pop();
-        for p in probes.iter_mut() {
-            p.pop();
-        }
-        return Ok((k - 1, t, step));
+    if complete {
+        Ok((k, t, step))
+    } else {
+        // Redo frame k from the partial state.
+        anyhow::ensure!(k > 0, "the checkpoint is of an interrupted frame 0");
+        Ok((k - 1, t, step))
     }
-    Ok((k, t, step))
 }
 
 fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {

@@ -256,7 +256,10 @@ fn a_killed_writer_leaves_no_partial_npy() {
         let path = entry.unwrap().path();
         let name = path.file_name().unwrap().to_string_lossy().to_string();
         if name.starts_with('.') {
-            assert!(name.ends_with(".tmp"), "unexpected {name}");
+            assert!(
+                name.ends_with(".tmp") || name.ends_with(".old"),
+                "unexpected {name}"
+            );
             continue;
         }
         for f in ["x", "v", "rho", "p", "phase", "active"] {

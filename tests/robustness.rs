@@ -311,3 +311,35 @@ fn too_large_for_the_adapter_is_a_clear_error() {
         "{msg}"
     );
 }
+
+/// The f32 frame clock is compensated (Kahan): 2·10^6 steps of 2.5e-5 s add up to 50 s exactly
+/// enough to end the frame on time; plain f32 summation would stall or drift by percents.
+#[test]
+fn long_frames_of_small_steps_keep_time_in_f32() {
+    let scene = common::case_with(
+        "hydrostatic_2d.toml",
+        &[("spacing = 0.01 ", "spacing = 0.05 ")],
+    );
+    let mut e = CpuEngine::<f32>::new(&scene);
+    let dt = 2.5e-5f32;
+    e.state.clock.frame_end = 50.0;
+    e.state.clock.dt = dt;
+    e.state.clock.elapsed = 0.0;
+    e.state.armed = true;
+    let dt_cand = vec![dt; e.state.dt_cand.len()];
+    let mut steps = 0u64;
+    while e.state.armed {
+        e.state.dt_cand.copy_from_slice(&dt_cand);
+        sanso::cpu::integrate::dt_reduce(&e.params, &mut e.state);
+        steps += 1;
+        assert!(steps < 2_100_000, "the frame never ended");
+    }
+    let c = e.state.clock;
+    let t = c.elapsed as f64 - c.elapsed_lo as f64;
+    eprintln!("{steps} steps, elapsed {t}");
+    assert!(
+        (steps as f64 - 2e6).abs() <= 1.0,
+        "{steps} steps for 50 s of 2.5e-5 s"
+    );
+    assert!((t - 50.0).abs() < 1e-4, "elapsed {t}");
+}

@@ -65,6 +65,7 @@ struct Clock {
     bad_id: atomic<u32>,     // smallest id that failed the watchdog
     bad_step: u32,
     bad_elapsed: f32,        // time into the frame when the watchdog fired [s]
+    elapsed_lo: f32,         // Kahan compensation of elapsed [s]
 }
 
 @group(0) @binding(0) var<uniform> params: Params;

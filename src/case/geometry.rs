@@ -101,7 +101,7 @@ impl Scene {
     pub fn estimated_dt(&self) -> f64 {
         self.case.simulation.cfl * self.h / self.max_sound_speed()
     }
-    /// The time step at rest, also bounded by the acceleration of gravity.
+    /// Kernel support radius 2h [m].
     pub fn support(&self) -> f64 {
         2.0 * self.h
     }
@@ -156,7 +156,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         phase: PHASE_WALL,
         rho0: wall_rho0,
         sound_speed: first_fluid.and_then(|m| m.sound_speed).unwrap_or(0.0),
-        eos: EosKind::Tait,
+        eos: first_fluid
+            .map(|m| m.equation_of_state)
+            .unwrap_or(EosKind::Tait),
         alpha: 0.0,
     }];
     let mut mat_index = BTreeMap::new();

@@ -6,7 +6,7 @@ use crate::model::{INACTIVE, SCAN_BLOCK};
 use rayon::prelude::*;
 
 /// Cell of a position relative to the grid origin, or None when it lies outside the grid (or is
-/// not finite). Same arithmetic as `cell_of_position` in `shaders/shared/grid.wgsl`.
+/// not finite). Same arithmetic as `cell_coords` in `shaders/shared/grid.wgsl`.
 pub fn cell_coords<R: Real>(p: &Params<R>, x: &[R; 4]) -> Option<[u32; 3]> {
     let mut c = [0u32; 3];
     for a in 0..3 {
@@ -37,7 +37,13 @@ pub fn grid_count<R: Real>(p: &Params<R>, s: &mut State<R>) {
         if s.info[i][1] & INACTIVE == 0 {
             match cell_coords(p, &s.pos[i]) {
                 Some(c) => cell = cell_index(p, c),
-                None => s.info[i][1] |= INACTIVE,
+                None => {
+                    s.info[i][1] |= INACTIVE;
+                    // Leaving the grid is allowed; a non-finite position is a numerical failure.
+                    if !s.pos[i][..3].iter().all(|x| x.is_finite()) {
+                        s.clock.bad_id = s.clock.bad_id.min(s.info[i][0]);
+                    }
+                }
             }
         }
         s.cell_of[i] = cell;
@@ -120,7 +126,7 @@ pub fn reorder<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     s.info = perm.iter().map(|&j| s.info[j as usize]).collect();
 }
 
-/// Visit the particles of the 3^dim cells around particle `i`'s cell, in the fixed order of
+/// Visit the particles of the (2·CELL_REACH + 1)^dim cells around particle `i`'s cell, in the fixed order of
 /// the shaders' neighbour loops (z, y outer; one contiguous slot range per row of cells).
 #[inline]
 pub fn for_each_neighbour<R: Real>(
@@ -135,7 +141,7 @@ pub fn for_each_neighbour<R: Real>(
     let reach = p.cell_reach;
     let lo = |a: usize| c[a].saturating_sub(reach);
     let hi = |a: usize| (c[a] + reach).min(p.grid_dims[a] - 1);
-    // The cells x−1..x+1 of a row are adjacent in the sorted order: one range per row.
+    // The cells x−2..x+2 of a row are adjacent in the sorted order: one range per row.
     for z in lo(2)..=hi(2) {
         for y in lo(1)..=hi(1) {
             let row = cell_index(p, [0, y, z]) as usize;

@@ -22,6 +22,7 @@ fn movable<R: Real>(_p: &Params<R>, info: [u32; 2]) -> bool {
 pub fn frame_begin<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let c = &mut s.clock;
     c.elapsed = R::zero();
+    c.elapsed_lo = R::zero();
     c.dt = c.dt_cfl.min(c.frame_end);
     s.armed = c.bad_id == NO_PARTICLE;
     if !s.armed {
@@ -113,12 +114,16 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
 pub fn dt_reduce<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let m = s.dt_cand.iter().fold(R::lit(DT_NONE), |a, &b| a.min(b));
     let c = &mut s.clock;
-    c.elapsed = c.elapsed + c.dt;
+    // Kahan summation of the frame clock (true time = elapsed − elapsed_lo).
+    let y = c.dt - c.elapsed_lo;
+    let t = c.elapsed + y;
+    c.elapsed_lo = (t - c.elapsed) - y;
+    c.elapsed = t;
     if c.dt > R::zero() {
         c.step += 1;
     }
     c.dt_cfl = m.min(p.dt_max);
-    let rem = c.frame_end - c.elapsed;
+    let rem = (c.frame_end - c.elapsed) + c.elapsed_lo;
     if c.bad_id != NO_PARTICLE {
         c.bad_step = c.step;
         c.bad_elapsed = c.elapsed;

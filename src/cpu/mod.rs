@@ -119,6 +119,7 @@ pub struct ClockR<R> {
     pub bad_id: u32,
     pub bad_step: u32,
     pub bad_elapsed: R,
+    pub elapsed_lo: R,
 }
 
 /// All buffers of the engine, mirroring the GPU's (see [`Snapshot`] for the meaning of each).
@@ -284,6 +285,7 @@ impl<R: Real> CpuEngine<R> {
                 bad_id: s.clock.bad_id,
                 bad_step: s.clock.bad_step,
                 bad_elapsed: f(s.clock.bad_elapsed),
+                elapsed_lo: f(s.clock.elapsed_lo),
             },
             armed: s.armed,
         }
@@ -360,6 +362,7 @@ impl<R: Real> Engine for CpuEngine<R> {
             bad_id: c.bad_id,
             bad_step: c.bad_step,
             bad_elapsed: l(c.bad_elapsed),
+            elapsed_lo: l(c.elapsed_lo),
         };
         s.armed = sn.armed;
         Ok(())
@@ -374,7 +377,14 @@ impl<R: Real> Engine for CpuEngine<R> {
     fn save_state(&mut self, _last: &FrameData) -> anyhow::Result<Checkpoint> {
         let s = &self.state;
         let c = &s.clock;
-        let clock: Vec<R> = vec![c.elapsed, c.dt, c.frame_end, c.dt_cfl, c.bad_elapsed];
+        let clock: Vec<R> = vec![
+            c.elapsed,
+            c.dt,
+            c.frame_end,
+            c.dt_cfl,
+            c.bad_elapsed,
+            c.elapsed_lo,
+        ];
         let ints = [c.step, c.bad_id, c.bad_step, s.armed as u32];
         Ok(Checkpoint {
             engine: self.describe(),
@@ -412,7 +422,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         let cr: Vec<R> = bytemuck::pod_collect_to_vec(c.section("clock_real")?);
         let ci: Vec<u32> = bytemuck::pod_collect_to_vec(c.section("clock_int")?);
         anyhow::ensure!(
-            cr.len() == 5 && ci.len() == 4 && info.len() == n,
+            cr.len() == 6 && ci.len() == 4 && info.len() == n,
             "malformed checkpoint"
         );
         let s = &mut self.state;
@@ -423,6 +433,7 @@ impl<R: Real> Engine for CpuEngine<R> {
             frame_end: cr[2],
             dt_cfl: cr[3],
             bad_elapsed: cr[4],
+            elapsed_lo: cr[5],
             step: ci[0],
             bad_id: ci[1],
             bad_step: ci[2],

@@ -330,6 +330,7 @@ impl GpuEngine {
                         (&b.info, ReadWrite),
                         (&b.cell_of, ReadWrite),
                         (&b.cell_count, ReadWrite),
+                        (&b.clock, ReadWrite),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -755,7 +756,15 @@ impl Engine for GpuEngine {
             let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
             self.submit_steps(more.min(planned.max(16)), false);
             self.extra_readbacks += 1;
+            let before = data.clock.elapsed;
             data = self.read_frame()?;
+            if data.clock.dt > 0.0 && data.clock.elapsed == before {
+                bail!(
+                    "the frame clock stalled at {:.9} s into the frame (steps of {:.3e} s no longer change it in f32): use a shorter frame_interval",
+                    before,
+                    data.clock.dt
+                );
+            }
         }
         if data.clock.dt_cfl > 0.0 {
             self.dt_hint = data.clock.dt_cfl as f64;
