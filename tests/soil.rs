@@ -2,6 +2,8 @@
 //! test harness `shaders/tests/soil_constitutive.wgsl`) against the CPU (`src/cpu/soil.rs`) on
 //! random states, elastic and plastic.
 
+#![allow(clippy::needless_range_loop)]
+
 mod common;
 use sanso::cpu::soil::{soil_stress_update, stress_invariants, yield_function, SoilParams};
 use sanso::model::SoilMaterialParams;
