@@ -383,13 +383,33 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     } else {
         (0, 0.0f64, 0u32)
     };
+    // An engine or I/O error inside the loop still leaves run.json saying why.
+    macro_rules! or_fail {
+        ($e:expr) => {
+            match $e {
+                Ok(v) => v,
+                Err(err) => {
+                    let err = anyhow::Error::from(err);
+                    let _ = write_run_json(
+                        "failed",
+                        &frames_json,
+                        &probes,
+                        engine.readbacks(),
+                        Some(format!("{err:#}")),
+                        0,
+                    );
+                    return Err(err);
+                }
+            }
+        };
+    }
     let mut last: Option<HostFrame> = None;
     let mut last_wall = Instant::now();
     let mut status = "completed";
     for k in first_k..=n_frames {
         let target = (k as f64 * interval).min(end);
         // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
-        let d = engine.run_frame(if k == 0 { 0.0 } else { target - t })?;
+        let d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
         let cut_short = d.clock.dt > 0.0 && interrupted();
         let time = if cut_short {
             t + d.clock.elapsed as f64
@@ -434,15 +454,17 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             );
         }
         t = time;
-        write_frame(out, k, scene, &frame)?;
+        or_fail!(write_frame(out, k, scene, &frame)
+            .with_context(|| format!("writing frame {k} in {}", out.display())));
         // The exact engine state, so that `--resume` continues bit-identically.
-        let mut ck = engine.save_state(&d)?;
+        let mut ck = or_fail!(engine.save_state(&d));
         let frame_tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
         ck.sections.push((
             "frame".into(),
             frame_tag.iter().flat_map(|x| x.to_le_bytes()).collect(),
         ));
-        output::write_atomic(&out.join(CHECKPOINT), &ck.to_bytes())?;
+        or_fail!(output::write_atomic(&out.join(CHECKPOINT), &ck.to_bytes())
+            .with_context(|| format!("writing {}/{CHECKPOINT}", out.display())));
         for (pi, p) in probes_spec.iter().enumerate() {
             match p.kind {
                 ProbeKind::Front => {
@@ -458,13 +480,13 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             let path = out
                 .join("pictures")
                 .join(format!("{k:06}_{}.png", scene.case.output.picture_field));
-            write_picture(
+            or_fail!(write_picture(
                 &path,
                 scene,
                 &frame,
                 &scene.case.output.picture_field,
-                scene.case.output.picture_arrows,
-            )?;
+                scene.case.output.picture_arrows
+            ));
         }
         let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
         let sps = frame.step.saturating_sub(last_step) as f64 / wall;

@@ -343,3 +343,34 @@ fn long_frames_of_small_steps_keep_time_in_f32() {
     );
     assert!((t - 50.0).abs() < 1e-4, "elapsed {t}");
 }
+
+/// An I/O error in the middle of a run leaves run.json "failed" with the reason, not "running".
+#[test]
+fn an_io_error_is_recorded_in_run_json() {
+    let scene = common::case_with(
+        "hydrostatic_2d.toml",
+        &[("spacing = 0.01 ", "spacing = 0.04 ")],
+    );
+    let out = common::tmp_dir("io-error");
+    // A plain file where frame 2's folder goes, and where it would be moved aside: the frame
+    // cannot be replaced.
+    std::fs::create_dir_all(out.join("frames")).unwrap();
+    std::fs::write(out.join("frames/000002"), b"in the way").unwrap();
+    std::fs::create_dir_all(out.join("frames/.000002.old/blocker")).unwrap();
+    let err = run(
+        &scene,
+        &mut CpuEngine::<f64>::new(&scene),
+        &common::quiet(&out),
+    )
+    .expect_err("the I/O error was swallowed");
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    eprintln!("{err:#}");
+    assert_eq!(doc["status"], "failed");
+    assert!(!doc["failure"].as_str().unwrap().is_empty());
+    assert_eq!(
+        doc["frames"].as_array().unwrap().len(),
+        2,
+        "frames 0 and 1 stay listed"
+    );
+}

@@ -49,7 +49,7 @@ fn hydrostatic(spacing: &str, until: &str) -> Scene {
 }
 
 #[test]
-fn hydrostatic_tank_cpu_matches_exact_pressure_and_converges() {
+fn hydrostatic_tank_cpu_matches_exact_pressure_at_two_resolutions() {
     let mut errs = vec![];
     for dp in ["0.02", "0.01"] {
         let scene = hydrostatic(dp, "1.0");
