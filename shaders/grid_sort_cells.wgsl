@@ -1,4 +1,6 @@
 // Order each cell's particles by id: a deterministic order whatever the scatter's timing.
+// (Inactive particles, in the sentinel range, keep the scatter's order; outputs are written in
+// id order, so they stay deterministic.)
 // One thread per cell, insertion sort (cells hold a few dozen particles).
 // Twin: cpu::grid::grid_sort_cells.
 //#include params.wgsl
@@ -10,7 +12,9 @@
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
     let c = gid.x;
-    if c > params.grid_dims.w { return; }
+    // Cells only: the sentinel range of inactive particles is never read by a neighbour loop,
+    // and sorting it (one thread, O(k²)) would stall runs with many inactive particles.
+    if c >= params.grid_dims.w { return; }
     let lo = cell_start[c];
     let hi = cell_start[c + 1u];
     for (var k = lo + 1u; k < hi; k++) {

@@ -160,12 +160,54 @@ pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDif
                 ),
             ]
         }
-        Pass::GridSortCells => vec![d("sorted", mismatch(&gpu.sorted, &cpu.sorted), 0.0)],
-        Pass::Reorder => vec![
-            d("pos", rel4(&gpu.pos, &cpu.pos, 0..4), 0.0),
-            d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), 0.0),
-            d("info", mismatch(&gpu.info, &cpu.info), 0.0),
-        ],
+        Pass::GridSortCells => {
+            let active = cpu.cell_start[cpu.cell_start.len() - 2] as usize;
+            let tail = |s: &Snapshot| {
+                let mut v = s.sorted[active.min(s.sorted.len())..].to_vec();
+                v.sort();
+                v
+            };
+            vec![
+                d(
+                    "sorted (cells)",
+                    mismatch(
+                        &gpu.sorted[..active.min(gpu.sorted.len())],
+                        &cpu.sorted[..active],
+                    ),
+                    0.0,
+                ),
+                d(
+                    "sorted (inactive, as a set)",
+                    mismatch(&tail(gpu), &tail(cpu)),
+                    0.0,
+                ),
+            ]
+        }
+        Pass::Reorder => {
+            // The sentinel range of inactive particles may be in another order: compare by id.
+            let by_id = |s: &Snapshot| {
+                let mut v: Vec<([u32; 2], [f32; 4], [f32; 4])> = (0..s.info.len())
+                    .map(|k| (s.info[k], s.pos[k], s.vel[k]))
+                    .collect();
+                v.sort_by_key(|e| e.0[0]);
+                v
+            };
+            let (g, c) = (by_id(gpu), by_id(cpu));
+            let gp: Vec<[f32; 4]> = g.iter().map(|e| e.1).collect();
+            let cp: Vec<[f32; 4]> = c.iter().map(|e| e.1).collect();
+            let gv: Vec<[f32; 4]> = g.iter().map(|e| e.2).collect();
+            let cv: Vec<[f32; 4]> = c.iter().map(|e| e.2).collect();
+            let active = cpu.cell_start[cpu.cell_start.len() - 2] as usize;
+            vec![
+                d("pos", rel4(&gp, &cp, 0..4), 0.0),
+                d("vel", rel4(&gv, &cv, 0..4), 0.0),
+                d(
+                    "info (cells)",
+                    mismatch(&gpu.info[..active.min(gpu.info.len())], &cpu.info[..active]),
+                    0.0,
+                ),
+            ]
+        }
         // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
         Pass::FluidDensity => {
             let inc = |s: &Snapshot| {

@@ -6,6 +6,7 @@ use sanso::check::{check_run, check_stages};
 use sanso::cpu::CpuEngine;
 use sanso::engine::Engine;
 use sanso::gpu::GpuEngine;
+use sanso::sim::HostFrame;
 
 fn stages_agree(case: &str, edits: &[(&str, &str)]) {
     let Some(ctx) = common::gpu() else { return };
@@ -101,16 +102,52 @@ fn repeat_runs_are_bit_identical() {
     let gb = run_frames(&mut GpuEngine::new(common::gpu().unwrap(), &scene).unwrap());
     for (k, (x, y)) in ga.iter().zip(&gb).enumerate() {
         assert_eq!(x.clock, y.clock, "frame {k}: clocks differ");
-        let same = x
-            .pos
-            .iter()
-            .zip(&y.pos)
-            .all(|(p, q)| p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits()))
-            && x.vel
-                .iter()
-                .zip(&y.vel)
-                .all(|(p, q)| p.iter().zip(q).all(|(a, b)| a.to_bits() == b.to_bits()))
-            && x.info == y.info;
-        assert!(same, "frame {k}: GPU runs are not bit-identical");
+        // Compared in particle-id order, as the output is written (inactive particles keep the
+        // scatter's order inside the engine).
+        let (fx, fy) = (
+            HostFrame::from_engine(&scene, x, 0.0),
+            HostFrame::from_engine(&scene, y, 0.0),
+        );
+        let bits = |f: &HostFrame| -> Vec<u64> {
+            f.x.iter()
+                .flat_map(|p| p.map(f64::to_bits))
+                .chain(f.v.iter().flat_map(|v| v.map(|c| c.to_bits() as u64)))
+                .chain(f.p.iter().map(|p| p.to_bits() as u64))
+                .collect()
+        };
+        assert!(
+            bits(&fx) == bits(&fy),
+            "frame {k}: GPU runs are not bit-identical"
+        );
     }
+}
+
+#[test]
+fn every_stage_agrees_with_inactive_particles() {
+    let Some(ctx) = common::gpu() else { return };
+    let mut scene = common::case_with(
+        "dam_break_2d.toml",
+        &[("spacing = 0.005 ", "spacing = 0.01 ")],
+    );
+    // Seven water particles far above the open top: deactivated at the first grid_count.
+    for i in 0..7 {
+        scene.pos[3 * i][1] = 5.0 + i as f64;
+    }
+    let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
+    let bad: Vec<String> = diffs
+        .iter()
+        .filter(|d| !d.ok())
+        .map(|d| format!("{} {}: {:.3e}", d.stage, d.field, d.rel))
+        .collect();
+    assert!(bad.is_empty(), "{bad:?}");
+    let s = cpu.snapshot().unwrap();
+    assert_eq!(
+        s.info
+            .iter()
+            .filter(|i| i[1] & sanso::model::INACTIVE != 0)
+            .count(),
+        7
+    );
 }

@@ -101,7 +101,9 @@ fn check_definition(scene: &Scene, s: &Snapshot) {
             s.cell_start[cell] as usize <= k && k < s.cell_start[cell + 1] as usize,
             "slot {k} outside its cell's range"
         );
-        if k > 0 {
+        // Sorted by (cell, id) — except the sentinel range of inactive particles, which keeps
+        // the scatter's (timing-dependent) order.
+        if k > 0 && cell < nc {
             assert!((cell, id as u32) > last, "order broken at slot {k}");
         }
         last = (cell, id as u32);
@@ -121,10 +123,20 @@ fn compare(scene: &Scene) {
     let mut gpu = GpuEngine::new(ctx, scene).unwrap();
     let g = run_grid(&mut gpu);
     assert_eq!(g.cell_start, c.cell_start, "cell_start");
-    assert_eq!(g.sorted, c.sorted, "sorted");
-    assert_eq!(g.info, c.info, "info");
-    assert_eq!(g.pos, c.pos, "pos");
-    assert_eq!(g.vel, c.vel, "vel");
+    let active = c.cell_start[c.cell_start.len() - 2] as usize;
+    assert_eq!(g.sorted[..active], c.sorted[..active], "sorted");
+    assert_eq!(g.info[..active], c.info[..active], "info");
+    assert_eq!(g.pos[..active], c.pos[..active], "pos");
+    assert_eq!(g.vel[..active], c.vel[..active], "vel");
+    // The inactive tail: the same particles with the same data, in any order.
+    let tail = |s: &Snapshot| {
+        let mut v: Vec<(u32, u32, [u32; 4])> = (active..s.info.len())
+            .map(|k| (s.info[k][0], s.info[k][1], s.pos[k].map(f32::to_bits)))
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(tail(&g), tail(&c), "inactive particles");
 }
 
 fn random(n: usize, size: f64, seed: u64) -> Vec<[f64; 2]> {

@@ -98,9 +98,10 @@ pub fn grid_scatter<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     }
 }
 
-/// Order each cell's particles by id (insertion sort: cells hold a few dozen particles).
+/// Order each cell's particles by id (insertion sort: cells hold a few dozen particles). The
+/// sentinel range of inactive particles is left in scatter order, as on the GPU.
 pub fn grid_sort_cells<R: Real>(_p: &Params<R>, s: &mut State<R>) {
-    let n_ranges = s.cell_start.len() - 1;
+    let n_ranges = s.cell_start.len() - 2;
     for c in 0..n_ranges {
         let (lo, hi) = (s.cell_start[c] as usize, s.cell_start[c + 1] as usize);
         for k in lo + 1..hi {
