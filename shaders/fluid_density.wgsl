@@ -13,8 +13,8 @@
 @group(0) @binding(6) var<storage, read_write> rho_new: array<f32>;
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
     let rho_i = vel[i].w;

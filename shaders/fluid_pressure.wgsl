@@ -15,8 +15,8 @@
 @group(0) @binding(6) var<storage, read_write> pres: array<vec4<f32>>;
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
     if !is_active(inf) { pres[i] = vec4<f32>(0.0); return; }

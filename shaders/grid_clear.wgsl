@@ -5,6 +5,7 @@
 @group(0) @binding(1) var<storage, read_write> cell_count: array<u32>;
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    if gid.x <= params.grid_dims.w { cell_count[gid.x] = 0u; }
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let c = flat_index(gid, nwg);
+    if c <= params.grid_dims.w { cell_count[c] = 0u; }
 }

@@ -15,8 +15,8 @@ fn finite3(x: vec3<f32>) -> bool {
 }
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     var cell = params.grid_dims.w;
     let inf = info[i];

@@ -10,8 +10,11 @@ const SCAN_BLOCK: u32 = 256u;
 var<workgroup> scan: array<u32, SCAN_BLOCK>;
 
 @compute @workgroup_size(SCAN_BLOCK)
-fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let c = wid.x * SCAN_BLOCK + lid.x;
+fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let block = wid.x + wid.y * nwg.x;
+    // Excess workgroups of a 2-D split (uniform per workgroup, so before any barrier).
+    if block >= params.n_blocks { return; }
+    let c = block * SCAN_BLOCK + lid.x;
     let n = params.grid_dims.w + 1u;
     let own = select(0u, cell_count[min(c, n - 1u)], c < n);
     scan[lid.x] = own;
@@ -23,7 +26,7 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         scan[lid.x] = v;
         workgroupBarrier();
     }
-    let base = block_sums[wid.x];
+    let base = block_sums[block];
     if c < n {
         cell_start[c] = base + scan[lid.x] - own;
         if c == n - 1u { cell_start[n] = base + scan[lid.x]; }

@@ -9,8 +9,11 @@ const SCAN_BLOCK: u32 = 256u;
 var<workgroup> partial: array<u32, SCAN_BLOCK>;
 
 @compute @workgroup_size(SCAN_BLOCK)
-fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>) {
-    let c = wid.x * SCAN_BLOCK + lid.x;
+fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let block = wid.x + wid.y * nwg.x;
+    // Excess workgroups of a 2-D split (uniform per workgroup, so before any barrier).
+    if block >= params.n_blocks { return; }
+    let c = block * SCAN_BLOCK + lid.x;
     let n = params.grid_dims.w + 1u;
     partial[lid.x] = select(0u, cell_count[min(c, n - 1u)], c < n);
     workgroupBarrier();
@@ -18,5 +21,5 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>, @builtin(workgroup_id) wid
         if lid.x < stride { partial[lid.x] += partial[lid.x + stride]; }
         workgroupBarrier();
     }
-    if lid.x == 0u { block_sums[wid.x] = partial[0]; }
+    if lid.x == 0u { block_sums[block] = partial[0]; }
 }

@@ -10,7 +10,7 @@ var<workgroup> chunk_sum: array<u32, SCAN_BLOCK>;
 
 @compute @workgroup_size(SCAN_BLOCK)
 fn main(@builtin(local_invocation_id) lid: vec3<u32>) {
-    let nb = params.groups.z;
+    let nb = params.n_blocks;
     let per = (nb + SCAN_BLOCK - 1u) / SCAN_BLOCK;
     let lo = min(lid.x * per, nb);
     let hi = min(lo + per, nb);

@@ -9,8 +9,8 @@
 @group(0) @binding(4) var<storage, read_write> sorted: array<u32>;
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let c = cell_of[i];
     let k = atomicSub(&cell_count[c], 1u) - 1u;

@@ -10,8 +10,8 @@
 @group(0) @binding(3) var<storage, read_write> sorted: array<u32>;
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let c = gid.x;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let c = flat_index(gid, nwg);
     // Cells only: the sentinel range of inactive particles is never read by a neighbour loop,
     // and sorting it (one thread, O(k²)) would stall runs with many inactive particles.
     if c >= params.grid_dims.w { return; }

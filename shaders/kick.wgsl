@@ -16,8 +16,8 @@ fn finite(x: f32) -> bool {
 }
 
 @compute @workgroup_size(WG)
-fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let i = gid.x;
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
     if !is_active(inf) || phase_bits(inf) == PHASE_WALL { dt_cand[i] = DT_NONE; return; }

@@ -12,8 +12,8 @@
 @group(0) @binding(7) var<storage, read_write> info_tmp: array<vec2<u32>>;
 
 @compute @workgroup_size(WG)
-fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let k = gid.x;
+fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let k = flat_index(gid, nwg);
     if k >= params.n_particles { return; }
     let j = sorted[k];
     pos_tmp[k] = pos[j];
@@ -22,8 +22,8 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>) {
 }
 
 @compute @workgroup_size(WG)
-fn copy_back(@builtin(global_invocation_id) gid: vec3<u32>) {
-    let k = gid.x;
+fn copy_back(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let k = flat_index(gid, nwg);
     if k >= params.n_particles { return; }
     pos[k] = pos_tmp[k];
     vel[k] = vel_tmp[k];

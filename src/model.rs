@@ -72,8 +72,11 @@ pub struct SimParams {
     /// Cells along x, y, z, and their product n_cells (the sentinel cell n_cells holds
     /// inactive particles).
     pub grid_dims: [u32; 4],
-    /// Full dispatch sizes in workgroups: particles, cells (+ sentinel), scan blocks, 1.
+    /// Dispatch sizes in workgroups along x: particles, cells (+ sentinel), scan blocks, 1. A
+    /// count above the adapter's per-dimension limit is split over y (`groups_y`); shaders
+    /// flatten (x, y) and skip the excess.
     pub groups: [u32; 4],
+    pub groups_y: [u32; 4],
     pub n_particles: u32,
     pub dim: u32,
     pub kernel_kind: u32,
@@ -108,7 +111,8 @@ pub struct SimParams {
     pub walled_faces: u32,
     /// Initial particle spacing dp [m].
     pub spacing: f32,
-    pub _pad: u32,
+    /// Scan blocks: ⌈(n_cells + 1)/SCAN_BLOCK⌉.
+    pub n_blocks: u32,
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -255,8 +259,21 @@ impl Constants {
     }
 
     pub fn sim_params(&self) -> SimParams {
+        self.sim_params_split(65_535)
+    }
+
+    /// The uniform block with dispatches split so that no dimension exceeds `max_groups_x`.
+    pub fn sim_params_split(&self, max_groups_x: u32) -> SimParams {
         let n_cells = self.n_cells();
         let groups = |n: u32, per: u32| n.div_ceil(per).max(1);
+        let total = [
+            groups(self.n_particles, WORKGROUP),
+            groups(n_cells + 1, WORKGROUP),
+            groups(n_cells + 1, SCAN_BLOCK),
+            1,
+        ];
+        let gx = total.map(|g| g.min(max_groups_x));
+        let gy = total.map(|g| g.div_ceil(max_groups_x));
         let mut materials = [MaterialParams::zeroed(); MAX_MATERIALS];
         for (d, m) in materials.iter_mut().zip(&self.materials) {
             *d = MaterialParams {
@@ -280,12 +297,8 @@ impl Constants {
                 self.grid_dims[2],
                 n_cells,
             ],
-            groups: [
-                groups(self.n_particles, WORKGROUP),
-                groups(n_cells + 1, WORKGROUP),
-                groups(n_cells + 1, SCAN_BLOCK),
-                1,
-            ],
+            groups: gx,
+            groups_y: gy,
             n_particles: self.n_particles,
             dim: self.dim,
             kernel_kind: self.kernel as u32,
@@ -305,7 +318,7 @@ impl Constants {
             cell_reach: self.cell_reach,
             walled_faces: self.walled_faces,
             spacing: self.spacing as f32,
-            _pad: 0,
+            n_blocks: total[2],
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

@@ -151,3 +151,30 @@ fn every_stage_agrees_with_inactive_particles() {
         7
     );
 }
+
+/// Dispatches split over y (as above 65 535 workgroups, here forced at 3) give the same stages.
+#[test]
+fn every_stage_agrees_with_two_dimensional_dispatches() {
+    let Some(ctx) = common::gpu() else { return };
+    let scene = common::case_with(
+        "dam_break_2d.toml",
+        &[("spacing = 0.005 ", "spacing = 0.01 ")],
+    );
+    let mut gpu = GpuEngine::with_max_groups(ctx, &scene, 3).unwrap();
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
+    let bad: Vec<String> = diffs
+        .iter()
+        .filter(|d| !d.ok())
+        .map(|d| format!("{} {}: {:.3e}", d.stage, d.field, d.rel))
+        .collect();
+    assert!(bad.is_empty(), "{bad:?}");
+    let (rms, _, _) = check_run(
+        &scene,
+        &mut GpuEngine::with_max_groups(common::gpu().unwrap(), &scene, 3).unwrap(),
+        &mut CpuEngine::<f32>::new(&scene),
+        50,
+    )
+    .unwrap();
+    assert!(rms < 1e-3, "{rms}");
+}

@@ -119,9 +119,15 @@ fn compare(scene: &Scene) {
     let mut cpu = CpuEngine::<f32>::new(scene);
     let c = run_grid(&mut cpu);
     check_definition(scene, &c);
-    let Some(ctx) = common::gpu() else { return };
-    let mut gpu = GpuEngine::new(ctx, scene).unwrap();
-    let g = run_grid(&mut gpu);
+    for max_groups_x in [65_535, 3] {
+        let Some(ctx) = common::gpu() else { return };
+        // 3 workgroups per dimension at most: every dispatch is split over y.
+        let mut gpu = GpuEngine::with_max_groups(ctx, scene, max_groups_x).unwrap();
+        compare_gpu(&c, run_grid(&mut gpu));
+    }
+}
+
+fn compare_gpu(c: &Snapshot, g: Snapshot) {
     assert_eq!(g.cell_start, c.cell_start, "cell_start");
     let active = c.cell_start[c.cell_start.len() - 2] as usize;
     assert_eq!(g.sorted[..active], c.sorted[..active], "sorted");
@@ -136,7 +142,7 @@ fn compare(scene: &Scene) {
         v.sort();
         v
     };
-    assert_eq!(tail(&g), tail(&c), "inactive particles");
+    assert_eq!(tail(&g), tail(c), "inactive particles");
 }
 
 fn random(n: usize, size: f64, seed: u64) -> Vec<[f64; 2]> {

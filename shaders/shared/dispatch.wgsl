@@ -6,8 +6,9 @@
 
 fn set_armed(on: bool) {
     let g = select(vec4<u32>(0u), params.groups, on);
-    args[0] = g.x; args[1] = 1u; args[2] = 1u;
-    args[3] = g.y; args[4] = 1u; args[5] = 1u;
-    args[6] = g.z; args[7] = 1u; args[8] = 1u;
-    args[9] = g.w; args[10] = 1u; args[11] = 1u;
+    let h = params.groups_y;
+    args[0] = g.x; args[1] = h.x; args[2] = 1u;
+    args[3] = g.y; args[4] = h.y; args[5] = 1u;
+    args[6] = g.z; args[7] = h.z; args[8] = 1u;
+    args[9] = g.w; args[10] = h.w; args[11] = 1u;
 }

@@ -30,7 +30,8 @@ struct Params {
     gravity: vec4<f32>,      // [m/s²]
     grid_extent: vec4<f32>,  // [m]
     grid_dims: vec4<u32>,    // nx, ny, nz, n_cells
-    groups: vec4<u32>,       // full dispatch sizes: particles, cells + 1, scan blocks, 1
+    groups: vec4<u32>,       // dispatch sizes along x: particles, cells + 1, scan blocks, 1
+    groups_y: vec4<u32>,     // ... and along y, when x alone would exceed the adapter's limit
     n_particles: u32,
     dim: u32,
     kernel_kind: u32,
@@ -50,7 +51,7 @@ struct Params {
     cell_reach: u32,         // neighbour loops visit ±cell_reach cells
     walled_faces: u32,       // bit 2a (2a+1): min (max) face of axis a has walls
     spacing: f32,            // dp [m]
-    pad_a: u32,
+    n_blocks: u32,           // scan blocks
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     materials: array<Material, 8>,
@@ -69,6 +70,11 @@ struct Clock {
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
+
+// The flat invocation index of a (possibly 2-D) dispatch of WG-wide workgroups.
+fn flat_index(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * WG;
+}
 
 fn material_of(info: vec2<u32>) -> Material {
     return params.materials[info.y & MATERIAL_MASK];

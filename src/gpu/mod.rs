@@ -186,13 +186,13 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
             binding / per_particle
         );
     }
-    let groups = c.sim_params().groups;
-    let wg_limit = lim.max_compute_workgroups_per_dimension;
-    if groups[..3].iter().any(|g| *g > wg_limit) {
+    let wg_limit = lim.max_compute_workgroups_per_dimension as u64;
+    let total = (n.div_ceil(crate::model::WORKGROUP as u64))
+        .max((c.n_cells() as u64 + 1).div_ceil(crate::model::WORKGROUP as u64));
+    if total > wg_limit * wg_limit {
         bail!(
-            "{n} particles need {} workgroups in one dispatch, above this adapter's limit of {wg_limit}: the largest run that fits has {} particles",
-            groups[0].max(groups[1]).max(groups[2]),
-            wg_limit as u64 * crate::model::WORKGROUP as u64
+            "{n} particles need {total} workgroups in one dispatch, above this adapter's limit of {wg_limit}² (x × y): the largest run that fits has {} particles",
+            wg_limit * wg_limit * crate::model::WORKGROUP as u64
         );
     }
     Ok(())
@@ -208,11 +208,20 @@ pub fn memory_estimate(c: &Constants) -> u64 {
 
 impl GpuEngine {
     pub fn new(ctx: GpuContext, scene: &Scene) -> Result<Self> {
+        let max_x = ctx.device.limits().max_compute_workgroups_per_dimension;
+        Self::with_max_groups(ctx, scene, max_x)
+    }
+
+    /// As [`GpuEngine::new`], splitting dispatches over y beyond `max_groups_x` workgroups
+    /// (tests use a small value to exercise the split on small scenes).
+    pub fn with_max_groups(ctx: GpuContext, scene: &Scene, max_groups_x: u32) -> Result<Self> {
         let consts = Constants::from_scene(scene);
-        let params = consts.sim_params();
+        let params = consts.sim_params_split(
+            max_groups_x.min(ctx.device.limits().max_compute_workgroups_per_dimension),
+        );
         let n = scene.n();
         let n_cells = consts.n_cells() as usize;
-        let n_blocks = params.groups[2] as usize;
+        let n_blocks = params.n_blocks as usize;
         check_fits(&ctx.device.limits(), &consts)?;
         let d = &ctx.device;
         let storage = |label: &str, size: u64| {
@@ -854,7 +863,8 @@ impl Engine for GpuEngine {
         q.write_buffer(&b.sorted, 0, bytemuck::cast_slice(&s.sorted));
         q.write_buffer(&b.clock, 0, bytemuck::bytes_of(&s.clock));
         let g = if s.armed { self.params.groups } else { [0; 4] };
-        let args: [u32; 12] = [g[0], 1, 1, g[1], 1, 1, g[2], 1, 1, g[3], 1, 1];
+        let h = self.params.groups_y;
+        let args: [u32; 12] = [g[0], h[0], 1, g[1], h[1], 1, g[2], h[2], 1, g[3], h[3], 1];
         q.write_buffer(&b.args, 0, bytemuck::cast_slice(&args));
         Ok(())
     }
