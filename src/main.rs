@@ -60,6 +60,9 @@ enum Command {
         /// uninterrupted run on the same engine and adapter); combine with --until to go further.
         #[arg(long, value_name = "OUTDIR", conflicts_with = "out")]
         resume: Option<PathBuf>,
+        /// Also write ParaView files: vtk/NNNNNN.vtu per frame and frames.pvd.
+        #[arg(long)]
+        vtk: bool,
     },
     /// Compare the GPU and CPU engines stage by stage and after N steps.
     Check {
@@ -123,6 +126,7 @@ fn real_main() -> Result<()> {
             frames,
             no_pictures,
             resume,
+            vtk,
         } => {
             let scene = load(&case)?;
             let out = resume
@@ -153,6 +157,7 @@ fn real_main() -> Result<()> {
                 pictures: !no_pictures,
                 progress: true,
                 resume: resume.is_some(),
+                vtk,
             };
             let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
             eprintln!(

@@ -116,6 +116,8 @@ pub struct RunOptions {
     pub progress: bool,
     /// Continue the run in `out_dir` from its checkpoint.
     pub resume: bool,
+    /// Also write each frame as `vtk/NNNNNN.vtu` and the time series `frames.pvd` (ParaView).
+    pub vtk: bool,
 }
 
 #[derive(Clone, Debug)]
@@ -175,6 +177,48 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
     if old.exists() {
         std::fs::remove_dir_all(&old)?;
     }
+    Ok(())
+}
+
+/// Write a frame as `vtk/NNNNNN.vtu`: the same fields as the `.npy` frames, 3-D points and
+/// vectors (z = 0 in 2-D).
+pub fn write_vtk_frame(out: &Path, index: usize, f: &HostFrame) -> Result<()> {
+    use crate::output::vtk::{write_vtu, Field};
+    std::fs::create_dir_all(out.join("vtk"))?;
+    let points: Vec<[f32; 3]> =
+        f.x.iter()
+            .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
+            .collect();
+    let v: Vec<f32> = f.v.iter().flatten().copied().collect();
+    write_vtu(
+        &out.join("vtk").join(format!("{index:06}.vtu")),
+        &points,
+        &[
+            Field::F32 {
+                name: "v",
+                components: 3,
+                data: &v,
+            },
+            Field::F32 {
+                name: "rho",
+                components: 1,
+                data: &f.rho,
+            },
+            Field::F32 {
+                name: "p",
+                components: 1,
+                data: &f.p,
+            },
+            Field::U8 {
+                name: "phase",
+                data: &f.phase,
+            },
+            Field::U8 {
+                name: "active",
+                data: &f.active,
+            },
+        ],
+    )?;
     Ok(())
 }
 
@@ -475,6 +519,23 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                     }
                 }
             }
+        }
+        if opts.vtk {
+            or_fail!(write_vtk_frame(out, k, &frame));
+            let mut series: Vec<(f64, String)> = frames_json
+                .iter()
+                .map(|f| {
+                    (
+                        f["time"].as_f64().unwrap_or(0.0),
+                        format!("vtk/{:06}.vtu", f["index"].as_u64().unwrap_or(0)),
+                    )
+                })
+                .collect();
+            series.push((t, format!("vtk/{k:06}.vtu")));
+            or_fail!(output::write_atomic(
+                &out.join("frames.pvd"),
+                &output::vtk::pvd_bytes(&series)
+            ));
         }
         if pictures {
             let path = out

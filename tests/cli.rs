@@ -559,3 +559,41 @@ fn gpu_builds_only_the_scene_passes() {
             .any(|p| p.contains("soil") || p.contains("drag") || p.contains("air")));
     }
 }
+
+/// `--vtk` writes a `.vtu` per frame and a `.pvd` time series listing them.
+#[test]
+fn vtk_output_for_paraview() {
+    let out = std::env::temp_dir().join(format!("sanso-cli-{}-vtk", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(env!("CARGO_BIN_EXE_sanso"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "run",
+            "cases/hydrostatic_2d.toml",
+            "--backend",
+            "cpu",
+            "--until",
+            "0.1",
+            "--no-pictures",
+            "--vtk",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for k in 0..3 {
+        let f = std::fs::read(out.join(format!("vtk/{k:06}.vtu"))).unwrap();
+        assert!(
+            f.starts_with(b"<?xml") && f.ends_with(b"</VTKFile>\n"),
+            "frame {k}"
+        );
+        let head = String::from_utf8_lossy(&f[..2000.min(f.len())]).to_string();
+        for name in ["\"v\"", "\"rho\"", "\"p\"", "\"phase\"", "\"active\""] {
+            assert!(head.contains(name), "frame {k} lacks {name}");
+        }
+    }
+    let pvd = std::fs::read_to_string(out.join("frames.pvd")).unwrap();
+    assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");
+    assert!(pvd.contains("timestep=\"0.1\"") && pvd.contains("vtk/000002.vtu"));
+}

@@ -2,6 +2,7 @@
 //! rename), so a killed run never leaves a partial file that looks complete.
 
 pub mod picture;
+pub mod vtk;
 
 use npyz::WriterBuilder;
 use std::io::Write;

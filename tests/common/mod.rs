@@ -66,5 +66,6 @@ pub fn quiet(out: &Path) -> sanso::sim::RunOptions {
         pictures: false,
         progress: false,
         resume: false,
+        vtk: false,
     }
 }
