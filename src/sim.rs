@@ -83,6 +83,11 @@ impl HostFrame {
         None
     }
 
+    /// Particles that have left the domain.
+    pub fn deactivated(&self) -> usize {
+        self.active.iter().filter(|a| **a == 0).count()
+    }
+
     pub fn speed(&self, i: usize) -> f32 {
         let v = self.v[i];
         (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
@@ -478,7 +483,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             })
         };
         if let Some(msg) = bad {
-            let deact = frame.active.iter().filter(|a| **a == 0).count();
+            let deact = frame.deactivated();
             write_run_json(
                 "failed",
                 &frames_json,
@@ -554,7 +559,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         last_step = frame.step;
         last_wall = Instant::now();
         frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short}));
-        let deact = frame.active.iter().filter(|a| **a == 0).count();
+        let deact = frame.deactivated();
         progress.frame(k, n_frames, t, frame.step, sps);
         last = Some(frame);
         if cut_short || interrupted() {
@@ -573,7 +578,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     }
     progress.finish();
     let last = last.ok_or_else(|| anyhow::anyhow!("nothing to run: the output folder already reaches t = {t} s (use --until to go further)"))?;
-    let deact = last.active.iter().filter(|a| **a == 0).count();
+    let deact = last.deactivated();
     write_run_json(
         status,
         &frames_json,

@@ -8,17 +8,22 @@ use sanso::engine::Engine;
 use sanso::gpu::GpuEngine;
 use sanso::sim::HostFrame;
 
+/// The comparisons beyond their tolerance, one line each.
+fn failures(diffs: &[sanso::check::FieldDiff]) -> Vec<String> {
+    diffs
+        .iter()
+        .filter(|d| !d.ok())
+        .map(|d| format!("{} {}: {:.3e} > {:.1e}", d.stage, d.field, d.rel, d.tol))
+        .collect()
+}
+
 fn stages_agree(case: &str, edits: &[(&str, &str)]) {
     let Some(ctx) = common::gpu() else { return };
     let scene = common::case_with(case, edits);
     let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
     let mut cpu = CpuEngine::<f32>::new(&scene);
     let diffs = check_stages(&scene, &mut gpu, &mut cpu, 20).unwrap();
-    let bad: Vec<String> = diffs
-        .iter()
-        .filter(|d| !d.ok())
-        .map(|d| format!("{} {}: {:.3e} > {:.1e}", d.stage, d.field, d.rel, d.tol))
-        .collect();
+    let bad = failures(&diffs);
     for d in &diffs {
         eprintln!(
             "{case} {:<16} {:<26} {:.3e} (tol {:.0e})",
@@ -136,11 +141,7 @@ fn every_stage_agrees_with_inactive_particles() {
     let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
     let mut cpu = CpuEngine::<f32>::new(&scene);
     let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
-    let bad: Vec<String> = diffs
-        .iter()
-        .filter(|d| !d.ok())
-        .map(|d| format!("{} {}: {:.3e}", d.stage, d.field, d.rel))
-        .collect();
+    let bad = failures(&diffs);
     assert!(bad.is_empty(), "{bad:?}");
     let s = cpu.snapshot().unwrap();
     assert_eq!(
@@ -163,11 +164,7 @@ fn every_stage_agrees_with_two_dimensional_dispatches() {
     let mut gpu = GpuEngine::with_max_groups(ctx, &scene, 3).unwrap();
     let mut cpu = CpuEngine::<f32>::new(&scene);
     let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
-    let bad: Vec<String> = diffs
-        .iter()
-        .filter(|d| !d.ok())
-        .map(|d| format!("{} {}: {:.3e}", d.stage, d.field, d.rel))
-        .collect();
+    let bad = failures(&diffs);
     assert!(bad.is_empty(), "{bad:?}");
     let (rms, _, _) = check_run(
         &scene,

@@ -93,10 +93,8 @@ fn resume_is_bit_identical(backend: &str) {
             );
         }
     }
-    let ja: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(a.join("run.json")).unwrap()).unwrap();
-    let jb: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(b.join("run.json")).unwrap()).unwrap();
+    let ja: serde_json::Value = common::run_json(&a);
+    let jb: serde_json::Value = common::run_json(&b);
     assert_eq!(jb["status"], "completed");
     let steps = |j: &serde_json::Value| {
         j["frames"]
@@ -205,8 +203,7 @@ fn sigint_writes_a_final_frame_and_resume_completes() {
         Some(130),
         "exit status after SIGINT: {status:?}"
     );
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let doc: serde_json::Value = common::run_json(&out);
     assert_eq!(doc["status"], "interrupted");
     let frames = doc["frames"].as_array().unwrap();
     let last = frames.last().unwrap()["index"].as_u64().unwrap() as usize;
@@ -225,8 +222,7 @@ fn sigint_writes_a_final_frame_and_resume_completes() {
         "--until",
         &until,
     ]);
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let doc: serde_json::Value = common::run_json(&out);
     assert_eq!(doc["status"], "completed");
     let times: Vec<f64> = doc["frames"]
         .as_array()

@@ -31,8 +31,7 @@ fn check_watchdog(engine: &mut dyn Engine, tag: &str) {
         msg.contains("watchdog at step") && msg.contains("particle") && msg.contains("t = "),
         "diagnostic lacks step/time/particle: {msg}"
     );
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let doc: serde_json::Value = common::run_json(&out);
     assert_eq!(doc["status"], "failed");
     assert!(doc["failure"].as_str().unwrap().contains("watchdog"));
     // The last good frame is on disk and complete; no frame after it.
@@ -80,15 +79,14 @@ fn check_leaving(engine: &mut dyn Engine, tag: &str) {
     let scene = leaving_scene();
     let out = common::tmp_dir(tag);
     let s = run(&scene, engine, &common::quiet(&out)).unwrap_or_else(|e| panic!("{e:#}"));
-    let gone = s.last.active.iter().filter(|a| **a == 0).count();
+    let gone = s.last.deactivated();
     let water = scene.counts()[1];
     eprintln!("{tag}: {gone} of {water} water particles left the domain");
     assert!(
         gone > water / 2,
         "only {gone} of {water} particles were deactivated"
     );
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let doc: serde_json::Value = common::run_json(&out);
     assert_eq!(doc["deactivated"].as_u64().unwrap() as usize, gone);
     // Every particle is still in the output, in id order, with finite values.
     assert_eq!(s.last.x.len(), scene.n());
@@ -363,8 +361,7 @@ fn an_io_error_is_recorded_in_run_json() {
         &common::quiet(&out),
     )
     .expect_err("the I/O error was swallowed");
-    let doc: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    let doc: serde_json::Value = common::run_json(&out);
     eprintln!("{err:#}");
     assert_eq!(doc["status"], "failed");
     assert!(!doc["failure"].as_str().unwrap().is_empty());

@@ -69,3 +69,9 @@ pub fn quiet(out: &Path) -> sanso::sim::RunOptions {
         vtk: false,
     }
 }
+
+/// The run.json of an output folder, parsed.
+pub fn run_json(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).expect("run.json"))
+        .expect("run.json is JSON")
+}
