@@ -10,6 +10,8 @@
 @group(0) @binding(5) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(6) var<storage, read_write> dt_cand: array<f32>;
 @group(0) @binding(7) var<storage, read> rho_new: array<f32>;
+// Soil keeps its continuity density in stress_b.w (soil_stress).
+@group(0) @binding(8) var<storage, read> stress_b: array<vec4<f32>>;
 
 fn finite(x: f32) -> bool {
     return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
@@ -25,7 +27,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let half = clock.dt * 0.5;
     let a = acc[i];
     var v = vel[i];
-    v = vec4<f32>(v.xyz + half * a.xyz, rho_new[i]);
+    var rho = rho_new[i];
+    if phase_bits(inf) == PHASE_SOIL { rho = stress_b[i].w; }
+    v = vec4<f32>(v.xyz + half * a.xyz, rho);
     vel[i] = v;
     let speed = sqrt(dot(v.xyz, v.xyz));
     let amag = sqrt(dot(a.xyz, a.xyz));

@@ -79,8 +79,13 @@ fn mismatch<T: PartialEq>(a: &[T], b: &[T]) -> f64 {
 const TOL_LOCAL: f64 = 1e-5;
 const TOL_SUM: f64 = 5e-4;
 
-/// Compare the buffers a stage writes.
-pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+/// Compare the buffers a stage writes (`before`: the state both engines started the stage from).
+pub fn compare_stage(
+    pass: Pass,
+    before: &Snapshot,
+    gpu: &Snapshot,
+    cpu: &Snapshot,
+) -> Vec<FieldDiff> {
     let st = pass.name().to_string();
     let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
         stage: st.clone(),
@@ -241,6 +246,69 @@ pub fn compare_stage(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDif
             ),
         ],
         Pass::DtReduce => vec![d("clock", clock_diff(), TOL_LOCAL)],
+        Pass::ReorderSoil => {
+            // Compare by id (the sentinel range may be in another order).
+            let by_id = |s: &Snapshot| {
+                let mut v: Vec<(u32, [f32; 4], [f32; 4], [f32; 4])> = (0..s.info.len())
+                    .map(|k| (s.info[k][0], s.stress_a[k], s.stress_b[k], s.pres[k]))
+                    .collect();
+                v.sort_by_key(|e| e.0);
+                v
+            };
+            let (g, c) = (by_id(gpu), by_id(cpu));
+            let pick = |v: &[(u32, [f32; 4], [f32; 4], [f32; 4])], k: usize| -> Vec<[f32; 4]> {
+                v.iter()
+                    .map(|e| match k {
+                        0 => e.1,
+                        1 => e.2,
+                        _ => e.3,
+                    })
+                    .collect()
+            };
+            vec![
+                d("stress_a", rel4(&pick(&g, 0), &pick(&c, 0), 0..4), 0.0),
+                d("stress_b", rel4(&pick(&g, 1), &pick(&c, 1), 0..4), 0.0),
+                d("pres", rel4(&pick(&g, 2), &pick(&c, 2), 0..4), 0.0),
+            ]
+        }
+        // σ_new = σ + dt·σ̇(L): the neighbour sum enters scaled by dt, so compare the increment
+        // against the increment's scale (TOL_SUM) and the result as a local update.
+        Pass::SoilStress => {
+            let inc = |s: &Snapshot, a: bool| -> Vec<[f32; 4]> {
+                let (now, old) = if a {
+                    (&s.stress_a, &before.stress_a)
+                } else {
+                    (&s.stress_b, &before.stress_b)
+                };
+                now.iter()
+                    .zip(old)
+                    .map(|(x, y)| [x[0] - y[0], x[1] - y[1], x[2] - y[2], x[3] - y[3]])
+                    .collect()
+            };
+            vec![
+                d(
+                    "Δstress_a",
+                    rel4(&inc(gpu, true), &inc(cpu, true), 0..4),
+                    TOL_SUM,
+                ),
+                d(
+                    "Δσ_yz, Δσ_zx",
+                    rel4(&inc(gpu, false), &inc(cpu, false), 0..2),
+                    TOL_SUM,
+                ),
+                d("Δε_p", rel4(&inc(gpu, false), &inc(cpu, false), 2..3), TOL_SUM),
+                d("Δρ", rel4(&inc(gpu, false), &inc(cpu, false), 3..4), TOL_SUM),
+                d("stress_a", rel4(&gpu.stress_a, &cpu.stress_a, 0..4), TOL_LOCAL),
+                d("stress_b", rel4(&gpu.stress_b, &cpu.stress_b, 0..4), TOL_LOCAL),
+                d("pres (artificial stress)", rel4(&gpu.pres, &cpu.pres, 0..3), TOL_SUM),
+            ]
+        }
+        Pass::SoilWalls => vec![
+            d("stress_a (walls)", rel4(&gpu.stress_a, &cpu.stress_a, 0..4), TOL_SUM),
+            d("stress_b (walls)", rel4(&gpu.stress_b, &cpu.stress_b, 0..4), TOL_SUM),
+            d("pres.yzw (ghost velocity)", rel4(&gpu.pres, &cpu.pres, 1..4), TOL_SUM),
+        ],
+        Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
     }
 }
 
@@ -275,13 +343,17 @@ pub fn check_stages(
         cpu.run_stage(pass)?;
         let g = gpu.snapshot()?;
         let c = cpu.snapshot()?;
-        out.extend(compare_stage(pass, &g, &c));
+        out.extend(compare_stage(pass, &state, &g, &c));
         // A comparison of two no-ops proves nothing: stages that always change the state must.
         // (The grid stages may legitimately rebuild what the last step left when no particle
         // changed cells.)
         let must_change = !matches!(
             pass,
-            Pass::GridClear | Pass::GridScanApply | Pass::GridSortCells | Pass::Reorder
+            Pass::GridClear
+                | Pass::GridScanApply
+                | Pass::GridSortCells
+                | Pass::Reorder
+                | Pass::ReorderSoil
         );
         if must_change && c == state {
             out.push(FieldDiff {

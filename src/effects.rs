@@ -30,6 +30,15 @@ pub enum Pass {
     FluidPressure,
     /// The fused fluid force loop: pressure force, artificial viscosity, gravity.
     FluidForces,
+    /// Gather the soil stress and the walls' ghost velocities into the new cell order.
+    ReorderSoil,
+    /// Soil strain rate and spin, Jaumann stress update and Drucker–Prager return, continuity
+    /// density, artificial stress.
+    SoilStress,
+    /// Wall particles take stress, density and ghost velocity from the soil nearby.
+    SoilWalls,
+    /// Soil momentum: stress divergence, artificial viscosity and stress, gravity, damping.
+    SoilForces,
     /// Second half kick, the new density stored, watchdog, per-particle time-step candidates.
     Kick,
     /// Global min-reduction of the time step, clock update, stop at the frame's end.
@@ -52,13 +61,17 @@ impl Pass {
             Pass::FluidDensity => "fluid_density",
             Pass::FluidPressure => "fluid_pressure",
             Pass::FluidForces => "fluid_forces",
+            Pass::ReorderSoil => "reorder_soil",
+            Pass::SoilStress => "soil_stress",
+            Pass::SoilWalls => "soil_walls",
+            Pass::SoilForces => "soil_forces",
             Pass::Kick => "kick",
             Pass::DtReduce => "dt_reduce",
         }
     }
 
     /// Every stage, in step order (frame_begin first).
-    pub const ALL: [Pass; 15] = [
+    pub const ALL: [Pass; 19] = [
         Pass::FrameBegin,
         Pass::KickDrift,
         Pass::GridClear,
@@ -69,9 +82,13 @@ impl Pass {
         Pass::GridScatter,
         Pass::GridSortCells,
         Pass::Reorder,
+        Pass::ReorderSoil,
         Pass::FluidDensity,
         Pass::FluidPressure,
         Pass::FluidForces,
+        Pass::SoilStress,
+        Pass::SoilWalls,
+        Pass::SoilForces,
         Pass::Kick,
         Pass::DtReduce,
     ];
@@ -107,6 +124,17 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
     }
     if phases[PHASE_SOIL as usize] {
         e.push("soil");
+        let soils = scene.materials[1..].iter().filter_map(|m| m.soil.as_ref());
+        let soils: Vec<_> = soils.collect();
+        if soils.iter().any(|m| !m.elastic_only) {
+            e.push("soil_plasticity");
+        }
+        if soils.iter().any(|m| m.artificial_stress > 0.0) {
+            e.push("artificial_stress");
+        }
+        if soils.iter().any(|m| m.damping > 0.0) {
+            e.push("settling_damping");
+        }
     }
     if has_walls {
         e.push("walls");
@@ -122,10 +150,21 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     let e = effects(scene);
     let mut p = vec![Pass::KickDrift];
     p.extend_from_slice(&Pass::NEIGHBOUR_GRID);
+    let soil = e.contains(&"soil");
+    if soil {
+        p.push(Pass::ReorderSoil);
+    }
     if e.contains(&"weakly_compressible_fluid") {
         p.push(Pass::FluidDensity);
         p.push(Pass::FluidPressure);
         p.push(Pass::FluidForces);
+    }
+    if soil {
+        p.push(Pass::SoilStress);
+        if e.contains(&"walls") {
+            p.push(Pass::SoilWalls);
+        }
+        p.push(Pass::SoilForces);
     }
     p.push(Pass::Kick);
     p.push(Pass::DtReduce);

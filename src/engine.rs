@@ -16,8 +16,15 @@ pub struct Snapshot {
     pub info: Vec<[u32; 2]>,
     /// xyz acceleration [m/s²], w unused.
     pub acc: Vec<[f32; 4]>,
-    /// x pressure [Pa], yzw the no-slip ghost velocity of wall particles [m/s].
+    /// Fluid: x pressure [Pa]. Walls: x the extrapolated fluid pressure [Pa], yzw the ghost
+    /// velocity [m/s]. Soil: xyz the artificial stress R/ρ² terms [m²/s²] (2-D: xx, yy, xy;
+    /// 3-D: xx, yy, zz).
     pub pres: Vec<[f32; 4]>,
+    /// Soil: (σ_xx, σ_yy, σ_zz, σ_xy) [Pa], tension positive; walls: the extrapolated stress.
+    pub stress_a: Vec<[f32; 4]>,
+    /// Soil: (σ_yz, σ_zx [Pa], accumulated plastic strain ε_p [-], ρ_new [kg/m³]); walls: the
+    /// extrapolated (σ_yz, σ_zx, 0, ρ).
+    pub stress_b: Vec<[f32; 4]>,
     /// Density after this step's continuity update [kg/m³] (fluid_density → kick).
     pub rho_new: Vec<f32>,
     /// Per-particle time-step candidate [s].
@@ -43,6 +50,9 @@ pub struct FrameData {
     /// Accelerations of the last force evaluation (the next step's first kick needs them):
     /// with pos, vel, info and clock, the complete state between frames.
     pub acc: Vec<[f32; 4]>,
+    /// Soil stress (see [`Snapshot::stress_a`]); empty-sized scenes without soil carry zeros.
+    pub stress_a: Vec<[f32; 4]>,
+    pub stress_b: Vec<[f32; 4]>,
 }
 
 /// A checkpoint: named byte sections behind a magic and the engine's name, so that a resume on

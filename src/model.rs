@@ -118,6 +118,8 @@ pub struct SimParams {
     pub domain_lo: [f32; 4],
     pub domain_hi: [f32; 4],
     pub materials: [MaterialParams; MAX_MATERIALS],
+    /// Soil constants per material (zero for the others).
+    pub soil: [SoilMaterialParams; MAX_MATERIALS],
 }
 
 /// Simulation clock and watchdog state, on the GPU a storage buffer written only by the
@@ -177,6 +179,8 @@ pub struct Constants {
     pub domain_lo: [f64; 3],
     pub domain_hi: [f64; 3],
     pub materials: Vec<MaterialParams64>,
+    /// Soil constants per material (zero for the others).
+    pub soil: Vec<crate::cpu::soil::SoilParams<f64>>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -212,6 +216,19 @@ impl Constants {
                     EosKind::Tait => EOS_TAIT,
                     EosKind::Linear => EOS_LINEAR,
                 },
+            })
+            .collect();
+        let soil = scene
+            .materials
+            .iter()
+            .map(|m| match &m.soil {
+                Some(sm) => {
+                    let mut p = sm.params();
+                    p.artificial_stress = sm.artificial_stress;
+                    p.damping = sm.damping;
+                    p
+                }
+                None => crate::cpu::soil::SoilParams::new(0.0, 0.0, 0.0, 0.0, 0.0, true),
             })
             .collect();
         let c_max = scene.max_sound_speed();
@@ -251,6 +268,7 @@ impl Constants {
             domain_lo,
             domain_hi,
             materials,
+            soil,
         }
     }
 
@@ -285,6 +303,10 @@ impl Constants {
                 eos: m.eos,
                 _pad: [0; 2],
             };
+        }
+        let mut soil = [SoilMaterialParams::zeroed(); MAX_MATERIALS];
+        for (d, m) in soil.iter_mut().zip(&self.soil) {
+            *d = SoilMaterialParams::from(m);
         }
         let g = &self.gravity;
         let e = &self.grid_extent;
@@ -332,6 +354,7 @@ impl Constants {
                 0.0,
             ],
             materials,
+            soil,
         }
     }
 }
@@ -347,7 +370,10 @@ pub struct SoilMaterialParams {
     pub k_c: f32,
     pub alpha_psi: f32,
     pub elastic_only: u32,
-    pub _pad: [u32; 2],
+    /// Artificial stress coefficient ε [-].
+    pub artificial_stress: f32,
+    /// Velocity damping ζ [1/s].
+    pub damping: f32,
 }
 
 impl From<&crate::cpu::soil::SoilParams<f64>> for SoilMaterialParams {
@@ -359,7 +385,8 @@ impl From<&crate::cpu::soil::SoilParams<f64>> for SoilMaterialParams {
             k_c: m.k_c as f32,
             alpha_psi: m.alpha_psi as f32,
             elastic_only: m.elastic_only as u32,
-            _pad: [0; 2],
+            artificial_stress: m.artificial_stress as f32,
+            damping: m.damping as f32,
         }
     }
 }

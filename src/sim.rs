@@ -1,6 +1,6 @@
 //! The driver: time loop, frames, watchdog, progress. It does not know which engine it drives.
 
-use crate::case::geometry::PHASE_WALL;
+use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
 use crate::case::{ProbeKind, Scene, AXES};
 use crate::engine::{Engine, FrameData};
 use crate::model::{INACTIVE, NO_PARTICLE};
@@ -34,6 +34,12 @@ pub struct HostFrame {
     pub p: Vec<f32>,
     pub phase: Vec<u8>,
     pub active: Vec<u8>,
+    /// Stress [Pa], tension positive, [xx, yy, zz, xy, yz, zx] (soil: the effective stress; walls:
+    /// the stress extrapolated from the soil; fluids: zero). In 2-D plane strain zz is the
+    /// out-of-plane stress.
+    pub stress: Vec<[f32; 6]>,
+    /// Accumulated equivalent plastic strain [-] (soil).
+    pub eps_p: Vec<f32>,
 }
 
 impl HostFrame {
@@ -49,6 +55,8 @@ impl HostFrame {
             p: vec![0.0; n],
             phase: vec![0; n],
             active: vec![0; n],
+            stress: vec![[0.0; 6]; n],
+            eps_p: vec![0.0; n],
         };
         for k in 0..n {
             let id = d.info[k][0] as usize;
@@ -60,6 +68,14 @@ impl HostFrame {
             let mat = crate::model::material_index(d.info[k][1]);
             f.phase[id] = scene.materials[mat].phase as u8;
             f.active[id] = (d.info[k][1] & INACTIVE == 0) as u8;
+            let phase = f.phase[id] as u32;
+            if phase == PHASE_SOIL || phase == PHASE_WALL {
+                let (a, b) = (d.stress_a[k], d.stress_b[k]);
+                f.stress[id] = [a[0], a[1], a[2], a[3], b[0], b[1]];
+            }
+            if phase == PHASE_SOIL {
+                f.eps_p[id] = d.stress_b[k][2];
+            }
         }
         f
     }
@@ -169,6 +185,11 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
     output::write_npy(&tmp.join("p.npy"), &[n], &f.p)?;
     output::write_npy(&tmp.join("phase.npy"), &[n], &f.phase)?;
     output::write_npy(&tmp.join("active.npy"), &[n], &f.active)?;
+    if scene.counts()[PHASE_SOIL as usize] > 0 {
+        let st: Vec<f32> = f.stress.iter().flatten().copied().collect();
+        output::write_npy(&tmp.join("stress.npy"), &[n, 6], &st)?;
+        output::write_npy(&tmp.join("eps_p.npy"), &[n], &f.eps_p)?;
+    }
     // Replacing a frame (a resumed run redoes one): move the old one aside first, so that a
     // crash never leaves frame `index` missing.
     let old = frames.join(format!(".{index:06}.old"));
@@ -195,6 +216,23 @@ pub fn write_vtk_frame(out: &Path, index: usize, f: &HostFrame) -> Result<()> {
             .map(|p| [p[0] as f32, p[1] as f32, p[2] as f32])
             .collect();
     let v: Vec<f32> = f.v.iter().flatten().copied().collect();
+    let stress: Vec<f32> = f.stress.iter().flatten().copied().collect();
+    let soil_fields = if f.phase.iter().any(|p| *p as u32 == PHASE_SOIL) {
+        vec![
+            Field::F32 {
+                name: "stress",
+                components: 6,
+                data: &stress,
+            },
+            Field::F32 {
+                name: "eps_p",
+                components: 1,
+                data: &f.eps_p,
+            },
+        ]
+    } else {
+        vec![]
+    };
     write_vtu(
         &out.join("vtk").join(format!("{index:06}.vtu")),
         &points,
@@ -222,7 +260,10 @@ pub fn write_vtk_frame(out: &Path, index: usize, f: &HostFrame) -> Result<()> {
                 name: "active",
                 data: &f.active,
             },
-        ],
+        ]
+        .into_iter()
+        .chain(soil_fields)
+        .collect::<Vec<_>>(),
     )?;
     Ok(())
 }
@@ -275,6 +316,35 @@ pub fn write_picture(
             "m/s",
             picture::Colormap::Coolwarm,
         ),
+        "stress_xx" | "stress_yy" | "stress_zz" | "stress_xy" | "mean_stress" | "eps_p" => {
+            let soil = |i: usize, v: f32| {
+                if f.phase[i] as u32 == PHASE_SOIL {
+                    v
+                } else {
+                    f32::NAN
+                }
+            };
+            let pick = |i: usize| -> f32 {
+                let st = &f.stress[i];
+                match field {
+                    "stress_xx" => st[0],
+                    "stress_yy" => st[1],
+                    "stress_zz" => st[2],
+                    "stress_xy" => st[3],
+                    "mean_stress" => (st[0] + st[1] + st[2]) / 3.0,
+                    _ => f.eps_p[i],
+                }
+            };
+            (
+                idx.iter().map(|&i| soil(i, pick(i))).collect(),
+                if field == "eps_p" { "-" } else { "Pa" },
+                if field == "eps_p" {
+                    picture::Colormap::Viridis
+                } else {
+                    picture::Colormap::Coolwarm
+                },
+            )
+        }
         _ => (
             idx.iter().map(|&i| f.phase[i] as f32).collect(),
             "",

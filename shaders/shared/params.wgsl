@@ -1,6 +1,8 @@
 // Shared declarations of every stage. Keep in sync with `SimParams`, `MaterialParams` and
 // `Clock` in src/model.rs (a test checks sizes and offsets against naga's layout).
 
+//#include soil_material.wgsl
+
 const WG: u32 = 64u;
 const INACTIVE: u32 = 0x80000000u;
 const MATERIAL_MASK: u32 = 0xffu;
@@ -55,6 +57,7 @@ struct Params {
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     materials: array<Material, 8>,
+    soil: array<SoilMaterial, 8>,
 }
 
 struct Clock {

@@ -2,17 +2,7 @@
 // with a tension cut-off. The twin of src/cpu/soil.rs (same formulas, same branches; see there
 // for the equations). Stress is tension-positive, [xx, yy, zz, xy, yz, zx].
 
-// Keep in sync with SoilParams in src/cpu/soil.rs.
-struct SoilMaterial {
-    bulk: f32,          // K [Pa]
-    shear: f32,         // G [Pa]
-    alpha_phi: f32,     // α_φ [-]
-    k_c: f32,           // k_c [Pa]
-    alpha_psi: f32,     // α_ψ [-]
-    elastic_only: u32,
-    pad0: u32,
-    pad1: u32,
-}
+//#include soil_material.wgsl
 
 struct StressUpdate {
     stress: array<f32, 6>,
@@ -97,4 +87,32 @@ fn soil_stress_update(m: SoilMaterial, s: array<f32, 6>, e: array<f32, 6>, spin:
     for (var k = 3u; k < 6u; k++) { out[k] = t[k] * scale; }
     let eq = dl_used * sqrt(2.0 / 3.0 * (3.0 * m.alpha_psi * m.alpha_psi + 0.5));
     return StressUpdate(out, eq);
+}
+
+// Gray, Monaghan & Swift (2001) artificial stress of one particle: −ε σ'/ρ² on each tensile
+// principal stress. 2-D: in-plane principal frame, (R_xx, R_yy, R_xy); 3-D: the diagonal
+// approximation, (R_xx, R_yy, R_zz). Twin: cpu::soil::artificial_stress.
+fn artificial_stress(dim: u32, eps: f32, s: array<f32, 6>, rho: f32) -> vec3<f32> {
+    if eps <= 0.0 { return vec3<f32>(0.0); }
+    let k = -eps / (rho * rho);
+    if dim == 3u {
+        return vec3<f32>(select(0.0, k * s[0], s[0] > 0.0), select(0.0, k * s[1], s[1] > 0.0),
+                         select(0.0, k * s[2], s[2] > 0.0));
+    }
+    let c = 0.5 * (s[0] + s[1]);
+    let d = 0.5 * (s[0] - s[1]);
+    let r = sqrt(d * d + s[3] * s[3]);
+    let l1 = c + r;
+    let l2 = c - r;
+    if l1 <= 0.0 { return vec3<f32>(0.0); }
+    let th = 0.5 * atan2(2.0 * s[3], s[0] - s[1]);
+    let sn = sin(th);
+    let cs = cos(th);
+    let r1 = select(0.0, k * l1, l1 > 0.0);
+    let r2 = select(0.0, k * l2, l2 > 0.0);
+    return vec3<f32>(r1 * cs * cs + r2 * sn * sn, r1 * sn * sn + r2 * cs * cs, (r1 - r2) * sn * cs);
+}
+
+fn unpack_stress(a: vec4<f32>, b: vec4<f32>) -> array<f32, 6> {
+    return array<f32, 6>(a.x, a.y, a.z, a.w, b.x, b.y);
 }

@@ -28,6 +28,53 @@ pub struct MaterialModel {
     pub eos: EosKind,
     /// Monaghan artificial viscosity α [-].
     pub alpha: f64,
+    /// The skeleton's constants, for soil materials.
+    pub soil: Option<SoilModel>,
+}
+
+/// A soil material in engineering units (DESIGN §2.4).
+#[derive(Clone, Copy, Debug)]
+pub struct SoilModel {
+    /// Young's modulus E [Pa].
+    pub young: f64,
+    /// Poisson's ratio ν [-].
+    pub poisson: f64,
+    /// Friction angle φ [rad].
+    pub friction: f64,
+    /// Cohesion c [Pa].
+    pub cohesion: f64,
+    /// Dilatancy angle ψ [rad].
+    pub dilatancy: f64,
+    pub elastic_only: bool,
+    /// Artificial stress coefficient ε [-].
+    pub artificial_stress: f64,
+    /// Velocity damping ζ [1/s].
+    pub damping: f64,
+}
+
+impl SoilModel {
+    /// Bulk modulus K = E/(3(1−2ν)) [Pa].
+    pub fn bulk(&self) -> f64 {
+        self.young / (3.0 * (1.0 - 2.0 * self.poisson))
+    }
+    /// Shear modulus G = E/(2(1+ν)) [Pa].
+    pub fn shear(&self) -> f64 {
+        self.young / (2.0 * (1.0 + self.poisson))
+    }
+    /// P-wave speed √((K + 4G/3)/ρ) [m/s], the soil's signal speed for the time step.
+    pub fn p_wave_speed(&self, rho: f64) -> f64 {
+        ((self.bulk() + 4.0 * self.shear() / 3.0) / rho).sqrt()
+    }
+    pub fn params(&self) -> crate::cpu::soil::SoilParams<f64> {
+        crate::cpu::soil::SoilParams::new(
+            self.young,
+            self.poisson,
+            self.friction.tan(),
+            self.cohesion,
+            self.dilatancy.tan(),
+            self.elastic_only,
+        )
+    }
 }
 
 impl MaterialModel {
@@ -72,6 +119,9 @@ pub struct Scene {
     pub mass: Vec<f64>,
     /// Index into `materials`.
     pub material: Vec<u32>,
+    /// Initial stress of soil particles [Pa], tension positive, [xx, yy, zz, xy, yz, zx]
+    /// (zero for the others).
+    pub stress: Vec<[f64; 6]>,
 }
 
 impl Scene {
@@ -105,6 +155,31 @@ impl Scene {
     pub fn support(&self) -> f64 {
         2.0 * self.h
     }
+}
+
+/// The geostatic stress at vertical effective stress magnitude `sv` = ρ g d [Pa]: σ_v = −sv,
+/// σ_h = −K0 sv on both horizontal axes (in plane strain the out-of-plane one; for an elastic
+/// confined medium ν(σ_h + σ_v) = K0 σ_v there too). When that state lies outside the
+/// Drucker–Prager cone (a plastic soil with a small φ and a large ν), the deviator is scaled back
+/// to 99 % of the cone so the start is admissible; the soil then settles from slightly above
+/// its limiting K0.
+pub fn geostatic_stress(sm: &SoilModel, sv: f64, k0: f64, dim: usize) -> [f64; 6] {
+    let mut s = [-k0 * sv, -k0 * sv, -k0 * sv, 0.0, 0.0, 0.0];
+    s[dim - 1] = -sv;
+    if sm.elastic_only || sv <= 0.0 {
+        return s;
+    }
+    let p = sm.params();
+    let (i1, sj2) = crate::cpu::soil::stress_invariants(&s);
+    let limit = 0.99 * (p.k_c - p.alpha_phi * i1);
+    if sj2 > limit && sj2 > 0.0 {
+        let scale = limit.max(0.0) / sj2;
+        let mean = i1 / 3.0;
+        for v in s.iter_mut().take(3) {
+            *v = mean + (*v - mean) * scale;
+        }
+    }
+    s
 }
 
 /// Twice the signed area of a polygon (shoelace).
@@ -160,6 +235,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             .map(|m| m.equation_of_state)
             .unwrap_or(EosKind::Tait),
         alpha: 0.0,
+        soil: None,
     }];
     let mut mat_index = BTreeMap::new();
     for (name, m) in &case.materials {
@@ -175,7 +251,23 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             sound_speed: m.sound_speed.unwrap_or(0.0),
             eos: m.equation_of_state,
             alpha: m.artificial_viscosity,
+            soil: None,
         });
+        if m.phase == PhaseName::Soil {
+            let sm = SoilModel {
+                young: m.young_modulus.unwrap_or(0.0),
+                poisson: m.poisson_ratio.unwrap_or(0.0),
+                friction: super::soil_friction_angle(m),
+                cohesion: m.cohesion,
+                dilatancy: m.dilatancy_angle.to_radians(),
+                elastic_only: m.elastic,
+                artificial_stress: m.artificial_stress,
+                damping: m.damping,
+            };
+            let last = materials.last_mut().unwrap();
+            last.sound_speed = sm.p_wave_speed(m.density);
+            last.soil = Some(sm);
+        }
     }
 
     let dmin = &case.domain.min;
@@ -258,8 +350,15 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
 
     // Free-surface height of each body, for the hydrostatic start.
     let mut top = vec![f64::NEG_INFINITY; case.bodies.len()];
+    // ... and of each lattice column of each body, for the geostatic start of soil under a
+    // sloping surface.
+    let mut column_top: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
     for (idx, &(bi, _)) in &sites {
-        top[bi] = top[bi].max(site(dim - 1, idx[dim - 1]) + 0.5 * dp);
+        let z_top = site(dim - 1, idx[dim - 1]) + 0.5 * dp;
+        top[bi] = top[bi].max(z_top);
+        let col = if dim == 3 { (bi, idx[0], idx[1]) } else { (bi, idx[0], 0) };
+        let e = column_top.entry(col).or_insert(f64::NEG_INFINITY);
+        *e = e.max(z_top);
     }
 
     let mut scene = Scene {
@@ -281,6 +380,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         density: vec![],
         mass: vec![],
         material: vec![],
+        stress: vec![],
     };
 
     // Sites are iterated in (k, j, i) order of the BTreeMap key [i, j, k]... sort by z, y, x
@@ -299,7 +399,19 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         } else {
             0.0
         };
-        let rho = m.density_at(p);
+        let mut stress = [0.0; 6];
+        let rho = match &m.soil {
+            Some(sm) => {
+                if b.geostatic {
+                    let col = if dim == 3 { (bi, idx[0], idx[1]) } else { (bi, idx[0], 0) };
+                    let depth = column_top[&col] - x[dim - 1];
+                    let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
+                    stress = geostatic_stress(sm, m.rho0 * g_vert * depth, k0, dim);
+                }
+                m.rho0
+            }
+            None => m.density_at(p),
+        };
         let mut v = [0.0; 3];
         if let Some(bv) = &b.velocity {
             v[..dim].copy_from_slice(bv);
@@ -309,6 +421,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         scene.density.push(rho);
         scene.mass.push(m.rho0 * vol);
         scene.material.push(mi);
+        scene.stress.push(stress);
     }
 
     // Walls: the lattice sites of the domain box grown by `layers` on each walled face,
@@ -353,6 +466,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                 scene.density.push(wall_rho);
                 scene.mass.push(wall_mass);
                 scene.material.push(0);
+                scene.stress.push([0.0; 6]);
             }
         }
     }

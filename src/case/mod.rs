@@ -87,6 +87,124 @@ pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
     Ok(case)
 }
 
+/// The friction angle φ [rad] of a soil material (from `friction_angle` or `tan_friction`).
+pub fn soil_friction_angle(m: &Material) -> f64 {
+    match (m.friction_angle, m.tan_friction) {
+        (Some(deg), _) => deg.to_radians(),
+        (None, Some(t)) => t.atan(),
+        (None, None) => 0.0,
+    }
+}
+
+// Negated comparisons on purpose: a NaN is refused too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
+    let k = |x: &str| format!("materials.{name}.{x}");
+    if m.sound_speed.is_some() {
+        return Err(CaseError::new(
+            f,
+            k("sound_speed"),
+            "a soil's signal speed follows from E, ν and the density, √((K + 4G/3)/ρ): remove the key",
+        ));
+    }
+    let e = m.young_modulus.ok_or_else(|| {
+        CaseError::new(f, k("young_modulus"), "a soil needs Young's modulus E [Pa]")
+    })?;
+    if !(e.is_finite() && e > 0.0) {
+        return Err(CaseError::new(
+            f,
+            k("young_modulus"),
+            format!("must be a finite number > 0 [Pa], got {e}"),
+        ));
+    }
+    let nu = m.poisson_ratio.ok_or_else(|| {
+        CaseError::new(f, k("poisson_ratio"), "a soil needs Poisson's ratio ν [-]")
+    })?;
+    if !(nu > -1.0 && nu < 0.5) {
+        return Err(CaseError::new(
+            f,
+            k("poisson_ratio"),
+            format!("must lie in (−1, 0.5) (0.5 is incompressible, which an explicit solver cannot step), got {nu}"),
+        ));
+    }
+    let phi_deg = match (m.friction_angle, m.tan_friction) {
+        (Some(_), Some(_)) => {
+            return Err(CaseError::new(
+                f,
+                k("tan_friction"),
+                "give either friction_angle [°] or tan_friction, not both",
+            ))
+        }
+        (Some(d), None) => {
+            if !(0.0..90.0).contains(&d) {
+                return Err(CaseError::new(
+                    f,
+                    k("friction_angle"),
+                    format!("must lie in [0°, 90°), got {d}"),
+                ));
+            }
+            d
+        }
+        (None, Some(t)) => {
+            if !(t >= 0.0 && t.is_finite()) {
+                return Err(CaseError::new(
+                    f,
+                    k("tan_friction"),
+                    format!("must be a finite number ≥ 0 (φ in [0°, 90°)), got {t}"),
+                ));
+            }
+            t.atan().to_degrees()
+        }
+        (None, None) if m.elastic => 0.0,
+        (None, None) => {
+            return Err(CaseError::new(
+                f,
+                k("friction_angle"),
+                "a plastic soil needs friction_angle [°] or tan_friction (or set elastic = true)",
+            ))
+        }
+    };
+    if !(m.cohesion >= 0.0 && m.cohesion.is_finite()) {
+        return Err(CaseError::new(
+            f,
+            k("cohesion"),
+            format!("must be a finite number ≥ 0 [Pa], got {}", m.cohesion),
+        ));
+    }
+    if !m.elastic && phi_deg == 0.0 && m.cohesion == 0.0 {
+        return Err(CaseError::new(
+            f,
+            k("cohesion"),
+            "a plastic soil with φ = 0 and c = 0 has no strength: give a friction angle or a cohesion",
+        ));
+    }
+    if !(m.dilatancy_angle >= 0.0 && m.dilatancy_angle <= phi_deg) {
+        return Err(CaseError::new(
+            f,
+            k("dilatancy_angle"),
+            format!(
+                "must lie in [0°, φ = {phi_deg:.3}°], got {}",
+                m.dilatancy_angle
+            ),
+        ));
+    }
+    if !(m.artificial_stress >= 0.0 && m.artificial_stress <= 1.0) {
+        return Err(CaseError::new(
+            f,
+            k("artificial_stress"),
+            format!("must lie in [0, 1], got {}", m.artificial_stress),
+        ));
+    }
+    if !(m.damping >= 0.0 && m.damping.is_finite()) {
+        return Err(CaseError::new(
+            f,
+            k("damping"),
+            format!("must be a finite number ≥ 0 [1/s], got {}", m.damping),
+        ));
+    }
+    Ok(())
+}
+
 fn finite_pos(file: &Path, key: &str, v: f64) -> Result<(), CaseError> {
     if !v.is_finite() || v <= 0.0 {
         return Err(CaseError::new(
@@ -243,12 +361,22 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 })?;
                 finite_pos(f, &k("sound_speed"), cs)?;
             }
-            PhaseName::Soil => {
-                return Err(CaseError::new(
-                    f,
-                    k("phase"),
-                    "soil is not available in this version of sanso (water only for now)",
-                ));
+            PhaseName::Soil => validate_soil(f, name, m)?,
+        }
+        if m.phase != PhaseName::Soil {
+            for (key, given) in [
+                ("young_modulus", m.young_modulus.is_some()),
+                ("poisson_ratio", m.poisson_ratio.is_some()),
+                ("friction_angle", m.friction_angle.is_some()),
+                ("tan_friction", m.tan_friction.is_some()),
+                ("cohesion", m.cohesion != 0.0),
+                ("dilatancy_angle", m.dilatancy_angle != 0.0),
+                ("elastic", m.elastic),
+                ("damping", m.damping != 0.0),
+            ] {
+                if given {
+                    return Err(CaseError::new(f, k(key), "is a soil key; this material is a fluid"));
+                }
             }
         }
         if m.phase == PhaseName::Air {
@@ -286,6 +414,18 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         }
         if let Some(v) = &b.velocity {
             vec_dim(f, &k("velocity"), v, dim)?;
+        }
+        if let Some(k0) = b.k0 {
+            if !(k0.is_finite() && k0 > 0.0 && k0 <= 10.0) {
+                return Err(CaseError::new(
+                    f,
+                    k("k0"),
+                    format!("must lie in (0, 10], got {k0}"),
+                ));
+            }
+            if c.materials[&b.material].phase != PhaseName::Soil {
+                return Err(CaseError::new(f, k("k0"), "is a soil key; this body is a fluid"));
+            }
         }
         let (lo, hi) = match (&b.box_shape, &b.polygon) {
             (Some(_), Some(_)) => {
@@ -397,7 +537,22 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             ));
         }
     }
-    let pf = ["p", "rho", "speed", "phase", "vx", "vy", "vz", "none"];
+    let pf = [
+        "p",
+        "rho",
+        "speed",
+        "phase",
+        "vx",
+        "vy",
+        "vz",
+        "stress_xx",
+        "stress_yy",
+        "stress_zz",
+        "stress_xy",
+        "mean_stress",
+        "eps_p",
+        "none",
+    ];
     if !pf.contains(&c.output.picture_field.as_str()) {
         return Err(CaseError::new(
             f,

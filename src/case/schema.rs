@@ -108,9 +108,38 @@ pub struct Material {
     /// Equation of state: "tait" (default) or "linear".
     #[serde(default)]
     pub equation_of_state: EosKind,
-    /// Monaghan artificial viscosity α [-]. Default 0.1 (fluids).
+    /// Monaghan artificial viscosity α [-]. Default 0.1.
     #[serde(default = "default_alpha")]
     pub artificial_viscosity: f64,
+    /// Soil: Young's modulus E [Pa].
+    #[serde(default)]
+    pub young_modulus: Option<f64>,
+    /// Soil: Poisson's ratio ν [-], in (−1, 0.5).
+    #[serde(default)]
+    pub poisson_ratio: Option<f64>,
+    /// Soil: internal friction angle φ [degrees], in [0, 90). Give this or `tan_friction`.
+    #[serde(default)]
+    pub friction_angle: Option<f64>,
+    /// Soil: tan φ [-] (instead of `friction_angle`).
+    #[serde(default)]
+    pub tan_friction: Option<f64>,
+    /// Soil: cohesion c [Pa]. Default 0.
+    #[serde(default)]
+    pub cohesion: f64,
+    /// Soil: dilatancy angle ψ [degrees], in [0, φ]. Default 0 (no plastic volume change).
+    #[serde(default)]
+    pub dilatancy_angle: f64,
+    /// Soil: elastic only (no plastic return). Default false.
+    #[serde(default)]
+    pub elastic: bool,
+    /// Soil: artificial stress coefficient ε against the tensile instability (Gray, Monaghan &
+    /// Swift 2001) [-]. Acts only where a principal stress is tensile. Default 0.3.
+    #[serde(default = "default_artificial_stress")]
+    pub artificial_stress: f64,
+    /// Soil: velocity damping ζ [1/s], a −= ζ v, for quasi-static settling (a documented
+    /// relaxation stage, not physics). Default 0.
+    #[serde(default)]
+    pub damping: f64,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -144,6 +173,14 @@ pub struct Body {
     /// Initial velocity [m/s]. Default zero.
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
+    /// Soil: start at the geostatic stress of self-weight below the body's surface, σ_v = −ρ g d
+    /// at depth d, σ_h = K0 σ_v (true, default), or at zero stress (false).
+    #[serde(default = "default_true")]
+    pub geostatic: bool,
+    /// Soil: lateral earth pressure coefficient K0 = σ_h/σ_v [-] of the geostatic start.
+    /// Default ν/(1−ν) (a laterally confined elastic medium).
+    #[serde(default)]
+    pub k0: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -203,6 +240,9 @@ fn default_density_diffusion() -> f64 {
 }
 fn default_alpha() -> f64 {
     0.1
+}
+fn default_artificial_stress() -> f64 {
+    0.3
 }
 fn default_true() -> bool {
     true

@@ -6,7 +6,7 @@
 //! v_{n+1} = v_{n+½} + ½dt a_{n+1} (kick); the next dt from the new state (dt_reduce).
 
 use super::{Params, Real, State};
-use crate::case::geometry::PHASE_WALL;
+use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
 use crate::model::{material_index, phase_bits, INACTIVE, NO_PARTICLE};
 use rayon::prelude::*;
 
@@ -63,7 +63,8 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let half = dt * R::lit(0.5);
     let none = R::lit(DT_NONE);
-    let (vel, acc, info, pos, rho_new) = (&mut s.vel, &s.acc, &s.info, &s.pos, &s.rho_new);
+    let (vel, acc, info, pos, rho_new, stress_b) =
+        (&mut s.vel, &s.acc, &s.info, &s.pos, &s.rho_new, &s.stress_b);
     let results: Vec<(R, u32)> = vel
         .par_iter_mut()
         .enumerate()
@@ -75,7 +76,12 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
             for k in 0..3 {
                 v[k] = v[k] + half * a[k];
             }
-            v[3] = rho_new[i];
+            // Soil keeps its continuity density with its stress (soil_stress).
+            v[3] = if phase_bits(info[i][1]) == PHASE_SOIL {
+                stress_b[i][3]
+            } else {
+                rho_new[i]
+            };
             let m = &p.materials[material_index(info[i][1])];
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();

@@ -52,6 +52,8 @@ pub struct Params<R> {
     pub domain_lo: [R; 3],
     pub domain_hi: [R; 3],
     pub materials: Vec<MaterialR<R>>,
+    /// Soil constants per material (zero for the others).
+    pub soil: Vec<soil::SoilParams<R>>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -104,6 +106,7 @@ impl<R: Real> Params<R> {
                     eos: m.eos,
                 })
                 .collect(),
+            soil: c.soil.iter().map(|m| m.cast::<R>()).collect(),
         }
     }
 }
@@ -130,6 +133,9 @@ pub struct State<R> {
     pub info: Vec<[u32; 2]>,
     pub acc: Vec<V4<R>>,
     pub pres: Vec<V4<R>>,
+    /// Soil stress and state, packed (see `soil.rs`).
+    pub stress_a: Vec<V4<R>>,
+    pub stress_b: Vec<V4<R>>,
     pub rho_new: Vec<R>,
     pub dt_cand: Vec<R>,
     pub cell_of: Vec<u32>,
@@ -164,6 +170,18 @@ impl<R: Real> State<R> {
                 crate::model::info_flags(scene.material[i], scene.phase_of(i)),
             ]);
         }
+        let mut stress_a = Vec::with_capacity(n);
+        let mut stress_b = Vec::with_capacity(n);
+        for i in 0..n {
+            let st = scene.stress[i];
+            let rho = if scene.phase_of(i) == crate::case::geometry::PHASE_SOIL {
+                l(scene.density[i])
+            } else {
+                R::zero()
+            };
+            stress_a.push([l(st[0]), l(st[1]), l(st[2]), l(st[3])]);
+            stress_b.push([l(st[4]), l(st[5]), R::zero(), rho]);
+        }
         let nc = p.n_cells as usize;
         let blocks = (nc + 1).div_ceil(crate::model::SCAN_BLOCK as usize);
         State {
@@ -172,6 +190,8 @@ impl<R: Real> State<R> {
             info,
             acc: vec![[R::zero(); 4]; n],
             pres: vec![[R::zero(); 4]; n],
+            stress_a,
+            stress_b,
             rho_new: scene.density.iter().map(|d| l(*d)).collect(),
             dt_cand: vec![R::zero(); n],
             cell_of: vec![0; n],
@@ -238,6 +258,10 @@ impl<R: Real> CpuEngine<R> {
             Pass::FluidDensity => fluid::fluid_density(p, s),
             Pass::FluidPressure => fluid::fluid_pressure(p, s),
             Pass::FluidForces => fluid::fluid_forces(p, s),
+            Pass::ReorderSoil => soil::reorder_soil(p, s),
+            Pass::SoilStress => soil::soil_stress(p, s),
+            Pass::SoilWalls => soil::soil_walls(p, s),
+            Pass::SoilForces => soil::soil_forces(p, s),
             Pass::Kick => integrate::kick(p, s),
             Pass::DtReduce => integrate::dt_reduce(p, s),
         }
@@ -252,6 +276,8 @@ impl<R: Real> CpuEngine<R> {
             info: s.info,
             pres: s.pres,
             acc: s.acc,
+            stress_a: s.stress_a,
+            stress_b: s.stress_b,
         }
     }
 
@@ -269,6 +295,8 @@ impl<R: Real> CpuEngine<R> {
             info: s.info.clone(),
             acc: v4(&s.acc),
             pres: v4(&s.pres),
+            stress_a: v4(&s.stress_a),
+            stress_b: v4(&s.stress_b),
             rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
             dt_cand: s.dt_cand.iter().map(|x| f(*x)).collect(),
             cell_of: s.cell_of.clone(),
@@ -345,6 +373,8 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.info = sn.info.clone();
         s.acc = v4(&sn.acc);
         s.pres = v4(&sn.pres);
+        s.stress_a = v4(&sn.stress_a);
+        s.stress_b = v4(&sn.stress_b);
         s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
         s.rho_new = sn.rho_new.iter().map(|x| l(*x)).collect();
         s.cell_of = sn.cell_of.clone();
@@ -394,6 +424,8 @@ impl<R: Real> Engine for CpuEngine<R> {
                 ("info".into(), bytemuck::cast_slice(&s.info).to_vec()),
                 ("acc".into(), bytemuck::cast_slice(&s.acc).to_vec()),
                 ("pres".into(), bytemuck::cast_slice(&s.pres).to_vec()),
+                ("stress_a".into(), bytemuck::cast_slice(&s.stress_a).to_vec()),
+                ("stress_b".into(), bytemuck::cast_slice(&s.stress_b).to_vec()),
                 ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
                 ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
             ],
@@ -418,6 +450,7 @@ impl<R: Real> Engine for CpuEngine<R> {
             Ok(v)
         };
         let (pos, vel, acc, pres) = (v4("pos")?, v4("vel")?, v4("acc")?, v4("pres")?);
+        let (stress_a, stress_b) = (v4("stress_a")?, v4("stress_b")?);
         let info: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(c.section("info")?);
         let cr: Vec<R> = bytemuck::pod_collect_to_vec(c.section("clock_real")?);
         let ci: Vec<u32> = bytemuck::pod_collect_to_vec(c.section("clock_int")?);
@@ -427,6 +460,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         );
         let s = &mut self.state;
         (s.pos, s.vel, s.acc, s.pres, s.info) = (pos, vel, acc, pres, info);
+        (s.stress_a, s.stress_b) = (stress_a, stress_b);
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],

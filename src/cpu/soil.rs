@@ -23,6 +23,10 @@ pub struct SoilParams<R> {
     pub alpha_psi: R,
     /// Skip the plastic return (an elastic material).
     pub elastic_only: bool,
+    /// Artificial stress coefficient ε [-] (Gray, Monaghan & Swift 2001).
+    pub artificial_stress: R,
+    /// Velocity damping ζ [1/s] of the quasi-static settling option.
+    pub damping: R,
 }
 
 impl<R: Real> SoilParams<R> {
@@ -45,6 +49,23 @@ impl<R: Real> SoilParams<R> {
             k_c: l(3.0 * cohesion / d_phi),
             alpha_psi: l(tan_psi / d_psi),
             elastic_only,
+            artificial_stress: R::zero(),
+            damping: R::zero(),
+        }
+    }
+
+    /// The same constants in another precision.
+    pub fn cast<S: Real>(&self) -> SoilParams<S> {
+        let c = |x: R| S::lit(x.to_f64().unwrap());
+        SoilParams {
+            bulk: c(self.bulk),
+            shear: c(self.shear),
+            alpha_phi: c(self.alpha_phi),
+            k_c: c(self.k_c),
+            alpha_psi: c(self.alpha_psi),
+            elastic_only: self.elastic_only,
+            artificial_stress: c(self.artificial_stress),
+            damping: c(self.damping),
         }
     }
 }
@@ -179,6 +200,351 @@ pub fn soil_stress_update<R: Real>(
         stress: out,
         plastic_strain: eq,
     }
+}
+
+
+// ---- The soil stages of the step (twins of shaders/soil_*.wgsl and reorder_soil.wgsl) ----
+//
+// Per-particle soil state, packed like the GPU buffers:
+// - stress_a = (σ_xx, σ_yy, σ_zz, σ_xy), stress_b = (σ_yz, σ_zx, ε_p, ρ_new) for soil
+//   particles (ρ_new: this step's continuity density, stored by `kick` into vel.w);
+// - for wall particles the same slots hold the stress extrapolated from the soil, and ρ_new the
+//   Shepard-averaged soil density;
+// - pres.xyz of a soil particle: its artificial stress R_i/… (see [`artificial_stress`]);
+//   pres.yzw of a wall: the ghost velocity the soil sees.
+
+use super::grid::for_each_neighbour;
+use super::{Params, State, V4};
+use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
+use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
+use rayon::prelude::*;
+
+/// σ as [xx, yy, zz, xy, yz, zx] from the packed pair.
+#[inline]
+pub fn unpack_stress<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 6] {
+    [a[0], a[1], a[2], a[3], b[0], b[1]]
+}
+
+/// Gray, Monaghan & Swift (2001) artificial stress of one particle, R = −ε σ'/ρ² on each
+/// tensile principal stress σ' (zero on compressive ones), rotated back. 2-D: the in-plane
+/// principal frame, returned as (R_xx, R_yy, R_xy). 3-D: the diagonal approximation of Monaghan
+/// (2000), (R_xx, R_yy, R_zz) with no shear part, to avoid a 3×3 eigen-solve per particle.
+pub fn artificial_stress<R: Real>(dim: u32, eps: R, sigma: &[R; 6], rho: R) -> [R; 3] {
+    let z = R::zero();
+    if eps <= z {
+        return [z; 3];
+    }
+    let k = -eps / (rho * rho);
+    let tens = |x: R| if x > z { k * x } else { z };
+    if dim == 3 {
+        return [tens(sigma[0]), tens(sigma[1]), tens(sigma[2])];
+    }
+    let half = R::lit(0.5);
+    let (sxx, syy, sxy) = (sigma[0], sigma[1], sigma[3]);
+    let c = half * (sxx + syy);
+    let d = half * (sxx - syy);
+    let r = (d * d + sxy * sxy).sqrt();
+    let (l1, l2) = (c + r, c - r);
+    if l1 <= z {
+        return [z; 3];
+    }
+    // Principal direction of l1: angle θ with tan 2θ = 2σ_xy/(σ_xx − σ_yy).
+    let th = half * (R::lit(2.0) * sxy).atan2(sxx - syy);
+    let (sn, cs) = th.sin_cos();
+    let (r1, r2) = (tens(l1), tens(l2));
+    [
+        r1 * cs * cs + r2 * sn * sn,
+        r1 * sn * sn + r2 * cs * cs,
+        (r1 - r2) * sn * cs,
+    ]
+}
+
+#[inline]
+fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Soil strain rate, spin and stress (DESIGN §2.3, seed eq. 12), with the half-step velocities
+/// at the new positions. For soil particle i:
+/// L_ab = ∂v_a/∂x_b = Σ_j V_j (v_j − v_i)_a ∂W_ij/∂x_{i,b} over soil and wall neighbours (walls:
+/// their ghost velocity and the initial particle volume), ε̇ = sym L, ω = skew L, then
+/// [`soil_stress_update`] (Jaumann rate, Drucker–Prager return), the density by continuity
+/// ρ_new = ρ − dt ρ tr L, the accumulated plastic strain, and the artificial stress.
+pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let dt = s.clock.dt;
+    let out: Vec<Option<(V4<R>, V4<R>, [R; 3])>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let info = s.info[i];
+            if info[1] & INACTIVE != 0 || phase_bits(info[1]) != PHASE_SOIL {
+                return None;
+            }
+            let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
+            let z = R::zero();
+            let s2 = p.support * p.support;
+            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+            let mut l = [[z; 3]; 3];
+            for_each_neighbour(p, s, i, |j| {
+                if j == i {
+                    return;
+                }
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let phase_j = phase_bits(s.info[j][1]);
+                let (v_j, vol_j) = if phase_j == PHASE_SOIL {
+                    (
+                        [s.vel[j][0], s.vel[j][1], s.vel[j][2]],
+                        s.pos[j][3] / s.vel[j][3],
+                    )
+                } else if phase_j == PHASE_WALL {
+                    ([s.pres[j][1], s.pres[j][2], s.pres[j][3]], p.particle_volume)
+                } else {
+                    return;
+                };
+                let f = p.kernel.grad_factor(r2.sqrt());
+                for a in 0..3 {
+                    let dv = vol_j * (v_j[a] - v_i[a]);
+                    for b in 0..3 {
+                        l[a][b] = l[a][b] + dv * f * r[b];
+                    }
+                }
+            });
+            let half = R::lit(0.5);
+            let rate = [
+                l[0][0],
+                l[1][1],
+                l[2][2],
+                half * (l[0][1] + l[1][0]),
+                half * (l[1][2] + l[2][1]),
+                half * (l[2][0] + l[0][2]),
+            ];
+            let spin = [
+                half * (l[0][1] - l[1][0]),
+                half * (l[1][2] - l[2][1]),
+                half * (l[2][0] - l[0][2]),
+            ];
+            let sigma = unpack_stress(&s.stress_a[i], &s.stress_b[i]);
+            let u = soil_stress_update(m, &sigma, &rate, &spin, dt);
+            let rho = s.vel[i][3];
+            let rho_new = rho - dt * rho * (l[0][0] + l[1][1] + l[2][2]);
+            let st = u.stress;
+            let eps_p = s.stress_b[i][2] + u.plastic_strain;
+            let art = artificial_stress(p.dim, m.artificial_stress, &st, rho_new);
+            Some((
+                [st[0], st[1], st[2], st[3]],
+                [st[4], st[5], eps_p, rho_new],
+                art,
+            ))
+        })
+        .collect();
+    for (i, o) in out.into_iter().enumerate() {
+        if let Some((a, b, art)) = o {
+            s.stress_a[i] = a;
+            s.stress_b[i] = b;
+            s.pres[i] = [art[0], art[1], art[2], R::zero()];
+        }
+    }
+}
+
+/// Wall particles near soil (Bui et al. 2008 style; the stress analogue of Adami et al. 2012):
+/// stress σ_w = (Σ σ_s W − I g·Σ ρ_s r_ws W)/Σ W (the self-weight between soil and wall added to
+/// the normal stresses, so that a wall carries a resting column), density ρ_w = Σ ρ_s W/Σ W, and
+/// the ghost velocity from ṽ = Σ v_s W/Σ W: −ṽ for no-slip walls; for free-slip walls −ṽ along
+/// the axes on which the wall particle lies outside the domain (the wall normal) and +ṽ along
+/// the others.
+pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let out: Vec<Option<(V4<R>, V4<R>, [R; 3])>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let info = s.info[i];
+            if info[1] & INACTIVE != 0 || phase_bits(info[1]) != PHASE_WALL {
+                return None;
+            }
+            let z = R::zero();
+            let s2 = p.support * p.support;
+            let (mut sw, mut srho, mut sgr) = (z, z, z);
+            let mut ss = [z; 6];
+            let mut sv = [z; 3];
+            for_each_neighbour(p, s, i, |j| {
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 || phase_bits(s.info[j][1]) != PHASE_SOIL {
+                    return;
+                }
+                let w = p.kernel.w(r2.sqrt());
+                let rho_j = s.stress_b[j][3];
+                let sj = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
+                sw = sw + w;
+                srho = srho + rho_j * w;
+                sgr = sgr + rho_j * dot3(p.gravity, r) * w;
+                for k in 0..6 {
+                    ss[k] = ss[k] + sj[k] * w;
+                }
+                for a in 0..3 {
+                    sv[a] = sv[a] + s.vel[j][a] * w;
+                }
+            });
+            if sw <= z {
+                return Some(([z; 4], [z; 4], [z; 3]));
+            }
+            let mut st = [z; 6];
+            for k in 0..6 {
+                st[k] = ss[k] / sw;
+            }
+            for v in st.iter_mut().take(3) {
+                *v = *v - sgr / sw;
+            }
+            let mut ghost = [z; 3];
+            for a in 0..3 {
+                let x = s.pos[i][a];
+                let normal = x < p.domain_lo[a] || x > p.domain_hi[a];
+                let vbar = sv[a] / sw;
+                ghost[a] = if p.no_slip || normal { -vbar } else { vbar };
+            }
+            Some((
+                [st[0], st[1], st[2], st[3]],
+                [st[4], st[5], z, srho / sw],
+                ghost,
+            ))
+        })
+        .collect();
+    for (i, o) in out.into_iter().enumerate() {
+        if let Some((a, b, g)) = o {
+            s.stress_a[i] = a;
+            s.stress_b[i] = b;
+            s.pres[i] = [s.pres[i][0], g[0], g[1], g[2]];
+        }
+    }
+}
+
+/// Soil momentum (seed eq. 11) at the new stress and density, for soil particle i:
+/// a_i = Σ_j m_j (σ_i/ρ_i² + σ_j/ρ_j² + (R_i + R_j) f_ij^4)·∇_i W_ij − Σ_j m_j Π_ij ∇_i W_ij + g − ζ v_i,
+/// with f_ij = W_ij/W(dp) (Gray et al. 2001), Monaghan's Π_ij as for the fluid (against walls
+/// with their ghost velocity), walls of mass ρ_w V0 and stress as set by [`soil_walls`] (no
+/// artificial stress), and ζ the material's settling damping (0 by default).
+pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let w_dp = p.kernel.w(p.spacing);
+    let out: Vec<Option<V4<R>>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let info = s.info[i];
+            if phase_bits(info[1]) != PHASE_SOIL {
+                return None;
+            }
+            let z = R::zero();
+            if info[1] & INACTIVE != 0 {
+                return Some([z; 4]);
+            }
+            let mat = (info[1] & MATERIAL_MASK) as usize;
+            let (m, mi) = (&p.soil[mat], &p.materials[mat]);
+            let s2 = p.support * p.support;
+            let two = R::lit(2.0);
+            let rho_i = s.stress_b[i][3];
+            let sig_i = unpack_stress(&s.stress_a[i], &s.stress_b[i]);
+            let ri2 = R::one() / (rho_i * rho_i);
+            let art_i = [s.pres[i][0], s.pres[i][1], s.pres[i][2]];
+            let use_art = m.artificial_stress > z;
+            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+            let mut acc = [z; 3];
+            for_each_neighbour(p, s, i, |j| {
+                if j == i {
+                    return;
+                }
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let phase_j = phase_bits(s.info[j][1]);
+                let is_wall = phase_j == PHASE_WALL;
+                if !is_wall && phase_j != PHASE_SOIL {
+                    return;
+                }
+                let rho_j = s.stress_b[j][3];
+                let m_j = if is_wall {
+                    rho_j * p.particle_volume
+                } else {
+                    s.pos[j][3]
+                };
+                let sig_j = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
+                let rj2 = R::one() / (rho_j * rho_j);
+                // T = σ_i/ρ_i² + σ_j/ρ_j², symmetric, as [xx, yy, zz, xy, yz, zx].
+                let mut t = [z; 6];
+                for k in 0..6 {
+                    t[k] = sig_i[k] * ri2 + sig_j[k] * rj2;
+                }
+                let rr = r2.sqrt();
+                if use_art {
+                    let fw = p.kernel.w(rr) / w_dp;
+                    let f4 = (fw * fw) * (fw * fw);
+                    let art_j = if is_wall {
+                        [z; 3]
+                    } else {
+                        [s.pres[j][0], s.pres[j][1], s.pres[j][2]]
+                    };
+                    if p.dim == 3 {
+                        for k in 0..3 {
+                            t[k] = t[k] + (art_i[k] + art_j[k]) * f4;
+                        }
+                    } else {
+                        t[0] = t[0] + (art_i[0] + art_j[0]) * f4;
+                        t[1] = t[1] + (art_i[1] + art_j[1]) * f4;
+                        t[3] = t[3] + (art_i[2] + art_j[2]) * f4;
+                    }
+                }
+                let f = p.kernel.grad_factor(rr);
+                let g = [f * r[0], f * r[1], f * r[2]];
+                acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1] + t[5] * g[2]);
+                acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1] + t[4] * g[2]);
+                acc[2] = acc[2] + m_j * (t[5] * g[0] + t[4] * g[1] + t[2] * g[2]);
+                if mi.alpha > z {
+                    let v_j = if is_wall {
+                        [s.pres[j][1], s.pres[j][2], s.pres[j][3]]
+                    } else {
+                        [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
+                    };
+                    let vv = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
+                    let vr = dot3(vv, r);
+                    if vr < z {
+                        let mu = p.h * vr / (r2 + p.eta2);
+                        let pi_ij = -mi.alpha * mi.sound_speed * mu / ((rho_i + rho_j) / two);
+                        for a in 0..3 {
+                            acc[a] = acc[a] - m_j * pi_ij * g[a];
+                        }
+                    }
+                }
+            });
+            Some([
+                acc[0] + p.gravity[0] - m.damping * v_i[0],
+                acc[1] + p.gravity[1] - m.damping * v_i[1],
+                acc[2] + p.gravity[2] - m.damping * v_i[2],
+                z,
+            ])
+        })
+        .collect();
+    for (i, o) in out.into_iter().enumerate() {
+        if let Some(a) = o {
+            s.acc[i] = a;
+        }
+    }
+}
+
+/// Gather the soil state (stress pair) and `pres` (which carries the walls' ghost velocity from
+/// one step to the next) into the new cell order, like `grid::reorder`.
+pub fn reorder_soil<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let perm = &s.sorted;
+    let gather4 =
+        |src: &Vec<[R; 4]>| -> Vec<[R; 4]> { perm.par_iter().map(|&j| src[j as usize]).collect() };
+    s.stress_a = gather4(&s.stress_a);
+    s.stress_b = gather4(&s.stress_b);
+    s.pres = gather4(&s.pres);
 }
 
 #[cfg(test)]

@@ -137,6 +137,10 @@ struct Buffers {
     info_tmp: wgpu::Buffer,
     acc: wgpu::Buffer,
     pres: wgpu::Buffer,
+    stress_a: wgpu::Buffer,
+    stress_b: wgpu::Buffer,
+    /// Scratch for reordering `pres` (soil scenes only).
+    pres_tmp: wgpu::Buffer,
     rho_new: wgpu::Buffer,
     dt_cand: wgpu::Buffer,
     cell_of: wgpu::Buffer,
@@ -163,8 +167,11 @@ pub struct GpuEngine {
     dt_estimate: f64,
 }
 
-/// Bytes of GPU memory per particle and per grid cell (persistent buffers).
+/// Bytes of GPU memory per particle and per grid cell (persistent buffers): pos, vel, info and
+/// their scratch copies, acc, pres, rho_new, dt_cand, cell_of, sorted.
 pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
+/// Extra bytes per particle in scenes with soil: the stress pair and the scratch of `pres`.
+pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 3;
 pub const BYTES_PER_CELL: u64 = 8;
 
 /// Check a scene against an adapter's limits before allocating anything: the largest single
@@ -200,7 +207,9 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
 
 /// GPU memory a scene needs [bytes].
 pub fn memory_estimate(c: &Constants) -> u64 {
-    c.n_particles as u64 * BYTES_PER_PARTICLE
+    let soil = c.materials.iter().any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
+    let per = BYTES_PER_PARTICLE + if soil { BYTES_PER_PARTICLE_SOIL } else { 0 };
+    c.n_particles as u64 * per
         + (c.n_cells() as u64 + 2) * BYTES_PER_CELL
         + std::mem::size_of::<SimParams>() as u64
         + 128
@@ -235,6 +244,15 @@ impl GpuEngine {
             })
         };
         let n64 = n as u64;
+        let soil_n = if consts
+            .materials
+            .iter()
+            .any(|m| m.phase == crate::case::geometry::PHASE_SOIL)
+        {
+            n64
+        } else {
+            0
+        };
         let buf = Buffers {
             params: d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("params"),
@@ -259,6 +277,9 @@ impl GpuEngine {
             info_tmp: storage("info_tmp", n64 * 8),
             acc: storage("acc", n64 * 16),
             pres: storage("pres", n64 * 16),
+            stress_a: storage("stress_a", soil_n * 16),
+            stress_b: storage("stress_b", soil_n * 16),
+            pres_tmp: storage("pres_tmp", soil_n * 16),
             rho_new: storage("rho_new", n64 * 4),
             dt_cand: storage("dt_cand", n64 * 4),
             cell_of: storage("cell_of", n64 * 4),
@@ -434,6 +455,60 @@ impl GpuEngine {
                     vec!["main"],
                     Dispatch::Particles,
                 ),
+                Pass::ReorderSoil => (
+                    vec![
+                        (&b.sorted, Read),
+                        (&b.stress_a, ReadWrite),
+                        (&b.stress_b, ReadWrite),
+                        (&b.pres, ReadWrite),
+                        (&b.pos_tmp, ReadWrite),
+                        (&b.vel_tmp, ReadWrite),
+                        (&b.pres_tmp, ReadWrite),
+                    ],
+                    vec!["gather", "copy_back"],
+                    Dispatch::Particles,
+                ),
+                Pass::SoilStress => (
+                    vec![
+                        (&b.clock, ReadWrite),
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.pres, ReadWrite),
+                        (&b.stress_a, ReadWrite),
+                        (&b.stress_b, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::SoilWalls => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.pres, ReadWrite),
+                        (&b.stress_a, ReadWrite),
+                        (&b.stress_b, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::SoilForces => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.pres, Read),
+                        (&b.stress_a, Read),
+                        (&b.stress_b, Read),
+                        (&b.acc, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
                 Pass::Kick => (
                     vec![
                         (&b.clock, ReadWrite),
@@ -443,6 +518,7 @@ impl GpuEngine {
                         (&b.info, Read),
                         (&b.dt_cand, ReadWrite),
                         (&b.rho_new, Read),
+                        (&b.stress_b, Read),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -644,7 +720,16 @@ impl GpuEngine {
 
     fn read_frame(&mut self) -> Result<FrameData> {
         let b = &self.buf;
-        let list = [&b.clock, &b.pos, &b.vel, &b.info, &b.pres, &b.acc];
+        let list = [
+            &b.clock,
+            &b.pos,
+            &b.vel,
+            &b.info,
+            &b.pres,
+            &b.acc,
+            &b.stress_a,
+            &b.stress_b,
+        ];
         let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
         let refs: Vec<&wgpu::Buffer> = list.iter().collect();
         let raw = self.read_buffers(&refs)?;
@@ -656,7 +741,22 @@ impl GpuEngine {
             info: cast_vec(&raw[3], n),
             pres: cast_vec(&raw[4], n),
             acc: cast_vec(&raw[5], n),
+            stress_a: self.soil_vec(&raw[6]),
+            stress_b: self.soil_vec(&raw[7]),
         })
+    }
+
+    /// A soil buffer as n vec4s (zeros in scenes without soil, whose buffers are stubs).
+    fn soil_vec(&self, raw: &[u8]) -> Vec<[f32; 4]> {
+        if raw.len() >= self.n * 16 {
+            cast_vec(raw, self.n)
+        } else {
+            vec![[0.0; 4]; self.n]
+        }
+    }
+
+    fn has_soil(&self) -> bool {
+        self.buf.stress_a.size() >= self.n as u64 * 16 && self.n > 0
     }
 
     /// Run `steps` steps with every stage in its own compute pass and timestamps around each:
@@ -820,6 +920,8 @@ impl Engine for GpuEngine {
             &b.clock,
             &b.args,
             &b.rho_new,
+            &b.stress_a,
+            &b.stress_b,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -843,6 +945,8 @@ impl Engine for GpuEngine {
             clock: *bytemuck::from_bytes::<Clock>(&raw[11][..std::mem::size_of::<Clock>()]),
             armed: args[0] != 0,
             rho_new: cast_vec(&raw[13], n),
+            stress_a: self.soil_vec(&raw[14]),
+            stress_b: self.soil_vec(&raw[15]),
         })
     }
 
@@ -862,6 +966,10 @@ impl Engine for GpuEngine {
         q.write_buffer(&b.block_sums, 0, bytemuck::cast_slice(&s.block_sums));
         q.write_buffer(&b.sorted, 0, bytemuck::cast_slice(&s.sorted));
         q.write_buffer(&b.clock, 0, bytemuck::bytes_of(&s.clock));
+        if self.has_soil() {
+            q.write_buffer(&b.stress_a, 0, bytemuck::cast_slice(&s.stress_a));
+            q.write_buffer(&b.stress_b, 0, bytemuck::cast_slice(&s.stress_b));
+        }
         let g = if s.armed { self.params.groups } else { [0; 4] };
         let h = self.params.groups_y;
         let args: [u32; 12] = [g[0], h[0], 1, g[1], h[1], 1, g[2], h[2], 1, g[3], h[3], 1];
@@ -885,6 +993,8 @@ impl Engine for GpuEngine {
                 ("info".into(), bytemuck::cast_slice(&last.info).to_vec()),
                 ("pres".into(), bytemuck::cast_slice(&last.pres).to_vec()),
                 ("acc".into(), bytemuck::cast_slice(&last.acc).to_vec()),
+                ("stress_a".into(), bytemuck::cast_slice(&last.stress_a).to_vec()),
+                ("stress_b".into(), bytemuck::cast_slice(&last.stress_b).to_vec()),
             ],
         })
     }
@@ -902,6 +1012,8 @@ impl Engine for GpuEngine {
             ("info", 8),
             ("pres", 16),
             ("acc", 16),
+            ("stress_a", 16),
+            ("stress_b", 16),
         ] {
             anyhow::ensure!(
                 c.section(name)?.len() == n * size,
@@ -923,6 +1035,10 @@ impl Engine for GpuEngine {
             ("acc", &b.acc),
         ] {
             q.write_buffer(buffer, 0, c.section(name)?);
+        }
+        if self.has_soil() {
+            q.write_buffer(&b.stress_a, 0, c.section("stress_a")?);
+            q.write_buffer(&b.stress_b, 0, c.section("stress_b")?);
         }
         q.write_buffer(&b.clock, 0, clock);
         q.write_buffer(&b.args, 0, &[0u8; 48]);

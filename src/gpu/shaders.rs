@@ -17,6 +17,10 @@ pub const SHARED: &[(&str, &str)] = &[
         "dispatch.wgsl",
         include_str!("../../shaders/shared/dispatch.wgsl"),
     ),
+    (
+        "soil_material.wgsl",
+        include_str!("../../shaders/shared/soil_material.wgsl"),
+    ),
     ("soil.wgsl", include_str!("../../shaders/shared/soil.wgsl")),
 ];
 
@@ -62,6 +66,19 @@ pub const STAGES: &[(&str, &str)] = &[
         "fluid_forces",
         include_str!("../../shaders/fluid_forces.wgsl"),
     ),
+    (
+        "reorder_soil",
+        include_str!("../../shaders/reorder_soil.wgsl"),
+    ),
+    (
+        "soil_stress",
+        include_str!("../../shaders/soil_stress.wgsl"),
+    ),
+    ("soil_walls", include_str!("../../shaders/soil_walls.wgsl")),
+    (
+        "soil_forces",
+        include_str!("../../shaders/soil_forces.wgsl"),
+    ),
     ("kick", include_str!("../../shaders/kick.wgsl")),
     ("dt_reduce", include_str!("../../shaders/dt_reduce.wgsl")),
 ];
@@ -73,7 +90,7 @@ pub const TEST_SHADERS: &[(&str, &str)] = &[(
     include_str!("../../shaders/tests/soil_constitutive.wgsl"),
 )];
 
-/// The full source of a stage with its includes expanded.
+/// The full source of a stage with its includes expanded (shared files may include others).
 pub fn compose(stage: &str) -> Result<String, String> {
     let src = STAGES
         .iter()
@@ -83,27 +100,36 @@ pub fn compose(stage: &str) -> Result<String, String> {
         .ok_or_else(|| format!("no shader stage {stage:?}"))?;
     let mut out = String::new();
     let mut included: Vec<&str> = vec![];
+    expand(stage, src, &mut included, &mut out)?;
+    Ok(out)
+}
+
+fn expand(
+    stage: &str,
+    src: &str,
+    included: &mut Vec<&'static str>,
+    out: &mut String,
+) -> Result<(), String> {
     for line in src.lines() {
         if let Some(name) = line.trim().strip_prefix("//#include ") {
             let name = name.trim();
             if included.contains(&name) {
                 continue;
             }
-            let body = SHARED
+            let &(key, body) = SHARED
                 .iter()
                 .find(|(n, _)| *n == name)
-                .map(|(_, s)| *s)
                 .ok_or_else(|| format!("{stage}.wgsl includes unknown {name:?}"))?;
-            included.push(SHARED.iter().find(|(n, _)| *n == name).unwrap().0);
-            out.push_str(&format!(
-                "// ---- begin {name}\n{body}\n// ---- end {name}\n"
-            ));
+            included.push(key);
+            out.push_str(&format!("// ---- begin {name}\n"));
+            expand(stage, body, included, out)?;
+            out.push_str(&format!("// ---- end {name}\n"));
         } else {
             out.push_str(line);
             out.push('\n');
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Parse and validate a composed stage with naga (what `cargo test` runs on every stage).

@@ -1,0 +1,11 @@
+// Keep in sync with SoilMaterialParams in src/model.rs and SoilParams in src/cpu/soil.rs.
+struct SoilMaterial {
+    bulk: f32,              // K [Pa]
+    shear: f32,             // G [Pa]
+    alpha_phi: f32,         // α_φ [-]
+    k_c: f32,               // k_c [Pa]
+    alpha_psi: f32,         // α_ψ [-]
+    elastic_only: u32,
+    artificial_stress: f32, // ε [-]
+    damping: f32,           // ζ [1/s]
+}

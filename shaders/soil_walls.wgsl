@@ -1,0 +1,73 @@
+// Wall particles near soil take the soil's stress with the self-weight term, its Shepard
+// density, and a ghost velocity (no-slip: −ṽ; free slip: −ṽ along the wall normal, +ṽ along
+// it). A wall writes only its own slots and reads only soil neighbours. Twin:
+// cpu::soil::soil_walls.
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include soil.wgsl
+
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(5) var<storage, read_write> pres: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> stress_a: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> stress_b: array<vec4<f32>>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    if !is_active(inf) || phase_bits(inf) != PHASE_WALL { return; }
+    let xi = pos[i].xyz;
+    let s2 = params.support * params.support;
+    var sw = 0.0;
+    var srho = 0.0;
+    var sgr = 0.0;
+    var sa = vec4<f32>(0.0);
+    var sb = vec2<f32>(0.0);
+    var sv = vec3<f32>(0.0);
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let lo = neighbour_cells_lo(c);
+    let hi = neighbour_cells_hi(c);
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            let row = cell_index(vec3<u32>(0u, y, z));
+            let end = cell_start[row + hi.x + 1u];
+            for (var j = cell_start[row + lo.x]; j < end; j++) {
+                let r = xi - pos[j].xyz;
+                let r2 = dot(r, r);
+                if r2 >= s2 || phase_bits(info[j]) != PHASE_SOIL { continue; }
+                let w = kernel_w(sqrt(r2));
+                let bj = stress_b[j];
+                let rho_j = bj.w;
+                sw += w;
+                srho += rho_j * w;
+                sgr += rho_j * dot(params.gravity.xyz, r) * w;
+                sa += stress_a[j] * w;
+                sb += bj.xy * w;
+                sv += vel[j].xyz * w;
+            }
+        }
+    }
+    if sw <= 0.0 {
+        stress_a[i] = vec4<f32>(0.0);
+        stress_b[i] = vec4<f32>(0.0);
+        pres[i] = vec4<f32>(pres[i].x, 0.0, 0.0, 0.0);
+        return;
+    }
+    var st = sa / sw;
+    let corr = sgr / sw;
+    st = vec4<f32>(st.x - corr, st.y - corr, st.z - corr, st.w);
+    var ghost = vec3<f32>(0.0);
+    for (var a = 0u; a < 3u; a++) {
+        let normal = xi[a] < params.domain_lo[a] || xi[a] > params.domain_hi[a];
+        let vbar = sv[a] / sw;
+        ghost[a] = select(vbar, -vbar, params.wall_slip == 1u || normal);
+    }
+    stress_a[i] = st;
+    stress_b[i] = vec4<f32>(sb / sw, 0.0, srho / sw);
+    pres[i] = vec4<f32>(pres[i].x, ghost);
+}
