@@ -52,6 +52,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 if !is_wall && phase_j != PHASE_SOIL { continue; }
                 let bj = stress_b[j];
                 let rho_j = bj.w;
+                // A wall at the very edge of the support may see no soil (W rounds to 0).
+                if rho_j <= 0.0 { continue; }
                 let m_j = select(pos[j].w, rho_j * params.particle_volume, is_wall);
                 let sig_j = unpack_stress(stress_a[j], bj);
                 let rj2 = 1.0 / (rho_j * rho_j);

@@ -175,3 +175,32 @@ fn every_stage_agrees_with_two_dimensional_dispatches() {
     .unwrap();
     assert!(rms < 1e-3, "{rms}");
 }
+
+#[test]
+fn every_stage_agrees_soil_column_collapse() {
+    // A plastic soil in motion (yield, no-slip walls, artificial stress armed).
+    stages_agree(
+        "column_collapse_2d.toml",
+        &[("spacing = 0.005 ", "spacing = 0.01 ")],
+    );
+}
+
+#[test]
+fn every_stage_agrees_soil_column_free_slip_elastic() {
+    stages_agree("soil_column_2d.toml", &[]);
+}
+
+#[test]
+fn soil_collapse_two_hundred_steps_agree() {
+    let Some(ctx) = common::gpu() else { return };
+    let scene = common::case_with(
+        "column_collapse_2d.toml",
+        &[("spacing = 0.005 ", "spacing = 0.01 ")],
+    );
+    let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    let (rms, sc, sg) = check_run(&scene, &mut gpu, &mut cpu, 200).unwrap();
+    eprintln!("soil 200 steps: RMS {rms:.3e} dp (steps cpu {sc}, gpu {sg})");
+    assert!(sc >= 200 && sg >= 200, "too few steps: cpu {sc}, gpu {sg}");
+    assert!(rms < 1e-3, "positions differ by {rms:.3e} spacing RMS");
+}

@@ -43,6 +43,7 @@ box = {{ min = [0.0, 0.0], max = [0.05, 0.05] }}
     s.density = vec![1000.0; n];
     s.mass = vec![0.1; n];
     s.material = vec![1; n];
+    s.stress = vec![[0.0; 6]; n];
     s
 }
 

@@ -83,8 +83,66 @@ pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
             reason,
         )
     })?;
+    let mut case = case;
+    expand_slopes(&mut case, path)?;
     validate(&case, path)?;
     Ok(case)
+}
+
+/// Replace each body's `slope` by the polygon it describes.
+// Negated comparisons on purpose: a NaN is refused too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn expand_slopes(case: &mut CaseFile, f: &Path) -> Result<(), CaseError> {
+    let dim = case.simulation.dim as usize;
+    let (dmin, dmax) = (case.domain.min.clone(), case.domain.max.clone());
+    if dmin.len() != dim || dmax.len() != dim {
+        return Ok(()); // validation reports it
+    }
+    for (i, b) in case.bodies.iter_mut().enumerate() {
+        let Some(sl) = &b.slope else { continue };
+        let k = |x: &str| format!("bodies[{i}].slope.{x}");
+        if b.polygon.is_some() || b.box_shape.is_some() {
+            return Err(CaseError::new(
+                f,
+                format!("bodies[{i}]"),
+                "give one shape: `box`, `polygon` or `slope`",
+            ));
+        }
+        if !(sl.angle > 0.0 && sl.angle < 90.0) {
+            return Err(CaseError::new(
+                f,
+                k("angle"),
+                format!("must lie in (0°, 90°), got {}", sl.angle),
+            ));
+        }
+        if !(sl.height > 0.0 && sl.height.is_finite()) {
+            return Err(CaseError::new(
+                f,
+                k("height"),
+                format!("must be a finite number > 0 [m], got {}", sl.height),
+            ));
+        }
+        let base = sl.base.unwrap_or(dmin[dim - 1]);
+        let crest = sl.toe - sl.height / sl.angle.to_radians().tan();
+        if !(crest > dmin[0] && sl.toe <= dmax[0] && base.is_finite()) {
+            return Err(CaseError::new(
+                f,
+                k("toe"),
+                format!(
+                    "the slope runs from its crest at x = {crest:.4} to its toe at x = {}: both must lie inside the domain's x range [{}, {}]",
+                    sl.toe, dmin[0], dmax[0]
+                ),
+            ));
+        }
+        let x0 = dmin[0];
+        b.polygon = Some(vec![
+            vec![x0, base],
+            vec![sl.toe, base],
+            vec![crest, base + sl.height],
+            vec![x0, base + sl.height],
+        ]);
+    }
+    Ok(())
 }
 
 /// The friction angle φ [rad] of a soil material (from `friction_angle` or `tan_friction`).
@@ -439,7 +497,7 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 return Err(CaseError::new(
                     f,
                     format!("bodies[{i}]"),
-                    "needs a shape: `box` or `polygon`",
+                    "needs a shape: `box`, `polygon` or `slope`",
                 ))
             }
             (Some(bx), None) => {

@@ -151,6 +151,22 @@ pub struct BoxShape {
     pub max: Vec<f64>,
 }
 
+/// A slope (embankment face) facing +x: the body fills x from the domain's lower x bound to the
+/// toe, from `base` up to `base + height`, behind a face of angle `angle` rising from the toe.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlopeShape {
+    /// Slope angle β from the horizontal [degrees], in (0, 90).
+    pub angle: f64,
+    /// Height of the slope [m].
+    pub height: f64,
+    /// x of the toe, where the face meets the base [m].
+    pub toe: f64,
+    /// Vertical coordinate of the base [m]. Default: the domain's lower bound.
+    #[serde(default)]
+    pub base: Option<f64>,
+}
+
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Body {
@@ -163,6 +179,9 @@ pub struct Body {
     /// In 3-D it is extruded along y over `extrude` (default: the whole domain).
     #[serde(default)]
     pub polygon: Option<Vec<Vec<f64>>>,
+    /// A slope facing +x, described by its angle (expanded into `polygon`).
+    #[serde(default)]
+    pub slope: Option<SlopeShape>,
     /// 3-D polygons only: [y_min, y_max] of the extrusion [m].
     #[serde(default)]
     pub extrude: Option<Vec<f64>>,

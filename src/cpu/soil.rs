@@ -468,6 +468,11 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 }
                 let rho_j = s.stress_b[j][3];
+                // A wall at the very edge of the support may see no soil at all in f32
+                // (W rounds to 0 there): it carries nothing.
+                if rho_j <= z {
+                    return;
+                }
                 let m_j = if is_wall {
                     rho_j * p.particle_volume
                 } else {
