@@ -344,3 +344,95 @@ fn column_collapse_keeps_its_top_and_runs_out_on_both_engines() {
     assert!(dtop < 0.05, "gpu: the top moved {:.1} % of H0", 100.0 * dtop);
     assert!(run > 0.25, "gpu: the toe ran out only {:.2} L0", run);
 }
+
+/// Bad soil values give an error naming the key.
+#[test]
+fn bad_soil_values_name_their_key() {
+    let base = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/column_collapse_2d.toml"),
+    )
+    .unwrap();
+    let cases: [(&str, &str, &str); 8] = [
+        ("poisson_ratio = 0.3 ", "poisson_ratio = 0.5 ", "materials.sand.poisson_ratio"),
+        ("poisson_ratio = 0.3 ", "poisson_ratio = 0.7 ", "materials.sand.poisson_ratio"),
+        ("young_modulus = 5e6 ", "young_modulus = 0.0 ", "materials.sand.young_modulus"),
+        ("young_modulus = 5e6 ", "young_modulus = -1e6 ", "materials.sand.young_modulus"),
+        ("tan_friction = 0.5 ", "friction_angle = 90.0 ", "materials.sand.friction_angle"),
+        ("tan_friction = 0.5 ", "friction_angle = -5.0 ", "materials.sand.friction_angle"),
+        ("tan_friction = 0.5 ", "tan_friction = -0.1 ", "materials.sand.tan_friction"),
+        ("dilatancy_angle = 0.0 ", "dilatancy_angle = 40.0 ", "materials.sand.dilatancy_angle"),
+    ];
+    for (a, b, key) in cases {
+        let text = base.replacen(a, b, 1);
+        let err = sanso::case::parse_case(&text, std::path::Path::new("bad.toml"))
+            .expect_err(&format!("{b} must be refused"));
+        let msg = err.to_string();
+        assert!(msg.contains(key) && msg.contains("bad.toml"), "{b}: {msg}");
+    }
+    let fluid_key = base.replacen("phase = \"soil\"", "phase = \"water\"\nsound_speed = 10.0", 1);
+    let err = sanso::case::parse_case(&fluid_key, std::path::Path::new("bad.toml")).unwrap_err();
+    assert!(err.to_string().contains("materials.sand.young_modulus"), "{err}");
+}
+
+/// A dry soil scene runs no fluid pass; an elastic one no plastic return; soil passes in order.
+#[test]
+fn soil_scenes_run_only_their_passes() {
+    let names = |s: &Scene| -> Vec<&'static str> {
+        sanso::effects::step_passes(s).iter().map(|p| p.name()).collect()
+    };
+    let col = column("0.05");
+    let p = names(&col);
+    assert!(!p.iter().any(|n| n.starts_with("fluid")), "{p:?}");
+    assert_eq!(p[p.iter().position(|n| *n == "reorder").unwrap() + 1], "reorder_soil");
+    assert_eq!(
+        &p[p.len() - 5..],
+        &["soil_stress", "soil_walls", "soil_forces", "kick", "dt_reduce"]
+    );
+    let e = sanso::effects::effects(&col);
+    assert!(e.contains(&"soil") && !e.contains(&"soil_plasticity"), "{e:?}");
+    let e = sanso::effects::effects(&collapse_scene());
+    assert!(e.contains(&"soil_plasticity") && !e.contains(&"weakly_compressible_fluid"), "{e:?}");
+}
+
+/// The seed's stiff soil (E = 100 MPa, plastic) in a walled column for 10^5 steps on the CPU
+/// (10^4 on the GPU, whose per-step cost on a software adapter is ~4 ms): no NaN, and the kinetic
+/// energy stays far below the potential energy the column could release (bounded, no growth).
+#[test]
+fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
+    let stiff = |steps: f64| {
+        let dt = 0.2 * 1.5 * 0.05 / ((100e6 / (3.0 * 0.4) + 4.0 / 3.0 * 100e6 / 2.6) / 1800.0f64).sqrt();
+        common::case_with(
+            "soil_column_2d.toml",
+            &[
+                ("elastic = true ", "elastic = false\ntan_friction = 0.5 "),
+                ("damping = 900.0 ", "damping = 0.0 "),
+                ("geostatic = false ", "geostatic = true "),
+                ("end_time = 0.06 ", &format!("end_time = {} ", steps * dt)),
+                ("frame_interval = 0.01 ", &format!("frame_interval = {} ", steps * dt / 4.0)),
+            ],
+        )
+    };
+    let check = |scene: &Scene, s: &RunSummary, tag: &str, want: f64| {
+        assert!(s.last.first_non_finite().is_none(), "{tag}: non-finite state");
+        let ke: f64 = (0..scene.n())
+            .filter(|&i| s.last.phase[i] == PHASE_SOIL)
+            .map(|i| 0.5 * scene.mass[i] * (s.last.speed(i) as f64).powi(2))
+            .sum();
+        let mass: f64 = (0..scene.n())
+            .filter(|&i| scene.phase_of(i) == 3)
+            .map(|i| scene.mass[i])
+            .sum();
+        // Potential energy scale: the column's weight over one spacing of settlement.
+        let pe = mass * 9.81 * scene.spacing;
+        eprintln!("{tag}: {} steps, kinetic energy {ke:.3e} J = {:.2e} of m g dp", s.steps, ke / pe);
+        assert!(s.steps as f64 >= 0.95 * want, "{tag}: only {} steps", s.steps);
+        assert!(ke < 1e-3 * pe, "{tag}: kinetic energy {ke:.3e} J grew");
+    };
+    let scene = stiff(1e5);
+    let s = run_scene(&scene, &mut CpuEngine::<f32>::new(&scene), "stiff-cpu");
+    check(&scene, &s, "cpu-f32", 1e5);
+    let Some(ctx) = common::gpu() else { return };
+    let scene = stiff(1e4);
+    let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "stiff-gpu");
+    check(&scene, &s, "gpu", 1e4);
+}
