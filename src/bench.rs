@@ -16,7 +16,18 @@ pub struct BenchSetup {
     pub dim: u32,
     pub h_over_spacing: Option<f64>,
     pub kernel: Option<crate::kernel::KernelKind>,
+    /// Replace the water by the dry plastic sand of `cases/column_collapse_2d.toml`.
+    pub soil: bool,
 }
+
+/// The soil of the bench: the sand of the column collapse case.
+const BENCH_SOIL: &str = r#"
+phase = "soil"
+density = 1800.0
+young_modulus = 5e6
+poisson_ratio = 0.3
+tan_friction = 0.5
+"#;
 
 /// The bundled dam break (2-D or 3-D) with its spacing chosen for about `n` particles.
 pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
@@ -37,6 +48,14 @@ pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
     }
     if let Some(k) = setup.kernel {
         case.simulation.kernel = k;
+    }
+    if setup.soil {
+        let sand: crate::case::Material = toml::from_str(BENCH_SOIL)?;
+        case.materials.clear();
+        case.materials.insert("sand".into(), sand);
+        for b in &mut case.bodies {
+            b.material = "sand".into();
+        }
     }
     // Water ∝ dp^-dim, walls ∝ dp^-(dim-1): a few fixed-point steps on the total count.
     let mut scene = build_scene(&case, path)?;
@@ -95,10 +114,12 @@ pub fn run_bench(
     for &n in sizes {
         let scene = dam_break(setup, n)?;
         eprintln!(
-            "dam break {}-D, {} particles ({} water), {:?}, h/dp = {:.3}",
+            "{} {}-D, {} particles ({} {}), {:?}, h/dp = {:.3}",
+            if setup.soil { "soil collapse" } else { "dam break" },
             scene.dim,
             scene.n(),
-            scene.counts()[1],
+            scene.counts()[1] + scene.counts()[3],
+            if setup.soil { "soil" } else { "water" },
             scene.kernel,
             scene.h / scene.spacing
         );

@@ -98,6 +98,10 @@ enum Command {
         /// Override the kernel: cubic_spline or wendland_c2.
         #[arg(long)]
         kernel: Option<String>,
+        /// Replace the water by a dry plastic soil (the collapse of a soil column): times the
+        /// soil passes instead of the fluid ones.
+        #[arg(long)]
+        soil: bool,
     },
 }
 
@@ -250,10 +254,12 @@ fn real_main() -> Result<()> {
                 scene.case.simulation.end_time / scene.estimated_dt()
             );
             let mem = sanso::gpu::memory_estimate(&consts);
+            let soil = scene.counts()[sanso::case::geometry::PHASE_SOIL as usize] > 0;
             println!(
                 "GPU memory  {:.1} MiB ({} B per particle + {} B per cell)",
                 mem as f64 / 1048576.0,
-                sanso::gpu::BYTES_PER_PARTICLE,
+                sanso::gpu::BYTES_PER_PARTICLE
+                    + if soil { sanso::gpu::BYTES_PER_PARTICLE_SOIL } else { 0 },
                 sanso::gpu::BYTES_PER_CELL
             );
             println!(
@@ -281,6 +287,7 @@ fn real_main() -> Result<()> {
             dim,
             h_over_spacing,
             kernel,
+            soil,
         } => {
             if dim != 2 && dim != 3 {
                 bail!("--dim must be 2 or 3");
@@ -295,6 +302,7 @@ fn real_main() -> Result<()> {
                 dim,
                 h_over_spacing,
                 kernel,
+                soil,
             };
             sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only)
                 .context("benchmark")?;
