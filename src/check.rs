@@ -79,6 +79,9 @@ fn mismatch<T: PartialEq>(a: &[T], b: &[T]) -> f64 {
 const TOL_LOCAL: f64 = 1e-5;
 const TOL_SUM: f64 = 5e-4;
 
+/// A particle's soil slots by id: (id, stress_a, stress_b, pres).
+type SoilRow = (u32, [f32; 4], [f32; 4], [f32; 4]);
+
 /// Compare the buffers a stage writes (`before`: the state both engines started the stage from).
 pub fn compare_stage(
     pass: Pass,
@@ -249,14 +252,14 @@ pub fn compare_stage(
         Pass::ReorderSoil => {
             // Compare by id (the sentinel range may be in another order).
             let by_id = |s: &Snapshot| {
-                let mut v: Vec<(u32, [f32; 4], [f32; 4], [f32; 4])> = (0..s.info.len())
+                let mut v: Vec<SoilRow> = (0..s.info.len())
                     .map(|k| (s.info[k][0], s.stress_a[k], s.stress_b[k], s.pres[k]))
                     .collect();
                 v.sort_by_key(|e| e.0);
                 v
             };
             let (g, c) = (by_id(gpu), by_id(cpu));
-            let pick = |v: &[(u32, [f32; 4], [f32; 4], [f32; 4])], k: usize| -> Vec<[f32; 4]> {
+            let pick = |v: &[SoilRow], k: usize| -> Vec<[f32; 4]> {
                 v.iter()
                     .map(|e| match k {
                         0 => e.1,

@@ -219,6 +219,10 @@ use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
 use rayon::prelude::*;
 
+/// What a soil stage writes for one particle: (stress_a, stress_b, three components of `pres`),
+/// or nothing.
+type SoilSlots<R> = Option<(V4<R>, V4<R>, [R; 3])>;
+
 /// σ as [xx, yy, zz, xy, yz, zx] from the packed pair.
 #[inline]
 pub fn unpack_stress<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 6] {
@@ -276,7 +280,7 @@ fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
 /// ρ_new = ρ − dt ρ tr L, the accumulated plastic strain, and the artificial stress.
 pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
-    let out: Vec<Option<(V4<R>, V4<R>, [R; 3])>> = (0..s.pos.len())
+    let out: Vec<SoilSlots<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let info = s.info[i];
@@ -360,7 +364,7 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// the axes on which the wall particle lies outside the domain (the wall normal) and +ṽ along
 /// the others.
 pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    let out: Vec<Option<(V4<R>, V4<R>, [R; 3])>> = (0..s.pos.len())
+    let out: Vec<SoilSlots<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let info = s.info[i];
