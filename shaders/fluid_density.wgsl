@@ -11,6 +11,13 @@
 @group(0) @binding(4) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(5) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(6) var<storage, read_write> rho_new: array<f32>;
+// Porosity seen by each particle (coupled scenes; a stub read only when params.coupled = 1).
+@group(0) @binding(7) var<storage, read> porosity: array<f32>;
+
+fn porosity_of(k: u32) -> f32 {
+    if params.coupled == 1u { return porosity[k]; }
+    return 1.0;
+}
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -26,6 +33,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let v_i = vel[i].xyz;
     let c_s = mi.sound_speed;
+    let phi_i = porosity_of(i);
+    let rho_true_i = rho_i / phi_i;
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let lo = neighbour_cells_lo(c);
@@ -55,8 +64,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     drho += rho_i * vol_j * dot(v_i - vj.xyz, gw);
                     if params.density_diffusion > 0.0 && mat_j == mat_i {
                         let drho_h = -mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s);
-                        let psi = 2.0 * (vj.w - rho_i - drho_h);
-                        drho += params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j;
+                        // On true densities (see the twin).
+                        let psi = 2.0 * (vj.w / porosity_of(j) - rho_true_i - drho_h);
+                        drho += phi_i * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
                     }
             }
         }

@@ -12,6 +12,13 @@
 @group(0) @binding(5) var<storage, read> pres: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> rho_new: array<f32>;
 @group(0) @binding(7) var<storage, read_write> acc: array<vec4<f32>>;
+// Porosity seen by each particle (coupled scenes; read only when params.coupled = 1).
+@group(0) @binding(8) var<storage, read> porosity: array<f32>;
+
+fn porosity_of(k: u32) -> f32 {
+    if params.coupled == 1u { return porosity[k]; }
+    return 1.0;
+}
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -31,6 +38,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let vol_i = m_i / rho_i;
     let c_s = mi.sound_speed;
     let no_slip = params.wall_slip == 1u;
+    // −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
+    let phi_i = porosity_of(i);
     var a = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
     let lo = neighbour_cells_lo(c);
@@ -61,8 +70,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let rho_j = select(rho_new[j], vel[j].w, is_wall);
                     let vol_j = m_j / rho_j;
                     let v_ij = v_i - vel[j].xyz;
-                    let p_tilde = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-                    let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i;
+                    // Weighted by the true densities: the partial ones jump with the porosity.
+                    let ti = rho_i / phi_i;
+                    let tj = rho_j / porosity_of(j);
+                    let p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                    let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
                     a -= fp * gw;
 
                     if mi.alpha > 0.0 && (!is_wall || no_slip) {

@@ -13,6 +13,14 @@
 @group(0) @binding(4) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(5) var<storage, read> rho_new: array<f32>;
 @group(0) @binding(6) var<storage, read_write> pres: array<vec4<f32>>;
+// Porosity seen by each particle (coupled scenes; read only when params.coupled = 1).
+@group(0) @binding(7) var<storage, read> porosity: array<f32>;
+@group(0) @binding(8) var<storage, read_write> clock: Clock;
+
+fn porosity_of(k: u32) -> f32 {
+    if params.coupled == 1u { return porosity[k]; }
+    return 1.0;
+}
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -22,7 +30,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if !is_active(inf) { pres[i] = vec4<f32>(0.0); return; }
     let mi = material_of(inf);
     if mi.phase != PHASE_WALL {
-        pres[i] = vec4<f32>(pressure_eos(mi, rho_new[i]), 0.0, 0.0, 0.0);
+        // Pore water: the equation of state of the true density ρ̄/φ, and (coupled scenes) the
+        // watchdog's density band on it (the kick sees only the partial density).
+        let rho_true = rho_new[i] / porosity_of(i);
+        pres[i] = vec4<f32>(pressure_eos(mi, rho_true), 0.0, 0.0, 0.0);
+        let ratio = rho_true / mi.rho0;
+        if params.coupled == 1u && !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
+            atomicMin(&clock.bad_id, inf.x);
+        }
         return;
     }
     let xi = pos[i].xyz;
@@ -47,7 +62,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     if !is_fluid(phase_bits(ij)) { continue; }
                     let mj = material_of(ij);
                     let w = kernel_w(sqrt(r2));
-                    let rho_j = rho_new[j];
+                    let rho_j = rho_new[j] / porosity_of(j);
                     sw += w;
                     spw += pressure_eos(mj, rho_j) * w;
                     srw += rho_j * r * w;

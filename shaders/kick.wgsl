@@ -33,7 +33,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     vel[i] = v;
     let speed = sqrt(dot(v.xyz, v.xyz));
     let amag = sqrt(dot(a.xyz, a.xyz));
-    let ratio = v.w / m.rho0;
+    // Pore water (coupled scenes) has its density band checked on the true density in
+    // fluid_pressure.
+    var ratio = v.w / m.rho0;
+    if params.coupled == 1u && is_fluid(m.phase) { ratio = 1.0; }
     let x = pos[i];
     let ok_finite = finite(v.x) && finite(v.y) && finite(v.z) && finite(v.w)
         && finite(x.x) && finite(x.y) && finite(x.z);

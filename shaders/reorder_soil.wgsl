@@ -1,15 +1,12 @@
-// Gather the soil stress pair and `pres` (the walls' ghost velocity, kept from one step to the
-// next) into cell order through the scratch buffers of `reorder` (free once it has copied
-// back), then copy back. Twin: cpu::soil::reorder_soil.
+// Gather the soil stress pair into cell order through the scratch buffers of `reorder` (free
+// once it has copied back), then copy back. Twin: cpu::soil::reorder_soil.
 //#include params.wgsl
 
 @group(0) @binding(1) var<storage, read> sorted: array<u32>;
 @group(0) @binding(2) var<storage, read_write> stress_a: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read_write> stress_b: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> pres: array<vec4<f32>>;
-@group(0) @binding(5) var<storage, read_write> tmp_a: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> tmp_b: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> tmp_p: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read_write> tmp_a: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read_write> tmp_b: array<vec4<f32>>;
 
 @compute @workgroup_size(WG)
 fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -18,7 +15,6 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     let j = sorted[k];
     tmp_a[k] = stress_a[j];
     tmp_b[k] = stress_b[j];
-    tmp_p[k] = pres[j];
 }
 
 @compute @workgroup_size(WG)
@@ -27,5 +23,4 @@ fn copy_back(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if k >= params.n_particles { return; }
     stress_a[k] = tmp_a[k];
     stress_b[k] = tmp_b[k];
-    pres[k] = tmp_p[k];
 }

@@ -35,6 +35,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let v_i = vel[i].xyz;
     var a = vec3<f32>(0.0);
+    // Pore pressure around the particle (see the twin).
+    let pore = params.coupled == 1u && m.grain_density > 0.0;
+    var spw = 0.0;
+    var sw = 0.0;
+    var spg = vec3<f32>(0.0);
+    var sg = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
     let lo = neighbour_cells_lo(c);
     let hi = neighbour_cells_hi(c);
@@ -49,6 +55,19 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 if r2 >= s2 { continue; }
                 let phase_j = phase_bits(info[j]);
                 let is_wall = phase_j == PHASE_WALL;
+                // Walls complete the kernel with the fluid pressure extrapolated into them.
+                if pore && (phase_j == PHASE_WATER || is_wall) {
+                    let rw = sqrt(r2);
+                    let vol_j = select(pos[j].w / vel[j].w, params.particle_volume, is_wall);
+                    let w = kernel_w(rw);
+                    let fg = kernel_grad_factor(rw);
+                    let p_j = pres[j].x;
+                    sw += vol_j * w;
+                    spw += vol_j * p_j * w;
+                    sg += vol_j * fg * r;
+                    spg += vol_j * p_j * fg * r;
+                    if !is_wall { continue; }
+                }
                 if !is_wall && phase_j != PHASE_SOIL { continue; }
                 let bj = stress_b[j];
                 let rho_j = bj.w;
@@ -88,6 +107,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 }
             }
         }
+    }
+    if pore && sw > 0.0 {
+        let p_tilde = spw / sw;
+        a -= (spg - p_tilde * sg) / m.grain_density;
     }
     acc[i] = vec4<f32>(a + params.gravity.xyz - m.damping * v_i, 0.0);
 }

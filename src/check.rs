@@ -271,7 +271,6 @@ pub fn compare_stage(
             vec![
                 d("stress_a", rel4(&pick(&g, 0), &pick(&c, 0), 0..4), 0.0),
                 d("stress_b", rel4(&pick(&g, 1), &pick(&c, 1), 0..4), 0.0),
-                d("pres", rel4(&pick(&g, 2), &pick(&c, 2), 0..4), 0.0),
             ]
         }
         // σ_new = σ + dt·σ̇(L): the neighbour sum enters scaled by dt, so compare the increment
@@ -312,6 +311,14 @@ pub fn compare_stage(
             d("pres.yzw (ghost velocity)", rel4(&gpu.pres, &cpu.pres, 1..4), TOL_SUM),
         ],
         Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
+        Pass::FluidPorosity => vec![d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM)],
+        // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
+        // acceleration) with the exponential factor: a neighbour-sum tolerance.
+        Pass::Drag => vec![d(
+            "acc_eff.xyz",
+            rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3),
+            TOL_SUM,
+        )],
     }
 }
 

@@ -23,6 +23,8 @@ pub enum Pass {
     GridScatter,
     GridSortCells,
     Reorder,
+    /// Porosity seen by each fluid particle, φ = 1 − Σ_soil (m_j/ρ_g) W (coupled scenes).
+    FluidPorosity,
     /// Fluid density loop: ρ_{n+1} = ρ_n + dt·dρ/dt with the half-step velocities (continuity
     /// and density diffusion). A loop of its own because the pressure force needs its result.
     FluidDensity,
@@ -30,15 +32,19 @@ pub enum Pass {
     FluidPressure,
     /// The fused fluid force loop: pressure force, artificial viscosity, gravity.
     FluidForces,
-    /// Gather the soil stress and the walls' ghost velocities into the new cell order.
+    /// Gather the soil stress into the new cell order.
     ReorderSoil,
     /// Soil strain rate and spin, Jaumann stress update and Drucker–Prager return, continuity
     /// density, artificial stress.
     SoilStress,
     /// Wall particles take stress, density and ghost velocity from the soil nearby.
     SoilWalls,
-    /// Soil momentum: stress divergence, artificial viscosity and stress, gravity, damping.
+    /// Soil momentum: stress divergence, pore pressure, artificial viscosity and stress, gravity,
+    /// damping.
     SoilForces,
+    /// Darcy drag between soil and water, integrated exactly over a half step (run before each
+    /// kick): the accelerations the kicks apply.
+    Drag,
     /// Second half kick, the new density stored, watchdog, per-particle time-step candidates.
     Kick,
     /// Global min-reduction of the time step, clock update, stop at the frame's end.
@@ -58,6 +64,7 @@ impl Pass {
             Pass::GridScatter => "grid_scatter",
             Pass::GridSortCells => "grid_sort_cells",
             Pass::Reorder => "reorder",
+            Pass::FluidPorosity => "fluid_porosity",
             Pass::FluidDensity => "fluid_density",
             Pass::FluidPressure => "fluid_pressure",
             Pass::FluidForces => "fluid_forces",
@@ -65,13 +72,14 @@ impl Pass {
             Pass::SoilStress => "soil_stress",
             Pass::SoilWalls => "soil_walls",
             Pass::SoilForces => "soil_forces",
+            Pass::Drag => "drag",
             Pass::Kick => "kick",
             Pass::DtReduce => "dt_reduce",
         }
     }
 
     /// Every stage, in step order (frame_begin first).
-    pub const ALL: [Pass; 19] = [
+    pub const ALL: [Pass; 21] = [
         Pass::FrameBegin,
         Pass::KickDrift,
         Pass::GridClear,
@@ -83,12 +91,14 @@ impl Pass {
         Pass::GridSortCells,
         Pass::Reorder,
         Pass::ReorderSoil,
+        Pass::FluidPorosity,
         Pass::FluidDensity,
         Pass::FluidPressure,
         Pass::FluidForces,
-        Pass::SoilStress,
         Pass::SoilWalls,
+        Pass::SoilStress,
         Pass::SoilForces,
+        Pass::Drag,
         Pass::Kick,
         Pass::DtReduce,
     ];
@@ -136,6 +146,12 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
             e.push("settling_damping");
         }
     }
+    let soil_layer = scene.materials[1..]
+        .iter()
+        .any(|m| m.soil.is_some_and(|s| s.conductivity.is_some()));
+    if soil_layer && phases[PHASE_WATER as usize] {
+        e.push("porous_coupling");
+    }
     if has_walls {
         e.push("walls");
     }
@@ -154,19 +170,33 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     if soil {
         p.push(Pass::ReorderSoil);
     }
+    let coupled = e.contains(&"porous_coupling");
     if e.contains(&"weakly_compressible_fluid") {
+        if coupled {
+            p.push(Pass::FluidPorosity);
+        }
         p.push(Pass::FluidDensity);
         p.push(Pass::FluidPressure);
         p.push(Pass::FluidForces);
     }
     if soil {
-        p.push(Pass::SoilStress);
+        // Walls first: their ghost velocity (in `pres.yzw`, which the fluid stages also use)
+        // must be the soil's when soil_stress reads it; their stress lags the soil's by a step.
         if e.contains(&"walls") {
             p.push(Pass::SoilWalls);
         }
+        p.push(Pass::SoilStress);
         p.push(Pass::SoilForces);
     }
+    // The drag relaxes the velocities of both layers toward each other before each kick: once
+    // for this step's second half kick, once (after it) for the next step's first.
+    if coupled {
+        p.push(Pass::Drag);
+    }
     p.push(Pass::Kick);
+    if coupled {
+        p.push(Pass::Drag);
+    }
     p.push(Pass::DtReduce);
     p
 }

@@ -25,6 +25,12 @@ pub struct Snapshot {
     /// Soil: (σ_yz, σ_zx [Pa], accumulated plastic strain ε_p [-], ρ_new [kg/m³]); walls: the
     /// extrapolated (σ_yz, σ_zx, 0, ρ).
     pub stress_b: Vec<[f32; 4]>,
+    /// Porosity seen by each particle [-] (coupled scenes: fluid φ from the soil around it,
+    /// soil 1 − ρ̄/ρ_g; otherwise 1).
+    pub porosity: Vec<f32>,
+    /// Accelerations the kicks apply, with the drag integrated over the half step [m/s²]
+    /// (coupled scenes).
+    pub acc_eff: Vec<[f32; 4]>,
     /// Density after this step's continuity update [kg/m³] (fluid_density → kick).
     pub rho_new: Vec<f32>,
     /// Per-particle time-step candidate [s].
@@ -47,12 +53,15 @@ pub struct FrameData {
     pub vel: Vec<[f32; 4]>,
     pub info: Vec<[u32; 2]>,
     pub pres: Vec<[f32; 4]>,
-    /// Accelerations of the last force evaluation (the next step's first kick needs them):
-    /// with pos, vel, info and clock, the complete state between frames.
+    /// Accelerations of the last force evaluation (the next step's first kick needs them; in
+    /// coupled scenes the drag-integrated `acc_eff`): with pos, vel, info and clock, the
+    /// complete state between frames.
     pub acc: Vec<[f32; 4]>,
     /// Soil stress (see [`Snapshot::stress_a`]); empty-sized scenes without soil carry zeros.
     pub stress_a: Vec<[f32; 4]>,
     pub stress_b: Vec<[f32; 4]>,
+    /// Porosity seen by each particle (see [`Snapshot::porosity`]).
+    pub porosity: Vec<f32>,
 }
 
 /// A checkpoint: named byte sections behind a magic and the engine's name, so that a resume on

@@ -57,8 +57,17 @@ pub struct MaterialParams {
     pub phase: u32,
     /// Equation of state (EOS_*).
     pub eos: u32,
-    pub _pad: [u32; 2],
+    /// MATERIAL_FIXED: the particles of this material never move.
+    pub flags: u32,
+    pub _pad: u32,
 }
+
+/// `MaterialParams::flags` bit: a fixed material (keep in sync with params.wgsl).
+pub const MATERIAL_FIXED: u32 = 1;
+/// Gravity that converts a hydraulic conductivity k into a permeability, μ/κ = ρ_w g/k [m/s²]:
+/// k is defined with standard gravity whatever the scene's gravity (keep in sync with
+/// `G_STANDARD` in soil.wgsl).
+pub const G_STANDARD: f64 = 9.81;
 
 /// The uniform block of every stage. Keep in sync with `Params` in
 /// `shaders/shared/params.wgsl` (a test checks size and offsets).
@@ -113,6 +122,9 @@ pub struct SimParams {
     pub spacing: f32,
     /// Scan blocks: ⌈(n_cells + 1)/SCAN_BLOCK⌉.
     pub n_blocks: u32,
+    /// 1 when soil and water share the domain (porosity, pore pressure, drag), else 0.
+    pub coupled: u32,
+    pub _pad_c: [u32; 3],
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -181,10 +193,13 @@ pub struct Constants {
     pub materials: Vec<MaterialParams64>,
     /// Soil constants per material (zero for the others).
     pub soil: Vec<crate::cpu::soil::SoilParams<f64>>,
+    /// Soil and water share the domain.
+    pub coupled: bool,
 }
 
 #[derive(Clone, Copy, Debug)]
 pub struct MaterialParams64 {
+    pub flags: u32,
     pub rho0: f64,
     pub sound_speed: f64,
     pub tait_b: f64,
@@ -207,6 +222,11 @@ impl Constants {
             .materials
             .iter()
             .map(|m| MaterialParams64 {
+                flags: if m.soil.is_some_and(|s| s.fixed) {
+                    MATERIAL_FIXED
+                } else {
+                    0
+                },
                 rho0: m.rho0,
                 sound_speed: m.sound_speed,
                 tait_b: m.tait_b(),
@@ -226,6 +246,10 @@ impl Constants {
                     let mut p = sm.params();
                     p.artificial_stress = sm.artificial_stress;
                     p.damping = sm.damping;
+                    if let (Some(n), Some(k)) = (sm.porosity, sm.conductivity) {
+                        p.grain_density = m.rho0 / (1.0 - n);
+                        p.conductivity = k;
+                    }
                     p
                 }
                 None => crate::cpu::soil::SoilParams::new(0.0, 0.0, 0.0, 0.0, 0.0, true),
@@ -269,6 +293,7 @@ impl Constants {
             domain_hi,
             materials,
             soil,
+            coupled: crate::effects::effects(scene).contains(&"porous_coupling"),
         }
     }
 
@@ -301,7 +326,8 @@ impl Constants {
                 alpha: m.alpha as f32,
                 phase: m.phase,
                 eos: m.eos,
-                _pad: [0; 2],
+                flags: m.flags,
+                _pad: 0,
             };
         }
         let mut soil = [SoilMaterialParams::zeroed(); MAX_MATERIALS];
@@ -341,6 +367,8 @@ impl Constants {
             walled_faces: self.walled_faces,
             spacing: self.spacing as f32,
             n_blocks: total[2],
+            coupled: self.coupled as u32,
+            _pad_c: [0; 3],
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,
@@ -374,6 +402,11 @@ pub struct SoilMaterialParams {
     pub artificial_stress: f32,
     /// Velocity damping ζ [1/s].
     pub damping: f32,
+    /// Grain density ρ_g = ρ̄_s0/(1 − n0) [kg/m³] (0: dry soil).
+    pub grain_density: f32,
+    /// Hydraulic conductivity k [m/s] (0: impermeable).
+    pub conductivity: f32,
+    pub _pad: [u32; 2],
 }
 
 impl From<&crate::cpu::soil::SoilParams<f64>> for SoilMaterialParams {
@@ -387,6 +420,9 @@ impl From<&crate::cpu::soil::SoilParams<f64>> for SoilMaterialParams {
             elastic_only: m.elastic_only as u32,
             artificial_stress: m.artificial_stress as f32,
             damping: m.damping as f32,
+            grain_density: m.grain_density as f32,
+            conductivity: m.conductivity as f32,
+            _pad: [0; 2],
         }
     }
 }

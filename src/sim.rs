@@ -40,6 +40,8 @@ pub struct HostFrame {
     pub stress: Vec<[f32; 6]>,
     /// Accumulated equivalent plastic strain [-] (soil).
     pub eps_p: Vec<f32>,
+    /// Porosity [-]: what each water particle sees (1 in free water), the soil's own n.
+    pub porosity: Vec<f32>,
 }
 
 impl HostFrame {
@@ -57,6 +59,7 @@ impl HostFrame {
             active: vec![0; n],
             stress: vec![[0.0; 6]; n],
             eps_p: vec![0.0; n],
+            porosity: vec![1.0; n],
         };
         for k in 0..n {
             let id = d.info[k][0] as usize;
@@ -76,6 +79,7 @@ impl HostFrame {
             if phase == PHASE_SOIL {
                 f.eps_p[id] = d.stress_b[k][2];
             }
+            f.porosity[id] = if phase == PHASE_WALL { 0.0 } else { d.porosity[k] };
         }
         f
     }
@@ -189,6 +193,9 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
         let st: Vec<f32> = f.stress.iter().flatten().copied().collect();
         output::write_npy(&tmp.join("stress.npy"), &[n, 6], &st)?;
         output::write_npy(&tmp.join("eps_p.npy"), &[n], &f.eps_p)?;
+    }
+    if crate::effects::effects(scene).contains(&"porous_coupling") {
+        output::write_npy(&tmp.join("porosity.npy"), &[n], &f.porosity)?;
     }
     // Replacing a frame (a resumed run redoes one): move the old one aside first, so that a
     // crash never leaves frame `index` missing.
@@ -737,7 +744,13 @@ fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {
     let rho0 = scene.materials[scene.material[id] as usize].rho0 as f32;
     let x = f.x[id];
     let at = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
-    let (speed, ratio) = (f.speed(id), f.rho[id] / rho0);
+    // Water in soil carries its partial density: the band is on the true one, ρ̄/φ.
+    let phi = if f.phase[id] as u32 == crate::case::geometry::PHASE_WATER && f.porosity[id] > 0.0 {
+        f.porosity[id]
+    } else {
+        1.0
+    };
+    let (speed, ratio) = (f.speed(id), f.rho[id] / phi / rho0);
     let dim = scene.dim as usize;
     let d = &scene.case.domain;
     let half = 0.5 * scene.spacing;

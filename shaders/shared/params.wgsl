@@ -14,6 +14,7 @@ const PHASE_AIR: u32 = 2u;
 const PHASE_SOIL: u32 = 3u;
 const EOS_TAIT: u32 = 0u;
 const EOS_LINEAR: u32 = 1u;
+const MATERIAL_FIXED: u32 = 1u;
 // Time-step candidate of inert particles (keep in sync with DT_NONE in src/cpu/integrate.rs).
 const DT_NONE: f32 = 3.0e38;
 
@@ -24,8 +25,8 @@ struct Material {
     alpha: f32,         // artificial viscosity α [-]
     phase: u32,
     eos: u32,
+    flags: u32,         // MATERIAL_FIXED
     pad0: u32,
-    pad1: u32,
 }
 
 struct Params {
@@ -54,6 +55,10 @@ struct Params {
     walled_faces: u32,       // bit 2a (2a+1): min (max) face of axis a has walls
     spacing: f32,            // dp [m]
     n_blocks: u32,           // scan blocks
+    coupled: u32,            // 1: soil and water share the domain
+    pad_c0: u32,
+    pad_c1: u32,
+    pad_c2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     materials: array<Material, 8>,

@@ -116,3 +116,26 @@ fn artificial_stress(dim: u32, eps: f32, s: array<f32, 6>, rho: f32) -> vec3<f32
 fn unpack_stress(a: vec4<f32>, b: vec4<f32>) -> array<f32, 6> {
     return array<f32, 6>(a.x, a.y, a.z, a.w, b.x, b.y);
 }
+
+// Keep in sync with POROSITY_MIN in src/cpu/coupling.rs and G_STANDARD in src/model.rs.
+const POROSITY_MIN: f32 = 0.05;
+const G_STANDARD: f32 = 9.81;
+const CHI_GAIN: f32 = 1.25;
+
+// Twin: cpu::coupling::porosity_from_sums.
+fn porosity_from_sums(solid: f32, soil: f32, fluid: f32) -> f32 {
+    if soil <= 0.0 || fluid <= 0.0 { return 1.0; }
+    let chi = min(CHI_GAIN * soil / fluid, 1.0);
+    return min(max(1.0 - chi * (solid / soil), POROSITY_MIN), 1.0);
+}
+
+fn soil_porosity(grain_density: f32, rho: f32) -> f32 {
+    if grain_density > 0.0 { return 1.0 - rho / grain_density; }
+    return 0.0;
+}
+
+// (1 − e^{−x})/x, by its series where x is small. Twin: cpu::coupling::relax_factor.
+fn relax_factor(x: f32) -> f32 {
+    if x < 1e-3 { return 1.0 - x * (0.5 - x / 6.0); }
+    return (1.0 - exp(-x)) / x;
+}

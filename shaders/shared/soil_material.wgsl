@@ -8,4 +8,8 @@ struct SoilMaterial {
     elastic_only: u32,
     artificial_stress: f32, // ε [-]
     damping: f32,           // ζ [1/s]
+    grain_density: f32,     // ρ_g [kg/m³] (0: dry)
+    conductivity: f32,      // k [m/s] (0: impermeable)
+    pad0: u32,
+    pad1: u32,
 }

@@ -50,6 +50,12 @@ pub struct SoilModel {
     pub artificial_stress: f64,
     /// Velocity damping ζ [1/s].
     pub damping: f64,
+    /// Porosity n [-] (None: dry, impermeable).
+    pub porosity: Option<f64>,
+    /// Hydraulic conductivity k [m/s].
+    pub conductivity: Option<f64>,
+    /// The skeleton is held in place.
+    pub fixed: bool,
 }
 
 impl SoilModel {
@@ -155,6 +161,99 @@ impl Scene {
     pub fn support(&self) -> f64 {
         2.0 * self.h
     }
+}
+
+/// Water in the pores of soil: each fluid particle's mass and density become φ ρ0 dp^dim and
+/// φ ρ(p), with φ = 1 − Σ_soil (m_j/ρ_g,j) W_ij / Σ_fluid dp^dim W_ij the porosity the engines'
+/// `fluid_porosity` will compute at t = 0 (the same kernel sums, so the pore water starts at its
+/// intended pressure rather than at a lattice error times the water's stiffness).
+fn fill_pores(scene: &mut Scene) {
+    let grain: Vec<f64> = scene
+        .materials
+        .iter()
+        .map(|m| match m.soil {
+            Some(s) => match (s.porosity, s.conductivity) {
+                (Some(n), Some(_)) => m.rho0 / (1.0 - n),
+                _ => 0.0,
+            },
+            None => 0.0,
+        })
+        .collect();
+    if grain.iter().all(|g| *g == 0.0) {
+        return;
+    }
+    let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
+    let support = scene.support();
+    let cell = |x: &[f64; 3]| -> [i64; 3] {
+        [
+            (x[0] / support).floor() as i64,
+            (x[1] / support).floor() as i64,
+            (x[2] / support).floor() as i64,
+        ]
+    };
+    let mut soil_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+    let mut fluid_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+    let is_fluid = |m: &MaterialModel| m.phase == PHASE_WATER || m.phase == PHASE_AIR;
+    for i in 0..scene.n() {
+        if grain[scene.material[i] as usize] > 0.0 {
+            soil_cells.entry(cell(&scene.pos[i])).or_default().push(i);
+        } else if is_fluid(&scene.materials[scene.material[i] as usize]) {
+            fluid_cells.entry(cell(&scene.pos[i])).or_default().push(i);
+        }
+    }
+    let vol = scene.spacing.powi(scene.dim as i32);
+    let reach: i64 = if scene.dim == 3 { 1 } else { 0 };
+    // All φ first (from the true densities), then the partial masses and densities.
+    let mut phis = vec![1.0; scene.n()];
+    for i in 0..scene.n() {
+        let m = &scene.materials[scene.material[i] as usize];
+        if m.soil.is_some() || m.phase == PHASE_WALL {
+            continue;
+        }
+        let c = cell(&scene.pos[i]);
+        let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
+        for dz in -reach..=reach {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let key = [c[0] + dx, c[1] + dy, c[2] + dz];
+                    let r = |j: usize| -> f64 {
+                        (0..3)
+                            .map(|a| (scene.pos[i][a] - scene.pos[j][a]).powi(2))
+                            .sum::<f64>()
+                            .sqrt()
+                    };
+                    for &j in soil_cells.get(&key).into_iter().flatten() {
+                        if r(j) < support {
+                            let w = kernel.w(r(j));
+                            solid += scene.mass[j] / grain[scene.material[j] as usize] * w;
+                            soil += scene.mass[j] / scene.density[j] * w;
+                        }
+                    }
+                    for &j in fluid_cells.get(&key).into_iter().flatten() {
+                        if r(j) < support {
+                            // V = m/ρ̄ as the engines will see it: dp^dim ρ0/ρ(p).
+                            let rho0 = scene.materials[scene.material[j] as usize].rho0;
+                            fluid += vol * rho0 / scene.density[j] * kernel.w(r(j));
+                        }
+                    }
+                }
+            }
+        }
+        phis[i] = crate::cpu::coupling::porosity_from_sums(solid, soil, fluid);
+    }
+    for (i, phi) in phis.into_iter().enumerate() {
+        scene.mass[i] *= phi;
+        scene.density[i] *= phi;
+    }
+}
+
+/// Reference density of the scene's water [kg/m³] (1000 when there is none).
+fn scene_water_density(materials: &[MaterialModel]) -> f64 {
+    materials
+        .iter()
+        .find(|m| m.phase == PHASE_WATER)
+        .map(|m| m.rho0)
+        .unwrap_or(1000.0)
 }
 
 /// The geostatic stress at vertical effective stress magnitude `sv` = ρ g d [Pa]: σ_v = −sv,
@@ -263,6 +362,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                 elastic_only: m.elastic,
                 artificial_stress: m.artificial_stress,
                 damping: m.damping,
+                porosity: super::soil_porosity(m),
+                conductivity: m.hydraulic_conductivity,
+                fixed: m.fixed,
             };
             let last = materials.last_mut().unwrap();
             last.sound_speed = sm.p_wave_speed(m.density);
@@ -275,7 +377,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let site = |a: usize, i: i64| dmin[a] + (i as f64 + 0.5) * dp;
     let vol = dp.powi(dim as i32);
 
-    // Fluid bodies: a later body replaces an earlier one at the same lattice site.
+    // Bodies fill lattice sites in two layers (DESIGN §2.1): the fluid layer (water, air) and the
+    // solid layer (soil), which overlap — water fills the pores of soil at the same site. Within
+    // a layer a later body replaces an earlier one at the same site.
     // Before filling anything: the lattice of the domain grown by its walls bounds the particle
     // count; refuse scenes that cannot be stored (a mistyped spacing must not hang the machine).
     let layers_est = case
@@ -295,9 +399,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             ),
         ));
     }
-    let mut sites: BTreeMap<[i64; 3], (usize, u32)> = BTreeMap::new();
+    // Key: (lattice index, layer), layer 0 fluid, 1 solid.
+    let mut sites: BTreeMap<([i64; 3], u8), (usize, u32)> = BTreeMap::new();
     for (bi, b) in case.bodies.iter().enumerate() {
         let mi = mat_index[&b.material];
+        let layer = (materials[mi as usize].phase == PHASE_SOIL) as u8;
         let (lo, hi): (Vec<f64>, Vec<f64>) = if let Some(bx) = &b.box_shape {
             (bx.min.clone(), bx.max.clone())
         } else {
@@ -334,7 +440,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                             None => true,
                         };
                     if inside {
-                        sites.insert(idx, (bi, mi));
+                        sites.insert((idx, layer), (bi, mi));
                     }
                 }
             }
@@ -353,13 +459,22 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     // ... and of each lattice column of each body, for the geostatic start of soil under a
     // sloping surface.
     let mut column_top: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
-    for (idx, &(bi, _)) in &sites {
+    // ... and the water surface over each lattice column (for the buoyant weight of soil).
+    let mut water_top: BTreeMap<(i64, i64), f64> = BTreeMap::new();
+    for ((idx, layer), &(bi, _)) in &sites {
         let z_top = site(dim - 1, idx[dim - 1]) + 0.5 * dp;
         top[bi] = top[bi].max(z_top);
         let col = if dim == 3 { (bi, idx[0], idx[1]) } else { (bi, idx[0], 0) };
         let e = column_top.entry(col).or_insert(f64::NEG_INFINITY);
         *e = e.max(z_top);
+        if *layer == 0 {
+            let e = water_top
+                .entry((col.1, col.2))
+                .or_insert(f64::NEG_INFINITY);
+            *e = e.max(z_top);
+        }
     }
+    let rho_water = scene_water_density(&materials);
 
     let mut scene = Scene {
         name: file
@@ -385,9 +500,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
 
     // Sites are iterated in (k, j, i) order of the BTreeMap key [i, j, k]... sort by z, y, x
     // so that ids run along x fastest, like a lattice.
-    let mut ordered: Vec<(&[i64; 3], &(usize, u32))> = sites.iter().collect();
-    ordered.sort_by_key(|(idx, _)| (idx[2], idx[1], idx[0]));
-    for (idx, &(bi, mi)) in ordered {
+    let mut ordered: Vec<(&([i64; 3], u8), &(usize, u32))> = sites.iter().collect();
+    ordered.sort_by_key(|((idx, layer), _)| (idx[2], idx[1], idx[0], *layer));
+    for ((idx, _), &(bi, mi)) in ordered {
         let b = &case.bodies[bi];
         let m = &scene.materials[mi as usize];
         let mut x = [0.0; 3];
@@ -404,9 +519,17 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             Some(sm) => {
                 if b.geostatic {
                     let col = if dim == 3 { (bi, idx[0], idx[1]) } else { (bi, idx[0], 0) };
-                    let depth = column_top[&col] - x[dim - 1];
+                    let z = x[dim - 1];
+                    let depth = column_top[&col] - z;
+                    // Below the water table the skeleton carries its buoyant weight only.
+                    let submerged = water_top
+                        .get(&(col.1, col.2))
+                        .map(|wt| (wt.min(column_top[&col]) - z).max(0.0))
+                        .unwrap_or(0.0);
+                    let n = sm.porosity.unwrap_or(0.0);
+                    let sv = g_vert * (m.rho0 * depth - (1.0 - n) * rho_water * submerged);
                     let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
-                    stress = geostatic_stress(sm, m.rho0 * g_vert * depth, k0, dim);
+                    stress = geostatic_stress(sm, sv, k0, dim);
                 }
                 m.rho0
             }
@@ -423,6 +546,8 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         scene.material.push(mi);
         scene.stress.push(stress);
     }
+
+    fill_pores(&mut scene);
 
     // Walls: the lattice sites of the domain box grown by `layers` on each walled face,
     // outside the domain itself.

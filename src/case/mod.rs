@@ -260,7 +260,52 @@ fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
             format!("must be a finite number ≥ 0 [1/s], got {}", m.damping),
         ));
     }
+    match (m.porosity, m.void_ratio) {
+        (Some(_), Some(_)) => {
+            return Err(CaseError::new(
+                f,
+                k("void_ratio"),
+                "give either porosity or void_ratio, not both",
+            ))
+        }
+        (Some(n), None) if !(n > 0.0 && n < 1.0) => {
+            return Err(CaseError::new(
+                f,
+                k("porosity"),
+                format!("must lie in (0, 1), got {n}"),
+            ))
+        }
+        (None, Some(e)) if !(e > 0.0 && e.is_finite()) => {
+            return Err(CaseError::new(
+                f,
+                k("void_ratio"),
+                format!("must be a finite number > 0, got {e}"),
+            ))
+        }
+        _ => {}
+    }
+    if let Some(kk) = m.hydraulic_conductivity {
+        if !(kk > 0.0 && kk.is_finite()) {
+            return Err(CaseError::new(
+                f,
+                k("hydraulic_conductivity"),
+                format!("must be a finite number > 0 [m/s], got {kk}"),
+            ));
+        }
+        if soil_porosity(m).is_none() {
+            return Err(CaseError::new(
+                f,
+                k("porosity"),
+                "a permeable soil needs its porosity (or void_ratio)",
+            ));
+        }
+    }
     Ok(())
+}
+
+/// The porosity n of a soil material, from `porosity` or `void_ratio`.
+pub fn soil_porosity(m: &Material) -> Option<f64> {
+    m.porosity.or(m.void_ratio.map(|e| e / (1.0 + e)))
 }
 
 fn finite_pos(file: &Path, key: &str, v: f64) -> Result<(), CaseError> {
@@ -431,6 +476,10 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 ("dilatancy_angle", m.dilatancy_angle != 0.0),
                 ("elastic", m.elastic),
                 ("damping", m.damping != 0.0),
+                ("porosity", m.porosity.is_some()),
+                ("void_ratio", m.void_ratio.is_some()),
+                ("hydraulic_conductivity", m.hydraulic_conductivity.is_some()),
+                ("fixed", m.fixed),
             ] {
                 if given {
                     return Err(CaseError::new(f, k(key), "is a soil key; this material is a fluid"));
@@ -453,6 +502,18 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         }
     }
 
+    // Soil and water together: every soil must say how water flows through it.
+    if c.materials.values().any(|m| m.phase == PhaseName::Water) {
+        for (name, m) in &c.materials {
+            if m.phase == PhaseName::Soil && m.hydraulic_conductivity.is_none() {
+                return Err(CaseError::new(
+                    f,
+                    format!("materials.{name}.hydraulic_conductivity"),
+                    "a case with water needs each soil's hydraulic conductivity k [m/s] (and porosity)",
+                ));
+            }
+        }
+    }
     if c.bodies.is_empty() {
         return Err(CaseError::new(
             f,

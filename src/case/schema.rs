@@ -140,6 +140,18 @@ pub struct Material {
     /// relaxation stage, not physics). Default 0.
     #[serde(default)]
     pub damping: f64,
+    /// Soil: porosity n [-], in (0, 1) (or give `void_ratio`). Needed where water fills the pores.
+    #[serde(default)]
+    pub porosity: Option<f64>,
+    /// Soil: void ratio e = n/(1 − n) [-], > 0 (instead of `porosity`).
+    #[serde(default)]
+    pub void_ratio: Option<f64>,
+    /// Soil: hydraulic conductivity k [m/s] for water, > 0 (Darcy: q = −k ∇h).
+    #[serde(default)]
+    pub hydraulic_conductivity: Option<f64>,
+    /// Soil: the skeleton is held in place (a permeameter's fixed column). Default false.
+    #[serde(default)]
+    pub fixed: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

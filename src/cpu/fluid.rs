@@ -37,6 +37,16 @@ pub fn density_eos<R: Real>(m: &MaterialR<R>, p: R) -> R {
     }
 }
 
+/// The porosity a fluid particle sees (1 outside coupled scenes).
+#[inline]
+pub fn porosity<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
+    if p.coupled {
+        s.porosity[i]
+    } else {
+        R::one()
+    }
+}
+
 #[inline]
 fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
@@ -62,7 +72,8 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
             if mi.phase != PHASE_WALL {
-                return [pressure_eos(mi, s.rho_new[i]), z, z, z];
+                // Pore water: the equation of state of the true density ρ̄/φ.
+                return [pressure_eos(mi, s.rho_new[i] / porosity(p, s, i)), z, z, z];
             }
             let s2 = p.support * p.support;
             let (mut sw, mut spw) = (z, z);
@@ -80,7 +91,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
                 let w = p.kernel.w(r2.sqrt());
-                let rho_j = s.rho_new[j];
+                let rho_j = s.rho_new[j] / porosity(p, s, j);
                 sw = sw + w;
                 spw = spw + pressure_eos(mj, rho_j) * w;
                 for a in 0..3 {
@@ -96,6 +107,21 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
         })
         .collect();
+    // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
+    // sees only the partial one).
+    if p.coupled {
+        for i in 0..s.pos.len() {
+            let info = s.info[i];
+            let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
+            if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
+                let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                if !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi) {
+                    s.clock.bad_id = s.clock.bad_id.min(info[0]);
+                }
+            }
+        }
+    }
     for i in 0..s.pos.len() {
         let info = s.info[i];
         if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
@@ -133,6 +159,8 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let s2 = p.support * p.support;
             let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
             let c = mi.sound_speed;
+            let phi_i = porosity(p, s, i);
+            let rho_true_i = rho_i / phi_i;
             let mut drho = z;
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
@@ -163,9 +191,12 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 ];
                 drho = drho + rho_i * vol_j * dot3(v_ij, gw);
                 if p.delta > z && mat_j == mat_i {
+                    // On the true densities: partial densities jump with the porosity at the
+                    // soil's surface, which diffusion must not smooth away.
                     let drho_h = -mi.rho0 * dot3(p.gravity, r) / (c * c);
-                    let psi = two * (s.vel[j][3] - rho_i - drho_h);
-                    drho = drho + p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j;
+                    let psi = two * (s.vel[j][3] / porosity(p, s, j) - rho_true_i - drho_h);
+                    drho = drho
+                        + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
                 }
             });
             rho_i + dt * drho
@@ -202,6 +233,8 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
             let vol_i = m_i / rho_i;
             let c = mi.sound_speed;
+            // The pressure acceleration is −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
+            let phi_i = porosity(p, s, i);
             let mut acc = [z; 3];
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
@@ -227,8 +260,10 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 // Walls: the density of this step's extrapolation, stored in vel.w.
                 let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
                 let vol_j = m_j / rho_j;
-                let p_tilde = (rho_j * p_i + rho_i * p_j) / (rho_i + rho_j);
-                let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i;
+                // Weighted by the true densities: the partial ones jump with the porosity.
+                let (ti, tj) = (rho_i / phi_i, rho_j / porosity(p, s, j));
+                let p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
                 for a in 0..3 {
                     acc[a] = acc[a] - fp * gw[a];
                 }

@@ -7,14 +7,17 @@
 
 use super::{Params, Real, State};
 use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
-use crate::model::{material_index, phase_bits, INACTIVE, NO_PARTICLE};
+use crate::model::{material_index, phase_bits, INACTIVE, MATERIAL_FIXED, NO_PARTICLE};
 use rayon::prelude::*;
 
 /// Time step candidates of inert particles: never the minimum.
 pub const DT_NONE: f64 = 3.0e38;
 
-fn movable<R: Real>(_p: &Params<R>, info: [u32; 2]) -> bool {
-    info[1] & INACTIVE == 0 && phase_bits(info[1]) != PHASE_WALL
+/// Neither a wall, nor inactive, nor of a fixed material.
+fn movable<R: Real>(p: &Params<R>, info: [u32; 2]) -> bool {
+    info[1] & INACTIVE == 0
+        && phase_bits(info[1]) != PHASE_WALL
+        && p.materials[material_index(info[1])].flags & MATERIAL_FIXED == 0
 }
 
 /// Start a frame: elapsed = 0, first dt = min(dt_cfl, target), dispatches armed (unless the
@@ -33,7 +36,9 @@ pub fn frame_begin<R: Real>(_p: &Params<R>, s: &mut State<R>) {
 pub fn kick_drift<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let half = dt * R::lit(0.5);
-    let (pos, vel, acc, info) = (&mut s.pos, &mut s.vel, &s.acc, &s.info);
+    // Coupled scenes kick with the drag-integrated accelerations.
+    let acc = if p.coupled { &s.acc_eff } else { &s.acc };
+    let (pos, vel, info) = (&mut s.pos, &mut s.vel, &s.info);
     pos.par_iter_mut()
         .zip(vel.par_iter_mut())
         .enumerate()
@@ -63,8 +68,9 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let half = dt * R::lit(0.5);
     let none = R::lit(DT_NONE);
-    let (vel, acc, info, pos, rho_new, stress_b) =
-        (&mut s.vel, &s.acc, &s.info, &s.pos, &s.rho_new, &s.stress_b);
+    let acc = if p.coupled { &s.acc_eff } else { &s.acc };
+    let (vel, info, pos, rho_new, stress_b) =
+        (&mut s.vel, &s.info, &s.pos, &s.rho_new, &s.stress_b);
     let results: Vec<(R, u32)> = vel
         .par_iter_mut()
         .enumerate()
@@ -85,7 +91,13 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let m = &p.materials[material_index(info[i][1])];
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-            let ratio = v[3] / m.rho0;
+            // Pore water (coupled scenes) has its density band checked on the true density in
+            // fluid_pressure.
+            let ratio = if p.coupled && crate::cpu::fluid::is_fluid(m.phase) {
+                R::one()
+            } else {
+                v[3] / m.rho0
+            };
             let finite = [v[0], v[1], v[2], v[3], pos[i][0], pos[i][1], pos[i][2]]
                 .iter()
                 .all(|x| finite_bits(x.to_f32().unwrap_or(f32::NAN)));

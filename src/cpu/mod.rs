@@ -2,6 +2,7 @@
 //! like its shader in `shaders/`. Per-particle loops are gathers (a particle writes only its own
 //! outputs), so rayon's scheduling does not change results.
 
+pub mod coupling;
 pub mod fluid;
 pub mod grid;
 pub mod integrate;
@@ -48,6 +49,8 @@ pub struct Params<R> {
     pub dt_max: R,
     pub cell_reach: u32,
     pub walled_faces: u32,
+    /// Soil and water share the domain (porosity, pore pressure, drag).
+    pub coupled: bool,
     pub spacing: R,
     pub domain_lo: [R; 3],
     pub domain_hi: [R; 3],
@@ -58,6 +61,7 @@ pub struct Params<R> {
 
 #[derive(Clone, Copy, Debug)]
 pub struct MaterialR<R> {
+    pub flags: u32,
     pub rho0: R,
     pub sound_speed: R,
     pub tait_b: R,
@@ -91,6 +95,7 @@ impl<R: Real> Params<R> {
             dt_max: l(c.dt_max),
             cell_reach: c.cell_reach,
             walled_faces: c.walled_faces,
+            coupled: c.coupled,
             spacing: l(c.spacing),
             domain_lo: v3(c.domain_lo),
             domain_hi: v3(c.domain_hi),
@@ -98,6 +103,7 @@ impl<R: Real> Params<R> {
                 .materials
                 .iter()
                 .map(|m: &MaterialParams64| MaterialR {
+                    flags: m.flags,
                     rho0: l(m.rho0),
                     sound_speed: l(m.sound_speed),
                     tait_b: l(m.tait_b),
@@ -136,6 +142,11 @@ pub struct State<R> {
     /// Soil stress and state, packed (see `soil.rs`).
     pub stress_a: Vec<V4<R>>,
     pub stress_b: Vec<V4<R>>,
+    /// Porosity seen by each particle [-] (coupled scenes; see `coupling.rs`).
+    pub porosity: Vec<R>,
+    /// Accelerations with the drag integrated exactly over the half step (coupled scenes): what
+    /// the kicks apply [m/s²].
+    pub acc_eff: Vec<V4<R>>,
     pub rho_new: Vec<R>,
     pub dt_cand: Vec<R>,
     pub cell_of: Vec<u32>,
@@ -192,6 +203,8 @@ impl<R: Real> State<R> {
             pres: vec![[R::zero(); 4]; n],
             stress_a,
             stress_b,
+            porosity: vec![R::one(); n],
+            acc_eff: vec![[R::zero(); 4]; n],
             rho_new: scene.density.iter().map(|d| l(*d)).collect(),
             dt_cand: vec![R::zero(); n],
             cell_of: vec![0; n],
@@ -262,6 +275,8 @@ impl<R: Real> CpuEngine<R> {
             Pass::SoilStress => soil::soil_stress(p, s),
             Pass::SoilWalls => soil::soil_walls(p, s),
             Pass::SoilForces => soil::soil_forces(p, s),
+            Pass::FluidPorosity => coupling::fluid_porosity(p, s),
+            Pass::Drag => coupling::drag(p, s),
             Pass::Kick => integrate::kick(p, s),
             Pass::DtReduce => integrate::dt_reduce(p, s),
         }
@@ -275,9 +290,10 @@ impl<R: Real> CpuEngine<R> {
             vel: s.vel,
             info: s.info,
             pres: s.pres,
-            acc: s.acc,
+            acc: if self.params.coupled { s.acc_eff } else { s.acc },
             stress_a: s.stress_a,
             stress_b: s.stress_b,
+            porosity: s.porosity,
         }
     }
 
@@ -297,6 +313,8 @@ impl<R: Real> CpuEngine<R> {
             pres: v4(&s.pres),
             stress_a: v4(&s.stress_a),
             stress_b: v4(&s.stress_b),
+            porosity: s.porosity.iter().map(|x| f(*x)).collect(),
+            acc_eff: v4(&s.acc_eff),
             rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
             dt_cand: s.dt_cand.iter().map(|x| f(*x)).collect(),
             cell_of: s.cell_of.clone(),
@@ -375,6 +393,8 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.pres = v4(&sn.pres);
         s.stress_a = v4(&sn.stress_a);
         s.stress_b = v4(&sn.stress_b);
+        s.porosity = sn.porosity.iter().map(|x| l(*x)).collect();
+        s.acc_eff = v4(&sn.acc_eff);
         s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
         s.rho_new = sn.rho_new.iter().map(|x| l(*x)).collect();
         s.cell_of = sn.cell_of.clone();
@@ -426,6 +446,7 @@ impl<R: Real> Engine for CpuEngine<R> {
                 ("pres".into(), bytemuck::cast_slice(&s.pres).to_vec()),
                 ("stress_a".into(), bytemuck::cast_slice(&s.stress_a).to_vec()),
                 ("stress_b".into(), bytemuck::cast_slice(&s.stress_b).to_vec()),
+                ("acc_eff".into(), bytemuck::cast_slice(&s.acc_eff).to_vec()),
                 ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
                 ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
             ],
@@ -450,7 +471,7 @@ impl<R: Real> Engine for CpuEngine<R> {
             Ok(v)
         };
         let (pos, vel, acc, pres) = (v4("pos")?, v4("vel")?, v4("acc")?, v4("pres")?);
-        let (stress_a, stress_b) = (v4("stress_a")?, v4("stress_b")?);
+        let (stress_a, stress_b, acc_eff) = (v4("stress_a")?, v4("stress_b")?, v4("acc_eff")?);
         let info: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(c.section("info")?);
         let cr: Vec<R> = bytemuck::pod_collect_to_vec(c.section("clock_real")?);
         let ci: Vec<u32> = bytemuck::pod_collect_to_vec(c.section("clock_int")?);
@@ -460,7 +481,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         );
         let s = &mut self.state;
         (s.pos, s.vel, s.acc, s.pres, s.info) = (pos, vel, acc, pres, info);
-        (s.stress_a, s.stress_b) = (stress_a, stress_b);
+        (s.stress_a, s.stress_b, s.acc_eff) = (stress_a, stress_b, acc_eff);
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],

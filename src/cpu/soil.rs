@@ -27,6 +27,10 @@ pub struct SoilParams<R> {
     pub artificial_stress: R,
     /// Velocity damping ζ [1/s] of the quasi-static settling option.
     pub damping: R,
+    /// Grain density ρ_g [kg/m³] (0: dry soil).
+    pub grain_density: R,
+    /// Hydraulic conductivity k [m/s] (0: impermeable).
+    pub conductivity: R,
 }
 
 impl<R: Real> SoilParams<R> {
@@ -51,6 +55,8 @@ impl<R: Real> SoilParams<R> {
             elastic_only,
             artificial_stress: R::zero(),
             damping: R::zero(),
+            grain_density: R::zero(),
+            conductivity: R::zero(),
         }
     }
 
@@ -66,6 +72,8 @@ impl<R: Real> SoilParams<R> {
             elastic_only: self.elastic_only,
             artificial_stress: c(self.artificial_stress),
             damping: c(self.damping),
+            grain_density: c(self.grain_density),
+            conductivity: c(self.conductivity),
         }
     }
 }
@@ -211,11 +219,12 @@ pub fn soil_stress_update<R: Real>(
 // - for wall particles the same slots hold the stress extrapolated from the soil, and ρ_new the
 //   Shepard-averaged soil density;
 // - pres.xyz of a soil particle: its artificial stress R_i/… (see [`artificial_stress`]);
-//   pres.yzw of a wall: the ghost velocity the soil sees.
+//   pres.yzw of a wall: the ghost velocity the soil sees (written by `soil_walls` after the fluid
+//   stages have used their own, and read by `soil_stress` and `soil_forces` in the same step).
 
 use super::grid::for_each_neighbour;
 use super::{Params, State, V4};
-use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
+use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
 use rayon::prelude::*;
 
@@ -457,6 +466,10 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let use_art = m.artificial_stress > z;
             let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
             let mut acc = [z; 3];
+            // Pore pressure around the particle: Σ V p W, Σ V W, Σ V p ∇W, Σ V ∇W over water.
+            let pore = p.coupled && m.grain_density > z;
+            let (mut spw, mut sw) = (z, z);
+            let (mut spg, mut sg) = ([z; 3], [z; 3]);
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
                     return;
@@ -468,6 +481,26 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let phase_j = phase_bits(s.info[j][1]);
                 let is_wall = phase_j == PHASE_WALL;
+                // Walls complete the kernel with the fluid pressure extrapolated into them.
+                if pore && (phase_j == PHASE_WATER || is_wall) {
+                    let rr = r2.sqrt();
+                    let vol_j = if is_wall {
+                        p.particle_volume
+                    } else {
+                        s.pos[j][3] / s.vel[j][3]
+                    };
+                    let (w, f) = (p.kernel.w(rr), p.kernel.grad_factor(rr));
+                    let p_j = s.pres[j][0];
+                    sw = sw + vol_j * w;
+                    spw = spw + vol_j * p_j * w;
+                    for a in 0..3 {
+                        sg[a] = sg[a] + vol_j * f * r[a];
+                        spg[a] = spg[a] + vol_j * p_j * f * r[a];
+                    }
+                    if !is_wall {
+                        return;
+                    }
+                }
                 if !is_wall && phase_j != PHASE_SOIL {
                     return;
                 }
@@ -530,6 +563,15 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     }
                 }
             });
+            // −(1 − n)∇p per mixture volume, i.e. −∇p/ρ_g per unit soil mass, with ∇p in the
+            // difference form Σ V_j (p_j − p̃_i) ∇W (p̃_i the Shepard pore pressure): a uniform
+            // pressure gives no force.
+            if pore && sw > z {
+                let p_tilde = spw / sw;
+                for a in 0..3 {
+                    acc[a] = acc[a] - (spg[a] - p_tilde * sg[a]) / m.grain_density;
+                }
+            }
             Some([
                 acc[0] + p.gravity[0] - m.damping * v_i[0],
                 acc[1] + p.gravity[1] - m.damping * v_i[1],
@@ -545,15 +587,13 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
     }
 }
 
-/// Gather the soil state (stress pair) and `pres` (which carries the walls' ghost velocity from
-/// one step to the next) into the new cell order, like `grid::reorder`.
+/// Gather the soil state (the stress pair) into the new cell order, like `grid::reorder`.
 pub fn reorder_soil<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
     let gather4 =
         |src: &Vec<[R; 4]>| -> Vec<[R; 4]> { perm.par_iter().map(|&j| src[j as usize]).collect() };
     s.stress_a = gather4(&s.stress_a);
     s.stress_b = gather4(&s.stress_b);
-    s.pres = gather4(&s.pres);
 }
 
 #[cfg(test)]

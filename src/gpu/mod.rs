@@ -139,8 +139,10 @@ struct Buffers {
     pres: wgpu::Buffer,
     stress_a: wgpu::Buffer,
     stress_b: wgpu::Buffer,
-    /// Scratch for reordering `pres` (soil scenes only).
-    pres_tmp: wgpu::Buffer,
+    /// Coupled scenes only (stubs otherwise): the porosity each particle sees, and the
+    /// drag-integrated accelerations the kicks apply.
+    porosity: wgpu::Buffer,
+    acc_eff: wgpu::Buffer,
     rho_new: wgpu::Buffer,
     dt_cand: wgpu::Buffer,
     cell_of: wgpu::Buffer,
@@ -170,8 +172,10 @@ pub struct GpuEngine {
 /// Bytes of GPU memory per particle and per grid cell (persistent buffers): pos, vel, info and
 /// their scratch copies, acc, pres, rho_new, dt_cand, cell_of, sorted.
 pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
-/// Extra bytes per particle in scenes with soil: the stress pair and the scratch of `pres`.
-pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 3;
+/// Extra bytes per particle in scenes with soil: the stress pair.
+pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 2;
+/// Extra bytes per particle in coupled scenes (soil and water): porosity and acc_eff.
+pub const BYTES_PER_PARTICLE_COUPLED: u64 = 4 + 16;
 pub const BYTES_PER_CELL: u64 = 8;
 
 /// Check a scene against an adapter's limits before allocating anything: the largest single
@@ -208,7 +212,9 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
 /// GPU memory a scene needs [bytes].
 pub fn memory_estimate(c: &Constants) -> u64 {
     let soil = c.materials.iter().any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
-    let per = BYTES_PER_PARTICLE + if soil { BYTES_PER_PARTICLE_SOIL } else { 0 };
+    let per = BYTES_PER_PARTICLE
+        + if soil { BYTES_PER_PARTICLE_SOIL } else { 0 }
+        + if c.coupled { BYTES_PER_PARTICLE_COUPLED } else { 0 };
     c.n_particles as u64 * per
         + (c.n_cells() as u64 + 2) * BYTES_PER_CELL
         + std::mem::size_of::<SimParams>() as u64
@@ -279,7 +285,8 @@ impl GpuEngine {
             pres: storage("pres", n64 * 16),
             stress_a: storage("stress_a", soil_n * 16),
             stress_b: storage("stress_b", soil_n * 16),
-            pres_tmp: storage("pres_tmp", soil_n * 16),
+            porosity: storage("porosity", if consts.coupled { n64 * 4 } else { 0 }),
+            acc_eff: storage("acc_eff", if consts.coupled { n64 * 16 } else { 0 }),
             rho_new: storage("rho_new", n64 * 4),
             dt_cand: storage("dt_cand", n64 * 4),
             cell_of: storage("cell_of", n64 * 4),
@@ -331,6 +338,12 @@ impl GpuEngine {
     fn build_stage(&self, pass: Pass) -> Result<Stage> {
         use Access::*;
         let b = &self.buf;
+        // Coupled scenes kick with the drag-integrated accelerations.
+        let kick_acc = if self.params.coupled == 1 {
+            &b.acc_eff
+        } else {
+            &b.acc
+        };
         let (bindings, entries, dispatch): (Vec<(&wgpu::Buffer, Access)>, Vec<&str>, Dispatch) =
             match pass {
                 Pass::FrameBegin => (
@@ -343,7 +356,7 @@ impl GpuEngine {
                         (&b.clock, ReadWrite),
                         (&b.pos, ReadWrite),
                         (&b.vel, ReadWrite),
-                        (&b.acc, Read),
+                        (kick_acc, Read),
                         (&b.info, Read),
                     ],
                     vec!["main"],
@@ -426,6 +439,7 @@ impl GpuEngine {
                         (&b.info, Read),
                         (&b.cell_start, Read),
                         (&b.rho_new, ReadWrite),
+                        (&b.porosity, Read),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -438,6 +452,8 @@ impl GpuEngine {
                         (&b.cell_start, Read),
                         (&b.rho_new, Read),
                         (&b.pres, ReadWrite),
+                        (&b.porosity, Read),
+                        (&b.clock, ReadWrite),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -451,6 +467,31 @@ impl GpuEngine {
                         (&b.pres, Read),
                         (&b.rho_new, Read),
                         (&b.acc, ReadWrite),
+                        (&b.porosity, Read),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::FluidPorosity => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.porosity, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::Drag => (
+                    vec![
+                        (&b.clock, ReadWrite),
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.acc, Read),
+                        (&b.acc_eff, ReadWrite),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -460,10 +501,8 @@ impl GpuEngine {
                         (&b.sorted, Read),
                         (&b.stress_a, ReadWrite),
                         (&b.stress_b, ReadWrite),
-                        (&b.pres, ReadWrite),
                         (&b.pos_tmp, ReadWrite),
                         (&b.vel_tmp, ReadWrite),
-                        (&b.pres_tmp, ReadWrite),
                     ],
                     vec!["gather", "copy_back"],
                     Dispatch::Particles,
@@ -514,7 +553,7 @@ impl GpuEngine {
                         (&b.clock, ReadWrite),
                         (&b.pos, Read),
                         (&b.vel, ReadWrite),
-                        (&b.acc, Read),
+                        (kick_acc, Read),
                         (&b.info, Read),
                         (&b.dt_cand, ReadWrite),
                         (&b.rho_new, Read),
@@ -729,6 +768,8 @@ impl GpuEngine {
             &b.acc,
             &b.stress_a,
             &b.stress_b,
+            &b.acc_eff,
+            &b.porosity,
         ];
         let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
         let refs: Vec<&wgpu::Buffer> = list.iter().collect();
@@ -740,9 +781,14 @@ impl GpuEngine {
             vel: cast_vec(&raw[2], n),
             info: cast_vec(&raw[3], n),
             pres: cast_vec(&raw[4], n),
-            acc: cast_vec(&raw[5], n),
+            acc: if self.coupled() {
+                cast_vec(&raw[8], n)
+            } else {
+                cast_vec(&raw[5], n)
+            },
             stress_a: self.soil_vec(&raw[6]),
             stress_b: self.soil_vec(&raw[7]),
+            porosity: self.porosity_vec(&raw[9]),
         })
     }
 
@@ -752,6 +798,18 @@ impl GpuEngine {
             cast_vec(raw, self.n)
         } else {
             vec![[0.0; 4]; self.n]
+        }
+    }
+
+    fn coupled(&self) -> bool {
+        self.params.coupled == 1
+    }
+
+    fn porosity_vec(&self, raw: &[u8]) -> Vec<f32> {
+        if self.coupled() {
+            cast_vec(raw, self.n)
+        } else {
+            vec![1.0; self.n]
         }
     }
 
@@ -922,6 +980,8 @@ impl Engine for GpuEngine {
             &b.rho_new,
             &b.stress_a,
             &b.stress_b,
+            &b.porosity,
+            &b.acc_eff,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -947,6 +1007,12 @@ impl Engine for GpuEngine {
             rho_new: cast_vec(&raw[13], n),
             stress_a: self.soil_vec(&raw[14]),
             stress_b: self.soil_vec(&raw[15]),
+            porosity: self.porosity_vec(&raw[16]),
+            acc_eff: if self.coupled() {
+                cast_vec(&raw[17], n)
+            } else {
+                vec![[0.0; 4]; n]
+            },
         })
     }
 
@@ -969,6 +1035,10 @@ impl Engine for GpuEngine {
         if self.has_soil() {
             q.write_buffer(&b.stress_a, 0, bytemuck::cast_slice(&s.stress_a));
             q.write_buffer(&b.stress_b, 0, bytemuck::cast_slice(&s.stress_b));
+        }
+        if self.coupled() {
+            q.write_buffer(&b.porosity, 0, bytemuck::cast_slice(&s.porosity));
+            q.write_buffer(&b.acc_eff, 0, bytemuck::cast_slice(&s.acc_eff));
         }
         let g = if s.armed { self.params.groups } else { [0; 4] };
         let h = self.params.groups_y;
@@ -1039,6 +1109,10 @@ impl Engine for GpuEngine {
         if self.has_soil() {
             q.write_buffer(&b.stress_a, 0, c.section("stress_a")?);
             q.write_buffer(&b.stress_b, 0, c.section("stress_b")?);
+        }
+        if self.coupled() {
+            // The saved `acc` of a coupled scene is the drag-integrated one the next kick needs.
+            q.write_buffer(&b.acc_eff, 0, c.section("acc")?);
         }
         q.write_buffer(&b.clock, 0, clock);
         q.write_buffer(&b.args, 0, &[0u8; 48]);

@@ -55,6 +55,11 @@ pub const STAGES: &[(&str, &str)] = &[
     ),
     ("reorder", include_str!("../../shaders/reorder.wgsl")),
     (
+        "fluid_porosity",
+        include_str!("../../shaders/fluid_porosity.wgsl"),
+    ),
+    ("drag", include_str!("../../shaders/drag.wgsl")),
+    (
         "fluid_density",
         include_str!("../../shaders/fluid_density.wgsl"),
     ),

@@ -1,0 +1,91 @@
+// Darcy drag between soil and water, integrated exactly over the coming half step: the
+// accelerations the kicks apply. See cpu::coupling::drag (its twin) for the equations.
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include soil.wgsl
+
+@group(0) @binding(1) var<storage, read_write> clock: Clock;
+@group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(4) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(5) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(6) var<storage, read> acc: array<vec4<f32>>;
+@group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    let a_i = acc[i];
+    let phase = phase_bits(inf);
+    let mat_i = inf.y & MATERIAL_MASK;
+    if !is_active(inf) || (phase != PHASE_SOIL && phase != PHASE_WATER) { acc_eff[i] = a_i; return; }
+    if (params.materials[mat_i].flags & MATERIAL_FIXED) != 0u { acc_eff[i] = vec4<f32>(0.0); return; }
+    let is_soil = phase == PHASE_SOIL;
+    let h = clock.dt * 0.5;
+    let s2 = params.support * params.support;
+    let xi = pos[i].xyz;
+    var rho_o = 0.0;
+    var k_o = 0.0;
+    var v_o = vec3<f32>(0.0);
+    var acc_o = vec3<f32>(0.0);
+    var fixed_o = false;
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let lo = neighbour_cells_lo(c);
+    let hi = neighbour_cells_hi(c);
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            let row = cell_index(vec3<u32>(0u, y, z));
+            let end = cell_start[row + hi.x + 1u];
+            for (var j = cell_start[row + lo.x]; j < end; j++) {
+                let r = xi - pos[j].xyz;
+                let r2 = dot(r, r);
+                if r2 >= s2 { continue; }
+                let ij = info[j];
+                let phase_j = phase_bits(ij);
+                let other = select(phase_j == PHASE_SOIL, phase_j == PHASE_WATER, is_soil);
+                if !other { continue; }
+                let mat_j = ij.y & MATERIAL_MASK;
+                var soil_mat = mat_j;
+                var soil_rho = vel[j].w;
+                var water_mat = mat_i;
+                if is_soil {
+                    soil_mat = mat_i;
+                    soil_rho = vel[i].w;
+                    water_mat = mat_j;
+                }
+                let sm = params.soil[soil_mat];
+                if sm.conductivity <= 0.0 { continue; }
+                let n = soil_porosity(sm.grain_density, soil_rho);
+                let k_pair = n * n * params.materials[water_mat].rho0 * G_STANDARD / sm.conductivity;
+                let mw = pos[j].w * kernel_w(sqrt(r2));
+                rho_o += mw;
+                k_o += mw * k_pair;
+                v_o += mw * vel[j].xyz;
+                acc_o += mw * acc[j].xyz;
+                if (params.materials[mat_j].flags & MATERIAL_FIXED) != 0u { fixed_o = true; }
+            }
+        }
+    }
+    if rho_o <= 0.0 || k_o <= 0.0 { acc_eff[i] = a_i; return; }
+    let rho_i = vel[i].w;
+    let k_bar = k_o / rho_o;
+    var inv_o = 1.0 / rho_o;
+    var w_o = rho_o / (rho_i + rho_o);
+    var vo = v_o / rho_o;
+    var ao = acc_o / rho_o;
+    if fixed_o {
+        inv_o = 0.0;
+        w_o = 1.0;
+        vo = vec3<f32>(0.0);
+        ao = vec3<f32>(0.0);
+    }
+    let inv_tau = k_bar * (1.0 / rho_i + inv_o);
+    let f = relax_factor(h * inv_tau);
+    let delta = vel[i].xyz - vo;
+    let force = a_i.xyz - ao;
+    let a_m = a_i.xyz - w_o * force;
+    acc_eff[i] = vec4<f32>(a_m + w_o * f * (force - delta * inv_tau), 0.0);
+}

@@ -1,0 +1,58 @@
+// Porosity seen by each particle: fluid φ = 1 − χ (1 − n̄) (the Shepard average of the soil's
+// solid fraction times the soil's presence; see the twin), soil
+// n = 1 − ρ̄/ρ_g, walls 1 (the fluid loops divide by it). Twin: cpu::coupling::fluid_porosity.
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include soil.wgsl
+
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(5) var<storage, read_write> porosity: array<f32>;
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    if !is_active(inf) { return; }
+    let phase = phase_bits(inf);
+    if phase == PHASE_WALL { porosity[i] = 1.0; return; }
+    if phase == PHASE_SOIL {
+        porosity[i] = soil_porosity(params.soil[inf.y & MATERIAL_MASK].grain_density, vel[i].w);
+        return;
+    }
+    let xi = pos[i].xyz;
+    let s2 = params.support * params.support;
+    var solid = 0.0;
+    var soil = 0.0;
+    var fluid = 0.0;
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let lo = neighbour_cells_lo(c);
+    let hi = neighbour_cells_hi(c);
+    for (var z = lo.z; z <= hi.z; z++) {
+        for (var y = lo.y; y <= hi.y; y++) {
+            let row = cell_index(vec3<u32>(0u, y, z));
+            let end = cell_start[row + hi.x + 1u];
+            for (var j = cell_start[row + lo.x]; j < end; j++) {
+                let r = xi - pos[j].xyz;
+                let r2 = dot(r, r);
+                if r2 >= s2 { continue; }
+                let phase_j = phase_bits(info[j]);
+                if phase_j == PHASE_SOIL {
+                    let rg = params.soil[info[j].y & MATERIAL_MASK].grain_density;
+                    if rg > 0.0 {
+                        let w = kernel_w(sqrt(r2));
+                        solid = solid + pos[j].w / rg * w;
+                        soil = soil + pos[j].w / vel[j].w * w;
+                    }
+                } else if is_fluid(phase_j) {
+                    fluid = fluid + pos[j].w / vel[j].w * kernel_w(sqrt(r2));
+                }
+            }
+        }
+    }
+    porosity[i] = porosity_from_sums(solid, soil, fluid);
+}

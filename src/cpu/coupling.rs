@@ -1,0 +1,222 @@
+//! Soil–water coupling (DESIGN §2.2–2.3): the CPU twins of `shaders/fluid_porosity.wgsl` and
+//! `shaders/drag.wgsl`. The pore-pressure force on the skeleton lives in `soil::soil_forces`,
+//! the porosity's use in the fluid stages in `fluid.rs`.
+//!
+//! Water particles carry the partial density ρ̄ = n ρ_w (mass per mixture volume) in `vel.w`;
+//! their true density is ρ̄/φ with φ the porosity around them, and their pressure follows from the
+//! true density. Soil particles carry ρ̄_s = (1 − n) ρ_g.
+
+use super::grid::for_each_neighbour;
+use super::{Params, Real, State, V4};
+use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
+use crate::model::{phase_bits, G_STANDARD, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
+use rayon::prelude::*;
+
+/// Smallest porosity a fluid particle may see: keeps ρ̄/φ finite where soil packs closer than
+/// its lattice (keep in sync with `POROSITY_MIN` in soil.wgsl).
+pub const POROSITY_MIN: f64 = 0.05;
+
+#[inline]
+fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+#[inline]
+fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Porosity of a soil particle from its density, n = 1 − ρ̄_s/ρ_g (0 for a dry soil).
+#[inline]
+pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
+    if grain_density > R::zero() {
+        R::one() - rho / grain_density
+    } else {
+        R::zero()
+    }
+}
+
+/// Porosity seen by each particle. Fluid: φ_i = 1 − χ_i (1 − n̄_i), where
+/// 1 − n̄_i = Σ_soil (m_j/ρ_g,j) W_ij / Σ_soil V_j W_ij is the Shepard average of the soil's solid
+/// fraction (exactly the soil's 1 − n inside uniform soil, whatever the offset between the two
+/// layers' lattices — a kernel sum would carry a ~1 % lattice error, which the water's stiffness
+/// turns into tens of kPa), and χ_i = min(1, CHI_GAIN Σ_soil V_j W / Σ_fluid V_j W) the presence of
+/// soil: 1 inside it (and beside walls, where both sums lack the wall's side), falling to 0 over
+/// a kernel width outside. Clamped to [POROSITY_MIN, 1]. Soil: n = 1 − ρ̄/ρ_g. Walls: 1 (not
+/// porous; the fluid loops divide by it).
+pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let out: Vec<R> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let info = s.info[i];
+            let z = R::zero();
+            if info[1] & INACTIVE != 0 {
+                return s.porosity[i];
+            }
+            let phase = phase_bits(info[1]);
+            if phase == PHASE_WALL {
+                return R::one();
+            }
+            if phase == PHASE_SOIL {
+                let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
+                return soil_porosity(m.grain_density, s.vel[i][3]);
+            }
+            let s2 = p.support * p.support;
+            let (mut solid, mut soil, mut fluid) = (z, z, z);
+            for_each_neighbour(p, s, i, |j| {
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let phase_j = phase_bits(s.info[j][1]);
+                if phase_j == PHASE_SOIL {
+                    let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
+                    if rg > z {
+                        let w = p.kernel.w(r2.sqrt());
+                        solid = solid + s.pos[j][3] / rg * w;
+                        soil = soil + s.pos[j][3] / s.vel[j][3] * w;
+                    }
+                } else if crate::cpu::fluid::is_fluid(phase_j) {
+                    fluid = fluid + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
+                }
+            });
+            porosity_from_sums(solid, soil, fluid)
+        })
+        .collect();
+    s.porosity = out;
+}
+
+/// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
+/// soil's kernel sum reaches 1/CHI_GAIN of the fluid's, so the lattices' ±2 % sum noise inside
+/// soil never shows (keep in sync with soil.wgsl).
+pub const CHI_GAIN: f64 = 1.25;
+
+/// φ from the sums Σ_soil (m/ρ_g) W, Σ_soil V W and Σ_fluid V W (see [`fluid_porosity`]).
+#[inline]
+pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R) -> R {
+    if soil <= R::zero() || fluid <= R::zero() {
+        return R::one();
+    }
+    let chi = (R::lit(CHI_GAIN) * soil / fluid).min(R::one());
+    (R::one() - chi * (solid / soil))
+        .max(R::lit(POROSITY_MIN))
+        .min(R::one())
+}
+
+/// (1 − e^{−x})/x, by its series where x is small (f32 would cancel).
+#[inline]
+pub fn relax_factor<R: Real>(x: R) -> R {
+    if x < R::lit(1e-3) {
+        R::one() - x * (R::lit(0.5) - x / R::lit(6.0))
+    } else {
+        (R::one() - (-x).exp()) / x
+    }
+}
+
+/// Darcy drag, integrated exactly over the coming half step h = dt/2 (DESIGN §2.3: semi-implicit,
+/// stable for any permeability). Per unit mixture volume the drag on the skeleton is
+/// f = K (v_w − v_s), K = n² ρ_w g/k (`G_STANDARD`), n the soil's porosity — Darcy's law
+/// q = n (v_w − v_s) = −k ∇h in steady flow. For particle i of one layer, the other layer around
+/// it gives ρ̄_o = Σ m_j W, its velocity v̄_o and non-drag acceleration ā_o (mass-weighted) and
+/// K̄ (the pairs' K, mass-weighted). The two-phase system then relaxes exactly:
+/// the relative velocity Δ = v_i − v̄_o obeys dΔ/dt = F − Δ/τ, F = a_i − ā_o,
+/// 1/τ = K̄ (1/ρ̄_i + 1/ρ̄_o), while the mixture velocity moves with the mixture acceleration. The
+/// kick's acceleration is then
+/// a_eff = a_m + w_o (1 − e^{−h/τ})/h (F τ − Δ),  a_m = (ρ̄_i a_i + ρ̄_o ā_o)/(ρ̄_i + ρ̄_o),
+/// w_o = ρ̄_o/(ρ̄_i + ρ̄_o): for k → ∞ the plain a_i, for k → 0 the layers move as one (undrained)
+/// with their relative velocity at its terminal value F τ. A fixed soil acts as infinitely heavy.
+/// Particles without the other layer around keep a_eff = a.
+pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let h = s.clock.dt * R::lit(0.5);
+    let out: Vec<V4<R>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let info = s.info[i];
+            let a_i = s.acc[i];
+            let z = R::zero();
+            let phase = phase_bits(info[1]);
+            let mat_i = (info[1] & MATERIAL_MASK) as usize;
+            if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && phase != PHASE_WATER) {
+                return a_i;
+            }
+            if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
+                return [z; 4];
+            }
+            let is_soil = phase == PHASE_SOIL;
+            let g = R::lit(G_STANDARD);
+            let s2 = p.support * p.support;
+            let (mut rho_o, mut k_o) = (z, z);
+            let mut v_o = [z; 3];
+            let mut acc_o = [z; 3];
+            let mut fixed_o = false;
+            for_each_neighbour(p, s, i, |j| {
+                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 {
+                    return;
+                }
+                let ij = s.info[j];
+                let phase_j = phase_bits(ij[1]);
+                let other = if is_soil {
+                    phase_j == PHASE_WATER
+                } else {
+                    phase_j == PHASE_SOIL
+                };
+                if !other {
+                    return;
+                }
+                let mat_j = (ij[1] & MATERIAL_MASK) as usize;
+                // The pair's coefficient, from the soil of the pair and the water's ρ0.
+                let (soil_mat, soil_rho, water_mat) = if is_soil {
+                    (mat_i, s.vel[i][3], mat_j)
+                } else {
+                    (mat_j, s.vel[j][3], mat_i)
+                };
+                let sm = &p.soil[soil_mat];
+                if sm.conductivity <= z {
+                    return;
+                }
+                let n = soil_porosity(sm.grain_density, soil_rho);
+                let k_pair = n * n * p.materials[water_mat].rho0 * g / sm.conductivity;
+                let mw = s.pos[j][3] * p.kernel.w(r2.sqrt());
+                rho_o = rho_o + mw;
+                k_o = k_o + mw * k_pair;
+                for a in 0..3 {
+                    v_o[a] = v_o[a] + mw * s.vel[j][a];
+                    acc_o[a] = acc_o[a] + mw * s.acc[j][a];
+                }
+                if p.materials[mat_j].flags & MATERIAL_FIXED != 0 {
+                    fixed_o = true;
+                }
+            });
+            if rho_o <= z || k_o <= z {
+                return a_i;
+            }
+            let rho_i = s.vel[i][3];
+            let k_bar = k_o / rho_o;
+            // A fixed layer: infinitely heavy, at rest.
+            let (inv_o, w_o) = if fixed_o {
+                (z, R::one())
+            } else {
+                (R::one() / rho_o, rho_o / (rho_i + rho_o))
+            };
+            let inv_tau = k_bar * (R::one() / rho_i + inv_o);
+            let f = relax_factor(h * inv_tau);
+            let mut out = [z; 4];
+            for a in 0..3 {
+                let (vo, ao) = if fixed_o {
+                    (z, z)
+                } else {
+                    (v_o[a] / rho_o, acc_o[a] / rho_o)
+                };
+                let delta = s.vel[i][a] - vo;
+                let force = a_i[a] - ao;
+                let a_m = a_i[a] - w_o * force;
+                // w_o (1 − e^{−h/τ})/h (Fτ − Δ) = w_o f (F − Δ/τ), finite as τ → 0 for h > 0.
+                out[a] = a_m + w_o * f * (force - delta * inv_tau);
+            }
+            out
+        })
+        .collect();
+    s.acc_eff = out;
+}
