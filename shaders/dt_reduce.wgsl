@@ -23,7 +23,8 @@ fn main(@builtin(local_invocation_id) lid: vec3<u32>) {
     if lid.x != 0u { return; }
     // Kahan summation of the frame clock (true time = elapsed − elapsed_lo).
     let y = clock.dt - clock.elapsed_lo;
-    let t = clock.elapsed + y;
+    // × unit (= 1): stops the compiler from reducing (t − elapsed) − y to 0.
+    let t = (clock.elapsed + y) * params.unit;
     clock.elapsed_lo = (t - clock.elapsed) - y;
     clock.elapsed = t;
     if clock.dt > 0.0 { clock.step += 1u; }

@@ -13,6 +13,9 @@
 @group(0) @binding(6) var<storage, read_write> rho_new: array<f32>;
 // Porosity seen by each particle (coupled scenes; a stub read only when params.coupled = 1).
 @group(0) @binding(7) var<storage, read> porosity: array<f32>;
+// Kahan compensation of ρ̄ (coupled scenes; a stub otherwise), updated in place: this stage and
+// the kick that commits rho_new run in the same steps.
+@group(0) @binding(8) var<storage, read_write> rho_lo: array<f32>;
 
 fn porosity_of(k: u32) -> f32 {
     if params.coupled == 1u { return porosity[k]; }
@@ -71,5 +74,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
-    rho_new[i] = rho_i + clock.dt * drho;
+    if params.coupled == 1u {
+        let lo = rho_lo[i];
+        let y = clock.dt * drho - lo;
+        // × unit (= 1): stops the compiler from reducing (t − ρ) − y to 0.
+        let t = (rho_i + y) * params.unit;
+        rho_lo[i] = (t - rho_i) - y;
+        rho_new[i] = t;
+    } else {
+        rho_new[i] = rho_i + clock.dt * drho;
+    }
 }

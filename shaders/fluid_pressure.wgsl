@@ -35,7 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let rho_true = rho_new[i] / porosity_of(i);
         pres[i] = vec4<f32>(pressure_eos(mi, rho_true), 0.0, 0.0, 0.0);
         let ratio = rho_true / mi.rho0;
-        if params.coupled == 1u && !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
+        if params.coupled == 1u && is_fluid(mi.phase) && !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
             atomicMin(&clock.bad_id, inf.x);
         }
         return;

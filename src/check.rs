@@ -225,10 +225,22 @@ pub fn compare_stage(
                     .map(|(r, v)| r - v[3])
                     .collect::<Vec<f32>>()
             };
-            vec![
+            let mut v = vec![
                 d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM),
                 d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL),
-            ]
+            ];
+            // Coupled scenes: the Kahan compensation (a few ulps of ρ̄, so compared against
+            // the increment's scale; a compiler that reassociated it away gives zeros here).
+            if cpu.rho_lo.iter().any(|x| *x != 0.0) {
+                let scale = inc(cpu).iter().fold(0f32, |m, x| m.max(x.abs())).max(1e-30);
+                let diff = gpu
+                    .rho_lo
+                    .iter()
+                    .zip(&cpu.rho_lo)
+                    .fold(0f32, |m, (a, b)| m.max((a - b).abs()));
+                v.push(d("rho_lo (Kahan)", (diff / scale) as f64, TOL_SUM));
+            }
+            v
         }
         Pass::FluidPressure => vec![
             d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM),

@@ -164,13 +164,20 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
 /// The ordered stages of one step for this scene.
 pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     let e = effects(scene);
-    let mut p = vec![Pass::KickDrift];
+    let coupled = e.contains(&"porous_coupling");
+    // The drag relaxes the velocities of both layers toward each other over each half kick: at
+    // the step's start for its first half kick (the grid of the last step is still valid: the
+    // particles have not moved since), and again before the second.
+    let mut p = if coupled {
+        vec![Pass::Drag, Pass::KickDrift]
+    } else {
+        vec![Pass::KickDrift]
+    };
     p.extend_from_slice(&Pass::NEIGHBOUR_GRID);
     let soil = e.contains(&"soil");
     if soil {
         p.push(Pass::ReorderSoil);
     }
-    let coupled = e.contains(&"porous_coupling");
     if e.contains(&"weakly_compressible_fluid") {
         if coupled {
             p.push(Pass::FluidPorosity);
@@ -188,15 +195,10 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
         p.push(Pass::SoilStress);
         p.push(Pass::SoilForces);
     }
-    // The drag relaxes the velocities of both layers toward each other before each kick: once
-    // for this step's second half kick, once (after it) for the next step's first.
     if coupled {
         p.push(Pass::Drag);
     }
     p.push(Pass::Kick);
-    if coupled {
-        p.push(Pass::Drag);
-    }
     p.push(Pass::DtReduce);
     p
 }

@@ -31,6 +31,8 @@ pub struct Snapshot {
     /// Accelerations the kicks apply, with the drag integrated over the half step [m/s²]
     /// (coupled scenes).
     pub acc_eff: Vec<[f32; 4]>,
+    /// Kahan compensation of the fluid density [kg/m³] (coupled scenes).
+    pub rho_lo: Vec<f32>,
     /// Density after this step's continuity update [kg/m³] (fluid_density → kick).
     pub rho_new: Vec<f32>,
     /// Per-particle time-step candidate [s].
@@ -62,6 +64,8 @@ pub struct FrameData {
     pub stress_b: Vec<[f32; 4]>,
     /// Porosity seen by each particle (see [`Snapshot::porosity`]).
     pub porosity: Vec<f32>,
+    /// Kahan compensation of the fluid density (coupled scenes; part of the exact state).
+    pub rho_lo: Vec<f32>,
 }
 
 /// A checkpoint: named byte sections behind a magic and the engine's name, so that a resume on

@@ -214,7 +214,8 @@ fn real_main() -> Result<()> {
             let mut gpu = GpuEngine::new(GpuContext::new(adapter.as_deref())?, &scene)?;
             let mut cpu = CpuEngine::<f32>::new(&scene);
             let (rms, sc, sg) = sanso::check::check_run(&scene, &mut gpu, &mut cpu, steps)?;
-            let ok = rms <= 1e-3;
+            // Both must have taken the run's steps (a watchdog stop is a disagreement too).
+            let ok = rms <= 1e-3 && sc as usize >= steps && sg as usize >= steps;
             println!("{steps}-step run: position RMS difference {rms:.3e} spacing (tolerance 1e-3), steps cpu {sc} gpu {sg} {}", if ok { "ok" } else { "FAIL" });
             if bad > 0 || !ok {
                 bail!("GPU and CPU disagree beyond tolerance");

@@ -124,7 +124,10 @@ pub struct SimParams {
     pub n_blocks: u32,
     /// 1 when soil and water share the domain (porosity, pore pressure, drag), else 0.
     pub coupled: u32,
-    pub _pad_c: [u32; 3],
+    /// Exactly 1.0: the shaders multiply a Kahan sum by it so that no compiler can prove
+    /// (a + b) − a = b and drop the compensation (lavapipe's LLVM did).
+    pub unit: f32,
+    pub _pad_c: [u32; 2],
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -368,7 +371,8 @@ impl Constants {
             spacing: self.spacing as f32,
             n_blocks: total[2],
             coupled: self.coupled as u32,
-            _pad_c: [0; 3],
+            unit: 1.0,
+            _pad_c: [0; 2],
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

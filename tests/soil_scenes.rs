@@ -386,7 +386,7 @@ fn soil_scenes_run_only_their_passes() {
     assert_eq!(p[p.iter().position(|n| *n == "reorder").unwrap() + 1], "reorder_soil");
     assert_eq!(
         &p[p.len() - 5..],
-        &["soil_stress", "soil_walls", "soil_forces", "kick", "dt_reduce"]
+        &["soil_walls", "soil_stress", "soil_forces", "kick", "dt_reduce"]
     );
     let e = sanso::effects::effects(&col);
     assert!(e.contains(&"soil") && !e.contains(&"soil_plasticity"), "{e:?}");

@@ -56,7 +56,7 @@ struct Params {
     spacing: f32,            // dp [m]
     n_blocks: u32,           // scan blocks
     coupled: u32,            // 1: soil and water share the domain
-    pad_c0: u32,
+    unit: f32,               // exactly 1.0: keeps Kahan sums from being optimised away
     pad_c1: u32,
     pad_c2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]

@@ -141,19 +141,20 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`).
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
-    let out: Vec<R> = (0..s.pos.len())
+    let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let z = R::zero();
             let info = s.info[i];
             let rho_i = s.vel[i][3];
+            let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
             if info[1] & INACTIVE != 0 {
-                return rho_i;
+                return (rho_i, lo);
             }
             let mat_i = info[1] & MATERIAL_MASK;
             let mi = &p.materials[mat_i as usize];
             if !is_fluid(mi.phase) {
-                return rho_i;
+                return (rho_i, lo);
             }
             let two = R::lit(2.0);
             let s2 = p.support * p.support;
@@ -199,10 +200,21 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                         + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
                 }
             });
-            rho_i + dt * drho
+            if p.coupled {
+                // Kahan-compensated: in slow seepage the increments fall below half an ulp of
+                // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
+                let y = dt * drho - lo;
+                let t = rho_i + y;
+                (t, (t - rho_i) - y)
+            } else {
+                (rho_i + dt * drho, lo)
+            }
         })
         .collect();
-    s.rho_new = out;
+    if p.coupled {
+        s.rho_lo = out.iter().map(|x| x.1).collect();
+    }
+    s.rho_new = out.into_iter().map(|x| x.0).collect();
 }
 
 /// The fused fluid force loop, at the new density. For fluid particle i and each neighbour j:

@@ -147,6 +147,8 @@ pub struct State<R> {
     /// Accelerations with the drag integrated exactly over the half step (coupled scenes): what
     /// the kicks apply [m/s²].
     pub acc_eff: Vec<V4<R>>,
+    /// Kahan compensation of the fluid density (coupled scenes): the true ρ̄ is vel.w − rho_lo.
+    pub rho_lo: Vec<R>,
     pub rho_new: Vec<R>,
     pub dt_cand: Vec<R>,
     pub cell_of: Vec<u32>,
@@ -205,6 +207,7 @@ impl<R: Real> State<R> {
             stress_b,
             porosity: vec![R::one(); n],
             acc_eff: vec![[R::zero(); 4]; n],
+            rho_lo: vec![R::zero(); n],
             rho_new: scene.density.iter().map(|d| l(*d)).collect(),
             dt_cand: vec![R::zero(); n],
             cell_of: vec![0; n],
@@ -290,10 +293,11 @@ impl<R: Real> CpuEngine<R> {
             vel: s.vel,
             info: s.info,
             pres: s.pres,
-            acc: if self.params.coupled { s.acc_eff } else { s.acc },
+            acc: s.acc,
             stress_a: s.stress_a,
             stress_b: s.stress_b,
             porosity: s.porosity,
+            rho_lo: s.rho_lo,
         }
     }
 
@@ -315,6 +319,7 @@ impl<R: Real> CpuEngine<R> {
             stress_b: v4(&s.stress_b),
             porosity: s.porosity.iter().map(|x| f(*x)).collect(),
             acc_eff: v4(&s.acc_eff),
+            rho_lo: s.rho_lo.iter().map(|x| f(*x)).collect(),
             rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
             dt_cand: s.dt_cand.iter().map(|x| f(*x)).collect(),
             cell_of: s.cell_of.clone(),
@@ -395,6 +400,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.stress_b = v4(&sn.stress_b);
         s.porosity = sn.porosity.iter().map(|x| l(*x)).collect();
         s.acc_eff = v4(&sn.acc_eff);
+        s.rho_lo = sn.rho_lo.iter().map(|x| l(*x)).collect();
         s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
         s.rho_new = sn.rho_new.iter().map(|x| l(*x)).collect();
         s.cell_of = sn.cell_of.clone();
@@ -447,6 +453,7 @@ impl<R: Real> Engine for CpuEngine<R> {
                 ("stress_a".into(), bytemuck::cast_slice(&s.stress_a).to_vec()),
                 ("stress_b".into(), bytemuck::cast_slice(&s.stress_b).to_vec()),
                 ("acc_eff".into(), bytemuck::cast_slice(&s.acc_eff).to_vec()),
+                ("rho_lo".into(), bytemuck::cast_slice(&s.rho_lo).to_vec()),
                 ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
                 ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
             ],
@@ -482,6 +489,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         let s = &mut self.state;
         (s.pos, s.vel, s.acc, s.pres, s.info) = (pos, vel, acc, pres, info);
         (s.stress_a, s.stress_b, s.acc_eff) = (stress_a, stress_b, acc_eff);
+        s.rho_lo = bytemuck::pod_collect_to_vec(c.section("rho_lo")?);
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],
@@ -494,6 +502,20 @@ impl<R: Real> Engine for CpuEngine<R> {
             bad_step: ci[2],
         };
         s.armed = ci[3] != 0;
+        if self.params.coupled {
+            // The step's first pass (drag) walks neighbours: rebuild the grid of these
+            // positions, which were sorted when saved (so the reorder is the identity).
+            let p = &self.params;
+            grid::grid_clear(p, s);
+            grid::grid_count(p, s);
+            grid::grid_scan_blocks(p, s);
+            grid::grid_scan_top(p, s);
+            grid::grid_scan_apply(p, s);
+            grid::grid_scatter(p, s);
+            grid::grid_sort_cells(p, s);
+            grid::reorder(p, s);
+            soil::reorder_soil(p, s);
+        }
         Ok(())
     }
 }

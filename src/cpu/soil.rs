@@ -587,13 +587,17 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
     }
 }
 
-/// Gather the soil state (the stress pair) into the new cell order, like `grid::reorder`.
+/// Gather the soil state (the stress pair) and, in coupled scenes, the fluid density's Kahan
+/// compensation into the new cell order, like `grid::reorder`.
 pub fn reorder_soil<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
     let gather4 =
         |src: &Vec<[R; 4]>| -> Vec<[R; 4]> { perm.par_iter().map(|&j| src[j as usize]).collect() };
     s.stress_a = gather4(&s.stress_a);
     s.stress_b = gather4(&s.stress_b);
+    if _p.coupled {
+        s.rho_lo = perm.iter().map(|&j| s.rho_lo[j as usize]).collect();
+    }
 }
 
 #[cfg(test)]

@@ -143,6 +143,7 @@ struct Buffers {
     /// drag-integrated accelerations the kicks apply.
     porosity: wgpu::Buffer,
     acc_eff: wgpu::Buffer,
+    rho_lo: wgpu::Buffer,
     rho_new: wgpu::Buffer,
     dt_cand: wgpu::Buffer,
     cell_of: wgpu::Buffer,
@@ -174,8 +175,8 @@ pub struct GpuEngine {
 pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
 /// Extra bytes per particle in scenes with soil: the stress pair.
 pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 2;
-/// Extra bytes per particle in coupled scenes (soil and water): porosity and acc_eff.
-pub const BYTES_PER_PARTICLE_COUPLED: u64 = 4 + 16;
+/// Extra bytes per particle in coupled scenes (soil and water): porosity, acc_eff, rho_lo.
+pub const BYTES_PER_PARTICLE_COUPLED: u64 = 4 + 16 + 4;
 pub const BYTES_PER_CELL: u64 = 8;
 
 /// Check a scene against an adapter's limits before allocating anything: the largest single
@@ -287,6 +288,7 @@ impl GpuEngine {
             stress_b: storage("stress_b", soil_n * 16),
             porosity: storage("porosity", if consts.coupled { n64 * 4 } else { 0 }),
             acc_eff: storage("acc_eff", if consts.coupled { n64 * 16 } else { 0 }),
+            rho_lo: storage("rho_lo", if consts.coupled { n64 * 4 } else { 0 }),
             rho_new: storage("rho_new", n64 * 4),
             dt_cand: storage("dt_cand", n64 * 4),
             cell_of: storage("cell_of", n64 * 4),
@@ -440,6 +442,7 @@ impl GpuEngine {
                         (&b.cell_start, Read),
                         (&b.rho_new, ReadWrite),
                         (&b.porosity, Read),
+                        (&b.rho_lo, ReadWrite),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -503,6 +506,8 @@ impl GpuEngine {
                         (&b.stress_b, ReadWrite),
                         (&b.pos_tmp, ReadWrite),
                         (&b.vel_tmp, ReadWrite),
+                        (&b.rho_lo, ReadWrite),
+                        (&b.info_tmp, ReadWrite),
                     ],
                     vec!["gather", "copy_back"],
                     Dispatch::Particles,
@@ -768,8 +773,8 @@ impl GpuEngine {
             &b.acc,
             &b.stress_a,
             &b.stress_b,
-            &b.acc_eff,
             &b.porosity,
+            &b.rho_lo,
         ];
         let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
         let refs: Vec<&wgpu::Buffer> = list.iter().collect();
@@ -781,14 +786,15 @@ impl GpuEngine {
             vel: cast_vec(&raw[2], n),
             info: cast_vec(&raw[3], n),
             pres: cast_vec(&raw[4], n),
-            acc: if self.coupled() {
-                cast_vec(&raw[8], n)
-            } else {
-                cast_vec(&raw[5], n)
-            },
+            acc: cast_vec(&raw[5], n),
             stress_a: self.soil_vec(&raw[6]),
             stress_b: self.soil_vec(&raw[7]),
-            porosity: self.porosity_vec(&raw[9]),
+            porosity: self.porosity_vec(&raw[8]),
+            rho_lo: if self.coupled() {
+                cast_vec(&raw[9], n)
+            } else {
+                vec![0.0; n]
+            },
         })
     }
 
@@ -982,6 +988,7 @@ impl Engine for GpuEngine {
             &b.stress_b,
             &b.porosity,
             &b.acc_eff,
+            &b.rho_lo,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -1013,6 +1020,11 @@ impl Engine for GpuEngine {
             } else {
                 vec![[0.0; 4]; n]
             },
+            rho_lo: if self.coupled() {
+                cast_vec(&raw[18], n)
+            } else {
+                vec![0.0; n]
+            },
         })
     }
 
@@ -1039,6 +1051,7 @@ impl Engine for GpuEngine {
         if self.coupled() {
             q.write_buffer(&b.porosity, 0, bytemuck::cast_slice(&s.porosity));
             q.write_buffer(&b.acc_eff, 0, bytemuck::cast_slice(&s.acc_eff));
+            q.write_buffer(&b.rho_lo, 0, bytemuck::cast_slice(&s.rho_lo));
         }
         let g = if s.armed { self.params.groups } else { [0; 4] };
         let h = self.params.groups_y;
@@ -1065,6 +1078,7 @@ impl Engine for GpuEngine {
                 ("acc".into(), bytemuck::cast_slice(&last.acc).to_vec()),
                 ("stress_a".into(), bytemuck::cast_slice(&last.stress_a).to_vec()),
                 ("stress_b".into(), bytemuck::cast_slice(&last.stress_b).to_vec()),
+                ("rho_lo".into(), bytemuck::cast_slice(&last.rho_lo).to_vec()),
             ],
         })
     }
@@ -1110,18 +1124,36 @@ impl Engine for GpuEngine {
             q.write_buffer(&b.stress_a, 0, c.section("stress_a")?);
             q.write_buffer(&b.stress_b, 0, c.section("stress_b")?);
         }
-        if self.coupled() {
-            // The saved `acc` of a coupled scene is the drag-integrated one the next kick needs.
-            q.write_buffer(&b.acc_eff, 0, c.section("acc")?);
-        }
         q.write_buffer(&b.clock, 0, clock);
         q.write_buffer(&b.args, 0, &[0u8; 48]);
         self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
+        if self.coupled() {
+            self.ctx.queue.write_buffer(&self.buf.rho_lo, 0, c.section("rho_lo")?);
+            // The step's first pass (drag) walks neighbours: rebuild the grid of these
+            // positions, which were sorted when saved (so the reorder is the identity).
+            self.rebuild_grid();
+        }
         Ok(())
     }
 }
 
 impl GpuEngine {
+    /// Run the neighbour-grid stages once, whatever the dispatch arming, then disarm.
+    fn rebuild_grid(&mut self) {
+        let g = self.params.groups;
+        let h = self.params.groups_y;
+        let args: [u32; 12] = [g[0], h[0], 1, g[1], h[1], 1, g[2], h[2], 1, g[3], h[3], 1];
+        self.ctx
+            .queue
+            .write_buffer(&self.buf.args, 0, bytemuck::cast_slice(&args));
+        for p in Pass::NEIGHBOUR_GRID.iter().chain([Pass::ReorderSoil].iter()) {
+            if self.stages.contains_key(p) {
+                let _ = self.run_stage(*p);
+            }
+        }
+        self.ctx.queue.write_buffer(&self.buf.args, 0, &[0u8; 48]);
+    }
+
     fn set_frame_target_only(&mut self, interval: f64) {
         // clock.frame_end is the third f32 of Clock (byte offset 8).
         self.ctx

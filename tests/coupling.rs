@@ -1,0 +1,215 @@
+//! Soil and water together, on both engines, against exact references:
+//! - submerged column: pore water hydrostatic and σ'_v = −γ'(H − y), γ' the buoyant unit
+//!   weight, within 2 % at the finer of two resolutions, the error falling;
+//! - the drag: a uniform soil–water mixture with a relative velocity relaxes as
+//!   Δ(t) = Δ0 e^{−t/τ}, 1/τ = K (1/ρ̄_s + 1/ρ̄_w), K = n² ρ_w g/k, with the mixture momentum
+//!   conserved — for k = 1e-3 m/s (τ ≈ 4 steps) and, stiff, k = 1e-5 and 1e-7 m/s (τ ≪ dt: the
+//!   layers move together at once, with the CFL step alone, no NaN).
+
+mod common;
+use sanso::case::Scene;
+use sanso::cpu::CpuEngine;
+use sanso::engine::Engine;
+use sanso::gpu::GpuEngine;
+use sanso::sim::{run, RunSummary};
+
+fn run_scene(scene: &Scene, engine: &mut dyn Engine, tag: &str) -> RunSummary {
+    run(scene, engine, &common::quiet(&common::tmp_dir(tag)))
+        .unwrap_or_else(|e| panic!("{tag}: {e:#}"))
+}
+
+const WATER: u8 = 1;
+const SOIL: u8 = 3;
+
+/// (largest |σ̂'_v − exact|/(γ'H) on the column's axis at every spacing from 10 % to 90 % of H,
+/// largest |p − ρ_w g (H_w − y)|/(ρ_w g H_w) over water). σ̂'_v is the SPH interpolant
+/// Σ V σ W/Σ V W of the soil's stress: the symmetric momentum operator cannot see an even–odd
+/// alternation of the stress between rows (±0.75 % of γ'H here), which the interpolant filters
+/// as any SPH field read at a point.
+fn submerged_errors(scene: &Scene, s: &RunSummary) -> (f64, f64) {
+    let (h, h_w, g) = (1.0, 1.1, 9.81);
+    let gamma_b = (1600.0 - 0.6 * 1000.0) * g;
+    let f = &s.last;
+    let kernel = sanso::kernel::Kernel::<f64>::new(scene.kernel, 2, scene.h);
+    let mut sv: f64 = 0.0;
+    let mut y = 0.1 * h + 0.5 * scene.spacing;
+    while y < 0.9 * h {
+        let (mut sw, mut ss) = (0.0, 0.0);
+        for i in 0..scene.n() {
+            if f.phase[i] == SOIL {
+                let r = ((f.x[i][0] - 0.1).powi(2) + (f.x[i][1] - y).powi(2)).sqrt();
+                let w = kernel.w(r);
+                sw += w;
+                ss += w * f.stress[i][1] as f64;
+            }
+        }
+        sv = sv.max((ss / sw + gamma_b * (h - y)).abs() / (gamma_b * h));
+        y += scene.spacing;
+    }
+    let mut p_err: f64 = 0.0;
+    for i in 0..scene.n() {
+        if f.phase[i] == WATER {
+            let exact = 1000.0 * g * (h_w - f.x[i][1]);
+            p_err = p_err.max((f.p[i] as f64 - exact).abs() / (1000.0 * g * h_w));
+        }
+    }
+    (sv, p_err)
+}
+
+fn submerged(spacing: &str) -> Scene {
+    common::case_with(
+        "submerged_column_2d.toml",
+        &[("spacing = 0.05 ", &format!("spacing = {spacing} "))],
+    )
+}
+
+#[test]
+fn submerged_column_carries_its_buoyant_weight_cpu() {
+    let mut errs = vec![];
+    for dp in ["0.05", "0.025"] {
+        let scene = submerged(dp);
+        let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), &format!("sub-cpu-{dp}"));
+        let (sv, p) = submerged_errors(&scene, &s);
+        eprintln!("cpu-f64 dp={dp}: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} % of ρgH_w", 100.0 * sv, 100.0 * p);
+        assert!(p < 0.02, "dp={dp}: pore pressure off by {:.2} %", 100.0 * p);
+        errs.push(sv);
+    }
+    assert!(errs[1] < 0.02, "σ'_v off by {:.2} % of γ'H at dp = 0.025", 100.0 * errs[1]);
+    assert!(errs[1] < errs[0], "the error does not fall: {errs:?}");
+}
+
+#[test]
+fn submerged_column_carries_its_buoyant_weight_gpu() {
+    let Some(ctx) = common::gpu() else { return };
+    let scene = submerged("0.025");
+    let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "sub-gpu");
+    let (sv, p) = submerged_errors(&scene, &s);
+    eprintln!("gpu dp=0.025: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} %", 100.0 * sv, 100.0 * p);
+    assert!(sv < 0.02 && p < 0.02, "σ'_v {sv:.4}, p {p:.4}");
+}
+
+/// A uniform mixture block (no gravity, no walls): soil at rest, water moving at v0 along x.
+fn mixture(k: f64, end: f64) -> Scene {
+    let text = format!(
+        r#"
+[simulation]
+dim = 2
+spacing = 0.005
+h_over_spacing = 1.5
+end_time = {end}
+frame_interval = {end}
+gravity = [0.0, 0.0]
+density_diffusion = 0.0
+[domain]
+min = [0.0, 0.0]
+max = [0.3, 0.3]
+[materials.sand]
+phase = "soil"
+density = 1600.0
+young_modulus = 1e6
+poisson_ratio = 0.3
+elastic = true
+porosity = 0.4
+hydraulic_conductivity = {k:e}
+artificial_viscosity = 0.0
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 30.0
+artificial_viscosity = 0.0
+[[bodies]]
+material = "sand"
+box = {{ min = [0.1, 0.1], max = [0.2, 0.2] }}
+geostatic = false
+[[bodies]]
+material = "water"
+box = {{ min = [0.1, 0.1], max = [0.2, 0.2] }}
+hydrostatic = false
+velocity = [0.01, 0.0]
+"#
+    );
+    let path = std::path::Path::new("mixture.toml");
+    let case = sanso::case::parse_case(&text, path).unwrap_or_else(|e| panic!("{e}"));
+    sanso::case::build_scene(&case, path).unwrap()
+}
+
+/// Relaxation time τ [s] of the mixture block.
+fn tau(k: f64) -> f64 {
+    let (n, rho_s, rho_w) = (0.4, 1600.0, 400.0);
+    let kd = n * n * 1000.0 * 9.81 / k;
+    1.0 / (kd * (1.0 / rho_s + 1.0 / rho_w))
+}
+
+/// (mean water vx, mean soil vx) of the particles within 2 cm of the block's centre.
+fn interior_velocities(s: &RunSummary) -> (f64, f64) {
+    let f = &s.last;
+    let (mut w, mut nw, mut so, mut ns) = (0.0, 0, 0.0, 0);
+    for i in 0..f.x.len() {
+        let (dx, dy) = (f.x[i][0] - 0.15, f.x[i][1] - 0.15);
+        if dx.abs() > 0.02 || dy.abs() > 0.02 {
+            continue;
+        }
+        match f.phase[i] {
+            WATER => {
+                w += f.v[i][0] as f64;
+                nw += 1;
+            }
+            SOIL => {
+                so += f.v[i][0] as f64;
+                ns += 1;
+            }
+            _ => {}
+        }
+    }
+    (w / nw as f64, so / ns as f64)
+}
+
+fn check_relaxation(engine: &str, k: f64) {
+    let t = if k >= 1e-3 { tau(k) } else { 2e-4 };
+    let scene = mixture(k, t);
+    let tag = format!("drag-{engine}-{k:e}");
+    let s = match engine {
+        "cpu" => run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), &tag),
+        _ => {
+            let Some(ctx) = common::gpu() else { return };
+            run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &tag)
+        }
+    };
+    assert!(s.last.first_non_finite().is_none(), "{tag}: non-finite state");
+    let v0 = 0.01;
+    let (vw, vs) = interior_velocities(&s);
+    let (rs, rw) = (1600.0, 400.0);
+    let vm = (rs * vs + rw * vw) / (rs + rw);
+    let vm_exact = rw * v0 / (rs + rw);
+    let rel = (vw - vs) / v0;
+    let rel_exact = (-t / tau(k)).exp();
+    // Steps: the CFL step alone, h/c, never the drag's τ.
+    let dt_cfl = 0.2 * 0.0075 / 30.0;
+    eprintln!(
+        "{tag}: τ = {:.3e} s, t = {t:.3e} s, {} steps; Δ/Δ0 = {rel:.5} (exact {rel_exact:.5}), v_m/v_m,exact = {:.5}",
+        tau(k),
+        s.steps,
+        vm / vm_exact
+    );
+    assert!((vm / vm_exact - 1.0).abs() < 0.01, "{tag}: mixture momentum not conserved");
+    assert!((rel - rel_exact).abs() < 0.01, "{tag}: Δ/Δ0 = {rel:.5}, exact {rel_exact:.5}");
+    assert!(
+        (s.steps as f64) <= (t / dt_cfl).ceil() + 2.0,
+        "{tag}: {} steps for {t:.2e} s: the drag shrank the step",
+        s.steps
+    );
+}
+
+#[test]
+fn drag_relaxes_the_relative_velocity_exactly_cpu() {
+    for k in [1e-3, 1e-5, 1e-7] {
+        check_relaxation("cpu", k);
+    }
+}
+
+#[test]
+fn drag_relaxes_the_relative_velocity_exactly_gpu() {
+    for k in [1e-3, 1e-5, 1e-7] {
+        check_relaxation("gpu", k);
+    }
+}
