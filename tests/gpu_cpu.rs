@@ -204,3 +204,9 @@ fn soil_collapse_two_hundred_steps_agree() {
     assert!(sc >= 200 && sg >= 200, "too few steps: cpu {sc}, gpu {sg}");
     assert!(rms < 1e-3, "positions differ by {rms:.3e} spacing RMS");
 }
+
+#[test]
+fn every_stage_agrees_submerged_column() {
+    // Soil and water together: porosity, pore pressure, drag (twice a step), Kahan density.
+    stages_agree("submerged_column_2d.toml", &[]);
+}
