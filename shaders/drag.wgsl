@@ -3,6 +3,7 @@
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
+//#include neighbours.wgsl
 //#include soil.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
@@ -33,14 +34,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var acc_o = vec3<f32>(0.0);
     var fixed_o = false;
     let c = vec3<u32>(cell_coords(xi).xyz);
-    let lo = neighbour_cells_lo(c);
-    let hi = neighbour_cells_hi(c);
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            let row = cell_index(vec3<u32>(0u, y, z));
-            let end = cell_start[row + hi.x + 1u];
-            for (var j = cell_start[row + lo.x]; j < end; j++) {
-                let r = xi - pos[j].xyz;
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                let r = pair_vector(xi, pos[j].xyz);
                 let r2 = dot(r, r);
                 if r2 >= s2 { continue; }
                 let ij = info[j];
@@ -66,6 +68,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 v_o += mw * vel[j].xyz;
                 acc_o += mw * acc[j].xyz;
                 if (params.materials[mat_j].flags & MATERIAL_FIXED) != 0u { fixed_o = true; }
+            }
             }
         }
     }

@@ -4,6 +4,7 @@
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
+//#include neighbours.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
@@ -40,18 +41,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let rho_true_i = rho_i / phi_i;
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
-    let lo = neighbour_cells_lo(c);
-    let hi = neighbour_cells_hi(c);
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            // The cells x−2..x+2 of a row are adjacent in the sorted order: one range.
-            let row = cell_index(vec3<u32>(0u, y, z));
-            let end = cell_start[row + hi.x + 1u];
-            for (var j = cell_start[row + lo.x]; j < end; j++) {
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
                     if j == i { continue; }
                     // Distance first: most candidates lie outside the support. (Inactive
                     // particles sit in the sentinel cell, which no loop visits.)
-                    let r = xi - pos[j].xyz;
+                    let r = pair_vector(xi, pos[j].xyz);
                     let r2 = dot(r, r);
                     if r2 >= s2 { continue; }
                     let ij = info[j];
@@ -71,6 +72,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         let psi = 2.0 * (vj.w / porosity_of(j) - rho_true_i - drho_h);
                         drho += phi_i * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
                     }
+            }
             }
         }
     }

@@ -5,6 +5,7 @@
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
+//#include neighbours.wgsl
 //#include eos.wgsl
 
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
@@ -47,15 +48,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var srw = vec3<f32>(0.0);
     var svw = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
-    let lo = neighbour_cells_lo(c);
-    let hi = neighbour_cells_hi(c);
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            // The cells x−2..x+2 of a row are adjacent in the sorted order: one range.
-            let row = cell_index(vec3<u32>(0u, y, z));
-            let end = cell_start[row + hi.x + 1u];
-            for (var j = cell_start[row + lo.x]; j < end; j++) {
-                    let r = xi - pos[j].xyz;
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                    let r = pair_vector(xi, pos[j].xyz);
                     let r2 = dot(r, r);
                     if r2 >= s2 { continue; }
                     let ij = info[j];
@@ -67,6 +68,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     spw += pressure_eos(mj, rho_j) * w;
                     srw += rho_j * r * w;
                     svw += vel[j].xyz * w;
+            }
             }
         }
     }

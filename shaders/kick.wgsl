@@ -22,7 +22,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
-    if !is_active(inf) || phase_bits(inf) == PHASE_WALL { dt_cand[i] = DT_NONE; return; }
+    if !is_active(inf) || phase_bits(inf) == PHASE_WALL
+        || (material_of(inf).flags & MATERIAL_FIXED) != 0u { dt_cand[i] = DT_NONE; return; }
     let m = material_of(inf);
     let half = clock.dt * 0.5;
     let a = acc[i];

@@ -13,7 +13,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
-    if !is_active(inf) || phase_bits(inf) == PHASE_WALL { return; }
+    if !is_active(inf) || phase_bits(inf) == PHASE_WALL
+        || (material_of(inf).flags & MATERIAL_FIXED) != 0u { return; }
     let dt = clock.dt;
     let half = dt * 0.5;
     let a = acc[i];
@@ -21,6 +22,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var x = pos[i];
     v = vec4<f32>(v.xyz + half * a.xyz, v.w);
     x = vec4<f32>(x.xyz + dt * v.xyz, x.w);
+    // Periodic axes: back into [0, L).
+    for (var k = 0u; k < 3u; k++) {
+        let l = params.period[k];
+        if l > 0.0 { x[k] = x[k] - l * floor(x[k] / l); }
+    }
     vel[i] = v;
     pos[i] = x;
 }

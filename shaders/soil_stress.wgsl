@@ -6,6 +6,7 @@
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
+//#include neighbours.wgsl
 //#include soil.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
@@ -32,15 +33,16 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var l1 = vec3<f32>(0.0);
     var l2 = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
-    let lo = neighbour_cells_lo(c);
-    let hi = neighbour_cells_hi(c);
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            let row = cell_index(vec3<u32>(0u, y, z));
-            let end = cell_start[row + hi.x + 1u];
-            for (var j = cell_start[row + lo.x]; j < end; j++) {
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
                 if j == i { continue; }
-                let r = xi - pos[j].xyz;
+                let r = pair_vector(xi, pos[j].xyz);
                 let r2 = dot(r, r);
                 if r2 >= s2 { continue; }
                 let phase_j = phase_bits(info[j]);
@@ -60,6 +62,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 l0 += dv.x * f * r;
                 l1 += dv.y * f * r;
                 l2 += dv.z * f * r;
+            }
             }
         }
     }

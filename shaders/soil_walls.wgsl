@@ -5,6 +5,7 @@
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
+//#include neighbours.wgsl
 //#include soil.wgsl
 
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
@@ -30,14 +31,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var sb = vec2<f32>(0.0);
     var sv = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
-    let lo = neighbour_cells_lo(c);
-    let hi = neighbour_cells_hi(c);
-    for (var z = lo.z; z <= hi.z; z++) {
-        for (var y = lo.y; y <= hi.y; y++) {
-            let row = cell_index(vec3<u32>(0u, y, z));
-            let end = cell_start[row + hi.x + 1u];
-            for (var j = cell_start[row + lo.x]; j < end; j++) {
-                let r = xi - pos[j].xyz;
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                let r = pair_vector(xi, pos[j].xyz);
                 let r2 = dot(r, r);
                 if r2 >= s2 || phase_bits(info[j]) != PHASE_SOIL { continue; }
                 let w = kernel_w(sqrt(r2));
@@ -49,6 +51,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 sa += stress_a[j] * w;
                 sb += bj.xy * w;
                 sv += vel[j].xyz * w;
+            }
             }
         }
     }

@@ -132,6 +132,10 @@ pub struct SimParams {
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
     pub domain_hi: [f32; 4],
+    /// Per axis: the period L [m] of a periodic axis, 0 otherwise.
+    pub period: [f32; 4],
+    /// Per axis: cells per metre of a periodic axis (a whole number of cells spans L), 0 otherwise.
+    pub cell_inv: [f32; 4],
     pub materials: [MaterialParams; MAX_MATERIALS],
     /// Soil constants per material (zero for the others).
     pub soil: [SoilMaterialParams; MAX_MATERIALS],
@@ -193,6 +197,9 @@ pub struct Constants {
     pub spacing: f64,
     pub domain_lo: [f64; 3],
     pub domain_hi: [f64; 3],
+    /// See [`SimParams::period`], [`SimParams::cell_inv`].
+    pub period: [f64; 3],
+    pub cell_inv: [f64; 3],
     pub materials: Vec<MaterialParams64>,
     /// Soil constants per material (zero for the others).
     pub soil: Vec<crate::cpu::soil::SoilParams<f64>>,
@@ -218,8 +225,18 @@ impl Constants {
         let cell_reach = CELL_REACH;
         let cell_size = support / cell_reach as f64;
         let mut grid_dims = [1u32; 3];
+        let (mut period, mut cell_inv) = ([0.0; 3], [0.0; 3]);
         for a in 0..dim as usize {
             grid_dims[a] = ((scene.grid_extent[a] / cell_size).ceil() as u32).max(1);
+            if scene.case.domain.periodic.iter().any(|ax| crate::case::axis_index(ax) == Some(a)) {
+                // A whole number of cells of at least cell_size spans the period, so that the
+                // ±cell_reach cells around a cell cover the support across the seam too.
+                let l = scene.grid_extent[a];
+                let n = ((l / cell_size).floor() as u32).max(1);
+                grid_dims[a] = n;
+                period[a] = l;
+                cell_inv[a] = n as f64 / l;
+            }
         }
         let materials: Vec<MaterialParams64> = scene
             .materials
@@ -294,6 +311,8 @@ impl Constants {
             spacing: scene.spacing,
             domain_lo,
             domain_hi,
+            period,
+            cell_inv,
             materials,
             soil,
             coupled: crate::effects::effects(scene).contains(&"porous_coupling"),
@@ -383,6 +402,18 @@ impl Constants {
                 self.domain_hi[0] as f32,
                 self.domain_hi[1] as f32,
                 self.domain_hi[2] as f32,
+                0.0,
+            ],
+            period: [
+                self.period[0] as f32,
+                self.period[1] as f32,
+                self.period[2] as f32,
+                0.0,
+            ],
+            cell_inv: [
+                self.cell_inv[0] as f32,
+                self.cell_inv[1] as f32,
+                self.cell_inv[2] as f32,
                 0.0,
             ],
             materials,

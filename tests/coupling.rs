@@ -213,3 +213,183 @@ fn drag_relaxes_the_relative_velocity_exactly_gpu() {
         check_relaxation("gpu", k);
     }
 }
+
+/// Permeameter: q = n (v_w − v_s) over the water in a fixed, periodic soil column, against k i.
+fn permeameter(engine: &str, k: &str) -> f64 {
+    let scene = common::case_with(
+        "permeameter_2d.toml",
+        &[("hydraulic_conductivity = 1e-3 ", &format!("hydraulic_conductivity = {k} "))],
+    );
+    let tag = format!("perm-{engine}-{k}");
+    let s = match engine {
+        "cpu" => run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), &tag),
+        _ => {
+            let ctx = common::gpu().expect("checked by the caller");
+            run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &tag)
+        }
+    };
+    let water: Vec<usize> = (0..scene.n()).filter(|&i| s.last.phase[i] == WATER).collect();
+    let vx = water.iter().map(|&i| s.last.v[i][0] as f64).sum::<f64>() / water.len() as f64;
+    let q = 0.4 * vx;
+    let exact = k.parse::<f64>().unwrap() * 0.1;
+    eprintln!("{tag}: q = {q:.5e} m/s, k i = {exact:.5e} m/s, ratio {:.5}", q / exact);
+    assert!(s.last.deactivated() == 0, "{tag}: particles lost");
+    q / exact
+}
+
+#[test]
+fn permeameter_gives_darcys_flux_on_both_engines() {
+    for k in ["1e-3", "1e-5"] {
+        let r = permeameter("cpu", k);
+        assert!((r - 1.0).abs() < 0.03, "cpu k = {k}: q/(k i) = {r:.4}");
+    }
+    if common::gpu().is_none() {
+        return;
+    }
+    for k in ["1e-3", "1e-5"] {
+        let r = permeameter("gpu", k);
+        assert!((r - 1.0).abs() < 0.03, "gpu k = {k}: q/(k i) = {r:.4}");
+    }
+}
+
+/// A periodic axis, positions: a free slab of water (no gravity, no walls) streaming at 0.5 m/s
+/// along a periodic x crosses the seam one and a half times and stays a uniform stream — no
+/// particle lost, all inside [0, L) (a missing wrap would deactivate them).
+fn periodic_stream(engine: &mut dyn Engine, scene: &Scene, tag: &str) {
+    let s = run_scene(scene, engine, tag);
+    let f = &s.last;
+    let water: Vec<usize> = (0..scene.n()).filter(|&i| f.phase[i] == WATER).collect();
+    let (mut dv, mut dp): (f64, f64) = (0.0, 0.0);
+    for &i in &water {
+        dv = dv.max((f.v[i][0] as f64 - 0.5).abs().max((f.v[i][1] as f64).abs()));
+        dp = dp.max((f.p[i] as f64).abs());
+        assert!((0.0..0.2).contains(&f.x[i][0]), "{tag}: particle {i} outside the period");
+    }
+    eprintln!("{tag}: {} particles, |v − v0| ≤ {dv:.2e} m/s, |p| ≤ {dp:.2e} Pa after {:.2} periods", water.len(), 0.5 * s.time / 0.2);
+    assert_eq!(s.last.deactivated(), 0, "{tag}: particles lost at the seam");
+    assert!(0.5 * s.time > 1.5 * 0.2 - 1e-9, "{tag}: the stream did not cross the seam");
+    // Half a dynamic pressure ρv²/2 = 125 Pa would be a seam error; lattice noise is ~0.
+    assert!(dv < 1e-4, "{tag}: the stream's velocity changed by {dv:.3e} m/s");
+    assert!(dp < 1.0, "{tag}: pressure {dp:.3e} Pa appeared");
+}
+
+fn stream_scene() -> Scene {
+    let text = r#"
+[simulation]
+dim = 2
+spacing = 0.01
+h_over_spacing = 1.5
+end_time = 0.6
+frame_interval = 0.2
+gravity = [0.0, 0.0]
+[domain]
+min = [0.0, 0.0]
+max = [0.2, 0.15]
+periodic = ["x"]
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 20.0
+[[bodies]]
+material = "water"
+box = { min = [0.0, 0.03], max = [0.2, 0.1] }
+velocity = [0.5, 0.0]
+"#;
+    let path = std::path::Path::new("stream.toml");
+    let case = sanso::case::parse_case(text, path).unwrap_or_else(|e| panic!("{e}"));
+    sanso::case::build_scene(&case, path).unwrap()
+}
+
+/// A periodic axis, neighbours: a layer of water at rest on a floor, periodic in x, stays
+/// hydrostatic. A seam the neighbour loops could not see across would be two free vertical
+/// faces, and the layer would slump from both (a dam break); one seen twice would double the
+/// pressure there.
+#[test]
+fn a_periodic_layer_at_rest_stays_hydrostatic_across_the_seam() {
+    let text = r#"
+[simulation]
+dim = 2
+spacing = 0.01
+h_over_spacing = 1.5
+end_time = 0.3
+frame_interval = 0.1
+[domain]
+min = [0.0, 0.0]
+max = [0.2, 0.15]
+walls = ["y-"]
+periodic = ["x"]
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 20.0
+[[bodies]]
+material = "water"
+box = { min = [0.0, 0.0], max = [0.2, 0.1] }
+"#;
+    let path = std::path::Path::new("layer.toml");
+    let case = sanso::case::parse_case(text, path).unwrap_or_else(|e| panic!("{e}"));
+    let scene = sanso::case::build_scene(&case, path).unwrap();
+    let check = |s: &RunSummary, tag: &str| {
+        let f = &s.last;
+        let (mut dp, mut dx): (f64, f64) = (0.0, 0.0);
+        for i in 0..scene.n() {
+            if f.phase[i] != WATER {
+                continue;
+            }
+            let y = f.x[i][1];
+            if y < 0.08 {
+                dp = dp.max((f.p[i] as f64 - 9810.0 * (0.1 - y)).abs() / 981.0);
+            }
+            dx = dx.max((f.x[i][0] - scene.pos[i][0]).abs().min(0.2 - (f.x[i][0] - scene.pos[i][0]).abs()));
+        }
+        eprintln!("{tag}: p within {:.2} % of ρgH below 0.08 m, largest x displacement {:.2e} m", 100.0 * dp, dx);
+        assert!(dp < 0.02, "{tag}: pressure off by {:.2} %", 100.0 * dp);
+        assert!(dx < 0.1 * 0.01, "{tag}: the layer moved {dx:.3e} m along x");
+    };
+    let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), "layer-cpu");
+    check(&s, "layer-cpu");
+    let Some(ctx) = common::gpu() else { return };
+    let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "layer-gpu");
+    check(&s, "layer-gpu");
+}
+
+#[test]
+fn a_periodic_stream_crosses_the_seam_unchanged() {
+    let scene = stream_scene();
+    periodic_stream(&mut CpuEngine::<f64>::new(&scene), &scene, "stream-cpu");
+    let Some(ctx) = common::gpu() else { return };
+    periodic_stream(&mut GpuEngine::new(ctx, &scene).unwrap(), &scene, "stream-gpu");
+}
+
+/// Periodic input errors name their key.
+#[test]
+fn bad_periodic_axes_name_their_key() {
+    let base = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/permeameter_2d.toml"),
+    )
+    .unwrap();
+    for (a, b) in [
+        ("periodic = [\"x\"]", "periodic = [\"q\"]"),
+        ("walls = [\"y-\", \"y+\"]", "walls = [\"x-\", \"y-\", \"y+\"]"),
+        ("max = [0.2, 0.1] ", "max = [0.05, 0.1] "),
+    ] {
+        assert!(base.contains(a), "{a}");
+        let text = base.replacen(a, b, 1).replacen("max = [0.2, 0.1] }", "max = [0.05, 0.1] }", if b.contains("0.05") { 2 } else { 0 });
+        let err = sanso::case::parse_case(&text, std::path::Path::new("bad.toml"))
+            .expect_err(&format!("{b} must be refused"));
+        assert!(err.to_string().contains("domain.periodic[0]"), "{b}: {err}");
+    }
+    let no_k = base.replacen("hydraulic_conductivity = 1e-3 ", "", 1);
+    let err = sanso::case::parse_case(&no_k, std::path::Path::new("bad.toml")).unwrap_err();
+    assert!(err.to_string().contains("hydraulic_conductivity"), "{err}");
+    for (a, b, key) in [
+        ("porosity = 0.4 ", "porosity = 1.2 ", "porosity"),
+        ("porosity = 0.4 ", "porosity = 0.0 ", "porosity"),
+        ("hydraulic_conductivity = 1e-3 ", "hydraulic_conductivity = -1.0 ", "hydraulic_conductivity"),
+        ("hydraulic_conductivity = 1e-3 ", "hydraulic_conductivity = 0.0 ", "hydraulic_conductivity"),
+    ] {
+        let err = sanso::case::parse_case(&base.replacen(a, b, 1), std::path::Path::new("bad.toml"))
+            .expect_err(&format!("{b} must be refused"));
+        assert!(err.to_string().contains(&format!("materials.sand.{key}")), "{b}: {err}");
+    }
+}

@@ -210,3 +210,9 @@ fn every_stage_agrees_submerged_column() {
     // Soil and water together: porosity, pore pressure, drag (twice a step), Kahan density.
     stages_agree("submerged_column_2d.toml", &[]);
 }
+
+#[test]
+fn every_stage_agrees_periodic_permeameter() {
+    // A periodic axis (split neighbour rows, nearest images) and a fixed soil.
+    stages_agree("permeameter_2d.toml", &[]);
+}

@@ -1,4 +1,5 @@
-// Uniform grid helpers; the twins of cell_coords / cell_index in src/cpu/grid.rs.
+// Uniform grid helpers; the twins of cell_coords / cell_index / for_each_neighbour /
+// pair_vector in src/cpu/grid.rs.
 
 // Cell of a position relative to the grid origin; x < 0 marks "outside the grid".
 fn cell_coords(x: vec3<f32>) -> vec4<i32> {
@@ -6,7 +7,12 @@ fn cell_coords(x: vec3<f32>) -> vec4<i32> {
     for (var a = 0u; a < 3u; a++) {
         let v = x[a];
         if !(v >= 0.0 && v <= params.grid_extent[a]) { return vec4<i32>(-1, -1, -1, 0); }
-        let k = u32(floor(v / params.cell_size));
+        var k: u32;
+        if params.period[a] > 0.0 {
+            k = u32(floor(v * params.cell_inv[a]));
+        } else {
+            k = u32(floor(v / params.cell_size));
+        }
         c[a] = i32(min(k, params.grid_dims[a] - 1u));
     }
     return c;
@@ -16,11 +22,13 @@ fn cell_index(c: vec3<u32>) -> u32 {
     return c.x + params.grid_dims.x * (c.y + params.grid_dims.y * c.z);
 }
 
-// The block of cells around cell c: lower and upper corners (inclusive).
-fn neighbour_cells_lo(c: vec3<u32>) -> vec3<u32> {
-    let r = vec3<u32>(params.cell_reach);
-    return select(vec3<u32>(0u), c - r, c > r);
+// The vector from b to a, across the seam of periodic axes (the nearest image).
+fn pair_vector(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    var r = a - b;
+    for (var k = 0u; k < 3u; k++) {
+        let l = params.period[k];
+        if l > 0.0 { r[k] = r[k] - l * round(r[k] / l); }
+    }
+    return r;
 }
-fn neighbour_cells_hi(c: vec3<u32>) -> vec3<u32> {
-    return min(c + vec3<u32>(params.cell_reach), params.grid_dims.xyz - vec3<u32>(1u));
-}
+

@@ -61,6 +61,8 @@ struct Params {
     pad_c2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
+    period: vec4<f32>,       // per axis: the period [m] of a periodic axis, 0 otherwise
+    cell_inv: vec4<f32>,     // per axis: cells per metre of a periodic axis, 0 otherwise
     materials: array<Material, 8>,
     soil: array<SoilMaterial, 8>,
 }

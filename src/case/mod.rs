@@ -339,6 +339,11 @@ fn vec_dim(file: &Path, key: &str, v: &[f64], dim: usize) -> Result<(), CaseErro
 
 pub const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// The index of an axis name ("x", "y", "z").
+pub fn axis_index(s: &str) -> Option<usize> {
+    AXES.iter().position(|a| *a == s)
+}
+
 /// Parse a face name like "x-" into (axis, is_max).
 pub fn parse_face(s: &str, dim: usize) -> Option<(usize, bool)> {
     let axis = AXES[..dim]
@@ -423,6 +428,38 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 f,
                 format!("domain.walls[{i}]"),
                 format!("unknown face {w:?}; faces are {}", names.join(", ")),
+            ));
+        }
+    }
+    for (i, ax) in d.periodic.iter().enumerate() {
+        let key = format!("domain.periodic[{i}]");
+        let a = match axis_index(ax) {
+            Some(a) if a < dim => a,
+            _ => {
+                return Err(CaseError::new(
+                    f,
+                    key,
+                    format!("unknown axis {ax:?}; axes are {:?}", &AXES[..dim]),
+                ))
+            }
+        };
+        if d.walls.iter().any(|w| parse_face(w, dim).is_some_and(|(wa, _)| wa == a)) {
+            return Err(CaseError::new(
+                f,
+                key,
+                format!("axis {ax} is periodic: remove its walls from domain.walls"),
+            ));
+        }
+        let support = 2.0 * s.h_over_spacing * s.spacing;
+        if d.max[a] - d.min[a] < 3.0 * support {
+            return Err(CaseError::new(
+                f,
+                key,
+                format!(
+                    "a periodic axis must span at least three kernel supports (3·2h = {:.4} m), got {:.4} m",
+                    3.0 * support,
+                    d.max[a] - d.min[a]
+                ),
             ));
         }
     }

@@ -74,6 +74,10 @@ pub struct Domain {
     /// Number of wall particle layers. Default: enough to cover the kernel support, ⌈2h/dp⌉.
     #[serde(default)]
     pub wall_layers: Option<u32>,
+    /// Periodic axes, e.g. ["x"]: a particle leaving one face enters through the opposite one
+    /// and neighbours see across it. Such an axis has no walls.
+    #[serde(default)]
+    pub periodic: Vec<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

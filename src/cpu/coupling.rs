@@ -6,7 +6,7 @@
 //! their true density is ρ̄/φ with φ the porosity around them, and their pressure follows from the
 //! true density. Soil particles carry ρ̄_s = (1 − n) ρ_g.
 
-use super::grid::for_each_neighbour;
+use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{Params, Real, State, V4};
 use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, G_STANDARD, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
@@ -16,14 +16,6 @@ use rayon::prelude::*;
 /// its lattice (keep in sync with `POROSITY_MIN` in soil.wgsl).
 pub const POROSITY_MIN: f64 = 0.05;
 
-#[inline]
-fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-#[inline]
-fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// Porosity of a soil particle from its density, n = 1 − ρ̄_s/ρ_g (0 for a dry soil).
 #[inline]
@@ -63,7 +55,7 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let s2 = p.support * p.support;
             let (mut solid, mut soil, mut fluid) = (z, z, z);
             for_each_neighbour(p, s, i, |j| {
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;
@@ -150,7 +142,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut acc_o = [z; 3];
             let mut fixed_o = false;
             for_each_neighbour(p, s, i, |j| {
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;

@@ -1,7 +1,7 @@
 //! Weakly compressible fluid: the CPU twins of `shaders/fluid_pressure.wgsl` and
 //! `shaders/fluid_forces.wgsl`.
 
-use super::grid::for_each_neighbour;
+use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, EOS_TAIT, INACTIVE, MATERIAL_MASK};
@@ -47,14 +47,6 @@ pub fn porosity<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
     }
 }
 
-#[inline]
-fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-#[inline]
-fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// Fluid particles: p from their equation of state. Wall particles: pressure extrapolated from
 /// the fluid around them with the body-force term, p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the
@@ -80,7 +72,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut srw = [z; 3];
             let mut svw = [z; 3];
             for_each_neighbour(p, s, i, |j| {
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;
@@ -169,7 +161,7 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 // Distance first: most candidates lie outside the support. (Inactive
                 // particles sit in the sentinel cell, which no loop visits.)
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;
@@ -254,7 +246,7 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 // Distance first: most candidates lie outside the support. (Inactive
                 // particles sit in the sentinel cell, which no loop visits.)
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;

@@ -14,7 +14,11 @@ pub fn cell_coords<R: Real>(p: &Params<R>, x: &[R; 4]) -> Option<[u32; 3]> {
         if !(v >= R::zero() && v <= p.grid_extent[a]) {
             return None;
         }
-        let k = (v / p.cell_size).floor().to_u32().unwrap_or(0);
+        let k = if p.period[a] > R::zero() {
+            (v * p.cell_inv[a]).floor().to_u32().unwrap_or(0)
+        } else {
+            (v / p.cell_size).floor().to_u32().unwrap_or(0)
+        };
         c[a] = k.min(p.grid_dims[a] - 1);
     }
     Some(c)
@@ -139,16 +143,64 @@ pub fn for_each_neighbour<R: Real>(
     let Some(c) = cell_coords(p, &s.pos[i]) else {
         return;
     };
-    let reach = p.cell_reach;
-    let lo = |a: usize| c[a].saturating_sub(reach);
-    let hi = |a: usize| (c[a] + reach).min(p.grid_dims[a] - 1);
-    // The cells x−2..x+2 of a row are adjacent in the sorted order: one range per row.
-    for z in lo(2)..=hi(2) {
-        for y in lo(1)..=hi(1) {
-            let row = cell_index(p, [0, y, z]) as usize;
-            for k in s.cell_start[row + lo(0) as usize]..s.cell_start[row + hi(0) as usize + 1] {
-                f(k as usize);
+    let r = p.cell_reach as i32;
+    let rz = if p.grid_dims[2] > 1 { r } else { 0 };
+    let dims = p.grid_dims.map(|d| d as i32);
+    let periodic = |a: usize| p.period[a] > R::zero();
+    for oz in -rz..=rz {
+        for oy in -r..=r {
+            let (mut y, mut z) = (c[1] as i32 + oy, c[2] as i32 + oz);
+            if periodic(1) {
+                y = (y + dims[1]) % dims[1];
+            }
+            if periodic(2) {
+                z = (z + dims[2]) % dims[2];
+            }
+            if y < 0 || y >= dims[1] || z < 0 || z >= dims[2] {
+                continue;
+            }
+            let row = cell_index(p, [0, y as u32, z as u32]) as usize;
+            // The cells x−reach … x+reach of a row are adjacent in the sorted order: one slot
+            // range, or two across a periodic seam (the same parts, in the same order, as
+            // `neighbour_row_range` in shaders/shared/neighbours.wgsl).
+            let (lo, hi) = (c[0] as i32 - r, c[0] as i32 + r);
+            let parts: [(i32, i32); 2] = if !periodic(0) {
+                [(lo.max(0), hi.min(dims[0] - 1)), (0, -1)]
+            } else if lo < 0 {
+                [(0, hi), (lo + dims[0], dims[0] - 1)]
+            } else if hi >= dims[0] {
+                [(lo, dims[0] - 1), (0, hi - dims[0])]
+            } else {
+                [(lo, hi), (0, -1)]
+            };
+            for (a, b) in parts {
+                if b < a {
+                    continue;
+                }
+                let (a, b) = (row + a as usize, row + b as usize + 1);
+                for k in s.cell_start[a]..s.cell_start[b] {
+                    f(k as usize);
+                }
             }
         }
     }
+}
+
+#[inline]
+pub fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The vector from b to a, across the seam of periodic axes (the nearest image). The twin of
+/// `pair_vector` in shaders/shared/grid.wgsl.
+#[inline]
+pub fn pair_vector<R: Real>(p: &Params<R>, a: &[R; 4], b: &[R; 4]) -> [R; 3] {
+    let mut r = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    for k in 0..3 {
+        let l = p.period[k];
+        if l > R::zero() {
+            r[k] = r[k] - l * (r[k] / l).round();
+        }
+    }
+    r
 }

@@ -50,6 +50,11 @@ pub fn kick_drift<R: Real>(p: &Params<R>, s: &mut State<R>) {
             for k in 0..3 {
                 v[k] = v[k] + half * a[k];
                 x[k] = x[k] + dt * v[k];
+                // Periodic axes: back into [0, L).
+                let l = p.period[k];
+                if l > R::zero() {
+                    x[k] = x[k] - l * (x[k] / l).floor();
+                }
             }
         });
 }

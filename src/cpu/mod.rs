@@ -54,6 +54,8 @@ pub struct Params<R> {
     pub spacing: R,
     pub domain_lo: [R; 3],
     pub domain_hi: [R; 3],
+    pub period: [R; 3],
+    pub cell_inv: [R; 3],
     pub materials: Vec<MaterialR<R>>,
     /// Soil constants per material (zero for the others).
     pub soil: Vec<soil::SoilParams<R>>,
@@ -99,6 +101,8 @@ impl<R: Real> Params<R> {
             spacing: l(c.spacing),
             domain_lo: v3(c.domain_lo),
             domain_hi: v3(c.domain_hi),
+            period: v3(c.period),
+            cell_inv: v3(c.cell_inv),
             materials: c
                 .materials
                 .iter()

@@ -222,7 +222,7 @@ pub fn soil_stress_update<R: Real>(
 //   pres.yzw of a wall: the ghost velocity the soil sees (written by `soil_walls` after the fluid
 //   stages have used their own, and read by `soil_stress` and `soil_forces` in the same step).
 
-use super::grid::for_each_neighbour;
+use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{Params, State, V4};
 use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
@@ -272,14 +272,6 @@ pub fn artificial_stress<R: Real>(dim: u32, eps: R, sigma: &[R; 6], rho: R) -> [
     ]
 }
 
-#[inline]
-fn sub3<R: Real>(a: &V4<R>, b: &V4<R>) -> [R; 3] {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-#[inline]
-fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
 
 /// Soil strain rate, spin and stress (DESIGN §2.3, seed eq. 12), with the half-step velocities
 /// at the new positions. For soil particle i:
@@ -305,7 +297,7 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if j == i {
                     return;
                 }
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;
@@ -386,7 +378,7 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut ss = [z; 6];
             let mut sv = [z; 3];
             for_each_neighbour(p, s, i, |j| {
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 || phase_bits(s.info[j][1]) != PHASE_SOIL {
                     return;
@@ -474,7 +466,7 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if j == i {
                     return;
                 }
-                let r = sub3(&s.pos[i], &s.pos[j]);
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
                     return;

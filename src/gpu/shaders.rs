@@ -12,6 +12,10 @@ pub const SHARED: &[(&str, &str)] = &[
         include_str!("../../shaders/shared/kernel.wgsl"),
     ),
     ("grid.wgsl", include_str!("../../shaders/shared/grid.wgsl")),
+    (
+        "neighbours.wgsl",
+        include_str!("../../shaders/shared/neighbours.wgsl"),
+    ),
     ("eos.wgsl", include_str!("../../shaders/shared/eos.wgsl")),
     (
         "dispatch.wgsl",

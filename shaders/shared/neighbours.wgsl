@@ -1,0 +1,38 @@
+// The neighbour loop of the stages that walk neighbours (they bind `cell_start`); the twin of
+// cpu::grid::for_each_neighbour. Usage:
+//   for oz in −neighbour_reach_z()…, oy in −reach…reach, part in 0..2: range = neighbour_row_range(…)
+
+// Slots [x, y) of the cells of one row of the neighbourhood of cell c: the row at offsets
+// (oy, oz), cells c.x − reach … c.x + reach, which are adjacent in the sorted order except across
+// a periodic seam in x, where the row splits in two (`part` 0 and 1). Empty outside the grid.
+fn neighbour_row_range(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let dims = vec3<i32>(params.grid_dims.xyz);
+    var y = i32(c.y) + oy;
+    var z = i32(c.z) + oz;
+    if params.period.y > 0.0 { y = (y + dims.y) % dims.y; }
+    if params.period.z > 0.0 { z = (z + dims.z) % dims.z; }
+    if y < 0 || y >= dims.y || z < 0 || z >= dims.z { return vec2<u32>(0u, 0u); }
+    let row = cell_index(vec3<u32>(0u, u32(y), u32(z)));
+    let r = i32(params.cell_reach);
+    var lo = i32(c.x) - r;
+    var hi = i32(c.x) + r;
+    if params.period.x > 0.0 {
+        if lo < 0 {
+            if part == 0u { lo = 0; } else { lo = lo + dims.x; hi = dims.x - 1; }
+        } else if hi >= dims.x {
+            if part == 0u { hi = dims.x - 1; } else { hi = hi - dims.x; lo = 0; }
+        } else if part == 1u {
+            return vec2<u32>(0u, 0u);
+        }
+    } else {
+        if part == 1u { return vec2<u32>(0u, 0u); }
+        lo = max(lo, 0);
+        hi = min(hi, dims.x - 1);
+    }
+    return vec2<u32>(cell_start[row + u32(lo)], cell_start[row + u32(hi) + 1u]);
+}
+
+// Rows of the neighbourhood along z: none beyond the plane in 2-D.
+fn neighbour_reach_z() -> i32 {
+    return select(0, i32(params.cell_reach), params.grid_dims.z > 1u);
+}
