@@ -18,6 +18,8 @@ pub struct BenchSetup {
     pub kernel: Option<crate::kernel::KernelKind>,
     /// Replace the water by the dry plastic sand of `cases/column_collapse_2d.toml`.
     pub soil: bool,
+    /// Fill the water's bodies with saturated sand as well (soil and water together).
+    pub coupled: bool,
 }
 
 /// The soil of the bench: the sand of the column collapse case.
@@ -49,12 +51,23 @@ pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
     if let Some(k) = setup.kernel {
         case.simulation.kernel = k;
     }
-    if setup.soil {
-        let sand: crate::case::Material = toml::from_str(BENCH_SOIL)?;
-        case.materials.clear();
+    if setup.soil || setup.coupled {
+        let mut sand: crate::case::Material = toml::from_str(BENCH_SOIL)?;
+        if setup.coupled {
+            sand.porosity = Some(0.4);
+            sand.hydraulic_conductivity = Some(1e-3);
+        } else {
+            case.materials.clear();
+        }
         case.materials.insert("sand".into(), sand);
-        for b in &mut case.bodies {
+        let mut soil_bodies = case.bodies.clone();
+        for b in &mut soil_bodies {
             b.material = "sand".into();
+        }
+        if setup.coupled {
+            case.bodies.extend(soil_bodies);
+        } else {
+            case.bodies = soil_bodies;
         }
     }
     // Water ∝ dp^-dim, walls ∝ dp^-(dim-1): a few fixed-point steps on the total count.
@@ -115,11 +128,23 @@ pub fn run_bench(
         let scene = dam_break(setup, n)?;
         eprintln!(
             "{} {}-D, {} particles ({} {}), {:?}, h/dp = {:.3}",
-            if setup.soil { "soil collapse" } else { "dam break" },
+            if setup.coupled {
+                "saturated soil collapse"
+            } else if setup.soil {
+                "soil collapse"
+            } else {
+                "dam break"
+            },
             scene.dim,
             scene.n(),
             scene.counts()[1] + scene.counts()[3],
-            if setup.soil { "soil" } else { "water" },
+            if setup.coupled {
+                "soil + water"
+            } else if setup.soil {
+                "soil"
+            } else {
+                "water"
+            },
             scene.kernel,
             scene.h / scene.spacing
         );

@@ -102,6 +102,9 @@ enum Command {
         /// soil passes instead of the fluid ones.
         #[arg(long)]
         soil: bool,
+        /// Fill the water with saturated sand as well: times the coupling passes.
+        #[arg(long)]
+        coupled: bool,
     },
 }
 
@@ -289,6 +292,7 @@ fn real_main() -> Result<()> {
             h_over_spacing,
             kernel,
             soil,
+            coupled,
         } => {
             if dim != 2 && dim != 3 {
                 bail!("--dim must be 2 or 3");
@@ -304,6 +308,7 @@ fn real_main() -> Result<()> {
                 h_over_spacing,
                 kernel,
                 soil,
+                coupled,
             };
             sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only)
                 .context("benchmark")?;
