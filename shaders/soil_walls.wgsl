@@ -27,6 +27,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var sw = 0.0;
     var srho = 0.0;
     var sgr = 0.0;
+    var sgr_solid = 0.0;
+    var rho_water = 0.0;    // the water density around a submerged wall (0: dry)
     var sa = vec4<f32>(0.0);
     var sb = vec2<f32>(0.0);
     var sv = vec3<f32>(0.0);
@@ -41,13 +43,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 for (var j = range.x; j < range.y; j++) {
                 let r = pair_vector(xi, pos[j].xyz);
                 let r2 = dot(r, r);
-                if r2 >= s2 || phase_bits(info[j]) != PHASE_SOIL { continue; }
+                if r2 >= s2 { continue; }
+                let phase_j = phase_bits(info[j]);
+                if params.coupled == 1u && phase_j == PHASE_WATER {
+                    rho_water = params.materials[info[j].y & MATERIAL_MASK].rho0;
+                    continue;
+                }
+                if phase_j != PHASE_SOIL { continue; }
                 let w = kernel_w(sqrt(r2));
                 let bj = stress_b[j];
                 let rho_j = bj.w;
                 sw += w;
                 srho += rho_j * w;
-                sgr += rho_j * dot(params.gravity.xyz, r) * w;
+                let gr = dot(params.gravity.xyz, r) * w;
+                sgr += rho_j * gr;
+                let rg = params.soil[info[j].y & MATERIAL_MASK].grain_density;
+                if rg > 0.0 { sgr_solid += rho_j / rg * gr; }
                 sa += stress_a[j] * w;
                 sb += bj.xy * w;
                 sv += vel[j].xyz * w;
@@ -62,15 +73,22 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         return;
     }
     var st = sa / sw;
-    let corr = sgr / sw;
+    var sh = sb / sw;     // (σ_yz, σ_zx)
+    let corr = (sgr - rho_water * sgr_solid) / sw;
     st = vec4<f32>(st.x - corr, st.y - corr, st.z - corr, st.w);
     var ghost = vec3<f32>(0.0);
     for (var a = 0u; a < 3u; a++) {
         let normal = xi[a] < params.domain_lo[a] || xi[a] > params.domain_hi[a];
         let vbar = sv[a] / sw;
         ghost[a] = select(vbar, -vbar, params.wall_slip == 1u || normal);
+        // Free slip: mirror the stress across this normal (see the twin).
+        if normal && params.wall_slip != 1u {
+            if a == 0u { st.w = -st.w; sh.y = -sh.y; }
+            if a == 1u { st.w = -st.w; sh.x = -sh.x; }
+            if a == 2u { sh.x = -sh.x; sh.y = -sh.y; }
+        }
     }
     stress_a[i] = st;
-    stress_b[i] = vec4<f32>(sb / sw, 0.0, srho / sw);
+    stress_b[i] = vec4<f32>(sh, 0.0, srho / sw);
     pres[i] = vec4<f32>(pres[i].x, ghost);
 }

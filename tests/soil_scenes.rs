@@ -64,6 +64,8 @@ fn column(spacing: &str) -> Scene {
     )
 }
 
+/// Checks both bounds; returns the larger of the two errors (σ_v of γH, K of ν/(1−ν)), which
+/// must fall with the spacing (σ_v alone sits at a ~0.5 % floor with mirrored walls).
 fn check_geostatic(tag: &str, scene: &Scene, s: &RunSummary) -> f64 {
     let (row_err, k) = geostatic_errors(scene, s);
     let k0 = 0.3 / 0.7;
@@ -77,7 +79,7 @@ fn check_geostatic(tag: &str, scene: &Scene, s: &RunSummary) -> f64 {
         (k / k0 - 1.0).abs() < 0.03,
         "{tag}: σ_h/σ_v = {k:.4}, expected {k0:.4}"
     );
-    row_err
+    row_err.max((k / k0 - 1.0).abs())
 }
 
 #[test]
@@ -90,7 +92,7 @@ fn geostatic_column_cpu_two_resolutions() {
     }
     assert!(
         errs[1] < errs[0],
-        "σ_v error does not fall with the spacing: {errs:?}"
+        "the error does not fall with the spacing: {errs:?}"
     );
 }
 

@@ -359,11 +359,16 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
 }
 
 /// Wall particles near soil (Bui et al. 2008 style; the stress analogue of Adami et al. 2012):
-/// stress σ_w = (Σ σ_s W − I g·Σ ρ_s r_ws W)/Σ W (the self-weight between soil and wall added to
-/// the normal stresses, so that a wall carries a resting column), density ρ_w = Σ ρ_s W/Σ W, and
-/// the ghost velocity from ṽ = Σ v_s W/Σ W: −ṽ for no-slip walls; for free-slip walls −ṽ along
-/// the axes on which the wall particle lies outside the domain (the wall normal) and +ṽ along
-/// the others.
+/// stress σ_w = (Σ σ_s W − I g·Σ ρ'_s r_ws W)/Σ W (the self-weight between soil and wall added to
+/// the normal stresses, so that a wall carries a resting column; ρ'_s is the soil's density, or
+/// below water — a wall with water around it — its buoyant density ρ̄_s − (1 − n) ρ_w, since the
+/// effective stress grows with γ' there), density ρ_w = Σ ρ_s W/Σ W, and the ghost velocity from
+/// ṽ = Σ v_s W/Σ W: −ṽ for no-slip walls; for free-slip walls −ṽ along the axes on which the wall
+/// particle lies outside the domain (the wall normal) and +ṽ along the others, and the stress
+/// mirrored like the velocity (σ_w = R σ Rᵀ, R the reflection: the shear components that involve
+/// the normal change sign), so that the wall carries no shear traction. Copied unmirrored, the
+/// walls carried the soil's shear and a vertical-shear mode of a confined column grew slowly
+/// until its top corners tore (found by a helper's experiments; docs/VERIFICATION.md).
 pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<SoilSlots<R>> = (0..s.pos.len())
         .into_par_iter()
@@ -374,13 +379,23 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let z = R::zero();
             let s2 = p.support * p.support;
-            let (mut sw, mut srho, mut sgr) = (z, z, z);
+            let (mut sw, mut srho, mut sgr, mut sgr_solid) = (z, z, z, z);
+            // The water density around a submerged wall (0: dry).
+            let mut rho_water = z;
             let mut ss = [z; 6];
             let mut sv = [z; 3];
             for_each_neighbour(p, s, i, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
-                if r2 >= s2 || phase_bits(s.info[j][1]) != PHASE_SOIL {
+                if r2 >= s2 {
+                    return;
+                }
+                let phase_j = phase_bits(s.info[j][1]);
+                if p.coupled && phase_j == PHASE_WATER {
+                    rho_water = p.materials[(s.info[j][1] & MATERIAL_MASK) as usize].rho0;
+                    return;
+                }
+                if phase_j != PHASE_SOIL {
                     return;
                 }
                 let w = p.kernel.w(r2.sqrt());
@@ -388,7 +403,13 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let sj = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
                 sw = sw + w;
                 srho = srho + rho_j * w;
-                sgr = sgr + rho_j * dot3(p.gravity, r) * w;
+                let gr = dot3(p.gravity, r) * w;
+                sgr = sgr + rho_j * gr;
+                // (1 − n) = ρ̄_s/ρ_g: the solid fraction, for the buoyancy below water.
+                let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
+                if rg > z {
+                    sgr_solid = sgr_solid + rho_j / rg * gr;
+                }
                 for k in 0..6 {
                     ss[k] = ss[k] + sj[k] * w;
                 }
@@ -403,8 +424,9 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
             for k in 0..6 {
                 st[k] = ss[k] / sw;
             }
+            let weight = (sgr - rho_water * sgr_solid) / sw;
             for v in st.iter_mut().take(3) {
-                *v = *v - sgr / sw;
+                *v = *v - weight;
             }
             let mut ghost = [z; 3];
             for a in 0..3 {
@@ -412,6 +434,17 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let normal = x < p.domain_lo[a] || x > p.domain_hi[a];
                 let vbar = sv[a] / sw;
                 ghost[a] = if p.no_slip || normal { -vbar } else { vbar };
+                // Free slip: mirror the stress across this normal (st = [xx, yy, zz, xy, yz,
+                // zx]); a corner wall flips σ_xy twice and keeps it.
+                if normal && !p.no_slip {
+                    let (k1, k2) = match a {
+                        0 => (3, 5),
+                        1 => (3, 4),
+                        _ => (4, 5),
+                    };
+                    st[k1] = -st[k1];
+                    st[k2] = -st[k2];
+                }
             }
             Some((
                 [st[0], st[1], st[2], st[3]],
