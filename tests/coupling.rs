@@ -395,3 +395,74 @@ fn bad_periodic_axes_name_their_key() {
         assert!(err.to_string().contains(&format!("materials.sand.{key}")), "{b}: {err}");
     }
 }
+
+/// Terzaghi (seed fig. 6): the largest |u − u_exact|/u0 over the pore water below the soil's top
+/// row (the interface row, where the porosity the water sees passes from n to 1, carries a few %
+/// of pressure noise) at T_v = 0.05, 0.2 and 0.5, each within 2 %, with
+/// u_exact = u0 cos(πz/(2L)) exp(−π² T_v), c_v = k/(γ_w (1/M + n/K_w)) (see the case file).
+fn terzaghi(engine: &str, spacing: &str) -> f64 {
+    let wide = spacing != "0.01";
+    let mut edits: Vec<(&str, String)> = vec![("spacing = 0.01 ", format!("spacing = {spacing} "))];
+    if wide {
+        // A periodic axis spans ≥ 3 supports.
+        edits.push(("max = [0.1, 0.3]", "max = [0.2, 0.3]".into()));
+        edits.push(("max = [0.1, 0.2] }   # m: L", "max = [0.2, 0.2] }   # m: L".into()));
+        edits.push(("max = [0.1, 0.2] }\nhydrostatic", "max = [0.2, 0.2] }\nhydrostatic".into()));
+        edits.push(("max = [0.1, 0.25] }", "max = [0.2, 0.25] }".into()));
+    }
+    let e: Vec<(&str, &str)> = edits.iter().map(|(a, b)| (*a, b.as_str())).collect();
+    let scene = common::case_with("consolidation_1d.toml", &e);
+    let tag = format!("terzaghi-{engine}-{spacing}");
+    let out = common::tmp_dir(&tag);
+    let s = match engine {
+        "cpu" => run(&scene, &mut CpuEngine::<f64>::new(&scene), &common::quiet(&out)),
+        _ => {
+            let ctx = common::gpu().expect("checked by the caller");
+            run(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &common::quiet(&out))
+        }
+    }
+    .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
+    assert_eq!(s.frames, 11, "{tag}: frames");
+    let (l, u0, dp) = (0.2, 1e4, spacing.parse::<f64>().unwrap());
+    let m_v = 1.0 / (10e6 * (1.0 - 0.3) / ((1.0 + 0.3) * (1.0 - 2.0 * 0.3)));
+    let c_v = 2e-3 / (9810.0 * (m_v + 0.4 / (1000.0 * 30.0 * 30.0)));
+    let mut worst: f64 = 0.0;
+    for (frame, tv_want) in [(1usize, 0.05), (4, 0.2), (10, 0.5)] {
+        let dir = out.join("frames").join(format!("{frame:06}"));
+        let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
+        let x: Vec<f32> = npyz::NpyFile::new(&read("x.npy")[..]).unwrap().into_vec().unwrap();
+        let p: Vec<f32> = npyz::NpyFile::new(&read("p.npy")[..]).unwrap().into_vec().unwrap();
+        let phase: Vec<u8> = npyz::NpyFile::new(&read("phase.npy")[..]).unwrap().into_vec().unwrap();
+        let t = frame as f64 * 0.02036;
+        let tv = c_v * t / (2.0 * l * 2.0 * l);
+        assert!((tv - tv_want).abs() < 1e-3, "T_v {tv}");
+        let mut err: f64 = 0.0;
+        for i in 0..scene.n() {
+            let z = x[2 * i + 1] as f64;
+            if phase[i] != WATER || z > l - dp {
+                continue;
+            }
+            let exact = u0 * (std::f64::consts::PI * z / (2.0 * l)).cos() * (-std::f64::consts::PI.powi(2) * tv).exp();
+            err = err.max((p[i] as f64 - exact).abs() / u0);
+        }
+        eprintln!("{tag}: T_v = {tv:.3}: max |u − u_exact| = {:.2} % of u0", 100.0 * err);
+        assert!(err < 0.02, "{tag}: T_v = {tv:.2}: u off by {:.2} % of u0", 100.0 * err);
+        worst = worst.max(err);
+    }
+    worst
+}
+
+#[test]
+fn terzaghi_consolidation_cpu_two_resolutions() {
+    let coarse = terzaghi("cpu", "0.02");
+    let fine = terzaghi("cpu", "0.01");
+    assert!(fine < coarse, "the error does not fall: {coarse:.4} → {fine:.4}");
+}
+
+#[test]
+fn terzaghi_consolidation_gpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    terzaghi("gpu", "0.02");
+}

@@ -216,3 +216,9 @@ fn every_stage_agrees_periodic_permeameter() {
     // A periodic axis (split neighbour rows, nearest images) and a fixed soil.
     stages_agree("permeameter_2d.toml", &[]);
 }
+
+#[test]
+fn every_stage_agrees_consolidation() {
+    // Excess pore pressure, linear water EOS, a periodic column, no gravity.
+    stages_agree("consolidation_1d.toml", &[]);
+}

@@ -475,6 +475,21 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         }
     }
     let rho_water = scene_water_density(&materials);
+    // Excess pore pressure of each fluid site (the soil at the same site carries it at t = 0).
+    let excess = |bi: usize, z: f64| -> f64 {
+        match &case.bodies[bi].excess_pressure {
+            Some(e) => {
+                let o = e.origin.unwrap_or(dmin[dim - 1]);
+                e.amplitude * (2.0 * std::f64::consts::PI * (z - o) / e.wavelength).cos()
+            }
+            None => 0.0,
+        }
+    };
+    let excess_at: BTreeMap<[i64; 3], f64> = sites
+        .iter()
+        .filter(|((_, layer), (bi, _))| *layer == 0 && case.bodies[*bi].excess_pressure.is_some())
+        .map(|((idx, _), (bi, _))| (*idx, excess(*bi, site(dim - 1, idx[dim - 1]))))
+        .collect();
 
     let mut scene = Scene {
         name: file
@@ -513,7 +528,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             m.rho0 * g_vert * (top[bi] - x[dim - 1])
         } else {
             0.0
-        };
+        } + excess(bi, x[dim - 1]);
         let mut stress = [0.0; 6];
         let rho = match &m.soil {
             Some(sm) => {
@@ -530,6 +545,14 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                     let sv = g_vert * (m.rho0 * depth - (1.0 - n) * rho_water * submerged);
                     let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
                     stress = geostatic_stress(sm, sv, k0, dim);
+                }
+                // An excess pore pressure at this site: the skeleton carries it as after an
+                // instant load, the total stress σ' − p unchanged (tension positive).
+                if let Some(pe) = excess_at.get(idx) {
+                    let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
+                    for (a, st) in stress.iter_mut().take(3).enumerate() {
+                        *st += if a == dim - 1 { *pe } else { k0 * *pe };
+                    }
                 }
                 m.rho0
             }

@@ -571,6 +571,24 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         if let Some(v) = &b.velocity {
             vec_dim(f, &k("velocity"), v, dim)?;
         }
+        if let Some(e) = &b.excess_pressure {
+            if c.materials[&b.material].phase != PhaseName::Water {
+                return Err(CaseError::new(
+                    f,
+                    k("excess_pressure"),
+                    "is a water key; this body is not water",
+                ));
+            }
+            if !(e.amplitude.is_finite() && e.wavelength > 0.0 && e.wavelength.is_finite())
+                || !e.origin.is_none_or(|o| o.is_finite())
+            {
+                return Err(CaseError::new(
+                    f,
+                    k("excess_pressure"),
+                    "needs a finite amplitude [Pa], a finite wavelength > 0 [m] and a finite origin [m]",
+                ));
+            }
+        }
         if let Some(k0) = b.k0 {
             if !(k0.is_finite() && k0 > 0.0 && k0 <= 10.0) {
                 return Err(CaseError::new(

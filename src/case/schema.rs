@@ -167,6 +167,19 @@ pub struct BoxShape {
     pub max: Vec<f64>,
 }
 
+/// An initial excess pore pressure p_e = amplitude · cos(2π (z − origin)/wavelength).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExcessPressure {
+    /// A [Pa].
+    pub amplitude: f64,
+    /// λ [m], > 0.
+    pub wavelength: f64,
+    /// Vertical coordinate of the crest [m]. Default: the domain's lowest vertical coordinate.
+    #[serde(default)]
+    pub origin: Option<f64>,
+}
+
 /// A slope (embankment face) facing +x: the body fills x from the domain's lower x bound to the
 /// toe, from `base` up to `base + height`, behind a face of angle `angle` rising from the toe.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -205,6 +218,11 @@ pub struct Body {
     /// rest density everywhere (false).
     #[serde(default = "default_true")]
     pub hydrostatic: bool,
+    /// Water: an excess pressure on top of the hydrostatic one, p_e = A cos(2π (z − origin)/λ)
+    /// along the vertical z. Where the water fills soil, the skeleton carries it at t = 0 as
+    /// after an instant load: σ'_v += p_e, σ'_h += K0 p_e (the total stress unchanged).
+    #[serde(default)]
+    pub excess_pressure: Option<ExcessPressure>,
     /// Initial velocity [m/s]. Default zero.
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,
