@@ -515,7 +515,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
 
     // Sites are iterated in (k, j, i) order of the BTreeMap key [i, j, k]... sort by z, y, x
     // so that ids run along x fastest, like a lattice.
-    let mut ordered: Vec<(&([i64; 3], u8), &(usize, u32))> = sites.iter().collect();
+    let mut ordered: Vec<_> = sites.iter().collect();
     ordered.sort_by_key(|((idx, layer), _)| (idx[2], idx[1], idx[0], *layer));
     for ((idx, _), &(bi, mi)) in ordered {
         let b = &case.bodies[bi];

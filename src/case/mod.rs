@@ -579,9 +579,9 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                     "is a water key; this body is not water",
                 ));
             }
-            if !(e.amplitude.is_finite() && e.wavelength > 0.0 && e.wavelength.is_finite())
-                || !e.origin.is_none_or(|o| o.is_finite())
-            {
+            let origin_ok = e.origin.is_none_or(|o| o.is_finite());
+            let ok = e.amplitude.is_finite() && e.wavelength > 0.0 && e.wavelength.is_finite();
+            if !ok || !origin_ok {
                 return Err(CaseError::new(
                     f,
                     k("excess_pressure"),
