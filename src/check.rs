@@ -310,17 +310,49 @@ pub fn compare_stage(
                     rel4(&inc(gpu, false), &inc(cpu, false), 0..2),
                     TOL_SUM,
                 ),
-                d("Δε_p", rel4(&inc(gpu, false), &inc(cpu, false), 2..3), TOL_SUM),
-                d("Δρ", rel4(&inc(gpu, false), &inc(cpu, false), 3..4), TOL_SUM),
-                d("stress_a", rel4(&gpu.stress_a, &cpu.stress_a, 0..4), TOL_LOCAL),
-                d("stress_b", rel4(&gpu.stress_b, &cpu.stress_b, 0..4), TOL_LOCAL),
-                d("pres (artificial stress)", rel4(&gpu.pres, &cpu.pres, 0..3), TOL_SUM),
+                d(
+                    "Δε_p",
+                    rel4(&inc(gpu, false), &inc(cpu, false), 2..3),
+                    TOL_SUM,
+                ),
+                d(
+                    "Δρ",
+                    rel4(&inc(gpu, false), &inc(cpu, false), 3..4),
+                    TOL_SUM,
+                ),
+                d(
+                    "stress_a",
+                    rel4(&gpu.stress_a, &cpu.stress_a, 0..4),
+                    TOL_LOCAL,
+                ),
+                d(
+                    "stress_b",
+                    rel4(&gpu.stress_b, &cpu.stress_b, 0..4),
+                    TOL_LOCAL,
+                ),
+                d(
+                    "pres (artificial stress)",
+                    rel4(&gpu.pres, &cpu.pres, 0..3),
+                    TOL_SUM,
+                ),
             ]
         }
         Pass::SoilWalls => vec![
-            d("stress_a (walls)", rel4(&gpu.stress_a, &cpu.stress_a, 0..4), TOL_SUM),
-            d("stress_b (walls)", rel4(&gpu.stress_b, &cpu.stress_b, 0..4), TOL_SUM),
-            d("pres.yzw (ghost velocity)", rel4(&gpu.pres, &cpu.pres, 1..4), TOL_SUM),
+            d(
+                "stress_a (walls)",
+                rel4(&gpu.stress_a, &cpu.stress_a, 0..4),
+                TOL_SUM,
+            ),
+            d(
+                "stress_b (walls)",
+                rel4(&gpu.stress_b, &cpu.stress_b, 0..4),
+                TOL_SUM,
+            ),
+            d(
+                "pres.yzw (ghost velocity)",
+                rel4(&gpu.pres, &cpu.pres, 1..4),
+                TOL_SUM,
+            ),
         ],
         Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
         Pass::FluidPorosity => vec![d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM)],

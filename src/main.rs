@@ -263,7 +263,11 @@ fn real_main() -> Result<()> {
                 "GPU memory  {:.1} MiB ({} B per particle + {} B per cell)",
                 mem as f64 / 1048576.0,
                 sanso::gpu::BYTES_PER_PARTICLE
-                    + if soil { sanso::gpu::BYTES_PER_PARTICLE_SOIL } else { 0 },
+                    + if soil {
+                        sanso::gpu::BYTES_PER_PARTICLE_SOIL
+                    } else {
+                        0
+                    },
                 sanso::gpu::BYTES_PER_CELL
             );
             println!(

@@ -228,7 +228,13 @@ impl Constants {
         let (mut period, mut cell_inv) = ([0.0; 3], [0.0; 3]);
         for a in 0..dim as usize {
             grid_dims[a] = ((scene.grid_extent[a] / cell_size).ceil() as u32).max(1);
-            if scene.case.domain.periodic.iter().any(|ax| crate::case::axis_index(ax) == Some(a)) {
+            if scene
+                .case
+                .domain
+                .periodic
+                .iter()
+                .any(|ax| crate::case::axis_index(ax) == Some(a))
+            {
                 // A whole number of cells of at least cell_size spans the period, so that the
                 // ±cell_reach cells around a cell cover the support across the seam too.
                 let l = scene.grid_extent[a];

@@ -79,7 +79,11 @@ impl HostFrame {
             if phase == PHASE_SOIL {
                 f.eps_p[id] = d.stress_b[k][2];
             }
-            f.porosity[id] = if phase == PHASE_WALL { 0.0 } else { d.porosity[k] };
+            f.porosity[id] = if phase == PHASE_WALL {
+                0.0
+            } else {
+                d.porosity[k]
+            };
         }
         f
     }

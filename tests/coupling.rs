@@ -70,14 +70,25 @@ fn submerged_column_carries_its_buoyant_weight_cpu() {
     let mut p_errs = vec![];
     for dp in ["0.05", "0.025"] {
         let scene = submerged(dp);
-        let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), &format!("sub-cpu-{dp}"));
+        let s = run_scene(
+            &scene,
+            &mut CpuEngine::<f64>::new(&scene),
+            &format!("sub-cpu-{dp}"),
+        );
         let (sv, p) = submerged_errors(&scene, &s);
-        eprintln!("cpu-f64 dp={dp}: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} % of ρgH_w", 100.0 * sv, 100.0 * p);
+        eprintln!(
+            "cpu-f64 dp={dp}: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} % of ρgH_w",
+            100.0 * sv,
+            100.0 * p
+        );
         assert!(p < 0.02, "dp={dp}: pore pressure off by {:.2} %", 100.0 * p);
         assert!(sv < 0.02, "dp={dp}: σ'_v off by {:.2} % of γ'H", 100.0 * sv);
         p_errs.push(p);
     }
-    assert!(p_errs[1] < p_errs[0], "the pore pressure's error does not fall: {p_errs:?}");
+    assert!(
+        p_errs[1] < p_errs[0],
+        "the pore pressure's error does not fall: {p_errs:?}"
+    );
 }
 
 #[test]
@@ -86,7 +97,11 @@ fn submerged_column_carries_its_buoyant_weight_gpu() {
     let scene = submerged("0.025");
     let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "sub-gpu");
     let (sv, p) = submerged_errors(&scene, &s);
-    eprintln!("gpu dp=0.025: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} %", 100.0 * sv, 100.0 * p);
+    eprintln!(
+        "gpu dp=0.025: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} %",
+        100.0 * sv,
+        100.0 * p
+    );
     assert!(sv < 0.02 && p < 0.02, "σ'_v {sv:.4}, p {p:.4}");
 }
 
@@ -177,7 +192,10 @@ fn check_relaxation(engine: &str, k: f64) {
             run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &tag)
         }
     };
-    assert!(s.last.first_non_finite().is_none(), "{tag}: non-finite state");
+    assert!(
+        s.last.first_non_finite().is_none(),
+        "{tag}: non-finite state"
+    );
     let v0 = 0.01;
     let (vw, vs) = interior_velocities(&s);
     let (rs, rw) = (1600.0, 400.0);
@@ -193,8 +211,14 @@ fn check_relaxation(engine: &str, k: f64) {
         s.steps,
         vm / vm_exact
     );
-    assert!((vm / vm_exact - 1.0).abs() < 0.01, "{tag}: mixture momentum not conserved");
-    assert!((rel - rel_exact).abs() < 0.01, "{tag}: Δ/Δ0 = {rel:.5}, exact {rel_exact:.5}");
+    assert!(
+        (vm / vm_exact - 1.0).abs() < 0.01,
+        "{tag}: mixture momentum not conserved"
+    );
+    assert!(
+        (rel - rel_exact).abs() < 0.01,
+        "{tag}: Δ/Δ0 = {rel:.5}, exact {rel_exact:.5}"
+    );
     assert!(
         (s.steps as f64) <= (t / dt_cfl).ceil() + 2.0,
         "{tag}: {} steps for {t:.2e} s: the drag shrank the step",
@@ -220,7 +244,10 @@ fn drag_relaxes_the_relative_velocity_exactly_gpu() {
 fn permeameter(engine: &str, k: &str) -> f64 {
     let scene = common::case_with(
         "permeameter_2d.toml",
-        &[("hydraulic_conductivity = 1e-3 ", &format!("hydraulic_conductivity = {k} "))],
+        &[(
+            "hydraulic_conductivity = 1e-3 ",
+            &format!("hydraulic_conductivity = {k} "),
+        )],
     );
     let tag = format!("perm-{engine}-{k}");
     let s = match engine {
@@ -230,11 +257,16 @@ fn permeameter(engine: &str, k: &str) -> f64 {
             run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &tag)
         }
     };
-    let water: Vec<usize> = (0..scene.n()).filter(|&i| s.last.phase[i] == WATER).collect();
+    let water: Vec<usize> = (0..scene.n())
+        .filter(|&i| s.last.phase[i] == WATER)
+        .collect();
     let vx = water.iter().map(|&i| s.last.v[i][0] as f64).sum::<f64>() / water.len() as f64;
     let q = 0.4 * vx;
     let exact = k.parse::<f64>().unwrap() * 0.1;
-    eprintln!("{tag}: q = {q:.5e} m/s, k i = {exact:.5e} m/s, ratio {:.5}", q / exact);
+    eprintln!(
+        "{tag}: q = {q:.5e} m/s, k i = {exact:.5e} m/s, ratio {:.5}",
+        q / exact
+    );
     assert!(s.last.deactivated() == 0, "{tag}: particles lost");
     q / exact
 }
@@ -265,13 +297,26 @@ fn periodic_stream(engine: &mut dyn Engine, scene: &Scene, tag: &str) {
     for &i in &water {
         dv = dv.max((f.v[i][0] as f64 - 0.5).abs().max((f.v[i][1] as f64).abs()));
         dp = dp.max((f.p[i] as f64).abs());
-        assert!((0.0..0.2).contains(&f.x[i][0]), "{tag}: particle {i} outside the period");
+        assert!(
+            (0.0..0.2).contains(&f.x[i][0]),
+            "{tag}: particle {i} outside the period"
+        );
     }
-    eprintln!("{tag}: {} particles, |v − v0| ≤ {dv:.2e} m/s, |p| ≤ {dp:.2e} Pa after {:.2} periods", water.len(), 0.5 * s.time / 0.2);
+    eprintln!(
+        "{tag}: {} particles, |v − v0| ≤ {dv:.2e} m/s, |p| ≤ {dp:.2e} Pa after {:.2} periods",
+        water.len(),
+        0.5 * s.time / 0.2
+    );
     assert_eq!(s.last.deactivated(), 0, "{tag}: particles lost at the seam");
-    assert!(0.5 * s.time > 1.5 * 0.2 - 1e-9, "{tag}: the stream did not cross the seam");
+    assert!(
+        0.5 * s.time > 1.5 * 0.2 - 1e-9,
+        "{tag}: the stream did not cross the seam"
+    );
     // Half a dynamic pressure ρv²/2 = 125 Pa would be a seam error; lattice noise is ~0.
-    assert!(dv < 1e-4, "{tag}: the stream's velocity changed by {dv:.3e} m/s");
+    assert!(
+        dv < 1e-4,
+        "{tag}: the stream's velocity changed by {dv:.3e} m/s"
+    );
     assert!(dp < 1.0, "{tag}: pressure {dp:.3e} Pa appeared");
 }
 
@@ -342,16 +387,28 @@ box = { min = [0.0, 0.0], max = [0.2, 0.1] }
             if y < 0.08 {
                 dp = dp.max((f.p[i] as f64 - 9810.0 * (0.1 - y)).abs() / 981.0);
             }
-            dx = dx.max((f.x[i][0] - scene.pos[i][0]).abs().min(0.2 - (f.x[i][0] - scene.pos[i][0]).abs()));
+            dx = dx.max(
+                (f.x[i][0] - scene.pos[i][0])
+                    .abs()
+                    .min(0.2 - (f.x[i][0] - scene.pos[i][0]).abs()),
+            );
         }
-        eprintln!("{tag}: p within {:.2} % of ρgH below 0.08 m, largest x displacement {:.2e} m", 100.0 * dp, dx);
+        eprintln!(
+            "{tag}: p within {:.2} % of ρgH below 0.08 m, largest x displacement {:.2e} m",
+            100.0 * dp,
+            dx
+        );
         assert!(dp < 0.02, "{tag}: pressure off by {:.2} %", 100.0 * dp);
         assert!(dx < 0.1 * 0.01, "{tag}: the layer moved {dx:.3e} m along x");
     };
     let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), "layer-cpu");
     check(&s, "layer-cpu");
     let Some(ctx) = common::gpu() else { return };
-    let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "layer-gpu");
+    let s = run_scene(
+        &scene,
+        &mut GpuEngine::new(ctx, &scene).unwrap(),
+        "layer-gpu",
+    );
     check(&s, "layer-gpu");
 }
 
@@ -360,7 +417,11 @@ fn a_periodic_stream_crosses_the_seam_unchanged() {
     let scene = stream_scene();
     periodic_stream(&mut CpuEngine::<f64>::new(&scene), &scene, "stream-cpu");
     let Some(ctx) = common::gpu() else { return };
-    periodic_stream(&mut GpuEngine::new(ctx, &scene).unwrap(), &scene, "stream-gpu");
+    periodic_stream(
+        &mut GpuEngine::new(ctx, &scene).unwrap(),
+        &scene,
+        "stream-gpu",
+    );
 }
 
 /// Periodic input errors name their key.
@@ -372,11 +433,18 @@ fn bad_periodic_axes_name_their_key() {
     .unwrap();
     for (a, b) in [
         ("periodic = [\"x\"]", "periodic = [\"q\"]"),
-        ("walls = [\"y-\", \"y+\"]", "walls = [\"x-\", \"y-\", \"y+\"]"),
+        (
+            "walls = [\"y-\", \"y+\"]",
+            "walls = [\"x-\", \"y-\", \"y+\"]",
+        ),
         ("max = [0.2, 0.1] ", "max = [0.05, 0.1] "),
     ] {
         assert!(base.contains(a), "{a}");
-        let text = base.replacen(a, b, 1).replacen("max = [0.2, 0.1] }", "max = [0.05, 0.1] }", if b.contains("0.05") { 2 } else { 0 });
+        let text = base.replacen(a, b, 1).replacen(
+            "max = [0.2, 0.1] }",
+            "max = [0.05, 0.1] }",
+            if b.contains("0.05") { 2 } else { 0 },
+        );
         let err = sanso::case::parse_case(&text, std::path::Path::new("bad.toml"))
             .expect_err(&format!("{b} must be refused"));
         assert!(err.to_string().contains("domain.periodic[0]"), "{b}: {err}");
@@ -387,12 +455,24 @@ fn bad_periodic_axes_name_their_key() {
     for (a, b, key) in [
         ("porosity = 0.4 ", "porosity = 1.2 ", "porosity"),
         ("porosity = 0.4 ", "porosity = 0.0 ", "porosity"),
-        ("hydraulic_conductivity = 1e-3 ", "hydraulic_conductivity = -1.0 ", "hydraulic_conductivity"),
-        ("hydraulic_conductivity = 1e-3 ", "hydraulic_conductivity = 0.0 ", "hydraulic_conductivity"),
+        (
+            "hydraulic_conductivity = 1e-3 ",
+            "hydraulic_conductivity = -1.0 ",
+            "hydraulic_conductivity",
+        ),
+        (
+            "hydraulic_conductivity = 1e-3 ",
+            "hydraulic_conductivity = 0.0 ",
+            "hydraulic_conductivity",
+        ),
     ] {
-        let err = sanso::case::parse_case(&base.replacen(a, b, 1), std::path::Path::new("bad.toml"))
-            .expect_err(&format!("{b} must be refused"));
-        assert!(err.to_string().contains(&format!("materials.sand.{key}")), "{b}: {err}");
+        let err =
+            sanso::case::parse_case(&base.replacen(a, b, 1), std::path::Path::new("bad.toml"))
+                .expect_err(&format!("{b} must be refused"));
+        assert!(
+            err.to_string().contains(&format!("materials.sand.{key}")),
+            "{b}: {err}"
+        );
     }
 }
 
@@ -406,8 +486,14 @@ fn terzaghi(engine: &str, spacing: &str) -> f64 {
     if wide {
         // A periodic axis spans ≥ 3 supports.
         edits.push(("max = [0.1, 0.3]", "max = [0.2, 0.3]".into()));
-        edits.push(("max = [0.1, 0.2] }   # m: L", "max = [0.2, 0.2] }   # m: L".into()));
-        edits.push(("max = [0.1, 0.2] }\nhydrostatic", "max = [0.2, 0.2] }\nhydrostatic".into()));
+        edits.push((
+            "max = [0.1, 0.2] }   # m: L",
+            "max = [0.2, 0.2] }   # m: L".into(),
+        ));
+        edits.push((
+            "max = [0.1, 0.2] }\nhydrostatic",
+            "max = [0.2, 0.2] }\nhydrostatic".into(),
+        ));
         edits.push(("max = [0.1, 0.25] }", "max = [0.2, 0.25] }".into()));
     }
     let e: Vec<(&str, &str)> = edits.iter().map(|(a, b)| (*a, b.as_str())).collect();
@@ -415,10 +501,18 @@ fn terzaghi(engine: &str, spacing: &str) -> f64 {
     let tag = format!("terzaghi-{engine}-{spacing}");
     let out = common::tmp_dir(&tag);
     let s = match engine {
-        "cpu" => run(&scene, &mut CpuEngine::<f64>::new(&scene), &common::quiet(&out)),
+        "cpu" => run(
+            &scene,
+            &mut CpuEngine::<f64>::new(&scene),
+            &common::quiet(&out),
+        ),
         _ => {
             let ctx = common::gpu().expect("checked by the caller");
-            run(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &common::quiet(&out))
+            run(
+                &scene,
+                &mut GpuEngine::new(ctx, &scene).unwrap(),
+                &common::quiet(&out),
+            )
         }
     }
     .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
@@ -430,9 +524,18 @@ fn terzaghi(engine: &str, spacing: &str) -> f64 {
     for (frame, tv_want) in [(1usize, 0.05), (4, 0.2), (10, 0.5)] {
         let dir = out.join("frames").join(format!("{frame:06}"));
         let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
-        let x: Vec<f32> = npyz::NpyFile::new(&read("x.npy")[..]).unwrap().into_vec().unwrap();
-        let p: Vec<f32> = npyz::NpyFile::new(&read("p.npy")[..]).unwrap().into_vec().unwrap();
-        let phase: Vec<u8> = npyz::NpyFile::new(&read("phase.npy")[..]).unwrap().into_vec().unwrap();
+        let x: Vec<f32> = npyz::NpyFile::new(&read("x.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let p: Vec<f32> = npyz::NpyFile::new(&read("p.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let phase: Vec<u8> = npyz::NpyFile::new(&read("phase.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
         let t = frame as f64 * 0.02036;
         let tv = c_v * t / (2.0 * l * 2.0 * l);
         assert!((tv - tv_want).abs() < 1e-3, "T_v {tv}");
@@ -442,11 +545,20 @@ fn terzaghi(engine: &str, spacing: &str) -> f64 {
             if phase[i] != WATER || z > l - dp {
                 continue;
             }
-            let exact = u0 * (std::f64::consts::PI * z / (2.0 * l)).cos() * (-std::f64::consts::PI.powi(2) * tv).exp();
+            let exact = u0
+                * (std::f64::consts::PI * z / (2.0 * l)).cos()
+                * (-std::f64::consts::PI.powi(2) * tv).exp();
             err = err.max((p[i] as f64 - exact).abs() / u0);
         }
-        eprintln!("{tag}: T_v = {tv:.3}: max |u − u_exact| = {:.2} % of u0", 100.0 * err);
-        assert!(err < 0.02, "{tag}: T_v = {tv:.2}: u off by {:.2} % of u0", 100.0 * err);
+        eprintln!(
+            "{tag}: T_v = {tv:.3}: max |u − u_exact| = {:.2} % of u0",
+            100.0 * err
+        );
+        assert!(
+            err < 0.02,
+            "{tag}: T_v = {tv:.2}: u off by {:.2} % of u0",
+            100.0 * err
+        );
         worst = worst.max(err);
     }
     worst
@@ -456,7 +568,10 @@ fn terzaghi(engine: &str, spacing: &str) -> f64 {
 fn terzaghi_consolidation_cpu_two_resolutions() {
     let coarse = terzaghi("cpu", "0.02");
     let fine = terzaghi("cpu", "0.01");
-    assert!(fine < coarse, "the error does not fall: {coarse:.4} → {fine:.4}");
+    assert!(
+        fine < coarse,
+        "the error does not fall: {coarse:.4} → {fine:.4}"
+    );
 }
 
 #[test]

@@ -74,7 +74,11 @@ fn check_geostatic(tag: &str, scene: &Scene, s: &RunSummary) -> f64 {
         100.0 * row_err,
         100.0 * (k / k0 - 1.0)
     );
-    assert!(row_err < 0.02, "{tag}: σ_v off by {:.2} % of γH", 100.0 * row_err);
+    assert!(
+        row_err < 0.02,
+        "{tag}: σ_v off by {:.2} % of γH",
+        100.0 * row_err
+    );
     assert!(
         (k / k0 - 1.0).abs() < 0.03,
         "{tag}: σ_h/σ_v = {k:.4}, expected {k0:.4}"
@@ -87,7 +91,11 @@ fn geostatic_column_cpu_two_resolutions() {
     let mut errs = vec![];
     for dp in ["0.05", "0.025"] {
         let scene = column(dp);
-        let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), &format!("geo-cpu-{dp}"));
+        let s = run_scene(
+            &scene,
+            &mut CpuEngine::<f64>::new(&scene),
+            &format!("geo-cpu-{dp}"),
+        );
         errs.push(check_geostatic(&format!("cpu-f64 dp={dp}"), &scene, &s));
     }
     assert!(
@@ -102,7 +110,11 @@ fn geostatic_column_gpu_two_resolutions() {
     for dp in ["0.05", "0.025"] {
         let Some(ctx) = common::gpu() else { return };
         let scene = column(dp);
-        let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &format!("geo-gpu-{dp}"));
+        let s = run_scene(
+            &scene,
+            &mut GpuEngine::new(ctx, &scene).unwrap(),
+            &format!("geo-gpu-{dp}"),
+        );
         errs.push(check_geostatic(&format!("gpu dp={dp}"), &scene, &s));
     }
     assert!(errs[1] < errs[0], "σ_v error does not fall: {errs:?}");
@@ -126,15 +138,31 @@ fn geostatic_start_does_not_shock_the_column() {
     };
     let geo = common::case_with(
         "soil_column_2d.toml",
-        &[edits[0], edits[1], ("geostatic = false ", "geostatic = true ")],
+        &[
+            edits[0],
+            edits[1],
+            ("geostatic = false ", "geostatic = true "),
+        ],
     );
     let zero = common::case_with("soil_column_2d.toml", &edits);
     let free_fall = 9.81 * 0.01;
-    let a = vmax(&geo, &run_scene(&geo, &mut CpuEngine::<f64>::new(&geo), "geo-start"));
-    let b = vmax(&zero, &run_scene(&zero, &mut CpuEngine::<f64>::new(&zero), "zero-start"));
+    let a = vmax(
+        &geo,
+        &run_scene(&geo, &mut CpuEngine::<f64>::new(&geo), "geo-start"),
+    );
+    let b = vmax(
+        &zero,
+        &run_scene(&zero, &mut CpuEngine::<f64>::new(&zero), "zero-start"),
+    );
     eprintln!("max speed after 10 ms: geostatic start {a:.2e} m/s, zero-stress start {b:.2e} m/s (g t = {free_fall:.3})");
-    assert!(a < 0.005 * free_fall, "geostatic start moves at {a:.3e} m/s");
-    assert!(b > 20.0 * a, "the zero-stress control should ring: {b:.3e} m/s");
+    assert!(
+        a < 0.005 * free_fall,
+        "geostatic start moves at {a:.3e} m/s"
+    );
+    assert!(
+        b > 20.0 * a,
+        "the zero-stress control should ring: {b:.3e} m/s"
+    );
 }
 
 /// Rigid rotation of a pre-stressed elastic block at Ω about its centre, through 90°: positions
@@ -244,12 +272,18 @@ fn jaumann_rigid_rotation_keeps_invariants_on_both_engines() {
     assert!(i1 < 0.01 && j2 < 0.01, "cpu: I1 {i1:.3e}, √J2 {j2:.3e}");
     // After 90° σ_xx ↔ σ_yy (within a few % of √J₂: the SPH spin carries the kernel's 1 % lattice
     // normalisation error into the angle).
-    assert!(swap < 0.1, "cpu: σ_xx, σ_yy did not trade places: {swap:.3e}");
+    assert!(
+        swap < 0.1,
+        "cpu: σ_xx, σ_yy did not trade places: {swap:.3e}"
+    );
     let Some(ctx) = common::gpu() else { return };
     let (i1, j2, swap) = rigid_rotation(&mut GpuEngine::new(ctx, &scene).unwrap(), &scene);
     eprintln!("gpu: I1 {:.3e}, √J2 {:.3e}, swap {:.3e}", i1, j2, swap);
     assert!(i1 < 0.01 && j2 < 0.01, "gpu: I1 {i1:.3e}, √J2 {j2:.3e}");
-    assert!(swap < 0.1, "gpu: σ_xx, σ_yy did not trade places: {swap:.3e}");
+    assert!(
+        swap < 0.1,
+        "gpu: σ_xx, σ_yy did not trade places: {swap:.3e}"
+    );
 }
 
 /// Largest displacement of a soil particle over the slope height after the run.
@@ -287,8 +321,16 @@ const PHI_DEG: f64 = 26.565_051;
 fn slope_stands_below_phi_and_slides_above_cpu() {
     let stand = slope_motion(PHI_DEG - 3.0, "cpu", "0.01", "0.3");
     let slide = slope_motion(PHI_DEG + 3.0, "cpu", "0.01", "0.3");
-    assert!(stand < 0.04, "the φ − 3° slope moved {:.1} % of H", 100.0 * stand);
-    assert!(slide > 0.10, "the φ + 3° slope moved only {:.1} % of H", 100.0 * slide);
+    assert!(
+        stand < 0.04,
+        "the φ − 3° slope moved {:.1} % of H",
+        100.0 * stand
+    );
+    assert!(
+        slide > 0.10,
+        "the φ + 3° slope moved only {:.1} % of H",
+        100.0 * slide
+    );
 }
 
 #[test]
@@ -298,8 +340,16 @@ fn slope_stands_below_phi_and_slides_above_gpu() {
     }
     let stand = slope_motion(PHI_DEG - 3.0, "gpu", "0.01", "0.3");
     let slide = slope_motion(PHI_DEG + 3.0, "gpu", "0.01", "0.3");
-    assert!(stand < 0.04, "the φ − 3° slope moved {:.1} % of H", 100.0 * stand);
-    assert!(slide > 0.10, "the φ + 3° slope moved only {:.1} % of H", 100.0 * slide);
+    assert!(
+        stand < 0.04,
+        "the φ − 3° slope moved {:.1} % of H",
+        100.0 * stand
+    );
+    assert!(
+        slide > 0.10,
+        "the φ + 3° slope moved only {:.1} % of H",
+        100.0 * slide
+    );
 }
 
 /// (top of the soil / H0, toe runout / L0) after the collapse.
@@ -339,11 +389,23 @@ fn collapse_scene() -> Scene {
 fn column_collapse_keeps_its_top_and_runs_out_on_both_engines() {
     let scene = collapse_scene();
     let (dtop, run) = collapse(&mut CpuEngine::<f64>::new(&scene), &scene, "collapse-cpu");
-    assert!(dtop < 0.05, "cpu: the top moved {:.1} % of H0", 100.0 * dtop);
+    assert!(
+        dtop < 0.05,
+        "cpu: the top moved {:.1} % of H0",
+        100.0 * dtop
+    );
     assert!(run > 0.25, "cpu: the toe ran out only {:.2} L0", run);
     let Some(ctx) = common::gpu() else { return };
-    let (dtop, run) = collapse(&mut GpuEngine::new(ctx, &scene).unwrap(), &scene, "collapse-gpu");
-    assert!(dtop < 0.05, "gpu: the top moved {:.1} % of H0", 100.0 * dtop);
+    let (dtop, run) = collapse(
+        &mut GpuEngine::new(ctx, &scene).unwrap(),
+        &scene,
+        "collapse-gpu",
+    );
+    assert!(
+        dtop < 0.05,
+        "gpu: the top moved {:.1} % of H0",
+        100.0 * dtop
+    );
     assert!(run > 0.25, "gpu: the toe ran out only {:.2} L0", run);
 }
 
@@ -355,14 +417,46 @@ fn bad_soil_values_name_their_key() {
     )
     .unwrap();
     let cases: [(&str, &str, &str); 8] = [
-        ("poisson_ratio = 0.3 ", "poisson_ratio = 0.5 ", "materials.sand.poisson_ratio"),
-        ("poisson_ratio = 0.3 ", "poisson_ratio = 0.7 ", "materials.sand.poisson_ratio"),
-        ("young_modulus = 5e6 ", "young_modulus = 0.0 ", "materials.sand.young_modulus"),
-        ("young_modulus = 5e6 ", "young_modulus = -1e6 ", "materials.sand.young_modulus"),
-        ("tan_friction = 0.5 ", "friction_angle = 90.0 ", "materials.sand.friction_angle"),
-        ("tan_friction = 0.5 ", "friction_angle = -5.0 ", "materials.sand.friction_angle"),
-        ("tan_friction = 0.5 ", "tan_friction = -0.1 ", "materials.sand.tan_friction"),
-        ("dilatancy_angle = 0.0 ", "dilatancy_angle = 40.0 ", "materials.sand.dilatancy_angle"),
+        (
+            "poisson_ratio = 0.3 ",
+            "poisson_ratio = 0.5 ",
+            "materials.sand.poisson_ratio",
+        ),
+        (
+            "poisson_ratio = 0.3 ",
+            "poisson_ratio = 0.7 ",
+            "materials.sand.poisson_ratio",
+        ),
+        (
+            "young_modulus = 5e6 ",
+            "young_modulus = 0.0 ",
+            "materials.sand.young_modulus",
+        ),
+        (
+            "young_modulus = 5e6 ",
+            "young_modulus = -1e6 ",
+            "materials.sand.young_modulus",
+        ),
+        (
+            "tan_friction = 0.5 ",
+            "friction_angle = 90.0 ",
+            "materials.sand.friction_angle",
+        ),
+        (
+            "tan_friction = 0.5 ",
+            "friction_angle = -5.0 ",
+            "materials.sand.friction_angle",
+        ),
+        (
+            "tan_friction = 0.5 ",
+            "tan_friction = -0.1 ",
+            "materials.sand.tan_friction",
+        ),
+        (
+            "dilatancy_angle = 0.0 ",
+            "dilatancy_angle = 40.0 ",
+            "materials.sand.dilatancy_angle",
+        ),
     ];
     for (a, b, key) in cases {
         let text = base.replacen(a, b, 1);
@@ -371,29 +465,54 @@ fn bad_soil_values_name_their_key() {
         let msg = err.to_string();
         assert!(msg.contains(key) && msg.contains("bad.toml"), "{b}: {msg}");
     }
-    let fluid_key = base.replacen("phase = \"soil\"", "phase = \"water\"\nsound_speed = 10.0", 1);
+    let fluid_key = base.replacen(
+        "phase = \"soil\"",
+        "phase = \"water\"\nsound_speed = 10.0",
+        1,
+    );
     let err = sanso::case::parse_case(&fluid_key, std::path::Path::new("bad.toml")).unwrap_err();
-    assert!(err.to_string().contains("materials.sand.young_modulus"), "{err}");
+    assert!(
+        err.to_string().contains("materials.sand.young_modulus"),
+        "{err}"
+    );
 }
 
 /// A dry soil scene runs no fluid pass; an elastic one no plastic return; soil passes in order.
 #[test]
 fn soil_scenes_run_only_their_passes() {
     let names = |s: &Scene| -> Vec<&'static str> {
-        sanso::effects::step_passes(s).iter().map(|p| p.name()).collect()
+        sanso::effects::step_passes(s)
+            .iter()
+            .map(|p| p.name())
+            .collect()
     };
     let col = column("0.05");
     let p = names(&col);
     assert!(!p.iter().any(|n| n.starts_with("fluid")), "{p:?}");
-    assert_eq!(p[p.iter().position(|n| *n == "reorder").unwrap() + 1], "reorder_soil");
+    assert_eq!(
+        p[p.iter().position(|n| *n == "reorder").unwrap() + 1],
+        "reorder_soil"
+    );
     assert_eq!(
         &p[p.len() - 5..],
-        &["soil_walls", "soil_stress", "soil_forces", "kick", "dt_reduce"]
+        &[
+            "soil_walls",
+            "soil_stress",
+            "soil_forces",
+            "kick",
+            "dt_reduce"
+        ]
     );
     let e = sanso::effects::effects(&col);
-    assert!(e.contains(&"soil") && !e.contains(&"soil_plasticity"), "{e:?}");
+    assert!(
+        e.contains(&"soil") && !e.contains(&"soil_plasticity"),
+        "{e:?}"
+    );
     let e = sanso::effects::effects(&collapse_scene());
-    assert!(e.contains(&"soil_plasticity") && !e.contains(&"weakly_compressible_fluid"), "{e:?}");
+    assert!(
+        e.contains(&"soil_plasticity") && !e.contains(&"weakly_compressible_fluid"),
+        "{e:?}"
+    );
 }
 
 /// The seed's stiff soil (E = 100 MPa, plastic) in a walled column for 10^5 steps on the CPU
@@ -402,7 +521,8 @@ fn soil_scenes_run_only_their_passes() {
 #[test]
 fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
     let stiff = |steps: f64| {
-        let dt = 0.2 * 1.5 * 0.05 / ((100e6 / (3.0 * 0.4) + 4.0 / 3.0 * 100e6 / 2.6) / 1800.0f64).sqrt();
+        let dt =
+            0.2 * 1.5 * 0.05 / ((100e6 / (3.0 * 0.4) + 4.0 / 3.0 * 100e6 / 2.6) / 1800.0f64).sqrt();
         common::case_with(
             "soil_column_2d.toml",
             &[
@@ -410,12 +530,18 @@ fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
                 ("damping = 900.0 ", "damping = 0.0 "),
                 ("geostatic = false ", "geostatic = true "),
                 ("end_time = 0.06 ", &format!("end_time = {} ", steps * dt)),
-                ("frame_interval = 0.01 ", &format!("frame_interval = {} ", steps * dt / 4.0)),
+                (
+                    "frame_interval = 0.01 ",
+                    &format!("frame_interval = {} ", steps * dt / 4.0),
+                ),
             ],
         )
     };
     let check = |scene: &Scene, s: &RunSummary, tag: &str, want: f64| {
-        assert!(s.last.first_non_finite().is_none(), "{tag}: non-finite state");
+        assert!(
+            s.last.first_non_finite().is_none(),
+            "{tag}: non-finite state"
+        );
         let ke: f64 = (0..scene.n())
             .filter(|&i| s.last.phase[i] == PHASE_SOIL)
             .map(|i| 0.5 * scene.mass[i] * (s.last.speed(i) as f64).powi(2))
@@ -426,8 +552,16 @@ fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
             .sum();
         // Potential energy scale: the column's weight over one spacing of settlement.
         let pe = mass * 9.81 * scene.spacing;
-        eprintln!("{tag}: {} steps, kinetic energy {ke:.3e} J = {:.2e} of m g dp", s.steps, ke / pe);
-        assert!(s.steps as f64 >= 0.95 * want, "{tag}: only {} steps", s.steps);
+        eprintln!(
+            "{tag}: {} steps, kinetic energy {ke:.3e} J = {:.2e} of m g dp",
+            s.steps,
+            ke / pe
+        );
+        assert!(
+            s.steps as f64 >= 0.95 * want,
+            "{tag}: only {} steps",
+            s.steps
+        );
         assert!(ke < 1e-3 * pe, "{tag}: kinetic energy {ke:.3e} J grew");
     };
     let scene = stiff(1e5);
@@ -435,6 +569,10 @@ fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
     check(&scene, &s, "cpu-f32", 1e5);
     let Some(ctx) = common::gpu() else { return };
     let scene = stiff(1e4);
-    let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "stiff-gpu");
+    let s = run_scene(
+        &scene,
+        &mut GpuEngine::new(ctx, &scene).unwrap(),
+        "stiff-gpu",
+    );
     check(&scene, &s, "gpu", 1e4);
 }

@@ -464,13 +464,15 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     for ((idx, layer), &(bi, _)) in &sites {
         let z_top = site(dim - 1, idx[dim - 1]) + 0.5 * dp;
         top[bi] = top[bi].max(z_top);
-        let col = if dim == 3 { (bi, idx[0], idx[1]) } else { (bi, idx[0], 0) };
+        let col = if dim == 3 {
+            (bi, idx[0], idx[1])
+        } else {
+            (bi, idx[0], 0)
+        };
         let e = column_top.entry(col).or_insert(f64::NEG_INFINITY);
         *e = e.max(z_top);
         if *layer == 0 {
-            let e = water_top
-                .entry((col.1, col.2))
-                .or_insert(f64::NEG_INFINITY);
+            let e = water_top.entry((col.1, col.2)).or_insert(f64::NEG_INFINITY);
             *e = e.max(z_top);
         }
     }
@@ -533,7 +535,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         let rho = match &m.soil {
             Some(sm) => {
                 if b.geostatic {
-                    let col = if dim == 3 { (bi, idx[0], idx[1]) } else { (bi, idx[0], 0) };
+                    let col = if dim == 3 {
+                        (bi, idx[0], idx[1])
+                    } else {
+                        (bi, idx[0], 0)
+                    };
                     let z = x[dim - 1];
                     let depth = column_top[&col] - z;
                     // Below the water table the skeleton carries its buoyant weight only.

@@ -185,43 +185,42 @@ fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
             format!("must lie in (−1, 0.5) (0.5 is incompressible, which an explicit solver cannot step), got {nu}"),
         ));
     }
-    let phi_deg = match (m.friction_angle, m.tan_friction) {
-        (Some(_), Some(_)) => {
-            return Err(CaseError::new(
-                f,
-                k("tan_friction"),
-                "give either friction_angle [°] or tan_friction, not both",
-            ))
-        }
-        (Some(d), None) => {
-            if !(0.0..90.0).contains(&d) {
-                return Err(CaseError::new(
-                    f,
-                    k("friction_angle"),
-                    format!("must lie in [0°, 90°), got {d}"),
-                ));
-            }
-            d
-        }
-        (None, Some(t)) => {
-            if !(t >= 0.0 && t.is_finite()) {
+    let phi_deg =
+        match (m.friction_angle, m.tan_friction) {
+            (Some(_), Some(_)) => {
                 return Err(CaseError::new(
                     f,
                     k("tan_friction"),
-                    format!("must be a finite number ≥ 0 (φ in [0°, 90°)), got {t}"),
-                ));
+                    "give either friction_angle [°] or tan_friction, not both",
+                ))
             }
-            t.atan().to_degrees()
-        }
-        (None, None) if m.elastic => 0.0,
-        (None, None) => {
-            return Err(CaseError::new(
+            (Some(d), None) => {
+                if !(0.0..90.0).contains(&d) {
+                    return Err(CaseError::new(
+                        f,
+                        k("friction_angle"),
+                        format!("must lie in [0°, 90°), got {d}"),
+                    ));
+                }
+                d
+            }
+            (None, Some(t)) => {
+                if !(t >= 0.0 && t.is_finite()) {
+                    return Err(CaseError::new(
+                        f,
+                        k("tan_friction"),
+                        format!("must be a finite number ≥ 0 (φ in [0°, 90°)), got {t}"),
+                    ));
+                }
+                t.atan().to_degrees()
+            }
+            (None, None) if m.elastic => 0.0,
+            (None, None) => return Err(CaseError::new(
                 f,
                 k("friction_angle"),
                 "a plastic soil needs friction_angle [°] or tan_friction (or set elastic = true)",
-            ))
-        }
-    };
+            )),
+        };
     if !(m.cohesion >= 0.0 && m.cohesion.is_finite()) {
         return Err(CaseError::new(
             f,
@@ -443,7 +442,10 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 ))
             }
         };
-        if d.walls.iter().any(|w| parse_face(w, dim).is_some_and(|(wa, _)| wa == a)) {
+        if d.walls
+            .iter()
+            .any(|w| parse_face(w, dim).is_some_and(|(wa, _)| wa == a))
+        {
             return Err(CaseError::new(
                 f,
                 key,
@@ -519,7 +521,11 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 ("fixed", m.fixed),
             ] {
                 if given {
-                    return Err(CaseError::new(f, k(key), "is a soil key; this material is a fluid"));
+                    return Err(CaseError::new(
+                        f,
+                        k(key),
+                        "is a soil key; this material is a fluid",
+                    ));
                 }
             }
         }
@@ -598,7 +604,11 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 ));
             }
             if c.materials[&b.material].phase != PhaseName::Soil {
-                return Err(CaseError::new(f, k("k0"), "is a soil key; this body is a fluid"));
+                return Err(CaseError::new(
+                    f,
+                    k("k0"),
+                    "is a soil key; this body is a fluid",
+                ));
             }
         }
         let (lo, hi) = match (&b.box_shape, &b.polygon) {

@@ -16,7 +16,6 @@ use rayon::prelude::*;
 /// its lattice (keep in sync with `POROSITY_MIN` in soil.wgsl).
 pub const POROSITY_MIN: f64 = 0.05;
 
-
 /// Porosity of a soil particle from its density, n = 1 − ρ̄_s/ρ_g (0 for a dry soil).
 #[inline]
 pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {

@@ -47,7 +47,6 @@ pub fn porosity<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
     }
 }
 
-
 /// Fluid particles: p from their equation of state. Wall particles: pressure extrapolated from
 /// the fluid around them with the body-force term, p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the
 /// mirrored ("ghost") velocity −Σ v_f W/Σ W for no-slip walls (Adami, Hu & Adams 2012, eqs. 22, 27).

@@ -454,8 +454,14 @@ impl<R: Real> Engine for CpuEngine<R> {
                 ("info".into(), bytemuck::cast_slice(&s.info).to_vec()),
                 ("acc".into(), bytemuck::cast_slice(&s.acc).to_vec()),
                 ("pres".into(), bytemuck::cast_slice(&s.pres).to_vec()),
-                ("stress_a".into(), bytemuck::cast_slice(&s.stress_a).to_vec()),
-                ("stress_b".into(), bytemuck::cast_slice(&s.stress_b).to_vec()),
+                (
+                    "stress_a".into(),
+                    bytemuck::cast_slice(&s.stress_a).to_vec(),
+                ),
+                (
+                    "stress_b".into(),
+                    bytemuck::cast_slice(&s.stress_b).to_vec(),
+                ),
                 ("acc_eff".into(), bytemuck::cast_slice(&s.acc_eff).to_vec()),
                 ("rho_lo".into(), bytemuck::cast_slice(&s.rho_lo).to_vec()),
                 ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),

@@ -210,7 +210,6 @@ pub fn soil_stress_update<R: Real>(
     }
 }
 
-
 // ---- The soil stages of the step (twins of shaders/soil_*.wgsl and reorder_soil.wgsl) ----
 //
 // Per-particle soil state, packed like the GPU buffers:
@@ -272,7 +271,6 @@ pub fn artificial_stress<R: Real>(dim: u32, eps: R, sigma: &[R; 6], rho: R) -> [
     ]
 }
 
-
 /// Soil strain rate, spin and stress (DESIGN §2.3, seed eq. 12), with the half-step velocities
 /// at the new positions. For soil particle i:
 /// L_ab = ∂v_a/∂x_b = Σ_j V_j (v_j − v_i)_a ∂W_ij/∂x_{i,b} over soil and wall neighbours (walls:
@@ -309,7 +307,10 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
                         s.pos[j][3] / s.vel[j][3],
                     )
                 } else if phase_j == PHASE_WALL {
-                    ([s.pres[j][1], s.pres[j][2], s.pres[j][3]], p.particle_volume)
+                    (
+                        [s.pres[j][1], s.pres[j][2], s.pres[j][3]],
+                        p.particle_volume,
+                    )
                 } else {
                     return;
                 };

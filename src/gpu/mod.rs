@@ -212,10 +212,17 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
 
 /// GPU memory a scene needs [bytes].
 pub fn memory_estimate(c: &Constants) -> u64 {
-    let soil = c.materials.iter().any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
+    let soil = c
+        .materials
+        .iter()
+        .any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
     let per = BYTES_PER_PARTICLE
         + if soil { BYTES_PER_PARTICLE_SOIL } else { 0 }
-        + if c.coupled { BYTES_PER_PARTICLE_COUPLED } else { 0 };
+        + if c.coupled {
+            BYTES_PER_PARTICLE_COUPLED
+        } else {
+            0
+        };
     c.n_particles as u64 * per
         + (c.n_cells() as u64 + 2) * BYTES_PER_CELL
         + std::mem::size_of::<SimParams>() as u64
@@ -1076,8 +1083,14 @@ impl Engine for GpuEngine {
                 ("info".into(), bytemuck::cast_slice(&last.info).to_vec()),
                 ("pres".into(), bytemuck::cast_slice(&last.pres).to_vec()),
                 ("acc".into(), bytemuck::cast_slice(&last.acc).to_vec()),
-                ("stress_a".into(), bytemuck::cast_slice(&last.stress_a).to_vec()),
-                ("stress_b".into(), bytemuck::cast_slice(&last.stress_b).to_vec()),
+                (
+                    "stress_a".into(),
+                    bytemuck::cast_slice(&last.stress_a).to_vec(),
+                ),
+                (
+                    "stress_b".into(),
+                    bytemuck::cast_slice(&last.stress_b).to_vec(),
+                ),
                 ("rho_lo".into(), bytemuck::cast_slice(&last.rho_lo).to_vec()),
             ],
         })
@@ -1128,7 +1141,9 @@ impl Engine for GpuEngine {
         q.write_buffer(&b.args, 0, &[0u8; 48]);
         self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
         if self.coupled() {
-            self.ctx.queue.write_buffer(&self.buf.rho_lo, 0, c.section("rho_lo")?);
+            self.ctx
+                .queue
+                .write_buffer(&self.buf.rho_lo, 0, c.section("rho_lo")?);
             // The step's first pass (drag) walks neighbours: rebuild the grid of these
             // positions, which were sorted when saved (so the reorder is the identity).
             self.rebuild_grid();
@@ -1146,7 +1161,10 @@ impl GpuEngine {
         self.ctx
             .queue
             .write_buffer(&self.buf.args, 0, bytemuck::cast_slice(&args));
-        for p in Pass::NEIGHBOUR_GRID.iter().chain([Pass::ReorderSoil].iter()) {
+        for p in Pass::NEIGHBOUR_GRID
+            .iter()
+            .chain([Pass::ReorderSoil].iter())
+        {
             if self.stages.contains_key(p) {
                 let _ = self.run_stage(*p);
             }
