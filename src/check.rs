@@ -80,7 +80,7 @@ const TOL_LOCAL: f64 = 1e-5;
 const TOL_SUM: f64 = 5e-4;
 
 /// A particle's soil slots by id: (id, stress_a, stress_b, pres).
-type SoilRow = (u32, [f32; 4], [f32; 4], [f32; 4]);
+type SoilRow = (u32, [f32; 4], [f32; 4], [f32; 4], f32);
 
 /// Compare the buffers a stage writes (`before`: the state both engines started the stage from).
 pub fn compare_stage(
@@ -243,6 +243,11 @@ pub fn compare_stage(
             v
         }
         Pass::FluidPressure => vec![
+            d(
+                "clock.bad_id",
+                (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
+                0.0,
+            ),
             d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM),
             d(
                 "vel.w (wall density)",
@@ -265,7 +270,10 @@ pub fn compare_stage(
             // Compare by id (the sentinel range may be in another order).
             let by_id = |s: &Snapshot| {
                 let mut v: Vec<SoilRow> = (0..s.info.len())
-                    .map(|k| (s.info[k][0], s.stress_a[k], s.stress_b[k], s.pres[k]))
+                    .map(|k| {
+                        let lo = s.rho_lo.get(k).copied().unwrap_or(0.0);
+                        (s.info[k][0], s.stress_a[k], s.stress_b[k], s.pres[k], lo)
+                    })
                     .collect();
                 v.sort_by_key(|e| e.0);
                 v
@@ -283,6 +291,14 @@ pub fn compare_stage(
             vec![
                 d("stress_a", rel4(&pick(&g, 0), &pick(&c, 0), 0..4), 0.0),
                 d("stress_b", rel4(&pick(&g, 1), &pick(&c, 1), 0..4), 0.0),
+                d(
+                    "rho_lo",
+                    mismatch(
+                        &g.iter().map(|e| e.4.to_bits()).collect::<Vec<_>>(),
+                        &c.iter().map(|e| e.4.to_bits()).collect::<Vec<_>>(),
+                    ),
+                    0.0,
+                ),
             ]
         }
         // σ_new = σ + dt·σ̇(L): the neighbour sum enters scaled by dt, so compare the increment

@@ -55,9 +55,9 @@ pub struct FrameData {
     pub vel: Vec<[f32; 4]>,
     pub info: Vec<[u32; 2]>,
     pub pres: Vec<[f32; 4]>,
-    /// Accelerations of the last force evaluation (the next step's first kick needs them; in
-    /// coupled scenes the drag-integrated `acc_eff`): with pos, vel, info and clock, the
-    /// complete state between frames.
+    /// Accelerations of the last force evaluation, without the drag (the next step's first
+    /// pass, `drag` in coupled scenes, rebuilds `acc_eff` from them; otherwise the first kick
+    /// uses them): with pos, vel, info and clock, the complete state between frames.
     pub acc: Vec<[f32; 4]>,
     /// Soil stress (see [`Snapshot::stress_a`]); empty-sized scenes without soil carry zeros.
     pub stress_a: Vec<[f32; 4]>,

@@ -449,6 +449,16 @@ fn bad_periodic_axes_name_their_key() {
             .expect_err(&format!("{b} must be refused"));
         assert!(err.to_string().contains("domain.periodic[0]"), "{b}: {err}");
     }
+    // The lattice must close across the seam: 20.49 spacings is refused.
+    let frac = base.replacen("max = [0.2, 0.1] ", "max = [0.2049, 0.1] ", 1);
+    let err = sanso::case::parse_case(&frac, std::path::Path::new("bad.toml")).unwrap_err();
+    assert!(
+        err.to_string().contains("whole number of spacings"),
+        "{err}"
+    );
+    // A slope in a case whose dimension is invalid: an error, not a panic.
+    let dim0 = "[simulation]\ndim = 0\nspacing = 0.01\nend_time = 1.0\nframe_interval = 0.1\n[domain]\nmin = []\nmax = []\n[materials.s]\nphase = \"soil\"\ndensity = 1.0\nyoung_modulus = 1.0\npoisson_ratio = 0.3\nelastic = true\n[[bodies]]\nmaterial = \"s\"\nslope = { angle = 30.0, height = 0.1, toe = 0.2 }\n";
+    assert!(sanso::case::parse_case(dim0, std::path::Path::new("bad.toml")).is_err());
     let no_k = base.replacen("hydraulic_conductivity = 1e-3 ", "", 1);
     let err = sanso::case::parse_case(&no_k, std::path::Path::new("bad.toml")).unwrap_err();
     assert!(err.to_string().contains("hydraulic_conductivity"), "{err}");

@@ -184,12 +184,35 @@ fn fill_pores(scene: &mut Scene) {
     }
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let support = scene.support();
+    // Periodic axes: a whole number of cells over the period, wrapped keys and nearest images,
+    // as the engines' `fluid_porosity` sees it.
+    let dmin = scene.case.domain.min.clone();
+    let mut period = [0.0f64; 3];
+    let mut n_cells = [0i64; 3];
+    for ax in &scene.case.domain.periodic {
+        if let Some(a) = super::axis_index(ax) {
+            period[a] = scene.case.domain.max[a] - dmin[a];
+            n_cells[a] = ((period[a] / support).floor() as i64).max(1);
+        }
+    }
     let cell = |x: &[f64; 3]| -> [i64; 3] {
-        [
-            (x[0] / support).floor() as i64,
-            (x[1] / support).floor() as i64,
-            (x[2] / support).floor() as i64,
-        ]
+        let mut c = [0i64; 3];
+        for a in 0..scene.dim as usize {
+            c[a] = if period[a] > 0.0 {
+                ((x[a] - dmin[a]) * n_cells[a] as f64 / period[a]).floor() as i64
+            } else {
+                ((x[a] - dmin[a]) / support).floor() as i64
+            };
+        }
+        c
+    };
+    let wrap = |mut k: [i64; 3]| -> [i64; 3] {
+        for a in 0..3 {
+            if period[a] > 0.0 {
+                k[a] = k[a].rem_euclid(n_cells[a]);
+            }
+        }
+        k
     };
     let mut soil_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     let mut fluid_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
@@ -215,10 +238,16 @@ fn fill_pores(scene: &mut Scene) {
         for dz in -reach..=reach {
             for dy in -1..=1 {
                 for dx in -1..=1 {
-                    let key = [c[0] + dx, c[1] + dy, c[2] + dz];
+                    let key = wrap([c[0] + dx, c[1] + dy, c[2] + dz]);
                     let r = |j: usize| -> f64 {
                         (0..3)
-                            .map(|a| (scene.pos[i][a] - scene.pos[j][a]).powi(2))
+                            .map(|a| {
+                                let mut d = scene.pos[i][a] - scene.pos[j][a];
+                                if period[a] > 0.0 {
+                                    d -= period[a] * (d / period[a]).round();
+                                }
+                                d * d
+                            })
                             .sum::<f64>()
                             .sqrt()
                     };
@@ -553,7 +582,8 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                     stress = geostatic_stress(sm, sv, k0, dim);
                 }
                 // An excess pore pressure at this site: the skeleton carries it as after an
-                // instant load, the total stress σ' − p unchanged (tension positive).
+                // instant one-dimensional load: the total vertical stress σ'_v − p unchanged,
+                // σ'_h by the oedometric ratio K0 (tension positive).
                 if let Some(pe) = excess_at.get(idx) {
                     let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
                     for (a, st) in stress.iter_mut().take(3).enumerate() {

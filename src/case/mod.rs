@@ -95,7 +95,7 @@ pub fn parse_case(text: &str, path: &Path) -> Result<CaseFile, CaseError> {
 fn expand_slopes(case: &mut CaseFile, f: &Path) -> Result<(), CaseError> {
     let dim = case.simulation.dim as usize;
     let (dmin, dmax) = (case.domain.min.clone(), case.domain.max.clone());
-    if dmin.len() != dim || dmax.len() != dim {
+    if !(dim == 2 || dim == 3) || dmin.len() != dim || dmax.len() != dim {
         return Ok(()); // validation reports it
     }
     for (i, b) in case.bodies.iter_mut().enumerate() {
@@ -453,6 +453,17 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             ));
         }
         let support = 2.0 * s.h_over_spacing * s.spacing;
+        // The lattice must close on itself across the seam: a whole number of spacings.
+        let cells = (d.max[a] - d.min[a]) / s.spacing;
+        if (cells - cells.round()).abs() > 1e-6 * cells.max(1.0) {
+            return Err(CaseError::new(
+                f,
+                key,
+                format!(
+                    "a periodic axis must span a whole number of spacings (the lattice meets itself across the seam), got {cells:.6} spacings"
+                ),
+            ));
+        }
         if d.max[a] - d.min[a] < 3.0 * support {
             return Err(CaseError::new(
                 f,

@@ -220,7 +220,9 @@ pub struct Body {
     pub hydrostatic: bool,
     /// Water: an excess pressure on top of the hydrostatic one, p_e = A cos(2π (z − origin)/λ)
     /// along the vertical z. Where the water fills soil, the skeleton carries it at t = 0 as
-    /// after an instant load: σ'_v += p_e, σ'_h += K0 p_e (the total stress unchanged).
+    /// after an instant one-dimensional load: σ'_v += p_e (the total vertical stress unchanged)
+    /// and σ'_h += K0 p_e (the oedometric ratio, so that the excess's dissipation leaves the
+    /// skeleton unstressed).
     #[serde(default)]
     pub excess_pressure: Option<ExcessPressure>,
     /// Initial velocity [m/s]. Default zero.

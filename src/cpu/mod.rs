@@ -499,7 +499,9 @@ impl<R: Real> Engine for CpuEngine<R> {
         let s = &mut self.state;
         (s.pos, s.vel, s.acc, s.pres, s.info) = (pos, vel, acc, pres, info);
         (s.stress_a, s.stress_b, s.acc_eff) = (stress_a, stress_b, acc_eff);
-        s.rho_lo = bytemuck::pod_collect_to_vec(c.section("rho_lo")?);
+        let rho_lo: Vec<R> = bytemuck::pod_collect_to_vec(c.section("rho_lo")?);
+        anyhow::ensure!(rho_lo.len() == n, "malformed checkpoint rho_lo");
+        s.rho_lo = rho_lo;
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],

@@ -1141,9 +1141,13 @@ impl Engine for GpuEngine {
         q.write_buffer(&b.args, 0, &[0u8; 48]);
         self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
         if self.coupled() {
-            self.ctx
-                .queue
-                .write_buffer(&self.buf.rho_lo, 0, c.section("rho_lo")?);
+            let lo = c.section("rho_lo")?;
+            anyhow::ensure!(
+                lo.len() == self.n * 4,
+                "checkpoint rho_lo is not of {} particles",
+                self.n
+            );
+            self.ctx.queue.write_buffer(&self.buf.rho_lo, 0, lo);
             // The step's first pass (drag) walks neighbours: rebuild the grid of these
             // positions, which were sorted when saved (so the reorder is the identity).
             self.rebuild_grid();
