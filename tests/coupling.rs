@@ -145,9 +145,7 @@ hydrostatic = false
 velocity = [0.01, 0.0]
 "#
     );
-    let path = std::path::Path::new("mixture.toml");
-    let case = sanso::case::parse_case(&text, path).unwrap_or_else(|e| panic!("{e}"));
-    sanso::case::build_scene(&case, path).unwrap()
+    common::scene_from_text(&text, "mixture.toml")
 }
 
 /// Relaxation time τ [s] of the mixture block.
@@ -342,9 +340,7 @@ material = "water"
 box = { min = [0.0, 0.03], max = [0.2, 0.1] }
 velocity = [0.5, 0.0]
 "#;
-    let path = std::path::Path::new("stream.toml");
-    let case = sanso::case::parse_case(text, path).unwrap_or_else(|e| panic!("{e}"));
-    sanso::case::build_scene(&case, path).unwrap()
+    common::scene_from_text(text, "stream.toml")
 }
 
 /// A periodic axis, neighbours: a layer of water at rest on a floor, periodic in x, stays
@@ -373,9 +369,7 @@ sound_speed = 20.0
 material = "water"
 box = { min = [0.0, 0.0], max = [0.2, 0.1] }
 "#;
-    let path = std::path::Path::new("layer.toml");
-    let case = sanso::case::parse_case(text, path).unwrap_or_else(|e| panic!("{e}"));
-    let scene = sanso::case::build_scene(&case, path).unwrap();
+    let scene = common::scene_from_text(text, "layer.toml");
     let check = |s: &RunSummary, tag: &str| {
         let f = &s.last;
         let (mut dp, mut dx): (f64, f64) = (0.0, 0.0);

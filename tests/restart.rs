@@ -39,8 +39,13 @@ fn run_ok(args: &[&str]) {
 }
 
 fn frame_bytes(out: &Path, k: usize) -> Vec<(String, Vec<u8>)> {
+    // Soil and coupled scenes write more fields; compare whatever the frame holds.
+    let extra = ["stress", "eps_p", "porosity"]
+        .into_iter()
+        .filter(|f| out.join(format!("frames/{k:06}/{f}.npy")).exists());
     ["x", "v", "rho", "p", "phase", "active"]
-        .iter()
+        .into_iter()
+        .chain(extra)
         .map(|f| {
             (
                 f.to_string(),
@@ -53,6 +58,41 @@ fn frame_bytes(out: &Path, k: usize) -> Vec<(String, Vec<u8>)> {
 fn resume_is_bit_identical(backend: &str) {
     let dir = common::tmp_dir(&format!("resume-{backend}"));
     let case = small_case(&dir, 0.04);
+    resume_is_bit_identical_case(backend, &case);
+}
+
+/// The submerged soil column (soil, water, drag, Kahan-compensated pore water), short: a resume
+/// must rebuild the neighbour grid for the drag, the step's first pass.
+fn coupled_case(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/submerged_column_2d.toml"),
+    )
+    .unwrap();
+    let text = text
+        .replacen("end_time = 0.1 ", "end_time = 0.02 ", 1)
+        .replacen("frame_interval = 0.02 ", "frame_interval = 0.005 ", 1);
+    let p = dir.join("small_submerged.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn resume_of_a_coupled_run_is_bit_identical_cpu() {
+    let dir = common::tmp_dir("resume-coupled-cpu");
+    resume_is_bit_identical_case("cpu", &coupled_case(&dir));
+}
+
+#[test]
+fn resume_of_a_coupled_run_is_bit_identical_gpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let dir = common::tmp_dir("resume-coupled-gpu");
+    resume_is_bit_identical_case("gpu", &coupled_case(&dir));
+}
+
+fn resume_is_bit_identical_case(backend: &str, case: &Path) {
+    let dir = case.parent().unwrap();
     let (a, b) = (dir.join("a"), dir.join("b"));
     let c = case.to_str().unwrap();
     run_ok(&[

@@ -255,9 +255,7 @@ material = "block"
 box = { min = [0.2, 0.2], max = [0.4, 0.4] }
 geostatic = false
 "#;
-    let path = std::path::Path::new("rotation.toml");
-    let case = sanso::case::parse_case(text, path).unwrap();
-    let mut scene = sanso::case::build_scene(&case, path).unwrap();
+    let mut scene = common::scene_from_text(text, "rotation.toml");
     for st in scene.stress.iter_mut() {
         *st = [-2e4, -1e4, -0.75e4, 3e3, 0.0, 0.0];
     }

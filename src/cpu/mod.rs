@@ -517,16 +517,13 @@ impl<R: Real> Engine for CpuEngine<R> {
         if self.params.coupled {
             // The step's first pass (drag) walks neighbours: rebuild the grid of these
             // positions, which were sorted when saved (so the reorder is the identity).
-            let p = &self.params;
-            grid::grid_clear(p, s);
-            grid::grid_count(p, s);
-            grid::grid_scan_blocks(p, s);
-            grid::grid_scan_top(p, s);
-            grid::grid_scan_apply(p, s);
-            grid::grid_scatter(p, s);
-            grid::grid_sort_cells(p, s);
-            grid::reorder(p, s);
-            soil::reorder_soil(p, s);
+            // The same stages as the GPU's rebuild_grid, whatever the dispatch arming.
+            let armed = s.armed;
+            s.armed = true;
+            for pass in Pass::NEIGHBOUR_GRID.into_iter().chain([Pass::ReorderSoil]) {
+                self.stage(pass);
+            }
+            self.state.armed = armed;
         }
         Ok(())
     }

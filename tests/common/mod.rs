@@ -49,6 +49,13 @@ pub fn case_with(name: &str, edits: &[(&str, &str)]) -> Scene {
     build_scene(&case, &path).unwrap_or_else(|e| panic!("{e}"))
 }
 
+/// A scene from a case text written in the test (`name` stands for its file in errors).
+pub fn scene_from_text(text: &str, name: &str) -> Scene {
+    let path = Path::new(name);
+    let case = parse_case(text, path).unwrap_or_else(|e| panic!("{e}"));
+    build_scene(&case, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
 pub fn tmp_dir(name: &str) -> std::path::PathBuf {
     let d = std::env::temp_dir().join(format!("sanso-test-{}-{}", name, std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
