@@ -1,4 +1,4 @@
-// Darcy drag between soil and water, integrated exactly over the coming half step: the
+// Darcy drag between soil and fluid (water, air), integrated exactly over the coming half step: the
 // accelerations the kicks apply. See cpu::coupling::drag (its twin) for the equations.
 //#include params.wgsl
 //#include kernel.wgsl
@@ -13,6 +13,13 @@
 @group(0) @binding(5) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(6) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
+// Water saturation of fluid particles (read only when params.unsaturated = 1).
+@group(0) @binding(8) var<storage, read> saturation: array<f32>;
+
+fn saturation_of(k: u32) -> f32 {
+    if params.unsaturated == 1u { return saturation[k]; }
+    return 1.0;
+}
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -22,7 +29,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let a_i = acc[i];
     let phase = phase_bits(inf);
     let mat_i = inf.y & MATERIAL_MASK;
-    if !is_active(inf) || (phase != PHASE_SOIL && phase != PHASE_WATER) { acc_eff[i] = a_i; return; }
+    if !is_active(inf) || (phase != PHASE_SOIL && !is_fluid(phase)) { acc_eff[i] = a_i; return; }
     if (params.materials[mat_i].flags & MATERIAL_FIXED) != 0u { acc_eff[i] = vec4<f32>(0.0); return; }
     let is_soil = phase == PHASE_SOIL;
     let h = clock.dt * 0.5;
@@ -47,21 +54,25 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 if r2 >= s2 { continue; }
                 let ij = info[j];
                 let phase_j = phase_bits(ij);
-                let other = select(phase_j == PHASE_SOIL, phase_j == PHASE_WATER, is_soil);
+                let other = select(phase_j == PHASE_SOIL, is_fluid(phase_j), is_soil);
                 if !other { continue; }
                 let mat_j = ij.y & MATERIAL_MASK;
                 var soil_mat = mat_j;
                 var soil_rho = vel[j].w;
-                var water_mat = mat_i;
+                var fluid_mat = mat_i;
+                var fluid_phase = phase;
+                var sat = saturation_of(i);
                 if is_soil {
                     soil_mat = mat_i;
                     soil_rho = vel[i].w;
-                    water_mat = mat_j;
+                    fluid_mat = mat_j;
+                    fluid_phase = phase_j;
+                    sat = saturation_of(j);
                 }
                 let sm = params.soil[soil_mat];
                 if sm.conductivity <= 0.0 { continue; }
                 let n = soil_porosity(sm.grain_density, soil_rho);
-                let k_pair = n * n * params.materials[water_mat].rho0 * G_STANDARD / sm.conductivity;
+                let k_pair = drag_coefficient(params.unsaturated == 1u, n, params.materials[fluid_mat].drag_scale, sm.conductivity, fluid_phase, sat);
                 let mw = pos[j].w * kernel_w(sqrt(r2));
                 rho_o += mw;
                 k_o += mw * k_pair;

@@ -1,6 +1,7 @@
 // Porosity seen by each particle: fluid φ = 1 − χ (1 − n̄) (the Shepard average of the soil's
 // solid fraction times the soil's presence; see the twin), soil
-// n = 1 − ρ̄/ρ_g, walls 1 (the fluid loops divide by it). Twin: cpu::coupling::fluid_porosity.
+// n = 1 − ρ̄/ρ_g, walls 1 (the fluid loops divide by it); where air shares the soil also the
+// water saturation S_w = Σ_water V W / Σ_fluid V W of fluid and soil particles. Twin: cpu::coupling::fluid_porosity.
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
@@ -12,6 +13,8 @@
 @group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(5) var<storage, read_write> porosity: array<f32>;
+// Water saturation (written only when params.unsaturated = 1; a stub otherwise).
+@group(0) @binding(6) var<storage, read_write> saturation: array<f32>;
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -20,16 +23,23 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let inf = info[i];
     if !is_active(inf) { return; }
     let phase = phase_bits(inf);
-    if phase == PHASE_WALL { porosity[i] = 1.0; return; }
-    if phase == PHASE_SOIL {
-        porosity[i] = soil_porosity(params.soil[inf.y & MATERIAL_MASK].grain_density, vel[i].w);
+    let unsat = params.unsaturated == 1u;
+    if phase == PHASE_WALL {
+        porosity[i] = 1.0;
+        if unsat { saturation[i] = 1.0; }
         return;
+    }
+    let is_soil = phase == PHASE_SOIL;
+    if is_soil {
+        porosity[i] = soil_porosity(params.soil[inf.y & MATERIAL_MASK].grain_density, vel[i].w);
+        if !unsat { return; }
     }
     let xi = pos[i].xyz;
     let s2 = params.support * params.support;
     var solid = 0.0;
     var soil = 0.0;
     var fluid = 0.0;
+    var water = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
@@ -51,11 +61,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         soil = soil + pos[j].w / vel[j].w * w;
                     }
                 } else if is_fluid(phase_j) {
-                    fluid = fluid + pos[j].w / vel[j].w * kernel_w(sqrt(r2));
+                    let vw = pos[j].w / vel[j].w * kernel_w(sqrt(r2));
+                    fluid = fluid + vw;
+                    if phase_j == PHASE_WATER { water = water + vw; }
                 }
             }
             }
         }
     }
-    porosity[i] = porosity_from_sums(solid, soil, fluid);
+    if unsat {
+        var sat = 0.0;
+        if fluid > 0.0 { sat = water / fluid; }
+        saturation[i] = sat;
+    }
+    if !is_soil { porosity[i] = porosity_from_sums(solid, soil, fluid); }
 }

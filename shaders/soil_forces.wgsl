@@ -58,7 +58,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let phase_j = phase_bits(info[j]);
                 let is_wall = phase_j == PHASE_WALL;
                 // Walls complete the kernel with the fluid pressure extrapolated into them.
-                if pore && (phase_j == PHASE_WATER || is_wall) {
+                if pore && (is_fluid(phase_j) || is_wall) {
                     let rw = sqrt(r2);
                     let vol_j = select(pos[j].w / vel[j].w, params.particle_volume, is_wall);
                     let w = kernel_w(rw);

@@ -371,7 +371,15 @@ pub fn compare_stage(
             ),
         ],
         Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
-        Pass::FluidPorosity => vec![d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM)],
+        Pass::FluidPorosity => vec![
+            d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM),
+            // A ratio of two neighbour sums (all ones without air).
+            d(
+                "saturation",
+                rel1(&gpu.saturation, &cpu.saturation),
+                TOL_SUM,
+            ),
+        ],
         // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
         // acceleration) with the exponential factor: a neighbour-sum tolerance.
         Pass::Drag => vec![d(

@@ -23,7 +23,8 @@ pub enum Pass {
     GridScatter,
     GridSortCells,
     Reorder,
-    /// Porosity seen by each fluid particle, φ = 1 − Σ_soil (m_j/ρ_g) W (coupled scenes).
+    /// Porosity seen by each fluid particle, φ = 1 − Σ_soil (m_j/ρ_g) W (coupled scenes), and
+    /// where air shares the soil the water saturation S_w of fluid and soil particles.
     FluidPorosity,
     /// Fluid density loop: ρ_{n+1} = ρ_n + dt·dρ/dt with the half-step velocities (continuity
     /// and density diffusion). A loop of its own because the pressure force needs its result.
@@ -42,7 +43,7 @@ pub enum Pass {
     /// Soil momentum: stress divergence, pore pressure, artificial viscosity and stress, gravity,
     /// damping.
     SoilForces,
-    /// Darcy drag between soil and water, integrated exactly over a half step (run before each
+    /// Darcy drag between soil and fluid, integrated exactly over a half step (run before each
     /// kick): the accelerations the kicks apply.
     Drag,
     /// Second half kick, the new density stored, watchdog, per-particle time-step candidates.
@@ -149,8 +150,15 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
     let soil_layer = scene.materials[1..]
         .iter()
         .any(|m| m.soil.is_some_and(|s| s.conductivity.is_some()));
-    if soil_layer && phases[PHASE_WATER as usize] {
+    if phases[PHASE_AIR as usize] {
+        e.push("air");
+    }
+    if soil_layer && (phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize]) {
         e.push("porous_coupling");
+        if phases[PHASE_AIR as usize] {
+            // Saturation, relative permeability and the air's drag.
+            e.push("partial_saturation");
+        }
     }
     if has_walls {
         e.push("walls");

@@ -28,6 +28,9 @@ pub struct Snapshot {
     /// Porosity seen by each particle [-] (coupled scenes: fluid φ from the soil around it,
     /// soil 1 − ρ̄/ρ_g; otherwise 1).
     pub porosity: Vec<f32>,
+    /// Water saturation S_w = Σ_water V W / Σ_fluid V W of fluid and soil particles [-] (air and
+    /// soil together; otherwise 1). The drag reads it at the step's start.
+    pub saturation: Vec<f32>,
     /// Accelerations the kicks apply, with the drag integrated over the half step [m/s²]
     /// (coupled scenes).
     pub acc_eff: Vec<[f32; 4]>,
@@ -64,6 +67,8 @@ pub struct FrameData {
     pub stress_b: Vec<[f32; 4]>,
     /// Porosity seen by each particle (see [`Snapshot::porosity`]).
     pub porosity: Vec<f32>,
+    /// Water saturation (see [`Snapshot::saturation`]; part of the exact state).
+    pub saturation: Vec<f32>,
     /// Kahan compensation of the fluid density (coupled scenes; part of the exact state).
     pub rho_lo: Vec<f32>,
 }

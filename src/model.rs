@@ -39,6 +39,7 @@ pub const NO_PARTICLE: u32 = 0xFFFF_FFFF;
 /// Equation-of-state codes (keep in sync with `EOS_*` in `shaders/shared/params.wgsl`).
 pub const EOS_TAIT: u32 = 0;
 pub const EOS_LINEAR: u32 = 1;
+pub const EOS_ADIABATIC: u32 = 2;
 
 /// One material as the shaders see it. Keep in sync with `Material` in
 /// `shaders/shared/params.wgsl`.
@@ -49,7 +50,7 @@ pub struct MaterialParams {
     pub rho0: f32,
     /// Sound speed c [m/s].
     pub sound_speed: f32,
-    /// Tait stiffness B = ρ0 c²/7 [Pa].
+    /// Stiffness B = ρ0 c²/γ [Pa] of the Tait (γ = 7) and adiabatic (γ = 1.4) laws.
     pub tait_b: f32,
     /// Monaghan artificial viscosity α [-].
     pub alpha: f32,
@@ -59,7 +60,10 @@ pub struct MaterialParams {
     pub eos: u32,
     /// MATERIAL_FIXED: the particles of this material never move.
     pub flags: u32,
-    pub _pad: u32,
+    /// Fluids: the Darcy drag scale ρ_w g μ/μ_w [kg/(m²·s²)] (ρ_w, μ_w of the scene's water, g
+    /// standard): the drag coefficient of a soil of conductivity k on this fluid at saturation S
+    /// is (n S)² drag_scale/(k k_r(S)).
+    pub drag_scale: f32,
 }
 
 /// `MaterialParams::flags` bit: a fixed material (keep in sync with params.wgsl).
@@ -127,7 +131,9 @@ pub struct SimParams {
     /// Exactly 1.0: the shaders multiply a Kahan sum by it so that no compiler can prove
     /// (a + b) − a = b and drop the compensation (lavapipe's LLVM did).
     pub unit: f32,
-    pub _pad_c: [u32; 2],
+    /// 1 when air and soil share the domain: saturation, relative permeability and air drag.
+    pub unsaturated: u32,
+    pub _pad_c: u32,
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -205,6 +211,8 @@ pub struct Constants {
     pub soil: Vec<crate::cpu::soil::SoilParams<f64>>,
     /// Soil and water share the domain.
     pub coupled: bool,
+    /// Air and soil share the domain (see [`SimParams::unsaturated`]).
+    pub unsaturated: bool,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -216,6 +224,8 @@ pub struct MaterialParams64 {
     pub alpha: f64,
     pub phase: u32,
     pub eos: u32,
+    /// See [`MaterialParams::drag_scale`].
+    pub drag_scale: f64,
 }
 
 impl Constants {
@@ -244,10 +254,19 @@ impl Constants {
                 cell_inv[a] = n as f64 / l;
             }
         }
+        // The hydraulic conductivity k is the water's: μ/κ = ρ_w g/k for the scene's water.
+        let water = scene
+            .materials
+            .iter()
+            .find(|m| m.phase == crate::case::geometry::PHASE_WATER);
+        let (rho_w, mu_w) = water
+            .map(|m| (m.rho0, m.viscosity))
+            .unwrap_or((1000.0, crate::case::geometry::WATER_VISCOSITY));
         let materials: Vec<MaterialParams64> = scene
             .materials
             .iter()
             .map(|m| MaterialParams64 {
+                drag_scale: rho_w * G_STANDARD * (m.viscosity / mu_w),
                 flags: if m.soil.is_some_and(|s| s.fixed) {
                     MATERIAL_FIXED
                 } else {
@@ -261,6 +280,7 @@ impl Constants {
                 eos: match m.eos {
                     EosKind::Tait => EOS_TAIT,
                     EosKind::Linear => EOS_LINEAR,
+                    EosKind::Adiabatic => EOS_ADIABATIC,
                 },
             })
             .collect();
@@ -322,6 +342,7 @@ impl Constants {
             materials,
             soil,
             coupled: crate::effects::effects(scene).contains(&"porous_coupling"),
+            unsaturated: crate::effects::effects(scene).contains(&"partial_saturation"),
         }
     }
 
@@ -355,7 +376,7 @@ impl Constants {
                 phase: m.phase,
                 eos: m.eos,
                 flags: m.flags,
-                _pad: 0,
+                drag_scale: m.drag_scale as f32,
             };
         }
         let mut soil = [SoilMaterialParams::zeroed(); MAX_MATERIALS];
@@ -397,7 +418,8 @@ impl Constants {
             n_blocks: total[2],
             coupled: self.coupled as u32,
             unit: 1.0,
-            _pad_c: [0; 2],
+            unsaturated: self.unsaturated as u32,
+            _pad_c: 0,
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

@@ -42,6 +42,9 @@ pub struct HostFrame {
     pub eps_p: Vec<f32>,
     /// Porosity [-]: what each water particle sees (1 in free water), the soil's own n.
     pub porosity: Vec<f32>,
+    /// Water saturation S_w [-] of fluid and soil particles where air shares the soil (the
+    /// water's share of the pore fluid around each particle); 1 otherwise, walls 0.
+    pub saturation: Vec<f32>,
 }
 
 impl HostFrame {
@@ -60,6 +63,7 @@ impl HostFrame {
             stress: vec![[0.0; 6]; n],
             eps_p: vec![0.0; n],
             porosity: vec![1.0; n],
+            saturation: vec![1.0; n],
         };
         for k in 0..n {
             let id = d.info[k][0] as usize;
@@ -83,6 +87,11 @@ impl HostFrame {
                 0.0
             } else {
                 d.porosity[k]
+            };
+            f.saturation[id] = if phase == PHASE_WALL {
+                0.0
+            } else {
+                d.saturation[k]
             };
         }
         f
@@ -200,6 +209,9 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
     }
     if crate::effects::effects(scene).contains(&"porous_coupling") {
         output::write_npy(&tmp.join("porosity.npy"), &[n], &f.porosity)?;
+    }
+    if crate::effects::effects(scene).contains(&"partial_saturation") {
+        output::write_npy(&tmp.join("saturation.npy"), &[n], &f.saturation)?;
     }
     // Replacing a frame (a resumed run redoes one): move the old one aside first, so that a
     // crash never leaves frame `index` missing.
@@ -326,6 +338,19 @@ pub fn write_picture(
             idx.iter().map(|&i| wall(i, f.v[i][d - 1])).collect(),
             "m/s",
             picture::Colormap::Coolwarm,
+        ),
+        "saturation" => (
+            idx.iter()
+                .map(|&i| {
+                    if f.phase[i] as u32 == PHASE_WALL {
+                        f32::NAN
+                    } else {
+                        f.saturation[i]
+                    }
+                })
+                .collect(),
+            "-",
+            picture::Colormap::Viridis,
         ),
         "stress_xx" | "stress_yy" | "stress_zz" | "stress_xy" | "mean_stress" | "eps_p" => {
             let soil = |i: usize, v: f32| {
@@ -749,7 +774,7 @@ fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {
     let x = f.x[id];
     let at = format!("at x = [{:.4}, {:.4}, {:.4}] m", x[0], x[1], x[2]);
     // Water in soil carries its partial density: the band is on the true one, ρ̄/φ.
-    let phi = if f.phase[id] as u32 == crate::case::geometry::PHASE_WATER && f.porosity[id] > 0.0 {
+    let phi = if crate::cpu::fluid::is_fluid(f.phase[id] as u32) && f.porosity[id] > 0.0 {
         f.porosity[id]
     } else {
         1.0

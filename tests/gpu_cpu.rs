@@ -222,3 +222,15 @@ fn every_stage_agrees_consolidation() {
     // Excess pore pressure, linear water EOS, a periodic column, no gravity.
     stages_agree("consolidation_1d.toml", &[]);
 }
+
+#[test]
+fn every_stage_agrees_bubble() {
+    // Water and air at 1000/1.2, the adiabatic law, a disc body with stacked hydrostatics.
+    stages_agree("bubble_2d.toml", &[]);
+}
+
+#[test]
+fn every_stage_agrees_unsaturated_column() {
+    // Soil, pore water and pore air: saturation, relative permeability and the air's drag.
+    stages_agree("unsaturated_column_2d.toml", &[]);
+}

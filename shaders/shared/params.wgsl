@@ -14,6 +14,7 @@ const PHASE_AIR: u32 = 2u;
 const PHASE_SOIL: u32 = 3u;
 const EOS_TAIT: u32 = 0u;
 const EOS_LINEAR: u32 = 1u;
+const EOS_ADIABATIC: u32 = 2u;
 const MATERIAL_FIXED: u32 = 1u;
 // Time-step candidate of inert particles (keep in sync with DT_NONE in src/cpu/integrate.rs).
 const DT_NONE: f32 = 3.0e38;
@@ -21,12 +22,12 @@ const DT_NONE: f32 = 3.0e38;
 struct Material {
     rho0: f32,          // reference density [kg/m³]
     sound_speed: f32,   // c [m/s]
-    tait_b: f32,        // B = ρ0 c²/7 [Pa]
+    tait_b: f32,        // B = ρ0 c²/γ [Pa] (Tait γ = 7, adiabatic γ = 1.4)
     alpha: f32,         // artificial viscosity α [-]
     phase: u32,
     eos: u32,
     flags: u32,         // MATERIAL_FIXED
-    pad0: u32,
+    drag_scale: f32,    // fluids: ρ_w g μ/μ_w [kg/(m²·s²)], the Darcy drag's scale
 }
 
 struct Params {
@@ -57,7 +58,7 @@ struct Params {
     n_blocks: u32,           // scan blocks
     coupled: u32,            // 1: soil and water share the domain
     unit: f32,               // exactly 1.0: keeps Kahan sums from being optimised away
-    pad_c1: u32,
+    unsaturated: u32,        // 1: air and soil share the domain (saturation, air drag)
     pad_c2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,

@@ -117,9 +117,19 @@ fn unpack_stress(a: vec4<f32>, b: vec4<f32>) -> array<f32, 6> {
     return array<f32, 6>(a.x, a.y, a.z, a.w, b.x, b.y);
 }
 
-// Keep in sync with POROSITY_MIN in src/cpu/coupling.rs and G_STANDARD in src/model.rs.
+// Keep in sync with POROSITY_MIN, SATURATION_MIN in src/cpu/coupling.rs.
 const POROSITY_MIN: f32 = 0.05;
-const G_STANDARD: f32 = 9.81;
+const SATURATION_MIN: f32 = 1e-3;
+
+// Drag coefficient of a soil–fluid pair [kg/(m³·s)], n² drag_scale/(k max(S_α, S_min)) with
+// S_α the fluid's phase saturation. Twin: cpu::coupling::drag_coefficient.
+fn drag_coefficient(unsaturated: bool, n: f32, drag_scale: f32, conductivity: f32, fluid_phase: u32, water_saturation: f32) -> f32 {
+    let k_sat = n * n * drag_scale / conductivity;
+    if !unsaturated { return k_sat; }
+    var s_alpha = water_saturation;
+    if fluid_phase != 1u { s_alpha = 1.0 - water_saturation; }  // 1u: PHASE_WATER
+    return k_sat / max(s_alpha, SATURATION_MIN);
+}
 const CHI_GAIN: f32 = 1.25;
 
 // Twin: cpu::coupling::porosity_from_sums.

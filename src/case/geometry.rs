@@ -28,6 +28,8 @@ pub struct MaterialModel {
     pub eos: EosKind,
     /// Monaghan artificial viscosity α [-].
     pub alpha: f64,
+    /// Fluids: dynamic viscosity μ [Pa·s] (enters the Darcy drag only).
+    pub viscosity: f64,
     /// The skeleton's constants, for soil materials.
     pub soil: Option<SoilModel>,
 }
@@ -83,18 +85,55 @@ impl SoilModel {
     }
 }
 
+/// Exponent γ of the Tait law (water).
+pub const TAIT_GAMMA: f64 = 7.0;
+/// Exponent γ of the adiabatic law: the heat capacity ratio of air (keep in sync with
+/// `ADIABATIC_GAMMA` in shaders/shared/eos.wgsl).
+pub const ADIABATIC_GAMMA: f64 = 1.4;
+
+/// Default dynamic viscosities [Pa·s] at 20 °C.
+pub const WATER_VISCOSITY: f64 = 1.0e-3;
+pub const AIR_VISCOSITY: f64 = 1.8e-5;
+
 impl MaterialModel {
-    /// Tait stiffness B = ρ0 c²/γ [Pa] (γ = 7); for the linear law the slope is c².
+    /// Stiffness B = ρ0 c²/γ [Pa] of the Tait (γ = 7) and adiabatic (γ = 1.4) laws; the
+    /// linear law's slope is c².
     pub fn tait_b(&self) -> f64 {
-        self.rho0 * self.sound_speed * self.sound_speed / 7.0
+        let gamma = match self.eos {
+            EosKind::Adiabatic => ADIABATIC_GAMMA,
+            _ => TAIT_GAMMA,
+        };
+        self.rho0 * self.sound_speed * self.sound_speed / gamma
     }
     /// Density at pressure p (the inverse equation of state) [kg/m³].
     pub fn density_at(&self, p: f64) -> f64 {
         match self.eos {
-            EosKind::Tait => self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / 7.0),
+            EosKind::Tait => {
+                self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / TAIT_GAMMA)
+            }
+            EosKind::Adiabatic => {
+                self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / ADIABATIC_GAMMA)
+            }
             EosKind::Linear => self.rho0 + p / (self.sound_speed * self.sound_speed),
         }
     }
+}
+
+/// The equation of state of a material: the one it names, else Tait for water and the
+/// adiabatic law for air.
+pub fn material_eos(m: &super::Material) -> EosKind {
+    m.equation_of_state.unwrap_or(match m.phase {
+        PhaseName::Air => EosKind::Adiabatic,
+        _ => EosKind::Tait,
+    })
+}
+
+/// The dynamic viscosity of a fluid material [Pa·s]: the one it names, else water's or air's.
+pub fn material_viscosity(m: &super::Material) -> f64 {
+    m.viscosity.unwrap_or(match m.phase {
+        PhaseName::Air => AIR_VISCOSITY,
+        _ => WATER_VISCOSITY,
+    })
 }
 
 /// The initial state of a run: everything an engine needs, in particle-id order, world
@@ -351,18 +390,23 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     }
     let g_vert = -gravity[dim - 1];
 
-    // Materials: index 0 is the wall, then the case's materials in name order.
-    let first_fluid = case.materials.values().find(|m| m.phase != PhaseName::Soil);
+    // Materials: index 0 is the wall, then the case's materials in name order. The wall takes
+    // the water's equation of state (else the first fluid's): its density only sets its volume,
+    // and the interface-weighted pressure of a water–wall pair must weigh the two alike.
+    let first_fluid = case
+        .materials
+        .values()
+        .find(|m| m.phase == PhaseName::Water)
+        .or_else(|| case.materials.values().find(|m| m.phase != PhaseName::Soil));
     let wall_rho0 = first_fluid.map(|m| m.density).unwrap_or(1000.0);
     let mut materials = vec![MaterialModel {
         name: "wall".into(),
         phase: PHASE_WALL,
         rho0: wall_rho0,
         sound_speed: first_fluid.and_then(|m| m.sound_speed).unwrap_or(0.0),
-        eos: first_fluid
-            .map(|m| m.equation_of_state)
-            .unwrap_or(EosKind::Tait),
+        eos: first_fluid.map(material_eos).unwrap_or(EosKind::Tait),
         alpha: 0.0,
+        viscosity: WATER_VISCOSITY,
         soil: None,
     }];
     let mut mat_index = BTreeMap::new();
@@ -377,8 +421,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             },
             rho0: m.density,
             sound_speed: m.sound_speed.unwrap_or(0.0),
-            eos: m.equation_of_state,
+            eos: material_eos(m),
             alpha: m.artificial_viscosity,
+            viscosity: material_viscosity(m),
             soil: None,
         });
         if m.phase == PhaseName::Soil {
@@ -435,6 +480,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         let layer = (materials[mi as usize].phase == PHASE_SOIL) as u8;
         let (lo, hi): (Vec<f64>, Vec<f64>) = if let Some(bx) = &b.box_shape {
             (bx.min.clone(), bx.max.clone())
+        } else if let Some(c) = &b.circle {
+            (
+                c.center.iter().map(|x| x - c.radius).collect(),
+                c.center.iter().map(|x| x + c.radius).collect(),
+            )
         } else {
             let poly = b.polygon.as_ref().unwrap();
             let mut lo = vec![0.0; dim];
@@ -467,6 +517,13 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                         && match &b.polygon {
                             Some(poly) => point_in_polygon(poly, x[0], x[dim - 1]),
                             None => true,
+                        }
+                        && match &b.circle {
+                            Some(c) => {
+                                let r2: f64 = (0..dim).map(|a| (x[a] - c.center[a]).powi(2)).sum();
+                                r2 < c.radius * c.radius
+                            }
+                            None => true,
                         };
                     if inside {
                         sites.insert((idx, layer), (bi, mi));
@@ -490,7 +547,8 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let mut column_top: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
     // ... and the water surface over each lattice column (for the buoyant weight of soil).
     let mut water_top: BTreeMap<(i64, i64), f64> = BTreeMap::new();
-    for ((idx, layer), &(bi, _)) in &sites {
+    for ((idx, layer), (bi, mi)) in &sites {
+        let bi = *bi;
         let z_top = site(dim - 1, idx[dim - 1]) + 0.5 * dp;
         top[bi] = top[bi].max(z_top);
         let col = if dim == 3 {
@@ -500,7 +558,13 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         };
         let e = column_top.entry(col).or_insert(f64::NEG_INFINITY);
         *e = e.max(z_top);
-        if *layer == 0 {
+        // The water table of the soil: the highest water site that fills soil pores (pore air
+        // buoys the skeleton by ρ_a/ρ_w of that, nothing; a pond above acts through the pore
+        // fluid's pressure, which the start carries in full).
+        if *layer == 0
+            && materials[*mi as usize].phase == PHASE_WATER
+            && sites.contains_key(&(*idx, 1u8))
+        {
             let e = water_top.entry((col.1, col.2)).or_insert(f64::NEG_INFINITY);
             *e = e.max(z_top);
         }
@@ -521,6 +585,54 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         .filter(|((_, layer), (bi, _))| *layer == 0 && case.bodies[*bi].excess_pressure.is_some())
         .map(|((idx, _), (bi, _))| (*idx, excess(*bi, site(dim - 1, idx[dim - 1]))))
         .collect();
+
+    // Hydrostatic start: ρ0 g (top − z) below the body's top, plus, where the body's column
+    // lies under another hydrostatic fluid body (a bubble in water), that body's pressure at
+    // the interface.
+    let fluid_site = |idx: &[i64; 3]| sites.get(&(*idx, 0u8)).copied();
+    let rho0_of: Vec<f64> = materials.iter().map(|m| m.rho0).collect();
+    let hydrostatic_pressure = |idx: &[i64; 3]| -> f64 {
+        let v = dim - 1;
+        let mut p = 0.0;
+        let mut cur = *idx;
+        let Some((mut bi, mut mi)) = fluid_site(&cur) else {
+            return 0.0;
+        };
+        loop {
+            let rho0 = rho0_of[mi as usize];
+            let z = site(v, cur[v]);
+            // The top of this body in this column.
+            let mut k = cur;
+            while let Some((bj, _)) = fluid_site(&[
+                k[0] + (v == 0) as i64,
+                k[1] + (v == 1) as i64,
+                k[2] + (v == 2) as i64,
+            ]) {
+                if bj != bi {
+                    break;
+                }
+                k[v] += 1;
+            }
+            let mut above = k;
+            above[v] += 1;
+            match fluid_site(&above) {
+                Some((bj, mj)) if bj != bi && case.bodies[bj].hydrostatic => {
+                    // Up to the interface between the two bodies, then on through the other.
+                    let z_face = site(v, k[v]) + 0.5 * dp;
+                    let rho_above = rho0_of[mj as usize];
+                    // p(face) = p(above) + ρ_above g dp/2; p(above) comes next round.
+                    p += rho0 * g_vert * (z_face - z) + rho_above * g_vert * 0.5 * dp;
+                    cur = above;
+                    bi = bj;
+                    mi = mj;
+                }
+                _ => {
+                    p += rho0 * g_vert * (top[bi] - z);
+                    return p;
+                }
+            }
+        }
+    };
 
     let mut scene = Scene {
         name: file
@@ -556,7 +668,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             x[a] = site(a, idx[a]);
         }
         let p = if b.hydrostatic {
-            m.rho0 * g_vert * (top[bi] - x[dim - 1])
+            hydrostatic_pressure(idx)
         } else {
             0.0
         } + excess(bi, x[dim - 1]);

@@ -101,11 +101,11 @@ fn expand_slopes(case: &mut CaseFile, f: &Path) -> Result<(), CaseError> {
     for (i, b) in case.bodies.iter_mut().enumerate() {
         let Some(sl) = &b.slope else { continue };
         let k = |x: &str| format!("bodies[{i}].slope.{x}");
-        if b.polygon.is_some() || b.box_shape.is_some() {
+        if b.polygon.is_some() || b.box_shape.is_some() || b.circle.is_some() {
             return Err(CaseError::new(
                 f,
                 format!("bodies[{i}]"),
-                "give one shape: `box`, `polygon` or `slope`",
+                "give one shape: `box`, `polygon`, `circle` or `slope`",
             ));
         }
         if !(sl.angle > 0.0 && sl.angle < 90.0) {
@@ -540,12 +540,22 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 }
             }
         }
-        if m.phase == PhaseName::Air {
-            return Err(CaseError::new(
-                f,
-                k("phase"),
-                "air is not available in this version of sanso (water only for now)",
-            ));
+        if m.phase == PhaseName::Soil {
+            for (key, given) in [
+                ("viscosity", m.viscosity.is_some()),
+                ("equation_of_state", m.equation_of_state.is_some()),
+            ] {
+                if given {
+                    return Err(CaseError::new(
+                        f,
+                        k(key),
+                        "is a fluid key; this material is a soil",
+                    ));
+                }
+            }
+        }
+        if let Some(mu) = m.viscosity {
+            finite_pos(f, &k("viscosity"), mu)?;
         }
         if !(m.artificial_viscosity.is_finite() && (0.0..=2.0).contains(&m.artificial_viscosity)) {
             return Err(CaseError::new(
@@ -557,13 +567,13 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     }
 
     // Soil and water together: every soil must say how water flows through it.
-    if c.materials.values().any(|m| m.phase == PhaseName::Water) {
+    if c.materials.values().any(|m| m.phase != PhaseName::Soil) {
         for (name, m) in &c.materials {
             if m.phase == PhaseName::Soil && m.hydraulic_conductivity.is_none() {
                 return Err(CaseError::new(
                     f,
                     format!("materials.{name}.hydraulic_conductivity"),
-                    "a case with water needs each soil's hydraulic conductivity k [m/s] (and porosity)",
+                    "a case with water or air needs each soil's hydraulic conductivity k [m/s] (and porosity)",
                 ));
             }
         }
@@ -622,21 +632,37 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 ));
             }
         }
+        let shapes =
+            b.box_shape.is_some() as u32 + b.polygon.is_some() as u32 + b.circle.is_some() as u32;
+        if let Some(c) = &b.circle {
+            if shapes == 1 {
+                vec_dim(f, &k("circle.center"), &c.center, dim)?;
+                finite_pos(f, &k("circle.radius"), c.radius)?;
+            }
+        }
         let (lo, hi) = match (&b.box_shape, &b.polygon) {
-            (Some(_), Some(_)) => {
+            _ if shapes > 1 => {
                 return Err(CaseError::new(
                     f,
                     format!("bodies[{i}]"),
-                    "give either `box` or `polygon`, not both",
+                    "give one shape: `box`, `polygon`, `circle` or `slope`",
                 ))
+            }
+            (None, None) if b.circle.is_some() => {
+                let c = b.circle.as_ref().unwrap();
+                (
+                    c.center.iter().map(|x| x - c.radius).collect(),
+                    c.center.iter().map(|x| x + c.radius).collect(),
+                )
             }
             (None, None) => {
                 return Err(CaseError::new(
                     f,
                     format!("bodies[{i}]"),
-                    "needs a shape: `box`, `polygon` or `slope`",
+                    "needs a shape: `box`, `polygon`, `circle` or `slope`",
                 ))
             }
+            (Some(_), Some(_)) => unreachable!("two shapes are refused above"),
             (Some(bx), None) => {
                 vec_dim(f, &k("box.min"), &bx.min, dim)?;
                 vec_dim(f, &k("box.max"), &bx.max, dim)?;
@@ -746,6 +772,7 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         "stress_xy",
         "mean_stress",
         "eps_p",
+        "saturation",
         "none",
     ];
     if !pf.contains(&c.output.picture_field.as_str()) {

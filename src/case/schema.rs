@@ -96,6 +96,10 @@ pub enum EosKind {
     Tait,
     /// Linear: p = c² (ρ − ρ0).
     Linear,
+    /// Adiabatic gas: p = B((ρ/ρ0)^γ − 1), γ = 1.4, B = ρ0 c²/γ. With c the true sound speed
+    /// (343 m/s for air at 20 °C) B is the atmospheric pressure and p the gauge pressure of air
+    /// compressed isentropically from its reference state. The default for air.
+    Adiabatic,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -109,9 +113,15 @@ pub struct Material {
     /// the largest flow speed, e.g. 10·√(2 g H).
     #[serde(default)]
     pub sound_speed: Option<f64>,
-    /// Equation of state: "tait" (default) or "linear".
+    /// Equation of state: "tait" (default for water), "linear" or "adiabatic" (default for air).
     #[serde(default)]
-    pub equation_of_state: EosKind,
+    pub equation_of_state: Option<EosKind>,
+    /// Fluid: dynamic viscosity μ [Pa·s]. It enters the Darcy drag through the soil (the
+    /// intrinsic permeability is κ = k μ_w/(ρ_w g), with k and μ_w those of the scene's water);
+    /// the fluids' own momentum uses the artificial viscosity. Default 1.0e-3 for water,
+    /// 1.8e-5 for air.
+    #[serde(default)]
+    pub viscosity: Option<f64>,
     /// Monaghan artificial viscosity α [-]. Default 0.1.
     #[serde(default = "default_alpha")]
     pub artificial_viscosity: f64,
@@ -167,6 +177,16 @@ pub struct BoxShape {
     pub max: Vec<f64>,
 }
 
+/// A disc in 2-D, a sphere in 3-D.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CircleShape {
+    /// Centre [m], one coordinate per axis.
+    pub center: Vec<f64>,
+    /// Radius [m], > 0.
+    pub radius: f64,
+}
+
 /// An initial excess pore pressure p_e = amplitude · cos(2π (z − origin)/wavelength).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -208,6 +228,9 @@ pub struct Body {
     /// In 3-D it is extruded along y over `extrude` (default: the whole domain).
     #[serde(default)]
     pub polygon: Option<Vec<Vec<f64>>>,
+    /// A disc (2-D) or sphere (3-D).
+    #[serde(default)]
+    pub circle: Option<CircleShape>,
     /// A slope facing +x, described by its angle (expanded into `polygon`).
     #[serde(default)]
     pub slope: Option<SlopeShape>,
@@ -215,7 +238,9 @@ pub struct Body {
     #[serde(default)]
     pub extrude: Option<Vec<f64>>,
     /// Start the fluid at hydrostatic pressure below the body's top (true, default) or at
-    /// rest density everywhere (false).
+    /// rest density everywhere (false). A fluid body under another hydrostatic fluid body (an
+    /// air bubble in water) starts at the pressure of the fluid column above it in each lattice
+    /// column plus its own weight.
     #[serde(default = "default_true")]
     pub hydrostatic: bool,
     /// Water: an excess pressure on top of the hydrostatic one, p_e = A cos(2π (z − origin)/λ)

@@ -9,7 +9,8 @@
 use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{Params, Real, State, V4};
 use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
-use crate::model::{phase_bits, G_STANDARD, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
+use crate::cpu::fluid::is_fluid;
+use crate::model::{phase_bits, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
 use rayon::prelude::*;
 
 /// Smallest porosity a fluid particle may see: keeps ρ̄/φ finite where soil packs closer than
@@ -34,25 +35,36 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// soil: 1 inside it (and beside walls, where both sums lack the wall's side), falling to 0 over
 /// a kernel width outside. Clamped to [POROSITY_MIN, 1]. Soil: n = 1 − ρ̄/ρ_g. Walls: 1 (not
 /// porous; the fluid loops divide by it).
+///
+/// Where air shares the soil (`unsaturated`), also the water saturation of fluid and soil
+/// particles, S_w = Σ_water V_j W_ij / Σ_fluid V_j W_ij (0 where no fluid is near; walls 1):
+/// each fluid particle is all water or all air, and S_w is the water's share of the pore space
+/// around i. The drag reads it (relative permeability).
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    let out: Vec<R> = (0..s.pos.len())
+    let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let info = s.info[i];
             let z = R::zero();
             if info[1] & INACTIVE != 0 {
-                return s.porosity[i];
+                return (s.porosity[i], s.saturation[i]);
             }
             let phase = phase_bits(info[1]);
             if phase == PHASE_WALL {
-                return R::one();
+                return (R::one(), R::one());
             }
-            if phase == PHASE_SOIL {
+            let is_soil = phase == PHASE_SOIL;
+            let soil_n = if is_soil {
                 let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
-                return soil_porosity(m.grain_density, s.vel[i][3]);
+                soil_porosity(m.grain_density, s.vel[i][3])
+            } else {
+                z
+            };
+            if is_soil && !p.unsaturated {
+                return (soil_n, s.saturation[i]);
             }
             let s2 = p.support * p.support;
-            let (mut solid, mut soil, mut fluid) = (z, z, z);
+            let (mut solid, mut soil, mut fluid, mut water) = (z, z, z, z);
             for_each_neighbour(p, s, i, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
@@ -68,13 +80,59 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                         soil = soil + s.pos[j][3] / s.vel[j][3] * w;
                     }
                 } else if crate::cpu::fluid::is_fluid(phase_j) {
-                    fluid = fluid + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
+                    let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
+                    fluid = fluid + vw;
+                    if phase_j == PHASE_WATER {
+                        water = water + vw;
+                    }
                 }
             });
-            porosity_from_sums(solid, soil, fluid)
+            let sat = if !p.unsaturated {
+                R::one()
+            } else if fluid > z {
+                water / fluid
+            } else {
+                z
+            };
+            if is_soil {
+                (soil_n, sat)
+            } else {
+                (porosity_from_sums(solid, soil, fluid), sat)
+            }
         })
         .collect();
-    s.porosity = out;
+    s.porosity = out.iter().map(|x| x.0).collect();
+    s.saturation = out.into_iter().map(|x| x.1).collect();
+}
+
+/// Smallest phase saturation the drag divides by (keep in sync with `SATURATION_MIN` in
+/// soil.wgsl): a lone water particle in dry soil (or air in wet) drags at most 1/SATURATION_MIN
+/// times the saturated coefficient, which the exact relaxation integrates like any other.
+pub const SATURATION_MIN: f64 = 1e-3;
+
+/// Drag coefficient of a soil–fluid pair [kg/(m³·s)]: K = (n S_α)² μ_α/(κ k_r(S_α)) with the
+/// relative permeability k_r = S_α³ (Brooks–Corey/Irmay with residual saturation 0: the
+/// cubic law of DESIGN §2.2) and κ = k μ_w/(ρ_w g), i.e. K = n² drag_scale/(k max(S_α, S_min));
+/// S_α = S_w for water, 1 − S_w for air. Saturated scenes (no air): K = n² ρ_w g/k.
+#[inline]
+pub fn drag_coefficient<R: Real>(
+    unsaturated: bool,
+    n: R,
+    drag_scale: R,
+    conductivity: R,
+    fluid_phase: u32,
+    water_saturation: R,
+) -> R {
+    let k_sat = n * n * drag_scale / conductivity;
+    if !unsaturated {
+        return k_sat;
+    }
+    let s_alpha = if fluid_phase == PHASE_WATER {
+        water_saturation
+    } else {
+        R::one() - water_saturation
+    };
+    k_sat / s_alpha.max(R::lit(SATURATION_MIN))
 }
 
 /// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
@@ -127,14 +185,13 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let z = R::zero();
             let phase = phase_bits(info[1]);
             let mat_i = (info[1] & MATERIAL_MASK) as usize;
-            if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && phase != PHASE_WATER) {
+            if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && !is_fluid(phase)) {
                 return a_i;
             }
             if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
                 return [z; 4];
             }
             let is_soil = phase == PHASE_SOIL;
-            let g = R::lit(G_STANDARD);
             let s2 = p.support * p.support;
             let (mut rho_o, mut k_o) = (z, z);
             let mut v_o = [z; 3];
@@ -149,7 +206,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let ij = s.info[j];
                 let phase_j = phase_bits(ij[1]);
                 let other = if is_soil {
-                    phase_j == PHASE_WATER
+                    is_fluid(phase_j)
                 } else {
                     phase_j == PHASE_SOIL
                 };
@@ -157,18 +214,26 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 }
                 let mat_j = (ij[1] & MATERIAL_MASK) as usize;
-                // The pair's coefficient, from the soil of the pair and the water's ρ0.
-                let (soil_mat, soil_rho, water_mat) = if is_soil {
-                    (mat_i, s.vel[i][3], mat_j)
+                // The pair's coefficient, from the soil of the pair and the fluid's phase,
+                // viscosity and saturation.
+                let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
+                    (mat_i, s.vel[i][3], mat_j, phase_j, s.saturation[j])
                 } else {
-                    (mat_j, s.vel[j][3], mat_i)
+                    (mat_j, s.vel[j][3], mat_i, phase, s.saturation[i])
                 };
                 let sm = &p.soil[soil_mat];
                 if sm.conductivity <= z {
                     return;
                 }
                 let n = soil_porosity(sm.grain_density, soil_rho);
-                let k_pair = n * n * p.materials[water_mat].rho0 * g / sm.conductivity;
+                let k_pair = drag_coefficient(
+                    p.unsaturated,
+                    n,
+                    p.materials[fluid_mat].drag_scale,
+                    sm.conductivity,
+                    fluid_phase,
+                    sat,
+                );
                 let mw = s.pos[j][3] * p.kernel.w(r2.sqrt());
                 rho_o = rho_o + mw;
                 k_o = k_o + mw * k_pair;

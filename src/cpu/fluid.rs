@@ -4,7 +4,8 @@
 use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
-use crate::model::{phase_bits, EOS_TAIT, INACTIVE, MATERIAL_MASK};
+use crate::case::geometry::ADIABATIC_GAMMA;
+use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
 use rayon::prelude::*;
 
 #[inline]
@@ -12,8 +13,8 @@ pub fn is_fluid(phase: u32) -> bool {
     phase == PHASE_WATER || phase == PHASE_AIR
 }
 
-/// Equation of state p(ρ) [Pa]. Tait's 7th power by multiplication, as in the shader, so the
-/// engines agree to rounding.
+/// Equation of state p(ρ) [Pa]: Tait p = B((ρ/ρ0)^7 − 1) (its 7th power by multiplication, as in
+/// the shader, so the engines agree to rounding), adiabatic p = B((ρ/ρ0)^1.4 − 1), or linear.
 #[inline]
 pub fn pressure_eos<R: Real>(m: &MaterialR<R>, rho: R) -> R {
     if m.eos == EOS_TAIT {
@@ -21,6 +22,9 @@ pub fn pressure_eos<R: Real>(m: &MaterialR<R>, rho: R) -> R {
         let x2 = x * x;
         let x4 = x2 * x2;
         m.tait_b * (x4 * x2 * x - R::one())
+    } else if m.eos == EOS_ADIABATIC {
+        let x = (rho / m.rho0).max(R::lit(1e-6));
+        m.tait_b * (x.powf(R::lit(ADIABATIC_GAMMA)) - R::one())
     } else {
         m.sound_speed * m.sound_speed * (rho - m.rho0)
     }
@@ -32,6 +36,9 @@ pub fn density_eos<R: Real>(m: &MaterialR<R>, p: R) -> R {
     if m.eos == EOS_TAIT {
         let base = (R::one() + p / m.tait_b).max(R::lit(1e-6));
         m.rho0 * base.powf(R::lit(1.0 / 7.0))
+    } else if m.eos == EOS_ADIABATIC {
+        let base = (R::one() + p / m.tait_b).max(R::lit(1e-6));
+        m.rho0 * base.powf(R::lit(1.0 / ADIABATIC_GAMMA))
     } else {
         m.rho0 + p / (m.sound_speed * m.sound_speed)
     }

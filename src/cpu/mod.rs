@@ -51,6 +51,8 @@ pub struct Params<R> {
     pub walled_faces: u32,
     /// Soil and water share the domain (porosity, pore pressure, drag).
     pub coupled: bool,
+    /// Air and soil share the domain (saturation, relative permeability, air drag).
+    pub unsaturated: bool,
     pub spacing: R,
     pub domain_lo: [R; 3],
     pub domain_hi: [R; 3],
@@ -70,6 +72,7 @@ pub struct MaterialR<R> {
     pub alpha: R,
     pub phase: u32,
     pub eos: u32,
+    pub drag_scale: R,
 }
 
 impl<R: Real> Params<R> {
@@ -98,6 +101,7 @@ impl<R: Real> Params<R> {
             cell_reach: c.cell_reach,
             walled_faces: c.walled_faces,
             coupled: c.coupled,
+            unsaturated: c.unsaturated,
             spacing: l(c.spacing),
             domain_lo: v3(c.domain_lo),
             domain_hi: v3(c.domain_hi),
@@ -114,6 +118,7 @@ impl<R: Real> Params<R> {
                     alpha: l(m.alpha),
                     phase: m.phase,
                     eos: m.eos,
+                    drag_scale: l(m.drag_scale),
                 })
                 .collect(),
             soil: c.soil.iter().map(|m| m.cast::<R>()).collect(),
@@ -148,6 +153,8 @@ pub struct State<R> {
     pub stress_b: Vec<V4<R>>,
     /// Porosity seen by each particle [-] (coupled scenes; see `coupling.rs`).
     pub porosity: Vec<R>,
+    /// Water saturation S_w of fluid and soil particles [-] (air and soil together; 1 otherwise).
+    pub saturation: Vec<R>,
     /// Accelerations with the drag integrated exactly over the half step (coupled scenes): what
     /// the kicks apply [m/s²].
     pub acc_eff: Vec<V4<R>>,
@@ -210,6 +217,7 @@ impl<R: Real> State<R> {
             stress_a,
             stress_b,
             porosity: vec![R::one(); n],
+            saturation: vec![R::one(); n],
             acc_eff: vec![[R::zero(); 4]; n],
             rho_lo: vec![R::zero(); n],
             rho_new: scene.density.iter().map(|d| l(*d)).collect(),
@@ -301,6 +309,7 @@ impl<R: Real> CpuEngine<R> {
             stress_a: s.stress_a,
             stress_b: s.stress_b,
             porosity: s.porosity,
+            saturation: s.saturation,
             rho_lo: s.rho_lo,
         }
     }
@@ -322,6 +331,7 @@ impl<R: Real> CpuEngine<R> {
             stress_a: v4(&s.stress_a),
             stress_b: v4(&s.stress_b),
             porosity: s.porosity.iter().map(|x| f(*x)).collect(),
+            saturation: s.saturation.iter().map(|x| f(*x)).collect(),
             acc_eff: v4(&s.acc_eff),
             rho_lo: s.rho_lo.iter().map(|x| f(*x)).collect(),
             rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
@@ -403,6 +413,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.stress_a = v4(&sn.stress_a);
         s.stress_b = v4(&sn.stress_b);
         s.porosity = sn.porosity.iter().map(|x| l(*x)).collect();
+        s.saturation = sn.saturation.iter().map(|x| l(*x)).collect();
         s.acc_eff = v4(&sn.acc_eff);
         s.rho_lo = sn.rho_lo.iter().map(|x| l(*x)).collect();
         s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
@@ -464,6 +475,10 @@ impl<R: Real> Engine for CpuEngine<R> {
                 ),
                 ("acc_eff".into(), bytemuck::cast_slice(&s.acc_eff).to_vec()),
                 ("rho_lo".into(), bytemuck::cast_slice(&s.rho_lo).to_vec()),
+                (
+                    "saturation".into(),
+                    bytemuck::cast_slice(&s.saturation).to_vec(),
+                ),
                 ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
                 ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
             ],
@@ -502,6 +517,9 @@ impl<R: Real> Engine for CpuEngine<R> {
         let rho_lo: Vec<R> = bytemuck::pod_collect_to_vec(c.section("rho_lo")?);
         anyhow::ensure!(rho_lo.len() == n, "malformed checkpoint rho_lo");
         s.rho_lo = rho_lo;
+        let saturation: Vec<R> = bytemuck::pod_collect_to_vec(c.section("saturation")?);
+        anyhow::ensure!(saturation.len() == n, "malformed checkpoint saturation");
+        s.saturation = saturation;
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],

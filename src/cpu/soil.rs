@@ -508,7 +508,7 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let phase_j = phase_bits(s.info[j][1]);
                 let is_wall = phase_j == PHASE_WALL;
                 // Walls complete the kernel with the fluid pressure extrapolated into them.
-                if pore && (phase_j == PHASE_WATER || is_wall) {
+                if pore && (crate::cpu::fluid::is_fluid(phase_j) || is_wall) {
                     let rr = r2.sqrt();
                     let vol_j = if is_wall {
                         p.particle_volume

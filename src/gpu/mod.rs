@@ -142,6 +142,8 @@ struct Buffers {
     /// Coupled scenes only (stubs otherwise): the porosity each particle sees, and the
     /// drag-integrated accelerations the kicks apply.
     porosity: wgpu::Buffer,
+    /// Air and soil together only (a stub otherwise): the water saturation.
+    saturation: wgpu::Buffer,
     acc_eff: wgpu::Buffer,
     rho_lo: wgpu::Buffer,
     rho_new: wgpu::Buffer,
@@ -177,6 +179,8 @@ pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
 pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 2;
 /// Extra bytes per particle in coupled scenes (soil and water): porosity, acc_eff, rho_lo.
 pub const BYTES_PER_PARTICLE_COUPLED: u64 = 4 + 16 + 4;
+/// Extra bytes per particle where air and soil share the domain: the saturation.
+pub const BYTES_PER_PARTICLE_UNSATURATED: u64 = 4;
 pub const BYTES_PER_CELL: u64 = 8;
 
 /// Check a scene against an adapter's limits before allocating anything: the largest single
@@ -220,6 +224,11 @@ pub fn memory_estimate(c: &Constants) -> u64 {
         + if soil { BYTES_PER_PARTICLE_SOIL } else { 0 }
         + if c.coupled {
             BYTES_PER_PARTICLE_COUPLED
+        } else {
+            0
+        }
+        + if c.unsaturated {
+            BYTES_PER_PARTICLE_UNSATURATED
         } else {
             0
         };
@@ -294,6 +303,10 @@ impl GpuEngine {
             stress_a: storage("stress_a", soil_n * 16),
             stress_b: storage("stress_b", soil_n * 16),
             porosity: storage("porosity", if consts.coupled { n64 * 4 } else { 0 }),
+            saturation: storage(
+                "saturation",
+                if consts.unsaturated { n64 * 4 } else { 0 },
+            ),
             acc_eff: storage("acc_eff", if consts.coupled { n64 * 16 } else { 0 }),
             rho_lo: storage("rho_lo", if consts.coupled { n64 * 4 } else { 0 }),
             rho_new: storage("rho_new", n64 * 4),
@@ -489,6 +502,7 @@ impl GpuEngine {
                         (&b.info, Read),
                         (&b.cell_start, Read),
                         (&b.porosity, ReadWrite),
+                        (&b.saturation, ReadWrite),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -502,6 +516,7 @@ impl GpuEngine {
                         (&b.cell_start, Read),
                         (&b.acc, Read),
                         (&b.acc_eff, ReadWrite),
+                        (&b.saturation, Read),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -782,6 +797,7 @@ impl GpuEngine {
             &b.stress_b,
             &b.porosity,
             &b.rho_lo,
+            &b.saturation,
         ];
         let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
         let refs: Vec<&wgpu::Buffer> = list.iter().collect();
@@ -802,6 +818,7 @@ impl GpuEngine {
             } else {
                 vec![0.0; n]
             },
+            saturation: self.saturation_vec(&raw[10]),
         })
     }
 
@@ -816,6 +833,18 @@ impl GpuEngine {
 
     fn coupled(&self) -> bool {
         self.params.coupled == 1
+    }
+
+    fn unsaturated(&self) -> bool {
+        self.params.unsaturated == 1
+    }
+
+    fn saturation_vec(&self, raw: &[u8]) -> Vec<f32> {
+        if self.unsaturated() {
+            cast_vec(raw, self.n)
+        } else {
+            vec![1.0; self.n]
+        }
     }
 
     fn porosity_vec(&self, raw: &[u8]) -> Vec<f32> {
@@ -996,6 +1025,7 @@ impl Engine for GpuEngine {
             &b.porosity,
             &b.acc_eff,
             &b.rho_lo,
+            &b.saturation,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -1032,6 +1062,7 @@ impl Engine for GpuEngine {
             } else {
                 vec![0.0; n]
             },
+            saturation: self.saturation_vec(&raw[19]),
         })
     }
 
@@ -1059,6 +1090,9 @@ impl Engine for GpuEngine {
             q.write_buffer(&b.porosity, 0, bytemuck::cast_slice(&s.porosity));
             q.write_buffer(&b.acc_eff, 0, bytemuck::cast_slice(&s.acc_eff));
             q.write_buffer(&b.rho_lo, 0, bytemuck::cast_slice(&s.rho_lo));
+        }
+        if self.unsaturated() {
+            q.write_buffer(&b.saturation, 0, bytemuck::cast_slice(&s.saturation));
         }
         let g = if s.armed { self.params.groups } else { [0; 4] };
         let h = self.params.groups_y;
@@ -1092,6 +1126,10 @@ impl Engine for GpuEngine {
                     bytemuck::cast_slice(&last.stress_b).to_vec(),
                 ),
                 ("rho_lo".into(), bytemuck::cast_slice(&last.rho_lo).to_vec()),
+                (
+                    "saturation".into(),
+                    bytemuck::cast_slice(&last.saturation).to_vec(),
+                ),
             ],
         })
     }
@@ -1148,6 +1186,15 @@ impl Engine for GpuEngine {
                 self.n
             );
             self.ctx.queue.write_buffer(&self.buf.rho_lo, 0, lo);
+            if self.unsaturated() {
+                let sat = c.section("saturation")?;
+                anyhow::ensure!(
+                    sat.len() == self.n * 4,
+                    "checkpoint saturation is not of {} particles",
+                    self.n
+                );
+                self.ctx.queue.write_buffer(&self.buf.saturation, 0, sat);
+            }
             // The step's first pass (drag) walks neighbours: rebuild the grid of these
             // positions, which were sorted when saved (so the reorder is the identity).
             self.rebuild_grid();

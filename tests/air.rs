@@ -1,0 +1,174 @@
+//! Air in the pores (DESIGN §2.2): the drag on air through soil and the unsaturated column.
+//! - Air drag: a uniform soil–air mixture with a relative velocity relaxes as Δ0 e^{−t/τ},
+//!   1/τ = K_a (1/ρ̄_s + 1/ρ̄_a), K_a = n² ρ_w g (μ_a/μ_w)/k (dry soil: S_a = 1, k_r = 1), both
+//!   engines; the mixture momentum is conserved.
+//! - Unsaturated column: soil with water below a table and air above stays at rest, the pore
+//!   water hydrostatic within 5 % of ρ_w g H_w, the saturation 1 below the table and 0 above.
+
+mod common;
+use sanso::case::Scene;
+use sanso::cpu::CpuEngine;
+use sanso::gpu::GpuEngine;
+use sanso::sim::{run, RunSummary};
+
+const WATER: u8 = 1;
+const AIR: u8 = 2;
+const SOIL: u8 = 3;
+
+fn run_on(engine: &str, scene: &Scene, tag: &str) -> Option<RunSummary> {
+    let out = common::quiet(&common::tmp_dir(tag));
+    Some(match engine {
+        "cpu" => run(scene, &mut CpuEngine::<f64>::new(scene), &out),
+        _ => {
+            let ctx = common::gpu()?;
+            run(scene, &mut GpuEngine::new(ctx, scene).unwrap(), &out)
+        }
+    }
+    .unwrap_or_else(|e| panic!("{tag}: {e:#}")))
+}
+
+/// A uniform block of dry sand (no gravity, no walls) whose pore air moves at v0 along x.
+fn air_mixture(k: f64, end: f64) -> Scene {
+    let text = format!(
+        r#"
+[simulation]
+dim = 2
+spacing = 0.005
+h_over_spacing = 1.5
+end_time = {end:e}
+frame_interval = {end:e}
+gravity = [0.0, 0.0]
+density_diffusion = 0.0
+[domain]
+min = [0.0, 0.0]
+max = [0.3, 0.3]
+[materials.sand]
+phase = "soil"
+density = 1600.0
+young_modulus = 1e6
+poisson_ratio = 0.3
+elastic = true
+porosity = 0.4
+hydraulic_conductivity = {k:e}
+artificial_viscosity = 0.0
+[materials.air]
+phase = "air"
+density = 1.2
+sound_speed = 343.0
+viscosity = 1.8e-5
+artificial_viscosity = 0.0
+[[bodies]]
+material = "sand"
+box = {{ min = [0.1, 0.1], max = [0.2, 0.2] }}
+geostatic = false
+[[bodies]]
+material = "air"
+box = {{ min = [0.1, 0.1], max = [0.2, 0.2] }}
+hydrostatic = false
+velocity = [0.01, 0.0]
+"#
+    );
+    common::scene_from_text(&text, "air_mixture.toml")
+}
+
+const RHO_S: f64 = 1600.0;
+const RHO_A: f64 = 0.4 * 1.2;
+
+fn tau_air(k: f64) -> f64 {
+    // μ_a/μ_w with the default water viscosity (the scene has no water: 1e-3 Pa·s).
+    let kd = 0.4 * 0.4 * 1000.0 * 9.81 * (1.8e-5 / 1.0e-3) / k;
+    1.0 / (kd * (1.0 / RHO_S + 1.0 / RHO_A))
+}
+
+fn check_air_relaxation(engine: &str, k: f64) {
+    let t = tau_air(k);
+    let scene = air_mixture(k, t);
+    let tag = format!("airdrag-{engine}-{k:e}");
+    let Some(s) = run_on(engine, &scene, &tag) else { return };
+    let f = &s.last;
+    let (mut va, mut na, mut vs, mut ns) = (0.0, 0.0, 0.0, 0.0);
+    for i in 0..f.x.len() {
+        if (f.x[i][0] - 0.15).abs() > 0.02 || (f.x[i][1] - 0.15).abs() > 0.02 {
+            continue;
+        }
+        match f.phase[i] {
+            AIR => {
+                va += f.v[i][0] as f64;
+                na += 1.0;
+            }
+            SOIL => {
+                vs += f.v[i][0] as f64;
+                ns += 1.0;
+            }
+            _ => {}
+        }
+    }
+    let (va, vs) = (va / na, vs / ns);
+    let rel = (va - vs) / 0.01;
+    let exact = (-1.0f64).exp();
+    let vm = (RHO_S * vs + RHO_A * va) / (RHO_S + RHO_A);
+    let vm_exact = RHO_A * 0.01 / (RHO_S + RHO_A);
+    eprintln!(
+        "{tag}: τ = {t:.3e} s, {} steps; Δ/Δ0 = {rel:.5} (exact {exact:.5}), v_m/v_m,exact = {:.4}",
+        s.steps,
+        vm / vm_exact
+    );
+    assert!((rel - exact).abs() < 0.01, "{tag}: Δ/Δ0 = {rel:.5}");
+    assert!((vm / vm_exact - 1.0).abs() < 0.02, "{tag}: mixture momentum");
+}
+
+#[test]
+fn air_drag_relaxes_exactly_cpu() {
+    for k in [1e-3, 1e-1] {
+        check_air_relaxation("cpu", k);
+    }
+}
+
+#[test]
+fn air_drag_relaxes_exactly_gpu() {
+    for k in [1e-3, 1e-1] {
+        check_air_relaxation("gpu", k);
+    }
+}
+
+fn check_unsaturated_column(engine: &str) {
+    let scene = common::case_with("unsaturated_column_2d.toml", &[]);
+    let tag = format!("unsaturated-{engine}");
+    let Some(s) = run_on(engine, &scene, &tag) else { return };
+    let f = &s.last;
+    assert!(f.first_non_finite().is_none(), "{tag}: non-finite state");
+    let (g, hw) = (9.81, 0.1);
+    let (mut p_err, mut vmax) = (0.0f64, 0.0f64);
+    for i in 0..f.x.len() {
+        if f.phase[i] == WATER {
+            p_err = p_err.max((f.p[i] as f64 - 1000.0 * g * (hw - f.x[i][1])).abs());
+        }
+        if f.phase[i] != 0 {
+            vmax = vmax.max(f.speed(i) as f64);
+        }
+        if f.phase[i] == SOIL {
+            let y = f.x[i][1];
+            let sat = f.saturation[i];
+            if y < 0.07 {
+                assert!(sat > 0.95, "{tag}: soil at y = {y:.3} has S = {sat}");
+            }
+            if y > 0.13 {
+                assert!(sat < 0.05, "{tag}: soil at y = {y:.3} has S = {sat}");
+            }
+        }
+    }
+    let rel = p_err / (1000.0 * g * hw);
+    eprintln!("{tag}: pore water p within {:.2} % of ρ_w g H_w, largest speed {vmax:.2e} m/s", 100.0 * rel);
+    assert!(rel < 0.05, "{tag}: pore water pressure off by {:.3} of ρ g H", rel);
+    assert!(vmax < 5e-3, "{tag}: the column moves at {vmax:.2e} m/s");
+}
+
+#[test]
+fn unsaturated_column_stays_at_rest_cpu() {
+    check_unsaturated_column("cpu");
+}
+
+#[test]
+fn unsaturated_column_stays_at_rest_gpu() {
+    check_unsaturated_column("gpu");
+}
