@@ -153,4 +153,20 @@ pub trait Engine {
     fn save_state(&mut self, last: &FrameData) -> anyhow::Result<Checkpoint>;
     /// Continue from a checkpoint of the same engine and precision.
     fn restore_state(&mut self, c: &Checkpoint) -> anyhow::Result<()>;
+    /// Overwrite the particles at buffer positions `slots` (the engine's sorted order, as in
+    /// `d`) with their pos, vel, info, acc and pres from `d`, between frames (the reservoir's
+    /// newly filled particles). Their density compensation is reset to 0.
+    fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()>;
+}
+
+/// `slots` (sorted) as runs of consecutive positions, [start, end).
+pub fn slot_runs(slots: &[usize]) -> Vec<(usize, usize)> {
+    let mut runs: Vec<(usize, usize)> = vec![];
+    for &k in slots {
+        match runs.last_mut() {
+            Some(r) if r.1 == k => r.1 = k + 1,
+            _ => runs.push((k, k + 1)),
+        }
+    }
+    runs
 }

@@ -496,8 +496,21 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                           probes: &Vec<Vec<(f64, f64)>>,
                           readbacks: u64,
                           failure: Option<String>,
-                          deactivated: usize|
+                          deactivated: usize,
+                          res: &crate::reservoir::ReservoirState|
      -> Result<()> {
+        let reservoir_json = scene.case.reservoir.as_ref().map(|r| {
+            json!({
+                "material": r.material,
+                "pool": r.pool,
+                "used": res.next - scene.pool_start,
+                "exhausted_at": res.exhausted_at,
+                "control": res.series.iter().map(|(t, h, s, n)| json!({"time": t, "level": h, "lowest_surface": s, "added": n})).collect::<Vec<_>>(),
+                "units": {"time": "s", "level": "m", "lowest_surface": "m (before the fill)"},
+            })
+        });
+        // Pool particles never used are inactive but have not left the domain.
+        let deactivated = deactivated.saturating_sub(res.unused(scene));
         let probe_json: Vec<serde_json::Value> = probes_spec
             .iter()
             .zip(probes)
@@ -513,6 +526,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "dim": scene.dim,
             "counts": {"wall": counts[0], "water": counts[1], "air": counts[2], "soil": counts[3], "total": scene.n()},
             "deactivated": deactivated,
+            "reservoir": reservoir_json,
             "effects": effects,
             "passes": passes,
             "spacing": scene.spacing, "h": scene.h,
@@ -529,10 +543,15 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         Ok(())
     };
 
+    let mut reservoir = crate::reservoir::ReservoirState::new(scene);
     let progress = Progress::new(opts.progress, n_frames);
     // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
     let (first_k, mut t, mut last_step) = if opts.resume {
         let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes)?;
+        if scene.case.reservoir.is_some() {
+            let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
+            reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
+        }
         eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
         (k + 1, t0, step)
     } else {
@@ -552,6 +571,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                         engine.readbacks(),
                         Some(format!("{err:#}")),
                         0,
+                        &reservoir,
                     );
                     return Err(err);
                 }
@@ -564,14 +584,14 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     for k in first_k..=n_frames {
         let target = (k as f64 * interval).min(end);
         // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
-        let d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
+        let mut d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
         let cut_short = d.clock.dt > 0.0 && interrupted();
         let time = if cut_short {
             t + d.clock.elapsed as f64
         } else {
             target
         };
-        let frame = HostFrame::from_engine(scene, &d, time);
+        let mut frame = HostFrame::from_engine(scene, &d, time);
         let bad = if d.clock.bad_id != NO_PARTICLE {
             let id = d.clock.bad_id as usize;
             let what = describe_bad(scene, &frame, id);
@@ -597,6 +617,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 engine.readbacks(),
                 Some(msg.clone()),
                 deact,
+                &reservoir,
             )?;
             progress.finish();
             if k == 0 {
@@ -609,10 +630,21 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             );
         }
         t = time;
+        // The reservoir fills its zone up to h(t); the frame and the checkpoint hold the result.
+        if scene.case.reservoir.is_some() && !cut_short {
+            let slots = crate::reservoir::fill(scene, &mut reservoir, &mut d, t);
+            if !slots.is_empty() {
+                or_fail!(engine.write_slots(&d, &slots));
+                frame = HostFrame::from_engine(scene, &d, time);
+            }
+        }
         or_fail!(write_frame(out, k, scene, &frame)
             .with_context(|| format!("writing frame {k} in {}", out.display())));
         // The exact engine state, so that `--resume` continues bit-identically.
         let mut ck = or_fail!(engine.save_state(&d));
+        if scene.case.reservoir.is_some() {
+            ck.sections.push(("reservoir".into(), reservoir.to_bytes()));
+        }
         let frame_tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
         ck.sections.push((
             "frame".into(),
@@ -680,6 +712,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             engine.readbacks(),
             None,
             deact,
+            &reservoir,
         )?;
     }
     progress.finish();
@@ -692,6 +725,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         engine.readbacks(),
         None,
         deact,
+        &reservoir,
     )?;
     Ok(RunSummary {
         status: status.into(),

@@ -17,14 +17,16 @@ const SOIL: u8 = 3;
 
 fn run_on(engine: &str, scene: &Scene, tag: &str) -> Option<RunSummary> {
     let out = common::quiet(&common::tmp_dir(tag));
-    Some(match engine {
-        "cpu" => run(scene, &mut CpuEngine::<f64>::new(scene), &out),
-        _ => {
-            let ctx = common::gpu()?;
-            run(scene, &mut GpuEngine::new(ctx, scene).unwrap(), &out)
+    Some(
+        match engine {
+            "cpu" => run(scene, &mut CpuEngine::<f64>::new(scene), &out),
+            _ => {
+                let ctx = common::gpu()?;
+                run(scene, &mut GpuEngine::new(ctx, scene).unwrap(), &out)
+            }
         }
-    }
-    .unwrap_or_else(|e| panic!("{tag}: {e:#}")))
+        .unwrap_or_else(|e| panic!("{tag}: {e:#}")),
+    )
 }
 
 /// A uniform block of dry sand (no gravity, no walls) whose pore air moves at v0 along x.
@@ -84,7 +86,9 @@ fn check_air_relaxation(engine: &str, k: f64) {
     let t = tau_air(k);
     let scene = air_mixture(k, t);
     let tag = format!("airdrag-{engine}-{k:e}");
-    let Some(s) = run_on(engine, &scene, &tag) else { return };
+    let Some(s) = run_on(engine, &scene, &tag) else {
+        return;
+    };
     let f = &s.last;
     let (mut va, mut na, mut vs, mut ns) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..f.x.len() {
@@ -114,7 +118,10 @@ fn check_air_relaxation(engine: &str, k: f64) {
         vm / vm_exact
     );
     assert!((rel - exact).abs() < 0.01, "{tag}: Δ/Δ0 = {rel:.5}");
-    assert!((vm / vm_exact - 1.0).abs() < 0.02, "{tag}: mixture momentum");
+    assert!(
+        (vm / vm_exact - 1.0).abs() < 0.02,
+        "{tag}: mixture momentum"
+    );
 }
 
 #[test]
@@ -134,7 +141,9 @@ fn air_drag_relaxes_exactly_gpu() {
 fn check_unsaturated_column(engine: &str) {
     let scene = common::case_with("unsaturated_column_2d.toml", &[]);
     let tag = format!("unsaturated-{engine}");
-    let Some(s) = run_on(engine, &scene, &tag) else { return };
+    let Some(s) = run_on(engine, &scene, &tag) else {
+        return;
+    };
     let f = &s.last;
     assert!(f.first_non_finite().is_none(), "{tag}: non-finite state");
     let (g, hw) = (9.81, 0.1);
@@ -158,8 +167,15 @@ fn check_unsaturated_column(engine: &str) {
         }
     }
     let rel = p_err / (1000.0 * g * hw);
-    eprintln!("{tag}: pore water p within {:.2} % of ρ_w g H_w, largest speed {vmax:.2e} m/s", 100.0 * rel);
-    assert!(rel < 0.05, "{tag}: pore water pressure off by {:.3} of ρ g H", rel);
+    eprintln!(
+        "{tag}: pore water p within {:.2} % of ρ_w g H_w, largest speed {vmax:.2e} m/s",
+        100.0 * rel
+    );
+    assert!(
+        rel < 0.05,
+        "{tag}: pore water pressure off by {:.3} of ρ g H",
+        rel
+    );
     assert!(vmax < 5e-3, "{tag}: the column moves at {vmax:.2e} m/s");
 }
 

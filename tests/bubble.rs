@@ -19,10 +19,7 @@ use sanso::sim::{run, RunSummary};
 const AIR: u8 = 2;
 
 fn bubble(ratio_10: bool, spacing: &str, until: &str) -> Scene {
-    let mut edits = vec![
-        ("end_time = 0.2 ", until),
-        ("spacing = 0.005 ", spacing),
-    ];
+    let mut edits = vec![("end_time = 0.2 ", until), ("spacing = 0.005 ", spacing)];
     if ratio_10 {
         // A light fluid of 100 kg/m³ with water's stiffness scale: ratio 10.
         edits.push(("density = 1.2  ", "density = 100.0"));
@@ -41,7 +38,10 @@ fn light_phase(scene: &Scene, s: &RunSummary) -> (f64, f64, f64) {
     let (mut v, mut area, mut y, mut n) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..scene.n() {
         if f.phase[i] == AIR {
-            assert!(f.v[i][1].is_finite() && f.rho[i].is_finite(), "NaN in the bubble");
+            assert!(
+                f.v[i][1].is_finite() && f.rho[i].is_finite(),
+                "NaN in the bubble"
+            );
             v += f.v[i][1] as f64;
             y += f.x[i][1];
             area += scene.mass[i] / f.rho[i] as f64;
@@ -83,16 +83,19 @@ fn bubble_ratio_10_starts_like_potential_flow_cpu_two_resolutions() {
     let mut errs = vec![];
     for (sp, tol) in [("spacing = 0.005 ", 0.10), ("spacing = 0.0025", 0.05)] {
         let scene = bubble(true, sp, "end_time = 0.02 ");
-        let (a_err, area_err, _) = startup(
-            &scene,
-            &mut CpuEngine::<f32>::new(&scene),
-            "bubble10-cpu",
+        let (a_err, area_err, _) =
+            startup(&scene, &mut CpuEngine::<f32>::new(&scene), "bubble10-cpu");
+        assert!(
+            a_err.abs() < tol,
+            "{sp}: start-up acceleration off by {a_err:.3}"
         );
-        assert!(a_err.abs() < tol, "{sp}: start-up acceleration off by {a_err:.3}");
         assert!(area_err.abs() < 0.02, "{sp}: area changed by {area_err:.4}");
         errs.push(a_err.abs());
     }
-    assert!(errs[1] < errs[0], "the error must fall with the spacing: {errs:?}");
+    assert!(
+        errs[1] < errs[0],
+        "the error must fall with the spacing: {errs:?}"
+    );
 }
 
 #[test]
@@ -104,7 +107,10 @@ fn bubble_ratio_10_gpu_matches() {
         &mut GpuEngine::new(ctx, &scene).unwrap(),
         "bubble10-gpu",
     );
-    assert!(a_err.abs() < 0.10, "start-up acceleration off by {a_err:.3}");
+    assert!(
+        a_err.abs() < 0.10,
+        "start-up acceleration off by {a_err:.3}"
+    );
     assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
 }
 
@@ -114,12 +120,12 @@ fn bubble_ratio_10_gpu_matches() {
 #[test]
 fn bubble_air_water_1000_to_1_2_cpu() {
     let scene = bubble(false, "spacing = 0.005 ", "end_time = 0.02 ");
-    let (a_err, area_err, _) = startup(
-        &scene,
-        &mut CpuEngine::<f32>::new(&scene),
-        "bubble1000-cpu",
+    let (a_err, area_err, _) =
+        startup(&scene, &mut CpuEngine::<f32>::new(&scene), "bubble1000-cpu");
+    assert!(
+        a_err.abs() < 0.20,
+        "start-up acceleration off by {a_err:.3}"
     );
-    assert!(a_err.abs() < 0.20, "start-up acceleration off by {a_err:.3}");
     assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
     let scene = bubble(false, "spacing = 0.005 ", "end_time = 0.06 ");
     let (_, area_err, s) = startup(
@@ -130,7 +136,10 @@ fn bubble_air_water_1000_to_1_2_cpu() {
     let (_, _, y) = light_phase(&scene, &s);
     println!("centroid rose {:.4} m in {:.3} s", y - 0.12, s.time);
     assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
-    assert!(y - 0.12 > 0.005, "the bubble must rise: centroid at {y:.4} m");
+    assert!(
+        y - 0.12 > 0.005,
+        "the bubble must rise: centroid at {y:.4} m"
+    );
 }
 
 #[test]
@@ -146,6 +155,9 @@ fn bubble_air_water_1000_to_1_2_gpu() {
     let a0 = 9.81 * (1000.0 - 1.2) / 1001.2;
     // At 0.01 s the acoustic start is still a larger share: the rise must have begun at a
     // speed between half and all of a0 t.
-    assert!(v > 0.5 * a0 * s.time && v < 1.05 * a0 * s.time, "v = {v:.4} m/s");
+    assert!(
+        v > 0.5 * a0 * s.time && v < 1.05 * a0 * s.time,
+        "v = {v:.4} m/s"
+    );
     assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
 }

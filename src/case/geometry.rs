@@ -108,11 +108,12 @@ impl MaterialModel {
     /// Density at pressure p (the inverse equation of state) [kg/m³].
     pub fn density_at(&self, p: f64) -> f64 {
         match self.eos {
-            EosKind::Tait => {
-                self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / TAIT_GAMMA)
-            }
+            EosKind::Tait => self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / TAIT_GAMMA),
             EosKind::Adiabatic => {
-                self.rho0 * (1.0 + p / self.tait_b()).max(1e-6).powf(1.0 / ADIABATIC_GAMMA)
+                self.rho0
+                    * (1.0 + p / self.tait_b())
+                        .max(1e-6)
+                        .powf(1.0 / ADIABATIC_GAMMA)
             }
             EosKind::Linear => self.rho0 + p / (self.sound_speed * self.sound_speed),
         }
@@ -167,6 +168,8 @@ pub struct Scene {
     /// Initial stress of soil particles [Pa], tension positive, [xx, yy, zz, xy, yz, zx]
     /// (zero for the others).
     pub stress: Vec<[f64; 6]>,
+    /// Ids from here on are the reservoir's pool: inactive at the start (= n() without one).
+    pub pool_start: usize,
 }
 
 impl Scene {
@@ -654,6 +657,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         mass: vec![],
         material: vec![],
         stress: vec![],
+        pool_start: 0,
     };
 
     // Sites are iterated in (k, j, i) order of the BTreeMap key [i, j, k]... sort by z, y, x
@@ -764,6 +768,24 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                 scene.material.push(0);
                 scene.stress.push([0.0; 6]);
             }
+        }
+    }
+
+    // The reservoir's pool: inactive water particles, last in id order.
+    scene.pool_start = scene.pos.len();
+    if let Some(r) = &case.reservoir {
+        let mi = mat_index[&r.material];
+        let m = &scene.materials[mi as usize];
+        let (rho0, mass) = (m.rho0, m.rho0 * vol);
+        let mut corner = [0.0; 3];
+        corner[..dim].copy_from_slice(&dmin[..dim]);
+        for _ in 0..r.pool {
+            scene.pos.push(corner);
+            scene.vel.push([0.0; 3]);
+            scene.density.push(rho0);
+            scene.mass.push(mass);
+            scene.material.push(mi);
+            scene.stress.push([0.0; 6]);
         }
     }
 

@@ -742,6 +742,64 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         }
     }
 
+    if let Some(r) = &c.reservoir {
+        let k = |x: &str| format!("reservoir.{x}");
+        match c.materials.get(&r.material) {
+            Some(m) if m.phase == PhaseName::Water => {}
+            _ => {
+                return Err(CaseError::new(
+                    f,
+                    k("material"),
+                    format!("{:?} is not a water material of this case", r.material),
+                ))
+            }
+        }
+        vec_dim(f, &k("zone.min"), &r.zone.min, dim)?;
+        vec_dim(f, &k("zone.max"), &r.zone.max, dim)?;
+        for a in 0..dim {
+            let inside = r.zone.min[a] >= d.min[a] && r.zone.max[a] <= d.max[a];
+            if !(r.zone.max[a] > r.zone.min[a]) || !inside {
+                return Err(CaseError::new(
+                    f,
+                    k("zone"),
+                    format!(
+                        "must be a box with max > min inside the domain along {}",
+                        AXES[a]
+                    ),
+                ));
+            }
+        }
+        if r.level.is_empty() {
+            return Err(CaseError::new(
+                f,
+                k("level"),
+                "needs at least one [t, h] pair",
+            ));
+        }
+        let mut t_prev = f64::NEG_INFINITY;
+        for (j, th) in r.level.iter().enumerate() {
+            vec_dim(f, &format!("reservoir.level[{j}]"), th, 2)?;
+            if !(th[0] > t_prev) {
+                return Err(CaseError::new(
+                    f,
+                    format!("reservoir.level[{j}]"),
+                    "times must increase strictly",
+                ));
+            }
+            t_prev = th[0];
+        }
+        if r.pool == 0 || r.pool > geometry::MAX_PARTICLES {
+            return Err(CaseError::new(
+                f,
+                k("pool"),
+                format!(
+                    "must lie in [1, {}], got {}",
+                    geometry::MAX_PARTICLES,
+                    r.pool
+                ),
+            ));
+        }
+    }
     for (i, p) in c.probes.iter().enumerate() {
         if !AXES[..dim].contains(&p.axis.as_str()) {
             return Err(CaseError::new(

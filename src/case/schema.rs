@@ -17,8 +17,29 @@ pub struct CaseFile {
     pub probes: Vec<Probe>,
     #[serde(default)]
     pub output: Output,
+    /// A level-controlled reservoir (optional).
+    #[serde(default)]
+    pub reservoir: Option<Reservoir>,
 }
 
+/// A level-controlled reservoir (DESIGN §2.5): at the end of every frame, the columns of `zone`
+/// whose water surface lies below the prescribed level h(t) are filled up to it from a pool of
+/// particles held inactive since the start. The level is controlled once per frame: the frame
+/// interval is the control period (a step rise happens at the first frame boundary after it).
+/// The reservoir only fills; it never removes water.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reservoir {
+    /// The fluid material that fills it (a water material).
+    pub material: String,
+    /// The box whose lattice columns are kept filled [m]; free of soil.
+    pub zone: BoxShape,
+    /// The level h(t): [[t, h], …] with t [s] strictly increasing and h [m] the vertical
+    /// coordinate of the surface, linear between points and constant beyond the ends.
+    pub level: Vec<Vec<f64>>,
+    /// Particles held in reserve [-], > 0.
+    pub pool: u64,
+}
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Simulation {

@@ -3,8 +3,8 @@
 
 use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{MaterialR, Params, Real, State, V4};
-use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
 use crate::case::geometry::ADIABATIC_GAMMA;
+use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
 use rayon::prelude::*;
 

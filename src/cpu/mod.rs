@@ -189,9 +189,11 @@ impl<R: Real> State<R> {
             ]);
             let v = scene.vel[i];
             vel.push([l(v[0]), l(v[1]), l(v[2]), l(scene.density[i])]);
+            // The reservoir's pool waits inactive (in the sentinel cell) until it is needed.
+            let pooled = if i >= scene.pool_start { INACTIVE } else { 0 };
             info.push([
                 i as u32,
-                crate::model::info_flags(scene.material[i], scene.phase_of(i)),
+                crate::model::info_flags(scene.material[i], scene.phase_of(i)) | pooled,
             ]);
         }
         let mut stress_a = Vec::with_capacity(n);
@@ -483,6 +485,23 @@ impl<R: Real> Engine for CpuEngine<R> {
                 ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
             ],
         })
+    }
+
+    fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()> {
+        let l = |x: f32| R::lit(x as f64);
+        let v4 = |a: &[f32; 4]| [l(a[0]), l(a[1]), l(a[2]), l(a[3])];
+        let s = &mut self.state;
+        for &k in slots {
+            anyhow::ensure!(k < s.pos.len(), "slot {k} out of range");
+            s.pos[k] = v4(&d.pos[k]);
+            s.vel[k] = v4(&d.vel[k]);
+            s.info[k] = d.info[k];
+            s.acc[k] = v4(&d.acc[k]);
+            s.pres[k] = v4(&d.pres[k]);
+            s.rho_new[k] = l(d.vel[k][3]);
+            s.rho_lo[k] = R::zero();
+        }
+        Ok(())
     }
 
     fn restore_state(&mut self, c: &Checkpoint) -> anyhow::Result<()> {

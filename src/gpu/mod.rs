@@ -303,10 +303,7 @@ impl GpuEngine {
             stress_a: storage("stress_a", soil_n * 16),
             stress_b: storage("stress_b", soil_n * 16),
             porosity: storage("porosity", if consts.coupled { n64 * 4 } else { 0 }),
-            saturation: storage(
-                "saturation",
-                if consts.unsaturated { n64 * 4 } else { 0 },
-            ),
+            saturation: storage("saturation", if consts.unsaturated { n64 * 4 } else { 0 }),
             acc_eff: storage("acc_eff", if consts.coupled { n64 * 16 } else { 0 }),
             rho_lo: storage("rho_lo", if consts.coupled { n64 * 4 } else { 0 }),
             rho_new: storage("rho_new", n64 * 4),
@@ -1132,6 +1129,27 @@ impl Engine for GpuEngine {
                 ),
             ],
         })
+    }
+
+    fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> Result<()> {
+        let q = &self.ctx.queue;
+        let b = &self.buf;
+        for (a, e) in crate::engine::slot_runs(slots) {
+            anyhow::ensure!(e <= self.n, "slot {} out of range", e - 1);
+            let off16 = a as u64 * 16;
+            q.write_buffer(&b.pos, off16, bytemuck::cast_slice(&d.pos[a..e]));
+            q.write_buffer(&b.vel, off16, bytemuck::cast_slice(&d.vel[a..e]));
+            q.write_buffer(&b.acc, off16, bytemuck::cast_slice(&d.acc[a..e]));
+            q.write_buffer(&b.pres, off16, bytemuck::cast_slice(&d.pres[a..e]));
+            q.write_buffer(&b.info, a as u64 * 8, bytemuck::cast_slice(&d.info[a..e]));
+            let rho: Vec<f32> = d.vel[a..e].iter().map(|v| v[3]).collect();
+            q.write_buffer(&b.rho_new, a as u64 * 4, bytemuck::cast_slice(&rho));
+            if self.coupled() {
+                let zeros = vec![0f32; e - a];
+                q.write_buffer(&b.rho_lo, a as u64 * 4, bytemuck::cast_slice(&zeros));
+            }
+        }
+        Ok(())
     }
 
     fn restore_state(&mut self, c: &crate::engine::Checkpoint) -> Result<()> {

@@ -1,0 +1,190 @@
+//! The level-controlled reservoir (DESIGN §2.5): between frames, the lattice columns of the
+//! reservoir's zone are filled up to the prescribed level h(t) from a pool of particles held
+//! inactive since the start (ids `Scene::pool_start..`). Host-side and once per frame, so the
+//! engines keep their single round trip per frame; the frame interval is the control period.
+
+use crate::case::{Reservoir, Scene};
+use crate::engine::FrameData;
+use crate::model::INACTIVE;
+
+/// What the reservoir has done so far (saved in the checkpoint, so a resumed run fills alike).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReservoirState {
+    /// Next pool id to use (the pool is used in id order).
+    pub next: usize,
+    /// Time at which a fill found the pool empty [s].
+    pub exhausted_at: Option<f64>,
+    /// Per control time: (t [s], prescribed level [m], lowest column surface before the fill
+    /// [m], particles added).
+    pub series: Vec<(f64, f64, f64, usize)>,
+}
+
+impl ReservoirState {
+    pub fn new(scene: &Scene) -> Self {
+        ReservoirState {
+            next: scene.pool_start,
+            ..Default::default()
+        }
+    }
+
+    /// Pool particles never used (all inactive): not "left the domain".
+    pub fn unused(&self, scene: &Scene) -> usize {
+        scene.n() - self.next
+    }
+
+    /// The checkpoint section: next, exhausted flag, exhausted time.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let vals = [
+            self.next as f64,
+            self.exhausted_at.is_some() as u8 as f64,
+            self.exhausted_at.unwrap_or(0.0),
+        ];
+        vals.iter().flat_map(|x| x.to_le_bytes()).collect()
+    }
+
+    pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
+        let v: Vec<f64> = b
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        anyhow::ensure!(v.len() == 3, "malformed checkpoint reservoir section");
+        Ok(ReservoirState {
+            next: v[0] as usize,
+            exhausted_at: (v[1] != 0.0).then_some(v[2]),
+            series: vec![],
+        })
+    }
+}
+
+/// The prescribed level h(t) [m]: linear between the case's points, constant beyond the ends.
+pub fn level_at(r: &Reservoir, t: f64) -> f64 {
+    let l = &r.level;
+    if t <= l[0][0] {
+        return l[0][1];
+    }
+    for w in l.windows(2) {
+        if t <= w[1][0] {
+            let s = (t - w[0][0]) / (w[1][0] - w[0][0]);
+            return w[0][1] + s * (w[1][1] - w[0][1]);
+        }
+    }
+    l[l.len() - 1][1]
+}
+
+/// Lattice index range [lo, hi] of the sites of the domain lattice inside [a, b] along axis `ax`.
+fn site_range(scene: &Scene, ax: usize, a: f64, b: f64) -> (i64, i64) {
+    let (o, dp) = (scene.case.domain.min[ax], scene.spacing);
+    (
+        ((a - o) / dp - 0.5).ceil() as i64,
+        ((b - o) / dp - 0.5 - 1e-9).floor() as i64,
+    )
+}
+
+/// Fill the zone's columns up to h(t): in each column, the lattice sites below h(t) at least
+/// 3/4 of a spacing above the column's highest water particle get a pool particle at rest with
+/// the hydrostatic density of its depth below h(t). Edits `d` (the state after the frame) and
+/// returns the changed slots, which the caller writes into the engine.
+pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -> Vec<usize> {
+    let Some(r) = &scene.case.reservoir else {
+        return vec![];
+    };
+    let dim = scene.dim as usize;
+    let v = dim - 1;
+    let dp = scene.spacing;
+    let dmin = &scene.case.domain.min;
+    let o = scene.grid_origin;
+    let h = level_at(r, t);
+    let mat = scene
+        .materials
+        .iter()
+        .position(|m| m.name == r.material)
+        .expect("validated");
+    let m = &scene.materials[mat];
+    let g = -scene.gravity[v];
+    // Columns of the zone: x (2-D) or (x, y) (3-D) lattice indices.
+    let cx = site_range(scene, 0, r.zone.min[0], r.zone.max[0]);
+    let cy = if dim == 3 {
+        site_range(scene, 1, r.zone.min[1], r.zone.max[1])
+    } else {
+        (0, 0)
+    };
+    let (kz0, kz1) = site_range(scene, v, r.zone.min[v], r.zone.max[v]);
+    let ncx = (cx.1 - cx.0 + 1).max(0) as usize;
+    let ncy = (cy.1 - cy.0 + 1).max(0) as usize;
+    let z_floor = dmin[v] + (kz0 as f64 + 0.5) * dp - dp;
+    let mut surface = vec![z_floor; ncx * ncy];
+    let mut slot_of = std::collections::BTreeMap::new();
+    for k in 0..d.info.len() {
+        let id = d.info[k][0] as usize;
+        let inactive = d.info[k][1] & INACTIVE != 0;
+        if id >= st.next && inactive {
+            slot_of.insert(id, k);
+            continue;
+        }
+        if inactive
+            || scene.materials[crate::model::material_index(d.info[k][1])].phase
+                != crate::case::geometry::PHASE_WATER
+        {
+            continue;
+        }
+        let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();
+        let col = |a: usize, c: (i64, i64)| -> Option<usize> {
+            let i = ((x[a] - dmin[a]) / dp - 0.5).round() as i64;
+            (i >= c.0 && i <= c.1).then_some((i - c.0) as usize)
+        };
+        let (Some(ix), Some(iy)) = (col(0, cx), if dim == 3 { col(1, cy) } else { Some(0) }) else {
+            continue;
+        };
+        if x[v] < r.zone.min[v] - dp || x[v] > r.zone.max[v] + dp {
+            continue;
+        }
+        let s = &mut surface[iy * ncx + ix];
+        *s = s.max(x[v]);
+    }
+    let lowest = surface.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut changed = vec![];
+    'columns: for iy in 0..ncy {
+        for ix in 0..ncx {
+            let top = surface[iy * ncx + ix];
+            for kz in kz0..=kz1 {
+                let z = dmin[v] + (kz as f64 + 0.5) * dp;
+                if z >= h {
+                    break;
+                }
+                if z < top + 0.75 * dp {
+                    continue;
+                }
+                let Some(&slot) = slot_of.get(&st.next) else {
+                    st.exhausted_at.get_or_insert(t);
+                    break 'columns;
+                };
+                st.next += 1;
+                let mut w = [0.0; 3];
+                w[0] = dmin[0] + ((cx.0 + ix as i64) as f64 + 0.5) * dp;
+                if dim == 3 {
+                    w[1] = dmin[1] + ((cy.0 + iy as i64) as f64 + 0.5) * dp;
+                }
+                w[v] = z;
+                let p = m.rho0 * g * (h - z);
+                let mass = d.pos[slot][3];
+                d.pos[slot] = [
+                    (w[0] - o[0]) as f32,
+                    (w[1] - o[1]) as f32,
+                    (w[2] - o[2]) as f32,
+                    mass,
+                ];
+                d.vel[slot] = [0.0, 0.0, 0.0, m.density_at(p) as f32];
+                d.info[slot][1] &= !INACTIVE;
+                d.acc[slot] = [0.0; 4];
+                d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];
+                d.rho_lo[slot] = 0.0;
+                d.porosity[slot] = 1.0;
+                d.saturation[slot] = 1.0;
+                changed.push(slot);
+            }
+        }
+    }
+    st.series.push((t, h, lowest, changed.len()));
+    changed.sort_unstable();
+    changed
+}

@@ -1,0 +1,198 @@
+//! The level-controlled reservoir (DESIGN §2.5), `cases/reservoir_2d.toml`: a tank 0.1 m deep
+//! whose level is stepped to 0.2 m at t = 0.04 s.
+//! - The level is reached at the first control time and held: every column's surface (its
+//!   highest particle, half a spacing under the level on the lattice) within 1.5 dp of h(t).
+//! - The water added is exactly the lattice's: 10 rows × 40 columns = 400 particles; none lost.
+//! - The tank ends hydrostatic for the new level (p within 3 % of ρ g h at the floor).
+//! - Both engines; a resumed run fills alike (bit-identical frames); bad keys name themselves.
+
+mod common;
+use sanso::cpu::CpuEngine;
+use sanso::gpu::GpuEngine;
+use sanso::sim::run;
+use std::path::Path;
+use std::process::Command;
+
+fn check_level(engine: &str) {
+    let scene = common::case_with("reservoir_2d.toml", &[]);
+    let out = common::tmp_dir(&format!("reservoir-{engine}"));
+    let s = match engine {
+        "cpu" => run(
+            &scene,
+            &mut CpuEngine::<f32>::new(&scene),
+            &common::quiet(&out),
+        ),
+        _ => {
+            let Some(ctx) = common::gpu() else { return };
+            run(
+                &scene,
+                &mut GpuEngine::new(ctx, &scene).unwrap(),
+                &common::quiet(&out),
+            )
+        }
+    }
+    .unwrap();
+    let j = common::run_json(&out);
+    let r = &j["reservoir"];
+    assert_eq!(r["used"], 400, "{engine}: water added {}", r["used"]);
+    assert!(r["exhausted_at"].is_null());
+    assert_eq!(j["deactivated"], 0, "{engine}: particles lost");
+    let dp = 0.01;
+    for c in r["control"].as_array().unwrap() {
+        let (t, h, low) = (
+            c["time"].as_f64().unwrap(),
+            c["level"].as_f64().unwrap(),
+            c["lowest_surface"].as_f64().unwrap(),
+        );
+        // Before each fill the columns may have sunk; after the step the fill holds them.
+        if t > 0.05 {
+            assert!(
+                (h - low).abs() < 1.5 * dp,
+                "{engine}: at t = {t} the lowest surface {low:.4} m is not within 1.5 dp of {h} m"
+            );
+        }
+    }
+    // Hydrostatic for the new level: the floor row's pressure, averaged over the frames after
+    // the rise (the step rings acoustically at 4H/c = 32 ms, lightly damped: ±25 % at 0.3 s).
+    let read = |k: usize, name: &str| {
+        let path = out.join(format!("frames/{k:06}/{name}"));
+        std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    };
+    let (mut p_sum, mut frames) = (0.0, 0.0);
+    for k in 4..=s.frames - 1 {
+        let x: Vec<f32> = npyz::NpyFile::new(&read(k, "x.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let p: Vec<f32> = npyz::NpyFile::new(&read(k, "p.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let ph: Vec<u8> = npyz::NpyFile::new(&read(k, "phase.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let act: Vec<u8> = npyz::NpyFile::new(&read(k, "active.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let (mut sum, mut n) = (0.0, 0.0);
+        for i in 0..ph.len() {
+            let (xx, yy) = (x[2 * i] as f64, x[2 * i + 1] as f64);
+            if ph[i] == 1 && act[i] == 1 && yy < 0.01 && (xx - 0.2).abs() < 0.1 {
+                sum += p[i] as f64;
+                n += 1.0;
+            }
+        }
+        p_sum += sum / n;
+        frames += 1.0;
+    }
+    let p = p_sum / frames;
+    let exact = 1000.0 * 9.81 * (0.2 - 0.005);
+    eprintln!("{engine}: time-mean floor pressure {p:.1} Pa vs {exact:.1} Pa over {frames} frames");
+    assert!(
+        (p - exact).abs() < 0.03 * exact,
+        "{engine}: floor pressure {p:.1} Pa"
+    );
+}
+
+#[test]
+fn reservoir_reaches_and_holds_its_level_cpu() {
+    check_level("cpu");
+}
+
+#[test]
+fn reservoir_reaches_and_holds_its_level_gpu() {
+    check_level("gpu");
+}
+
+fn sanso() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_sanso"))
+}
+
+#[test]
+fn a_resumed_reservoir_run_fills_alike() {
+    let dir = common::tmp_dir("reservoir-resume");
+    let case = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/reservoir_2d.toml");
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let run_ok = |args: &[&str]| {
+        let o = sanso().args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let c = case.to_str().unwrap();
+    let (a_s, b_s) = (a.to_str().unwrap(), b.to_str().unwrap());
+    run_ok(&[
+        "run",
+        c,
+        "--backend",
+        "cpu",
+        "--no-pictures",
+        "--out",
+        a_s,
+        "--until",
+        "0.1",
+    ]);
+    // Stop after frame 1 (t = 0.02 s), before the step rise at the frame of 0.04 s.
+    run_ok(&[
+        "run",
+        c,
+        "--backend",
+        "cpu",
+        "--no-pictures",
+        "--out",
+        b_s,
+        "--frames",
+        "1",
+    ]);
+    run_ok(&[
+        "run",
+        c,
+        "--backend",
+        "cpu",
+        "--no-pictures",
+        "--resume",
+        b_s,
+        "--until",
+        "0.1",
+    ]);
+    for k in 2..=5 {
+        for name in ["x", "v", "rho", "p", "active"] {
+            let fa = std::fs::read(a.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
+            let fb = std::fs::read(b.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
+            assert!(fa == fb, "frame {k} {name}.npy differs after resume");
+        }
+    }
+    let (ja, jb) = (common::run_json(&a), common::run_json(&b));
+    assert_eq!(ja["reservoir"]["used"], jb["reservoir"]["used"]);
+}
+
+#[test]
+fn bad_reservoir_keys_name_themselves() {
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/reservoir_2d.toml"),
+    )
+    .unwrap();
+    for (from, to, key) in [
+        (
+            "material = \"water\"\nzone",
+            "material = \"oil\"\nzone",
+            "reservoir.material",
+        ),
+        (
+            "max = [0.4, 0.4] }   # m: the whole",
+            "max = [0.5, 0.4] }   # m: the whole",
+            "reservoir.zone",
+        ),
+        (
+            "[0.03, 0.1], [0.04, 0.2]",
+            "[0.03, 0.1], [0.03, 0.2]",
+            "reservoir.level[2]",
+        ),
+        ("pool = 600 ", "pool = 0 ", "reservoir.pool"),
+    ] {
+        assert!(base.contains(from), "{from}");
+        let text = base.replacen(from, to, 1);
+        let err = sanso::case::parse_case(&text, Path::new("r.toml")).unwrap_err();
+        assert!(err.to_string().contains(key), "{key}: {err}");
+    }
+}
