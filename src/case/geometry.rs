@@ -543,17 +543,14 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         ));
     }
 
-    // Free-surface height of each body, for the hydrostatic start.
-    let mut top = vec![f64::NEG_INFINITY; case.bodies.len()];
-    // ... and of each lattice column of each body, for the geostatic start of soil under a
-    // sloping surface.
+    // The top of each lattice column of each body, for the hydrostatic start of fluids and the
+    // geostatic start of soil under a sloping surface.
     let mut column_top: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
     // ... and the water surface over each lattice column (for the buoyant weight of soil).
     let mut water_top: BTreeMap<(i64, i64), f64> = BTreeMap::new();
     for ((idx, layer), (bi, mi)) in &sites {
         let bi = *bi;
         let z_top = site(dim - 1, idx[dim - 1]) + 0.5 * dp;
-        top[bi] = top[bi].max(z_top);
         let col = if dim == 3 {
             (bi, idx[0], idx[1])
         } else {
@@ -589,7 +586,8 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         .map(|((idx, _), (bi, _))| (*idx, excess(*bi, site(dim - 1, idx[dim - 1]))))
         .collect();
 
-    // Hydrostatic start: ρ0 g (top − z) below the body's top, plus, where the body's column
+    // Hydrostatic start: ρ0 g (top − z) below the top of the body's lattice column, plus, where
+    // that column
     // lies under another hydrostatic fluid body (a bubble in water), that body's pressure at
     // the interface.
     let fluid_site = |idx: &[i64; 3]| sites.get(&(*idx, 0u8)).copied();
@@ -630,7 +628,14 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                     mi = mj;
                 }
                 _ => {
-                    p += rho0 * g_vert * (top[bi] - z);
+                    // Below the top of this body's own lattice column (the Dupuit start under a
+                    // sloping water table; for a flat-topped body the body's top).
+                    let col = if dim == 3 {
+                        (bi, cur[0], cur[1])
+                    } else {
+                        (bi, cur[0], 0)
+                    };
+                    p += rho0 * g_vert * (column_top[&col] - z);
                     return p;
                 }
             }
