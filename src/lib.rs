@@ -11,6 +11,7 @@ pub mod bench;
 pub mod case;
 pub mod check;
 pub mod cpu;
+pub mod derived;
 pub mod effects;
 pub mod engine;
 pub mod gpu;

@@ -213,6 +213,15 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
     if crate::effects::effects(scene).contains(&"partial_saturation") {
         output::write_npy(&tmp.join("saturation.npy"), &[n], &f.saturation)?;
     }
+    if has_pore_water(scene) {
+        let line = crate::derived::phreatic_line(scene, f);
+        let flat: Vec<f32> = line.iter().flatten().map(|c| *c as f32).collect();
+        output::write_npy(
+            &tmp.join("phreatic.npy"),
+            &[line.len() as u64, dim as u64],
+            &flat,
+        )?;
+    }
     // Replacing a frame (a resumed run redoes one): move the old one aside first, so that a
     // crash never leaves frame `index` missing.
     let old = frames.join(format!(".{index:06}.old"));
@@ -227,6 +236,12 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
         std::fs::remove_dir_all(&old)?;
     }
     Ok(())
+}
+
+/// Soil and water together: frames carry the phreatic line, pictures draw it.
+fn has_pore_water(scene: &Scene) -> bool {
+    let c = scene.counts();
+    c[PHASE_SOIL as usize] > 0 && c[crate::case::geometry::PHASE_WATER as usize] > 0
 }
 
 /// Write a frame as `vtk/NNNNNN.vtu`: the same fields as the `.npy` frames, 3-D points and
@@ -388,6 +403,12 @@ pub fn write_picture(
         ),
     };
     let vel: Vec<[f32; 2]> = idx.iter().map(|&i| [f.v[i][0], f.v[i][d - 1]]).collect();
+    let line: Option<Vec<[f32; 2]>> = has_pore_water(scene).then(|| {
+        crate::derived::phreatic_line(scene, f)
+            .iter()
+            .map(|p| [p[0] as f32, p[1] as f32])
+            .collect()
+    });
     let lo = [scene.grid_origin[0], scene.grid_origin[d - 1]];
     let hi = [
         lo[0] + scene.grid_extent[0],
@@ -407,6 +428,7 @@ pub fn write_picture(
         range: None,
         colormap: cmap,
         arrows: if arrows { Some(&vel) } else { None },
+        polyline: line.as_deref(),
     };
     picture::write_png(&spec, path).with_context(|| format!("writing {}", path.display()))
 }
@@ -497,7 +519,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                           readbacks: u64,
                           failure: Option<String>,
                           deactivated: usize,
-                          res: &crate::reservoir::ReservoirState|
+                          res: &crate::reservoir::ReservoirState,
+                          events: &crate::derived::Events|
      -> Result<()> {
         let reservoir_json = scene.case.reservoir.as_ref().map(|r| {
             json!({
@@ -527,6 +550,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "counts": {"wall": counts[0], "water": counts[1], "air": counts[2], "soil": counts[3], "total": scene.n()},
             "deactivated": deactivated,
             "reservoir": reservoir_json,
+            "events": events.log,
             "effects": effects,
             "passes": passes,
             "spacing": scene.spacing, "h": scene.h,
@@ -544,10 +568,22 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     };
 
     let mut reservoir = crate::reservoir::ReservoirState::new(scene);
+    let mut events = crate::derived::Events::new(scene);
+    let soil_scene = counts[PHASE_SOIL as usize] > 0;
     let progress = Progress::new(opts.progress, n_frames);
     // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
     let (first_k, mut t, mut last_step) = if opts.resume {
         let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes)?;
+        if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
+            let doc: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+            events.log = doc["events"]
+                .as_array()
+                .cloned()
+                .unwrap_or_default()
+                .into_iter()
+                .filter(|e| e["time"].as_f64().is_some_and(|te| te <= t0))
+                .collect();
+        }
         if scene.case.reservoir.is_some() {
             let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
             reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
@@ -572,6 +608,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                         Some(format!("{err:#}")),
                         0,
                         &reservoir,
+                        &events,
                     );
                     return Err(err);
                 }
@@ -618,6 +655,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 Some(msg.clone()),
                 deact,
                 &reservoir,
+                &events,
             )?;
             progress.finish();
             if k == 0 {
@@ -696,7 +734,12 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         let sps = frame.step.saturating_sub(last_step) as f64 / wall;
         last_step = frame.step;
         last_wall = Instant::now();
-        frames_json.push(json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short}));
+        let mut fj = json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short});
+        if soil_scene {
+            events.observe(scene, &frame);
+            fj["crest"] = json!(events.crest(&frame, scene.dim as usize));
+        }
+        frames_json.push(fj);
         let deact = frame.deactivated();
         progress.frame(k, n_frames, t, frame.step, sps);
         last = Some(frame);
@@ -713,6 +756,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             None,
             deact,
             &reservoir,
+            &events,
         )?;
     }
     progress.finish();
@@ -726,6 +770,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         None,
         deact,
         &reservoir,
+        &events,
     )?;
     Ok(RunSummary {
         status: status.into(),

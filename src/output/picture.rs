@@ -83,6 +83,9 @@ pub struct PictureSpec<'a> {
     /// most about 600 arrows appear; arrows are scaled so that the largest
     /// finite speed over all points is 6 % of the image width.
     pub arrows: Option<&'a [[f32; 2]]>,
+    /// A polyline in metres (x, vertical) drawn over the particles as a dashed white-on-black
+    /// line (the phreatic line); consecutive points are joined.
+    pub polyline: Option<&'a [[f32; 2]]>,
 }
 
 type Rgb = [u8; 3];
@@ -696,6 +699,9 @@ pub fn render_rgb(spec: &PictureSpec) -> (u32, u32, Vec<u8>) {
     if let Some(vel) = spec.arrows {
         draw_arrows(&mut canvas, &layout, spec.points, vel);
     }
+    if let Some(line) = spec.polyline {
+        draw_dashed(&mut canvas, &layout, line);
+    }
     canvas.outline(plot, FRAME);
 
     // Title (1x if it does not fit at 2x) and colour bar label.
@@ -731,6 +737,38 @@ pub fn render_rgb(spec: &PictureSpec) -> (u32, u32, Vec<u8>) {
         }
     }
     (layout.width as u32, layout.height as u32, canvas.px)
+}
+
+/// A dashed polyline (8 px on, 5 px off), black with a white edge so that it shows on any
+/// colour; see [`PictureSpec::polyline`].
+fn draw_dashed(canvas: &mut Canvas, layout: &Layout, line: &[[f32; 2]]) {
+    let plot = layout.plot;
+    let mut on = vec![];
+    let mut run = 0.0f64;
+    for w in line.windows(2) {
+        let (a, b) = (layout.world_to_px(w[0]), layout.world_to_px(w[1]));
+        if !(a.iter().chain(b.iter()).all(|c| c.is_finite())) {
+            continue;
+        }
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let steps = len.ceil().max(1.0) as i64;
+        for s in 0..steps {
+            let t = s as f64 / steps as f64;
+            if (run + t * len) % 13.0 < 8.0 {
+                let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+                on.push((x.floor() as i64, y.floor() as i64));
+            }
+        }
+        run += len;
+    }
+    for &(x, y) in &on {
+        for (dx, dy) in [(0, -1), (0, 1), (-1, 0), (1, 0)] {
+            canvas.pixel(x + dx, y + dy, [255, 255, 255], &plot);
+        }
+    }
+    for &(x, y) in &on {
+        canvas.pixel(x, y, [0, 0, 0], &plot);
+    }
 }
 
 /// Velocity arrows for every k-th point, see [`PictureSpec::arrows`].
@@ -868,6 +906,7 @@ mod tests {
             range: Some((0.0, 1.0)),
             colormap: Colormap::Viridis,
             arrows: None,
+            polyline: None,
         }
     }
 

@@ -1,0 +1,125 @@
+//! The saturated levee under a rising river (seed fig. 9), `cases/levee_saturated_2d.toml` at
+//! its bundled resolution (dp = 0.01 m, 15 particles over the height): the seed's model test and
+//! its analysis both see the failure start at the landside toe and climb toward the crest.
+//! Checked: the first soil to yield (ε_p > 1 %) lies at the landside toe (it started within
+//! 0.2 m of the toe and in the lowest third of the height), no crest particle has yielded by
+//! then, and the yielded landside zone reaches higher later; run.json logs the first yield
+//! there; every frame carries a phreatic line inside the levee.
+
+mod common;
+use sanso::cpu::CpuEngine;
+use sanso::engine::Engine;
+use sanso::gpu::GpuEngine;
+use sanso::sim::run;
+
+const SOIL: u8 = 3;
+
+/// Per frame: (time, highest initial height of the yielded landside particles, yielded crest
+/// particles, yielded particles in all).
+fn yield_history(
+    out: &std::path::Path,
+    scene: &sanso::case::Scene,
+) -> Vec<(f64, f64, usize, usize)> {
+    let j = common::run_json(out);
+    let mut hist = vec![];
+    for f in j["frames"].as_array().unwrap() {
+        let k = f["index"].as_u64().unwrap() as usize;
+        let dir = out.join(format!("frames/{k:06}"));
+        let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
+        let eps: Vec<f32> = npyz::NpyFile::new(&read("eps_p.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let phase: Vec<u8> = npyz::NpyFile::new(&read("phase.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        let line: Vec<f32> = npyz::NpyFile::new(&read("phreatic.npy")[..])
+            .unwrap()
+            .into_vec()
+            .unwrap();
+        // The phreatic line crosses the levee: points inside its base [0.25, 1.1].
+        let inside = line.chunks(2).filter(|p| p[0] > 0.3 && p[0] < 1.05).count();
+        assert!(
+            inside > 20,
+            "frame {k}: phreatic line has {inside} points in the levee"
+        );
+        let (mut land_top, mut crest, mut all) = (-1.0f64, 0, 0);
+        for i in 0..phase.len() {
+            if phase[i] != SOIL || eps[i] <= 0.01 {
+                continue;
+            }
+            all += 1;
+            let (x0, z0) = (scene.pos[i][0], scene.pos[i][1]);
+            if z0 > 0.12 {
+                crest += 1;
+            }
+            if x0 > 0.9 {
+                land_top = land_top.max(z0);
+            }
+        }
+        hist.push((f["time"].as_f64().unwrap(), land_top, crest, all));
+    }
+    hist
+}
+
+fn check_levee(engine: &str, until: &str, expect_climb: bool) {
+    let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 2.5 ", until)]);
+    let out = common::tmp_dir(&format!("levee-{engine}"));
+    let s = match engine {
+        "cpu" => run(
+            &scene,
+            &mut CpuEngine::<f32>::new(&scene),
+            &common::quiet(&out),
+        ),
+        _ => {
+            let Some(ctx) = common::gpu() else { return };
+            let mut e = GpuEngine::new(ctx, &scene).unwrap();
+            eprintln!("levee on {}", e.describe());
+            run(&scene, &mut e, &common::quiet(&out))
+        }
+    }
+    .unwrap_or_else(|e| panic!("{engine}: {e:#}"));
+    assert!(s.last.first_non_finite().is_none());
+    let hist = yield_history(&out, &scene);
+    for h in &hist {
+        eprintln!(
+            "{engine}: t = {:.2} s: landside yield up to z0 = {:.3} m, crest {}, all {}",
+            h.0, h.1, h.2, h.3
+        );
+    }
+    let first = hist.iter().find(|h| h.3 > 0).expect("no soil yielded");
+    assert!(
+        first.1 >= 0.0,
+        "{engine}: the first yield is not on the landside: {first:?}"
+    );
+    assert!(
+        first.1 < 0.05,
+        "{engine}: the first landside yield is not at the toe: {first:?}"
+    );
+    assert_eq!(
+        first.2, 0,
+        "{engine}: the crest yielded as early as the toe"
+    );
+    let j = common::run_json(&out);
+    let ev = &j["events"][0];
+    assert_eq!(ev["kind"], "first_yield");
+    assert!(ev["initial_x"][0].as_f64().unwrap() > 0.9, "{ev}");
+    if expect_climb {
+        let last = hist.last().unwrap();
+        assert!(
+            last.1 >= first.1 + 0.03,
+            "{engine}: the landside yield did not climb: {first:?} → {last:?}"
+        );
+    }
+}
+
+#[test]
+fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
+    check_levee("cpu", "end_time = 0.6 ", true);
+}
+
+#[test]
+fn saturated_levee_first_yields_at_the_landside_toe_gpu() {
+    check_levee("gpu", "end_time = 0.2 ", false);
+}
