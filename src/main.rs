@@ -21,6 +21,9 @@ struct Cli {
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
 enum Backend {
+    /// A hardware GPU when there is one, else the CPU engine (a software GPU adapter such as
+    /// lavapipe is slower than the CPU engine).
+    Auto,
     Gpu,
     Cpu,
 }
@@ -36,7 +39,7 @@ enum Command {
     /// Run a case and write frames (.npy), run.json and pictures.
     Run {
         case: PathBuf,
-        #[arg(long, value_enum, default_value = "gpu")]
+        #[arg(long, value_enum, default_value = "auto")]
         backend: Backend,
         /// CPU engine precision.
         #[arg(long, value_enum, default_value = "f64")]
@@ -142,8 +145,25 @@ fn real_main() -> Result<()> {
                 .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
             // Ctrl-C / SIGTERM: finish with a final frame and run.json marked "interrupted".
             let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
+            let backend = match backend {
+                Backend::Auto => match GpuContext::new(adapter.as_deref()) {
+                    Ok(ctx) if ctx.info.device_type != wgpu::DeviceType::Cpu => Backend::Gpu,
+                    Ok(ctx) => {
+                        eprintln!(
+                            "sanso: the only GPU adapter is a software one ({}): running on the CPU engine (--backend gpu to use it anyway)",
+                            ctx.info.name
+                        );
+                        Backend::Cpu
+                    }
+                    Err(_) => {
+                        eprintln!("sanso: no GPU adapter: running on the CPU engine");
+                        Backend::Cpu
+                    }
+                },
+                b => b,
+            };
             let mut engine: Box<dyn Engine> = match (backend, precision) {
-                (Backend::Gpu, _) => Box::new(GpuEngine::new(
+                (Backend::Gpu | Backend::Auto, _) => Box::new(GpuEngine::new(
                     GpuContext::new(adapter.as_deref())?,
                     &scene,
                 )?),
