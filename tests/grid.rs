@@ -44,6 +44,7 @@ box = {{ min = [0.0, 0.0], max = [0.05, 0.05] }}
     s.mass = vec![0.1; n];
     s.material = vec![1; n];
     s.stress = vec![[0.0; 6]; n];
+    s.pool_start = n;
     s
 }
 

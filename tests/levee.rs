@@ -64,7 +64,7 @@ fn yield_history(
 }
 
 fn check_levee(engine: &str, until: &str, expect_climb: bool) {
-    let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 2.5 ", until)]);
+    let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
     let s = match engine {
         "cpu" => run(
@@ -122,4 +122,47 @@ fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
 #[test]
 fn saturated_levee_first_yields_at_the_landside_toe_gpu() {
     check_levee("gpu", "end_time = 0.2 ", false);
+}
+
+/// Hard case (issue 6): the river rises by half the levee's height (0.075 m) in one 0.01 s
+/// control period and the run stays finite (no watchdog, no NaN) while the surge hits the
+/// riverside slope.
+fn sudden_rise(engine: &str, until: &str) {
+    let scene = common::case_with(
+        "levee_saturated_2d.toml",
+        &[
+            ("end_time = 1.5 ", until),
+            ("frame_interval = 0.05 ", "frame_interval = 0.01 "),
+            (
+                "level = [[0.0, 0.1], [0.05, 0.1], [0.15, 0.14]]",
+                "level = [[0.0, 0.05], [0.01, 0.05], [0.011, 0.125]]",
+            ),
+            ("max = [0.5, 0.1] }   # m", "max = [0.375, 0.05] }   # m"),
+            ("[0.5, 0.1], [0.25, 0.1]]", "[0.375, 0.05], [0.25, 0.05]]"),
+        ],
+    );
+    let out = common::tmp_dir(&format!("levee-rise-{engine}"));
+    let s = match engine {
+        "cpu" => run(&scene, &mut CpuEngine::<f32>::new(&scene), &common::quiet(&out)),
+        _ => {
+            let Some(ctx) = common::gpu() else { return };
+            run(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &common::quiet(&out))
+        }
+    }
+    .unwrap_or_else(|e| panic!("{engine}: sudden rise: {e:#}"));
+    assert!(s.last.first_non_finite().is_none());
+    let j = common::run_json(&out);
+    let used = j["reservoir"]["used"].as_u64().unwrap();
+    eprintln!("{engine}: sudden rise: {used} particles added, t = {:.2} s", s.time);
+    assert!(used > 150, "{engine}: the rise added {used} particles");
+}
+
+#[test]
+fn sudden_rise_of_half_the_height_stays_stable_cpu() {
+    sudden_rise("cpu", "end_time = 0.2 ");
+}
+
+#[test]
+fn sudden_rise_of_half_the_height_stays_stable_gpu() {
+    sudden_rise("gpu", "end_time = 0.05 ");
 }
