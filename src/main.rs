@@ -272,6 +272,12 @@ fn real_main() -> Result<()> {
                 .map(|p| p.name())
                 .collect();
             println!("passes      frame_begin | {}", passes.join(" → "));
+            if let Some(r) = &scene.case.reservoir {
+                println!(
+                    "reservoir   {} in x ∈ [{}, {}] m, level h(t) = {:?} [s, m], pool {} particles (filled once per frame)",
+                    r.material, r.zone.min[0], r.zone.max[0], r.level, r.pool
+                );
+            }
             println!(
                 "dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time",
                 scene.estimated_dt(),

@@ -255,8 +255,10 @@ pub fn write_vtk_frame(out: &Path, index: usize, f: &HostFrame) -> Result<()> {
             .collect();
     let v: Vec<f32> = f.v.iter().flatten().copied().collect();
     let stress: Vec<f32> = f.stress.iter().flatten().copied().collect();
-    let soil_fields = if f.phase.iter().any(|p| *p as u32 == PHASE_SOIL) {
-        vec![
+    let has_soil = f.phase.iter().any(|p| *p as u32 == PHASE_SOIL);
+    let has_fluid = f.phase.iter().any(|p| crate::cpu::fluid::is_fluid(*p as u32));
+    let soil_fields = if has_soil {
+        let mut v = vec![
             Field::F32 {
                 name: "stress",
                 components: 6,
@@ -267,7 +269,21 @@ pub fn write_vtk_frame(out: &Path, index: usize, f: &HostFrame) -> Result<()> {
                 components: 1,
                 data: &f.eps_p,
             },
-        ]
+        ];
+        if has_fluid {
+            // The same fields as porosity.npy and saturation.npy.
+            v.push(Field::F32 {
+                name: "porosity",
+                components: 1,
+                data: &f.porosity,
+            });
+            v.push(Field::F32 {
+                name: "saturation",
+                components: 1,
+                data: &f.saturation,
+            });
+        }
+        v
     } else {
         vec![]
     };
