@@ -16,6 +16,9 @@
 // Porosity seen by each particle (coupled scenes; read only when params.coupled = 1).
 @group(0) @binding(8) var<storage, read> porosity: array<f32>;
 
+// Keep in sync with cpu::fluid::PORE_PRESSURE_GAIN.
+const PORE_PRESSURE_GAIN: f32 = 4.0;
+
 fn porosity_of(k: u32) -> f32 {
     if params.coupled == 1u { return porosity[k]; }
     return 1.0;
@@ -72,9 +75,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let vol_j = m_j / rho_j;
                     let v_ij = v_i - vel[j].xyz;
                     // Weighted by the true densities: the partial ones jump with the porosity.
+                    let phi_j = porosity_of(j);
                     let ti = rho_i / phi_i;
-                    let tj = rho_j / porosity_of(j);
-                    let p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                    let tj = rho_j / phi_j;
+                    var p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                    if !is_wall && phase_j != mi.phase {
+                        // Water–air pair across a porosity contrast: toward one pore pressure
+                        // (cpu::fluid::pore_pressure_share).
+                        let beta = min(PORE_PRESSURE_GAIN * abs(phi_i - phi_j), 1.0);
+                        let g_r = dot(params.gravity.xyz, r);
+                        let p_mid = 0.5 * (p_i + p_j) - 0.25 * (ti - tj) * g_r;
+                        p_tilde += beta * (p_mid - p_tilde);
+                    }
                     let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
                     a -= fp * gw;
 

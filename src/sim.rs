@@ -256,7 +256,10 @@ pub fn write_vtk_frame(out: &Path, index: usize, f: &HostFrame) -> Result<()> {
     let v: Vec<f32> = f.v.iter().flatten().copied().collect();
     let stress: Vec<f32> = f.stress.iter().flatten().copied().collect();
     let has_soil = f.phase.iter().any(|p| *p as u32 == PHASE_SOIL);
-    let has_fluid = f.phase.iter().any(|p| crate::cpu::fluid::is_fluid(*p as u32));
+    let has_fluid = f
+        .phase
+        .iter()
+        .any(|p| crate::cpu::fluid::is_fluid(*p as u32));
     let soil_fields = if has_soil {
         let mut v = vec![
             Field::F32 {

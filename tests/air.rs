@@ -188,3 +188,35 @@ fn unsaturated_column_stays_at_rest_cpu() {
 fn unsaturated_column_stays_at_rest_gpu() {
     check_unsaturated_column("gpu");
 }
+
+/// Hard case: water ponded on dry sand with pore air (`cases/wetting_2d.toml`) runs its 0.05 s
+/// without the watchdog (it fired at 0.011 s before the pore pressure of water–air pairs across
+/// the soil's porosity ramp), the soil at rest (< 5 mm/s).
+fn check_wetting(engine: &str) {
+    let scene = common::case_with("wetting_2d.toml", &[]);
+    let tag = format!("wetting-{engine}");
+    let Some(s) = run_on(engine, &scene, &tag) else {
+        return;
+    };
+    assert!(
+        s.last.first_non_finite().is_none(),
+        "{tag}: non-finite state"
+    );
+    let f = &s.last;
+    let soil_v = (0..f.x.len())
+        .filter(|&i| f.phase[i] == SOIL)
+        .map(|i| f.speed(i) as f64)
+        .fold(0.0, f64::max);
+    eprintln!("{tag}: {} steps, soil at most {soil_v:.2e} m/s", s.steps);
+    assert!(soil_v < 5e-3, "{tag}: the soil moves at {soil_v:.2e} m/s");
+}
+
+#[test]
+fn water_ponded_on_dry_sand_stays_stable_cpu() {
+    check_wetting("cpu");
+}
+
+#[test]
+fn water_ponded_on_dry_sand_stays_stable_gpu() {
+    check_wetting("gpu");
+}

@@ -234,3 +234,9 @@ fn every_stage_agrees_unsaturated_column() {
     // Soil, pore water and pore air: saturation, relative permeability and the air's drag.
     stages_agree("unsaturated_column_2d.toml", &[]);
 }
+
+#[test]
+fn every_stage_agrees_wetting() {
+    // Water–air pairs across the soil's porosity ramp (the pore pressure share).
+    stages_agree("wetting_2d.toml", &[]);
+}

@@ -143,17 +143,28 @@ fn sudden_rise(engine: &str, until: &str) {
     );
     let out = common::tmp_dir(&format!("levee-rise-{engine}"));
     let s = match engine {
-        "cpu" => run(&scene, &mut CpuEngine::<f32>::new(&scene), &common::quiet(&out)),
+        "cpu" => run(
+            &scene,
+            &mut CpuEngine::<f32>::new(&scene),
+            &common::quiet(&out),
+        ),
         _ => {
             let Some(ctx) = common::gpu() else { return };
-            run(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), &common::quiet(&out))
+            run(
+                &scene,
+                &mut GpuEngine::new(ctx, &scene).unwrap(),
+                &common::quiet(&out),
+            )
         }
     }
     .unwrap_or_else(|e| panic!("{engine}: sudden rise: {e:#}"));
     assert!(s.last.first_non_finite().is_none());
     let j = common::run_json(&out);
     let used = j["reservoir"]["used"].as_u64().unwrap();
-    eprintln!("{engine}: sudden rise: {used} particles added, t = {:.2} s", s.time);
+    eprintln!(
+        "{engine}: sudden rise: {used} particles added, t = {:.2} s",
+        s.time
+    );
     assert!(used > 150, "{engine}: the rise added {used} particles");
 }
 

@@ -44,6 +44,26 @@ pub fn density_eos<R: Real>(m: &MaterialR<R>, p: R) -> R {
     }
 }
 
+/// Gain of [`pore_pressure_share`] (keep in sync with fluid_forces.wgsl).
+pub const PORE_PRESSURE_GAIN: f64 = 4.0;
+
+/// Share β = min(1, G |φ_i − φ_j|) of the pore pressure
+/// p_mid = (p_i + p_j)/2 − (ρ_i − ρ_j) g·r_ij/4 (each side's pressure carried to the pair's
+/// midpoint along its own hydrostatic gradient, as the walls extrapolate theirs) in the pressure
+/// of a water–air pair, against Hu & Adams' (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j). That weighting
+/// gives both sides of the pair the air's pressure: a particle's own pressure enters its
+/// water–air pairs with weight ≈ 1 (air) or ≈ 0 (water) and its like pairs with ½, so an
+/// overpressure pushes it from the water's side toward the air's. Where water ponds on soil
+/// whose pores hold air, that direction runs down the porosity ramp of `fluid_porosity`: the push
+/// lowers φ and so raises the true density ρ̄/φ (ρ̄ stays: the continuity sees a displacement
+/// among fluid neighbours), an instability growing at ~7000/s. p_mid takes both pressures with
+/// weight ½ (no self-push) and keeps each phase hydrostatic. β = 0 in free fluid (a bubble: both
+/// φ = 1) and inside uniform soil (a water table: equal φ), where nothing changes.
+#[inline]
+pub fn pore_pressure_share<R: Real>(phi_i: R, phi_j: R) -> R {
+    (R::lit(PORE_PRESSURE_GAIN) * (phi_i - phi_j).abs()).min(R::one())
+}
+
 /// The porosity a fluid particle sees (1 outside coupled scenes).
 #[inline]
 pub fn porosity<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
@@ -271,8 +291,18 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
                 let vol_j = m_j / rho_j;
                 // Weighted by the true densities: the partial ones jump with the porosity.
-                let (ti, tj) = (rho_i / phi_i, rho_j / porosity(p, s, j));
-                let p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                let phi_j = porosity(p, s, j);
+                let (ti, tj) = (rho_i / phi_i, rho_j / phi_j);
+                let mut p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                if !is_wall && phase_j != mi.phase {
+                    // A water–air pair across a porosity contrast (the soil's surface): toward
+                    // one pore pressure, each side carried to the midpoint along its own
+                    // hydrostatic gradient (see `pore_pressure_share`).
+                    let beta = pore_pressure_share(phi_i, phi_j);
+                    let g_r = dot3(p.gravity, r);
+                    let p_mid = (p_i + p_j) * R::lit(0.5) - (ti - tj) * g_r * R::lit(0.25);
+                    p_tilde = p_tilde + beta * (p_mid - p_tilde);
+                }
                 let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
                 for a in 0..3 {
                     acc[a] = acc[a] - fp * gw[a];
