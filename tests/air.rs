@@ -7,26 +7,14 @@
 
 mod common;
 use sanso::case::Scene;
-use sanso::cpu::CpuEngine;
-use sanso::gpu::GpuEngine;
-use sanso::sim::{run, RunSummary};
+use sanso::sim::RunSummary;
 
 const WATER: u8 = 1;
 const AIR: u8 = 2;
 const SOIL: u8 = 3;
 
 fn run_on(engine: &str, scene: &Scene, tag: &str) -> Option<RunSummary> {
-    let out = common::quiet(&common::tmp_dir(tag));
-    Some(
-        match engine {
-            "cpu" => run(scene, &mut CpuEngine::<f64>::new(scene), &out),
-            _ => {
-                let ctx = common::gpu()?;
-                run(scene, &mut GpuEngine::new(ctx, scene).unwrap(), &out)
-            }
-        }
-        .unwrap_or_else(|e| panic!("{tag}: {e:#}")),
-    )
+    common::run_on(engine, scene, &common::tmp_dir(tag))
 }
 
 /// A uniform block of dry sand (no gravity, no walls) whose pore air moves at v0 along x.

@@ -7,10 +7,6 @@
 //! there; every frame carries a phreatic line inside the levee.
 
 mod common;
-use sanso::cpu::CpuEngine;
-use sanso::engine::Engine;
-use sanso::gpu::GpuEngine;
-use sanso::sim::run;
 
 const SOIL: u8 = 3;
 
@@ -25,19 +21,9 @@ fn yield_history(
     for f in j["frames"].as_array().unwrap() {
         let k = f["index"].as_u64().unwrap() as usize;
         let dir = out.join(format!("frames/{k:06}"));
-        let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
-        let eps: Vec<f32> = npyz::NpyFile::new(&read("eps_p.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let phase: Vec<u8> = npyz::NpyFile::new(&read("phase.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let line: Vec<f32> = npyz::NpyFile::new(&read("phreatic.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
+        let eps: Vec<f32> = common::npy(&dir, "eps_p.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let line: Vec<f32> = common::npy(&dir, "phreatic.npy");
         // The phreatic line crosses the levee: points inside its base [0.25, 1.1].
         let inside = line.chunks(2).filter(|p| p[0] > 0.3 && p[0] < 1.05).count();
         assert!(
@@ -66,20 +52,13 @@ fn yield_history(
 fn check_levee(engine: &str, until: &str, expect_climb: bool) {
     let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
-    let s = match engine {
-        "cpu" => run(
-            &scene,
-            &mut CpuEngine::<f32>::new(&scene),
-            &common::quiet(&out),
-        ),
-        _ => {
-            let Some(ctx) = common::gpu() else { return };
-            let mut e = GpuEngine::new(ctx, &scene).unwrap();
-            eprintln!("levee on {}", e.describe());
-            run(&scene, &mut e, &common::quiet(&out))
-        }
-    }
-    .unwrap_or_else(|e| panic!("{engine}: {e:#}"));
+    let Some(s) = common::run_on(
+        if engine == "cpu" { "cpu-f32" } else { engine },
+        &scene,
+        &out,
+    ) else {
+        return;
+    };
     assert!(s.last.first_non_finite().is_none());
     let hist = yield_history(&out, &scene);
     for h in &hist {
@@ -142,22 +121,13 @@ fn sudden_rise(engine: &str, until: &str) {
         ],
     );
     let out = common::tmp_dir(&format!("levee-rise-{engine}"));
-    let s = match engine {
-        "cpu" => run(
-            &scene,
-            &mut CpuEngine::<f32>::new(&scene),
-            &common::quiet(&out),
-        ),
-        _ => {
-            let Some(ctx) = common::gpu() else { return };
-            run(
-                &scene,
-                &mut GpuEngine::new(ctx, &scene).unwrap(),
-                &common::quiet(&out),
-            )
-        }
-    }
-    .unwrap_or_else(|e| panic!("{engine}: sudden rise: {e:#}"));
+    let Some(s) = common::run_on(
+        if engine == "cpu" { "cpu-f32" } else { engine },
+        &scene,
+        &out,
+    ) else {
+        return;
+    };
     assert!(s.last.first_non_finite().is_none());
     let j = common::run_json(&out);
     let used = j["reservoir"]["used"].as_u64().unwrap();

@@ -7,31 +7,19 @@
 //! - Both engines; a resumed run fills alike (bit-identical frames); bad keys name themselves.
 
 mod common;
-use sanso::cpu::CpuEngine;
-use sanso::gpu::GpuEngine;
-use sanso::sim::run;
 use std::path::Path;
 use std::process::Command;
 
 fn check_level(engine: &str) {
     let scene = common::case_with("reservoir_2d.toml", &[]);
     let out = common::tmp_dir(&format!("reservoir-{engine}"));
-    let s = match engine {
-        "cpu" => run(
-            &scene,
-            &mut CpuEngine::<f32>::new(&scene),
-            &common::quiet(&out),
-        ),
-        _ => {
-            let Some(ctx) = common::gpu() else { return };
-            run(
-                &scene,
-                &mut GpuEngine::new(ctx, &scene).unwrap(),
-                &common::quiet(&out),
-            )
-        }
-    }
-    .unwrap();
+    let Some(s) = common::run_on(
+        if engine == "cpu" { "cpu-f32" } else { engine },
+        &scene,
+        &out,
+    ) else {
+        return;
+    };
     let j = common::run_json(&out);
     let r = &j["reservoir"];
     assert_eq!(r["used"], 400, "{engine}: water added {}", r["used"]);
@@ -54,28 +42,13 @@ fn check_level(engine: &str) {
     }
     // Hydrostatic for the new level: the floor row's pressure, averaged over the frames after
     // the rise (the step rings acoustically at 4H/c = 32 ms, lightly damped: ±25 % at 0.3 s).
-    let read = |k: usize, name: &str| {
-        let path = out.join(format!("frames/{k:06}/{name}"));
-        std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-    };
     let (mut p_sum, mut frames) = (0.0, 0.0);
     for k in 4..=s.frames - 1 {
-        let x: Vec<f32> = npyz::NpyFile::new(&read(k, "x.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let p: Vec<f32> = npyz::NpyFile::new(&read(k, "p.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let ph: Vec<u8> = npyz::NpyFile::new(&read(k, "phase.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let act: Vec<u8> = npyz::NpyFile::new(&read(k, "active.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
+        let dir = out.join(format!("frames/{k:06}"));
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let p: Vec<f32> = common::npy(&dir, "p.npy");
+        let ph: Vec<u8> = common::npy(&dir, "phase.npy");
+        let act: Vec<u8> = common::npy(&dir, "active.npy");
         let (mut sum, mut n) = (0.0, 0.0);
         for i in 0..ph.len() {
             let (xx, yy) = (x[2 * i] as f64, x[2 * i + 1] as f64);

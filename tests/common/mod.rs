@@ -82,3 +82,28 @@ pub fn run_json(out: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).expect("run.json"))
         .expect("run.json is JSON")
 }
+
+/// Run `scene` into `out` on "cpu" (f64), "cpu-f32" or "gpu" (None only when GPU tests are
+/// explicitly skipped, see [`gpu`]); panics with the run's error.
+pub fn run_on(engine: &str, scene: &Scene, out: &Path) -> Option<sanso::sim::RunSummary> {
+    use sanso::cpu::CpuEngine;
+    let opts = quiet(out);
+    let r = match engine {
+        "cpu" => sanso::sim::run(scene, &mut CpuEngine::<f64>::new(scene), &opts),
+        "cpu-f32" => sanso::sim::run(scene, &mut CpuEngine::<f32>::new(scene), &opts),
+        "gpu" => {
+            let ctx = gpu()?;
+            let mut e = sanso::gpu::GpuEngine::new(ctx, scene).unwrap();
+            sanso::sim::run(scene, &mut e, &opts)
+        }
+        other => panic!("unknown engine {other}"),
+    };
+    Some(r.unwrap_or_else(|e| panic!("{engine}: {e:#}")))
+}
+
+/// A `.npy` array of a frame folder, flattened.
+pub fn npy<T: npyz::Deserialize>(frame_dir: &Path, name: &str) -> Vec<T> {
+    let path = frame_dir.join(name);
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    npyz::NpyFile::new(&bytes[..]).unwrap().into_vec().unwrap()
+}
