@@ -743,62 +743,7 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     }
 
     if let Some(r) = &c.reservoir {
-        let k = |x: &str| format!("reservoir.{x}");
-        match c.materials.get(&r.material) {
-            Some(m) if m.phase == PhaseName::Water => {}
-            _ => {
-                return Err(CaseError::new(
-                    f,
-                    k("material"),
-                    format!("{:?} is not a water material of this case", r.material),
-                ))
-            }
-        }
-        vec_dim(f, &k("zone.min"), &r.zone.min, dim)?;
-        vec_dim(f, &k("zone.max"), &r.zone.max, dim)?;
-        for a in 0..dim {
-            let inside = r.zone.min[a] >= d.min[a] && r.zone.max[a] <= d.max[a];
-            if !(r.zone.max[a] > r.zone.min[a]) || !inside {
-                return Err(CaseError::new(
-                    f,
-                    k("zone"),
-                    format!(
-                        "must be a box with max > min inside the domain along {}",
-                        AXES[a]
-                    ),
-                ));
-            }
-        }
-        if r.level.is_empty() {
-            return Err(CaseError::new(
-                f,
-                k("level"),
-                "needs at least one [t, h] pair",
-            ));
-        }
-        let mut t_prev = f64::NEG_INFINITY;
-        for (j, th) in r.level.iter().enumerate() {
-            vec_dim(f, &format!("reservoir.level[{j}]"), th, 2)?;
-            if !(th[0] > t_prev) {
-                return Err(CaseError::new(
-                    f,
-                    format!("reservoir.level[{j}]"),
-                    "times must increase strictly",
-                ));
-            }
-            t_prev = th[0];
-        }
-        if r.pool == 0 || r.pool > geometry::MAX_PARTICLES {
-            return Err(CaseError::new(
-                f,
-                k("pool"),
-                format!(
-                    "must lie in [1, {}], got {}",
-                    geometry::MAX_PARTICLES,
-                    r.pool
-                ),
-            ));
-        }
+        validate_reservoir(c, r, f)?;
     }
     for (i, p) in c.probes.iter().enumerate() {
         if !AXES[..dim].contains(&p.axis.as_str()) {
@@ -845,6 +790,72 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             f,
             "output.picture_width",
             format!("must lie in 16..=8192 px, got {}", c.output.picture_width),
+        ));
+    }
+    Ok(())
+}
+
+/// The `[reservoir]` table: a water material, a zone inside the domain, a level table with
+/// strictly increasing times, a pool within the particle limit.
+// Negated comparisons on purpose: a NaN is refused too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn validate_reservoir(c: &CaseFile, r: &Reservoir, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let d = &c.domain;
+    let k = |x: &str| format!("reservoir.{x}");
+    match c.materials.get(&r.material) {
+        Some(m) if m.phase == PhaseName::Water => {}
+        _ => {
+            return Err(CaseError::new(
+                f,
+                k("material"),
+                format!("{:?} is not a water material of this case", r.material),
+            ))
+        }
+    }
+    vec_dim(f, &k("zone.min"), &r.zone.min, dim)?;
+    vec_dim(f, &k("zone.max"), &r.zone.max, dim)?;
+    for a in 0..dim {
+        let inside = r.zone.min[a] >= d.min[a] && r.zone.max[a] <= d.max[a];
+        if !(r.zone.max[a] > r.zone.min[a]) || !inside {
+            return Err(CaseError::new(
+                f,
+                k("zone"),
+                format!(
+                    "must be a box with max > min inside the domain along {}",
+                    AXES[a]
+                ),
+            ));
+        }
+    }
+    if r.level.is_empty() {
+        return Err(CaseError::new(
+            f,
+            k("level"),
+            "needs at least one [t, h] pair",
+        ));
+    }
+    let mut t_prev = f64::NEG_INFINITY;
+    for (j, th) in r.level.iter().enumerate() {
+        vec_dim(f, &format!("reservoir.level[{j}]"), th, 2)?;
+        if !(th[0] > t_prev) {
+            return Err(CaseError::new(
+                f,
+                format!("reservoir.level[{j}]"),
+                "times must increase strictly",
+            ));
+        }
+        t_prev = th[0];
+    }
+    if r.pool == 0 || r.pool > geometry::MAX_PARTICLES {
+        return Err(CaseError::new(
+            f,
+            k("pool"),
+            format!(
+                "must lie in [1, {}], got {}",
+                geometry::MAX_PARTICLES,
+                r.pool
+            ),
         ));
     }
     Ok(())
