@@ -52,11 +52,7 @@ fn yield_history(
 fn check_levee(engine: &str, until: &str, expect_climb: bool) {
     let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
-    let Some(s) = common::run_on(
-        if engine == "cpu" { "cpu-f32" } else { engine },
-        &scene,
-        &out,
-    ) else {
+    let Some(s) = common::run_on(engine, &scene, &out) else {
         return;
     };
     assert!(s.last.first_non_finite().is_none());
@@ -95,7 +91,7 @@ fn check_levee(engine: &str, until: &str, expect_climb: bool) {
 
 #[test]
 fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
-    check_levee("cpu", "end_time = 0.6 ", true);
+    check_levee("cpu-f32", "end_time = 0.6 ", true);
 }
 
 #[test]
@@ -121,11 +117,7 @@ fn sudden_rise(engine: &str, until: &str) {
         ],
     );
     let out = common::tmp_dir(&format!("levee-rise-{engine}"));
-    let Some(s) = common::run_on(
-        if engine == "cpu" { "cpu-f32" } else { engine },
-        &scene,
-        &out,
-    ) else {
+    let Some(s) = common::run_on(engine, &scene, &out) else {
         return;
     };
     assert!(s.last.first_non_finite().is_none());
@@ -140,7 +132,7 @@ fn sudden_rise(engine: &str, until: &str) {
 
 #[test]
 fn sudden_rise_of_half_the_height_stays_stable_cpu() {
-    sudden_rise("cpu", "end_time = 0.2 ");
+    sudden_rise("cpu-f32", "end_time = 0.2 ");
 }
 
 #[test]

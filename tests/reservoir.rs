@@ -13,11 +13,7 @@ use std::process::Command;
 fn check_level(engine: &str) {
     let scene = common::case_with("reservoir_2d.toml", &[]);
     let out = common::tmp_dir(&format!("reservoir-{engine}"));
-    let Some(s) = common::run_on(
-        if engine == "cpu" { "cpu-f32" } else { engine },
-        &scene,
-        &out,
-    ) else {
+    let Some(s) = common::run_on(engine, &scene, &out) else {
         return;
     };
     let j = common::run_json(&out);
@@ -71,7 +67,7 @@ fn check_level(engine: &str) {
 
 #[test]
 fn reservoir_reaches_and_holds_its_level_cpu() {
-    check_level("cpu");
+    check_level("cpu-f32");
 }
 
 #[test]
