@@ -80,6 +80,49 @@ fn site_range(scene: &Scene, ax: usize, a: f64, b: f64) -> (i64, i64) {
     )
 }
 
+/// The porosity a fluid particle at `w` (absolute coordinates) sees: the sums of
+/// `cpu::coupling::fluid_porosity` over the frame's active particles, in f64 (a fill adds a few
+/// particles per frame, so a plain search over all of them is cheap). 1 in scenes without soil.
+fn site_porosity(scene: &Scene, d: &FrameData, w: &[f64; 3], own_volume: f64) -> f64 {
+    if !scene.materials.iter().any(|m| m.soil.is_some()) {
+        return 1.0;
+    }
+    let dim = scene.dim as usize;
+    let o = scene.grid_origin;
+    let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
+    let support2 = kernel.support().powi(2);
+    let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
+    for k in 0..d.info.len() {
+        if d.info[k][1] & INACTIVE != 0 {
+            continue;
+        }
+        let r2: f64 = (0..dim)
+            .map(|a| (o[a] + d.pos[k][a] as f64 - w[a]).powi(2))
+            .sum();
+        if r2 >= support2 {
+            continue;
+        }
+        let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
+        let wk = kernel.w(r2.sqrt());
+        let (mass, rho) = (d.pos[k][3] as f64, d.vel[k][3] as f64);
+        match mat.phase {
+            crate::case::geometry::PHASE_SOIL => {
+                if let Some(n) = mat.soil.as_ref().and_then(|s| s.porosity) {
+                    solid += mass / (mat.rho0 / (1.0 - n)) * wk;
+                    soil += mass / rho * wk;
+                }
+            }
+            crate::case::geometry::PHASE_WATER | crate::case::geometry::PHASE_AIR => {
+                fluid += mass / rho * wk;
+            }
+            _ => {}
+        }
+    }
+    // The particle's own term V_i W(0): with the partial mass φ ρ0 dp^dim its volume is
+    // dp^dim ρ0/ρ whatever φ.
+    crate::cpu::coupling::porosity_from_sums(solid, soil, fluid + own_volume * kernel.w(0.0))
+}
+
 /// Fill the zone's columns up to h(t): in each column, the lattice sites below h(t) at least
 /// 3/4 of a spacing above the column's highest water particle get a pool particle at rest with
 /// the hydrostatic density of its depth below h(t). Edits `d` (the state after the frame) and
@@ -166,19 +209,28 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 }
                 w[v] = z;
                 let p = m.rho0 * g * (h - z);
-                let mass = d.pos[slot][3];
+                let rho_true = m.density_at(p);
+                // As at the start (geometry: pore water), a particle placed in the pores
+                // carries the partial mass φ ρ0 dp^dim: a zone may lie in fixed soil (a
+                // reservoir filled through gravel), and one beside soil sees φ < 1.
+                let vol = dp.powi(dim as i32);
+                let phi = site_porosity(scene, d, &w, vol * m.rho0 / rho_true);
+                let mass = (phi * m.rho0 * vol) as f32;
                 d.pos[slot] = [
                     (w[0] - o[0]) as f32,
                     (w[1] - o[1]) as f32,
                     (w[2] - o[2]) as f32,
                     mass,
                 ];
-                d.vel[slot] = [0.0, 0.0, 0.0, m.density_at(p) as f32];
+                // The partial density of the porosity the site sees: beside soil a free
+                // particle sees φ < 1 (the soil's presence fades over a kernel width), and
+                // the true density ρ̄/φ must be the hydrostatic one.
+                d.vel[slot] = [0.0, 0.0, 0.0, (phi * rho_true) as f32];
                 d.info[slot][1] &= !INACTIVE;
                 d.acc[slot] = [0.0; 4];
                 d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];
                 d.rho_lo[slot] = 0.0;
-                d.porosity[slot] = 1.0;
+                d.porosity[slot] = phi as f32;
                 d.saturation[slot] = 1.0;
                 changed.push(slot);
             }

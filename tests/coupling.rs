@@ -595,3 +595,106 @@ fn terzaghi_consolidation_gpu() {
     }
     terzaghi("gpu", "0.02", 0.05);
 }
+
+/// Critical gradient (`cases/critical_gradient_2d.toml`, at dp = 0.02 m: 10 rows over L): a
+/// reservoir rising behind an impermeable partition drives water up through a sand column; the
+/// column lifts when the gradient across it reaches i_c = (G_s − 1)/(1 + e) (0.99 here). Per
+/// frame, i is the least-squares slope −dH/dz of the head H = p/γ_w + z of the pore water in the
+/// column's middle (x ∈ [0.18, 0.27] m, one spacing inside its current base and top); the lift
+/// is the first frame with the sand's mean upward speed above 2 mm/s (0.2 % of its settling
+/// noise is 0.5 mm/s), after the first 0.1 s (the start-up, when the geostatic stress settles
+/// against the fixed gravel and partition at up to 2 mm/s). Checked: the column is at rest
+/// while i < 0.8 i_c, and i at the lift is within 10 % of i_c.
+fn critical_gradient(engine: &str) {
+    let scene = common::case_with(
+        "critical_gradient_2d.toml",
+        &[("spacing = 0.01 ", "spacing = 0.02 ")],
+    );
+    let tag = format!("critical-{engine}");
+    let out = common::tmp_dir(&tag);
+    let Some(s) = common::run_on(engine, &scene, &out) else {
+        return;
+    };
+    let (rho_w, g, dp) = (1000.0, 9.81, 0.02);
+    let (g_s, e) = (2650.0 / 1000.0, 0.4 / 0.6);
+    let i_c = (g_s - 1.0) / (1.0 + e);
+    let frame0 = out.join("frames").join(format!("{:06}", 0));
+    let x0: Vec<f32> = common::npy(&frame0, "x.npy");
+    let phase0: Vec<u8> = common::npy(&frame0, "phase.npy");
+    let sand: Vec<usize> = (0..scene.n())
+        .filter(|&k| phase0[k] == SOIL && x0[2 * k] > 0.14 && x0[2 * k + 1] > 0.08)
+        .collect();
+    let mut lift = None;
+    let mut i_rest_max: f64 = 0.0;
+    let mut history = vec![];
+    for frame in 0..s.frames {
+        let dir = out.join("frames").join(format!("{frame:06}"));
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let v: Vec<f32> = common::npy(&dir, "v.npy");
+        let p: Vec<f32> = common::npy(&dir, "p.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let active: Vec<u8> = common::npy(&dir, "active.npy");
+        let mid = |k: usize| x[2 * k] > 0.18 && x[2 * k] < 0.27;
+        let ys = sand
+            .iter()
+            .filter(|&&k| mid(k))
+            .map(|&k| x[2 * k + 1] as f64);
+        let (base, top) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+        // Least squares of H against z over the pore water inside the column.
+        let (mut n, mut sz, mut sh, mut szz, mut szh) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for k in 0..scene.n() {
+            let z = x[2 * k + 1] as f64;
+            if phase[k] != WATER || active[k] == 0 || !mid(k) || z < base + dp || z > top - dp {
+                continue;
+            }
+            let h = p[k] as f64 / (rho_w * g) + z;
+            n += 1.0;
+            sz += z;
+            sh += h;
+            szz += z * z;
+            szh += z * h;
+        }
+        let i = -(n * szh - sz * sh) / (n * szz - sz * sz);
+        let vy = sand.iter().map(|&k| v[2 * k + 1] as f64).sum::<f64>() / sand.len() as f64;
+        history.push(format!("{:.2}:{i:.3}/{:.1}", frame as f64 * 0.01, vy * 1e3));
+        if frame < 10 {
+            // The start-up: the geostatic stress settles against the fixed neighbours.
+            continue;
+        }
+        if vy > 2e-3 {
+            lift = Some((frame, i));
+            break;
+        }
+        if i < 0.8 * i_c {
+            assert!(
+                vy.abs() < 1e-3,
+                "{tag}: the column moves at {vy:.2e} m/s at i = {i:.3} < 0.8 i_c; {}",
+                history.join(" ")
+            );
+        }
+        i_rest_max = i_rest_max.max(i);
+    }
+    eprintln!("{tag}: t:i/v_sand[mm/s] {}", history.join(" "));
+    let (frame, i) = lift.unwrap_or_else(|| {
+        panic!("{tag}: the column never lifted (largest i {i_rest_max:.3}, i_c = {i_c:.3})")
+    });
+    eprintln!(
+        "{tag}: lift at t = {:.2} s with i = {i:.3}, i_c = {i_c:.3}: {:+.1} %",
+        frame as f64 * 0.01,
+        100.0 * (i / i_c - 1.0)
+    );
+    assert!(
+        (i / i_c - 1.0).abs() < 0.10,
+        "{tag}: lift at i = {i:.3}, i_c = {i_c:.3}"
+    );
+}
+
+#[test]
+fn upward_seepage_lifts_the_column_at_the_critical_gradient_cpu() {
+    critical_gradient("cpu-f32");
+}
+
+#[test]
+fn upward_seepage_lifts_the_column_at_the_critical_gradient_gpu() {
+    critical_gradient("gpu");
+}
