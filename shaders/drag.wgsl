@@ -37,6 +37,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     var rho_o = 0.0;
     var k_o = 0.0;
+    var vol_o = 0.0;
     var v_o = vec3<f32>(0.0);
     var acc_o = vec3<f32>(0.0);
     var fixed_o = false;
@@ -75,7 +76,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let k_pair = drag_coefficient(params.unsaturated == 1u, n, params.materials[fluid_mat].drag_scale, sm.conductivity, fluid_phase, sat);
                 let mw = pos[j].w * kernel_w(sqrt(r2));
                 rho_o += mw;
-                k_o += mw * k_pair;
+                // A soil particle averages its fluid neighbours' coefficients by volume (twin).
+                var kw = mw;
+                if is_soil { kw = mw / vel[j].w; }
+                k_o += kw * k_pair;
+                vol_o += kw;
                 v_o += mw * vel[j].xyz;
                 acc_o += mw * acc[j].xyz;
                 if (params.materials[mat_j].flags & MATERIAL_FIXED) != 0u { fixed_o = true; }
@@ -85,7 +90,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     if rho_o <= 0.0 || k_o <= 0.0 { acc_eff[i] = a_i; return; }
     let rho_i = vel[i].w;
-    let k_bar = k_o / rho_o;
+    let k_bar = k_o / vol_o;
     var inv_o = 1.0 / rho_o;
     var w_o = rho_o / (rho_i + rho_o);
     var vo = v_o / rho_o;

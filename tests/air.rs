@@ -4,6 +4,9 @@
 //!   engines; the mixture momentum is conserved.
 //! - Unsaturated column: soil with water below a table and air above stays at rest, the pore
 //!   water hydrostatic within 5 % of ρ_w g H_w, the saturation 1 below the table and 0 above.
+//! - Partly saturated sand (S_w = 0.5, no capillarity): the initial saturation is what the case
+//!   asks for, and the water drains at the seepage speed of the cubic relative permeability,
+//!   k S_w²/n, within 5 %.
 
 mod common;
 use sanso::case::Scene;
@@ -207,4 +210,71 @@ fn water_ponded_on_dry_sand_stays_stable_cpu() {
 #[test]
 fn water_ponded_on_dry_sand_stays_stable_gpu() {
     check_wetting("gpu");
+}
+
+/// `cases/partial_saturation_2d.toml`: interior soil (two spacings from the column's edges; the
+/// top rows lose water first). At t = 0 the saturation S_w the soil sees averages 0.5 within
+/// 0.01 and lies within 0.15 of it everywhere (the low-discrepancy pattern through the
+/// kernel). At 0.05 s the water's mean vertical velocity relative to the skeleton's, over the
+/// interior, is −k S_w²/n within 5 %, with S_w the interior's mean then.
+fn check_partial_drainage(engine: &str) {
+    let scene = common::case_with("partial_saturation_2d.toml", &[]);
+    let tag = format!("partial-{engine}");
+    let out = common::tmp_dir(&tag);
+    let Some(s) = common::run_on(engine, &scene, &out) else {
+        return;
+    };
+    let (k, n) = (1e-2, 0.4);
+    let inner = |x: &[f32]| x[0] > 0.03 && x[0] < 0.17 && x[1] > 0.05 && x[1] < 0.15;
+    for frame in [0, s.frames - 1] {
+        let dir = out.join("frames").join(format!("{frame:06}"));
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let v: Vec<f32> = common::npy(&dir, "v.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let sat: Vec<f32> = common::npy(&dir, "saturation.npy");
+        let mean = |sel: &dyn Fn(usize) -> bool, f: &dyn Fn(usize) -> f64| {
+            let (mut sum, mut cnt) = (0.0, 0.0);
+            for i in (0..scene.n()).filter(|&i| sel(i)) {
+                sum += f(i);
+                cnt += 1.0;
+            }
+            sum / cnt
+        };
+        let soil = |i: usize| phase[i] == SOIL && inner(&x[2 * i..]);
+        let water = |i: usize| phase[i] == WATER && inner(&x[2 * i..]);
+        let s_w = mean(&soil, &|i| sat[i] as f64);
+        if frame == 0 {
+            let spread = (0..scene.n())
+                .filter(|&i| soil(i))
+                .map(|i| (sat[i] as f64 - 0.5).abs())
+                .fold(0.0, f64::max);
+            eprintln!("{tag}: t = 0: S_w = {s_w:.4} on average, within {spread:.3} of 0.5");
+            assert!((s_w - 0.5).abs() < 0.01, "{tag}: S_w = {s_w} at t = 0");
+            assert!(spread < 0.15, "{tag}: S_w strays {spread} from 0.5");
+            continue;
+        }
+        let dv = mean(&water, &|i| v[2 * i + 1] as f64) - mean(&soil, &|i| v[2 * i + 1] as f64);
+        let exact = -k * s_w * s_w / n;
+        eprintln!(
+            "{tag}: t = {:.2} s: S_w = {s_w:.3}, v_w − v_s = {:.3} mm/s, k S²/n = {:.3} mm/s ({:+.1} %)",
+            frame as f64 * 0.01,
+            dv * 1e3,
+            exact * 1e3,
+            100.0 * (dv / exact - 1.0)
+        );
+        assert!(
+            (dv / exact - 1.0).abs() < 0.05,
+            "{tag}: drainage at {dv:.3e} m/s, exact {exact:.3e}"
+        );
+    }
+}
+
+#[test]
+fn partly_saturated_sand_drains_at_the_cubic_law_cpu() {
+    check_partial_drainage("cpu-f32");
+}
+
+#[test]
+fn partly_saturated_sand_drains_at_the_cubic_law_gpu() {
+    check_partial_drainage("gpu");
 }

@@ -128,7 +128,8 @@ fn drag_coefficient(unsaturated: bool, n: f32, drag_scale: f32, conductivity: f3
     if !unsaturated { return k_sat; }
     var s_alpha = water_saturation;
     if fluid_phase != 1u { s_alpha = 1.0 - water_saturation; }  // 1u: PHASE_WATER
-    return k_sat / max(s_alpha, SATURATION_MIN);
+    let s = max(s_alpha, SATURATION_MIN);
+    return k_sat / (s * s);
 }
 const CHI_GAIN: f32 = 1.25;
 

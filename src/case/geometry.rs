@@ -378,6 +378,24 @@ fn point_in_polygon(poly: &[Vec<f64>], x: f64, y: f64) -> bool {
     inside
 }
 
+/// Whether a body that takes the share `share` of its sites takes lattice site `idx`: the
+/// additive recurrence of Roberts' R_3 sequence, u = frac(Σ α_a i_a),
+/// is near-uniform over every window of sites, so a share S gives S of the sites in any patch
+/// of a few spacings (a kernel's reach) — unlike a random pick, which clusters.
+pub fn takes_site(idx: [i64; 3], share: f64) -> bool {
+    if share >= 1.0 {
+        return true;
+    }
+    // α_a = 1/φ₃^(a+1), φ₃ = 1.2207440846 (the root of x⁴ = x + 1).
+    const ALPHA: [f64; 3] = [
+        0.819_172_513_396_164,
+        0.671_043_606_703_789,
+        0.549_700_477_901_970,
+    ];
+    let u: f64 = (0..3).map(|a| ALPHA[a] * idx[a] as f64).sum::<f64>();
+    u.rem_euclid(1.0) < share
+}
+
 /// Build the initial particle state of a validated case.
 // `!(x <= limit)` on purpose: a NaN bound is refused too.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -528,7 +546,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                             }
                             None => true,
                         };
-                    if inside {
+                    if inside && takes_site(idx, b.saturation.unwrap_or(1.0)) {
                         sites.insert((idx, layer), (bi, mi));
                     }
                 }
@@ -547,7 +565,8 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     // geostatic start of soil under a sloping surface.
     let mut column_top: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
     // ... and the water surface over each lattice column (for the buoyant weight of soil).
-    let mut water_top: BTreeMap<(i64, i64), f64> = BTreeMap::new();
+    // With it, the water saturation S of the body that sets it (its pores hold S of water).
+    let mut water_top: BTreeMap<(i64, i64), (f64, f64)> = BTreeMap::new();
     for ((idx, layer), (bi, mi)) in &sites {
         let bi = *bi;
         let z_top = site(dim - 1, idx[dim - 1]) + 0.5 * dp;
@@ -560,13 +579,20 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         *e = e.max(z_top);
         // The water table of the soil: the highest water site that fills soil pores (pore air
         // buoys the skeleton by ρ_a/ρ_w of that, nothing; a pond above acts through the pore
-        // fluid's pressure, which the start carries in full).
+        // fluid's pressure, which the start carries in full). Water with `saturation` S < 1
+        // shares the pores with air: the pore fluid's pressure, and with it the buoyancy, is
+        // S of the water's (Bishop's χ = S, as the skeleton's pore-pressure force reads it).
         if *layer == 0
             && materials[*mi as usize].phase == PHASE_WATER
             && sites.contains_key(&(*idx, 1u8))
         {
-            let e = water_top.entry((col.1, col.2)).or_insert(f64::NEG_INFINITY);
-            *e = e.max(z_top);
+            let share = case.bodies[bi].saturation.unwrap_or(1.0);
+            let e = water_top
+                .entry((col.1, col.2))
+                .or_insert((f64::NEG_INFINITY, share));
+            if z_top > e.0 {
+                *e = (z_top, share);
+            }
         }
     }
     let rho_water = scene_water_density(&materials);
@@ -693,12 +719,12 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                     let z = x[dim - 1];
                     let depth = column_top[&col] - z;
                     // Below the water table the skeleton carries its buoyant weight only.
-                    let submerged = water_top
+                    let (submerged, share) = water_top
                         .get(&(col.1, col.2))
-                        .map(|wt| (wt.min(column_top[&col]) - z).max(0.0))
-                        .unwrap_or(0.0);
+                        .map(|&(wt, share)| ((wt.min(column_top[&col]) - z).max(0.0), share))
+                        .unwrap_or((0.0, 1.0));
                     let n = sm.porosity.unwrap_or(0.0);
-                    let sv = g_vert * (m.rho0 * depth - (1.0 - n) * rho_water * submerged);
+                    let sv = g_vert * (m.rho0 * depth - (1.0 - n) * share * rho_water * submerged);
                     let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
                     stress = geostatic_stress(sm, sv, k0, dim);
                 }

@@ -598,6 +598,22 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         if let Some(v) = &b.velocity {
             vec_dim(f, &k("velocity"), v, dim)?;
         }
+        if let Some(sat) = b.saturation {
+            if !(sat > 0.0 && sat <= 1.0) {
+                return Err(CaseError::new(
+                    f,
+                    k("saturation"),
+                    format!("must lie in (0, 1], got {sat}"),
+                ));
+            }
+            if c.materials[&b.material].phase == PhaseName::Soil {
+                return Err(CaseError::new(
+                    f,
+                    k("saturation"),
+                    "is a fluid key (the share of the sites this fluid takes); this body is soil",
+                ));
+            }
+        }
         if let Some(e) = &b.excess_pressure {
             if c.materials[&b.material].phase != PhaseName::Water {
                 return Err(CaseError::new(

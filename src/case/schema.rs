@@ -271,6 +271,12 @@ pub struct Body {
     /// skeleton unstressed).
     #[serde(default)]
     pub excess_pressure: Option<ExcessPressure>,
+    /// Fluid: the share S of the body's lattice sites it takes [-], in (0, 1]; default 1. The
+    /// sites are picked by a low-discrepancy pattern (even at every scale, deterministic); the
+    /// others keep the fluid an earlier body put there. A water body with `saturation = S`
+    /// listed after a pore-air body over the same soil starts that soil at water saturation S.
+    #[serde(default)]
+    pub saturation: Option<f64>,
     /// Initial velocity [m/s]. Default zero.
     #[serde(default)]
     pub velocity: Option<Vec<f64>>,

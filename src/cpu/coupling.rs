@@ -110,10 +110,17 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// times the saturated coefficient, which the exact relaxation integrates like any other.
 pub const SATURATION_MIN: f64 = 1e-3;
 
-/// Drag coefficient of a soil–fluid pair [kg/(m³·s)]: K = (n S_α)² μ_α/(κ k_r(S_α)) with the
-/// relative permeability k_r = S_α³ (Brooks–Corey/Irmay with residual saturation 0: the
-/// cubic law of DESIGN §2.2) and κ = k μ_w/(ρ_w g), i.e. K = n² drag_scale/(k max(S_α, S_min));
-/// S_α = S_w for water, 1 − S_w for air. Saturated scenes (no air): K = n² ρ_w g/k.
+/// Drag coefficient of a soil–fluid pair [kg/(m³·s)], per unit volume of the fluid particle.
+/// Per unit mixture volume the drag of phase α is K_α (v_α − v_s), K_α = (n S_α)² μ_α/(κ k_r(S_α))
+/// (DESIGN §2.2) with the relative permeability k_r = S_α³ (Brooks–Corey/Irmay with residual
+/// saturation 0: the cubic law) and κ = k μ_w/(ρ_w g), i.e. K_α = n² drag_scale/(k S_α). A fluid
+/// particle is all water or all air and fills the pores of its own site, so the particles of
+/// phase α make up S_α of the mixture: per particle volume the coefficient is K_α/S_α =
+/// n² drag_scale/(k max(S_α, S_min)²), and a soil particle, which sees all the fluid around it,
+/// averages it over its fluid neighbours by volume (Σ_α S_α K_α/S_α = Σ_α K_α), so that both
+/// sides of the exchange carry K_α per mixture volume. A water particle then falls through air
+/// at Darcy's q = k S_w³ (seepage speed k S_w²/n), checked by `tests/air.rs`. S_α = S_w for
+/// water, 1 − S_w for air. Saturated scenes (no air): K = n² ρ_w g/k.
 #[inline]
 pub fn drag_coefficient<R: Real>(
     unsaturated: bool,
@@ -132,7 +139,8 @@ pub fn drag_coefficient<R: Real>(
     } else {
         R::one() - water_saturation
     };
-    k_sat / s_alpha.max(R::lit(SATURATION_MIN))
+    let s = s_alpha.max(R::lit(SATURATION_MIN));
+    k_sat / (s * s)
 }
 
 /// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
@@ -193,7 +201,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let is_soil = phase == PHASE_SOIL;
             let s2 = p.support * p.support;
-            let (mut rho_o, mut k_o) = (z, z);
+            let (mut rho_o, mut k_o, mut vol_o) = (z, z, z);
             let mut v_o = [z; 3];
             let mut acc_o = [z; 3];
             let mut fixed_o = false;
@@ -234,9 +242,14 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     fluid_phase,
                     sat,
                 );
-                let mw = s.pos[j][3] * p.kernel.w(r2.sqrt());
+                let w = p.kernel.w(r2.sqrt());
+                let mw = s.pos[j][3] * w;
                 rho_o = rho_o + mw;
-                k_o = k_o + mw * k_pair;
+                // A soil particle averages its fluid neighbours' coefficients by volume: each
+                // phase α fills S_α of the pores around it (see drag_coefficient).
+                let kw = if is_soil { mw / s.vel[j][3] } else { mw };
+                k_o = k_o + kw * k_pair;
+                vol_o = vol_o + kw;
                 for a in 0..3 {
                     v_o[a] = v_o[a] + mw * s.vel[j][a];
                     acc_o[a] = acc_o[a] + mw * s.acc[j][a];
@@ -249,7 +262,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 return a_i;
             }
             let rho_i = s.vel[i][3];
-            let k_bar = k_o / rho_o;
+            let k_bar = k_o / vol_o;
             // A fixed layer: infinitely heavy, at rest.
             let (inv_o, w_o) = if fixed_o {
                 (z, R::one())
