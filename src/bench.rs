@@ -20,6 +20,8 @@ pub struct BenchSetup {
     pub soil: bool,
     /// Fill the water's bodies with saturated sand as well (soil and water together).
     pub coupled: bool,
+    /// Time this case instead of the dam break, its spacing scaled to each size.
+    pub case: Option<std::path::PathBuf>,
 }
 
 /// The soil of the bench: the sand of the column collapse case.
@@ -33,6 +35,22 @@ tan_friction = 0.5
 
 /// The bundled dam break (2-D or 3-D) with its spacing chosen for about `n` particles.
 pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
+    if let Some(path) = &setup.case {
+        anyhow::ensure!(
+            !setup.soil && !setup.coupled,
+            "--case times the case as it is: drop --soil and --coupled"
+        );
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+        let mut case = parse_case(&text, path)?;
+        if let Some(h) = setup.h_over_spacing {
+            case.simulation.h_over_spacing = h;
+        }
+        if let Some(k) = setup.kernel {
+            case.simulation.kernel = k;
+        }
+        return scale_to(case, path, n);
+    }
     let (text, path) = if setup.dim == 2 {
         (
             include_str!("../cases/dam_break_2d.toml"),
@@ -70,10 +88,30 @@ pub fn dam_break(setup: &BenchSetup, n: usize) -> Result<Scene> {
             case.bodies = soil_bodies;
         }
     }
-    // Water ∝ dp^-dim, walls ∝ dp^-(dim-1): a few fixed-point steps on the total count.
+    scale_to(case, path, n)
+}
+
+/// The case at the spacing that gives about `n` particles. Bodies ∝ dp^-dim, walls
+/// ∝ dp^-(dim-1): a few fixed-point steps on the total count. A periodic axis must span a whole
+/// number of spacings, so the spacing is then rounded to the nearest such value.
+fn scale_to(mut case: crate::case::CaseFile, path: &Path, n: usize) -> Result<Scene> {
+    let dim = case.simulation.dim;
+    let periodic_len = case.domain.periodic.first().map(|a| {
+        let ax = match a.as_str() {
+            "x" => 0,
+            "y" => 1,
+            _ => 2,
+        };
+        case.domain.max[ax] - case.domain.min[ax]
+    });
+    let snap = |dp: f64| match periodic_len {
+        Some(l) => l / (l / dp).round().max(1.0),
+        None => dp,
+    };
     let mut scene = build_scene(&case, path)?;
     for _ in 0..4 {
-        case.simulation.spacing *= (scene.n() as f64 / n as f64).powf(1.0 / setup.dim as f64);
+        let dp = case.simulation.spacing * (scene.n() as f64 / n as f64).powf(1.0 / dim as f64);
+        case.simulation.spacing = snap(dp);
         scene = build_scene(&case, path)?;
     }
     Ok(scene)
@@ -127,18 +165,22 @@ pub fn run_bench(
     for &n in sizes {
         let scene = dam_break(setup, n)?;
         eprintln!(
-            "{} {}-D, {} particles ({} {}), {:?}, h/dp = {:.3}",
-            if setup.coupled {
-                "saturated soil collapse"
+            "{} {}-D, {} particles ({} {}), {:?}, h/dp = {:.3}, dp = {:.4} m",
+            if let Some(c) = &setup.case {
+                c.display().to_string()
+            } else if setup.coupled {
+                "saturated soil collapse".into()
             } else if setup.soil {
-                "soil collapse"
+                "soil collapse".into()
             } else {
-                "dam break"
+                "dam break".into()
             },
             scene.dim,
             scene.n(),
-            scene.counts()[1] + scene.counts()[3],
-            if setup.coupled {
+            scene.counts()[1] + scene.counts()[2] + scene.counts()[3],
+            if setup.case.is_some() {
+                "fluid + soil"
+            } else if setup.coupled {
                 "soil + water"
             } else if setup.soil {
                 "soil"
@@ -146,7 +188,8 @@ pub fn run_bench(
                 "water"
             },
             scene.kernel,
-            scene.h / scene.spacing
+            scene.h / scene.spacing,
+            scene.spacing
         );
         let np = scene.n();
         let mut cpu = CpuEngine::<f32>::new(&scene);

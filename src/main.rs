@@ -108,6 +108,10 @@ enum Command {
         /// Fill the water with saturated sand as well: times the coupling passes.
         #[arg(long)]
         coupled: bool,
+        /// Time this case instead of the dam break (e.g. cases/levee_3d.toml), its spacing
+        /// scaled to each size; --dim is then the case's.
+        #[arg(long)]
+        case: Option<PathBuf>,
     },
 }
 
@@ -323,6 +327,7 @@ fn real_main() -> Result<()> {
             kernel,
             soil,
             coupled,
+            case,
         } => {
             if dim != 2 && dim != 3 {
                 bail!("--dim must be 2 or 3");
@@ -339,6 +344,7 @@ fn real_main() -> Result<()> {
                 kernel,
                 soil,
                 coupled,
+                case,
             };
             sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only)
                 .context("benchmark")?;
