@@ -20,3 +20,4 @@ pub mod model;
 pub mod output;
 pub mod reservoir;
 pub mod sim;
+pub mod study;

@@ -113,6 +113,46 @@ enum Command {
         #[arg(long)]
         case: Option<PathBuf>,
     },
+    /// Numerical studies against the verification references (see docs/ACCURACY.md).
+    Study {
+        #[command(subcommand)]
+        study: Study,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum StudyBackend {
+    Cpu,
+    Gpu,
+    Both,
+}
+
+#[derive(Subcommand)]
+enum Study {
+    /// What accuracy costs: Terzaghi consolidation and the dam-break front across spacing,
+    /// sound speed, CFL, kernel, δ-SPH δ, precision and engine; error against wall time.
+    Accuracy {
+        /// Output folder for accuracy.csv, accuracy.md, accuracy.png and the runs.
+        #[arg(long, default_value = "out/study_accuracy")]
+        out: PathBuf,
+        /// Drop the finest spacing of each ladder.
+        #[arg(long)]
+        quick: bool,
+        /// cpu: every setting on cpu-f64 (and the base on cpu-f32); gpu: every setting on the
+        /// GPU; both: the cpu runs and the base on the GPU (add --gpu-all for every setting).
+        /// A missing adapter leaves both to the CPU runs (with a warning).
+        #[arg(long, value_enum, default_value = "both")]
+        backend: StudyBackend,
+        /// With --backend both: every setting on the GPU too, not only the base.
+        #[arg(long)]
+        gpu_all: bool,
+        /// GPU adapter: a case-insensitive part of its name (see `sanso adapters`).
+        #[arg(long)]
+        adapter: Option<String>,
+        /// Only this problem: consolidation or dam_break (default: both).
+        #[arg(long)]
+        problem: Option<String>,
+    },
 }
 
 fn load(path: &Path) -> Result<Scene> {
@@ -348,6 +388,45 @@ fn real_main() -> Result<()> {
             };
             sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only)
                 .context("benchmark")?;
+        }
+        Command::Study {
+            study:
+                Study::Accuracy {
+                    out,
+                    quick,
+                    backend,
+                    gpu_all,
+                    adapter,
+                    problem,
+                },
+        } => {
+            use sanso::study::{Backends, Problem};
+            let problems = match problem.as_deref() {
+                None => vec![Problem::Consolidation, Problem::DamBreak],
+                Some("consolidation") => vec![Problem::Consolidation],
+                Some("dam_break") => vec![Problem::DamBreak],
+                Some(p) => bail!("unknown problem {p:?}: consolidation or dam_break"),
+            };
+            let opts = sanso::study::StudyOptions {
+                out: out.clone(),
+                quick,
+                backends: match backend {
+                    StudyBackend::Cpu => Backends::Cpu,
+                    StudyBackend::Gpu => Backends::Gpu,
+                    StudyBackend::Both => Backends::Both,
+                },
+                gpu_all,
+                adapter,
+                problems,
+            };
+            let start = std::time::Instant::now();
+            let runs = sanso::study::run_study(&opts).context("accuracy study")?;
+            println!(
+                "{} runs in {:.0} s → {}/accuracy.{{csv,md,png}}",
+                runs.len(),
+                start.elapsed().as_secs_f64(),
+                out.display()
+            );
         }
     }
     Ok(())

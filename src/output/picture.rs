@@ -235,7 +235,7 @@ const TEXT_SCALE: i64 = 2;
 /// Height of a line of text in pixels (glyph height at [`TEXT_SCALE`]).
 const TEXT_H: i64 = 7 * TEXT_SCALE;
 
-fn glyph(c: char) -> &'static [u8; 7] {
+pub(crate) fn glyph(c: char) -> &'static [u8; 7] {
     let code = c as u32;
     if (0x20..=0x7E).contains(&code) {
         &FONT[(code - 0x20) as usize]
