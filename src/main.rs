@@ -152,6 +152,9 @@ enum Study {
         /// Only this problem: consolidation or dam_break (default: both).
         #[arg(long)]
         problem: Option<String>,
+        /// Run nothing: redraw accuracy.md and accuracy.png from the accuracy.csv in --out.
+        #[arg(long)]
+        replot: bool,
     },
 }
 
@@ -398,9 +401,23 @@ fn real_main() -> Result<()> {
                     gpu_all,
                     adapter,
                     problem,
+                    replot,
                 },
         } => {
             use sanso::study::{Backends, Problem};
+            if replot {
+                let runs = sanso::study::read_csv(&out.join("accuracy.csv"))?;
+                // Keep the GPU line of the report being redrawn.
+                let md = std::fs::read_to_string(out.join("accuracy.md")).unwrap_or_default();
+                let gpu = md.lines().next().and_then(|l| l.strip_prefix("GPU: "));
+                sanso::study::write_report(&runs, &out, gpu)?;
+                println!(
+                    "{} runs redrawn → {}/accuracy.{{md,png}}",
+                    runs.len(),
+                    out.display()
+                );
+                return Ok(());
+            }
             let problems = match problem.as_deref() {
                 None => vec![Problem::Consolidation, Problem::DamBreak],
                 Some("consolidation") => vec![Problem::Consolidation],

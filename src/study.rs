@@ -165,8 +165,14 @@ impl Setting {
                     let w = (3.0 * support / 0.1).ceil() * 0.1;
                     for (a, b) in [
                         ("max = [0.1, 0.55]", "max = [{w}, 0.55]"),
-                        ("max = [0.1, 0.45] }   # m: D", "max = [{w}, 0.45] }   # m: D"),
-                        ("max = [0.1, 0.45] }\nhydrostatic", "max = [{w}, 0.45] }\nhydrostatic"),
+                        (
+                            "max = [0.1, 0.45] }   # m: D",
+                            "max = [{w}, 0.45] }   # m: D",
+                        ),
+                        (
+                            "max = [0.1, 0.45] }\nhydrostatic",
+                            "max = [{w}, 0.45] }\nhydrostatic",
+                        ),
                         ("max = [0.1, 0.05] }", "max = [{w}, 0.05] }"),
                         ("max = [0.1, 0.5] }", "max = [{w}, 0.5] }"),
                     ] {
@@ -175,7 +181,8 @@ impl Setting {
                 }
                 if self.c_factor != 1.0 {
                     // c_v depends on c: keep the frames at T_v steps of 0.05.
-                    let dt_frame = 0.05 * TERZAGHI_D * TERZAGHI_D / consolidation_cv(self.sound_speed());
+                    let dt_frame =
+                        0.05 * TERZAGHI_D * TERZAGHI_D / consolidation_cv(self.sound_speed());
                     edit(
                         "end_time = 0.2036 ",
                         format!("end_time = {:.6e} ", 10.0 * dt_frame),
@@ -186,7 +193,10 @@ impl Setting {
                     );
                 }
                 if self.kernel != "cubic_spline" {
-                    edit("[simulation]\n", format!("[simulation]\nkernel = \"{}\"\n", self.kernel));
+                    edit(
+                        "[simulation]\n",
+                        format!("[simulation]\nkernel = \"{}\"\n", self.kernel),
+                    );
                 }
             }
             Problem::DamBreak => {
@@ -311,7 +321,11 @@ pub fn terzaghi_errors(out: &Path, scene: &Scene, sound_speed: f64) -> Result<Ve
             let exact = u0 * (PI * zeta / d).sin() * (-PI * PI * tv).exp();
             let e = (p[i] as f64 - exact).abs() / u0;
             // A NaN pressure is an infinite error, not a skipped particle.
-            err = if e.is_nan() { f64::INFINITY } else { err.max(e) };
+            err = if e.is_nan() {
+                f64::INFINITY
+            } else {
+                err.max(e)
+            };
         }
         result.push((tv, err));
     }
@@ -333,12 +347,20 @@ pub fn martin_moyce() -> Vec<(f64, f64)> {
 /// Largest relative error of the front probe x(t) [s, m] against the experiment over its range
 /// (a = 0.1 m, n² = 2).
 pub fn front_error(probe: &[(f64, f64)]) -> Result<f64> {
+    Ok(front_errors(probe)?
+        .iter()
+        .map(|(_, e)| if e.is_nan() { f64::INFINITY } else { e.abs() })
+        .fold(0.0, f64::max))
+}
+
+/// The signed relative error (Z_sanso − Z)/Z of the front at each of the experiment's T.
+pub fn front_errors(probe: &[(f64, f64)]) -> Result<Vec<(f64, f64)>> {
     let (a, n, g): (f64, f64, f64) = (0.1, 2f64.sqrt(), 9.81);
     let series: Vec<(f64, f64)> = probe
         .iter()
         .map(|(t, x)| (n * t * (g / a).sqrt(), x / a))
         .collect();
-    let mut worst: f64 = 0.0;
+    let mut errs = vec![];
     for (t, z) in martin_moyce() {
         let k = series
             .iter()
@@ -348,10 +370,9 @@ pub fn front_error(probe: &[(f64, f64)]) -> Result<f64> {
         let (t0, z0) = series[k - 1];
         let (t1, z1) = series[k];
         let zs = z0 + (z1 - z0) * (t - t0) / (t1 - t0);
-        let e = ((zs - z) / z).abs();
-        worst = if e.is_nan() { f64::INFINITY } else { worst.max(e) };
+        errs.push((t, (zs - z) / z));
     }
-    Ok(worst)
+    Ok(errs)
 }
 
 // ---------------------------------------------------------------------------
@@ -369,7 +390,8 @@ pub struct StudyRun {
     pub wall_s: f64,
     /// The problem's error metric [-] (NaN when the run failed).
     pub error: f64,
-    /// Consolidation: the error at T_v = 0.05 / 0.2 / 0.5 in %; empty for the dam break.
+    /// Consolidation: the error at T_v = 0.05 / 0.2 / 0.5 in %; dam break: the T of the worst
+    /// point and its signed error in %.
     pub detail: String,
     /// "ok" or what went wrong.
     pub status: String,
@@ -426,21 +448,25 @@ pub fn run_one(
     };
     run.steps = s.steps;
     let measured = match setting.problem {
-        Problem::Consolidation => {
-            terzaghi_errors(out, &scene, setting.sound_speed()).map(|errs| {
-                run.detail = errs
-                    .iter()
-                    .map(|(_, e)| format!("{:.2}", 100.0 * e))
-                    .collect::<Vec<_>>()
-                    .join(" / ");
-                errs.iter().map(|(_, e)| *e).fold(0.0, f64::max)
-            })
-        }
+        Problem::Consolidation => terzaghi_errors(out, &scene, setting.sound_speed()).map(|errs| {
+            run.detail = errs
+                .iter()
+                .map(|(_, e)| format!("{:.2}", 100.0 * e))
+                .collect::<Vec<_>>()
+                .join(" / ");
+            errs.iter().map(|(_, e)| *e).fold(0.0, f64::max)
+        }),
         Problem::DamBreak => s
             .probes
             .first()
             .ok_or_else(|| anyhow!("no front probe"))
-            .and_then(|p| front_error(p)),
+            .and_then(|p| {
+                let errs = front_errors(p)?;
+                if let Some((t, e)) = errs.iter().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs())) {
+                    run.detail = format!("worst at T = {t:.2}: {:+.1}", 100.0 * e);
+                }
+                front_error(p)
+            }),
     };
     match measured {
         Ok(e) => run.error = e,
@@ -530,7 +556,11 @@ pub fn run_study(opts: &StudyOptions) -> Result<Vec<StudyRun>> {
     if !opts.quick {
         for &problem in &opts.problems {
             let quick = settings(problem, true);
-            ordered.extend(settings(problem, false).into_iter().filter(|s| !quick.contains(s)));
+            ordered.extend(
+                settings(problem, false)
+                    .into_iter()
+                    .filter(|s| !quick.contains(s)),
+            );
         }
     }
     {
@@ -639,6 +669,59 @@ pub fn write_report(runs: &[StudyRun], dir: &Path, gpu: Option<&str>) -> Result<
     std::fs::write(dir.join("accuracy.md"), md)?;
     plot::write(runs, &dir.join("accuracy.png"))?;
     Ok(())
+}
+
+/// The runs of an `accuracy.csv` written by [`write_report`] (to redraw a report).
+pub fn read_csv(path: &Path) -> Result<Vec<StudyRun>> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+    let mut runs = vec![];
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let bad = || anyhow!("{}:{}: not a study row", path.display(), k + 1);
+        if f.len() != 15 {
+            return Err(bad());
+        }
+        let problem = match f[0] {
+            "consolidation" => Problem::Consolidation,
+            "dam_break" => Problem::DamBreak,
+            _ => return Err(bad()),
+        };
+        let axis = [
+            "base",
+            "spacing",
+            "sound speed",
+            "cfl",
+            "kernel",
+            "density diffusion",
+        ]
+        .into_iter()
+        .find(|a| *a == f[1])
+        .ok_or_else(bad)?;
+        let kernel = ["cubic_spline", "wendland_c2"]
+            .into_iter()
+            .find(|a| *a == f[7])
+            .ok_or_else(bad)?;
+        let num = |i: usize| f[i].parse::<f64>().map_err(|_| bad());
+        runs.push(StudyRun {
+            setting: Setting {
+                problem,
+                axis,
+                spacing: num(4)?,
+                c_factor: num(5)? / problem.base_sound_speed(),
+                cfl: num(6)?,
+                kernel,
+                delta: num(8)?,
+            },
+            engine: f[3].to_string(),
+            particles: num(9)? as usize,
+            steps: num(10)? as u32,
+            wall_s: num(11)?,
+            error: num(12)? / 100.0,
+            detail: f[13].to_string(),
+            status: f[14].to_string(),
+        });
+    }
+    Ok(runs)
 }
 
 /// A small hand-drawn log-log plot of error [%] against wall time [s].
@@ -765,6 +848,16 @@ mod plot {
         }
     }
 
+    /// m·10^e written plainly (2, 50, 0.5, …).
+    fn minor_label(m: i32, e: i32) -> String {
+        let v = m as f64 * 10f64.powi(e);
+        if e >= 0 {
+            format!("{v:.0}")
+        } else {
+            format!("{v:.*}", (-e) as usize)
+        }
+    }
+
     pub fn write(runs: &[StudyRun], path: &Path) -> Result<()> {
         let mut cv = Canvas {
             px: vec![255; (W * H * 3) as usize],
@@ -801,6 +894,10 @@ mod plot {
                 for m in 2..10 {
                     let x = px(m as f64 * 10f64.powi(e)).round() as i64;
                     cv.rect(x, pb, x, pb + 3, BLACK);
+                    if x1 - x0 <= 2 && (m == 2 || m == 5) {
+                        let l = minor_label(m, e);
+                        cv.text(x - width(&l, 1) / 2, pb + 12, &l, 1, GREY);
+                    }
                 }
             }
         }
@@ -814,6 +911,10 @@ mod plot {
                 for m in 2..10 {
                     let y = py(m as f64 * 10f64.powi(e)).round() as i64;
                     cv.rect(pl - 3, y, pl, y, BLACK);
+                    if y1 - y0 <= 2 && (m == 2 || m == 5) {
+                        let l = minor_label(m, e);
+                        cv.text(pl - 8 - width(&l, 1), y - 3, &l, 1, GREY);
+                    }
                 }
             }
         }
@@ -830,17 +931,58 @@ mod plot {
         cv.text(pl, 16, title, 2, BLACK);
         // Points, then labels beside them.
         for r in &ok {
-            let (x, y) = (px(r.wall_s).round() as i64, py(100.0 * r.error).round() as i64);
+            let (x, y) = (
+                px(r.wall_s).round() as i64,
+                py(100.0 * r.error).round() as i64,
+            );
             cv.marker(x, y, &r.engine, colour(r.setting.problem));
         }
-        for r in &ok {
-            let (x, y) = (px(r.wall_s).round() as i64, py(100.0 * r.error).round() as i64);
+        // Labels: the first of eight places around the marker that overlaps no marker, no
+        // label placed before and stays inside the plot (else the first place).
+        let centres: Vec<(i64, i64)> = ok
+            .iter()
+            .map(|r| {
+                (
+                    px(r.wall_s).round() as i64,
+                    py(100.0 * r.error).round() as i64,
+                )
+            })
+            .collect();
+        let mut taken: Vec<[i64; 4]> = centres
+            .iter()
+            .map(|&(x, y)| [x - 7, y - 7, x + 7, y + 7])
+            .collect();
+        let overlaps = |a: &[i64; 4], b: &[i64; 4]| {
+            a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+        };
+        for (r, &(x, y)) in ok.iter().zip(&centres) {
             let mut label = r.setting.label();
             if r.engine != EngineKind::CpuF64.name() {
                 label = format!("{label} {}", r.engine);
             }
-            let lx = if x + 10 + width(&label, 1) > pr { x - 10 - width(&label, 1) } else { x + 10 };
-            cv.text(lx, y - 3, &label, 1, GREY);
+            let (lw, lh) = (width(&label, 1), 7);
+            let places = [
+                (x + 10, y - 3),
+                (x - 10 - lw, y - 3),
+                (x - lw / 2, y - 10 - lh),
+                (x - lw / 2, y + 10),
+                (x + 8, y - 8 - lh),
+                (x + 8, y + 8),
+                (x - 8 - lw, y - 8 - lh),
+                (x - 8 - lw, y + 8),
+            ];
+            let rect = |(lx, ly): (i64, i64)| [lx - 1, ly - 1, lx + lw + 1, ly + lh + 1];
+            let fits = |b: &[i64; 4]| b[0] > pl && b[2] < pr && b[1] > pt && b[3] < pb;
+            let place = places
+                .iter()
+                .copied()
+                .find(|&p| {
+                    let b = rect(p);
+                    fits(&b) && !taken.iter().any(|t| overlaps(t, &b))
+                })
+                .unwrap_or(places[0]);
+            taken.push(rect(place));
+            cv.text(place.0, place.1, &label, 1, GREY);
         }
         // Legend (top right): problems by colour, engines by marker.
         let mut ly = pt + 10;

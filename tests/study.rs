@@ -15,7 +15,11 @@ fn accuracy_study_measures_terzaghi_at_dp_002_and_writes_the_report() {
     assert!(settings(Problem::Consolidation, true).contains(&setting));
     let dir = common::tmp_dir("study-accuracy");
     let r = run_one(&setting, EngineKind::CpuF64, None, &dir.join("run")).unwrap();
-    eprintln!("{}\n{}", sanso::study::table_header(), sanso::study::table_line(&r));
+    eprintln!(
+        "{}\n{}",
+        sanso::study::table_header(),
+        sanso::study::table_line(&r)
+    );
     assert_eq!(r.status, "ok");
     assert!(r.steps > 0 && r.particles > 0 && r.wall_s > 0.0);
     assert!(
@@ -31,7 +35,10 @@ fn accuracy_study_measures_terzaghi_at_dp_002_and_writes_the_report() {
     }
     let csv = std::fs::read_to_string(dir.join("accuracy.csv")).unwrap();
     assert_eq!(csv.lines().count(), 2, "{csv}");
-    assert!(csv.contains("consolidation,spacing,dp=0.02,cpu-f64"), "{csv}");
+    assert!(
+        csv.contains("consolidation,spacing,dp=0.02,cpu-f64"),
+        "{csv}"
+    );
     let png = std::fs::read(dir.join("accuracy.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 }
