@@ -176,8 +176,8 @@ fn levee_3d_reach_matches_the_2d_section() {
     let s2 = common::run_on("cpu-f32", &section, &common::tmp_dir("levee3d-2d")).unwrap();
     let key = |x: f64, z: f64| ((x / 0.02).floor() as i64, (z / 0.02).floor() as i64);
     // (phase, site) → (Σ p, Σ Δz, n, min p, max p) over the reach's y.
-    let mut sum3: std::collections::BTreeMap<(u8, (i64, i64)), (f64, f64, f64, f64, f64)> =
-        Default::default();
+    type Sums = (f64, f64, f64, f64, f64);
+    let mut sum3: std::collections::BTreeMap<(u8, (i64, i64)), Sums> = Default::default();
     for i in 0..reach.n() {
         let f = &s3.last;
         if f.active[i] == 0 || (f.phase[i] != 1 && f.phase[i] != SOIL) || i >= reach.pool_start {
