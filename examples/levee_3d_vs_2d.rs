@@ -10,45 +10,14 @@
 //! per particle, grown by the acoustic noise of the rising river: the reach is y-invariant only
 //! in the mean). Too slow for the suite (3-D coupled steps visit ~113 neighbours nine times):
 //! run it with `cargo run --release --example levee_3d_vs_2d`.
-use sanso::case::{build_scene, parse_case, Scene};
-use sanso::cpu::CpuEngine;
-use sanso::sim::{run, RunOptions, RunSummary};
-use std::path::Path;
+// The integration tests' helpers (bundled cases with edits, runs on a named engine).
+#[path = "../tests/common/mod.rs"]
+mod common;
 
 const SOIL: u8 = 3;
 
-/// A bundled case with text edits, each required to match.
-fn case_with(name: &str, edits: &[(&str, &str)]) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("cases")
-        .join(name);
-    let mut text = std::fs::read_to_string(&path).unwrap();
-    for (a, b) in edits {
-        assert!(text.contains(a), "{name}: edit target {a:?} not found");
-        text = text.replacen(a, b, 1);
-    }
-    let case = parse_case(&text, &path).unwrap_or_else(|e| panic!("{e}"));
-    build_scene(&case, &path).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn run_f32(scene: &Scene, tag: &str) -> RunSummary {
-    let out = std::env::temp_dir().join(format!("sanso-example-{tag}"));
-    let _ = std::fs::remove_dir_all(&out);
-    let opts = RunOptions {
-        out_dir: out,
-        case_path: None,
-        until: None,
-        max_frames: None,
-        pictures: false,
-        progress: true,
-        resume: false,
-        vtk: false,
-    };
-    run(scene, &mut CpuEngine::<f32>::new(scene), &opts).unwrap_or_else(|e| panic!("{tag}: {e:#}"))
-}
-
 fn main() {
-    let reach = case_with(
+    let reach = common::case_with(
         "levee_3d.toml",
         &[
             ("spacing = 0.01 ", "spacing = 0.02 "),
@@ -58,15 +27,15 @@ fn main() {
             ("max = [0.25, 0.5, 0.3]", "max = [0.25, 0.18, 0.3]"),
         ],
     );
-    let section = case_with(
+    let section = common::case_with(
         "levee_saturated_2d.toml",
         &[
             ("spacing = 0.01 ", "spacing = 0.02 "),
             ("end_time = 1.5 ", "end_time = 0.1 "),
         ],
     );
-    let s3 = run_f32(&reach, "levee3d");
-    let s2 = run_f32(&section, "levee3d-2d");
+    let s3 = common::run_on("cpu-f32", &reach, &common::tmp_dir("levee3d")).unwrap();
+    let s2 = common::run_on("cpu-f32", &section, &common::tmp_dir("levee3d-2d")).unwrap();
     let key = |x: f64, z: f64| ((x / 0.02).floor() as i64, (z / 0.02).floor() as i64);
     // (phase, site) → (Σ p, Σ Δz, n, min p, max p) over the reach's y.
     type Sums = (f64, f64, f64, f64, f64);

@@ -158,6 +158,23 @@ pub struct RunOptions {
     pub vtk: bool,
 }
 
+impl RunOptions {
+    /// Output in `out`, nothing else: no pictures, no progress, no resume, no VTK (the tests'
+    /// and the accuracy study's runs).
+    pub fn quiet(out: &std::path::Path) -> Self {
+        RunOptions {
+            out_dir: out.to_path_buf(),
+            case_path: None,
+            until: None,
+            max_frames: None,
+            pictures: false,
+            progress: false,
+            resume: false,
+            vtk: false,
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct RunSummary {
     /// "completed" or "interrupted".

@@ -408,16 +408,7 @@ pub fn run_one(
     let scene = setting.scene()?;
     let _ = std::fs::remove_dir_all(out);
     std::fs::create_dir_all(out)?;
-    let opts = crate::sim::RunOptions {
-        out_dir: out.to_path_buf(),
-        case_path: None,
-        until: None,
-        max_frames: None,
-        pictures: false,
-        progress: false,
-        resume: false,
-        vtk: false,
-    };
+    let opts = crate::sim::RunOptions::quiet(out);
     let mut eng: Box<dyn Engine> = match engine {
         EngineKind::CpuF64 => Box::new(CpuEngine::<f64>::new(&scene)),
         EngineKind::CpuF32 => Box::new(CpuEngine::<f32>::new(&scene)),

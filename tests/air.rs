@@ -278,3 +278,25 @@ fn partly_saturated_sand_drains_at_the_cubic_law_cpu() {
 fn partly_saturated_sand_drains_at_the_cubic_law_gpu() {
     check_partial_drainage("gpu");
 }
+
+#[test]
+fn bad_saturation_names_its_key() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/partial_saturation_2d.toml");
+    let base = std::fs::read_to_string(&path).unwrap();
+    for bad in ["1.5", "0.0", "-0.2", "nan"] {
+        let text = base.replacen("saturation = 0.5 ", &format!("saturation = {bad} "), 1);
+        let err = sanso::case::parse_case(&text, &path).expect_err(bad);
+        assert!(
+            err.to_string().contains("bodies[2].saturation"),
+            "{bad}: {err}"
+        );
+    }
+    let on_soil = base.replacen(
+        "box = { min = [0.0, 0.0], max = [0.2, 0.2] }\n",
+        "box = { min = [0.0, 0.0], max = [0.2, 0.2] }\nsaturation = 0.5\n",
+        1,
+    );
+    let err = sanso::case::parse_case(&on_soil, &path).expect_err("soil");
+    assert!(err.to_string().contains("bodies[0].saturation"), "{err}");
+}

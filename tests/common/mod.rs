@@ -65,16 +65,7 @@ pub fn tmp_dir(name: &str) -> std::path::PathBuf {
 
 /// Run options for tests: output in `out`, no pictures, no progress.
 pub fn quiet(out: &Path) -> sanso::sim::RunOptions {
-    sanso::sim::RunOptions {
-        out_dir: out.to_path_buf(),
-        case_path: None,
-        until: None,
-        max_frames: None,
-        pictures: false,
-        progress: false,
-        resume: false,
-        vtk: false,
-    }
+    sanso::sim::RunOptions::quiet(out)
 }
 
 /// The run.json of an output folder, parsed.
