@@ -80,42 +80,96 @@ fn site_range(scene: &Scene, ax: usize, a: f64, b: f64) -> (i64, i64) {
     )
 }
 
-/// The porosity a fluid particle at `w` (absolute coordinates) sees: the sums of
-/// `cpu::coupling::fluid_porosity` over the frame's active particles, in f64 (a fill adds a few
-/// particles per frame, so a plain search over all of them is cheap). 1 in scenes without soil.
-fn site_porosity(scene: &Scene, d: &FrameData, w: &[f64; 3], own_volume: f64) -> f64 {
-    if !scene.materials.iter().any(|m| m.soil.is_some()) {
-        return 1.0;
+/// The active particles near the zone, binned in cells of one kernel support, for
+/// [`site_porosity`]: a fill adds few particles, but a search over every particle per new one
+/// would cost N per particle in a 10⁷-particle 3-D reach.
+struct NearZone {
+    support: f64,
+    cells: std::collections::HashMap<[i64; 3], Vec<usize>>,
+}
+
+impl NearZone {
+    /// None in scenes without soil, where every site sees φ = 1.
+    fn new(scene: &Scene, d: &FrameData, zone: &crate::case::BoxShape) -> Option<Self> {
+        if !scene.materials.iter().any(|m| m.soil.is_some()) {
+            return None;
+        }
+        let support = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h).support();
+        let mut near = NearZone {
+            support,
+            cells: Default::default(),
+        };
+        let dim = scene.dim as usize;
+        for k in 0..d.info.len() {
+            let x = near.absolute(scene, d, k);
+            let inside = (0..dim)
+                .all(|a| x[a] > zone.min[a] - 2.0 * support && x[a] < zone.max[a] + 2.0 * support);
+            if inside && d.info[k][1] & INACTIVE == 0 {
+                near.insert(scene, d, k);
+            }
+        }
+        Some(near)
     }
+
+    fn absolute(&self, scene: &Scene, d: &FrameData, k: usize) -> [f64; 3] {
+        let o = scene.grid_origin;
+        [0, 1, 2].map(|a| o[a] + d.pos[k][a] as f64)
+    }
+
+    fn cell(&self, x: &[f64; 3]) -> [i64; 3] {
+        x.map(|c| (c / self.support).floor() as i64)
+    }
+
+    fn insert(&mut self, scene: &Scene, d: &FrameData, k: usize) {
+        let c = self.cell(&self.absolute(scene, d, k));
+        self.cells.entry(c).or_default().push(k);
+    }
+}
+
+/// The porosity a fluid particle at `w` (absolute coordinates) sees: the sums of
+/// `cpu::coupling::fluid_porosity` over the frame's active particles near it, in f64.
+fn site_porosity(
+    scene: &Scene,
+    d: &FrameData,
+    near: &NearZone,
+    w: &[f64; 3],
+    own_volume: f64,
+) -> f64 {
     let dim = scene.dim as usize;
-    let o = scene.grid_origin;
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let support2 = kernel.support().powi(2);
     let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
-    for k in 0..d.info.len() {
-        if d.info[k][1] & INACTIVE != 0 {
-            continue;
-        }
-        let r2: f64 = (0..dim)
-            .map(|a| (o[a] + d.pos[k][a] as f64 - w[a]).powi(2))
-            .sum();
-        if r2 >= support2 {
-            continue;
-        }
-        let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
-        let wk = kernel.w(r2.sqrt());
-        let (mass, rho) = (d.pos[k][3] as f64, d.vel[k][3] as f64);
-        match mat.phase {
-            crate::case::geometry::PHASE_SOIL => {
-                if let Some(n) = mat.soil.as_ref().and_then(|s| s.porosity) {
-                    solid += mass / (mat.rho0 / (1.0 - n)) * wk;
-                    soil += mass / rho * wk;
+    let c = near.cell(w);
+    let reach = |a: usize| if a < dim { -1..=1 } else { 0..=0 };
+    for oz in reach(2) {
+        for oy in reach(1) {
+            for ox in reach(0) {
+                let Some(list) = near.cells.get(&[c[0] + ox, c[1] + oy, c[2] + oz]) else {
+                    continue;
+                };
+                for &k in list {
+                    let x = near.absolute(scene, d, k);
+                    let r2: f64 = (0..dim).map(|a| (x[a] - w[a]).powi(2)).sum();
+                    if r2 >= support2 || d.info[k][1] & INACTIVE != 0 {
+                        continue;
+                    }
+                    let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
+                    let wk = kernel.w(r2.sqrt());
+                    let (mass, rho) = (d.pos[k][3] as f64, d.vel[k][3] as f64);
+                    match mat.phase {
+                        crate::case::geometry::PHASE_SOIL => {
+                            if let Some(n) = mat.soil.as_ref().and_then(|s| s.porosity) {
+                                solid += mass / (mat.rho0 / (1.0 - n)) * wk;
+                                soil += mass / rho * wk;
+                            }
+                        }
+                        crate::case::geometry::PHASE_WATER | crate::case::geometry::PHASE_AIR => {
+                            fluid += mass / rho * wk;
+                        }
+                        _ => {}
+                    }
                 }
             }
-            crate::case::geometry::PHASE_WATER | crate::case::geometry::PHASE_AIR => {
-                fluid += mass / rho * wk;
-            }
-            _ => {}
         }
     }
     // The particle's own term V_i W(0): with the partial mass φ ρ0 dp^dim its volume is
@@ -185,6 +239,7 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
         *s = s.max(x[v]);
     }
     let lowest = surface.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut near = NearZone::new(scene, d, &r.zone);
     let mut changed = vec![];
     'columns: for iy in 0..ncy {
         for ix in 0..ncx {
@@ -214,7 +269,10 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 // carries the partial mass φ ρ0 dp^dim: a zone may lie in fixed soil (a
                 // reservoir filled through gravel), and one beside soil sees φ < 1.
                 let vol = dp.powi(dim as i32);
-                let phi = site_porosity(scene, d, &w, vol * m.rho0 / rho_true);
+                let phi = near
+                    .as_ref()
+                    .map(|nz| site_porosity(scene, d, nz, &w, vol * m.rho0 / rho_true))
+                    .unwrap_or(1.0);
                 let mass = (phi * m.rho0 * vol) as f32;
                 d.pos[slot] = [
                     (w[0] - o[0]) as f32,
@@ -232,6 +290,9 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 d.rho_lo[slot] = 0.0;
                 d.porosity[slot] = phi as f32;
                 d.saturation[slot] = 1.0;
+                if let Some(nz) = near.as_mut() {
+                    nz.insert(scene, d, slot);
+                }
                 changed.push(slot);
             }
         }
