@@ -530,39 +530,11 @@ fn terzaghi(engine: &str, spacing: &str, tol: f64) -> f64 {
     }
     .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
     assert_eq!(s.frames, 11, "{tag}: frames");
-    let (z0, d, u0, dp) = (0.05, 0.4, 1e4, spacing.parse::<f64>().unwrap());
-    let m_v = 1.0 / (10e6 * (1.0 - 0.3) / ((1.0 + 0.3) * (1.0 - 2.0 * 0.3)));
-    let c_v = 2e-3 / (9810.0 * (m_v + 0.4 / (1000.0 * 30.0 * 30.0)));
+    // The metric of `sanso study accuracy` (sanso::study::terzaghi_errors), c = 30 m/s.
+    let errors = sanso::study::terzaghi_errors(&out, &scene, 30.0).unwrap();
     let mut worst: f64 = 0.0;
-    for (frame, tv_want) in [(1usize, 0.05), (4, 0.2), (10, 0.5)] {
-        let dir = out.join("frames").join(format!("{frame:06}"));
-        let read = |name: &str| std::fs::read(dir.join(name)).unwrap();
-        let x: Vec<f32> = npyz::NpyFile::new(&read("x.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let p: Vec<f32> = npyz::NpyFile::new(&read("p.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let phase: Vec<u8> = npyz::NpyFile::new(&read("phase.npy")[..])
-            .unwrap()
-            .into_vec()
-            .unwrap();
-        let t = frame as f64 * 0.02036;
-        let tv = c_v * t / (d * d);
+    for ((tv, err), tv_want) in errors.into_iter().zip([0.05, 0.2, 0.5]) {
         assert!((tv - tv_want).abs() < 1e-3, "T_v {tv}");
-        let mut err: f64 = 0.0;
-        for i in 0..scene.n() {
-            let zeta = x[2 * i + 1] as f64 - z0;
-            if phase[i] != WATER || zeta < dp || zeta > d - dp {
-                continue;
-            }
-            let exact = u0
-                * (std::f64::consts::PI * zeta / d).sin()
-                * (-std::f64::consts::PI.powi(2) * tv).exp();
-            err = err.max((p[i] as f64 - exact).abs() / u0);
-        }
         eprintln!(
             "{tag}: T_v = {tv:.3}: max |u − u_exact| = {:.2} % of u0",
             100.0 * err

@@ -93,44 +93,15 @@ fn hydrostatic_tank_gpu_matches_exact_pressure() {
     );
 }
 
-/// The Martin & Moyce (1952) front, Z = x/a against T = n t √(g/a), bundled in data/.
-fn martin_moyce() -> Vec<(f64, f64)> {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/data/martin_moyce_1952_front.csv"
-    ))
-    .unwrap();
-    text.lines()
-        .filter(|l| !l.starts_with('#') && !l.starts_with('T'))
-        .map(|l| {
-            let mut it = l.split(',').map(|x| x.trim().parse::<f64>().unwrap());
-            (it.next().unwrap(), it.next().unwrap())
-        })
-        .collect()
-}
-
 /// Largest relative error of the simulated front against the experiment over its range.
 fn front_error(s: &RunSummary) -> f64 {
-    let (a, n, g): (f64, f64, f64) = (0.1, 2f64.sqrt(), 9.81);
-    let series: Vec<(f64, f64)> = s.probes[0]
-        .iter()
-        .map(|(t, x)| (n * t * (g / a).sqrt(), x / a))
-        .collect();
-    let interp = |t: f64| {
-        let k = series
-            .iter()
-            .position(|(tt, _)| *tt >= t)
-            .expect("run too short for the experiment's range");
-        let (t0, z0) = series[k - 1];
-        let (t1, z1) = series[k];
-        z0 + (z1 - z0) * (t - t0) / (t1 - t0)
-    };
+    // The metric of `sanso study accuracy` (sanso::study::front_errors).
+    let errs =
+        sanso::study::front_errors(&s.probes[0]).expect("run too short for the experiment's range");
     let mut worst: f64 = 0.0;
-    for (t, z) in martin_moyce() {
-        let e = (interp(t) - z) / z;
+    for (t, e) in errs {
         eprintln!(
-            "  T = {t:.2}: experiment Z = {z:.2}, sanso Z = {:.3} ({:+.1} %)",
-            interp(t),
+            "  T = {t:.2}: sanso Z off the experiment's by {:+.1} %",
             100.0 * e
         );
         worst = worst.max(e.abs());
