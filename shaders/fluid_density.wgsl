@@ -1,5 +1,5 @@
 // The fluid density loop with the half-step velocities: ρ_new = ρ + dt·(continuity + δ-SPH
-// diffusion with the hydrostatic correction). See cpu::fluid::fluid_density (its twin) for the
+// diffusion of what is not linear (Antuono) or not hydrostatic (Fourtakas)). See cpu::fluid::fluid_density (its twin) for the
 // equations and why this is a loop of its own.
 //#include params.wgsl
 //#include kernel.wgsl
@@ -12,14 +12,15 @@
 @group(0) @binding(4) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(5) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(6) var<storage, read_write> rho_new: array<f32>;
-// Porosity seen by each particle (coupled scenes; a stub read only when params.coupled = 1).
-@group(0) @binding(7) var<storage, read> porosity: array<f32>;
+// (∇ρ̃, φ) from fluid_density_gradient: the renormalised gradient of the true density (Antuono
+// scheme) and the porosity seen by each particle (coupled scenes). A stub when neither is used.
+@group(0) @binding(7) var<storage, read> density_gradient: array<vec4<f32>>;
 // Kahan compensation of ρ̄ (coupled scenes; a stub otherwise), updated in place: this stage and
 // the kick that commits rho_new run in the same steps.
 @group(0) @binding(8) var<storage, read_write> rho_lo: array<f32>;
 
 fn porosity_of(k: u32) -> f32 {
-    if params.coupled == 1u { return porosity[k]; }
+    if params.coupled == 1u { return density_gradient[k].w; }
     return 1.0;
 }
 
@@ -67,9 +68,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let vol_j = pos[j].w / vj.w;
                     drho += rho_i * vol_j * dot(v_i - vj.xyz, gw);
                     if params.density_diffusion > 0.0 && mat_j == mat_i {
-                        let drho_h = -mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s);
                         // On true densities (see the twin).
-                        let psi = 2.0 * (vj.w / porosity_of(j) - rho_true_i - drho_h);
+                        let d = vj.w / porosity_of(j) - rho_true_i;
+                        var psi: f32;
+                        if params.density_gradient == 1u {
+                            // Antuono: ψ = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
+                            let gsum = density_gradient[i].xyz + density_gradient[j].xyz;
+                            let linear = -(gsum.x * r.x + gsum.y * r.y + gsum.z * r.z);
+                            psi = 2.0 * d - linear;
+                        } else {
+                            // Fourtakas: ψ = 2 (ρ̃_j − ρ̃_i − Δρ^H), Δρ^H = −ρ0 g·r/c².
+                            psi = 2.0 * (d + mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s));
+                        }
                         drho += phi_i * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
                     }
             }

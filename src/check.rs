@@ -371,6 +371,19 @@ pub fn compare_stage(
             ),
         ],
         Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
+        // A neighbour sum of density differences, through a 2×2 or 3×3 inverse; φ copied.
+        Pass::FluidDensityGradient => vec![
+            d(
+                "density_gradient.xyz",
+                rel4(&gpu.density_gradient, &cpu.density_gradient, 0..3),
+                TOL_SUM,
+            ),
+            d(
+                "density_gradient.w (porosity)",
+                rel4(&gpu.density_gradient, &cpu.density_gradient, 3..4),
+                TOL_LOCAL,
+            ),
+        ],
         Pass::FluidPorosity => vec![
             d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM),
             // A ratio of two neighbour sums (all ones without air).

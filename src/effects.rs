@@ -26,6 +26,9 @@ pub enum Pass {
     /// Porosity seen by each fluid particle, φ = 1 − Σ_soil (m_j/ρ_g) W (coupled scenes), and
     /// where air shares the soil the water saturation S_w of fluid and soil particles.
     FluidPorosity,
+    /// Renormalised gradient of the fluid's true density (Antuono et al. 2010's δ-SPH), packed
+    /// with the porosity the density loop reads.
+    FluidDensityGradient,
     /// Fluid density loop: ρ_{n+1} = ρ_n + dt·dρ/dt with the half-step velocities (continuity
     /// and density diffusion). A loop of its own because the pressure force needs its result.
     FluidDensity,
@@ -66,6 +69,7 @@ impl Pass {
             Pass::GridSortCells => "grid_sort_cells",
             Pass::Reorder => "reorder",
             Pass::FluidPorosity => "fluid_porosity",
+            Pass::FluidDensityGradient => "fluid_density_gradient",
             Pass::FluidDensity => "fluid_density",
             Pass::FluidPressure => "fluid_pressure",
             Pass::FluidForces => "fluid_forces",
@@ -80,7 +84,7 @@ impl Pass {
     }
 
     /// Every stage, in step order (frame_begin first).
-    pub const ALL: [Pass; 21] = [
+    pub const ALL: [Pass; 22] = [
         Pass::FrameBegin,
         Pass::KickDrift,
         Pass::GridClear,
@@ -93,6 +97,7 @@ impl Pass {
         Pass::Reorder,
         Pass::ReorderSoil,
         Pass::FluidPorosity,
+        Pass::FluidDensityGradient,
         Pass::FluidDensity,
         Pass::FluidPressure,
         Pass::FluidForces,
@@ -131,6 +136,11 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
         }
         if scene.case.simulation.density_diffusion > 0.0 {
             e.push("density_diffusion");
+            if scene.case.simulation.density_diffusion_scheme
+                == crate::case::DensityDiffusionScheme::Antuono
+            {
+                e.push("density_gradient");
+            }
         }
     }
     if phases[PHASE_SOIL as usize] {
@@ -189,6 +199,10 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     if e.contains(&"weakly_compressible_fluid") {
         if coupled {
             p.push(Pass::FluidPorosity);
+        }
+        // The density loop reads the porosity packed with the gradient (a binding fewer).
+        if coupled || e.contains(&"density_gradient") {
+            p.push(Pass::FluidDensityGradient);
         }
         p.push(Pass::FluidDensity);
         p.push(Pass::FluidPressure);

@@ -36,6 +36,9 @@ pub struct Snapshot {
     pub acc_eff: Vec<[f32; 4]>,
     /// Kahan compensation of the fluid density [kg/m³] (coupled scenes).
     pub rho_lo: Vec<f32>,
+    /// Fluid particles: the renormalised gradient of the true density [kg/m⁴] (xyz) and the
+    /// porosity (w), for the density loop (`fluid_density_gradient`).
+    pub density_gradient: Vec<[f32; 4]>,
     /// Density after this step's continuity update [kg/m³] (fluid_density → kick).
     pub rho_new: Vec<f32>,
     /// Per-particle time-step candidate [s].

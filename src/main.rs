@@ -331,16 +331,10 @@ fn real_main() -> Result<()> {
                 scene.case.simulation.end_time / scene.estimated_dt()
             );
             let mem = sanso::gpu::memory_estimate(&consts);
-            let soil = scene.counts()[sanso::case::geometry::PHASE_SOIL as usize] > 0;
             println!(
                 "GPU memory  {:.1} MiB ({} B per particle + {} B per cell)",
                 mem as f64 / 1048576.0,
-                sanso::gpu::BYTES_PER_PARTICLE
-                    + if soil {
-                        sanso::gpu::BYTES_PER_PARTICLE_SOIL
-                    } else {
-                        0
-                    },
+                sanso::gpu::bytes_per_particle(&consts),
                 sanso::gpu::BYTES_PER_CELL
             );
             println!(
@@ -353,10 +347,19 @@ fn real_main() -> Result<()> {
             if list.is_empty() {
                 println!("no adapters (install mesa-vulkan-drivers for Vulkan lavapipe, or try WGPU_BACKEND=gl)");
             }
-            for a in list {
+            for (a, lim) in list {
                 println!(
                     "{} — {:?}, {:?}, driver {} {}",
                     a.name, a.backend, a.device_type, a.driver, a.driver_info
+                );
+                // What bounds the largest run: one particle array of 16 B per particle must
+                // fit one storage binding.
+                let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
+                println!(
+                    "    storage binding ≤ {:.0} MiB (≈ {:.1e} particles), {} storage buffers per stage",
+                    binding as f64 / 1048576.0,
+                    binding as f64 / 16.0,
+                    lim.max_storage_buffers_per_shader_stage
                 );
             }
         }

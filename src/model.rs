@@ -133,7 +133,9 @@ pub struct SimParams {
     pub unit: f32,
     /// 1 when air and soil share the domain: saturation, relative permeability and air drag.
     pub unsaturated: u32,
-    pub _pad_c: u32,
+    /// 1 when the density diffusion removes the density's linear part through the gradient of
+    /// `fluid_density_gradient` (Antuono et al. 2010), 0 for the hydrostatic part alone.
+    pub density_gradient: u32,
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -191,6 +193,9 @@ pub struct Constants {
     pub cfl: f64,
     pub eta2: f64,
     pub density_diffusion: f64,
+    /// The density diffusion removes the linear part of the density through its renormalised
+    /// gradient (Antuono et al. 2010); false: only the hydrostatic part (Fourtakas et al. 2019).
+    pub density_gradient: bool,
     pub particle_volume: f64,
     pub speed_limit: f64,
     pub density_ratio_lo: f64,
@@ -327,6 +332,7 @@ impl Constants {
             cfl: scene.case.simulation.cfl,
             eta2: 0.01 * scene.h * scene.h,
             density_diffusion: scene.case.simulation.density_diffusion,
+            density_gradient: crate::effects::effects(scene).contains(&"density_gradient"),
             particle_volume: scene.spacing.powi(dim as i32),
             speed_limit: 2.0 * c_max,
             density_ratio_lo: 0.5,
@@ -348,6 +354,11 @@ impl Constants {
 
     pub fn n_cells(&self) -> u32 {
         self.grid_dims[0] * self.grid_dims[1] * self.grid_dims[2]
+    }
+
+    /// Whether the step has the `fluid_density_gradient` stage (see `effects::step_passes`).
+    pub fn runs_density_gradient(&self) -> bool {
+        self.coupled || self.density_gradient
     }
 
     pub fn sim_params(&self) -> SimParams {
@@ -419,7 +430,7 @@ impl Constants {
             coupled: self.coupled as u32,
             unit: 1.0,
             unsaturated: self.unsaturated as u32,
-            _pad_c: 0,
+            density_gradient: self.density_gradient as u32,
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

@@ -86,7 +86,8 @@ impl EngineKind {
 pub struct Setting {
     pub problem: Problem,
     /// The axis varied from the base: "base", "spacing", "sound speed", "cfl", "kernel",
-    /// "density diffusion" (the engine and precision are the run's [`EngineKind`]).
+    /// "density diffusion" (δ), "diffusion scheme" (the engine and precision are the run's
+    /// [`EngineKind`]).
     pub axis: &'static str,
     /// Particle spacing dp [m].
     pub spacing: f64,
@@ -97,6 +98,8 @@ pub struct Setting {
     pub kernel: &'static str,
     /// δ-SPH δ.
     pub delta: f64,
+    /// `simulation.density_diffusion_scheme`: "antuono" or "fourtakas".
+    pub scheme: &'static str,
 }
 
 impl Setting {
@@ -110,6 +113,7 @@ impl Setting {
             cfl: 0.2,
             kernel: "cubic_spline",
             delta: 0.1,
+            scheme: "antuono",
         }
     }
 
@@ -126,6 +130,7 @@ impl Setting {
             "cfl" => format!("cfl={}", self.cfl),
             "kernel" => self.kernel.to_string(),
             "density diffusion" => format!("delta={}", self.delta),
+            "diffusion scheme" => self.scheme.to_string(),
             _ => "base".to_string(),
         }
     }
@@ -155,6 +160,15 @@ impl Setting {
             edit(
                 "density_diffusion = 0.1 ",
                 format!("density_diffusion = {} ", self.delta),
+            );
+        }
+        if self.scheme != "antuono" {
+            edit(
+                "[simulation]\n",
+                format!(
+                    "[simulation]\ndensity_diffusion_scheme = \"{}\"\n",
+                    self.scheme
+                ),
             );
         }
         match p {
@@ -271,6 +285,11 @@ pub fn settings(problem: Problem, quick: bool) -> Vec<Setting> {
             ..base.clone()
         });
     }
+    v.push(Setting {
+        axis: "diffusion scheme",
+        scheme: "fourtakas",
+        ..base.clone()
+    });
     v
 }
 
@@ -297,10 +316,21 @@ fn read_npy<T: npyz::Deserialize>(dir: &Path, name: &str) -> Result<Vec<T>> {
     Ok(npyz::NpyFile::new(&bytes[..])?.into_vec()?)
 }
 
-/// The Terzaghi error of a consolidation run written to `out`: (T_v, largest |u − u_exact|/u0)
-/// at frames 1, 4 and 10 over the pore water inside the layer but for its face rows
-/// (ζ ∈ [dp, D − dp]), with u_exact = u0 sin(πζ/D) exp(−π² T_v).
-pub fn terzaghi_errors(out: &Path, scene: &Scene, sound_speed: f64) -> Result<Vec<(f64, f64)>> {
+/// The Terzaghi error at one time factor.
+#[derive(Clone, Copy, Debug)]
+pub struct TerzaghiError {
+    pub tv: f64,
+    /// Largest |u − u_exact|/u0 [-] (the measure).
+    pub max: f64,
+    /// Root mean square of (u − u_exact)/u0 [-]: the error of the whole profile, which falls with
+    /// the spacing even where the rows next to the faces keep ~1.5 % of u0.
+    pub rms: f64,
+}
+
+/// The Terzaghi error of a consolidation run written to `out` at frames 1, 4 and 10 over the
+/// pore water inside the layer but for its face rows (ζ ∈ [dp, D − dp]), with
+/// u_exact = u0 sin(πζ/D) exp(−π² T_v).
+pub fn terzaghi_errors(out: &Path, scene: &Scene, sound_speed: f64) -> Result<Vec<TerzaghiError>> {
     let (d, u0, dp) = (TERZAGHI_D, TERZAGHI_U0, scene.spacing);
     let c_v = consolidation_cv(sound_speed);
     let interval = scene.case.simulation.frame_interval;
@@ -313,6 +343,7 @@ pub fn terzaghi_errors(out: &Path, scene: &Scene, sound_speed: f64) -> Result<Ve
         let phase: Vec<u8> = read_npy(&dir, "phase.npy")?;
         let tv = c_v * frame as f64 * interval / (d * d);
         let mut err: f64 = 0.0;
+        let (mut sq, mut count) = (0.0, 0usize);
         for i in 0..phase.len() {
             let zeta = x[dim * i + dim - 1] as f64 - TERZAGHI_Z0;
             if phase[i] as u32 != PHASE_WATER || zeta < dp || zeta > d - dp {
@@ -326,8 +357,17 @@ pub fn terzaghi_errors(out: &Path, scene: &Scene, sound_speed: f64) -> Result<Ve
             } else {
                 err.max(e)
             };
+            sq += e * e;
+            count += 1;
         }
-        result.push((tv, err));
+        if count == 0 {
+            bail!("{}: no pore water inside the layer", dir.display());
+        }
+        result.push(TerzaghiError {
+            tv,
+            max: err,
+            rms: (sq / count as f64).sqrt(),
+        });
     }
     Ok(result)
 }
@@ -442,10 +482,10 @@ pub fn run_one(
         Problem::Consolidation => terzaghi_errors(out, &scene, setting.sound_speed()).map(|errs| {
             run.detail = errs
                 .iter()
-                .map(|(_, e)| format!("{:.2}", 100.0 * e))
+                .map(|e| format!("{:.2}", 100.0 * e.max))
                 .collect::<Vec<_>>()
                 .join(" / ");
-            errs.iter().map(|(_, e)| *e).fold(0.0, f64::max)
+            errs.iter().map(|e| e.max).fold(0.0, f64::max)
         }),
         Problem::DamBreak => s
             .probes
@@ -684,10 +724,17 @@ pub fn read_csv(path: &Path) -> Result<Vec<StudyRun>> {
             "cfl",
             "kernel",
             "density diffusion",
+            "diffusion scheme",
         ]
         .into_iter()
         .find(|a| *a == f[1])
         .ok_or_else(bad)?;
+        // The scheme is not a column of its own: the label of its axis names it.
+        let scheme = if axis == "diffusion scheme" && f[2] == "fourtakas" {
+            "fourtakas"
+        } else {
+            "antuono"
+        };
         let kernel = ["cubic_spline", "wendland_c2"]
             .into_iter()
             .find(|a| *a == f[7])
@@ -702,6 +749,7 @@ pub fn read_csv(path: &Path) -> Result<Vec<StudyRun>> {
                 cfl: num(6)?,
                 kernel,
                 delta: num(8)?,
+                scheme,
             },
             engine: f[3].to_string(),
             particles: num(9)? as usize,

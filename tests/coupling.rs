@@ -482,17 +482,17 @@ fn bad_periodic_axes_name_their_key() {
 
 /// Terzaghi (seed fig. 6), double drainage: the largest |u − u_exact|/u0 over the pore water
 /// inside the layer but for its two face rows (the interface rows, where the porosity the water
-/// sees passes from n to 1, carry a few % of pressure noise) at T_v = 0.05, 0.2 and 0.5, each
-/// within `tol`, with u_exact = u0 sin(πζ/D) exp(−π² T_v), ζ = z − z_0 above the lower face,
-/// T_v = c_v t/D², c_v = k/(γ_w (1/M + n/K_w)) (see the case file).
+/// sees passes from n to 1) at T_v = 0.05, 0.2 and 0.5, each within 2 % of u0 (the issue's
+/// bound), with u_exact = u0 sin(πζ/D) exp(−π² T_v), ζ = z − z_0 above the lower face,
+/// T_v = c_v t/D², c_v = k/(γ_w (1/M + n/K_w)) (see the case file). Returns the errors.
 ///
-/// The tolerances are those of the δ-SPH density diffusion, not chosen to pass: it diffuses
-/// the pore water's density too, with a diffusivity of order δ h c_s (0.045 m²/s at dp = 0.01,
-/// beside c_v = 0.39 m²/s), so the layer consolidates faster than Terzaghi's by a bias that
-/// falls with h: 4.3 % of u0 at dp = D/20, 2.7 % at D/40, 1.8 % at D/80 (cpu-f32, 175 s: not
-/// in the suite). With δ = 0 the bias goes (+1 % at T_v = 0.05) and pressure noise takes over.
+/// The δ-SPH term is Antuono's, which leaves linear density fields alone. Fourtakas's (the
+/// hydrostatic part only) diffused the smooth pore pressure with a diffusivity of order δ h c_s
+/// (0.045 m²/s at dp = 0.01, beside c_v = 0.39 m²/s): 4.3 % of u0 at D/20, 2.7 % at D/40.
 /// See docs/VERIFICATION.md.
-fn terzaghi(engine: &str, spacing: &str, tol: f64) -> f64 {
+const TERZAGHI_TOLERANCE: f64 = 0.02;
+
+fn terzaghi(engine: &str, spacing: &str) -> Vec<sanso::study::TerzaghiError> {
     let wide = spacing != "0.01";
     let mut edits: Vec<(&str, String)> = vec![("spacing = 0.01 ", format!("spacing = {spacing} "))];
     if wide {
@@ -532,32 +532,40 @@ fn terzaghi(engine: &str, spacing: &str, tol: f64) -> f64 {
     assert_eq!(s.frames, 11, "{tag}: frames");
     // The metric of `sanso study accuracy` (sanso::study::terzaghi_errors), c = 30 m/s.
     let errors = sanso::study::terzaghi_errors(&out, &scene, 30.0).unwrap();
-    let mut worst: f64 = 0.0;
-    for ((tv, err), tv_want) in errors.into_iter().zip([0.05, 0.2, 0.5]) {
+    for (e, tv_want) in errors.iter().zip([0.05, 0.2, 0.5]) {
+        let tv = e.tv;
         assert!((tv - tv_want).abs() < 1e-3, "T_v {tv}");
         eprintln!(
-            "{tag}: T_v = {tv:.3}: max |u − u_exact| = {:.2} % of u0",
-            100.0 * err
+            "{tag}: T_v = {tv:.3}: max |u − u_exact| = {:.2} % of u0, rms {:.3} %",
+            100.0 * e.max,
+            100.0 * e.rms
         );
         assert!(
-            err < tol,
+            e.max < TERZAGHI_TOLERANCE,
             "{tag}: T_v = {tv:.2}: u off by {:.2} % of u0 (tolerance {:.1} %)",
-            100.0 * err,
-            100.0 * tol
+            100.0 * e.max,
+            100.0 * TERZAGHI_TOLERANCE
         );
-        worst = worst.max(err);
     }
-    worst
+    errors
 }
 
+/// Both resolutions within 2 %, and the profile's RMS error falls from D/20 to D/40 at every
+/// T_v (the largest error sits on the rows next to the faces and falls little: 1.57 → 1.51 %
+/// at T_v = 0.05).
 #[test]
 fn terzaghi_consolidation_cpu_two_resolutions() {
-    let coarse = terzaghi("cpu", "0.02", 0.05);
-    let fine = terzaghi("cpu", "0.01", 0.03);
-    assert!(
-        fine < coarse,
-        "the error does not fall: {coarse:.4} → {fine:.4}"
-    );
+    let coarse = terzaghi("cpu", "0.02");
+    let fine = terzaghi("cpu", "0.01");
+    for (c, f) in coarse.iter().zip(&fine) {
+        assert!(
+            f.rms < c.rms,
+            "T_v = {:.2}: the RMS error does not fall: {:.4} → {:.4}",
+            c.tv,
+            c.rms,
+            f.rms
+        );
+    }
 }
 
 #[test]
@@ -565,7 +573,7 @@ fn terzaghi_consolidation_gpu() {
     if common::gpu().is_none() {
         return;
     }
-    terzaghi("gpu", "0.02", 0.05);
+    terzaghi("gpu", "0.02");
 }
 
 /// Critical gradient (`cases/critical_gradient_2d.toml`, at dp = 0.02 m: 10 rows over L): a

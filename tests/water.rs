@@ -132,3 +132,117 @@ fn dam_break_front_gpu_matches_martin_moyce() {
     let e = front_error(&s);
     assert!(e < 0.10, "front error {:.1} % ≥ 10 %", 100.0 * e);
 }
+
+/// A water box at rest on walls, free surface on top, for the density-gradient tests.
+fn still_box(dim: u32, scheme: &str) -> Scene {
+    let (lo, hi, body, walls, g) = if dim == 2 {
+        (
+            "[0.0, 0.0]",
+            "[0.2, 0.2]",
+            "{ min = [0.0, 0.0], max = [0.2, 0.1] }",
+            r#"["x-", "x+", "y-"]"#,
+            "[0.0, -9.81]",
+        )
+    } else {
+        (
+            "[0.0, 0.0, 0.0]",
+            "[0.08, 0.08, 0.1]",
+            "{ min = [0.0, 0.0, 0.0], max = [0.08, 0.08, 0.06] }",
+            r#"["x-", "y-", "z-"]"#,
+            "[0.0, 0.0, -9.81]",
+        )
+    };
+    common::scene_from_text(
+        &format!(
+            r#"
+[simulation]
+dim = {dim}
+spacing = 0.01
+end_time = 0.1
+frame_interval = 0.1
+gravity = {g}
+density_diffusion = 0.1
+density_diffusion_scheme = "{scheme}"
+[domain]
+min = {lo}
+max = {hi}
+walls = {walls}
+[materials.water]
+phase = "water"
+density = 1000.0
+sound_speed = 20.0
+[[bodies]]
+material = "water"
+box = {body}
+"#
+        ),
+        "still_box",
+    )
+}
+
+/// Antuono's δ-SPH leaves any linear density alone. A water box (walls on some sides, a free
+/// surface on top, corners) gets ρ = ρ0 (1 + a·x) with a along every axis at once, at rest:
+/// - `fluid_density_gradient` returns ρ0 a at every water particle (relative error < 1e-9 in
+///   f64: B⁻¹ renormalises truncated supports too, which a plain SPH gradient gets wrong by up
+///   to ~50 % at the surface);
+/// - `fluid_density` then changes no density (the continuity is zero at rest, and ψ = 0);
+/// - with the Fourtakas scheme the same field is diffused at the free surface and walls (the
+///   truncated Laplacian of a linear field is not zero): the contrast that shows the test can fail.
+#[test]
+fn antuono_diffusion_leaves_a_linear_density_alone_cpu() {
+    use sanso::effects::Pass;
+    for dim in [2u32, 3] {
+        let mut changes = vec![];
+        for scheme in ["antuono", "fourtakas"] {
+            let scene = still_box(dim, scheme);
+            let mut e = CpuEngine::<f64>::new(&scene);
+            e.prime().unwrap();
+            e.set_frame_target(1e9).unwrap();
+            let a = [0.3, -0.2, 0.5];
+            let rho0 = 1000.0;
+            let s = &mut e.state;
+            for i in 0..s.pos.len() {
+                if s.info[i][1] & sanso::model::MATERIAL_MASK == 1 {
+                    let x = s.pos[i];
+                    let lin: f64 = (0..dim as usize).map(|k| a[k] * x[k]).sum();
+                    s.vel[i] = [0.0, 0.0, 0.0, rho0 * (1.0 + lin)];
+                }
+            }
+            if scheme == "antuono" {
+                e.run_stage(Pass::FluidDensityGradient).unwrap();
+                let s = &e.state;
+                let mut worst: f64 = 0.0;
+                for i in 0..s.pos.len() {
+                    if s.info[i][1] & sanso::model::MATERIAL_MASK != 1 {
+                        continue;
+                    }
+                    for k in 0..dim as usize {
+                        worst = worst.max((s.density_gradient[i][k] - rho0 * a[k]).abs() / rho0);
+                    }
+                }
+                eprintln!("{dim}-D: renormalised gradient off by {worst:.2e} of ρ0|a|");
+                assert!(worst < 1e-9, "{dim}-D: gradient off by {worst:e}");
+            }
+            e.run_stage(Pass::FluidDensity).unwrap();
+            let s = &e.state;
+            let dt = s.clock.dt;
+            let change = (0..s.pos.len())
+                .filter(|&i| s.info[i][1] & sanso::model::MATERIAL_MASK == 1)
+                .map(|i| (s.rho_new[i] - s.vel[i][3]).abs() / dt)
+                .fold(0.0, f64::max);
+            eprintln!("{dim}-D {scheme}: largest |dρ/dt| = {change:.3e} kg/(m³·s)");
+            changes.push(change);
+        }
+        // Antuono: rounding only (ρ ~ 1e3, 1e-13 relative, over dt ~ 1e-4 s).
+        assert!(
+            changes[0] < 1e-6,
+            "{dim}-D: Antuono diffused a linear field: {}",
+            changes[0]
+        );
+        assert!(
+            changes[1] > 1.0,
+            "{dim}-D: Fourtakas left it alone: {}",
+            changes[1]
+        );
+    }
+}

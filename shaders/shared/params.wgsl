@@ -59,7 +59,7 @@ struct Params {
     coupled: u32,            // 1: soil and water share the domain
     unit: f32,               // exactly 1.0: keeps Kahan sums from being optimised away
     unsaturated: u32,        // 1: air and soil share the domain (saturation, air drag)
-    pad_c2: u32,
+    density_gradient: u32,   // 1: δ-SPH removes the linear part (Antuono), 0: the hydrostatic part
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     period: vec4<f32>,       // per axis: the period [m] of a periodic axis, 0 otherwise

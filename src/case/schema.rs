@@ -63,10 +63,27 @@ pub struct Simulation {
     /// Gravity [m/s²], one component per axis. Default: −9.81 along the last axis.
     #[serde(default)]
     pub gravity: Option<Vec<f64>>,
-    /// δ-SPH density diffusion coefficient δ [-] (Molteni & Colagrossi 2009, with the
-    /// Fourtakas 2019 hydrostatic correction). 0 turns the effect off. Default 0.1.
+    /// δ-SPH density diffusion coefficient δ [-] (Molteni & Colagrossi 2009). 0 turns the
+    /// effect off. Default 0.1.
     #[serde(default = "default_density_diffusion")]
     pub density_diffusion: f64,
+    /// What the density diffusion leaves alone. Default `antuono`.
+    #[serde(default)]
+    pub density_diffusion_scheme: DensityDiffusionScheme,
+}
+
+/// The part of the density field the δ-SPH term must not diffuse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum DensityDiffusionScheme {
+    /// Antuono et al. (2010): any linear field, through a renormalised density gradient (one
+    /// more neighbour pass). Diffuses only the noise, so a smooth pore pressure keeps its
+    /// decay (Terzaghi's consolidation).
+    #[default]
+    Antuono,
+    /// Fourtakas et al. (2019): the hydrostatic density alone. Cheaper, but diffuses any smooth
+    /// non-hydrostatic field with a diffusivity of order δ h c.
+    Fourtakas,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -149,11 +149,111 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
     s.pres = out;
 }
 
+/// Below this determinant of the moment matrix B (1 in a full support, ¼ at a flat free surface
+/// in 2-D, ⅛ in 3-D) a particle's neighbours do not span its space, and the gradient is left
+/// unrenormalised (keep in sync with fluid_density_gradient.wgsl).
+pub const GRADIENT_MIN_DET: [f64; 4] = [0.0, 0.0, 1e-2, 1e-3];
+
+/// The renormalised gradient of the fluid's true density ρ̃ = ρ̄/φ (Antuono et al. 2010), for
+/// the δ-SPH term of `fluid_density`, over the same pairs (fluid particles of one material):
+/// ⟨∇ρ̃⟩_i = B_i⁻¹ Σ_j (ρ̃_j − ρ̃_i) ∇W_ij V_j,  B_i = Σ_j V_j ∇W_ij ⊗ r_ji,
+/// exact for any linear field, whatever the neighbourhood (B = I inside a full support). Written
+/// as (∇ρ̃ [kg/m⁴], φ): the density loop reads the porosity from here and so needs a binding
+/// fewer. Scenes without the Antuono scheme (coupled ones still run this pass) get (0, 0, 0, φ).
+pub fn fluid_density_gradient<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let out: Vec<V4<R>> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let z = R::zero();
+            let phi_i = porosity(p, s, i);
+            let info = s.info[i];
+            let mat_i = info[1] & MATERIAL_MASK;
+            if info[1] & INACTIVE != 0
+                || !is_fluid(p.materials[mat_i as usize].phase)
+                || !p.density_gradient
+            {
+                return [z, z, z, phi_i];
+            }
+            let s2 = p.support * p.support;
+            let rho_true_i = s.vel[i][3] / phi_i;
+            let mut b = [[z; 3]; 3];
+            let mut g = [z; 3];
+            for_each_neighbour(p, s, i, |j| {
+                if j == i {
+                    return;
+                }
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 >= s2 || s.info[j][1] & MATERIAL_MASK != mat_i {
+                    return;
+                }
+                let f = p.kernel.grad_factor(r2.sqrt());
+                let vol_j = s.pos[j][3] / s.vel[j][3];
+                let d = s.vel[j][3] / porosity(p, s, j) - rho_true_i;
+                for a in 0..3 {
+                    let gw = f * r[a] * vol_j;
+                    g[a] = g[a] + d * gw;
+                    // r_ji = −r.
+                    for c in 0..3 {
+                        b[a][c] = b[a][c] - gw * r[c];
+                    }
+                }
+            });
+            let x = solve_moments(p.dim, &b, g);
+            [x[0], x[1], x[2], phi_i]
+        })
+        .collect();
+    s.density_gradient = out;
+}
+
+/// x = B⁻¹ g by Cramer's rule in the particle's dimension (the shader's twin), or g itself where
+/// det B < [`GRADIENT_MIN_DET`].
+pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
+    let z = R::zero();
+    let min_det = R::lit(GRADIENT_MIN_DET[dim as usize]);
+    if dim == 2 {
+        let det = b[0][0] * b[1][1] - b[0][1] * b[1][0];
+        if det <= min_det {
+            return g;
+        }
+        return [
+            (b[1][1] * g[0] - b[0][1] * g[1]) / det,
+            (b[0][0] * g[1] - b[1][0] * g[0]) / det,
+            z,
+        ];
+    }
+    // Cofactors: B⁻¹ = adj(B)/det.
+    let c00 = b[1][1] * b[2][2] - b[1][2] * b[2][1];
+    let c01 = b[1][2] * b[2][0] - b[1][0] * b[2][2];
+    let c02 = b[1][0] * b[2][1] - b[1][1] * b[2][0];
+    let det = b[0][0] * c00 + b[0][1] * c01 + b[0][2] * c02;
+    if det <= min_det {
+        return g;
+    }
+    let c10 = b[0][2] * b[2][1] - b[0][1] * b[2][2];
+    let c11 = b[0][0] * b[2][2] - b[0][2] * b[2][0];
+    let c12 = b[0][1] * b[2][0] - b[0][0] * b[2][1];
+    let c20 = b[0][1] * b[1][2] - b[0][2] * b[1][1];
+    let c21 = b[0][2] * b[1][0] - b[0][0] * b[1][2];
+    let c22 = b[0][0] * b[1][1] - b[0][1] * b[1][0];
+    // (B⁻¹)_ac = C_ca / det.
+    [
+        (c00 * g[0] + c10 * g[1] + c20 * g[2]) / det,
+        (c01 * g[0] + c11 * g[1] + c21 * g[2]) / det,
+        (c02 * g[0] + c12 * g[1] + c22 * g[2]) / det,
+    ]
+}
+
 /// The fluid density loop (continuity, DESIGN §2.3), with the half-step velocities:
 /// ρ_i ← ρ_i + dt·(ρ_i Σ V_j (v_i − v_j)·∇W_ij + D_i), where D_i is the δ-SPH density diffusion
-/// (Molteni & Colagrossi 2009) between particles of one fluid with the hydrostatic part removed
-/// (Fourtakas et al. 2019):
-/// D_i = δ h c Σ 2 (ρ_j − ρ_i − Δρ^H_ij) (r_ji·∇W_ij)/(r² + η²) V_j,  Δρ^H_ij = −ρ0 g·r_ij / c².
+/// (Molteni & Colagrossi 2009) between particles of one fluid,
+/// D_i = δ h c Σ ψ_ij (r_ji·∇W_ij)/(r² + η²) V_j, on the true densities ρ̃ = ρ̄/φ, with
+/// - `antuono` (Antuono et al. 2010): ψ_ij = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, zero on
+///   any linear field (the gradients of `fluid_density_gradient`);
+/// - `fourtakas` (Fourtakas et al. 2019): ψ_ij = 2 (ρ̃_j − ρ̃_i − Δρ^H_ij), Δρ^H_ij = −ρ0 g·r_ij/c²,
+///   zero on the hydrostatic field only. On a smooth pore pressure it acts as a diffusivity of
+///   order δ h c, which speeds up consolidation (4 % of u0 at D/20 in Terzaghi's test).
+///
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`).
@@ -212,8 +312,17 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if p.delta > z && mat_j == mat_i {
                     // On the true densities: partial densities jump with the porosity at the
                     // soil's surface, which diffusion must not smooth away.
-                    let drho_h = -mi.rho0 * dot3(p.gravity, r) / (c * c);
-                    let psi = two * (s.vel[j][3] / porosity(p, s, j) - rho_true_i - drho_h);
+                    let d = s.vel[j][3] / porosity(p, s, j) - rho_true_i;
+                    let psi = if p.density_gradient {
+                        let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
+                        // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
+                        let linear = -((gi[0] + gj[0]) * r[0]
+                            + (gi[1] + gj[1]) * r[1]
+                            + (gi[2] + gj[2]) * r[2]);
+                        two * d - linear
+                    } else {
+                        two * (d + mi.rho0 * dot3(p.gravity, r) / (c * c))
+                    };
                     drho = drho
                         + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
                 }

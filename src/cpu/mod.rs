@@ -42,6 +42,8 @@ pub struct Params<R> {
     pub cfl: R,
     pub eta2: R,
     pub delta: R,
+    /// δ-SPH on the renormalised density gradient (Antuono) rather than the hydrostatic part.
+    pub density_gradient: bool,
     pub particle_volume: R,
     pub speed_limit: R,
     pub density_ratio_lo: R,
@@ -93,6 +95,7 @@ impl<R: Real> Params<R> {
             cfl: l(c.cfl),
             eta2: l(c.eta2),
             delta: l(c.density_diffusion),
+            density_gradient: c.density_gradient,
             particle_volume: l(c.particle_volume),
             speed_limit: l(c.speed_limit),
             density_ratio_lo: l(c.density_ratio_lo),
@@ -160,6 +163,8 @@ pub struct State<R> {
     pub acc_eff: Vec<V4<R>>,
     /// Kahan compensation of the fluid density (coupled scenes): the true ρ̄ is vel.w − rho_lo.
     pub rho_lo: Vec<R>,
+    /// (∇ρ̃ [kg/m⁴], φ) of fluid particles (see `fluid::fluid_density_gradient`).
+    pub density_gradient: Vec<V4<R>>,
     pub rho_new: Vec<R>,
     pub dt_cand: Vec<R>,
     pub cell_of: Vec<u32>,
@@ -222,6 +227,7 @@ impl<R: Real> State<R> {
             saturation: vec![R::one(); n],
             acc_eff: vec![[R::zero(); 4]; n],
             rho_lo: vec![R::zero(); n],
+            density_gradient: vec![[R::zero(), R::zero(), R::zero(), R::one()]; n],
             rho_new: scene.density.iter().map(|d| l(*d)).collect(),
             dt_cand: vec![R::zero(); n],
             cell_of: vec![0; n],
@@ -285,6 +291,7 @@ impl<R: Real> CpuEngine<R> {
             Pass::GridScatter => grid::grid_scatter(p, s),
             Pass::GridSortCells => grid::grid_sort_cells(p, s),
             Pass::Reorder => grid::reorder(p, s),
+            Pass::FluidDensityGradient => fluid::fluid_density_gradient(p, s),
             Pass::FluidDensity => fluid::fluid_density(p, s),
             Pass::FluidPressure => fluid::fluid_pressure(p, s),
             Pass::FluidForces => fluid::fluid_forces(p, s),
@@ -336,6 +343,7 @@ impl<R: Real> CpuEngine<R> {
             saturation: s.saturation.iter().map(|x| f(*x)).collect(),
             acc_eff: v4(&s.acc_eff),
             rho_lo: s.rho_lo.iter().map(|x| f(*x)).collect(),
+            density_gradient: v4(&s.density_gradient),
             rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
             dt_cand: s.dt_cand.iter().map(|x| f(*x)).collect(),
             cell_of: s.cell_of.clone(),
@@ -418,6 +426,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.saturation = sn.saturation.iter().map(|x| l(*x)).collect();
         s.acc_eff = v4(&sn.acc_eff);
         s.rho_lo = sn.rho_lo.iter().map(|x| l(*x)).collect();
+        s.density_gradient = v4(&sn.density_gradient);
         s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
         s.rho_new = sn.rho_new.iter().map(|x| l(*x)).collect();
         s.cell_of = sn.cell_of.clone();

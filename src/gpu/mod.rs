@@ -29,12 +29,12 @@ fn instance() -> wgpu::Instance {
 }
 
 /// The adapters wgpu sees (honouring `WGPU_BACKEND`).
-pub fn list_adapters() -> Vec<wgpu::AdapterInfo> {
+pub fn list_adapters() -> Vec<(wgpu::AdapterInfo, wgpu::Limits)> {
     let inst = instance();
     let backends = wgpu::Backends::from_env().unwrap_or(wgpu::Backends::all());
     pollster::block_on(inst.enumerate_adapters(backends))
         .into_iter()
-        .map(|a| a.get_info())
+        .map(|a| (a.get_info(), a.limits()))
         .collect()
 }
 
@@ -146,6 +146,8 @@ struct Buffers {
     saturation: wgpu::Buffer,
     acc_eff: wgpu::Buffer,
     rho_lo: wgpu::Buffer,
+    /// Scenes that run `fluid_density_gradient` only (a stub otherwise): (∇ρ̃, φ).
+    density_gradient: wgpu::Buffer,
     rho_new: wgpu::Buffer,
     dt_cand: wgpu::Buffer,
     cell_of: wgpu::Buffer,
@@ -179,6 +181,9 @@ pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
 pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 2;
 /// Extra bytes per particle in coupled scenes (soil and water): porosity, acc_eff, rho_lo.
 pub const BYTES_PER_PARTICLE_COUPLED: u64 = 4 + 16 + 4;
+/// Extra bytes per particle in scenes that run `fluid_density_gradient` (Antuono's δ-SPH, or
+/// coupling): the packed gradient and porosity.
+pub const BYTES_PER_PARTICLE_DENSITY_GRADIENT: u64 = 16;
 /// Extra bytes per particle where air and soil share the domain: the saturation.
 pub const BYTES_PER_PARTICLE_UNSATURATED: u64 = 4;
 pub const BYTES_PER_CELL: u64 = 8;
@@ -214,25 +219,26 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
     Ok(())
 }
 
-/// GPU memory a scene needs [bytes].
-pub fn memory_estimate(c: &Constants) -> u64 {
+/// GPU memory per particle of a scene [bytes]: the buffers its stages use.
+pub fn bytes_per_particle(c: &Constants) -> u64 {
     let soil = c
         .materials
         .iter()
         .any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
-    let per = BYTES_PER_PARTICLE
-        + if soil { BYTES_PER_PARTICLE_SOIL } else { 0 }
-        + if c.coupled {
-            BYTES_PER_PARTICLE_COUPLED
-        } else {
-            0
-        }
-        + if c.unsaturated {
-            BYTES_PER_PARTICLE_UNSATURATED
-        } else {
-            0
-        };
-    c.n_particles as u64 * per
+    let extra = |on: bool, b: u64| if on { b } else { 0 };
+    BYTES_PER_PARTICLE
+        + extra(soil, BYTES_PER_PARTICLE_SOIL)
+        + extra(c.coupled, BYTES_PER_PARTICLE_COUPLED)
+        + extra(c.unsaturated, BYTES_PER_PARTICLE_UNSATURATED)
+        + extra(
+            c.runs_density_gradient(),
+            BYTES_PER_PARTICLE_DENSITY_GRADIENT,
+        )
+}
+
+/// GPU memory a scene needs [bytes].
+pub fn memory_estimate(c: &Constants) -> u64 {
+    c.n_particles as u64 * bytes_per_particle(c)
         + (c.n_cells() as u64 + 2) * BYTES_PER_CELL
         + std::mem::size_of::<SimParams>() as u64
         + 128
@@ -306,6 +312,14 @@ impl GpuEngine {
             saturation: storage("saturation", if consts.unsaturated { n64 * 4 } else { 0 }),
             acc_eff: storage("acc_eff", if consts.coupled { n64 * 16 } else { 0 }),
             rho_lo: storage("rho_lo", if consts.coupled { n64 * 4 } else { 0 }),
+            density_gradient: storage(
+                "density_gradient",
+                if consts.runs_density_gradient() {
+                    n64 * 16
+                } else {
+                    0
+                },
+            ),
             rho_new: storage("rho_new", n64 * 4),
             dt_cand: storage("dt_cand", n64 * 4),
             cell_of: storage("cell_of", n64 * 4),
@@ -458,8 +472,20 @@ impl GpuEngine {
                         (&b.info, Read),
                         (&b.cell_start, Read),
                         (&b.rho_new, ReadWrite),
-                        (&b.porosity, Read),
+                        (&b.density_gradient, Read),
                         (&b.rho_lo, ReadWrite),
+                    ],
+                    vec!["main"],
+                    Dispatch::Particles,
+                ),
+                Pass::FluidDensityGradient => (
+                    vec![
+                        (&b.pos, Read),
+                        (&b.vel, Read),
+                        (&b.info, Read),
+                        (&b.cell_start, Read),
+                        (&b.porosity, Read),
+                        (&b.density_gradient, ReadWrite),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
@@ -836,6 +862,10 @@ impl GpuEngine {
         self.params.unsaturated == 1
     }
 
+    fn runs_density_gradient(&self) -> bool {
+        self.passes.contains(&Pass::FluidDensityGradient)
+    }
+
     fn saturation_vec(&self, raw: &[u8]) -> Vec<f32> {
         if self.unsaturated() {
             cast_vec(raw, self.n)
@@ -1023,6 +1053,7 @@ impl Engine for GpuEngine {
             &b.acc_eff,
             &b.rho_lo,
             &b.saturation,
+            &b.density_gradient,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -1060,6 +1091,11 @@ impl Engine for GpuEngine {
                 vec![0.0; n]
             },
             saturation: self.saturation_vec(&raw[19]),
+            density_gradient: if self.runs_density_gradient() {
+                cast_vec(&raw[20], n)
+            } else {
+                vec![[0.0, 0.0, 0.0, 1.0]; n]
+            },
         })
     }
 
@@ -1090,6 +1126,13 @@ impl Engine for GpuEngine {
         }
         if self.unsaturated() {
             q.write_buffer(&b.saturation, 0, bytemuck::cast_slice(&s.saturation));
+        }
+        if self.runs_density_gradient() {
+            q.write_buffer(
+                &b.density_gradient,
+                0,
+                bytemuck::cast_slice(&s.density_gradient),
+            );
         }
         let g = if s.armed { self.params.groups } else { [0; 4] };
         let h = self.params.groups_y;

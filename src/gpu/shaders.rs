@@ -64,6 +64,10 @@ pub const STAGES: &[(&str, &str)] = &[
     ),
     ("drag", include_str!("../../shaders/drag.wgsl")),
     (
+        "fluid_density_gradient",
+        include_str!("../../shaders/fluid_density_gradient.wgsl"),
+    ),
+    (
         "fluid_density",
         include_str!("../../shaders/fluid_density.wgsl"),
     ),

@@ -1,0 +1,107 @@
+// The renormalised gradient of the fluid's true density ρ̃ = ρ̄/φ for Antuono et al.'s (2010)
+// δ-SPH, over the pairs the density loop diffuses (fluid particles of one material):
+// ⟨∇ρ̃⟩_i = B_i⁻¹ Σ_j (ρ̃_j − ρ̃_i) ∇W_ij V_j, B_i = Σ_j V_j ∇W_ij ⊗ r_ji. Written as (∇ρ̃, φ):
+// the density loop reads its porosity from here, a binding fewer. Without the Antuono scheme
+// (coupled scenes still run this stage) it writes (0, 0, 0, φ). Twin:
+// cpu::fluid::fluid_density_gradient.
+//#include params.wgsl
+//#include kernel.wgsl
+//#include grid.wgsl
+//#include neighbours.wgsl
+
+@group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+// Porosity seen by each particle (coupled scenes; a stub read only when params.coupled = 1).
+@group(0) @binding(5) var<storage, read> porosity: array<f32>;
+@group(0) @binding(6) var<storage, read_write> density_gradient: array<vec4<f32>>;
+
+// Keep in sync with cpu::fluid::GRADIENT_MIN_DET: below it the neighbours do not span the
+// particle's space and the gradient stays unrenormalised.
+fn gradient_min_det() -> f32 {
+    if params.dim == 2u { return 1e-2; }
+    return 1e-3;
+}
+
+fn porosity_of(k: u32) -> f32 {
+    if params.coupled == 1u { return porosity[k]; }
+    return 1.0;
+}
+
+// x = B⁻¹ g by Cramer's rule (the twin of cpu::fluid::solve_moments). b[a][c] holds B_ac: b[a]
+// is WGSL's column a used as row a, and no matrix product is taken, so the order is ours.
+fn solve_moments(b: mat3x3<f32>, g: vec3<f32>) -> vec3<f32> {
+    let min_det = gradient_min_det();
+    if params.dim == 2u {
+        let det = b[0][0] * b[1][1] - b[0][1] * b[1][0];
+        if det <= min_det { return g; }
+        return vec3<f32>(
+            (b[1][1] * g.x - b[0][1] * g.y) / det,
+            (b[0][0] * g.y - b[1][0] * g.x) / det,
+            0.0,
+        );
+    }
+    let c00 = b[1][1] * b[2][2] - b[1][2] * b[2][1];
+    let c01 = b[1][2] * b[2][0] - b[1][0] * b[2][2];
+    let c02 = b[1][0] * b[2][1] - b[1][1] * b[2][0];
+    let det = b[0][0] * c00 + b[0][1] * c01 + b[0][2] * c02;
+    if det <= min_det { return g; }
+    let c10 = b[0][2] * b[2][1] - b[0][1] * b[2][2];
+    let c11 = b[0][0] * b[2][2] - b[0][2] * b[2][0];
+    let c12 = b[0][1] * b[2][0] - b[0][0] * b[2][1];
+    let c20 = b[0][1] * b[1][2] - b[0][2] * b[1][1];
+    let c21 = b[0][2] * b[1][0] - b[0][0] * b[1][2];
+    let c22 = b[0][0] * b[1][1] - b[0][1] * b[1][0];
+    return vec3<f32>(
+        (c00 * g.x + c10 * g.y + c20 * g.z) / det,
+        (c01 * g.x + c11 * g.y + c21 * g.z) / det,
+        (c02 * g.x + c12 * g.y + c22 * g.z) / det,
+    );
+}
+
+@compute @workgroup_size(WG)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = flat_index(gid, nwg);
+    if i >= params.n_particles { return; }
+    let inf = info[i];
+    let phi_i = porosity_of(i);
+    let mat_i = inf.y & MATERIAL_MASK;
+    if !is_active(inf) || !is_fluid(params.materials[mat_i].phase) || params.density_gradient == 0u {
+        density_gradient[i] = vec4<f32>(0.0, 0.0, 0.0, phi_i);
+        return;
+    }
+    let s2 = params.support * params.support;
+    let xi = pos[i].xyz;
+    let rho_true_i = vel[i].w / phi_i;
+    var b = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var g = vec3<f32>(0.0);
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                    if j == i { continue; }
+                    let r = pair_vector(xi, pos[j].xyz);
+                    let r2 = dot(r, r);
+                    if r2 >= s2 || (info[j].y & MATERIAL_MASK) != mat_i { continue; }
+                    let f = kernel_grad_factor(sqrt(r2));
+                    let vj = vel[j];
+                    let vol_j = pos[j].w / vj.w;
+                    let d = vj.w / porosity_of(j) - rho_true_i;
+                    let gw = f * r * vol_j;
+                    g += d * gw;
+                    // Row a of B gains ∇W_a V r_ji, r_ji = −r.
+                    b[0] -= gw.x * r;
+                    b[1] -= gw.y * r;
+                    b[2] -= gw.z * r;
+                }
+            }
+        }
+    }
+    density_gradient[i] = vec4<f32>(solve_moments(b, g), phi_i);
+}
