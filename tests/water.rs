@@ -216,8 +216,8 @@ fn antuono_diffusion_leaves_a_linear_density_alone_cpu() {
                     if s.info[i][1] & sanso::model::MATERIAL_MASK != 1 {
                         continue;
                     }
-                    for k in 0..dim as usize {
-                        worst = worst.max((s.density_gradient[i][k] - rho0 * a[k]).abs() / rho0);
+                    for (g, ak) in s.density_gradient[i].iter().zip(&a).take(dim as usize) {
+                        worst = worst.max((g - rho0 * ak).abs() / rho0);
                     }
                 }
                 eprintln!("{dim}-D: renormalised gradient off by {worst:.2e} of ρ0|a|");
