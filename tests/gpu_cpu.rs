@@ -240,3 +240,56 @@ fn every_stage_agrees_wetting() {
     // Water–air pairs across the soil's porosity ramp (the pore pressure share).
     stages_agree("wetting_2d.toml", &[]);
 }
+
+/// Particle arrays split over two bindings (what an adapter whose largest storage binding holds
+/// fewer than N vec4s gets: 128 MiB is 8.4·10⁶ particles), here forced at about N/2 on small
+/// scenes: every stage still agrees with the CPU, and a few frames are bit-identical to the
+/// unsplit layout (the same arithmetic, only the memory differs). Scenes: water with walls, a
+/// coupled layer (porosity, drag, density gradient), soil, air in soil.
+#[test]
+fn split_particle_arrays_change_nothing() {
+    if common::gpu().is_none() {
+        return;
+    }
+    for (case, edits) in [
+        (
+            "dam_break_2d.toml",
+            vec![("spacing = 0.005 ", "spacing = 0.01 ")],
+        ),
+        ("consolidation_1d.toml", vec![]),
+        ("column_collapse_2d.toml", vec![]),
+        ("wetting_2d.toml", vec![]),
+    ] {
+        let scene = common::case_with(case, &edits);
+        // Not a multiple of anything, so a workgroup straddles the seam.
+        let at = Some(scene.n() as u32 / 2 + 7);
+        let mut gpu = GpuEngine::with_options(common::gpu().unwrap(), &scene, 65_535, at).unwrap();
+        assert_eq!(gpu.split_at(), at, "{case}: not split");
+        let mut cpu = CpuEngine::<f32>::new(&scene);
+        let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
+        let bad = failures(&diffs);
+        assert!(bad.is_empty(), "{case}, split: {bad:?}");
+        let mut split =
+            GpuEngine::with_options(common::gpu().unwrap(), &scene, 65_535, at).unwrap();
+        let mut whole = GpuEngine::new(common::gpu().unwrap(), &scene).unwrap();
+        assert_eq!(whole.split_at(), None);
+        let short = |e: &mut dyn Engine| -> Vec<sanso::engine::FrameData> {
+            e.prime().unwrap();
+            (0..2).map(|_| e.run_frame(0.002).unwrap()).collect()
+        };
+        let a = short(&mut split);
+        let b = short(&mut whole);
+        for (k, (x, y)) in a.iter().zip(&b).enumerate() {
+            assert_eq!(x.clock, y.clock, "{case} frame {k}: clocks differ");
+            assert!(
+                x.pos == y.pos && x.vel == y.vel && x.pres == y.pres && x.stress_a == y.stress_a,
+                "{case} frame {k}: the split layout is not bit-identical"
+            );
+        }
+        eprintln!(
+            "{case}: split at {} of {}: stages agree, frames bit-identical",
+            at.unwrap(),
+            scene.n()
+        );
+    }
+}

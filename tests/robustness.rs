@@ -305,7 +305,26 @@ fn too_large_for_the_adapter_is_a_clear_error() {
     assert!(
         msg.contains("10000000 particles")
             && msg.contains("134217728")
+            && msg.contains("too few storage buffers")
             && msg.contains("largest run that fits has about 8388608"),
+        "{msg}"
+    );
+    // With 16 storage buffers per stage the particle arrays split over two bindings: 10⁷
+    // fits, 2·10⁷ does not.
+    let limits = wgpu::Limits {
+        max_storage_buffers_per_shader_stage: 16,
+        ..limits
+    };
+    assert!(sanso::gpu::check_fits(&limits, &c).is_ok());
+    assert_eq!(
+        sanso::gpu::split_point(128 << 20, 10_000_000),
+        Some(8_388_608)
+    );
+    c.n_particles = 20_000_000;
+    let msg = format!("{:#}", sanso::gpu::check_fits(&limits, &c).unwrap_err());
+    assert!(
+        msg.contains("two bindings per particle array")
+            && msg.contains("largest run that fits has about 16777216"),
         "{msg}"
     );
 }

@@ -15,6 +15,30 @@ fn every_stage_validates_with_naga() {
     assert!(failures.is_empty(), "{}", failures.join("\n\n"));
 }
 
+/// With every vec4 particle array split over two bindings (adapters with small bindings), each
+/// stage still validates, and the rewrite left no plain access behind.
+#[test]
+fn every_stage_validates_with_its_particle_arrays_split() {
+    use sanso::gpu::shaders::{compose, split_arrays, validate_source, vec4_bindings};
+    let mut failures = vec![];
+    for (name, _) in STAGES {
+        let src = compose(name).unwrap();
+        let bindings = vec4_bindings(&src);
+        match split_arrays(&src, &bindings, 1000) {
+            Ok(split) => {
+                if let Err(e) = validate_source(name, &split) {
+                    failures.push(e);
+                }
+                if !bindings.is_empty() {
+                    assert!(split.contains("_at("), "{name}: nothing rewritten");
+                }
+            }
+            Err(e) => failures.push(format!("{name}: {e}")),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n\n"));
+}
+
 #[test]
 fn every_pass_has_a_shader() {
     for p in sanso::effects::Pass::ALL {

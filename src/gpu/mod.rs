@@ -172,6 +172,10 @@ pub struct GpuEngine {
     /// Last known CFL step, to plan the number of steps of a frame.
     dt_hint: f64,
     dt_estimate: f64,
+    /// First particle of the upper part of the split vec4 arrays (None: one binding each).
+    split_at: Option<u32>,
+    /// (lower part, upper part) of each split array.
+    split_hi: Vec<(wgpu::Buffer, wgpu::Buffer)>,
 }
 
 /// Bytes of GPU memory per particle and per grid cell (persistent buffers): pos, vel, info and
@@ -188,23 +192,51 @@ pub const BYTES_PER_PARTICLE_DENSITY_GRADIENT: u64 = 16;
 pub const BYTES_PER_PARTICLE_UNSATURATED: u64 = 4;
 pub const BYTES_PER_CELL: u64 = 8;
 
+/// Storage buffers per stage the split layout needs at most (the widest stage, soil_stress,
+/// binds 12 once its five particle arrays are split).
+pub const SPLIT_STORAGE_BUFFERS: u32 = 16;
+
+/// Where the vec4 particle arrays are split over two bindings on an adapter whose largest storage
+/// binding is `binding` bytes: None when one binding holds all `n` particles, else the first
+/// particle of the upper part (a whole number of workgroups).
+pub fn split_point(binding: u64, n: u64) -> Option<u32> {
+    if n * 16 <= binding {
+        return None;
+    }
+    let wg = crate::model::WORKGROUP as u64;
+    Some(((binding / 16) / wg * wg) as u32)
+}
+
 /// Check a scene against an adapter's limits before allocating anything: the largest single
-/// binding (particle arrays of 16 B, the cell arrays) and the dispatch sizes. The error gives the
-/// numbers and the largest run that fits.
+/// binding (the cell arrays; particle arrays of 16 B, which are split over two bindings past
+/// the limit where the adapter has the storage buffers for it) and the dispatch sizes. The
+/// error gives the numbers and the largest run that fits.
 pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
     let n = c.n_particles as u64;
     let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
     let per_particle = 16u64;
-    let biggest = (n * per_particle).max((c.n_cells() as u64 + 2) * 4);
+    let can_split = lim.max_storage_buffers_per_shader_stage >= SPLIT_STORAGE_BUFFERS;
+    let parts = if can_split { 2 } else { 1 };
+    let particles_fit = match split_point(binding, n) {
+        None => true,
+        Some(at) => can_split && n - at as u64 <= binding / per_particle,
+    };
+    let cells = (c.n_cells() as u64 + 2) * 4;
     let total = memory_estimate(c);
-    if biggest > binding {
+    if !particles_fit || cells > binding {
         bail!(
-            "{n} particles ({} cells) need {biggest} bytes ({:.1} MiB) in one storage binding, above this adapter's limit of {binding} bytes ({:.1} MiB); in all the run needs {:.1} MiB. The largest run that fits has about {} particles",
+            "{n} particles ({} cells) need {} bytes ({:.1} MiB) per particle array and {cells} bytes for the cell array, against this adapter's storage binding limit of {binding} bytes ({:.1} MiB){}; in all the run needs {:.1} MiB. The largest run that fits has about {} particles",
             c.n_cells(),
-            biggest as f64 / 1048576.0,
+            n * per_particle,
+            (n * per_particle) as f64 / 1048576.0,
             binding as f64 / 1048576.0,
+            if can_split {
+                ", two bindings per particle array"
+            } else {
+                " (it has too few storage buffers per stage to split the arrays over two)"
+            },
             total as f64 / 1048576.0,
-            binding / per_particle
+            parts * (binding / per_particle)
         );
     }
     let wg_limit = lim.max_compute_workgroups_per_dimension as u64;
@@ -253,7 +285,23 @@ impl GpuEngine {
     /// As [`GpuEngine::new`], splitting dispatches over y beyond `max_groups_x` workgroups
     /// (tests use a small value to exercise the split on small scenes).
     pub fn with_max_groups(ctx: GpuContext, scene: &Scene, max_groups_x: u32) -> Result<Self> {
+        let lim = ctx.device.limits();
+        let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
+        let split = split_point(binding, scene.n() as u64);
+        Self::with_options(ctx, scene, max_groups_x, split)
+    }
+
+    /// As [`GpuEngine::with_max_groups`], with the vec4 particle arrays split over two bindings
+    /// at particle `split_at` (chosen from the adapter's binding limit by the other
+    /// constructors; tests split small scenes to exercise the layout).
+    pub fn with_options(
+        ctx: GpuContext,
+        scene: &Scene,
+        max_groups_x: u32,
+        split_at: Option<u32>,
+    ) -> Result<Self> {
         let consts = Constants::from_scene(scene);
+        let split_at = split_at.filter(|&a| (a as usize) < scene.n());
         let params = consts.sim_params_split(
             max_groups_x.min(ctx.device.limits().max_compute_workgroups_per_dimension),
         );
@@ -273,6 +321,18 @@ impl GpuEngine {
             })
         };
         let n64 = n as u64;
+        // Upper parts of split particle arrays, by their lower part.
+        let split_hi = std::cell::RefCell::new(Vec::<(wgpu::Buffer, wgpu::Buffer)>::new());
+        // A vec4 particle array of `count` particles (n, or 0 for a stub): split at `split_at`.
+        let storage4 = |label: &str, count: u64| match split_at {
+            Some(at) if count == n64 => {
+                let lo = storage(label, at as u64 * 16);
+                let hi = storage(&format!("{label}_hi"), (n64 - at as u64) * 16);
+                split_hi.borrow_mut().push((lo.clone(), hi));
+                lo
+            }
+            _ => storage(label, count * 16),
+        };
         let soil_n = if consts
             .materials
             .iter()
@@ -298,24 +358,24 @@ impl GpuEngine {
                     | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             }),
-            pos: storage("pos", n64 * 16),
-            vel: storage("vel", n64 * 16),
+            pos: storage4("pos", n64),
+            vel: storage4("vel", n64),
             info: storage("info", n64 * 8),
-            pos_tmp: storage("pos_tmp", n64 * 16),
-            vel_tmp: storage("vel_tmp", n64 * 16),
+            pos_tmp: storage4("pos_tmp", n64),
+            vel_tmp: storage4("vel_tmp", n64),
             info_tmp: storage("info_tmp", n64 * 8),
-            acc: storage("acc", n64 * 16),
-            pres: storage("pres", n64 * 16),
-            stress_a: storage("stress_a", soil_n * 16),
-            stress_b: storage("stress_b", soil_n * 16),
+            acc: storage4("acc", n64),
+            pres: storage4("pres", n64),
+            stress_a: storage4("stress_a", soil_n),
+            stress_b: storage4("stress_b", soil_n),
             porosity: storage("porosity", if consts.coupled { n64 * 4 } else { 0 }),
             saturation: storage("saturation", if consts.unsaturated { n64 * 4 } else { 0 }),
-            acc_eff: storage("acc_eff", if consts.coupled { n64 * 16 } else { 0 }),
+            acc_eff: storage4("acc_eff", if consts.coupled { n64 } else { 0 }),
             rho_lo: storage("rho_lo", if consts.coupled { n64 * 4 } else { 0 }),
-            density_gradient: storage(
+            density_gradient: storage4(
                 "density_gradient",
                 if consts.runs_density_gradient() {
-                    n64 * 16
+                    n64
                 } else {
                     0
                 },
@@ -328,6 +388,7 @@ impl GpuEngine {
             block_sums: storage("block_sums", n_blocks as u64 * 4),
             sorted: storage("sorted", n64 * 4),
         };
+        let split_hi = split_hi.into_inner();
         let passes = step_passes(scene);
         let mut eng = GpuEngine {
             ctx,
@@ -342,6 +403,8 @@ impl GpuEngine {
             extra_readbacks: 0,
             dt_hint: 0.0,
             dt_estimate: scene.estimated_dt(),
+            split_at,
+            split_hi,
         };
         let mut needed = passes;
         needed.push(Pass::FrameBegin);
@@ -639,25 +702,46 @@ impl GpuEngine {
             binding: 0,
             resource: b.params.as_entire_binding(),
         }];
+        // The split arrays' upper parts bind at binding + SPLIT_BINDING_OFFSET.
+        let mut split_bindings = vec![];
         for (k, (buffer, access)) in bindings.iter().enumerate() {
             let ty = match access {
                 Read => wgpu::BufferBindingType::Storage { read_only: true },
                 ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
             };
-            layout_entries.push(wgpu::BindGroupLayoutEntry {
-                binding: k as u32 + 1,
-                visibility: wgpu::ShaderStages::COMPUTE,
-                ty: wgpu::BindingType::Buffer {
-                    ty,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            });
-            group_entries.push(wgpu::BindGroupEntry {
-                binding: k as u32 + 1,
-                resource: buffer.as_entire_binding(),
-            });
+            let mut parts = vec![(k as u32 + 1, *buffer)];
+            if let Some(hi) = self.upper_part(buffer) {
+                split_bindings.push(k as u32 + 1);
+                parts.push((k as u32 + 1 + shaders::SPLIT_BINDING_OFFSET, hi));
+            }
+            for (binding, part) in parts {
+                layout_entries.push(wgpu::BindGroupLayoutEntry {
+                    binding,
+                    visibility: wgpu::ShaderStages::COMPUTE,
+                    ty: wgpu::BindingType::Buffer {
+                        ty,
+                        has_dynamic_offset: false,
+                        min_binding_size: None,
+                    },
+                    count: None,
+                });
+                group_entries.push(wgpu::BindGroupEntry {
+                    binding,
+                    resource: part.as_entire_binding(),
+                });
+            }
+        }
+        let storage_buffers = layout_entries.len() as u32 - 1;
+        let limit = self
+            .ctx
+            .device
+            .limits()
+            .max_storage_buffers_per_shader_stage;
+        if storage_buffers > limit {
+            bail!(
+                "stage {} binds {storage_buffers} storage buffers with its particle arrays split, above this adapter's {limit} per stage",
+                pass.name()
+            );
         }
         let name = pass.name();
         let bgl = d.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -674,7 +758,10 @@ impl GpuEngine {
             bind_group_layouts: &[Some(&bgl)],
             immediate_size: 0,
         });
-        let src = shaders::compose(name).map_err(|e| anyhow!(e))?;
+        let mut src = shaders::compose(name).map_err(|e| anyhow!(e))?;
+        if let (Some(at), false) = (self.split_at, split_bindings.is_empty()) {
+            src = shaders::split_arrays(&src, &split_bindings, at).map_err(|e| anyhow!(e))?;
+        }
         let module = d.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(name),
             source: wgpu::ShaderSource::Wgsl(src.into()),
@@ -763,9 +850,14 @@ impl GpuEngine {
     fn read_buffers(&mut self, list: &[&wgpu::Buffer]) -> Result<Vec<Vec<u8>>> {
         let mut offsets = vec![];
         let mut total = 0u64;
-        for b in list {
+        // A split array reads back as one: its lower part, then its upper part.
+        let sizes: Vec<u64> = list
+            .iter()
+            .map(|b| b.size() + self.upper_part(b).map_or(0, |h| h.size()))
+            .collect();
+        for size in &sizes {
             offsets.push(total);
-            total += b.size().div_ceil(256) * 256;
+            total += size.div_ceil(256) * 256;
         }
         let staging = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("staging"),
@@ -781,6 +873,9 @@ impl GpuEngine {
             });
         for (b, off) in list.iter().zip(&offsets) {
             enc.copy_buffer_to_buffer(b, 0, &staging, *off, b.size());
+            if let Some(hi) = self.upper_part(b) {
+                enc.copy_buffer_to_buffer(hi, 0, &staging, *off + b.size(), hi.size());
+            }
         }
         self.ctx.queue.submit([enc.finish()]);
         let slice = staging.slice(..);
@@ -796,10 +891,10 @@ impl GpuEngine {
             .map_err(|e| anyhow!("map callback lost: {e}"))?
             .map_err(|e| anyhow!("mapping the readback buffer failed: {e}"))?;
         let view = slice.get_mapped_range().map_err(|e| anyhow!("{e}"))?;
-        let out = list
+        let out = sizes
             .iter()
             .zip(&offsets)
-            .map(|(b, off)| view[*off as usize..(*off + b.size()) as usize].to_vec())
+            .map(|(size, off)| view[*off as usize..(*off + size) as usize].to_vec())
             .collect();
         drop(view);
         staging.unmap();
@@ -862,6 +957,39 @@ impl GpuEngine {
         self.params.unsaturated == 1
     }
 
+    /// The upper part of a split particle array.
+    fn upper_part(&self, lower: &wgpu::Buffer) -> Option<&wgpu::Buffer> {
+        self.split_hi
+            .iter()
+            .find(|(lo, _)| lo == lower)
+            .map(|(_, hi)| hi)
+    }
+
+    /// Where the particle arrays are split, if they are (None: one binding each).
+    pub fn split_at(&self) -> Option<u32> {
+        self.split_at
+    }
+
+    /// Write `data` at byte `offset` of a buffer, across the two parts of a split array.
+    fn put(&self, buffer: &wgpu::Buffer, offset: u64, data: &[u8]) {
+        let q = &self.ctx.queue;
+        let Some(hi) = self.upper_part(buffer) else {
+            q.write_buffer(buffer, offset, data);
+            return;
+        };
+        let lo_len = buffer.size();
+        let end = offset + data.len() as u64;
+        if offset < lo_len {
+            let cut = (end.min(lo_len) - offset) as usize;
+            q.write_buffer(buffer, offset, &data[..cut]);
+        }
+        if end > lo_len {
+            let start = offset.max(lo_len);
+            let from = (start - offset) as usize;
+            q.write_buffer(hi, start - lo_len, &data[from..]);
+        }
+    }
+
     fn runs_density_gradient(&self) -> bool {
         self.passes.contains(&Pass::FluidDensityGradient)
     }
@@ -883,7 +1011,8 @@ impl GpuEngine {
     }
 
     fn has_soil(&self) -> bool {
-        self.buf.stress_a.size() >= self.n as u64 * 16 && self.n > 0
+        let b = &self.buf.stress_a;
+        b.size() + self.upper_part(b).map_or(0, |h| h.size()) >= self.n as u64 * 16 && self.n > 0
     }
 
     /// Run `steps` steps with every stage in its own compute pass and timestamps around each:
@@ -1100,35 +1229,34 @@ impl Engine for GpuEngine {
     }
 
     fn load_snapshot(&mut self, s: &Snapshot) -> Result<()> {
-        let q = &self.ctx.queue;
         let b = &self.buf;
-        q.write_buffer(&b.pos, 0, bytemuck::cast_slice(&s.pos));
-        q.write_buffer(&b.vel, 0, bytemuck::cast_slice(&s.vel));
-        q.write_buffer(&b.info, 0, bytemuck::cast_slice(&s.info));
-        q.write_buffer(&b.acc, 0, bytemuck::cast_slice(&s.acc));
-        q.write_buffer(&b.pres, 0, bytemuck::cast_slice(&s.pres));
-        q.write_buffer(&b.dt_cand, 0, bytemuck::cast_slice(&s.dt_cand));
-        q.write_buffer(&b.rho_new, 0, bytemuck::cast_slice(&s.rho_new));
-        q.write_buffer(&b.cell_of, 0, bytemuck::cast_slice(&s.cell_of));
-        q.write_buffer(&b.cell_count, 0, bytemuck::cast_slice(&s.cell_count));
-        q.write_buffer(&b.cell_start, 0, bytemuck::cast_slice(&s.cell_start));
-        q.write_buffer(&b.block_sums, 0, bytemuck::cast_slice(&s.block_sums));
-        q.write_buffer(&b.sorted, 0, bytemuck::cast_slice(&s.sorted));
-        q.write_buffer(&b.clock, 0, bytemuck::bytes_of(&s.clock));
+        self.put(&b.pos, 0, bytemuck::cast_slice(&s.pos));
+        self.put(&b.vel, 0, bytemuck::cast_slice(&s.vel));
+        self.put(&b.info, 0, bytemuck::cast_slice(&s.info));
+        self.put(&b.acc, 0, bytemuck::cast_slice(&s.acc));
+        self.put(&b.pres, 0, bytemuck::cast_slice(&s.pres));
+        self.put(&b.dt_cand, 0, bytemuck::cast_slice(&s.dt_cand));
+        self.put(&b.rho_new, 0, bytemuck::cast_slice(&s.rho_new));
+        self.put(&b.cell_of, 0, bytemuck::cast_slice(&s.cell_of));
+        self.put(&b.cell_count, 0, bytemuck::cast_slice(&s.cell_count));
+        self.put(&b.cell_start, 0, bytemuck::cast_slice(&s.cell_start));
+        self.put(&b.block_sums, 0, bytemuck::cast_slice(&s.block_sums));
+        self.put(&b.sorted, 0, bytemuck::cast_slice(&s.sorted));
+        self.put(&b.clock, 0, bytemuck::bytes_of(&s.clock));
         if self.has_soil() {
-            q.write_buffer(&b.stress_a, 0, bytemuck::cast_slice(&s.stress_a));
-            q.write_buffer(&b.stress_b, 0, bytemuck::cast_slice(&s.stress_b));
+            self.put(&b.stress_a, 0, bytemuck::cast_slice(&s.stress_a));
+            self.put(&b.stress_b, 0, bytemuck::cast_slice(&s.stress_b));
         }
         if self.coupled() {
-            q.write_buffer(&b.porosity, 0, bytemuck::cast_slice(&s.porosity));
-            q.write_buffer(&b.acc_eff, 0, bytemuck::cast_slice(&s.acc_eff));
-            q.write_buffer(&b.rho_lo, 0, bytemuck::cast_slice(&s.rho_lo));
+            self.put(&b.porosity, 0, bytemuck::cast_slice(&s.porosity));
+            self.put(&b.acc_eff, 0, bytemuck::cast_slice(&s.acc_eff));
+            self.put(&b.rho_lo, 0, bytemuck::cast_slice(&s.rho_lo));
         }
         if self.unsaturated() {
-            q.write_buffer(&b.saturation, 0, bytemuck::cast_slice(&s.saturation));
+            self.put(&b.saturation, 0, bytemuck::cast_slice(&s.saturation));
         }
         if self.runs_density_gradient() {
-            q.write_buffer(
+            self.put(
                 &b.density_gradient,
                 0,
                 bytemuck::cast_slice(&s.density_gradient),
@@ -1137,7 +1265,7 @@ impl Engine for GpuEngine {
         let g = if s.armed { self.params.groups } else { [0; 4] };
         let h = self.params.groups_y;
         let args: [u32; 12] = [g[0], h[0], 1, g[1], h[1], 1, g[2], h[2], 1, g[3], h[3], 1];
-        q.write_buffer(&b.args, 0, bytemuck::cast_slice(&args));
+        self.put(&b.args, 0, bytemuck::cast_slice(&args));
         Ok(())
     }
 
@@ -1175,21 +1303,20 @@ impl Engine for GpuEngine {
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> Result<()> {
-        let q = &self.ctx.queue;
         let b = &self.buf;
         for (a, e) in crate::engine::slot_runs(slots) {
             anyhow::ensure!(e <= self.n, "slot {} out of range", e - 1);
             let off16 = a as u64 * 16;
-            q.write_buffer(&b.pos, off16, bytemuck::cast_slice(&d.pos[a..e]));
-            q.write_buffer(&b.vel, off16, bytemuck::cast_slice(&d.vel[a..e]));
-            q.write_buffer(&b.acc, off16, bytemuck::cast_slice(&d.acc[a..e]));
-            q.write_buffer(&b.pres, off16, bytemuck::cast_slice(&d.pres[a..e]));
-            q.write_buffer(&b.info, a as u64 * 8, bytemuck::cast_slice(&d.info[a..e]));
+            self.put(&b.pos, off16, bytemuck::cast_slice(&d.pos[a..e]));
+            self.put(&b.vel, off16, bytemuck::cast_slice(&d.vel[a..e]));
+            self.put(&b.acc, off16, bytemuck::cast_slice(&d.acc[a..e]));
+            self.put(&b.pres, off16, bytemuck::cast_slice(&d.pres[a..e]));
+            self.put(&b.info, a as u64 * 8, bytemuck::cast_slice(&d.info[a..e]));
             let rho: Vec<f32> = d.vel[a..e].iter().map(|v| v[3]).collect();
-            q.write_buffer(&b.rho_new, a as u64 * 4, bytemuck::cast_slice(&rho));
+            self.put(&b.rho_new, a as u64 * 4, bytemuck::cast_slice(&rho));
             if self.coupled() {
                 let zeros = vec![0f32; e - a];
-                q.write_buffer(&b.rho_lo, a as u64 * 4, bytemuck::cast_slice(&zeros));
+                self.put(&b.rho_lo, a as u64 * 4, bytemuck::cast_slice(&zeros));
             }
         }
         Ok(())
@@ -1221,7 +1348,6 @@ impl Engine for GpuEngine {
             clock.len() == std::mem::size_of::<Clock>(),
             "malformed checkpoint clock"
         );
-        let q = &self.ctx.queue;
         let b = &self.buf;
         for (name, buffer) in [
             ("pos", &b.pos),
@@ -1230,14 +1356,14 @@ impl Engine for GpuEngine {
             ("pres", &b.pres),
             ("acc", &b.acc),
         ] {
-            q.write_buffer(buffer, 0, c.section(name)?);
+            self.put(buffer, 0, c.section(name)?);
         }
         if self.has_soil() {
-            q.write_buffer(&b.stress_a, 0, c.section("stress_a")?);
-            q.write_buffer(&b.stress_b, 0, c.section("stress_b")?);
+            self.put(&b.stress_a, 0, c.section("stress_a")?);
+            self.put(&b.stress_b, 0, c.section("stress_b")?);
         }
-        q.write_buffer(&b.clock, 0, clock);
-        q.write_buffer(&b.args, 0, &[0u8; 48]);
+        self.put(&b.clock, 0, clock);
+        self.put(&b.args, 0, &[0u8; 48]);
         self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
         if self.coupled() {
             let lo = c.section("rho_lo")?;
@@ -1246,7 +1372,7 @@ impl Engine for GpuEngine {
                 "checkpoint rho_lo is not of {} particles",
                 self.n
             );
-            self.ctx.queue.write_buffer(&self.buf.rho_lo, 0, lo);
+            self.put(&self.buf.rho_lo, 0, lo);
             if self.unsaturated() {
                 let sat = c.section("saturation")?;
                 anyhow::ensure!(
@@ -1254,7 +1380,7 @@ impl Engine for GpuEngine {
                     "checkpoint saturation is not of {} particles",
                     self.n
                 );
-                self.ctx.queue.write_buffer(&self.buf.saturation, 0, sat);
+                self.put(&self.buf.saturation, 0, sat);
             }
             // The step's first pass (drag) walks neighbours: rebuild the grid of these
             // positions, which were sorted when saved (so the reorder is the identity).
@@ -1281,7 +1407,7 @@ impl GpuEngine {
                 let _ = self.run_stage(*p);
             }
         }
-        self.ctx.queue.write_buffer(&self.buf.args, 0, &[0u8; 48]);
+        self.put(&self.buf.args, 0, &[0u8; 48]);
     }
 
     fn set_frame_target_only(&mut self, interval: f64) {

@@ -147,7 +147,24 @@ fn expand(
 
 /// Parse and validate a composed stage with naga (what `cargo test` runs on every stage).
 pub fn validate(stage: &str) -> Result<naga::Module, String> {
-    let src = compose(stage)?;
+    validate_source(stage, &compose(stage)?)
+}
+
+/// The storage bindings of a composed stage that hold vec4 particle arrays (what
+/// [`split_arrays`] can split).
+pub fn vec4_bindings(src: &str) -> Vec<u32> {
+    src.lines()
+        .filter(|l| l.contains("var<storage") && l.contains("array<vec4<f32>>"))
+        .filter_map(|l| {
+            let b = l.split("@binding(").nth(1)?;
+            b.split(')').next()?.parse().ok()
+        })
+        .collect()
+}
+
+/// Parse and validate a stage's (possibly rewritten) source with naga.
+pub fn validate_source(stage: &str, src: &str) -> Result<naga::Module, String> {
+    let src = src.to_string();
     let module = naga::front::wgsl::parse_str(&src)
         .map_err(|e| format!("{stage}.wgsl: {}", e.emit_to_string(&src)))?;
     naga::valid::Validator::new(
@@ -157,4 +174,167 @@ pub fn validate(stage: &str) -> Result<naga::Module, String> {
     .validate(&module)
     .map_err(|e| format!("{stage}.wgsl: {}", e.emit_to_string(&src)))?;
     Ok(module)
+}
+
+/// Offset of the second binding of a split particle array: binding B's upper part is B + 16.
+pub const SPLIT_BINDING_OFFSET: u32 = 16;
+
+/// Rewrite a composed stage so that the vec4 particle arrays bound at `bindings` are split over
+/// two storage bindings: particles [0, split_at) in the declared one, the rest in a second at
+/// binding + [`SPLIT_BINDING_OFFSET`] (for adapters whose largest storage binding holds fewer
+/// than N vec4s: 128 MiB is 8.4·10⁶ particles). Every access `NAME[k]` becomes `NAME_at(k)`, a
+/// write `NAME[k] = v;` becomes `NAME_put(k, v);` and a component write `NAME[k].w = v;` a read,
+/// modify and put. The shaders themselves stay plain arrays: unsplit runs compile them as
+/// written.
+pub fn split_arrays(src: &str, bindings: &[u32], split_at: u32) -> Result<String, String> {
+    let mut out = src.to_string();
+    let mut helpers = format!("const SPLIT_AT: u32 = {split_at}u;\n");
+    for &b in bindings {
+        let tag = format!("@binding({b}) var<storage, ");
+        let at = out
+            .find(&tag)
+            .ok_or_else(|| format!("no binding {b} to split"))?;
+        let line_end = at + out[at..].find('\n').unwrap_or(out.len() - at);
+        let decl = out[at..line_end].to_string();
+        let access = decl[tag.len()..]
+            .split('>')
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_string();
+        let name = decl[tag.len()..]
+            .split('>')
+            .nth(1)
+            .and_then(|r| r.split(':').next())
+            .map(|n| n.trim().to_string())
+            .ok_or_else(|| format!("binding {b}: unreadable declaration {decl:?}"))?;
+        if !decl.contains("array<vec4<f32>>") {
+            return Err(format!("binding {b} ({name}) is not an array<vec4<f32>>"));
+        }
+        let hi = format!(
+            "\n@group(0) @binding({}) var<storage, {access}> {name}_hi: array<vec4<f32>>;",
+            b + SPLIT_BINDING_OFFSET
+        );
+        out.insert_str(line_end, &hi);
+        helpers.push_str(&format!(
+            "fn {name}_at(k: u32) -> vec4<f32> {{ if k < SPLIT_AT {{ return {name}[k]; }} return {name}_hi[k - SPLIT_AT]; }}\n"
+        ));
+        if access == "read_write" {
+            helpers.push_str(&format!(
+                "fn {name}_put(k: u32, v: vec4<f32>) {{ if k < SPLIT_AT {{ {name}[k] = v; }} else {{ {name}_hi[k - SPLIT_AT] = v; }} }}\n"
+            ));
+        }
+        out = rewrite_accesses(&out, &name)?;
+    }
+    out.push_str("// ---- split particle arrays\n");
+    out.push_str(&helpers);
+    Ok(out)
+}
+
+/// Whether byte `i` of `s` starts the identifier `name` followed by `[`.
+fn access_at(s: &str, i: usize, name: &str) -> bool {
+    let bytes = s.as_bytes();
+    let ident = |c: u8| c.is_ascii_alphanumeric() || c == b'_';
+    s[i..].starts_with(name)
+        && bytes.get(i + name.len()) == Some(&b'[')
+        && (i == 0 || !(ident(bytes[i - 1]) || bytes[i - 1] == b'.'))
+}
+
+/// The index of the `]` matching the `[` at `open`.
+fn matching_bracket(s: &str, open: usize) -> Result<usize, String> {
+    let mut depth = 0;
+    for (k, c) in s[open..].char_indices() {
+        match c {
+            '[' => depth += 1,
+            ']' => {
+                depth -= 1;
+                if depth == 0 {
+                    return Ok(open + k);
+                }
+            }
+            _ => {}
+        }
+    }
+    Err(format!("unbalanced [ at byte {open}"))
+}
+
+fn rewrite_accesses(src: &str, name: &str) -> Result<String, String> {
+    // Writes first, statement by statement (each on its own line in these shaders).
+    let mut lines = vec![];
+    for line in src.lines() {
+        lines.push(rewrite_write(line, name)?);
+    }
+    let s = lines.join("\n") + "\n";
+    // Then every remaining read.
+    let mut out = String::with_capacity(s.len());
+    let mut i = 0;
+    while i < s.len() {
+        if access_at(&s, i, name) {
+            let open = i + name.len();
+            let close = matching_bracket(&s, open)?;
+            let index = rewrite_accesses_inline(&s[open + 1..close], name)?;
+            out.push_str(&format!("{name}_at({index})"));
+            i = close + 1;
+        } else {
+            let c = s[i..].chars().next().unwrap();
+            out.push(c);
+            i += c.len_utf8();
+        }
+    }
+    Ok(out)
+}
+
+/// Reads inside an index expression (e.g. `pos[sorted[pos_index]]`).
+fn rewrite_accesses_inline(s: &str, name: &str) -> Result<String, String> {
+    let r = rewrite_accesses(s, name)?;
+    Ok(r.trim_end_matches('\n').to_string())
+}
+
+/// `NAME[k] = v;` → `NAME_put(k, v);`, `NAME[k].c = v;` → read, modify, put. Other lines as they
+/// are.
+fn rewrite_write(line: &str, name: &str) -> Result<String, String> {
+    let mut i = 0;
+    while i < line.len() {
+        if access_at(line, i, name) {
+            let open = i + name.len();
+            let close = matching_bracket(line, open)?;
+            let rest = &line[close + 1..];
+            let (component, after) = match rest.strip_prefix('.') {
+                Some(r) => {
+                    let n = r.chars().take_while(|c| "xyzw".contains(*c)).count();
+                    (Some(&r[..n]), &r[n..])
+                }
+                None => (None, rest),
+            };
+            let after_trim = after.trim_start();
+            let is_assign = after_trim.starts_with('=') && !after_trim.starts_with("==");
+            if !is_assign {
+                i = close + 1;
+                continue;
+            }
+            if after_trim.starts_with("+=") || after_trim.starts_with("-=") {
+                return Err(format!("compound write to {name} is not supported: {line}"));
+            }
+            let rhs_and_tail = &after_trim[1..];
+            let semi = rhs_and_tail
+                .find(';')
+                .ok_or_else(|| format!("write to {name} without ';': {line}"))?;
+            let rhs = rhs_and_tail[..semi].trim();
+            let tail = &rhs_and_tail[semi + 1..];
+            let index = &line[open + 1..close];
+            let head = &line[..i];
+            let stmt = match component {
+                None => format!("{name}_put({index}, {rhs});"),
+                Some(c) => format!(
+                    "{{ var split_tmp = {name}_at({index}); split_tmp.{c} = {rhs}; {name}_put({index}, split_tmp); }}"
+                ),
+            };
+            // The rest of the line may hold another statement (`... ; return; }`).
+            let tail = rewrite_write(tail, name)?;
+            return Ok(format!("{head}{stmt}{tail}"));
+        }
+        let c = line[i..].chars().next().unwrap();
+        i += c.len_utf8();
+    }
+    Ok(line.to_string())
 }
