@@ -40,6 +40,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let c_s = mi.sound_speed;
     let phi_i = porosity_of(i);
     let rho_true_i = rho_i / phi_i;
+    // Read once: the pair loop below needs only the neighbour's gradient.
+    var grad_i = vec3<f32>(0.0);
+    if params.density_gradient == 1u { grad_i = density_gradient[i].xyz; }
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let rz = neighbour_reach_z();
@@ -73,7 +76,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         var psi: f32;
                         if params.density_gradient == 1u {
                             // Antuono: ψ = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
-                            let gsum = density_gradient[i].xyz + density_gradient[j].xyz;
+                            let gsum = grad_i + density_gradient[j].xyz;
                             let linear = -(gsum.x * r.x + gsum.y * r.y + gsum.z * r.z);
                             psi = 2.0 * d - linear;
                         } else {

@@ -246,3 +246,27 @@ fn antuono_diffusion_leaves_a_linear_density_alone_cpu() {
         );
     }
 }
+
+/// An unknown δ-SPH scheme names the file, the key and the choices.
+#[test]
+fn bad_density_diffusion_scheme_names_its_key() {
+    let base = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/hydrostatic_2d.toml"),
+    )
+    .unwrap();
+    let text = base.replacen(
+        "[simulation]\n",
+        "[simulation]\ndensity_diffusion_scheme = \"molteni\"\n",
+        1,
+    );
+    let err = sanso::case::parse_case(&text, std::path::Path::new("bad.toml"))
+        .expect_err("an unknown scheme must be refused");
+    let msg = format!("{err:#}");
+    assert!(
+        msg.contains("bad.toml")
+            && msg.contains("simulation.density_diffusion_scheme")
+            && msg.contains("antuono")
+            && msg.contains("fourtakas"),
+        "{msg}"
+    );
+}
