@@ -5,6 +5,7 @@
 //#include kernel.wgsl
 //#include grid.wgsl
 //#include neighbours.wgsl
+//#include moments.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
@@ -22,6 +23,39 @@
 fn porosity_of(k: u32) -> f32 {
     if params.coupled == 1u { return density_gradient[k].w; }
     return 1.0;
+}
+
+// B_i = Σ_j V_j ∇W_ij ⊗ r_ji over the continuity's pairs (fluid and walls), for the
+// renormalised divergence (see the twin: why water entering soil needs it).
+fn continuity_moments(i: u32, xi: vec3<f32>, c: vec3<u32>) -> mat3x3<f32> {
+    let s2 = params.support * params.support;
+    var b = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                    if j == i { continue; }
+                    let r = pair_vector(xi, pos[j].xyz);
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
+                    let phase_j = phase_bits(info[j]);
+                    if phase_j != PHASE_WALL && !is_fluid(phase_j) { continue; }
+                    let f = kernel_grad_factor(sqrt(r2));
+                    let vol_j = pos[j].w / vel[j].w;
+                    // b[a][c] = B_ac = −Σ F r_a V r_c (r_ji = −r), in the twin's order.
+                    for (var a = 0; a < 3; a++) {
+                        for (var k = 0; k < 3; k++) {
+                            b[a][k] = b[a][k] - f * r[a] * vol_j * r[k];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    return b;
 }
 
 @compute @workgroup_size(WG)
@@ -45,6 +79,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if params.density_gradient == 1u { grad_i = density_gradient[i].xyz; }
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
+    var bm = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
+    if params.renormalised_continuity == 1u { bm = continuity_moments(i, xi, c); }
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
     for (var oz = -rz; oz <= rz; oz++) {
@@ -66,10 +102,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     if !is_wall && !is_fluid(phase_j) { continue; }
                     let f = kernel_grad_factor(sqrt(r2));
                     let gw = f * r;
+                    var gw_c = gw;
+                    if params.renormalised_continuity == 1u { gw_c = solve_moments(bm, gw); }
                     let vj = vel[j];
                     // Walls carry their last extrapolated density in vel.w.
                     let vol_j = pos[j].w / vj.w;
-                    drho += rho_i * vol_j * dot(v_i - vj.xyz, gw);
+                    drho += rho_i * vol_j * dot(v_i - vj.xyz, gw_c);
                     if params.density_diffusion > 0.0 && mat_j == mat_i {
                         // On true densities (see the twin).
                         let d = vj.w / porosity_of(j) - rho_true_i;

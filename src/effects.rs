@@ -163,12 +163,25 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
     if phases[PHASE_AIR as usize] {
         e.push("air");
     }
-    if soil_layer && (phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize]) {
+    let coupled = soil_layer && (phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize]);
+    if coupled {
         e.push("porous_coupling");
         if phases[PHASE_AIR as usize] {
             // Saturation, relative permeability and the air's drag.
             e.push("partial_saturation");
         }
+    }
+    // Where fluid crosses the soil's surface its partial density must follow the porosity it
+    // meets (see cpu::fluid::fluid_density): on by default in coupled scenes.
+    let fluid = phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize];
+    if fluid
+        && scene
+            .case
+            .simulation
+            .renormalised_continuity
+            .unwrap_or(coupled)
+    {
+        e.push("renormalised_continuity");
     }
     if has_walls {
         e.push("walls");

@@ -136,6 +136,10 @@ pub struct SimParams {
     /// 1 when the density diffusion removes the density's linear part through the gradient of
     /// `fluid_density_gradient` (Antuono et al. 2010), 0 for the hydrostatic part alone.
     pub density_gradient: u32,
+    /// 1 when the continuity's velocity divergence takes the renormalised kernel gradient
+    /// B_i⁻¹ ∇W_ij (`fluid_density`), 0 for ∇W_ij.
+    pub renormalised_continuity: u32,
+    pub _pad_r: [u32; 3],
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -196,6 +200,8 @@ pub struct Constants {
     /// The density diffusion removes the linear part of the density through its renormalised
     /// gradient (Antuono et al. 2010); false: only the hydrostatic part (Fourtakas et al. 2019).
     pub density_gradient: bool,
+    /// See [`SimParams::renormalised_continuity`].
+    pub renormalised_continuity: bool,
     pub particle_volume: f64,
     pub speed_limit: f64,
     pub density_ratio_lo: f64,
@@ -333,6 +339,8 @@ impl Constants {
             eta2: 0.01 * scene.h * scene.h,
             density_diffusion: scene.case.simulation.density_diffusion,
             density_gradient: crate::effects::effects(scene).contains(&"density_gradient"),
+            renormalised_continuity: crate::effects::effects(scene)
+                .contains(&"renormalised_continuity"),
             particle_volume: scene.spacing.powi(dim as i32),
             speed_limit: 2.0 * c_max,
             density_ratio_lo: 0.5,
@@ -431,6 +439,8 @@ impl Constants {
             unit: 1.0,
             unsaturated: self.unsaturated as u32,
             density_gradient: self.density_gradient as u32,
+            renormalised_continuity: self.renormalised_continuity as u32,
+            _pad_r: [0; 3],
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

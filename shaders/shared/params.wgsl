@@ -60,6 +60,10 @@ struct Params {
     unit: f32,               // exactly 1.0: keeps Kahan sums from being optimised away
     unsaturated: u32,        // 1: air and soil share the domain (saturation, air drag)
     density_gradient: u32,   // 1: δ-SPH removes the linear part (Antuono), 0: the hydrostatic part
+    renormalised_continuity: u32, // 1: the continuity's divergence through B⁻¹∇W (fluid_density)
+    _pad_r0: u32,
+    _pad_r1: u32,
+    _pad_r2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     period: vec4<f32>,       // per axis: the period [m] of a periodic axis, 0 otherwise

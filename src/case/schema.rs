@@ -70,6 +70,12 @@ pub struct Simulation {
     /// What the density diffusion leaves alone. Default `antuono`.
     #[serde(default)]
     pub density_diffusion_scheme: DensityDiffusionScheme,
+    /// The continuity's velocity divergence through the renormalised kernel gradient B⁻¹∇W
+    /// (exact for any linear velocity, whatever the neighbourhood). Default: true where soil
+    /// and a fluid share the domain (water entering empty pores fails within 0.03 s without it),
+    /// false otherwise.
+    #[serde(default)]
+    pub renormalised_continuity: Option<bool>,
 }
 
 /// The part of the density field the δ-SPH term must not diffuse.

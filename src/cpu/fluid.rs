@@ -254,6 +254,17 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
 ///   zero on the hydrostatic field only. On a smooth pore pressure it acts as a diffusivity of
 ///   order δ h c, which speeds up consolidation (4 % of u0 at D/20 in Terzaghi's test).
 ///
+/// With `renormalised_continuity` the divergence takes B_i⁻¹∇W_ij, B_i = Σ_j V_j ∇W_ij ⊗ r_ji
+/// over the same pairs (fluid and walls; see [`solve_moments`]), so it is exact for any linear
+/// velocity field in any neighbourhood. Why it matters: a water particle that enters soil must
+/// lose 1 − n of its partial density ρ̄ = φ ρ̃ while its φ falls across the porosity ramp, and
+/// only the divergence can take it away. Entering empty pores it has neighbours on one side
+/// only; the plain sum then finds about half the divergence, the true density ρ̄/φ rises, its
+/// pressure pushes it further down the ramp, and the loop runs away (water ponded on dry sand:
+/// watchdog at 0.025 s; with the renormalised divergence the wetting front follows Green–Ampt,
+/// tests/infiltration.rs). Terzaghi's consolidation does not change (1.52 % against 1.51 % at
+/// D/40).
+///
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`).
@@ -281,6 +292,31 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let phi_i = porosity(p, s, i);
             let rho_true_i = rho_i / phi_i;
             let mut drho = z;
+            // The moment matrix over the continuity's own pairs (fluid and walls).
+            let mut bm = [[z; 3]; 3];
+            if p.renormalised_continuity {
+                for_each_neighbour(p, s, i, |j| {
+                    if j == i {
+                        return;
+                    }
+                    let r = pair_vector(p, &s.pos[i], &s.pos[j]);
+                    let r2 = dot3(r, r);
+                    if r2 >= s2 {
+                        return;
+                    }
+                    let phase_j = phase_bits(s.info[j][1]);
+                    if phase_j != PHASE_WALL && !is_fluid(phase_j) {
+                        return;
+                    }
+                    let f = p.kernel.grad_factor(r2.sqrt());
+                    let vol_j = s.pos[j][3] / s.vel[j][3];
+                    for a in 0..3 {
+                        for c in 0..3 {
+                            bm[a][c] = bm[a][c] - f * r[a] * vol_j * r[c];
+                        }
+                    }
+                });
+            }
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
                     return;
@@ -301,6 +337,11 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
                 let gw = [f * r[0], f * r[1], f * r[2]];
+                let gw_c = if p.renormalised_continuity {
+                    solve_moments(p.dim, &bm, gw)
+                } else {
+                    gw
+                };
                 // Walls carry their density from the last extrapolation in vel.w.
                 let vol_j = s.pos[j][3] / s.vel[j][3];
                 let v_ij = [
@@ -308,7 +349,7 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     v_i[1] - s.vel[j][1],
                     v_i[2] - s.vel[j][2],
                 ];
-                drho = drho + rho_i * vol_j * dot3(v_ij, gw);
+                drho = drho + rho_i * vol_j * dot3(v_ij, gw_c);
                 if p.delta > z && mat_j == mat_i {
                     // On the true densities: partial densities jump with the porosity at the
                     // soil's surface, which diffusion must not smooth away.

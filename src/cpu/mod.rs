@@ -44,6 +44,8 @@ pub struct Params<R> {
     pub delta: R,
     /// δ-SPH on the renormalised density gradient (Antuono) rather than the hydrostatic part.
     pub density_gradient: bool,
+    /// The continuity's divergence through B⁻¹∇W (see `fluid::fluid_density`).
+    pub renormalised_continuity: bool,
     pub particle_volume: R,
     pub speed_limit: R,
     pub density_ratio_lo: R,
@@ -96,6 +98,7 @@ impl<R: Real> Params<R> {
             eta2: l(c.eta2),
             delta: l(c.density_diffusion),
             density_gradient: c.density_gradient,
+            renormalised_continuity: c.renormalised_continuity,
             particle_volume: l(c.particle_volume),
             speed_limit: l(c.speed_limit),
             density_ratio_lo: l(c.density_ratio_lo),

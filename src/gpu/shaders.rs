@@ -26,6 +26,10 @@ pub const SHARED: &[(&str, &str)] = &[
         include_str!("../../shaders/shared/soil_material.wgsl"),
     ),
     ("soil.wgsl", include_str!("../../shaders/shared/soil.wgsl")),
+    (
+        "moments.wgsl",
+        include_str!("../../shaders/shared/moments.wgsl"),
+    ),
 ];
 
 /// Stage shaders, by stage name (= file stem in `shaders/`).

@@ -1,0 +1,191 @@
+//! Water entering dry soil: ponded infiltration into an empty-pored sand column against the
+//! exact Green–Ampt front (cases/infiltration_2d.toml), at two resolutions, and the same case
+//! on the GPU engine. The step every dry-levee run takes: water crossing the soil's surface.
+
+mod common;
+
+use std::path::Path;
+
+const N: f64 = 0.4; // porosity
+const K: f64 = 0.01; // m/s, hydraulic conductivity
+const H0: f64 = 0.1; // m, pond depth at t = 0
+const SURFACE: f64 = 0.1; // m, the soil's surface
+
+/// Green–Ampt without suction, the pond draining into the pores (H = H0 − n z):
+/// n dz/dt = k (H0 + (1 − n) z)/z, i.e. t(z) = n/(k(1−n)) [z − a ln(1 + z/a)], a = H0/(1 − n).
+fn green_ampt_time(z: f64) -> f64 {
+    let a = H0 / (1.0 - N);
+    N / (K * (1.0 - N)) * (z - a * (1.0 + z / a).ln())
+}
+
+/// The front depth at time t: t(z) inverted by bisection (t is increasing in z).
+fn green_ampt_front(t: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if green_ampt_time(mid) < t {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Depth of the wetting front below the soil's surface in one frame: in each lattice column
+/// pair, the lowest active water particle, averaged over the columns.
+fn front_depth(frame: &Path, dp: f64) -> f64 {
+    let x: Vec<f32> = common::npy(frame, "x.npy");
+    let phase: Vec<u8> = common::npy(frame, "phase.npy");
+    let active: Vec<u8> = common::npy(frame, "active.npy");
+    let mut lowest = std::collections::BTreeMap::<i64, f64>::new();
+    for i in 0..phase.len() {
+        if phase[i] != 1 || active[i] == 0 {
+            continue;
+        }
+        let col = (x[2 * i] as f64 / (2.0 * dp)).floor() as i64;
+        let y = x[2 * i + 1] as f64;
+        let e = lowest.entry(col).or_insert(f64::INFINITY);
+        *e = e.min(y);
+    }
+    let mean = lowest.values().sum::<f64>() / lowest.len() as f64;
+    SURFACE - mean
+}
+
+/// Relative front error (z − z_GA)/z_GA at t = 0.2, 0.4, 0.6 s on `engine`.
+fn infiltrate(engine: &str, spacing: f64, until: f64) -> Vec<f64> {
+    let sp = format!("spacing = {spacing} ");
+    let end = format!("end_time = {until} ");
+    let scene = common::case_with(
+        "infiltration_2d.toml",
+        &[("spacing = 0.01 ", &sp), ("end_time = 0.6 ", &end)],
+    );
+    assert!(
+        sanso::effects::effects(&scene).contains(&"renormalised_continuity"),
+        "coupled scenes renormalise the continuity by default"
+    );
+    let tag = format!("infiltration-{engine}-{spacing}");
+    let out = common::tmp_dir(&tag);
+    let Some(s) = common::run_on(engine, &scene, &out) else {
+        return vec![];
+    };
+    assert_eq!(
+        s.last.deactivated(),
+        0,
+        "{tag}: water splashed out of the domain"
+    );
+    let mut errors = vec![];
+    for (frame, t) in [(4usize, 0.2), (8, 0.4), (12, 0.6)] {
+        if t > until + 1e-9 {
+            break;
+        }
+        let dir = out.join("frames").join(format!("{frame:06}"));
+        let z = front_depth(&dir, spacing);
+        let z_exact = green_ampt_front(t);
+        let e = (z - z_exact) / z_exact;
+        eprintln!(
+            "{tag}: t = {t:.1} s: front {z:.4} m, Green–Ampt {z_exact:.4} m, error {:+.1} %",
+            100.0 * e
+        );
+        errors.push(e);
+    }
+    errors
+}
+
+#[test]
+fn green_ampt_front_solves_its_equation() {
+    // The closed form t(z) satisfies n dz/dt = k (H0 + (1 − n) z)/z: check by differences.
+    for z in [0.01, 0.05, 0.1] {
+        let dz = 1e-6;
+        let dtdz = (green_ampt_time(z + dz) - green_ampt_time(z - dz)) / (2.0 * dz);
+        let want = N * z / (K * (H0 + (1.0 - N) * z));
+        assert!((dtdz - want).abs() < 1e-6 * want, "z {z}: {dtdz} vs {want}");
+        assert!((green_ampt_front(green_ampt_time(z)) - z).abs() < 1e-9);
+    }
+}
+
+/// The front follows Green–Ampt: it lags by about one spacing (the lowest particle's centre
+/// sits above the front it wets), so the error falls with dp: measured −41/−20/−16 % at
+/// dp = 0.01 and −15/−8/−6 % at dp = 0.005 (t = 0.2/0.4/0.6 s, cpu-f64).
+#[test]
+fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
+    let coarse = infiltrate("cpu", 0.01, 0.6);
+    let fine = infiltrate("cpu", 0.005, 0.6);
+    for (k, (c, f)) in coarse.iter().zip(&fine).enumerate() {
+        assert!(
+            f.abs() < c.abs(),
+            "frame {k}: the front error must fall with dp ({:.1} % → {:.1} %)",
+            100.0 * c,
+            100.0 * f
+        );
+    }
+    // By 0.6 s the front is 6 spacings deep at dp = 0.01 and 12 at 0.005.
+    assert!(
+        coarse[2].abs() < 0.25,
+        "dp = 0.01, t = 0.6 s: {:.1} %",
+        100.0 * coarse[2]
+    );
+    assert!(
+        fine[2].abs() < 0.10,
+        "dp = 0.005, t = 0.6 s: {:.1} %",
+        100.0 * fine[2]
+    );
+    assert!(
+        fine[1].abs() < 0.15,
+        "dp = 0.005, t = 0.4 s: {:.1} %",
+        100.0 * fine[1]
+    );
+}
+
+/// The GPU engine takes the same step (its renormalised continuity is checked stage by stage
+/// against the CPU twin in tests/gpu_cpu.rs): 0.4 s, the front within 35 % (measured −20 %
+/// at 0.4 s on the CPU; lavapipe runs ~7× slower than the CPU engine here).
+#[test]
+fn wetting_front_follows_green_ampt_gpu() {
+    let e = infiltrate("gpu", 0.01, 0.4);
+    if e.is_empty() {
+        return;
+    }
+    assert!(e[1].abs() < 0.35, "gpu: t = 0.4 s: {:.1} %", 100.0 * e[1]);
+}
+
+/// Why the continuity is renormalised in coupled scenes: with the plain divergence the first
+/// rows of water to enter the empty pores drive their own true density up (they see
+/// neighbours on one side only), and the pressure that follows throws the pond out of the
+/// domain within 0.1 s (or the watchdog stops the run) — the renormalised run keeps every
+/// particle (above).
+#[test]
+fn plain_continuity_runs_away_where_water_enters_empty_pores_cpu() {
+    let scene = common::case_with(
+        "infiltration_2d.toml",
+        &[
+            ("end_time = 0.6 ", "end_time = 0.1 "),
+            (
+                "density_diffusion = 0.1      # -",
+                "density_diffusion = 0.1\nrenormalised_continuity = false",
+            ),
+        ],
+    );
+    assert!(!sanso::effects::effects(&scene).contains(&"renormalised_continuity"));
+    let out = common::tmp_dir("infiltration-plain");
+    let r = sanso::sim::run(
+        &scene,
+        &mut sanso::cpu::CpuEngine::<f64>::new(&scene),
+        &common::quiet(&out),
+    );
+    match r {
+        Ok(s) => {
+            let lost = s.last.deactivated();
+            eprintln!("plain continuity: {lost} particles thrown out of the domain by 0.1 s");
+            assert!(
+                lost > 0,
+                "the plain continuity was expected to lose the pond here"
+            );
+        }
+        Err(e) => {
+            let err = format!("{e:#}");
+            eprintln!("plain continuity: {err}");
+            assert!(err.contains("watchdog"), "{err}");
+        }
+    }
+}
