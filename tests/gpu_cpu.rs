@@ -262,8 +262,8 @@ fn split_particle_arrays_change_nothing() {
     ] {
         let scene = common::case_with(case, &edits);
         // Not a multiple of anything, so a workgroup straddles the seam.
-        let split = scene.n() as u32 / 2 + 7;
-        let at = Some(split);
+        let half = scene.n() as u32 / 2 + 7;
+        let at = Some(half);
         let mut gpu = GpuEngine::with_options(common::gpu().unwrap(), &scene, 65_535, at).unwrap();
         assert_eq!(gpu.split_at(), at, "{case}: not split");
         let mut cpu = CpuEngine::<f32>::new(&scene);
@@ -289,7 +289,7 @@ fn split_particle_arrays_change_nothing() {
         }
         eprintln!(
             "{case}: split at {} of {}: stages agree, frames bit-identical",
-            split,
+            half,
             scene.n()
         );
     }
