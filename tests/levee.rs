@@ -139,3 +139,90 @@ fn sudden_rise_of_half_the_height_stays_stable_cpu() {
 fn sudden_rise_of_half_the_height_stays_stable_gpu() {
     sudden_rise("gpu", "end_time = 0.05 ");
 }
+
+/// Per frame of a dry-levee run: (time, wetted particles — water inside the soil, φ < 0.7 —,
+/// the wetted zone's landward extent [m] (its 95th percentile of x), phreatic points inside
+/// the levee's base).
+fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
+    let j = common::run_json(out);
+    let mut hist = vec![];
+    for f in j["frames"].as_array().unwrap() {
+        let k = f["index"].as_u64().unwrap() as usize;
+        let dir = out.join(format!("frames/{k:06}"));
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let active: Vec<u8> = common::npy(&dir, "active.npy");
+        let phi: Vec<f32> = common::npy(&dir, "porosity.npy");
+        let line: Vec<f32> = common::npy(&dir, "phreatic.npy");
+        let mut wet: Vec<f32> = (0..phase.len())
+            .filter(|&i| phase[i] == 1 && active[i] == 1 && phi[i] < 0.7)
+            .map(|i| x[2 * i])
+            .collect();
+        wet.sort_by(f32::total_cmp);
+        let extent = if wet.is_empty() {
+            0.0
+        } else {
+            wet[(wet.len() * 95 / 100).min(wet.len() - 1)] as f64
+        };
+        let inside = line.chunks(2).filter(|p| p[0] > 0.25 && p[0] < 1.1).count();
+        hist.push((f["time"].as_f64().unwrap(), wet.len(), extent, inside));
+    }
+    hist
+}
+
+/// The dry levee (seed fig. 10, `cases/levee_dry_2d.toml`, empty pores): after the river's
+/// rise the water enters the riverside slope and the wetted zone grows and moves landward; a
+/// phreatic line (the wetted zone's top) is extracted in every frame; no water is lost.
+fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
+    let scene = common::case_with("levee_dry_2d.toml", &[("end_time = 3.0 ", until)]);
+    let out = common::tmp_dir(&format!("levee-dry-{engine}"));
+    let Some(s) = common::run_on(engine, &scene, &out) else {
+        return vec![];
+    };
+    assert!(s.last.first_non_finite().is_none());
+    // run.json counts the particles that left the domain (not the reservoir's unused pool).
+    assert_eq!(
+        common::run_json(&out)["deactivated"],
+        0,
+        "{engine}: particles lost"
+    );
+    let hist = wetting_history(&out);
+    for h in &hist {
+        eprintln!(
+            "{engine}: dry levee t = {:.2} s: {} wetted, landward extent {:.3} m, phreatic points {}",
+            h.0, h.1, h.2, h.3
+        );
+        assert!(h.3 > 5, "t = {}: {} phreatic points in the levee", h.0, h.3);
+    }
+    for w in hist.windows(2).skip(1) {
+        assert!(
+            w[1].1 as f64 >= 0.9 * w[0].1 as f64,
+            "the wetted zone shrank: {} → {} at t = {}",
+            w[0].1,
+            w[1].1,
+            w[1].0
+        );
+    }
+    hist
+}
+
+#[test]
+fn dry_levee_wets_from_the_riverside_slope_cpu() {
+    let hist = check_dry_levee("cpu-f32", "end_time = 1.0 ");
+    let (first, last) = (hist[1], *hist.last().unwrap());
+    assert!(
+        // Measured: 21 → 61 (0.05 → 1 s), the landward edge 0.478 → 0.532 m (cpu-f32).
+        2 * last.1 >= 5 * first.1,
+        "wetted particles {} at {} s → {} at {} s: the water does not enter",
+        first.1,
+        first.0,
+        last.1,
+        last.0
+    );
+    assert!(
+        last.2 > first.2 + 0.03,
+        "the front did not move landward: {:.3} → {:.3} m",
+        first.2,
+        last.2
+    );
+}

@@ -168,6 +168,9 @@ pub struct Scene {
     /// Initial stress of soil particles [Pa], tension positive, [xx, yy, zz, xy, yz, zx]
     /// (zero for the others).
     pub stress: Vec<[f64; 6]>,
+    /// Some porous soil starts with empty pores (no fluid at its lattice site): water entering
+    /// them needs the renormalised continuity (see `effects`).
+    pub empty_pores: bool,
     /// Ids from here on are the reservoir's pool: inactive at the start (= n() without one).
     pub pool_start: usize,
 }
@@ -595,6 +598,14 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             }
         }
     }
+    // Porous soil whose pores hold no fluid at some site: water may enter empty pores there.
+    let empty_pores = sites.iter().any(|((idx, layer), (_, mi))| {
+        *layer == 1
+            && materials[*mi as usize]
+                .soil
+                .is_some_and(|sm| sm.conductivity.is_some())
+            && !sites.contains_key(&(*idx, 0u8))
+    });
     let rho_water = scene_water_density(&materials);
     // Excess pore pressure of each fluid site (the soil at the same site carries it at t = 0).
     let excess = |bi: usize, z: f64| -> f64 {
@@ -669,6 +680,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     };
 
     let mut scene = Scene {
+        empty_pores,
         name: file
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())

@@ -72,8 +72,8 @@ pub struct Simulation {
     pub density_diffusion_scheme: DensityDiffusionScheme,
     /// The continuity's velocity divergence through the renormalised kernel gradient B⁻¹∇W
     /// (exact for any linear velocity, whatever the neighbourhood). Default: true where soil
-    /// and a fluid share the domain (water entering empty pores fails within 0.03 s without it),
-    /// false otherwise.
+    /// and a fluid share the domain and some soil starts with empty pores (water entering them
+    /// throws the pond out within 0.1 s without it), false otherwise.
     #[serde(default)]
     pub renormalised_continuity: Option<bool>,
 }

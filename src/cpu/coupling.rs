@@ -252,7 +252,11 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 }
                 let n = soil_porosity(sm.grain_density, soil_rho);
-                let phi_f = if is_soil { s.porosity[j] } else { s.porosity[i] };
+                let phi_f = if is_soil {
+                    s.porosity[j]
+                } else {
+                    s.porosity[i]
+                };
                 let k_pair = drag_coefficient(
                     p.unsaturated,
                     n,
