@@ -15,8 +15,6 @@
 @group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
 // Water saturation of fluid particles (read only when params.unsaturated = 1).
 @group(0) @binding(8) var<storage, read> saturation: array<f32>;
-// Porosity each fluid particle sees (fluid_porosity): how much of the soil's drag acts on it.
-@group(0) @binding(9) var<storage, read> porosity: array<f32>;
 
 fn saturation_of(k: u32) -> f32 {
     if params.unsaturated == 1u { return saturation[k]; }
@@ -65,9 +63,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 var fluid_mat = mat_i;
                 var fluid_phase = phase;
                 var sat = saturation_of(i);
-                var phi_f = porosity[i];
                 if is_soil {
-                    phi_f = porosity[j];
                     soil_mat = mat_i;
                     soil_rho = vel[i].w;
                     fluid_mat = mat_j;
@@ -77,7 +73,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let sm = params.soil[soil_mat];
                 if sm.conductivity <= 0.0 { continue; }
                 let n = soil_porosity(sm.grain_density, soil_rho);
-                let k_pair = drag_coefficient(params.unsaturated == 1u, n, params.materials[fluid_mat].drag_scale, sm.conductivity, fluid_phase, sat) * soil_presence(phi_f, n);
+                let k_pair = drag_coefficient(params.unsaturated == 1u, n, params.materials[fluid_mat].drag_scale, sm.conductivity, fluid_phase, sat);
                 let mw = pos[j].w * kernel_w(sqrt(r2));
                 rho_o += mw;
                 // A soil particle averages its fluid neighbours' coefficients by volume (twin).

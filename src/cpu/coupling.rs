@@ -143,24 +143,6 @@ pub fn drag_coefficient<R: Real>(
     k_sat / (s * s)
 }
 
-/// How much of a soil–fluid pair's Darcy drag acts, from the porosity φ_f the fluid particle
-/// sees and the soil's own n: (1 − φ_f)/(1 − n) within [0, 1] — 1 inside the soil (φ_f = n
-/// there exactly, by the Shepard form of `fluid_porosity`), falling to 0 in free water over the
-/// porosity ramp of the soil's surface. Without it a free-water particle within a kernel's reach
-/// of the soil took the soil's full coefficient (the pair average is normalised by the soil
-/// around it), so water standing on a slope was held like pore water: a river raised over a
-/// levee's crest stood on the riverside slope instead of flowing over, and water over a dry
-/// slope crept up it at Darcy's speed.
-#[inline]
-pub fn soil_presence<R: Real>(phi_f: R, n: R) -> R {
-    if n >= R::one() {
-        return R::one();
-    }
-    ((R::one() - phi_f) / (R::one() - n))
-        .max(R::zero())
-        .min(R::one())
-}
-
 /// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
 /// soil's kernel sum reaches 1/CHI_GAIN of the fluid's, so the lattices' ±2 % sum noise inside
 /// soil never shows (keep in sync with soil.wgsl).
@@ -252,11 +234,6 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 }
                 let n = soil_porosity(sm.grain_density, soil_rho);
-                let phi_f = if is_soil {
-                    s.porosity[j]
-                } else {
-                    s.porosity[i]
-                };
                 let k_pair = drag_coefficient(
                     p.unsaturated,
                     n,
@@ -264,7 +241,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     sm.conductivity,
                     fluid_phase,
                     sat,
-                ) * soil_presence(phi_f, n);
+                );
                 let w = p.kernel.w(r2.sqrt());
                 let mw = s.pos[j][3] * w;
                 rho_o = rho_o + mw;
