@@ -174,7 +174,7 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
     // Where water enters empty pores its partial density must follow the porosity it meets
     // (see cpu::fluid::fluid_density): on by default in coupled scenes whose soil starts with
     // empty pores. Not everywhere: in sand whose pores hold water and air interleaved it
-    // changes the drainage (partial_saturation_2d: +5.6 points of the cubic law's speed).
+    // changes the drainage (partial_saturation_2d: +2.2 % → +7.8 % of the cubic law's speed).
     let fluid = phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize];
     if fluid
         && scene
