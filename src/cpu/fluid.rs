@@ -262,7 +262,7 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
 /// only; the plain sum then finds about half the divergence, the true density ρ̄/φ rises, its
 /// pressure pushes it further down the ramp, and the loop runs away (water ponded on dry sand:
 /// watchdog at 0.025 s; with the renormalised divergence the wetting front follows Green–Ampt,
-/// tests/infiltration.rs). Terzaghi's consolidation does not change (1.52 % against 1.51 % at
+/// tests/infiltration.rs). Forced on, Terzaghi's consolidation does not change (1.52 % against 1.51 % at
 /// D/40).
 ///
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
