@@ -15,6 +15,8 @@
 @group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
 // Water saturation of fluid particles (read only when params.unsaturated = 1).
 @group(0) @binding(8) var<storage, read> saturation: array<f32>;
+// Porosity each fluid particle sees (fluid_porosity), for the drag's surface share.
+@group(0) @binding(9) var<storage, read> porosity: array<f32>;
 
 fn saturation_of(k: u32) -> f32 {
     if params.unsaturated == 1u { return saturation[k]; }
@@ -41,6 +43,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var v_o = vec3<f32>(0.0);
     var acc_o = vec3<f32>(0.0);
     var fixed_o = false;
+    // A fluid particle: the direction into the soil and the soil's porosity around it (twin).
+    var into_soil = vec3<f32>(0.0);
+    var n_o = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
@@ -81,6 +86,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 if is_soil { kw = mw / vel[j].w; }
                 k_o += kw * k_pair;
                 vol_o += kw;
+                if !is_soil {
+                    n_o += kw * n;
+                    let fv = kernel_grad_factor(sqrt(r2)) * pos[j].w / vel[j].w;
+                    into_soil += fv * r;
+                }
                 v_o += mw * vel[j].xyz;
                 acc_o += mw * acc[j].xyz;
                 if (params.materials[mat_j].flags & MATERIAL_FIXED) != 0u { fixed_o = true; }
@@ -106,5 +116,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let delta = vel[i].xyz - vo;
     let force = a_i.xyz - ao;
     let a_m = a_i.xyz - w_o * force;
-    acc_eff[i] = vec4<f32>(a_m + w_o * f * (force - delta * inv_tau), 0.0);
+    var share = 1.0;
+    if !is_soil { share = surface_share(porosity[i], n_o / vol_o); }
+    if share >= 1.0 {
+        acc_eff[i] = vec4<f32>(a_m + w_o * f * (force - delta * inv_tau), 0.0);
+        return;
+    }
+    // Whole across the soil's surface, the share along it (twin: cpu::coupling::drag).
+    let gm = sqrt(dot(into_soil, into_soil));
+    var nh = vec3<f32>(0.0);
+    if gm > 0.0 { nh = into_soil / gm; }
+    let inv_tau_t = inv_tau * share;
+    let f_t = relax_factor(h * inv_tau_t);
+    let dn = dot(delta, nh) * nh;
+    let fnr = dot(force, nh) * nh;
+    let a_eff = a_m + w_o * f * (fnr - dn * inv_tau) + w_o * f_t * ((force - fnr) - (delta - dn) * inv_tau_t);
+    acc_eff[i] = vec4<f32>(a_eff, 0.0);
 }

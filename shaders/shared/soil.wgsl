@@ -131,6 +131,13 @@ fn drag_coefficient(unsaturated: bool, n: f32, drag_scale: f32, conductivity: f3
     let s = max(s_alpha, SATURATION_MIN);
     return k_sat / (s * s);
 }
+// The share of the drag on a fluid particle's motion along the soil's surface:
+// (1 − φ_f)/(1 − n) in [0, 1] (twin: cpu::coupling::surface_share).
+fn surface_share(phi_f: f32, n: f32) -> f32 {
+    if n >= 1.0 { return 1.0; }
+    return clamp((1.0 - phi_f) / (1.0 - n), 0.0, 1.0);
+}
+
 const CHI_GAIN: f32 = 1.25;
 
 // Twin: cpu::coupling::porosity_from_sums.

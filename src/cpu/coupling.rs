@@ -143,6 +143,26 @@ pub fn drag_coefficient<R: Real>(
     k_sat / (s * s)
 }
 
+/// The share of the Darcy drag that acts on a fluid particle's motion along the soil's surface:
+/// (1 − φ_f)/(1 − n) within [0, 1], φ_f the porosity the particle sees and n the soil's — 1
+/// inside the soil (φ_f = n there exactly, by the Shepard form of [`fluid_porosity`]), falling
+/// to 0 over the porosity ramp of the surface. The drag on its motion across the surface (along
+/// Σ_soil V ∇W) stays whole. Why: a free-water particle within a kernel's reach of the soil took
+/// the soil's full coefficient (the pair average is normalised by the soil around it), so a
+/// river over a slope or a crest was held like pore water and could not overtop; but the drag
+/// across the surface damps the free water over it, and the verified results need it (a share
+/// on the whole drag put Terzaghi at 2.85 % of u0 and threw the coarse submerged column off by
+/// 145 %, docs/VERIFICATION.md). The soil side keeps the whole coefficient.
+#[inline]
+pub fn surface_share<R: Real>(phi_f: R, n: R) -> R {
+    if n >= R::one() {
+        return R::one();
+    }
+    ((R::one() - phi_f) / (R::one() - n))
+        .max(R::zero())
+        .min(R::one())
+}
+
 /// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
 /// soil's kernel sum reaches 1/CHI_GAIN of the fluid's, so the lattices' ±2 % sum noise inside
 /// soil never shows (keep in sync with soil.wgsl).
@@ -205,6 +225,9 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut v_o = [z; 3];
             let mut acc_o = [z; 3];
             let mut fixed_o = false;
+            // A fluid particle: the direction into the soil, Σ_soil V_j ∇W_ij, and the soil's
+            // porosity around it (weighted like its drag), for the surface share below.
+            let (mut into_soil, mut n_o) = ([z; 3], z);
             for_each_neighbour(p, s, i, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
@@ -250,6 +273,13 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let kw = if is_soil { mw / s.vel[j][3] } else { mw };
                 k_o = k_o + kw * k_pair;
                 vol_o = vol_o + kw;
+                if !is_soil {
+                    n_o = n_o + kw * n;
+                    let fv = p.kernel.grad_factor(r2.sqrt()) * s.pos[j][3] / s.vel[j][3];
+                    for a in 0..3 {
+                        into_soil[a] = into_soil[a] + fv * r[a];
+                    }
+                }
                 for a in 0..3 {
                     v_o[a] = v_o[a] + mw * s.vel[j][a];
                     acc_o[a] = acc_o[a] + mw * s.acc[j][a];
@@ -271,18 +301,48 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             };
             let inv_tau = k_bar * (R::one() / rho_i + inv_o);
             let f = relax_factor(h * inv_tau);
-            let mut out = [z; 4];
+            let mut delta = [z; 3];
+            let mut force = [z; 3];
             for a in 0..3 {
                 let (vo, ao) = if fixed_o {
                     (z, z)
                 } else {
                     (v_o[a] / rho_o, acc_o[a] / rho_o)
                 };
-                let delta = s.vel[i][a] - vo;
-                let force = a_i[a] - ao;
-                let a_m = a_i[a] - w_o * force;
-                // w_o (1 − e^{−h/τ})/h (Fτ − Δ) = w_o f (F − Δ/τ), finite as τ → 0 for h > 0.
-                out[a] = a_m + w_o * f * (force - delta * inv_tau);
+                delta[a] = s.vel[i][a] - vo;
+                force[a] = a_i[a] - ao;
+            }
+            let share = if is_soil {
+                R::one()
+            } else {
+                surface_share(s.porosity[i], n_o / vol_o)
+            };
+            let mut out = [z; 4];
+            if share >= R::one() {
+                for a in 0..3 {
+                    let a_m = a_i[a] - w_o * force[a];
+                    // w_o (1 − e^{−h/τ})/h (Fτ − Δ) = w_o f (F − Δ/τ), finite as τ → 0.
+                    out[a] = a_m + w_o * f * (force[a] - delta[a] * inv_tau);
+                }
+                return out;
+            }
+            // Across the soil's surface (along its normal) the drag acts in full; along it
+            // with the share of the soil's presence at the particle.
+            let gm = dot3(into_soil, into_soil).sqrt();
+            let nh = if gm > z {
+                [into_soil[0] / gm, into_soil[1] / gm, into_soil[2] / gm]
+            } else {
+                [z; 3]
+            };
+            let inv_tau_t = inv_tau * share;
+            let f_t = relax_factor(h * inv_tau_t);
+            let (d_n, f_n) = (dot3(delta, nh), dot3(force, nh));
+            for a in 0..3 {
+                let a_m = a_i[a] - w_o * force[a];
+                let (dn, fnr) = (d_n * nh[a], f_n * nh[a]);
+                out[a] = a_m
+                    + w_o * f * (fnr - dn * inv_tau)
+                    + w_o * f_t * ((force[a] - fnr) - (delta[a] - dn) * inv_tau_t);
             }
             out
         })

@@ -603,6 +603,7 @@ impl GpuEngine {
                         (&b.acc, Read),
                         (&b.acc_eff, ReadWrite),
                         (&b.saturation, Read),
+                        (&b.porosity, Read),
                     ],
                     vec!["main"],
                     Dispatch::Particles,
