@@ -211,9 +211,7 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let hist = check_dry_levee("cpu-f32", "end_time = 1.0 ");
     let (first, last) = (hist[1], *hist.last().unwrap());
     assert!(
-        // Measured: 18 → 51 (0.05 → 1 s), the landward edge 0.488 → 0.505 m (cpu-f32). The
-        // river stands ~2 cm under its level on the slope (free water near soil is held by the
-        // drag, docs/VERIFICATION.md), which slows the wetting.
+        // Measured: 19 → 55 (0.05 → 1 s), the landward edge 0.488 → 0.515 m (cpu-f32).
         last.1 >= 2 * first.1,
         "wetted particles {} at {} s → {} at {} s: the water does not enter",
         first.1,

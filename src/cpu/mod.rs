@@ -493,6 +493,11 @@ impl<R: Real> Engine for CpuEngine<R> {
                     "saturation".into(),
                     bytemuck::cast_slice(&s.saturation).to_vec(),
                 ),
+                // The step's first pass (drag) reads the last step's porosity.
+                (
+                    "porosity".into(),
+                    bytemuck::cast_slice(&s.porosity).to_vec(),
+                ),
                 ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
                 ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
             ],
@@ -551,6 +556,9 @@ impl<R: Real> Engine for CpuEngine<R> {
         let saturation: Vec<R> = bytemuck::pod_collect_to_vec(c.section("saturation")?);
         anyhow::ensure!(saturation.len() == n, "malformed checkpoint saturation");
         s.saturation = saturation;
+        let porosity: Vec<R> = bytemuck::pod_collect_to_vec(c.section("porosity")?);
+        anyhow::ensure!(porosity.len() == n, "malformed checkpoint porosity");
+        s.porosity = porosity;
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],

@@ -1299,6 +1299,11 @@ impl Engine for GpuEngine {
                     "saturation".into(),
                     bytemuck::cast_slice(&last.saturation).to_vec(),
                 ),
+                // The step's first pass (drag) reads the last step's porosity.
+                (
+                    "porosity".into(),
+                    bytemuck::cast_slice(&last.porosity).to_vec(),
+                ),
             ],
         })
     }
@@ -1382,6 +1387,15 @@ impl Engine for GpuEngine {
                     self.n
                 );
                 self.put(&self.buf.saturation, 0, sat);
+            }
+            if self.params.coupled == 1 {
+                let por = c.section("porosity")?;
+                anyhow::ensure!(
+                    por.len() == self.n * 4,
+                    "checkpoint porosity is not of {} particles",
+                    self.n
+                );
+                self.put(&self.buf.porosity, 0, por);
             }
             // The step's first pass (drag) walks neighbours: rebuild the grid of these
             // positions, which were sorted when saved (so the reorder is the identity).
