@@ -25,39 +25,6 @@ fn porosity_of(k: u32) -> f32 {
     return 1.0;
 }
 
-// B_i = Σ_j V_j ∇W_ij ⊗ r_ji over the continuity's pairs (fluid and walls), for the
-// renormalised divergence (see the twin: why water entering soil needs it).
-fn continuity_moments(i: u32, xi: vec3<f32>, c: vec3<u32>) -> mat3x3<f32> {
-    let s2 = params.support * params.support;
-    var b = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    if j == i { continue; }
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 >= s2 { continue; }
-                    let phase_j = phase_bits(info[j]);
-                    if phase_j != PHASE_WALL && !is_fluid(phase_j) { continue; }
-                    let f = kernel_grad_factor(sqrt(r2));
-                    let vol_j = pos[j].w / vel[j].w;
-                    // b[a][c] = B_ac = −Σ F r_a V r_c (r_ji = −r), in the twin's order.
-                    for (var a = 0; a < 3; a++) {
-                        for (var k = 0; k < 3; k++) {
-                            b[a][k] = b[a][k] - f * r[a] * vol_j * r[k];
-                        }
-                    }
-                }
-            }
-        }
-    }
-    return b;
-}
-
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
@@ -79,8 +46,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if params.density_gradient == 1u { grad_i = density_gradient[i].xyz; }
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
-    var bm = mat3x3<f32>(vec3<f32>(1.0, 0.0, 0.0), vec3<f32>(0.0, 1.0, 0.0), vec3<f32>(0.0, 0.0, 1.0));
-    if params.renormalised_continuity == 1u { bm = continuity_moments(i, xi, c); }
+    // Renormalised: B and G_ac = Σ V_j (v_i − v_j)_a ∇W_c in this loop, Σ_a (B⁻¹ G_a)_a after it
+    // (B⁻¹ acts linearly; see the twin).
+    var bm = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var gm = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
     for (var oz = -rz; oz <= rz; oz++) {
@@ -102,12 +71,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     if !is_wall && !is_fluid(phase_j) { continue; }
                     let f = kernel_grad_factor(sqrt(r2));
                     let gw = f * r;
-                    var gw_c = gw;
-                    if params.renormalised_continuity == 1u { gw_c = solve_moments(bm, gw); }
                     let vj = vel[j];
                     // Walls carry their last extrapolated density in vel.w.
                     let vol_j = pos[j].w / vj.w;
-                    drho += rho_i * vol_j * dot(v_i - vj.xyz, gw_c);
+                    let v_ij = v_i - vj.xyz;
+                    if params.renormalised_continuity == 1u {
+                        for (var a = 0; a < 3; a++) {
+                            for (var k = 0; k < 3; k++) {
+                                bm[a][k] = bm[a][k] - gw[a] * vol_j * r[k];
+                                gm[a][k] = gm[a][k] + vol_j * v_ij[a] * gw[k];
+                            }
+                        }
+                    } else {
+                        drho += rho_i * vol_j * dot(v_ij, gw);
+                    }
                     if params.density_diffusion > 0.0 && mat_j == mat_i {
                         // On true densities (see the twin).
                         let d = vj.w / porosity_of(j) - rho_true_i;
@@ -125,6 +102,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     }
             }
             }
+        }
+    }
+    if params.renormalised_continuity == 1u {
+        for (var a = 0; a < 3; a++) {
+            drho += rho_i * solve_moments(bm, gm[a])[a];
         }
     }
     if params.coupled == 1u {

@@ -105,8 +105,8 @@ fn green_ampt_front_solves_its_equation() {
 }
 
 /// The front follows Green–Ampt: it lags by about one spacing (the lowest particle's centre
-/// sits above the front it wets), so the error falls with dp: measured −41/−20/−17 % at
-/// dp = 0.01 and −16/−10/−6 % at dp = 0.005 (t = 0.2/0.4/0.6 s, cpu-f64).
+/// sits above the front it wets), so the error falls with dp: measured −41/−21/−15 % at
+/// dp = 0.01 and −13/−8/−6 % at dp = 0.005 (t = 0.2/0.4/0.6 s, cpu-f64).
 #[test]
 fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
     let coarse = infiltrate("cpu", 0.01, 0.6);
@@ -138,8 +138,8 @@ fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
 }
 
 /// The GPU engine takes the same step (its renormalised continuity is checked stage by stage
-/// against the CPU twin in tests/gpu_cpu.rs): 0.4 s, the front within 35 % (measured −14 %;
-/// the CPU engine −20 %; lavapipe runs ~7× slower than the CPU engine here).
+/// against the CPU twin in tests/gpu_cpu.rs): 0.4 s, the front within 35 % (measured −11 %;
+/// the CPU engine −21 %; lavapipe runs ~7× slower than the CPU engine here).
 #[test]
 fn wetting_front_follows_green_ampt_gpu() {
     let e = infiltrate("gpu", 0.01, 0.4);

@@ -255,7 +255,8 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
 ///   order δ h c, which speeds up consolidation (4 % of u0 at D/20 in Terzaghi's test).
 ///
 /// With `renormalised_continuity` the divergence takes B_i⁻¹∇W_ij, B_i = Σ_j V_j ∇W_ij ⊗ r_ji
-/// over the same pairs (fluid and walls; see [`solve_moments`]), so it is exact for any linear
+/// over the same pairs (fluid and walls; gathered in the one loop with G_ac = Σ V_j (v_i − v_j)_a ∂_c W,
+/// then Σ_a (B⁻¹G_a)_a by [`solve_moments`]), so it is exact for any linear
 /// velocity field in any neighbourhood. Why it matters: a water particle that enters soil must
 /// lose 1 − n of its partial density ρ̄ = φ ρ̃ while its φ falls across the porosity ramp, and
 /// only the divergence can take it away. Entering empty pores it has neighbours on one side
@@ -292,31 +293,11 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let phi_i = porosity(p, s, i);
             let rho_true_i = rho_i / phi_i;
             let mut drho = z;
-            // The moment matrix over the continuity's own pairs (fluid and walls).
+            // Renormalised: the moment matrix B and the velocity-difference sums
+            // G_ac = Σ V_j (v_i − v_j)_a ∇W_c over the same loop; B⁻¹ acts linearly, so
+            // Σ V_j (v_i − v_j)·(B⁻¹∇W) = Σ_a (B⁻¹ G_a)_a after it.
             let mut bm = [[z; 3]; 3];
-            if p.renormalised_continuity {
-                for_each_neighbour(p, s, i, |j| {
-                    if j == i {
-                        return;
-                    }
-                    let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                    let r2 = dot3(r, r);
-                    if r2 >= s2 {
-                        return;
-                    }
-                    let phase_j = phase_bits(s.info[j][1]);
-                    if phase_j != PHASE_WALL && !is_fluid(phase_j) {
-                        return;
-                    }
-                    let f = p.kernel.grad_factor(r2.sqrt());
-                    let vol_j = s.pos[j][3] / s.vel[j][3];
-                    for a in 0..3 {
-                        for c in 0..3 {
-                            bm[a][c] = bm[a][c] - f * r[a] * vol_j * r[c];
-                        }
-                    }
-                });
-            }
+            let mut gm = [[z; 3]; 3];
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
                     return;
@@ -337,11 +318,6 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
                 let gw = [f * r[0], f * r[1], f * r[2]];
-                let gw_c = if p.renormalised_continuity {
-                    solve_moments(p.dim, &bm, gw)
-                } else {
-                    gw
-                };
                 // Walls carry their density from the last extrapolation in vel.w.
                 let vol_j = s.pos[j][3] / s.vel[j][3];
                 let v_ij = [
@@ -349,7 +325,16 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     v_i[1] - s.vel[j][1],
                     v_i[2] - s.vel[j][2],
                 ];
-                drho = drho + rho_i * vol_j * dot3(v_ij, gw_c);
+                if p.renormalised_continuity {
+                    for a in 0..3 {
+                        for c in 0..3 {
+                            bm[a][c] = bm[a][c] - gw[a] * vol_j * r[c];
+                            gm[a][c] = gm[a][c] + vol_j * v_ij[a] * gw[c];
+                        }
+                    }
+                } else {
+                    drho = drho + rho_i * vol_j * dot3(v_ij, gw);
+                }
                 if p.delta > z && mat_j == mat_i {
                     // On the true densities: partial densities jump with the porosity at the
                     // soil's surface, which diffusion must not smooth away.
@@ -368,6 +353,11 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                         + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
                 }
             });
+            if p.renormalised_continuity {
+                for a in 0..3 {
+                    drho = drho + rho_i * solve_moments(p.dim, &bm, gm[a])[a];
+                }
+            }
             if p.coupled {
                 // Kahan-compensated: in slow seepage the increments fall below half an ulp of
                 // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
