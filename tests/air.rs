@@ -129,8 +129,21 @@ fn air_drag_relaxes_exactly_gpu() {
     }
 }
 
+/// The GPU runs of the scenes at rest stop at 0.02 s instead of 0.05 s. The air's sound speed
+/// makes these runs ≈ 5 500 steps long, and the software adapter CI runs takes 20 ms a step at
+/// this size (4× the CPU engine). 0.02 s still holds 20 of the drag's relaxation times and
+/// spans the 0.011 s at which the wetting scene once blew up. The CPU runs keep the full span,
+/// and tests/gpu_cpu.rs compares the two engines stage by stage.
+fn gpu_span(engine: &str) -> &'static [(&'static str, &'static str)] {
+    if engine == "gpu" {
+        &[("end_time = 0.05", "end_time = 0.02")]
+    } else {
+        &[]
+    }
+}
+
 fn check_unsaturated_column(engine: &str) {
-    let scene = common::case_with("unsaturated_column_2d.toml", &[]);
+    let scene = common::case_with("unsaturated_column_2d.toml", gpu_span(engine));
     let tag = format!("unsaturated-{engine}");
     let Some(s) = run_on(engine, &scene, &tag) else {
         return;
@@ -181,10 +194,10 @@ fn unsaturated_column_stays_at_rest_gpu() {
 }
 
 /// Hard case: water ponded on dry sand with pore air (`cases/wetting_2d.toml`) runs its 0.05 s
-/// without the watchdog (it fired at 0.011 s before the pore pressure of water–air pairs across
-/// the soil's porosity ramp), the soil at rest (< 5 mm/s).
+/// (0.02 s on the GPU engine) without the watchdog (it fired at 0.011 s before the pore
+/// pressure of water–air pairs across the soil's porosity ramp), the soil at rest (< 5 mm/s).
 fn check_wetting(engine: &str) {
-    let scene = common::case_with("wetting_2d.toml", &[]);
+    let scene = common::case_with("wetting_2d.toml", gpu_span(engine));
     let tag = format!("wetting-{engine}");
     let Some(s) = run_on(engine, &scene, &tag) else {
         return;
@@ -216,7 +229,9 @@ fn water_ponded_on_dry_sand_stays_stable_gpu() {
 /// top rows lose water first). At t = 0 the saturation S_w the soil sees averages 0.5 within
 /// 0.01 and lies within 0.15 of it everywhere (the low-discrepancy pattern through the
 /// kernel). At 0.05 s the water's mean vertical velocity relative to the skeleton's, over the
-/// interior, is −k S_w²/n within 5 %, with S_w the interior's mean then.
+/// interior, is −k S_w²/n within 5 %, with S_w the interior's mean then. Both engines run the
+/// whole 0.05 s: at 0.02 s the drainage is still 12.5 % slow (GPU), the pressure waves of the
+/// start (0.2 m of water at c = 30 m/s: 13 ms a round trip) not yet settled.
 fn check_partial_drainage(engine: &str) {
     let scene = common::case_with("partial_saturation_2d.toml", &[]);
     let tag = format!("partial-{engine}");

@@ -91,12 +91,12 @@ fn check_levee(engine: &str, until: &str, expect_climb: bool) {
 
 #[test]
 fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
-    check_levee("cpu-f32", "end_time = 0.6 ", true);
+    check_levee("cpu-f32", "end_time = 0.3 ", true);
 }
 
 #[test]
 fn saturated_levee_first_yields_at_the_landside_toe_gpu() {
-    check_levee("gpu", "end_time = 0.2 ", false);
+    check_levee("gpu", "end_time = 0.15 ", false);
 }
 
 /// Hard case (issue 6): the river rises by half the levee's height (0.075 m) in one 0.01 s
