@@ -48,8 +48,10 @@ pub fn phreatic_line(scene: &Scene, f: &HostFrame) -> Vec<Vec<f64>> {
 
 /// The event log: each event once, when a frame first shows it. "first_yield": a soil particle's
 /// ε_p passes [`YIELD_STRAIN`] (the one with the largest ε_p is named); "yield_reaches_crest":
-/// a yielded particle started within 1.5 dp of the crest height; "overtopping": free water (not
-/// pore water) beyond the crest's landside edge (+x) in the upper half of the soil's height.
+/// a yielded particle started within 1.5 dp of the crest height; "overtopping": water beyond the
+/// crest's landside edge (+x), in the upper half of the soil's height, above the soil's initial
+/// surface there (outside the levee's outline, so not pore water however thin the overflowing
+/// sheet is: a sheet a few spacings thick sees the soil's porosity through the kernel).
 #[derive(Clone, Debug, Default)]
 pub struct Events {
     pub log: Vec<serde_json::Value>,
@@ -59,6 +61,14 @@ pub struct Events {
     crest_x: f64,
     /// Initial height of the lowest soil particle [m].
     base0: f64,
+    /// Initial soil surface: per lattice column along x, the height of the highest soil
+    /// particle [m]; columns beyond the soil are absent.
+    surface0: std::collections::BTreeMap<i64, f64>,
+}
+
+/// The lattice column along x that holds a point [-].
+fn column_of(scene: &Scene, x: f64) -> i64 {
+    ((x - scene.case.domain.min[0]) / scene.spacing).floor() as i64
 }
 
 impl Events {
@@ -80,11 +90,19 @@ impl Events {
             .iter()
             .map(|&i| scene.pos[i][v])
             .fold(f64::INFINITY, f64::min);
+        let mut surface0: std::collections::BTreeMap<i64, f64> = Default::default();
+        for &i in &soil {
+            let e = surface0
+                .entry(column_of(scene, scene.pos[i][0]))
+                .or_insert(f64::NEG_INFINITY);
+            *e = e.max(scene.pos[i][v]);
+        }
         Events {
             log: vec![],
             crest0,
             crest_x,
             base0,
+            surface0,
         }
     }
 
@@ -128,16 +146,94 @@ impl Events {
         }
         if !self.happened("overtopping") {
             let over = (0..f.x.len()).find(|&i| {
+                let surface = self
+                    .surface0
+                    .get(&column_of(scene, f.x[i][0]))
+                    .copied()
+                    .unwrap_or(f64::NEG_INFINITY);
                 f.active[i] == 1
                     && f.phase[i] as u32 == PHASE_WATER
-                    && f.porosity[i] >= PORE_WATER_POROSITY
                     && f.x[i][0] > self.crest_x + dp
                     && f.x[i][v] > 0.5 * (self.base0 + self.crest0)
+                    && f.x[i][v] > surface
             });
             if let Some(i) = over {
                 self.log
                     .push(json!({"kind": "overtopping", "time": f.time, "x": at(i)}));
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::case::{build_scene, load_case};
+
+    /// A frame of the scene as it starts: every particle where it was placed, active (the
+    /// reservoir's pool too, parked at the domain's corner), free water's porosity 1.
+    fn initial_frame(scene: &Scene) -> HostFrame {
+        let n = scene.n();
+        HostFrame {
+            time: 0.0,
+            step: 0,
+            x: scene.pos.clone(),
+            v: vec![[0.0; 3]; n],
+            rho: vec![1000.0; n],
+            p: vec![0.0; n],
+            phase: (0..n).map(|i| scene.phase_of(i) as u8).collect(),
+            active: vec![1; n],
+            stress: vec![[0.0; 6]; n],
+            eps_p: vec![0.0; n],
+            porosity: vec![1.0; n],
+            saturation: vec![1.0; n],
+        }
+    }
+
+    /// The overtopping event fires for river water over the landside slope's surface, however
+    /// thin the sheet (it sees the soil's porosity through the kernel), and not for pore water
+    /// that seeps landward inside the levee or for the river standing on the riverside.
+    #[test]
+    fn overtopping_is_water_outside_the_levee_beyond_its_crest() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cases/levee_overtopping_2d.toml");
+        let scene = build_scene(&load_case(&path).unwrap(), &path).unwrap();
+        let river = (0..scene.pool_start)
+            .find(|&i| scene.phase_of(i) == PHASE_WATER && scene.pos[i][0] < 0.2)
+            .unwrap();
+        let observed = |at: [f64; 3], porosity: f32| {
+            let mut f = initial_frame(&scene);
+            f.x[river] = at;
+            f.porosity[river] = porosity;
+            let mut ev = Events::new(&scene);
+            ev.observe(&scene, &f);
+            ev.happened("overtopping")
+        };
+        // Two spacings beyond the crest's landside edge (the last soil within 1.5 dp of the
+        // crest's height: x = 0.755 m), over the slope's top particle there.
+        let (ev, dp) = (Events::new(&scene), scene.spacing);
+        let x = ev.crest_x + 2.0 * dp;
+        let top = ev.surface0[&column_of(&scene, x)];
+        assert!(!observed(scene.pos[river], 1.0), "the river at rest");
+        assert!(
+            observed([x, top + 0.5 * dp, 0.0], 1.0),
+            "free water over the slope"
+        );
+        assert!(
+            observed([x, top + 0.5 * dp, 0.0], 0.6),
+            "a thin sheet over the slope"
+        );
+        assert!(
+            !observed([x, top - 2.0 * dp, 0.0], 0.4),
+            "pore water inside the slope"
+        );
+        assert!(
+            !observed([0.9, 0.07, 0.0], 0.4),
+            "seepage in the lower half"
+        );
+        assert!(
+            !observed([0.7, 0.16, 0.0], 1.0),
+            "water on the crest, not beyond it"
+        );
     }
 }

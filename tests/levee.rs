@@ -226,3 +226,115 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
         last.2
     );
 }
+
+/// What an overtopping run shows: the run.json events, the crest's surface rows' mean landward
+/// displacement [m] and the crest's settlement [m] (the drop of the highest soil over the
+/// crest's initial span, 0.625–0.725 m).
+struct Overtopping {
+    events: Vec<serde_json::Value>,
+    crest_shift: f64,
+    settlement: f64,
+}
+
+fn overtopping_run(engine: &str, tag: &str, edits: &[(&str, &str)]) -> Option<Overtopping> {
+    let scene = common::case_with("levee_overtopping_2d.toml", edits);
+    let out = common::tmp_dir(&format!("levee-over-{tag}-{engine}"));
+    let s = common::run_on(engine, &scene, &out)?;
+    assert!(
+        s.last.first_non_finite().is_none(),
+        "{tag}: non-finite state"
+    );
+    let dp = scene.spacing;
+    let soil: Vec<usize> = (0..scene.n())
+        .filter(|&i| scene.phase_of(i) == SOIL as u32)
+        .collect();
+    let top0 = soil
+        .iter()
+        .map(|&i| scene.pos[i][1])
+        .fold(f64::MIN, f64::max);
+    let crest: Vec<usize> = soil
+        .iter()
+        .copied()
+        .filter(|&i| scene.pos[i][1] > top0 - 1.5 * dp)
+        .collect();
+    let f = &s.last;
+    let crest_shift = crest
+        .iter()
+        .map(|&i| f.x[i][0] - scene.pos[i][0])
+        .sum::<f64>()
+        / crest.len() as f64;
+    let top = soil
+        .iter()
+        .filter(|&&i| f.active[i] == 1 && f.x[i][0] > 0.625 && f.x[i][0] < 0.725)
+        .map(|&i| f.x[i][1])
+        .fold(f64::MIN, f64::max);
+    let events = common::run_json(&out)["events"].as_array().unwrap().clone();
+    let r = Overtopping {
+        events,
+        crest_shift,
+        settlement: top0 - top,
+    };
+    eprintln!(
+        "{engine} {tag}: crest rows moved {:.4} m landward, crest settled {:.4} m, events {:?}",
+        r.crest_shift,
+        r.settlement,
+        r.events
+            .iter()
+            .map(|e| (e["kind"].clone(), e["time"].clone()))
+            .collect::<Vec<_>>()
+    );
+    Some(r)
+}
+
+/// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`) at dp = 0.0125 m for
+/// 1 s: with the river 5 cm over the crest run.json logs "overtopping", the overflow carries
+/// the crest's surface rows landward by more than 3 spacings and the crest settles by more than
+/// one; the same levee with the river held 1 cm under its crest logs no overtopping and its
+/// crest creeps (the landside slope's own slip) by less than a third of that. The two runs go
+/// side by side.
+#[test]
+fn overtopping_carries_the_crest_landward_cpu() {
+    const COARSE: [(&str, &str); 3] = [
+        ("spacing = 0.01  ", "spacing = 0.0125"),
+        ("end_time = 1.5 ", "end_time = 1.0 "),
+        ("pool = 3000 ", "pool = 600  "),
+    ];
+    let mut under = COARSE.to_vec();
+    under.extend([
+        (
+            "[0.625, 0.15], [0.625, 0.2], [0.0, 0.2]]",
+            "[0.6, 0.14], [0.0, 0.14]]",
+        ),
+        ("level = [[0.0, 0.2]]", "level = [[0.0, 0.14]]"),
+    ]);
+    let (over, under) = std::thread::scope(|s| {
+        let a = s.spawn(|| overtopping_run("cpu-f32", "over", &COARSE));
+        let b = s.spawn(|| overtopping_run("cpu-f32", "under", &under));
+        (a.join().unwrap().unwrap(), b.join().unwrap().unwrap())
+    });
+    let dp = 0.0125;
+    let overtopped = |r: &Overtopping| r.events.iter().any(|e| e["kind"] == "overtopping");
+    // Measured (cpu-f32): over 0.75 s, 5.45 cm, 2.04 cm; under: none, 0.98 cm, 0.45 cm.
+    assert!(
+        overtopped(&over),
+        "no overtopping logged: {:?}",
+        over.events
+    );
+    assert!(
+        !overtopped(&under),
+        "overtopping logged under the crest: {:?}",
+        under.events
+    );
+    assert!(
+        over.crest_shift > 3.0 * dp && over.settlement > dp,
+        "the overflow did not carry the crest: {:.4} m landward, {:.4} m down",
+        over.crest_shift,
+        over.settlement
+    );
+    assert!(
+        under.crest_shift < over.crest_shift / 3.0 && under.settlement < 0.75 * dp,
+        "the crest moved as much without overflow: {:.4} m landward, {:.4} m down",
+        under.crest_shift,
+        under.settlement
+    );
+}
