@@ -210,7 +210,7 @@ mod tests {
             ev.happened("overtopping")
         };
         // Two spacings beyond the crest's landside edge (the last soil within 1.5 dp of the
-        // crest's height: x = 0.755 m), over the slope's top particle there.
+        // crest's height), over the slope's top particle there.
         let (ev, dp) = (Events::new(&scene), scene.spacing);
         let x = ev.crest_x + 2.0 * dp;
         let top = ev.surface0[&column_of(&scene, x)];

@@ -286,7 +286,7 @@ fn overtopping_run(engine: &str, tag: &str, edits: &[(&str, &str)]) -> Option<Ov
     Some(r)
 }
 
-/// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`) at dp = 0.0125 m for
+/// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`, dp = 0.0125 m) for
 /// 1 s: with the river 5 cm over the crest run.json logs "overtopping", the overflow carries
 /// the crest's surface rows landward by more than 3 spacings and the crest settles by more than
 /// one; the same levee with the river held 1 cm under its crest logs no overtopping and its
@@ -294,11 +294,7 @@ fn overtopping_run(engine: &str, tag: &str, edits: &[(&str, &str)]) -> Option<Ov
 /// side by side.
 #[test]
 fn overtopping_carries_the_crest_landward_cpu() {
-    const COARSE: [(&str, &str); 3] = [
-        ("spacing = 0.01  ", "spacing = 0.0125"),
-        ("end_time = 1.5 ", "end_time = 1.0 "),
-        ("pool = 3000 ", "pool = 600  "),
-    ];
+    const COARSE: [(&str, &str); 1] = [("end_time = 1.5 ", "end_time = 1.0 ")];
     let mut under = COARSE.to_vec();
     under.extend([
         (
