@@ -10,17 +10,31 @@ mod common;
 
 const SOIL: u8 = 3;
 
+/// Each frame run.json lists: its time [s] and its folder.
+fn frame_dirs(out: &std::path::Path) -> Vec<(f64, std::path::PathBuf)> {
+    let j = common::run_json(out);
+    j["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| {
+            let k = f["index"].as_u64().unwrap() as usize;
+            (
+                f["time"].as_f64().unwrap(),
+                out.join(format!("frames/{k:06}")),
+            )
+        })
+        .collect()
+}
+
 /// Per frame: (time, highest initial height of the yielded landside particles, yielded crest
 /// particles, yielded particles in all).
 fn yield_history(
     out: &std::path::Path,
     scene: &sanso::case::Scene,
 ) -> Vec<(f64, f64, usize, usize)> {
-    let j = common::run_json(out);
     let mut hist = vec![];
-    for f in j["frames"].as_array().unwrap() {
-        let k = f["index"].as_u64().unwrap() as usize;
-        let dir = out.join(format!("frames/{k:06}"));
+    for (time, dir) in frame_dirs(out) {
         let eps: Vec<f32> = common::npy(&dir, "eps_p.npy");
         let phase: Vec<u8> = common::npy(&dir, "phase.npy");
         let line: Vec<f32> = common::npy(&dir, "phreatic.npy");
@@ -28,7 +42,7 @@ fn yield_history(
         let inside = line.chunks(2).filter(|p| p[0] > 0.3 && p[0] < 1.05).count();
         assert!(
             inside > 20,
-            "frame {k}: phreatic line has {inside} points in the levee"
+            "t = {time} s: phreatic line has {inside} points in the levee"
         );
         let (mut land_top, mut crest, mut all) = (-1.0f64, 0, 0);
         for i in 0..phase.len() {
@@ -44,7 +58,7 @@ fn yield_history(
                 land_top = land_top.max(z0);
             }
         }
-        hist.push((f["time"].as_f64().unwrap(), land_top, crest, all));
+        hist.push((time, land_top, crest, all));
     }
     hist
 }
@@ -144,11 +158,8 @@ fn sudden_rise_of_half_the_height_stays_stable_gpu() {
 /// the wetted zone's landward extent [m] (its 95th percentile of x), phreatic points inside
 /// the levee's base).
 fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
-    let j = common::run_json(out);
     let mut hist = vec![];
-    for f in j["frames"].as_array().unwrap() {
-        let k = f["index"].as_u64().unwrap() as usize;
-        let dir = out.join(format!("frames/{k:06}"));
+    for (time, dir) in frame_dirs(out) {
         let x: Vec<f32> = common::npy(&dir, "x.npy");
         let phase: Vec<u8> = common::npy(&dir, "phase.npy");
         let active: Vec<u8> = common::npy(&dir, "active.npy");
@@ -165,7 +176,7 @@ fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
             wet[(wet.len() * 95 / 100).min(wet.len() - 1)] as f64
         };
         let inside = line.chunks(2).filter(|p| p[0] > 0.25 && p[0] < 1.1).count();
-        hist.push((f["time"].as_f64().unwrap(), wet.len(), extent, inside));
+        hist.push((time, wet.len(), extent, inside));
     }
     hist
 }
