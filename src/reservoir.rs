@@ -14,6 +14,9 @@ pub struct ReservoirState {
     pub next: usize,
     /// Time at which a fill found the pool empty [s].
     pub exhausted_at: Option<f64>,
+    /// Air particles the rising water has displaced out of the domain (deactivated): a scene
+    /// with an atmosphere over its river.
+    pub air_displaced: usize,
     /// Per control time: (t [s], prescribed level [m], lowest column surface before the fill
     /// [m], particles added).
     pub series: Vec<(f64, f64, f64, usize)>,
@@ -32,12 +35,13 @@ impl ReservoirState {
         scene.n() - self.next
     }
 
-    /// The checkpoint section: next, exhausted flag, exhausted time.
+    /// The checkpoint section: next, exhausted flag, exhausted time, air displaced.
     pub fn to_bytes(&self) -> Vec<u8> {
         let vals = [
             self.next as f64,
             self.exhausted_at.is_some() as u8 as f64,
             self.exhausted_at.unwrap_or(0.0),
+            self.air_displaced as f64,
         ];
         vals.iter().flat_map(|x| x.to_le_bytes()).collect()
     }
@@ -47,10 +51,15 @@ impl ReservoirState {
             .chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
             .collect();
-        anyhow::ensure!(v.len() == 3, "malformed checkpoint reservoir section");
+        // Three values in checkpoints written before the air count existed.
+        anyhow::ensure!(
+            v.len() == 3 || v.len() == 4,
+            "malformed checkpoint reservoir section"
+        );
         Ok(ReservoirState {
             next: v[0] as usize,
             exhausted_at: (v[1] != 0.0).then_some(v[2]),
+            air_displaced: v.get(3).map_or(0, |&a| a as usize),
             series: vec![],
         })
     }
@@ -210,6 +219,9 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
     let ncy = (cy.1 - cy.0 + 1).max(0) as usize;
     let z_floor = dmin[v] + (kz0 as f64 + 0.5) * dp - dp;
     let mut surface = vec![z_floor; ncx * ncy];
+    // Air in the zone's columns (an atmosphere over the river, pore air of a gravel zone),
+    // (slot, height) per column: the water placed there displaces it.
+    let mut air_of: Vec<Vec<(usize, f64)>> = vec![vec![]; ncx * ncy];
     let mut slot_of = std::collections::BTreeMap::new();
     for k in 0..d.info.len() {
         let id = d.info[k][0] as usize;
@@ -218,10 +230,9 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
             slot_of.insert(id, k);
             continue;
         }
-        if inactive
-            || scene.materials[crate::model::material_index(d.info[k][1])].phase
-                != crate::case::geometry::PHASE_WATER
-        {
+        let phase = scene.materials[crate::model::material_index(d.info[k][1])].phase;
+        let air = phase == crate::case::geometry::PHASE_AIR;
+        if inactive || (phase != crate::case::geometry::PHASE_WATER && !air) {
             continue;
         }
         let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();
@@ -233,6 +244,10 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
             continue;
         };
         if x[v] < r.zone.min[v] - dp || x[v] > r.zone.max[v] + dp {
+            continue;
+        }
+        if air {
+            air_of[iy * ncx + ix].push((k, x[v]));
             continue;
         }
         let s = &mut surface[iy * ncx + ix];
@@ -257,6 +272,17 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                     break 'columns;
                 };
                 st.next += 1;
+                // The air between the water's surface and this site leaves the domain (the
+                // atmosphere is open above): the water would otherwise share its sites.
+                for &(k, za) in &air_of[iy * ncx + ix] {
+                    let below = za < z + 0.5 * dp && za > top + 0.25 * dp;
+                    if below && d.info[k][1] & INACTIVE == 0 {
+                        d.info[k][1] |= INACTIVE;
+                        d.vel[k] = [0.0, 0.0, 0.0, d.vel[k][3]];
+                        st.air_displaced += 1;
+                        changed.push(k);
+                    }
+                }
                 let mut w = [0.0; 3];
                 w[0] = dmin[0] + ((cx.0 + ix as i64) as f64 + 0.5) * dp;
                 if dim == 3 {

@@ -564,12 +564,14 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 "pool": r.pool,
                 "used": res.next - scene.pool_start,
                 "exhausted_at": res.exhausted_at,
+                "air_displaced": res.air_displaced,
                 "control": res.series.iter().map(|(t, h, s, n)| json!({"time": t, "level": h, "lowest_surface": s, "added": n})).collect::<Vec<_>>(),
                 "units": {"time": "s", "level": "m", "lowest_surface": "m (before the fill)"},
             })
         });
-        // Pool particles never used are inactive but have not left the domain.
-        let deactivated = deactivated.saturating_sub(res.unused(scene));
+        // Pool particles never used are inactive but have not left the domain; air the river
+        // displaced is counted apart.
+        let deactivated = deactivated.saturating_sub(res.unused(scene) + res.air_displaced);
         let probe_json: Vec<serde_json::Value> = probes_spec
             .iter()
             .zip(probes)

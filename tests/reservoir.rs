@@ -5,6 +5,9 @@
 //! - The water added is exactly the lattice's: 10 rows × 40 columns = 400 particles; none lost.
 //! - The tank ends hydrostatic for the new level (p within 3 % of ρ g h at the floor).
 //! - Both engines; a resumed run fills alike (bit-identical frames); bad keys name themselves.
+//! - Under an atmosphere (air over the water, up to 0.25 m): the rise displaces exactly the
+//!   air of the 10 rows it fills (400 particles), the rest of the air stays above the water and
+//!   at rest, and the floor is hydrostatic as without air.
 
 mod common;
 use std::path::Path;
@@ -38,8 +41,20 @@ fn check_level(engine: &str) {
     }
     // Hydrostatic for the new level: the floor row's pressure, averaged over the frames after
     // the rise (the step rings acoustically at 4H/c = 32 ms, lightly damped: ±25 % at 0.3 s).
+    let (p, frames) = mean_floor_pressure(&out, 4, s.frames - 1);
+    let exact = 1000.0 * 9.81 * (0.2 - 0.005);
+    eprintln!("{engine}: time-mean floor pressure {p:.1} Pa vs {exact:.1} Pa over {frames} frames");
+    assert!(
+        (p - exact).abs() < 0.03 * exact,
+        "{engine}: floor pressure {p:.1} Pa"
+    );
+}
+
+/// The time mean over frames `from..=to` of the mean pressure of the water's floor row (y <
+/// 0.01 m) in the middle half of the tank, and the number of frames.
+fn mean_floor_pressure(out: &Path, from: usize, to: usize) -> (f64, f64) {
     let (mut p_sum, mut frames) = (0.0, 0.0);
-    for k in 4..=s.frames - 1 {
+    for k in from..=to {
         let dir = out.join(format!("frames/{k:06}"));
         let x: Vec<f32> = common::npy(&dir, "x.npy");
         let p: Vec<f32> = common::npy(&dir, "p.npy");
@@ -56,13 +71,7 @@ fn check_level(engine: &str) {
         p_sum += sum / n;
         frames += 1.0;
     }
-    let p = p_sum / frames;
-    let exact = 1000.0 * 9.81 * (0.2 - 0.005);
-    eprintln!("{engine}: time-mean floor pressure {p:.1} Pa vs {exact:.1} Pa over {frames} frames");
-    assert!(
-        (p - exact).abs() < 0.03 * exact,
-        "{engine}: floor pressure {p:.1} Pa"
-    );
+    (p_sum / frames, frames)
 }
 
 #[test]
@@ -73,6 +82,92 @@ fn reservoir_reaches_and_holds_its_level_cpu() {
 #[test]
 fn reservoir_reaches_and_holds_its_level_gpu() {
     check_level("gpu");
+}
+
+/// The same tank with air over its water up to 0.25 m (air at the atmosphere's stiffness,
+/// c = 343 m/s; with c = 100 m/s, B_a = 0.15 B_w, air over water in this tank blows up at the
+/// walls within 0.15 s: docs/VERIFICATION.md). 0.12 s: the rise at 0.04 s and 80 ms after it.
+#[test]
+fn reservoir_under_an_atmosphere_displaces_the_air_it_fills_cpu() {
+    let scene = common::case_with(
+        "reservoir_2d.toml",
+        &[
+            ("end_time = 0.3 ", "end_time = 0.12 "),
+            (
+                "[[bodies]]",
+                "[materials.air]\nphase = \"air\"\ndensity = 1.2\nsound_speed = 343.0\n\
+                 artificial_viscosity = 0.02\n\n[[bodies]]\nmaterial = \"air\"\n\
+                 box = { min = [0.0, 0.0], max = [0.4, 0.25] }\nhydrostatic = true\n\n[[bodies]]",
+            ),
+        ],
+    );
+    let out = common::tmp_dir("reservoir-air");
+    let s = common::run_on("cpu-f32", &scene, &out).unwrap();
+    let j = common::run_json(&out);
+    let r = &j["reservoir"];
+    assert_eq!(r["used"], 400, "water added {}", r["used"]);
+    assert_eq!(
+        r["air_displaced"], 400,
+        "air displaced {}",
+        r["air_displaced"]
+    );
+    assert_eq!(j["deactivated"], 0, "particles lost");
+    let last = out.join(format!("frames/{:06}", s.frames - 1));
+    let x: Vec<f32> = common::npy(&last, "x.npy");
+    let v: Vec<f32> = common::npy(&last, "v.npy");
+    let ph: Vec<u8> = common::npy(&last, "phase.npy");
+    let act: Vec<u8> = common::npy(&last, "active.npy");
+    let (mut air, mut air_low, mut v_air, mut v_water) = (0, f64::INFINITY, 0.0f64, 0.0f64);
+    for i in 0..ph.len() {
+        if act[i] == 0 {
+            continue;
+        }
+        let yy = x[2 * i + 1] as f64;
+        let speed = (v[2 * i] as f64).hypot(v[2 * i + 1] as f64);
+        match ph[i] {
+            1 => v_water = v_water.max(speed),
+            2 => {
+                air += 1;
+                air_low = air_low.min(yy);
+                v_air = v_air.max(speed);
+            }
+            _ => {}
+        }
+    }
+    // The water under the air rings from the step as it does without air (the air's weight
+    // over 5 cm is 0.6 Pa): frame by frame after the step, against the same tank without air.
+    let bare = common::case_with(
+        "reservoir_2d.toml",
+        &[("end_time = 0.3 ", "end_time = 0.12 ")],
+    );
+    let out_bare = common::tmp_dir("reservoir-air-bare");
+    common::run_on("cpu-f32", &bare, &out_bare).unwrap();
+    let exact = 1000.0 * 9.81 * (0.2 - 0.005);
+    let mut worst = 0.0f64;
+    for k in 3..s.frames {
+        let (with_air, _) = mean_floor_pressure(&out, k, k);
+        let (without, _) = mean_floor_pressure(&out_bare, k, k);
+        eprintln!("frame {k}: floor pressure {with_air:.1} Pa with air, {without:.1} without");
+        worst = worst.max((with_air - without).abs());
+    }
+    eprintln!(
+        "air left {air}, lowest at {air_low:.4} m; largest speeds air {v_air:.3}, water \
+         {v_water:.3} m/s"
+    );
+    assert_eq!(air, 200, "the 5 rows of air over the new level");
+    assert!(
+        air_low > 0.2,
+        "air under the water's new surface: {air_low:.4} m"
+    );
+    assert!(
+        worst < 0.02 * exact,
+        "the floor pressure differs by {worst:.1} Pa from the tank without air"
+    );
+    // The water settles from the step at ~0.1 m/s; air carried with it moves alike.
+    assert!(
+        v_air < 0.5 && v_water < 0.5,
+        "air {v_air} m/s, water {v_water} m/s"
+    );
 }
 
 fn sanso() -> Command {
