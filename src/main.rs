@@ -223,6 +223,9 @@ fn real_main() -> Result<()> {
                 scene.n(),
                 engine.describe()
             );
+            for w in scene.warnings() {
+                eprintln!("warning: {w}");
+            }
             let opts = sanso::sim::RunOptions {
                 out_dir: out.clone(),
                 case_path: Some(case.clone()),
@@ -314,6 +317,9 @@ fn real_main() -> Result<()> {
                 consts.grid_dims, consts.cell_size
             );
             println!("effects     {}", sanso::effects::effects(&scene).join(", "));
+            for w in scene.warnings() {
+                println!("warning     {w}");
+            }
             let passes: Vec<&str> = sanso::effects::step_passes(&scene)
                 .iter()
                 .map(|p| p.name())

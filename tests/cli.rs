@@ -343,6 +343,34 @@ fn line_of<'a>(stdout: &'a str, label: &str) -> Option<&'a str> {
         .map(str::trim)
 }
 
+/// Air softer than a third of the water (B = ρ0 c²/γ) is valid but warned about, with the sound
+/// speed that would clear it; the bundled cases carry no warning (checked below).
+#[test]
+fn info_warns_of_air_softer_than_the_water() {
+    let air = |c: f64| {
+        edit(
+            "[[bodies]]",
+            &format!(
+                "[materials.air]\nphase = \"air\"\ndensity = 1.2\nsound_speed = {c}\n\n\
+                 [[bodies]]\nmaterial = \"air\"\nbox = {{ min = [0.0, 0.3], max = [0.4, 0.4] }}\n\n\
+                 [[bodies]]"
+            ),
+        )
+    };
+    // Water: B_w = 1000·20²/7 = 57143 Pa; a third of it needs c_a ≥ √(19048·1.4/1.2) = 149 m/s.
+    let (path, out) = info_of("soft-air", &air(100.0));
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let w = line_of(&stdout, "warning")
+        .unwrap_or_else(|| panic!("no warning for air at c = 100 m/s:\n{stdout}"));
+    assert!(w.contains("'air'") && w.contains("149 m/s"), "{w}");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    let (path, out) = info_of("stiff-air", &air(160.0));
+    let stdout = text(&out.stdout);
+    assert!(line_of(&stdout, "warning").is_none(), "{stdout}");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
 #[test]
 fn info_describes_every_bundled_case() {
     let cases = bundled_cases();
@@ -361,6 +389,11 @@ fn info_describes_every_bundled_case() {
             case.display()
         );
         assert!(!stderr.contains("panicked"), "{stderr}");
+        assert!(
+            line_of(&stdout, "warning").is_none(),
+            "{}: a bundled case with a warning:\n{stdout}",
+            case.display()
+        );
         let effects = line_of(&stdout, "effects")
             .unwrap_or_else(|| panic!("{}: no effects line:\n{stdout}", case.display()));
         let passes = line_of(&stdout, "passes")

@@ -198,6 +198,30 @@ impl Scene {
             .map(|m| m.sound_speed)
             .fold(0.0, f64::max)
     }
+    /// Warnings about a case that is valid but known to be fragile, for `run` and `info`.
+    /// Air softer than a third of the water's stiffness (B_a < B_w/3): air at rest over water
+    /// in a walled tank blows up at the walls within 0.15 s with B_a = 0.15 B_w, and stays at
+    /// rest with 0.34 B_w and more (docs/VERIFICATION.md, "air over water").
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = vec![];
+        let fluids = |phase: u32| self.materials.iter().filter(move |m| m.phase == phase);
+        for a in fluids(PHASE_AIR) {
+            for w in fluids(PHASE_WATER) {
+                let (ba, bw) = (a.tait_b(), w.tait_b());
+                if ba < bw / 3.0 {
+                    out.push(format!(
+                        "air '{}' is softer than a third of water '{}' (B = ρ0 c²/γ = {ba:.3e} \
+                         against {bw:.3e} Pa): air over water has blown up at walls in that \
+                         range; raise the air's sound_speed to at least {:.0} m/s",
+                        a.name,
+                        w.name,
+                        (bw / 3.0 * ADIABATIC_GAMMA / a.rho0).sqrt()
+                    ));
+                }
+            }
+        }
+        out
+    }
     /// The time step at rest, C·h/c [s]: an upper bound of the first steps.
     pub fn estimated_dt(&self) -> f64 {
         self.case.simulation.cfl * self.h / self.max_sound_speed()
