@@ -215,7 +215,8 @@ impl Scene {
                          range; raise the air's sound_speed to at least {:.0} m/s",
                         a.name,
                         w.name,
-                        (bw / 3.0 * ADIABATIC_GAMMA / a.rho0).sqrt()
+                        // B grows as c² whatever the equation of state.
+                        a.sound_speed * (bw / 3.0 / ba).sqrt()
                     ));
                 }
             }
