@@ -119,21 +119,47 @@ fn bubble_ratio_10_gpu_matches() {
 /// its area changes only by the air's compression.
 #[test]
 fn bubble_air_water_1000_to_1_2_cpu() {
-    let scene = bubble(false, "spacing = 0.005 ", "end_time = 0.02 ");
-    let (a_err, area_err, _) =
-        startup(&scene, &mut CpuEngine::<f32>::new(&scene), "bubble1000-cpu");
+    // One run to 0.06 s; the start-up is read from its frame at 0.02 s (frames every 0.02 s),
+    // rather than from a second run that stops there (the same steps: bit-identical).
+    let scene = bubble(false, "spacing = 0.005 ", "end_time = 0.06 ");
+    let tag = "bubble1000-cpu";
+    let out = common::tmp_dir(tag);
+    let s = run(
+        &scene,
+        &mut CpuEngine::<f32>::new(&scene),
+        &common::quiet(&out),
+    )
+    .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
+    let dir = out.join("frames").join("000001");
+    let v: Vec<f32> = common::npy(&dir, "v.npy");
+    let rho: Vec<f32> = common::npy(&dir, "rho.npy");
+    let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+    let (mut v_mean, mut area, mut n) = (0.0, 0.0, 0.0);
+    for i in (0..scene.n()).filter(|&i| phase[i] == AIR) {
+        v_mean += v[2 * i + 1] as f64;
+        area += scene.mass[i] / rho[i] as f64;
+        n += 1.0;
+    }
+    let a0 = 9.81 * (1000.0 - 1.2) / 1001.2;
+    let a_err = (v_mean / n / 0.02 - a0) / a0;
+    let area0 = initial_area(&scene);
+    println!(
+        "{tag}: at 0.02 s a = {:.3} m/s² vs a0 = {a0:.3} ({:+.2} %), area {:+.3} %",
+        v_mean / n / 0.02,
+        100.0 * a_err,
+        100.0 * (area - area0) / area0
+    );
     assert!(
         a_err.abs() < 0.20,
         "start-up acceleration off by {a_err:.3}"
     );
-    assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
-    let scene = bubble(false, "spacing = 0.005 ", "end_time = 0.06 ");
-    let (_, area_err, s) = startup(
-        &scene,
-        &mut CpuEngine::<f32>::new(&scene),
-        "bubble1000-cpu-long",
+    assert!(
+        ((area - area0) / area0).abs() < 0.02,
+        "area changed by {:.4} at 0.02 s",
+        (area - area0) / area0
     );
-    let (_, _, y) = light_phase(&scene, &s);
+    let (_, area_l, y) = light_phase(&scene, &s);
+    let area_err = (area_l - area0) / area0;
     println!("centroid rose {:.4} m in {:.3} s", y - 0.12, s.time);
     assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
     assert!(
