@@ -117,7 +117,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let force = a_i.xyz - ao;
     let a_m = a_i.xyz - w_o * force;
     var share = 1.0;
-    if !is_soil { share = surface_share(porosity[i], n_o / vol_o); }
+    if !is_soil && params.drag_surface_share == 1u { share = surface_share(porosity[i], n_o / vol_o); }
     if share >= 1.0 {
         acc_eff[i] = vec4<f32>(a_m + w_o * f * (force - delta * inv_tau), 0.0);
         return;

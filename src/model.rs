@@ -139,7 +139,10 @@ pub struct SimParams {
     /// 1 when the continuity's velocity divergence takes the renormalised kernel gradient
     /// B_i⁻¹ ∇W_ij (`fluid_density`), 0 for ∇W_ij.
     pub renormalised_continuity: u32,
-    pub _pad_r: [u32; 3],
+    /// 1 when the drag along the soil's surface on a free-fluid particle takes the share
+    /// (1 − φ_f)/(1 − n) (`drag`), 0 for the whole drag in every direction.
+    pub drag_surface_share: u32,
+    pub _pad_r: [u32; 2],
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -202,6 +205,8 @@ pub struct Constants {
     pub density_gradient: bool,
     /// See [`SimParams::renormalised_continuity`].
     pub renormalised_continuity: bool,
+    /// See [`SimParams::drag_surface_share`].
+    pub drag_surface_share: bool,
     pub particle_volume: f64,
     pub speed_limit: f64,
     pub density_ratio_lo: f64,
@@ -341,6 +346,7 @@ impl Constants {
             density_gradient: crate::effects::effects(scene).contains(&"density_gradient"),
             renormalised_continuity: crate::effects::effects(scene)
                 .contains(&"renormalised_continuity"),
+            drag_surface_share: scene.case.simulation.drag_surface_share,
             particle_volume: scene.spacing.powi(dim as i32),
             speed_limit: 2.0 * c_max,
             density_ratio_lo: 0.5,
@@ -440,7 +446,8 @@ impl Constants {
             unsaturated: self.unsaturated as u32,
             density_gradient: self.density_gradient as u32,
             renormalised_continuity: self.renormalised_continuity as u32,
-            _pad_r: [0; 3],
+            drag_surface_share: self.drag_surface_share as u32,
+            _pad_r: [0; 2],
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

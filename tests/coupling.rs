@@ -678,3 +678,96 @@ fn upward_seepage_lifts_the_column_at_the_critical_gradient_cpu() {
 fn upward_seepage_lifts_the_column_at_the_critical_gradient_gpu() {
     critical_gradient("gpu");
 }
+
+/// Per frame after the first of a `cases/surface_slide_2d.toml` run, relative errors
+/// (pore water against (q/n)(1 − e^{−t/τ}), far free water against g_y t, the free water
+/// within 3 cm of the soil's surfaces against g_y t): each the mean vertical velocity of its
+/// band. Bands: pore 0.03–0.07 m (a support of 0.03 m and more from both surfaces at x = 0
+/// and 0.1, at either spacing), the 3 cm layers 0.1–0.13 and 0.17–0.2 m, far 0.13–0.17 m.
+fn slide_errors(out: &std::path::Path, frames: usize) -> Vec<(f64, f64, f64, f64)> {
+    let (g_y, k, n) = (4.905, 0.1, 0.4);
+    let tau = k / (n * 9.81);
+    (1..frames)
+        .map(|frame| {
+            let dir = out.join("frames").join(format!("{frame:06}"));
+            let x: Vec<f32> = common::npy(&dir, "x.npy");
+            let v: Vec<f32> = common::npy(&dir, "v.npy");
+            let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+            let t = frame as f64 * 0.02;
+            let band = |inside: &dyn Fn(f64) -> bool| {
+                let (mut sum, mut cnt) = (0.0, 0.0);
+                for i in (0..phase.len()).filter(|&i| phase[i] == WATER) {
+                    if inside(x[2 * i] as f64) {
+                        sum += v[2 * i + 1] as f64;
+                        cnt += 1.0;
+                    }
+                }
+                sum / cnt
+            };
+            let pore = band(&|x| x > 0.03 && x < 0.07);
+            let far = band(&|x| x > 0.13 && x < 0.17);
+            let layer = band(&|x| (x > 0.1 && x < 0.13) || x > 0.17);
+            let relax = k * (g_y / 9.81) / n * (1.0 - (-t / tau).exp());
+            (
+                t,
+                pore / relax - 1.0,
+                far / (g_y * t) - 1.0,
+                layer / (g_y * t) - 1.0,
+            )
+        })
+        .collect()
+}
+
+/// Free water slides over a fixed gravel bed (`cases/surface_slide_2d.toml`, exact: pore water
+/// relaxing to Darcy's seepage speed, inviscid free water accelerating at g_y everywhere): the
+/// pore and the far free water within 2 % every frame; the free water within 3 cm of the soil
+/// within 20 % of g_y t at dp = 0.01 and 12 % at 0.005 (measured 15.2 % and 9.9 % at 0.1 s),
+/// the error falling; and with `drag_surface_share = false` that layer is held like pore water
+/// (36.7 % off at dp = 0.01), which is what the share is for: a river over a crest.
+#[test]
+fn free_water_slides_over_a_porous_bed_cpu_two_resolutions() {
+    let mut last = vec![];
+    for (dp, tol) in [("spacing = 0.01 ", 0.20), ("spacing = 0.005", 0.12)] {
+        let scene = common::case_with("surface_slide_2d.toml", &[("spacing = 0.01 ", dp)]);
+        let out = common::tmp_dir(&format!("slide-{}", dp.trim_end()));
+        let s = common::run_on("cpu-f32", &scene, &out).unwrap();
+        assert_eq!(s.frames, 6, "{dp}: frames");
+        for (t, pore, far, layer) in slide_errors(&out, s.frames) {
+            eprintln!(
+                "slide {dp}: t = {t:.2} s: pore {:+.2} %, far {:+.2} %, 3 cm layer {:+.2} %",
+                100.0 * pore,
+                100.0 * far,
+                100.0 * layer
+            );
+            assert!(
+                pore.abs() < 0.02,
+                "{dp} t = {t}: pore water off by {pore:.4}"
+            );
+            assert!(
+                far.abs() < 0.02,
+                "{dp} t = {t}: far free water off by {far:.4}"
+            );
+            assert!(
+                layer.abs() < tol,
+                "{dp} t = {t}: the layer off by {layer:.4}"
+            );
+        }
+        last.push(slide_errors(&out, s.frames).last().unwrap().3.abs());
+    }
+    assert!(last[1] < last[0], "the layer's error must fall: {last:?}");
+    let scene = common::case_with(
+        "surface_slide_2d.toml",
+        &[("drag_surface_share = true ", "drag_surface_share = false")],
+    );
+    let out = common::tmp_dir("slide-no-share");
+    let s = common::run_on("cpu-f32", &scene, &out).unwrap();
+    let held = slide_errors(&out, s.frames).last().unwrap().3;
+    eprintln!(
+        "slide without the share: 3 cm layer {:+.2} % at 0.1 s",
+        100.0 * held
+    );
+    assert!(
+        held < -0.25,
+        "without the surface share the layer still slides ({held:.4}): the key does nothing"
+    );
+}

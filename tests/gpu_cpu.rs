@@ -294,3 +294,13 @@ fn split_particle_arrays_change_nothing() {
         );
     }
 }
+
+#[test]
+fn every_stage_agrees_surface_slide_with_and_without_the_share() {
+    // Free water sliding along a fixed bed: the drag's surface share, on and off.
+    stages_agree("surface_slide_2d.toml", &[]);
+    stages_agree(
+        "surface_slide_2d.toml",
+        &[("drag_surface_share = true ", "drag_surface_share = false")],
+    );
+}

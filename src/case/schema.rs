@@ -76,6 +76,12 @@ pub struct Simulation {
     /// throws the pond out within 0.1 s without it), false otherwise.
     #[serde(default)]
     pub renormalised_continuity: Option<bool>,
+    /// Scale the Darcy drag on a free-fluid particle's motion along the soil's surface by the
+    /// soil's presence there, (1 − φ_f)/(1 − n) (`surface_share` in src/cpu/coupling.rs), so
+    /// that free water slides over soil rather than being held like pore water. Default true;
+    /// false gives every fluid particle in the porosity ramp the whole drag, in every direction.
+    #[serde(default = "default_true")]
+    pub drag_surface_share: bool,
 }
 
 /// The part of the density field the δ-SPH term must not diffuse.

@@ -312,7 +312,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 delta[a] = s.vel[i][a] - vo;
                 force[a] = a_i[a] - ao;
             }
-            let share = if is_soil {
+            let share = if is_soil || !p.drag_surface_share {
                 R::one()
             } else {
                 surface_share(s.porosity[i], n_o / vol_o)

@@ -46,6 +46,8 @@ pub struct Params<R> {
     pub density_gradient: bool,
     /// The continuity's divergence through B⁻¹∇W (see `fluid::fluid_density`).
     pub renormalised_continuity: bool,
+    /// The drag's surface share on free fluid (see `coupling::surface_share`).
+    pub drag_surface_share: bool,
     pub particle_volume: R,
     pub speed_limit: R,
     pub density_ratio_lo: R,
@@ -99,6 +101,7 @@ impl<R: Real> Params<R> {
             delta: l(c.density_diffusion),
             density_gradient: c.density_gradient,
             renormalised_continuity: c.renormalised_continuity,
+            drag_surface_share: c.drag_surface_share,
             particle_volume: l(c.particle_volume),
             speed_limit: l(c.speed_limit),
             density_ratio_lo: l(c.density_ratio_lo),
