@@ -296,50 +296,63 @@ fn fill_pores(scene: &mut Scene) {
     }
     let vol = scene.spacing.powi(scene.dim as i32);
     let reach: i64 = if scene.dim == 3 { 1 } else { 0 };
-    // All φ first (from the true densities), then the partial masses and densities.
-    let mut phis = vec![1.0; scene.n()];
-    for i in 0..scene.n() {
-        let m = &scene.materials[scene.material[i] as usize];
-        if m.soil.is_some() || m.phase == PHASE_WALL {
-            continue;
-        }
-        let c = cell(&scene.pos[i]);
-        let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
-        for dz in -reach..=reach {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let key = wrap([c[0] + dx, c[1] + dy, c[2] + dz]);
-                    let r = |j: usize| -> f64 {
-                        (0..3)
-                            .map(|a| {
-                                let mut d = scene.pos[i][a] - scene.pos[j][a];
-                                if period[a] > 0.0 {
-                                    d -= period[a] * (d / period[a]).round();
-                                }
-                                d * d
-                            })
-                            .sum::<f64>()
-                            .sqrt()
-                    };
-                    for &j in soil_cells.get(&key).into_iter().flatten() {
-                        if r(j) < support {
-                            let w = kernel.w(r(j));
-                            solid += scene.mass[j] / grain[scene.material[j] as usize] * w;
-                            soil += scene.mass[j] / scene.density[j] * w;
+    // All φ first (from the true densities), then the partial masses and densities. Each
+    // site's φ is its own sum: computed in parallel (10⁷ particles), the same in any order.
+    use rayon::prelude::*;
+    let scene_ref = &*scene;
+    let phis: Vec<f64> = (0..scene_ref.n())
+        .into_par_iter()
+        .map(|i| {
+            let scene = scene_ref;
+            let m = &scene.materials[scene.material[i] as usize];
+            if m.soil.is_some() || m.phase == PHASE_WALL {
+                return 1.0;
+            }
+            let c = cell(&scene.pos[i]);
+            let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
+            let r = |j: usize| -> f64 {
+                (0..3)
+                    .map(|a| {
+                        let mut d = scene.pos[i][a] - scene.pos[j][a];
+                        // The nearest image (|d| < 1.5 L here: both lie in the box).
+                        if period[a] > 0.0 {
+                            if d >= 0.5 * period[a] {
+                                d -= period[a];
+                            } else if d <= -0.5 * period[a] {
+                                d += period[a];
+                            }
                         }
-                    }
-                    for &j in fluid_cells.get(&key).into_iter().flatten() {
-                        if r(j) < support {
-                            // V = m/ρ̄ as the engines will see it: dp^dim ρ0/ρ(p).
-                            let rho0 = scene.materials[scene.material[j] as usize].rho0;
-                            fluid += vol * rho0 / scene.density[j] * kernel.w(r(j));
+                        d * d
+                    })
+                    .sum::<f64>()
+                    .sqrt()
+            };
+            for dz in -reach..=reach {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let key = wrap([c[0] + dx, c[1] + dy, c[2] + dz]);
+                        for &j in soil_cells.get(&key).into_iter().flatten() {
+                            let rj = r(j);
+                            if rj < support {
+                                let w = kernel.w(rj);
+                                solid += scene.mass[j] / grain[scene.material[j] as usize] * w;
+                                soil += scene.mass[j] / scene.density[j] * w;
+                            }
+                        }
+                        for &j in fluid_cells.get(&key).into_iter().flatten() {
+                            let rj = r(j);
+                            if rj < support {
+                                // V = m/ρ̄ as the engines will see it: dp^dim ρ0/ρ(p).
+                                let rho0 = scene.materials[scene.material[j] as usize].rho0;
+                                fluid += vol * rho0 / scene.density[j] * kernel.w(rj);
+                            }
                         }
                     }
                 }
             }
-        }
-        phis[i] = crate::cpu::coupling::porosity_from_sums(solid, soil, fluid);
-    }
+            crate::cpu::coupling::porosity_from_sums(solid, soil, fluid)
+        })
+        .collect();
     for (i, phi) in phis.into_iter().enumerate() {
         scene.mass[i] *= phi;
         scene.density[i] *= phi;
