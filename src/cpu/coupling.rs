@@ -152,7 +152,9 @@ pub fn drag_coefficient<R: Real>(
 /// river over a slope or a crest was held like pore water and could not overtop; but the drag
 /// across the surface damps the free water over it, and the verified results need it (a share
 /// on the whole drag put Terzaghi at 2.85 % of u0 and threw the coarse submerged column off by
-/// 145 %, docs/VERIFICATION.md). The soil side keeps the whole coefficient.
+/// 145 %, docs/VERIFICATION.md). The soil side keeps the whole coefficient. The case key
+/// `simulation.drag_surface_share = false` turns it off; `cases/surface_slide_2d.toml` checks it
+/// against free water sliding along a fixed bed.
 #[inline]
 pub fn surface_share<R: Real>(phi_f: R, n: R) -> R {
     if n >= R::one() {
