@@ -67,13 +67,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 var soil_rho = vel[j].w;
                 var fluid_mat = mat_i;
                 var fluid_phase = phase;
-                var sat = saturation_of(i);
+                // The saturation the pair's soil particle sees (a fluid particle's own counts
+                // its own kernel weight; twin: cpu::coupling::drag).
+                var sat = saturation_of(j);
                 if is_soil {
                     soil_mat = mat_i;
                     soil_rho = vel[i].w;
                     fluid_mat = mat_j;
                     fluid_phase = phase_j;
-                    sat = saturation_of(j);
+                    sat = saturation_of(i);
                 }
                 let sm = params.soil[soil_mat];
                 if sm.conductivity <= 0.0 { continue; }

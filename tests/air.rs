@@ -129,21 +129,27 @@ fn air_drag_relaxes_exactly_gpu() {
     }
 }
 
-/// The GPU runs of the scenes at rest stop at 0.02 s instead of 0.05 s. The air's sound speed
-/// makes these runs ≈ 5 500 steps long, and the software adapter CI runs takes 20 ms a step at
-/// this size (4× the CPU engine). 0.02 s still holds 20 of the drag's relaxation times and
-/// spans the 0.011 s at which the wetting scene once blew up. The CPU runs keep the full span,
-/// and tests/gpu_cpu.rs compares the two engines stage by stage.
-fn gpu_span(engine: &str) -> &'static [(&'static str, &'static str)] {
+/// The GPU runs of the scenes at rest stop early (0.02 s; the unsaturated column 0.03 s) instead
+/// of 0.05 s. The air's sound speed makes these runs ≈ 5 500 steps long, and the software
+/// adapter CI runs takes 20 ms a step at this size (4× the CPU engine). 0.02 s still holds 20 of
+/// the drag's relaxation times and spans the 0.011 s at which the wetting scene once blew up.
+/// The unsaturated column's pore pressure peaks at 0.02 s, at the table's top row (5.38 % of
+/// ρ_w g H_w on both engines since the drag takes the sand's saturation; 3.95 % at 0.03 s,
+/// 2.55 % at 0.05 s). The CPU runs keep the full span, and tests/gpu_cpu.rs compares the two
+/// engines stage by stage.
+fn gpu_span(engine: &str, until: &'static str) -> Vec<(&'static str, &'static str)> {
     if engine == "gpu" {
-        &[("end_time = 0.05", "end_time = 0.02")]
+        vec![("end_time = 0.05", until)]
     } else {
-        &[]
+        vec![]
     }
 }
 
 fn check_unsaturated_column(engine: &str) {
-    let scene = common::case_with("unsaturated_column_2d.toml", gpu_span(engine));
+    let scene = common::case_with(
+        "unsaturated_column_2d.toml",
+        &gpu_span(engine, "end_time = 0.03"),
+    );
     let tag = format!("unsaturated-{engine}");
     let Some(s) = run_on(engine, &scene, &tag) else {
         return;
@@ -197,7 +203,7 @@ fn unsaturated_column_stays_at_rest_gpu() {
 /// (0.02 s on the GPU engine) without the watchdog (it fired at 0.011 s before the pore
 /// pressure of water–air pairs across the soil's porosity ramp), the soil at rest (< 5 mm/s).
 fn check_wetting(engine: &str) {
-    let scene = common::case_with("wetting_2d.toml", gpu_span(engine));
+    let scene = common::case_with("wetting_2d.toml", &gpu_span(engine, "end_time = 0.02"));
     let tag = format!("wetting-{engine}");
     let Some(s) = run_on(engine, &scene, &tag) else {
         return;
@@ -225,25 +231,28 @@ fn water_ponded_on_dry_sand_stays_stable_gpu() {
     check_wetting("gpu");
 }
 
-/// `cases/partial_saturation_2d.toml`: interior soil (two spacings from the column's edges; the
-/// top rows lose water first). At t = 0 the saturation S_w the soil sees averages 0.5 within
-/// 0.01 and lies within 0.15 of it everywhere (the low-discrepancy pattern through the
-/// kernel). At 0.05 s the water's mean vertical velocity relative to the skeleton's, over the
-/// interior, is −k S_w²/n within 5 %, with S_w the interior's mean then. Both engines run the
-/// whole 0.05 s: at 0.02 s the drainage is still 12.5 % slow (GPU), the pressure waves of the
-/// start (0.2 m of water at c = 30 m/s: 13 ms a round trip) not yet settled.
+/// `cases/partial_saturation_2d.toml`, an endless column (periodic both ways, the sand fixed):
+/// at t = 0 the saturation S_w the sand sees averages 0.5 within 0.01 and lies within 0.15 of
+/// it away from the seam in y (the low-discrepancy pattern through the kernel). Then the mean vertical
+/// velocity of all the water is −k S̄²/n within 5 %, S̄ the sand's mean S_w, at every frame
+/// from 0.01 s (the drag's relaxation time is ≈ 1 ms; the GPU engine stops at 0.02 s). Measured
+/// (cpu-f32): −1.4 %. With the drag at the fluid particle's own S_w (which counts its own
+/// kernel weight: water sees 0.574) it was +20 %.
 fn check_partial_drainage(engine: &str) {
-    let scene = common::case_with("partial_saturation_2d.toml", &[]);
+    let edits: &[(&str, &str)] = if engine == "gpu" {
+        &[("end_time = 0.05 ", "end_time = 0.02 ")]
+    } else {
+        &[]
+    };
+    let scene = common::case_with("partial_saturation_2d.toml", edits);
     let tag = format!("partial-{engine}");
     let out = common::tmp_dir(&tag);
     let Some(s) = common::run_on(engine, &scene, &out) else {
         return;
     };
     let (k, n) = (1e-2, 0.4);
-    let inner = |x: &[f32]| x[0] > 0.03 && x[0] < 0.17 && x[1] > 0.05 && x[1] < 0.15;
-    for frame in [0, s.frames - 1] {
+    for frame in 0..s.frames {
         let dir = out.join("frames").join(format!("{frame:06}"));
-        let x: Vec<f32> = common::npy(&dir, "x.npy");
         let v: Vec<f32> = common::npy(&dir, "v.npy");
         let phase: Vec<u8> = common::npy(&dir, "phase.npy");
         let sat: Vec<f32> = common::npy(&dir, "saturation.npy");
@@ -255,12 +264,14 @@ fn check_partial_drainage(engine: &str) {
             }
             sum / cnt
         };
-        let soil = |i: usize| phase[i] == SOIL && inner(&x[2 * i..]);
-        let water = |i: usize| phase[i] == WATER && inner(&x[2 * i..]);
+        let soil = |i: usize| phase[i] == SOIL;
+        let water = |i: usize| phase[i] == WATER;
         let s_w = mean(&soil, &|i| sat[i] as f64);
         if frame == 0 {
+            // Away from the periodic seam in y, where the pattern does not wrap.
+            let x: Vec<f32> = common::npy(&dir, "x.npy");
             let spread = (0..scene.n())
-                .filter(|&i| soil(i))
+                .filter(|&i| soil(i) && x[2 * i + 1] > 0.03 && x[2 * i + 1] < 0.17)
                 .map(|i| (sat[i] as f64 - 0.5).abs())
                 .fold(0.0, f64::max);
             eprintln!("{tag}: t = 0: S_w = {s_w:.4} on average, within {spread:.3} of 0.5");
@@ -268,18 +279,19 @@ fn check_partial_drainage(engine: &str) {
             assert!(spread < 0.15, "{tag}: S_w strays {spread} from 0.5");
             continue;
         }
-        let dv = mean(&water, &|i| v[2 * i + 1] as f64) - mean(&soil, &|i| v[2 * i + 1] as f64);
+        let v_w = mean(&water, &|i| v[2 * i + 1] as f64);
         let exact = -k * s_w * s_w / n;
         eprintln!(
-            "{tag}: t = {:.2} s: S_w = {s_w:.3}, v_w − v_s = {:.3} mm/s, k S²/n = {:.3} mm/s ({:+.1} %)",
+            "{tag}: t = {:.2} s: S_w = {s_w:.3}, v_w = {:.3} mm/s, k S²/n = {:.3} mm/s ({:+.1} %)",
             frame as f64 * 0.01,
-            dv * 1e3,
+            v_w * 1e3,
             exact * 1e3,
-            100.0 * (dv / exact - 1.0)
+            100.0 * (v_w / exact - 1.0)
         );
         assert!(
-            (dv / exact - 1.0).abs() < 0.05,
-            "{tag}: drainage at {dv:.3e} m/s, exact {exact:.3e}"
+            (v_w / exact - 1.0).abs() < 0.05,
+            "{tag}: drainage at {v_w:.3e} m/s at t = {:.2} s, exact {exact:.3e}",
+            frame as f64 * 0.01
         );
     }
 }

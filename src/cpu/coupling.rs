@@ -247,12 +247,15 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 }
                 let mat_j = (ij[1] & MATERIAL_MASK) as usize;
-                // The pair's coefficient, from the soil of the pair and the fluid's phase,
-                // viscosity and saturation.
+                // The pair's coefficient, from the soil of the pair and the fluid's phase and
+                // viscosity, at the saturation the pair's soil particle sees: a fluid
+                // particle's own includes its own kernel weight, so water saw S_w = 0.574 and
+                // air 0.463 where the soil saw 0.521, and water fell 20 % fast (the endless
+                // column of tests/air.rs).
                 let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
-                    (mat_i, s.vel[i][3], mat_j, phase_j, s.saturation[j])
+                    (mat_i, s.vel[i][3], mat_j, phase_j, s.saturation[i])
                 } else {
-                    (mat_j, s.vel[j][3], mat_i, phase, s.saturation[i])
+                    (mat_j, s.vel[j][3], mat_i, phase, s.saturation[j])
                 };
                 let sm = &p.soil[soil_mat];
                 if sm.conductivity <= z {
