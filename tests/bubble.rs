@@ -32,23 +32,47 @@ fn rho_light(scene: &Scene) -> f64 {
     scene.materials.iter().find(|m| m.phase == 2).unwrap().rho0
 }
 
-/// (mean vertical velocity of the light phase [m/s], its area Σ m/ρ [m²], its centroid height).
-fn light_phase(scene: &Scene, s: &RunSummary) -> (f64, f64, f64) {
-    let f = &s.last;
+/// (mean vertical velocity of the light phase [m/s], its area Σ m/ρ [m²], its centroid height),
+/// from per-particle phase, vertical velocity, density and height.
+fn light_phase_of(
+    scene: &Scene,
+    phase: &[u8],
+    v_y: impl Fn(usize) -> f64,
+    rho: impl Fn(usize) -> f64,
+    y_of: impl Fn(usize) -> f64,
+) -> (f64, f64, f64) {
     let (mut v, mut area, mut y, mut n) = (0.0, 0.0, 0.0, 0.0);
     for i in 0..scene.n() {
-        if f.phase[i] == AIR {
+        if phase[i] == AIR {
             assert!(
-                f.v[i][1].is_finite() && f.rho[i].is_finite(),
+                v_y(i).is_finite() && rho(i).is_finite(),
                 "NaN in the bubble"
             );
-            v += f.v[i][1] as f64;
-            y += f.x[i][1];
-            area += scene.mass[i] / f.rho[i] as f64;
+            v += v_y(i);
+            y += y_of(i);
+            area += scene.mass[i] / rho(i);
             n += 1.0;
         }
     }
     (v / n, area, y / n)
+}
+
+/// [`light_phase_of`] at the end of a run.
+fn light_phase(scene: &Scene, s: &RunSummary) -> (f64, f64, f64) {
+    let f = &s.last;
+    light_phase_of(
+        scene,
+        &f.phase,
+        |i| f.v[i][1] as f64,
+        |i| f.rho[i] as f64,
+        |i| f.x[i][1],
+    )
+}
+
+/// The potential-flow start-up acceleration a0 = g (ρ_w − ρ_l)/(ρ_w + ρ_l) [m/s²].
+fn startup_acceleration(scene: &Scene) -> f64 {
+    let rl = rho_light(scene);
+    9.81 * (1000.0 - rl) / (1000.0 + rl)
 }
 
 fn initial_area(scene: &Scene) -> f64 {
@@ -63,7 +87,7 @@ fn startup(scene: &Scene, engine: &mut dyn Engine, tag: &str) -> (f64, f64, RunS
     let s = run(scene, engine, &common::quiet(&common::tmp_dir(tag)))
         .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
     let rl = rho_light(scene);
-    let a0 = 9.81 * (1000.0 - rl) / (1000.0 + rl);
+    let a0 = startup_acceleration(scene);
     let (v, area, _) = light_phase(scene, &s);
     let a = v / s.time;
     let a0_err = (a - a0) / a0;
@@ -132,20 +156,22 @@ fn bubble_air_water_1000_to_1_2_cpu() {
     .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
     let dir = out.join("frames").join("000001");
     let v: Vec<f32> = common::npy(&dir, "v.npy");
+    let x: Vec<f32> = common::npy(&dir, "x.npy");
     let rho: Vec<f32> = common::npy(&dir, "rho.npy");
     let phase: Vec<u8> = common::npy(&dir, "phase.npy");
-    let (mut v_mean, mut area, mut n) = (0.0, 0.0, 0.0);
-    for i in (0..scene.n()).filter(|&i| phase[i] == AIR) {
-        v_mean += v[2 * i + 1] as f64;
-        area += scene.mass[i] / rho[i] as f64;
-        n += 1.0;
-    }
-    let a0 = 9.81 * (1000.0 - 1.2) / 1001.2;
-    let a_err = (v_mean / n / 0.02 - a0) / a0;
+    let (v_mean, area, _) = light_phase_of(
+        &scene,
+        &phase,
+        |i| v[2 * i + 1] as f64,
+        |i| rho[i] as f64,
+        |i| x[2 * i + 1] as f64,
+    );
+    let a0 = startup_acceleration(&scene);
+    let a_err = (v_mean / 0.02 - a0) / a0;
     let area0 = initial_area(&scene);
     println!(
         "{tag}: at 0.02 s a = {:.3} m/s² vs a0 = {a0:.3} ({:+.2} %), area {:+.3} %",
-        v_mean / n / 0.02,
+        v_mean / 0.02,
         100.0 * a_err,
         100.0 * (area - area0) / area0
     );
@@ -178,7 +204,7 @@ fn bubble_air_water_1000_to_1_2_gpu() {
         "bubble1000-gpu",
     );
     let (v, _, _) = light_phase(&scene, &s);
-    let a0 = 9.81 * (1000.0 - 1.2) / 1001.2;
+    let a0 = startup_acceleration(&scene);
     // At 0.01 s the acoustic start is still a larger share: the rise must have begun at a
     // speed between half and all of a0 t.
     assert!(
