@@ -371,6 +371,33 @@ fn info_warns_of_air_softer_than_the_water() {
     std::fs::remove_dir_all(path.parent().unwrap()).ok();
 }
 
+/// The cubic spline above h/dp = 1.3 in a scene of water alone is valid but warned about, naming
+/// the cure;
+/// Wendland at the same h and the cubic spline at 1.3 are not (tests/water.rs has why).
+#[test]
+fn info_warns_of_the_cubic_spline_above_h_1_3() {
+    let with = |extra: &str| edit("spacing = 0.01\n", &format!("spacing = 0.01\n{extra}"));
+    let (path, out) = info_of("wide-cubic", &with("h_over_spacing = 1.5\n"));
+    let stdout = text(&out.stdout);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let w = line_of(&stdout, "warning")
+        .unwrap_or_else(|| panic!("no warning for the cubic spline at h = 1.5 dp:\n{stdout}"));
+    assert!(w.contains("wendland_c2") && w.contains("1.3"), "{w}");
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    for (tag, extra) in [
+        (
+            "wide-wendland",
+            "h_over_spacing = 1.5\nkernel = \"wendland_c2\"\n",
+        ),
+        ("narrow-cubic", "h_over_spacing = 1.3\n"),
+    ] {
+        let (path, out) = info_of(tag, &with(extra));
+        let stdout = text(&out.stdout);
+        assert!(line_of(&stdout, "warning").is_none(), "{tag}: {stdout}");
+        std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    }
+}
+
 #[test]
 fn info_describes_every_bundled_case() {
     let cases = bundled_cases();

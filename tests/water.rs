@@ -1,5 +1,6 @@
 //! Water against exact and published references, on both engines:
-//! - hydrostatic tank: p = ρ g (H − z) (exact), at two resolutions;
+//! - hydrostatic tank: p = ρ g (H − z) (exact), at two resolutions; at h/dp = 1.5 with the
+//!   Wendland kernel (the cubic spline's lattice rearranges there);
 //! - dam break: the surge front of Martin & Moyce (1952), table 2 (n² = 2), within 10 %.
 
 mod common;
@@ -70,6 +71,55 @@ fn hydrostatic_tank_cpu_matches_exact_pressure_at_two_resolutions() {
     assert!(
         errs[1] < 1.5 * errs[0],
         "error grows with resolution: {errs:?}"
+    );
+}
+
+/// The tank at h/dp = 1.5, the coupled cases' smoothing length, with the given kernel, cpu-f32.
+fn still_tank_at_h_1_5(dp: &str, kernel: &str) -> (f64, f64) {
+    let scene = common::case_with(
+        "hydrostatic_2d.toml",
+        &[
+            ("spacing = 0.01 ", &format!("spacing = {dp} ")),
+            ("h_over_spacing = 1.3 ", "h_over_spacing = 1.5 "),
+            (
+                "kernel = \"cubic_spline\"",
+                &format!("kernel = \"{kernel}\""),
+            ),
+            ("end_time = 1.0 ", "end_time = 0.6 "),
+        ],
+    );
+    let tag = format!("still-{kernel}-{dp}");
+    let s = run_scene(&scene, &mut CpuEngine::<f32>::new(&scene), &tag);
+    let (err, v) = hydrostatic_error(&scene, &s);
+    eprintln!("still tank {kernel}, h = 1.5 dp, dp = {dp}, cpu-f32, 0.6 s: pressure error {err:.4} ρgH, max speed {v:.4} √(gH)");
+    (err, v)
+}
+
+/// Still water at h/dp = 1.5: the Wendland C2 kernel keeps it at rest (and hydrostatic within
+/// 3 %) at two resolutions. The cubic spline at 1.5 does not: its square lattice rearranges by
+/// itself (the kernel's pairing instability), the speeds growing tenfold every 0.1 s from 0.3 s
+/// and reaching 7 % of √(gH) by 0.6 s, at either resolution (the cubic spline's tank above runs
+/// at 1.3). That is why `info` warns of the cubic spline above h/dp = 1.3 in water-only scenes.
+#[test]
+fn still_water_at_h_1_5_stays_at_rest_with_the_wendland_kernel_cpu() {
+    for dp in ["0.02", "0.01"] {
+        let (err, v) = still_tank_at_h_1_5(dp, "wendland_c2");
+        // Measured 1.69 % and 2.29 % of ρgH (2.33 % on cpu-f64 at 0.01): Wendland's O(1) lattice
+        // error of the pressure gradient at this h is larger than the cubic spline's at 1.3.
+        assert!(
+            err < 0.03,
+            "wendland, dp = {dp}: pressure error {err:.4} ≥ 3 %"
+        );
+        assert!(
+            v < 0.01,
+            "wendland, dp = {dp}: the still tank moves at {v:.4} √(gH)"
+        );
+    }
+    let (_, v) = still_tank_at_h_1_5("0.02", "cubic_spline");
+    assert!(
+        v > 0.03,
+        "the cubic spline at h = 1.5 dp stayed at rest ({v:.4} √(gH)): the warning of `info` \
+         and the kernel of the coupled cases are to be revisited"
     );
 }
 

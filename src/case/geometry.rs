@@ -95,6 +95,11 @@ pub const ADIABATIC_GAMMA: f64 = 1.4;
 pub const WATER_VISCOSITY: f64 = 1.0e-3;
 pub const AIR_VISCOSITY: f64 = 1.8e-5;
 
+/// Largest h/dp at which the cubic spline keeps still fluid on its square lattice (2-D tank,
+/// cpu-f32, 1 s: at rest at 1.3; at 1.35 the speeds start to grow by 1 s, at 1.4 they reach
+/// 4 % of √(gH) at 0.8 s, at 1.5 7 % at 0.4 s). The Wendland C2 kernel is at rest at 1.5.
+pub const CUBIC_STABLE_H_OVER_DP: f64 = 1.3;
+
 impl MaterialModel {
     /// Stiffness B = ρ0 c²/γ [Pa] of the Tait (γ = 7) and adiabatic (γ = 1.4) laws; the
     /// linear law's slope is c².
@@ -202,9 +207,32 @@ impl Scene {
     /// Air softer than a third of the water's stiffness (B_a < B_w/3): air at rest over water
     /// in a walled tank blows up at the walls within 0.15 s with B_a = 0.15 B_w, and stays at
     /// rest with 0.34 B_w and more (docs/VERIFICATION.md, "air over water").
+    ///
+    /// The cubic spline with h/dp above [`CUBIC_STABLE_H_OVER_DP`] in a scene of water alone:
+    /// water at rest on the lattice rearranges by itself (the kernel's pairing instability),
+    /// reaching 6–7 % of √(gH) within 0.3–0.7 s, and Wendland C2 keeps it at rest
+    /// (docs/VERIFICATION.md, "still water and the kernel"). Not where soil or air is present:
+    /// there Wendland is no verified cure (it stalls water entering empty pores and slows the
+    /// bubble's start-up), so the documentation says it instead of a warning.
     pub fn warnings(&self) -> Vec<String> {
         let mut out = vec![];
         let fluids = |phase: u32| self.materials.iter().filter(move |m| m.phase == phase);
+        let h_over_dp = self.case.simulation.h_over_spacing;
+        let water_alone = self
+            .materials
+            .iter()
+            .all(|m| m.phase == PHASE_WATER || m.phase == PHASE_WALL);
+        if water_alone
+            && self.kernel == KernelKind::CubicSpline
+            && h_over_dp > CUBIC_STABLE_H_OVER_DP + 1e-9
+        {
+            out.push(format!(
+                "the cubic spline at h_over_spacing = {h_over_dp} (above {CUBIC_STABLE_H_OVER_DP}) \
+                 lets water at rest leave its lattice by itself (pairing instability: still water \
+                 moves at up to 7 % of √(gH) within a second); use kernel = \"wendland_c2\" or \
+                 h_over_spacing ≤ {CUBIC_STABLE_H_OVER_DP}"
+            ));
+        }
         for a in fluids(PHASE_AIR) {
             for w in fluids(PHASE_WATER) {
                 let (ba, bw) = (a.tait_b(), w.tait_b());
