@@ -18,6 +18,12 @@
 // Porosity each fluid particle sees (fluid_porosity), for the drag's surface share.
 @group(0) @binding(9) var<storage, read> porosity: array<f32>;
 
+// Twin: cpu::coupling::upwind_saturation.
+fn upwind_saturation(fluid_phase: u32, soil_sat: f32, fluid_sat: f32) -> f32 {
+    if fluid_phase == PHASE_WATER { return max(soil_sat, fluid_sat); }
+    return min(soil_sat, fluid_sat);
+}
+
 fn saturation_of(k: u32) -> f32 {
     if params.unsaturated == 1u { return saturation[k]; }
     return 1.0;
@@ -67,15 +73,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 var soil_rho = vel[j].w;
                 var fluid_mat = mat_i;
                 var fluid_phase = phase;
-                // The saturation the pair's soil particle sees (a fluid particle's own counts
-                // its own kernel weight; twin: cpu::coupling::drag).
-                var sat = saturation_of(j);
+                // The more mobile of the soil particle's and the fluid particle's saturation
+                // (twin: cpu::coupling::upwind_saturation).
+                var sat = upwind_saturation(phase, saturation_of(j), saturation_of(i));
                 if is_soil {
                     soil_mat = mat_i;
                     soil_rho = vel[i].w;
                     fluid_mat = mat_j;
                     fluid_phase = phase_j;
-                    sat = saturation_of(i);
+                    sat = upwind_saturation(phase_j, saturation_of(i), saturation_of(j));
                 }
                 let sm = params.soil[soil_mat];
                 if sm.conductivity <= 0.0 { continue; }

@@ -1,7 +1,8 @@
 // Porosity seen by each particle: fluid φ = 1 − χ (1 − n̄) (the Shepard average of the soil's
 // solid fraction times the soil's presence; see the twin), soil
 // n = 1 − ρ̄/ρ_g, walls 1 (the fluid loops divide by it); where air shares the soil also the
-// water saturation S_w = Σ_water V W / Σ_fluid V W of fluid and soil particles. Twin: cpu::coupling::fluid_porosity.
+// water saturation S_w = Σ_water V W / Σ_fluid V W of fluid and soil particles (a fluid
+// particle's sums leave itself out). Twin: cpu::coupling::fluid_porosity.
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
@@ -40,6 +41,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var soil = 0.0;
     var fluid = 0.0;
     var water = 0.0;
+    var own = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
@@ -64,6 +66,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let vw = pos[j].w / vel[j].w * kernel_w(sqrt(r2));
                     fluid = fluid + vw;
                     if phase_j == PHASE_WATER { water = water + vw; }
+                    if j == i { own = vw; }
                 }
             }
             }
@@ -71,7 +74,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     if unsat {
         var sat = 0.0;
-        if fluid > 0.0 { sat = water / fluid; }
+        if is_soil {
+            if fluid > 0.0 { sat = water / fluid; }
+        } else {
+            // A fluid particle: the fluid around it, itself left out (twin: cpu::coupling).
+            let is_water = phase == PHASE_WATER;
+            let f = fluid - own;
+            let w = select(water, water - own, is_water);
+            if f > 0.0 { sat = w / f; } else if is_water { sat = 1.0; }
+        }
         saturation[i] = sat;
     }
     if !is_soil { porosity[i] = porosity_from_sums(solid, soil, fluid); }

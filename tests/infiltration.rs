@@ -1,6 +1,8 @@
 //! Water entering dry soil: ponded infiltration into an empty-pored sand column against the
 //! exact Green–Ampt front (cases/infiltration_2d.toml), at two resolutions, and the same case
 //! on the GPU engine. The step every dry-levee run takes: water crossing the soil's surface.
+//! And the same column with air in its pores, open below (cases/infiltration_air_2d.toml): the
+//! water must push the air out, against the same Green–Ampt front.
 
 mod common;
 
@@ -188,4 +190,59 @@ fn plain_continuity_runs_away_where_water_enters_empty_pores_cpu() {
             assert!(err.contains("watchdog"), "{err}");
         }
     }
+}
+
+/// Water displaces pore air that can leave (cases/infiltration_air_2d.toml, cpu-f32, dp = 0.01,
+/// 0.3 s): the front goes in and follows Green–Ampt within 55 % at 0.2 and 0.3 s (measured
+/// −41 % and −44 %; the empty-pored column above: −41 % at 0.2 s), and the air it displaces
+/// leaves through the open bottom: as many rows of it as the front has gone down, give or take
+/// one. With the pair's coefficient at the soil particle's saturation (before
+/// `upwind_saturation`) the pond did not enter at all: the front stayed half a spacing above
+/// the surface to 0.6 s (−111 %).
+#[test]
+fn water_displaces_pore_air_along_green_ampt_cpu() {
+    let dp = 0.01;
+    let scene = common::case_with("infiltration_air_2d.toml", &[]);
+    let out = common::tmp_dir("infiltration-air-cpu");
+    let s = common::run_on("cpu-f32", &scene, &out).expect("the CPU engine always runs");
+    let air_at = |frame: usize| {
+        let dir = out.join("frames").join(format!("{frame:06}"));
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let active: Vec<u8> = common::npy(&dir, "active.npy");
+        (0..phase.len())
+            .filter(|&i| phase[i] == 2 && active[i] == 1)
+            .count()
+    };
+    let air0 = air_at(0);
+    for (frame, t) in [(4usize, 0.2), (6, 0.3)] {
+        let dir = out.join("frames").join(format!("{frame:06}"));
+        let z = front_depth(&dir, dp);
+        let z_exact = green_ampt_front(t);
+        let e = (z - z_exact) / z_exact;
+        let rows_left = (air0 - air_at(frame)) as f64 / 10.0;
+        eprintln!(
+            "infiltration-air: t = {t:.1} s: front {z:.4} m, Green–Ampt {z_exact:.4} m, error {:+.1} %, \
+             air rows gone {rows_left}",
+            100.0 * e
+        );
+        assert!(
+            e.abs() < 0.55,
+            "t = {t} s: the front is off by {:+.1} %",
+            100.0 * e
+        );
+        assert!(
+            (rows_left - z / dp).abs() <= 1.5,
+            "t = {t} s: {rows_left} rows of air left for a front {:.1} spacings deep",
+            z / dp
+        );
+    }
+    // Only air leaves: the water stays in the column.
+    let dir = out.join("frames").join("000006");
+    let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+    let active: Vec<u8> = common::npy(&dir, "active.npy");
+    let water = (0..phase.len())
+        .filter(|&i| phase[i] == 1 && active[i] == 1)
+        .count();
+    assert_eq!(water, 100, "water left the column");
+    assert!(s.time >= 0.3 - 1e-9);
 }

@@ -39,7 +39,8 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// Where air shares the soil (`unsaturated`), also the water saturation of fluid and soil
 /// particles, S_w = Σ_water V_j W_ij / Σ_fluid V_j W_ij (0 where no fluid is near; walls 1):
 /// each fluid particle is all water or all air, and S_w is the water's share of the pore space
-/// around i. The drag reads it (relative permeability).
+/// around i. A fluid particle's sums leave itself out: its own kernel weight biased it (water
+/// in sand at S_w = 0.521 saw 0.574, air 0.463); one with no fluid around keeps its own phase. The drag reads it (relative permeability).
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
@@ -64,7 +65,7 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 return (soil_n, s.saturation[i]);
             }
             let s2 = p.support * p.support;
-            let (mut solid, mut soil, mut fluid, mut water) = (z, z, z, z);
+            let (mut solid, mut soil, mut fluid, mut water, mut own) = (z, z, z, z, z);
             for_each_neighbour(p, s, i, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
@@ -85,14 +86,30 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     if phase_j == PHASE_WATER {
                         water = water + vw;
                     }
+                    if j == i {
+                        own = vw;
+                    }
                 }
             });
             let sat = if !p.unsaturated {
                 R::one()
-            } else if fluid > z {
-                water / fluid
+            } else if is_soil {
+                if fluid > z {
+                    water / fluid
+                } else {
+                    z
+                }
             } else {
-                z
+                // A fluid particle: the saturation of the fluid around it, itself left out.
+                let is_water = phase == PHASE_WATER;
+                let (f, w) = (fluid - own, if is_water { water - own } else { water });
+                if f > z {
+                    w / f
+                } else if is_water {
+                    R::one()
+                } else {
+                    z
+                }
             };
             if is_soil {
                 (soil_n, sat)
@@ -141,6 +158,24 @@ pub fn drag_coefficient<R: Real>(
     };
     let s = s_alpha.max(R::lit(SATURATION_MIN));
     k_sat / (s * s)
+}
+
+/// The water saturation of a soil–fluid pair's coefficient: of the saturation the soil particle
+/// sees and the one around the fluid particle (itself left out), the one where the pair's phase
+/// is the more mobile. Why: a wetting front is a shock in saturation that the kernel smears over
+/// 2h. A water particle at the front has dry soil ahead, whose S_w is near 0, and with the
+/// soil's S_w alone its coefficient grows as 1/S_w²: water ponded on sand whose pores hold air
+/// did not enter at all in 0.6 s (Green–Ampt: 6 cm), though the air could leave through the
+/// open bottom. The fluid's own side is the front's upstream state, as in the upstream mobility
+/// weighting of reservoir simulators. In uniform saturation the two agree (the fluid particle
+/// left out of its own sum, which biased water's S_w up from 0.521 to 0.574).
+#[inline]
+pub fn upwind_saturation<R: Real>(fluid_phase: u32, soil_sat: R, fluid_sat: R) -> R {
+    if fluid_phase == PHASE_WATER {
+        soil_sat.max(fluid_sat)
+    } else {
+        soil_sat.min(fluid_sat)
+    }
 }
 
 /// The share of the Darcy drag that acts on a fluid particle's motion along the soil's surface:
@@ -248,14 +283,13 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let mat_j = (ij[1] & MATERIAL_MASK) as usize;
                 // The pair's coefficient, from the soil of the pair and the fluid's phase and
-                // viscosity, at the saturation the pair's soil particle sees: a fluid
-                // particle's own includes its own kernel weight, so water saw S_w = 0.574 and
-                // air 0.463 where the soil saw 0.521, and water fell 20 % fast (the endless
-                // column of tests/air.rs).
+                // viscosity, at the upwind saturation of the pair (`upwind_saturation`).
                 let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
-                    (mat_i, s.vel[i][3], mat_j, phase_j, s.saturation[i])
+                    let sat = upwind_saturation(phase_j, s.saturation[i], s.saturation[j]);
+                    (mat_i, s.vel[i][3], mat_j, phase_j, sat)
                 } else {
-                    (mat_j, s.vel[j][3], mat_i, phase, s.saturation[j])
+                    let sat = upwind_saturation(phase, s.saturation[j], s.saturation[i]);
+                    (mat_j, s.vel[j][3], mat_i, phase, sat)
                 };
                 let sm = &p.soil[soil_mat];
                 if sm.conductivity <= z {
