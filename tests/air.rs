@@ -134,8 +134,9 @@ fn air_drag_relaxes_exactly_gpu() {
 /// adapter CI runs takes 20 ms a step at this size (4× the CPU engine). 0.02 s still holds 20 of
 /// the drag's relaxation times and spans the 0.011 s at which the wetting scene once blew up.
 /// The unsaturated column's pore pressure peaks at 0.02 s, at the table's top row (5.38 % of
-/// ρ_w g H_w on both engines since the drag takes the sand's saturation; 3.95 % at 0.03 s,
-/// 2.55 % at 0.05 s). The CPU runs keep the full span, and tests/gpu_cpu.rs compares the two
+/// ρ_w g H_w on both engines with the sand's saturation of session 9; 3.95 % at 0.03 s,
+/// 2.55 % at 0.05 s; with the upwind saturation of session 10 the test's metric reads 2.65 % on
+/// the GPU at 0.03 s and 2.01 % on the CPU at 0.05 s). The CPU runs keep the full span, and tests/gpu_cpu.rs compares the two
 /// engines stage by stage.
 fn gpu_span(engine: &str, until: &'static str) -> Vec<(&'static str, &'static str)> {
     if engine == "gpu" {
