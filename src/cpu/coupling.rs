@@ -40,7 +40,8 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// particles, S_w = Σ_water V_j W_ij / Σ_fluid V_j W_ij (0 where no fluid is near; walls 1):
 /// each fluid particle is all water or all air, and S_w is the water's share of the pore space
 /// around i. A fluid particle's sums leave itself out: its own kernel weight biased it (water
-/// in sand at S_w = 0.521 saw 0.574, air 0.463); one with no fluid around keeps its own phase. The drag reads it (relative permeability).
+/// in sand at S_w = 0.521 saw 0.574, air 0.463); one with no fluid around keeps its own phase.
+/// The drag reads it (relative permeability, at the pair's `upwind_saturation`).
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
