@@ -358,32 +358,30 @@ fn info_warns_of_air_softer_than_the_water() {
         )
     };
     // Water: B_w = 1000·20²/7 = 57143 Pa; a third of it needs c_a ≥ √(19048·1.4/1.2) = 149 m/s.
-    let (path, out) = info_of("soft-air", &air(100.0));
-    let stdout = text(&out.stdout);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let w = line_of(&stdout, "warning")
-        .unwrap_or_else(|| panic!("no warning for air at c = 100 m/s:\n{stdout}"));
+    let (w, stdout) = info_warning("soft-air", &air(100.0));
+    let w = w.unwrap_or_else(|| panic!("no warning for air at c = 100 m/s:\n{stdout}"));
     assert!(w.contains("'air'") && w.contains("149 m/s"), "{w}");
-    std::fs::remove_dir_all(path.parent().unwrap()).ok();
-    let (path, out) = info_of("stiff-air", &air(160.0));
+    let (w, stdout) = info_warning("stiff-air", &air(160.0));
+    assert!(w.is_none(), "{stdout}");
+}
+
+/// `sanso info` on `case` (which must be valid): its warning line, if any, and its whole output.
+fn info_warning(test: &str, case: &str) -> (Option<String>, String) {
+    let (path, out) = info_of(test, case);
     let stdout = text(&out.stdout);
-    assert!(line_of(&stdout, "warning").is_none(), "{stdout}");
+    assert!(out.status.success(), "{test}: {}", text(&out.stderr));
     std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    (line_of(&stdout, "warning").map(str::to_string), stdout)
 }
 
 /// The cubic spline above h/dp = 1.3 in a scene of water alone is valid but warned about, naming
-/// the cure;
-/// Wendland at the same h and the cubic spline at 1.3 are not (tests/water.rs has why).
+/// the cure; Wendland at the same h and the cubic spline at 1.3 are not (tests/water.rs has why).
 #[test]
 fn info_warns_of_the_cubic_spline_above_h_1_3() {
     let with = |extra: &str| edit("spacing = 0.01\n", &format!("spacing = 0.01\n{extra}"));
-    let (path, out) = info_of("wide-cubic", &with("h_over_spacing = 1.5\n"));
-    let stdout = text(&out.stdout);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let w = line_of(&stdout, "warning")
-        .unwrap_or_else(|| panic!("no warning for the cubic spline at h = 1.5 dp:\n{stdout}"));
+    let (w, stdout) = info_warning("wide-cubic", &with("h_over_spacing = 1.5\n"));
+    let w = w.unwrap_or_else(|| panic!("no warning for the cubic spline at h = 1.5 dp:\n{stdout}"));
     assert!(w.contains("wendland_c2") && w.contains("1.3"), "{w}");
-    std::fs::remove_dir_all(path.parent().unwrap()).ok();
     for (tag, extra) in [
         (
             "wide-wendland",
@@ -391,10 +389,8 @@ fn info_warns_of_the_cubic_spline_above_h_1_3() {
         ),
         ("narrow-cubic", "h_over_spacing = 1.3\n"),
     ] {
-        let (path, out) = info_of(tag, &with(extra));
-        let stdout = text(&out.stdout);
-        assert!(line_of(&stdout, "warning").is_none(), "{tag}: {stdout}");
-        std::fs::remove_dir_all(path.parent().unwrap()).ok();
+        let (w, stdout) = info_warning(tag, &with(extra));
+        assert!(w.is_none(), "{tag}: {stdout}");
     }
 }
 

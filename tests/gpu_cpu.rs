@@ -236,6 +236,13 @@ fn every_stage_agrees_unsaturated_column() {
 }
 
 #[test]
+fn every_stage_agrees_infiltration_air() {
+    // A pond over air-filled sand: the drag's upwind saturation across a sharp wetting front,
+    // and each fluid particle's saturation with itself left out.
+    stages_agree("infiltration_air_2d.toml", &[]);
+}
+
+#[test]
 fn every_stage_agrees_wetting() {
     // Water–air pairs across the soil's porosity ramp (the pore pressure share).
     stages_agree("wetting_2d.toml", &[]);
