@@ -1,5 +1,5 @@
 // Porosity seen by each particle: fluid φ = 1 − χ (1 − n̄) (the Shepard average of the soil's
-// solid fraction times the soil's presence; see the twin), soil
+// solid fraction times the soil's presence in the occupied kernel; see the twin), soil
 // n = 1 − ρ̄/ρ_g, walls 1 (the fluid loops divide by it); where air shares the soil also the
 // water saturation S_w = Σ_water V W / Σ_fluid V W of fluid and soil particles (a fluid
 // particle's sums leave itself out). Twin: cpu::coupling::fluid_porosity.
@@ -42,6 +42,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var fluid = 0.0;
     var water = 0.0;
     var own = 0.0;
+    var wall = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
@@ -62,6 +63,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         solid = solid + pos[j].w / rg * w;
                         soil = soil + pos[j].w / vel[j].w * w;
                     }
+                } else if phase_j == PHASE_WALL {
+                    wall = wall + pos[j].w / vel[j].w * kernel_w(sqrt(r2));
                 } else if is_fluid(phase_j) {
                     let vw = pos[j].w / vel[j].w * kernel_w(sqrt(r2));
                     fluid = fluid + vw;
@@ -85,5 +88,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
         saturation[i] = sat;
     }
-    if !is_soil { porosity[i] = porosity_from_sums(solid, soil, fluid); }
+    if !is_soil { porosity[i] = porosity_from_sums(solid, soil, fluid, wall); }
 }

@@ -193,7 +193,7 @@ fn site_porosity(
     own_volume: f64,
 ) -> f64 {
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
-    let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
+    let (mut solid, mut soil, mut fluid, mut wall) = (0.0, 0.0, 0.0, 0.0);
     near.for_each_within(scene, d, w, kernel.support(), |k, r2| {
         let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
         let wk = kernel.w(r2.sqrt());
@@ -205,6 +205,7 @@ fn site_porosity(
                     soil += mass / rho * wk;
                 }
             }
+            crate::case::geometry::PHASE_WALL => wall += mass / rho * wk,
             crate::case::geometry::PHASE_WATER | crate::case::geometry::PHASE_AIR => {
                 fluid += mass / rho * wk;
             }
@@ -213,7 +214,7 @@ fn site_porosity(
     });
     // The particle's own term V_i W(0): with the partial mass φ ρ0 dp^dim its volume is
     // dp^dim ρ0/ρ whatever φ.
-    crate::cpu::coupling::porosity_from_sums(solid, soil, fluid + own_volume * kernel.w(0.0))
+    crate::cpu::coupling::porosity_from_sums(solid, soil, fluid + own_volume * kernel.w(0.0), wall)
 }
 
 /// Air pushed out of the domain by the rising water: deactivated at rest, counted, and marked

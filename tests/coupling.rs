@@ -334,16 +334,11 @@ fn falling_head(dp: f64) -> f64 {
 
 /// Water crosses a soil's surface both ways at Darcy's rate: the falling-head permeameter's pond
 /// falls within 25 % of Darcy's law at dp = 0.01 and within 15 % at dp = 0.005, the error
-/// falling. **Fails today** (ignored, run with `cargo test --release -- --ignored`): 0.515 of
-/// Darcy's fall at dp = 0.01, the pore water under the pond 2.8 kPa over hydrostatic, and dp =
-/// 0.005 stops at 0.24 s (a particle packed at the surface). The continuity in a Darcy-flux form
-/// (docs/experiments/darcy_flux_continuity.patch) passes it (0.792 and 0.885) but breaks
-/// Terzaghi (3.66 % of u0 at D/20) and the infiltration into empty pores (ρ/ρ0 = 0.49 at
-/// 0.063 s): docs/VERIFICATION.md, "falling-head permeameter". χ over the kernel's open
-/// space (docs/experiments/chi_geometric.patch, session 12) passes it (0.897 and 1.017) but
-/// misreads a mixture's surface against vacuum.
+/// falling. Measured (cpu-f32) 0.855 and 0.967 of Darcy's fall. Until χ took only the free fluid
+/// into its denominator (`cpu::coupling::porosity_from_sums`, session 13) this failed: 0.515 at
+/// dp = 0.01, the pore water under the pond 2.8 kPa over hydrostatic, and dp = 0.005 stopped at
+/// 0.24 s (a particle packed at the surface): docs/VERIFICATION.md, "falling-head permeameter".
 #[test]
-#[ignore = "known defect: a soil surface holds the inflow back (docs/VERIFICATION.md, falling-head permeameter; docs/experiments/chi_geometric.patch passes it but breaks surfaces against vacuum)"]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
     let coarse = falling_head(0.01);
     let fine = falling_head(0.005);

@@ -139,11 +139,17 @@ fn surface_share(phi_f: f32, n: f32) -> f32 {
 }
 
 const CHI_GAIN: f32 = 1.25;
+// Keep in sync with OPEN_SPACE_MIN and PORE_WATER_SHARE in src/cpu/coupling.rs.
+const OPEN_SPACE_MIN: f32 = 0.25;
+const PORE_WATER_SHARE: f32 = 0.8;
 
-// Twin: cpu::coupling::porosity_from_sums.
-fn porosity_from_sums(solid: f32, soil: f32, fluid: f32) -> f32 {
-    if soil <= 0.0 || fluid <= 0.0 { return 1.0; }
-    let chi = min(CHI_GAIN * soil / fluid, 1.0);
+// χ: the soil's share of the occupied kernel, soil plus the fluid beyond its pore water, at
+// most the open space 1 − Σ_wall V W. Twin: cpu::coupling::porosity_from_sums.
+fn porosity_from_sums(solid: f32, soil: f32, fluid: f32, wall: f32) -> f32 {
+    if soil <= 0.0 { return 1.0; }
+    let open = max(1.0 - wall, OPEN_SPACE_MIN);
+    let free = max(fluid - PORE_WATER_SHARE * soil, 0.0);
+    let chi = min(CHI_GAIN * soil / min(soil + free, open), 1.0);
     return min(max(1.0 - chi * (solid / soil), POROSITY_MIN), 1.0);
 }
 

@@ -262,9 +262,9 @@ impl Scene {
 }
 
 /// Water in the pores of soil: each fluid particle's mass and density become φ ρ0 dp^dim and
-/// φ ρ(p), with φ = 1 − Σ_soil (m_j/ρ_g,j) W_ij / Σ_fluid dp^dim W_ij the porosity the engines'
-/// `fluid_porosity` will compute at t = 0 (the same kernel sums, so the pore water starts at its
-/// intended pressure rather than at a lattice error times the water's stiffness).
+/// φ ρ(p), with φ the porosity the engines' `fluid_porosity` will compute at t = 0 (the same
+/// kernel sums of the soil, the fluid and the walls, so the pore water starts at its intended pressure
+/// rather than at a lattice error times the water's stiffness).
 fn fill_pores(scene: &mut Scene) {
     let grain: Vec<f64> = scene
         .materials
@@ -313,11 +313,14 @@ fn fill_pores(scene: &mut Scene) {
         k
     };
     let mut soil_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+    let mut wall_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     let mut fluid_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     let is_fluid = |m: &MaterialModel| m.phase == PHASE_WATER || m.phase == PHASE_AIR;
     for i in 0..scene.n() {
         if grain[scene.material[i] as usize] > 0.0 {
             soil_cells.entry(cell(&scene.pos[i])).or_default().push(i);
+        } else if scene.materials[scene.material[i] as usize].phase == PHASE_WALL {
+            wall_cells.entry(cell(&scene.pos[i])).or_default().push(i);
         } else if is_fluid(&scene.materials[scene.material[i] as usize]) {
             fluid_cells.entry(cell(&scene.pos[i])).or_default().push(i);
         }
@@ -337,7 +340,7 @@ fn fill_pores(scene: &mut Scene) {
                 return 1.0;
             }
             let c = cell(&scene.pos[i]);
-            let (mut solid, mut soil, mut fluid) = (0.0, 0.0, 0.0);
+            let (mut solid, mut soil, mut fluid, mut wall) = (0.0, 0.0, 0.0, 0.0);
             let r = |j: usize| -> f64 {
                 (0..3)
                     .map(|a| {
@@ -367,6 +370,12 @@ fn fill_pores(scene: &mut Scene) {
                                 soil += scene.mass[j] / scene.density[j] * w;
                             }
                         }
+                        for &j in wall_cells.get(&key).into_iter().flatten() {
+                            let rj = r(j);
+                            if rj < support {
+                                wall += scene.mass[j] / scene.density[j] * kernel.w(rj);
+                            }
+                        }
                         for &j in fluid_cells.get(&key).into_iter().flatten() {
                             let rj = r(j);
                             if rj < support {
@@ -378,7 +387,7 @@ fn fill_pores(scene: &mut Scene) {
                     }
                 }
             }
-            crate::cpu::coupling::porosity_from_sums(solid, soil, fluid)
+            crate::cpu::coupling::porosity_from_sums(solid, soil, fluid, wall)
         })
         .collect();
     for (i, phi) in phis.into_iter().enumerate() {
@@ -831,8 +840,6 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         scene.stress.push(stress);
     }
 
-    fill_pores(&mut scene);
-
     // Walls: the lattice sites of the domain box grown by `layers` on each walled face,
     // outside the domain itself.
     let layers = case
@@ -879,6 +886,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             }
         }
     }
+
+    // After the walls: the porosity counts the walls' share of a kernel.
+    fill_pores(&mut scene);
 
     // The reservoir's pool: inactive water particles, last in id order.
     scene.pool_start = scene.pos.len();

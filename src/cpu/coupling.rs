@@ -31,9 +31,9 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// 1 − n̄_i = Σ_soil (m_j/ρ_g,j) W_ij / Σ_soil V_j W_ij is the Shepard average of the soil's solid
 /// fraction (exactly the soil's 1 − n inside uniform soil, whatever the offset between the two
 /// layers' lattices — a kernel sum would carry a ~1 % lattice error, which the water's stiffness
-/// turns into tens of kPa), and χ_i = min(1, CHI_GAIN Σ_soil V_j W / Σ_fluid V_j W) the presence of
-/// soil: 1 inside it (and beside walls, where both sums lack the wall's side), falling to 0 over
-/// a kernel width outside. Clamped to [POROSITY_MIN, 1]. Soil: n = 1 − ρ̄/ρ_g. Walls: 1 (not
+/// turns into tens of kPa), and χ_i = min(1, CHI_GAIN Σ_soil V_j W / occupied) the presence of
+/// soil, over the occupied part of the kernel (see [`porosity_from_sums`]): 1 inside it, beside
+/// walls and at its surface against vacuum, falling to 0 over a kernel width into free water. Clamped to [POROSITY_MIN, 1]. Soil: n = 1 − ρ̄/ρ_g. Walls: 1 (not
 /// porous; the fluid loops divide by it).
 ///
 /// Where air shares the soil (`unsaturated`), also the water saturation of fluid and soil
@@ -66,7 +66,7 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 return (soil_n, s.saturation[i]);
             }
             let s2 = p.support * p.support;
-            let (mut solid, mut soil, mut fluid, mut water, mut own) = (z, z, z, z, z);
+            let (mut solid, mut soil, mut fluid, mut water, mut own, mut wall) = (z, z, z, z, z, z);
             for_each_neighbour(p, s, i, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
@@ -81,6 +81,8 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                         solid = solid + s.pos[j][3] / rg * w;
                         soil = soil + s.pos[j][3] / s.vel[j][3] * w;
                     }
+                } else if phase_j == PHASE_WALL {
+                    wall = wall + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
                 } else if crate::cpu::fluid::is_fluid(phase_j) {
                     let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
                     fluid = fluid + vw;
@@ -115,7 +117,7 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
             if is_soil {
                 (soil_n, sat)
             } else {
-                (porosity_from_sums(solid, soil, fluid), sat)
+                (porosity_from_sums(solid, soil, fluid, wall), sat)
             }
         })
         .collect();
@@ -202,17 +204,38 @@ pub fn surface_share<R: Real>(phi_f: R, n: R) -> R {
 }
 
 /// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
-/// soil's kernel sum reaches 1/CHI_GAIN of the fluid's, so the lattices' ±2 % sum noise inside
+/// soil's kernel sum reaches 1/CHI_GAIN of the occupied kernel, so the lattices' ±2 % sum noise inside
 /// soil never shows (keep in sync with soil.wgsl).
 pub const CHI_GAIN: f64 = 1.25;
 
-/// φ from the sums Σ_soil (m/ρ_g) W, Σ_soil V W and Σ_fluid V W (see [`fluid_porosity`]).
+/// Smallest open share of a kernel, 1 − Σ_wall V W, that bounds χ's denominator (keep in sync
+/// with soil.wgsl): a fluid particle pressed into a wall's corner keeps a finite χ.
+pub const OPEN_SPACE_MIN: f64 = 0.25;
+
+/// Share of the soil's kernel sum Σ_soil V W that its own pore water is taken to fill in the
+/// fluid's sum Σ_fluid V W (keep in sync with soil.wgsl). Fluid beyond it is free water or air
+/// outside the soil. 1 would be exact for pore water that tiles its pores; the pore water's
+/// continuity density does not track its packing, and its sum falls to 0.6–0.9 of the soil's
+/// in a seeping column (the falling head), which read as free space at 1 and held the inflow
+/// back to half of Darcy's rate. At 0.8 pore water up to (CHI_GAIN − 1 + 0.8) = 1.05 times the
+/// soil's sum still reads as pore water, so a mixture's surface against vacuum keeps χ = 1.
+pub const PORE_WATER_SHARE: f64 = 0.8;
+
+/// φ from the sums Σ_soil (m/ρ_g) W, Σ_soil V W, Σ_fluid V W and Σ_wall V W (see
+/// [`fluid_porosity`]). χ is the soil's share of the occupied part of the kernel: the soil plus
+/// the free fluid (the fluid beyond PORE_WATER_SHARE of the soil's sum), at most the kernel's
+/// open space 1 − Σ_wall V W. Against a pond the occupied space is the whole open kernel, so χ
+/// falls across the soil's surface whatever the pore water's packing; against vacuum it is the
+/// soil's own sum, so pore water at the surface stays in its pores (χ = 1).
 #[inline]
-pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R) -> R {
-    if soil <= R::zero() || fluid <= R::zero() {
+pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R, wall: R) -> R {
+    if soil <= R::zero() {
         return R::one();
     }
-    let chi = (R::lit(CHI_GAIN) * soil / fluid).min(R::one());
+    let open = (R::one() - wall).max(R::lit(OPEN_SPACE_MIN));
+    let free = (fluid - R::lit(PORE_WATER_SHARE) * soil).max(R::zero());
+    let occupied = (soil + free).min(open);
+    let chi = (R::lit(CHI_GAIN) * soil / occupied).min(R::one());
     (R::one() - chi * (solid / soil))
         .max(R::lit(POROSITY_MIN))
         .min(R::one())
