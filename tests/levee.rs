@@ -222,7 +222,7 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let hist = check_dry_levee("cpu-f32", "end_time = 1.0 ");
     let (first, last) = (hist[1], *hist.last().unwrap());
     assert!(
-        // Measured: 19 → 54 (0.05 → 1 s), the landward edge 0.488 → 0.515 m (cpu-f32).
+        // Measured: 16 → 58 (0.05 → 1 s), the landward edge 0.485 → 0.525 m (cpu-f32).
         last.1 >= 2 * first.1,
         "wetted particles {} at {} s → {} at {} s: the water does not enter",
         first.1,
