@@ -177,8 +177,8 @@ fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
 
 /// The GPU engine takes the same step (its renormalised continuity is checked stage by stage
 /// against the CPU twin in tests/gpu_cpu.rs): 0.4 s, the front within 35 % and the volume
-/// within 20 % (the CPU engine: −26 % and −12 %; lavapipe runs ~7× slower than the CPU engine
-/// here).
+/// within 20 % (measured on lavapipe −20 % and −12 %; the CPU engine −26 % and −12 %; lavapipe
+/// runs ~7× slower than the CPU engine here).
 #[test]
 fn wetting_front_follows_green_ampt_gpu() {
     let (e, ev) = infiltrate("gpu", 0.01, 0.4);
