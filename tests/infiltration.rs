@@ -204,7 +204,7 @@ fn wetting_front_follows_green_ampt_gpu() {
 /// front +31 % of Green–Ampt at 0.6 s while the volume that crossed is −27 % — the front
 /// renormalised lies within 25 % (above) and behind its volume, as packed water does.
 #[test]
-fn plain_continuity_runs_away_where_water_enters_empty_pores_cpu() {
+fn plain_continuity_fails_where_water_enters_empty_pores_cpu() {
     let scene = common::case_with(
         "infiltration_2d.toml",
         &[(
