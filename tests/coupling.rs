@@ -843,3 +843,45 @@ fn free_water_slides_over_a_porous_bed_cpu_two_resolutions() {
         "without the surface share the layer still slides ({held:.4}): the key does nothing"
     );
 }
+
+/// The porosity a water particle sees, from its kernel sums (`porosity_from_sums`), where the
+/// falling head and the mixture surfaces put it (n = 0.4: solid/soil = 0.6). Inside soil and at
+/// a surface against vacuum (both sums halved, the pore water tiling its pores) it is n; beside
+/// a wall (soil and pore water fill the open 0.7) it is n; at a surface against a pond the pond
+/// fills the kernel's other half, so χ stays well under the fluid-sum χ of before session 13
+/// even when the pore water's own sum is sparse (0.6 of the soil's, as measured in the seeping
+/// column); without soil it is 1.
+#[test]
+fn porosity_from_sums_reads_the_soil_share_of_the_occupied_kernel() {
+    use sanso::cpu::coupling::porosity_from_sums as phi;
+    let n = 0.4;
+    let at = |soil: f64, fluid: f64, wall: f64| phi(soil * (1.0 - n), soil, fluid, wall);
+    assert!((at(1.0, 1.0, 0.0) - n).abs() < 1e-12, "inside soil");
+    assert!(
+        (at(1.0, 0.6, 0.0) - n).abs() < 1e-12,
+        "inside soil, sparse pore water"
+    );
+    assert!(
+        (at(0.5, 0.5, 0.0) - n).abs() < 1e-12,
+        "surface against vacuum"
+    );
+    assert!(
+        (at(0.25, 0.26, 0.0) - n).abs() < 1e-12,
+        "corner against vacuum"
+    );
+    assert!((at(0.7, 0.7, 0.3) - n).abs() < 1e-12, "beside a wall");
+    // Against a pond: soil 0.5, pore water 0.6 × 0.5, pond 0.5. The free fluid is
+    // 0.8 − 0.8 · 0.5 = 0.4, so χ = 1.25 · 0.5/0.9 = 0.694: near the open kernel's 0.625,
+    // far from the fluid sum's 1.25 · 0.5/0.8 = 0.781 that held the falling head back.
+    let pond = at(0.5, 0.5 + 0.3, 0.0);
+    let chi = 1.25 * 0.5 / 0.9;
+    assert!(
+        (pond - (1.0 - chi * (1.0 - n))).abs() < 1e-12,
+        "surface against a pond: φ = {pond}"
+    );
+    assert!(
+        pond > 1.0 - 0.781 * (1.0 - n) + 0.03,
+        "φ = {pond} reads the pond as soil"
+    );
+    assert_eq!(at(0.0, 1.0, 0.0), 1.0, "no soil");
+}

@@ -263,8 +263,8 @@ impl Scene {
 
 /// Water in the pores of soil: each fluid particle's mass and density become φ ρ0 dp^dim and
 /// φ ρ(p), with φ the porosity the engines' `fluid_porosity` will compute at t = 0 (the same
-/// kernel sums of the soil, the fluid and the walls, so the pore water starts at its intended pressure
-/// rather than at a lattice error times the water's stiffness).
+/// kernel sums of the soil, the fluid and the walls, so the pore water starts at its intended
+/// pressure rather than at a lattice error times the water's stiffness).
 fn fill_pores(scene: &mut Scene) {
     let grain: Vec<f64> = scene
         .materials

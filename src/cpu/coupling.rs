@@ -33,8 +33,9 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// layers' lattices — a kernel sum would carry a ~1 % lattice error, which the water's stiffness
 /// turns into tens of kPa), and χ_i = min(1, CHI_GAIN Σ_soil V_j W / occupied) the presence of
 /// soil, over the occupied part of the kernel (see [`porosity_from_sums`]): 1 inside it, beside
-/// walls and at its surface against vacuum, falling to 0 over a kernel width into free water. Clamped to [POROSITY_MIN, 1]. Soil: n = 1 − ρ̄/ρ_g. Walls: 1 (not
-/// porous; the fluid loops divide by it).
+/// walls and at its surface against vacuum, falling to 0 over a kernel width into free water.
+/// Clamped to [POROSITY_MIN, 1]. Soil: n = 1 − ρ̄/ρ_g. Walls: 1 (not porous; the fluid loops
+/// divide by it).
 ///
 /// Where air shares the soil (`unsaturated`), also the water saturation of fluid and soil
 /// particles, S_w = Σ_water V_j W_ij / Σ_fluid V_j W_ij (0 where no fluid is near; walls 1):
@@ -204,8 +205,8 @@ pub fn surface_share<R: Real>(phi_f: R, n: R) -> R {
 }
 
 /// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
-/// soil's kernel sum reaches 1/CHI_GAIN of the occupied kernel, so the lattices' ±2 % sum noise inside
-/// soil never shows (keep in sync with soil.wgsl).
+/// soil's kernel sum reaches 1/CHI_GAIN of the occupied kernel, so the lattices' ±2 % sum noise
+/// inside soil never shows (keep in sync with soil.wgsl).
 pub const CHI_GAIN: f64 = 1.25;
 
 /// Smallest open share of a kernel, 1 − Σ_wall V W, that bounds χ's denominator (keep in sync
