@@ -21,3 +21,4 @@ pub mod output;
 pub mod reservoir;
 pub mod sim;
 pub mod study;
+pub mod vent;

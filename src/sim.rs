@@ -556,6 +556,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                           failure: Option<String>,
                           deactivated: usize,
                           res: &crate::reservoir::ReservoirState,
+                          vent: &crate::vent::VentState,
                           events: &crate::derived::Events|
      -> Result<()> {
         let reservoir_json = scene.case.reservoir.as_ref().map(|r| {
@@ -571,7 +572,11 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         });
         // Pool particles never used are inactive but have not left the domain; air the river
         // displaced is counted apart.
-        let deactivated = deactivated.saturating_sub(res.unused(scene) + res.air_displaced);
+        let deactivated =
+            deactivated.saturating_sub(res.unused(scene) + res.air_displaced + vent.vented);
+        let vent_json = crate::vent::scene_vents(scene).then(|| {
+            json!({"air_vented": vent.vented, "first_at": vent.first_at, "out_of_soil_porosity": crate::vent::vent_porosity(scene), "units": {"first_at": "s"}})
+        });
         let probe_json: Vec<serde_json::Value> = probes_spec
             .iter()
             .zip(probes)
@@ -588,6 +593,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "counts": {"wall": counts[0], "water": counts[1], "air": counts[2], "soil": counts[3], "total": scene.n()},
             "deactivated": deactivated,
             "reservoir": reservoir_json,
+            "vent": vent_json,
             "events": events.log,
             "effects": effects,
             "passes": passes,
@@ -606,6 +612,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     };
 
     let mut reservoir = crate::reservoir::ReservoirState::new(scene);
+    let mut vent = crate::vent::VentState::default();
+    let vents = crate::vent::scene_vents(scene);
     let mut events = crate::derived::Events::new(scene);
     let soil_scene = counts[PHASE_SOIL as usize] > 0;
     let progress = Progress::new(opts.progress, n_frames);
@@ -625,6 +633,10 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         if scene.case.reservoir.is_some() {
             let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
             reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
+        }
+        if vents {
+            let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
+            vent = crate::vent::VentState::from_bytes(ck.section("vent")?)?;
         }
         eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
         (k + 1, t0, step)
@@ -646,6 +658,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                         Some(format!("{err:#}")),
                         0,
                         &reservoir,
+                        &vent,
                         &events,
                     );
                     return Err(err);
@@ -693,6 +706,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 Some(msg.clone()),
                 deact,
                 &reservoir,
+                &vent,
                 &events,
             )?;
             progress.finish();
@@ -714,12 +728,23 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 frame = HostFrame::from_engine(scene, &d, time);
             }
         }
+        // Pore air that has left the soil joins the atmosphere.
+        if vents && !cut_short {
+            let slots = crate::vent::vent_pore_air(scene, &mut vent, &mut d, t);
+            if !slots.is_empty() {
+                or_fail!(engine.write_slots(&d, &slots));
+                frame = HostFrame::from_engine(scene, &d, time);
+            }
+        }
         or_fail!(write_frame(out, k, scene, &frame)
             .with_context(|| format!("writing frame {k} in {}", out.display())));
         // The exact engine state, so that `--resume` continues bit-identically.
         let mut ck = or_fail!(engine.save_state(&d));
         if scene.case.reservoir.is_some() {
             ck.sections.push(("reservoir".into(), reservoir.to_bytes()));
+        }
+        if vents {
+            ck.sections.push(("vent".into(), vent.to_bytes()));
         }
         let frame_tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
         ck.sections.push((
@@ -794,6 +819,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             None,
             deact,
             &reservoir,
+            &vent,
             &events,
         )?;
     }
@@ -808,6 +834,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         None,
         deact,
         &reservoir,
+        &vent,
         &events,
     )?;
     Ok(RunSummary {

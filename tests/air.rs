@@ -328,3 +328,114 @@ fn bad_saturation_names_its_key() {
     let err = sanso::case::parse_case(&on_soil, &path).expect_err("soil");
     assert!(err.to_string().contains("bodies[0].saturation"), "{err}");
 }
+
+/// The atmosphere vent (`vent = true`, src/vent.rs): a periodic layer of fixed sand 5 cm deep
+/// whose pores and the 3 cm above it hold air. After the first frame the air more outside the
+/// soil than in (φ > (1 + n)/2 = 0.7) has joined the atmosphere, deactivated and counted apart
+/// from particles lost; the pore air stays, and so does the air within the soil's kernel edge.
+fn check_vent(engine: &str) {
+    let text = r#"
+[simulation]
+dim = 2
+spacing = 0.01
+h_over_spacing = 1.5
+end_time = 1e-4
+frame_interval = 1e-4
+gravity = [0.0, 0.0]
+[domain]
+min = [0.0, 0.0]
+max = [0.1, 0.1]
+periodic = ["x"]
+[materials.sand]
+phase = "soil"
+density = 1600.0
+young_modulus = 1e7
+poisson_ratio = 0.3
+elastic = true
+fixed = true
+porosity = 0.4
+hydraulic_conductivity = 1e-2
+[materials.air]
+phase = "air"
+density = 1.2
+sound_speed = 343.0
+vent = true
+[[bodies]]
+material = "sand"
+box = { min = [0.0, 0.0], max = [0.1, 0.05] }
+geostatic = false
+[[bodies]]
+material = "air"
+box = { min = [0.0, 0.0], max = [0.1, 0.08] }
+hydrostatic = false
+"#;
+    let scene = common::scene_from_text(text, "vent.toml");
+    let tag = format!("vent-{engine}");
+    let out = common::tmp_dir(&tag);
+    let Some(s) = common::run_on(engine, &scene, &out) else {
+        return;
+    };
+    let f = &s.last;
+    let air: Vec<usize> = (0..scene.n()).filter(|&i| f.phase[i] == AIR).collect();
+    let vented: Vec<usize> = air.iter().copied().filter(|&i| f.active[i] == 0).collect();
+    // Rows of air at y = 0.005 … 0.075: the top two (0.065, 0.075) are over 1.5 dp clear of the
+    // soil's top row (0.045); the pore air below 0.045 − h has only soil and pore air around it.
+    let row = |i: usize| ((f.x[i][1] - 0.005) / 0.01).round() as i64;
+    for &i in &air {
+        let r = row(i);
+        if f.active[i] == 1 {
+            assert!(
+                f.porosity[i] <= 0.7,
+                "{tag}: air at row {r} kept, φ = {}",
+                f.porosity[i]
+            );
+        }
+        if r >= 6 {
+            assert_eq!(
+                f.active[i], 0,
+                "{tag}: air at row {r} (y = {:.3}) not vented",
+                f.x[i][1]
+            );
+        }
+        if r <= 3 {
+            assert_eq!(f.active[i], 1, "{tag}: pore air at row {r} vented");
+        }
+    }
+    let doc = common::run_json(&out);
+    eprintln!(
+        "{tag}: {} of {} air particles vented; run.json: {}",
+        vented.len(),
+        air.len(),
+        doc["vent"]
+    );
+    assert_eq!(
+        doc["vent"]["air_vented"].as_u64(),
+        Some(vented.len() as u64)
+    );
+    assert_eq!(
+        doc["deactivated"].as_u64(),
+        Some(0),
+        "{tag}: vented air counted as lost"
+    );
+}
+
+#[test]
+fn air_out_of_the_soil_vents_to_the_atmosphere_cpu() {
+    check_vent("cpu-f32");
+}
+
+#[test]
+fn air_out_of_the_soil_vents_to_the_atmosphere_gpu() {
+    check_vent("gpu");
+}
+
+#[test]
+fn vent_on_a_water_names_its_key() {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/partial_saturation_2d.toml");
+    let base = std::fs::read_to_string(&path).unwrap();
+    let text = base.replacen("phase = \"water\"\n", "phase = \"water\"\nvent = true\n", 1);
+    assert_ne!(text, base);
+    let err = sanso::case::parse_case(&text, &path).expect_err("vent on water");
+    assert!(err.to_string().contains(".vent"), "{err}");
+}

@@ -557,6 +557,13 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         if let Some(mu) = m.viscosity {
             finite_pos(f, &k("viscosity"), mu)?;
         }
+        if m.vent && m.phase != PhaseName::Air {
+            return Err(CaseError::new(
+                f,
+                k("vent"),
+                "is an air key: only pore air vents to the atmosphere",
+            ));
+        }
         if !(m.artificial_viscosity.is_finite() && (0.0..=2.0).contains(&m.artificial_viscosity)) {
             return Err(CaseError::new(
                 f,
@@ -576,6 +583,18 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                     "a case with water or air needs each soil's hydraulic conductivity k [m/s] (and porosity)",
                 ));
             }
+        }
+    }
+    let porous = |m: &Material| {
+        m.phase == PhaseName::Soil && (m.porosity.is_some() || m.void_ratio.is_some())
+    };
+    if let Some((name, _)) = c.materials.iter().find(|(_, m)| m.vent) {
+        if !c.materials.values().any(porous) {
+            return Err(CaseError::new(
+                f,
+                format!("materials.{name}.vent"),
+                "vents pore air, but no soil has pores (porosity or void_ratio)",
+            ));
         }
     }
     if c.bodies.is_empty() {

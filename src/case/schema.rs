@@ -216,6 +216,12 @@ pub struct Material {
     /// Soil: the skeleton is held in place (a permeameter's fixed column). Default false.
     #[serde(default)]
     pub fixed: bool,
+    /// Air: pore air that leaves the soil joins an atmosphere at p = 0 that is not simulated.
+    /// At the end of each frame an air particle more outside the soil than in (its porosity
+    /// φ > (1 + n)/2, n the scene's least soil porosity) is deactivated and counted in
+    /// run.json (`air_vented`). For pore air with no atmosphere over the soil. Default false.
+    #[serde(default)]
+    pub vent: bool,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
