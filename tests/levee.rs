@@ -238,6 +238,68 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
     );
 }
 
+/// The dry levee with air in its pores (seed fig. 10 as the seed poses it,
+/// `cases/levee_dry_air_2d.toml`), at dp = 0.02 m to 0.3 s (the air's true sound speed makes
+/// the step 17 times the water's alone; dp = 0.01 is measured in the case's header): the
+/// water enters the riverside slope and the air gives way. Checked: nothing lost and nothing
+/// non-finite; every air particle is either in the pores or vented through the vent (none
+/// lost); the pore air landward of the crest's riverside edge (x > 0.6 m) stays under 10 % of
+/// the river's head ρ_w g 0.14 m = 137 Pa in every frame (the estimate: ≤ 90 Pa to push the
+/// air 0.5 m out at Darcy's flux; a closed levee would hold its air at the river's pressure);
+/// the wetted zone grows; a phreatic line in every frame.
+#[test]
+fn dry_levee_with_pore_air_wets_as_the_air_gives_way_cpu() {
+    let scene = common::case_with(
+        "levee_dry_air_2d.toml",
+        &[
+            ("spacing = 0.01 ", "spacing = 0.02 "),
+            ("end_time = 1.0 ", "end_time = 0.3 "),
+        ],
+    );
+    let out = common::tmp_dir("levee-dry-air-cpu-f32");
+    let s = common::run_on("cpu-f32", &scene, &out).unwrap();
+    assert!(s.last.first_non_finite().is_none());
+    let j = common::run_json(&out);
+    assert_eq!(j["status"], "completed");
+    assert_eq!(j["deactivated"], 0, "particles lost: {}", j["deactivated"]);
+    let air0 = (0..scene.n()).filter(|&i| scene.phase_of(i) == 2).count();
+    let air_now = (0..scene.n())
+        .filter(|&i| s.last.phase[i] == 2 && s.last.active[i] == 1)
+        .count();
+    let vented = j["vent"]["air_vented"].as_u64().unwrap() as usize;
+    assert_eq!(air_now + vented, air0, "air unaccounted for: {}", j["vent"]);
+    let hist = wetting_history(&out);
+    let limit = 0.1 * 1000.0 * 9.81 * 0.14;
+    for ((time, dir), h) in frame_dirs(&out).into_iter().zip(&hist) {
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let p: Vec<f32> = common::npy(&dir, "p.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let active: Vec<u8> = common::npy(&dir, "active.npy");
+        let p_far = (0..phase.len())
+            .filter(|&i| phase[i] == 2 && active[i] == 1 && x[2 * i] > 0.6)
+            .map(|i| p[i] as f64)
+            .fold(0.0, f64::max);
+        eprintln!(
+            "pore air: t = {time:.2} s: {} wetted, landward extent {:.3} m, phreatic points {}, \
+             pore air at x > 0.6 m at most {p_far:.1} Pa",
+            h.1, h.2, h.3
+        );
+        assert!(
+            p_far < limit,
+            "t = {time}: the pore air holds {p_far:.0} Pa"
+        );
+        assert!(h.3 > 5, "t = {time}: {} phreatic points in the levee", h.3);
+    }
+    let (first, last) = (hist[0], *hist.last().unwrap());
+    // Measured: 2 → 6 wetted, the far pore air at most 19 Pa, 2 vented (cpu-f32).
+    assert!(
+        last.1 > first.1,
+        "the wetted zone did not grow: {} → {}",
+        first.1,
+        last.1
+    );
+}
+
 /// What an overtopping run shows: the run.json events, the crest's surface rows' mean landward
 /// displacement [m] and the crest's settlement [m] (the drop of the highest soil over the
 /// crest's initial span, 0.625–0.725 m).
