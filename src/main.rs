@@ -331,6 +331,12 @@ fn real_main() -> Result<()> {
                     r.material, r.zone.min[0], r.zone.max[0], r.level, r.pool
                 );
             }
+            if sanso::vent::scene_vents(&scene) {
+                println!(
+                    "vent        pore air leaving the soil (φ > {:.2}) joins the atmosphere (deactivated once per frame)",
+                    sanso::vent::vent_porosity(&scene)
+                );
+            }
             println!(
                 "dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time",
                 scene.estimated_dt(),

@@ -57,7 +57,22 @@ pub fn scene_from_text(text: &str, name: &str) -> Scene {
 }
 
 pub fn tmp_dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("sanso-test-{}-{}", name, std::process::id()));
+    let tmp = std::env::temp_dir();
+    // Earlier runs' folders of this name go (each suite run would otherwise leave ~0.3 GB
+    // behind); the last run's stays until the next, for a failure to be looked at.
+    let prefix = format!("sanso-test-{name}-");
+    if let Ok(entries) = std::fs::read_dir(&tmp) {
+        for e in entries.flatten() {
+            let file = e.file_name();
+            let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+                continue;
+            };
+            if pid.parse::<u32>().is_ok() && pid != std::process::id().to_string() {
+                let _ = std::fs::remove_dir_all(e.path());
+            }
+        }
+    }
+    let d = tmp.join(format!("{prefix}{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     d
