@@ -85,6 +85,19 @@ pub struct Checkpoint {
 
 const CHECKPOINT_MAGIC: &[u8; 8] = b"SANSOCK1";
 
+/// A checkpoint section of host-side numbers (the reservoir's, the vent's, the frame tag):
+/// f64 little-endian.
+pub fn f64s_to_section(vals: &[f64]) -> Vec<u8> {
+    vals.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// The numbers of a section written by [`f64s_to_section`].
+pub fn f64s_from_section(b: &[u8]) -> Vec<f64> {
+    b.chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
 impl Checkpoint {
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = CHECKPOINT_MAGIC.to_vec();

@@ -43,14 +43,11 @@ impl ReservoirState {
             self.exhausted_at.unwrap_or(0.0),
             self.air_displaced as f64,
         ];
-        vals.iter().flat_map(|x| x.to_le_bytes()).collect()
+        crate::engine::f64s_to_section(&vals)
     }
 
     pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
-        let v: Vec<f64> = b
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-            .collect();
+        let v = crate::engine::f64s_from_section(b);
         // Three values in checkpoints written before the air count existed.
         anyhow::ensure!(
             v.len() == 3 || v.len() == 4,

@@ -747,10 +747,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             ck.sections.push(("vent".into(), vent.to_bytes()));
         }
         let frame_tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
-        ck.sections.push((
-            "frame".into(),
-            frame_tag.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        ));
+        ck.sections
+            .push(("frame".into(), crate::engine::f64s_to_section(&frame_tag)));
         or_fail!(output::write_atomic(&out.join(CHECKPOINT), &ck.to_bytes())
             .with_context(|| format!("writing {}/{CHECKPOINT}", out.display())));
         for (pi, p) in probes_spec.iter().enumerate() {
@@ -871,11 +869,7 @@ fn resume_from(
         .with_context(|| format!("reading {}/{CHECKPOINT} to resume", out.display()))?;
     let ck = crate::engine::Checkpoint::from_bytes(&bytes)?;
     engine.restore_state(&ck)?;
-    let tag: Vec<f64> = ck
-        .section("frame")?
-        .chunks_exact(8)
-        .map(|b| f64::from_le_bytes(b.try_into().unwrap()))
-        .collect();
+    let tag = crate::engine::f64s_from_section(ck.section("frame")?);
     anyhow::ensure!(tag.len() == 4, "malformed checkpoint frame tag");
     let (k, t, step, complete) = (tag[0] as usize, tag[1], tag[2] as u32, tag[3] != 0.0);
     // Keep the frames before the checkpoint's, and that one itself if it was complete.

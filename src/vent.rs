@@ -31,14 +31,11 @@ impl VentState {
             self.first_at.is_some() as u8 as f64,
             self.first_at.unwrap_or(0.0),
         ];
-        vals.iter().flat_map(|x| x.to_le_bytes()).collect()
+        crate::engine::f64s_to_section(&vals)
     }
 
     pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
-        let v: Vec<f64> = b
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-            .collect();
+        let v = crate::engine::f64s_from_section(b);
         anyhow::ensure!(v.len() == 3, "malformed checkpoint vent section");
         Ok(VentState {
             vented: v[0] as usize,
