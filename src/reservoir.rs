@@ -89,14 +89,17 @@ fn site_range(scene: &Scene, ax: usize, a: f64, b: f64) -> (i64, i64) {
 /// The active particles near the zone, binned in cells of one kernel support, for
 /// [`site_porosity`]: a fill adds few particles, but a search over every particle per new one
 /// would cost N per particle in a 10⁷-particle 3-D reach.
-struct NearZone {
+pub(crate) struct NearZone {
     support: f64,
     cells: std::collections::HashMap<[i64; 3], Vec<usize>>,
+    /// The period along each periodic axis [m] (0 elsewhere): a search near one face also
+    /// finds the particles near the opposite one, at their nearest image.
+    period: [f64; 3],
 }
 
 impl NearZone {
     /// None in scenes without soil or air: every site sees φ = 1 and has no air to displace.
-    fn new(scene: &Scene, d: &FrameData, zone: &crate::case::BoxShape) -> Option<Self> {
+    pub(crate) fn new(scene: &Scene, d: &FrameData, zone: &crate::case::BoxShape) -> Option<Self> {
         let air = crate::case::geometry::PHASE_AIR;
         if !scene
             .materials
@@ -106,9 +109,16 @@ impl NearZone {
             return None;
         }
         let support = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h).support();
+        let mut period = [0.0; 3];
+        for ax in &scene.case.domain.periodic {
+            if let Some(a) = crate::case::axis_index(ax) {
+                period[a] = scene.case.domain.max[a] - scene.case.domain.min[a];
+            }
+        }
         let mut near = NearZone {
             support,
             cells: Default::default(),
+            period,
         };
         let dim = scene.dim as usize;
         for k in 0..d.info.len() {
@@ -122,7 +132,7 @@ impl NearZone {
         Some(near)
     }
 
-    fn absolute(&self, scene: &Scene, d: &FrameData, k: usize) -> [f64; 3] {
+    pub(crate) fn absolute(&self, scene: &Scene, d: &FrameData, k: usize) -> [f64; 3] {
         let o = scene.grid_origin;
         [0, 1, 2].map(|a| o[a] + d.pos[k][a] as f64)
     }
@@ -133,7 +143,7 @@ impl NearZone {
 
     /// Call `f(k, r²)` for each active particle k closer to `w` than `radius` (≤ the support,
     /// the cell size).
-    fn for_each_within(
+    pub(crate) fn for_each_within(
         &self,
         scene: &Scene,
         d: &FrameData,
@@ -142,19 +152,42 @@ impl NearZone {
         mut f: impl FnMut(usize, f64),
     ) {
         let dim = scene.dim as usize;
-        let c = self.cell(w);
+        // The query point and, within `radius` of a periodic face, its image past the other.
+        let mut images = vec![*w];
+        let dmin = &scene.case.domain.min;
+        for a in 0..dim {
+            let p = self.period[a];
+            if p <= 0.0 {
+                continue;
+            }
+            let shift = if w[a] - dmin[a] < radius {
+                p
+            } else if dmin[a] + p - w[a] < radius {
+                -p
+            } else {
+                continue;
+            };
+            for i in 0..images.len() {
+                let mut im = images[i];
+                im[a] += shift;
+                images.push(im);
+            }
+        }
         let reach = |a: usize| if a < dim { -1..=1 } else { 0..=0 };
-        for oz in reach(2) {
-            for oy in reach(1) {
-                for ox in reach(0) {
-                    let Some(list) = self.cells.get(&[c[0] + ox, c[1] + oy, c[2] + oz]) else {
-                        continue;
-                    };
-                    for &k in list {
-                        let x = self.absolute(scene, d, k);
-                        let r2: f64 = (0..dim).map(|a| (x[a] - w[a]).powi(2)).sum();
-                        if r2 < radius * radius && d.info[k][1] & INACTIVE == 0 {
-                            f(k, r2);
+        for q in &images {
+            let c = self.cell(q);
+            for oz in reach(2) {
+                for oy in reach(1) {
+                    for ox in reach(0) {
+                        let Some(list) = self.cells.get(&[c[0] + ox, c[1] + oy, c[2] + oz]) else {
+                            continue;
+                        };
+                        for &k in list {
+                            let x = self.absolute(scene, d, k);
+                            let r2: f64 = (0..dim).map(|a| (x[a] - q[a]).powi(2)).sum();
+                            if r2 < radius * radius && d.info[k][1] & INACTIVE == 0 {
+                                f(k, r2);
+                            }
                         }
                     }
                 }
@@ -189,9 +222,25 @@ fn site_porosity(
     w: &[f64; 3],
     own_volume: f64,
 ) -> f64 {
+    porosity_without(scene, d, near, w, own_volume, |_| false)
+}
+
+/// [`site_porosity`] with the particles `left_out` says left out of the sums (those about to
+/// be deactivated); `own_volume` 0 for a particle of the frame (it is among its neighbours).
+pub(crate) fn porosity_without(
+    scene: &Scene,
+    d: &FrameData,
+    near: &NearZone,
+    w: &[f64; 3],
+    own_volume: f64,
+    left_out: impl Fn(usize) -> bool,
+) -> f64 {
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let (mut solid, mut soil, mut fluid, mut wall) = (0.0, 0.0, 0.0, 0.0);
     near.for_each_within(scene, d, w, kernel.support(), |k, r2| {
+        if left_out(k) {
+            return;
+        }
         let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
         let wk = kernel.w(r2.sqrt());
         let (mass, rho) = (d.pos[k][3] as f64, d.vel[k][3] as f64);

@@ -332,7 +332,8 @@ fn bad_saturation_names_its_key() {
 /// The atmosphere vent (`vent = true`, src/vent.rs): a periodic layer of fixed sand 5 cm deep
 /// whose pores and the 3 cm above it hold air. After the first frame the air more outside the
 /// soil than in (φ > (1 + n)/2 = 0.7) has joined the atmosphere, deactivated and counted apart
-/// from particles lost; the pore air stays, and so does the air within the soil's kernel edge.
+/// from particles lost; the pore air stays, and so does the air within the soil's kernel edge,
+/// at rest (|p| < 1 kPa after 12 steps).
 fn check_vent(engine: &str) {
     let text = r#"
 [simulation]
@@ -401,13 +402,22 @@ hydrostatic = false
             assert_eq!(f.active[i], 1, "{tag}: pore air at row {r} vented");
         }
     }
+    // The kept air stays at rest: the vent gives the fluid beside it the partial density of the
+    // porosity it sees without the vented air. Without that the top pore-air row's φ fell
+    // 0.45 → 0.40 at one step, ρ̄/φ = 1.13 ρ0 and 18.7 kPa, still 3.3 kPa after 12 steps.
+    let p_max = air
+        .iter()
+        .filter(|&&i| f.active[i] == 1)
+        .map(|&i| (f.p[i] as f64).abs())
+        .fold(0.0, f64::max);
     let doc = common::run_json(&out);
     eprintln!(
-        "{tag}: {} of {} air particles vented; run.json: {}",
+        "{tag}: {} of {} air particles vented, the kept air's |p| ≤ {p_max:.0} Pa; run.json: {}",
         vented.len(),
         air.len(),
         doc["vent"]
     );
+    assert!(p_max < 1000.0, "{tag}: the kept air rings at {p_max:.0} Pa");
     assert_eq!(
         doc["vent"]["air_vented"].as_u64(),
         Some(vented.len() as u64)
