@@ -291,7 +291,7 @@ fn dry_levee_with_pore_air_wets_as_the_air_gives_way_cpu() {
         assert!(h.3 > 5, "t = {time}: {} phreatic points in the levee", h.3);
     }
     let (first, last) = (hist[0], *hist.last().unwrap());
-    // Measured: 2 → 6 wetted, the far pore air at most 19 Pa, 2 vented (cpu-f32).
+    // Measured: 2 → 6 wetted, the far pore air at most 19 Pa, 1 vented (cpu-f32; the GPU alike).
     assert!(
         last.1 > first.1,
         "the wetted zone did not grow: {} → {}",
