@@ -307,11 +307,17 @@ fn partly_saturated_sand_drains_at_the_cubic_law_gpu() {
     check_partial_drainage("gpu");
 }
 
-#[test]
-fn bad_saturation_names_its_key() {
+/// The bundled partly saturated case, its path and text, for the key-error tests to edit.
+fn partial_saturation_case() -> (std::path::PathBuf, String) {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/partial_saturation_2d.toml");
     let base = std::fs::read_to_string(&path).unwrap();
+    (path, base)
+}
+
+#[test]
+fn bad_saturation_names_its_key() {
+    let (path, base) = partial_saturation_case();
     for bad in ["1.5", "0.0", "-0.2", "nan"] {
         let text = base.replacen("saturation = 0.5 ", &format!("saturation = {bad} "), 1);
         let err = sanso::case::parse_case(&text, &path).expect_err(bad);
@@ -441,9 +447,7 @@ fn air_out_of_the_soil_vents_to_the_atmosphere_gpu() {
 
 #[test]
 fn vent_on_a_water_names_its_key() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/partial_saturation_2d.toml");
-    let base = std::fs::read_to_string(&path).unwrap();
+    let (path, base) = partial_saturation_case();
     let text = base.replacen("phase = \"water\"\n", "phase = \"water\"\nvent = true\n", 1);
     assert_ne!(text, base);
     let err = sanso::case::parse_case(&text, &path).expect_err("vent on water");
