@@ -630,13 +630,15 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 .filter(|e| e["time"].as_f64().is_some_and(|te| te <= t0))
                 .collect();
         }
-        if scene.case.reservoir.is_some() {
+        // The host-side controls' own sections of the checkpoint.
+        if scene.case.reservoir.is_some() || vents {
             let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
-            reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
-        }
-        if vents {
-            let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
-            vent = crate::vent::VentState::from_bytes(ck.section("vent")?)?;
+            if scene.case.reservoir.is_some() {
+                reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
+            }
+            if vents {
+                vent = crate::vent::VentState::from_bytes(ck.section("vent")?)?;
+            }
         }
         eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
         (k + 1, t0, step)

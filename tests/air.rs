@@ -340,7 +340,9 @@ fn bad_saturation_names_its_key() {
 /// soil than in (φ > (1 + n)/2 = 0.7) has joined the atmosphere, deactivated and counted apart
 /// from particles lost; the pore air stays, and so does the air within the soil's kernel edge,
 /// at rest (|p| < 1 kPa after 12 steps).
-fn check_vent(engine: &str) {
+/// A periodic layer of fixed sand 5 cm deep whose pores and the 3 cm above it hold air that
+/// vents; one frame of 1e-4 s.
+fn vent_scene() -> sanso::case::Scene {
     let text = r#"
 [simulation]
 dim = 2
@@ -376,7 +378,11 @@ material = "air"
 box = { min = [0.0, 0.0], max = [0.1, 0.08] }
 hydrostatic = false
 "#;
-    let scene = common::scene_from_text(text, "vent.toml");
+    common::scene_from_text(text, "vent.toml")
+}
+
+fn check_vent(engine: &str) {
+    let scene = vent_scene();
     let tag = format!("vent-{engine}");
     let out = common::tmp_dir(&tag);
     let Some(s) = common::run_on(engine, &scene, &out) else {
@@ -443,6 +449,44 @@ fn air_out_of_the_soil_vents_to_the_atmosphere_cpu() {
 #[test]
 fn air_out_of_the_soil_vents_to_the_atmosphere_gpu() {
     check_vent("gpu");
+}
+
+/// A run stopped after its first frame and resumed vents alike: the same frames, bit for bit,
+/// and the same count (the checkpoint's vent section).
+#[test]
+fn a_resumed_venting_run_vents_alike() {
+    use sanso::cpu::CpuEngine;
+    let scene = vent_scene();
+    let (a, b) = (
+        common::tmp_dir("vent-whole"),
+        common::tmp_dir("vent-resumed"),
+    );
+    let whole = sanso::sim::RunOptions {
+        until: Some(3e-4),
+        ..common::quiet(&a)
+    };
+    sanso::sim::run(&scene, &mut CpuEngine::<f32>::new(&scene), &whole).unwrap();
+    let first = sanso::sim::RunOptions {
+        max_frames: Some(1),
+        ..common::quiet(&b)
+    };
+    sanso::sim::run(&scene, &mut CpuEngine::<f32>::new(&scene), &first).unwrap();
+    let rest = sanso::sim::RunOptions {
+        until: Some(3e-4),
+        resume: true,
+        ..common::quiet(&b)
+    };
+    sanso::sim::run(&scene, &mut CpuEngine::<f32>::new(&scene), &rest).unwrap();
+    for k in 2..=3 {
+        for name in ["x", "v", "rho", "p", "active"] {
+            let fa = std::fs::read(a.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
+            let fb = std::fs::read(b.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
+            assert!(fa == fb, "frame {k} {name}.npy differs after resume");
+        }
+    }
+    let (ja, jb) = (common::run_json(&a), common::run_json(&b));
+    assert_eq!(ja["vent"], jb["vent"]);
+    assert!(ja["vent"]["air_vented"].as_u64().unwrap() > 0);
 }
 
 #[test]
