@@ -25,6 +25,19 @@ fn porosity_of(k: u32) -> f32 {
     return 1.0;
 }
 
+// A wall in the continuity: at rest if no-slip or in a coupled scene; if free-slip, the fluid's
+// velocity along it (the Shepard mean fluid_pressure stored in the wall's vel.xyz) and none
+// across it. Twins: cpu::fluid::continuity_wall_velocity, moves_in_continuity.
+fn continuity_wall_velocity(x_wall: vec3<f32>, v_fluid: vec3<f32>) -> vec3<f32> {
+    var v = vec3<f32>(0.0);
+    if params.wall_slip == 1u || params.coupled == 1u { return v; }
+    for (var a = 0u; a < 3u; a++) {
+        let normal = x_wall[a] < params.domain_lo[a] || x_wall[a] > params.domain_hi[a];
+        if !normal { v[a] = v_fluid[a]; }
+    }
+    return v;
+}
+
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
@@ -74,7 +87,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let vj = vel[j];
                     // Walls carry their last extrapolated density in vel.w.
                     let vol_j = pos[j].w / vj.w;
-                    let v_ij = v_i - vj.xyz;
+                    var v_ij = v_i - vj.xyz;
+                    if is_wall { v_ij = v_i - continuity_wall_velocity(pos[j].xyz, vj.xyz); }
                     if params.renormalised_continuity == 1u {
                         for (var a = 0; a < 3; a++) {
                             for (var k = 0; k < 3; k++) {

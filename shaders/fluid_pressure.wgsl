@@ -1,7 +1,8 @@
 // Fluid particles: pressure from their equation of state. Wall particles: pressure
 // extrapolated from the surrounding fluid with the body-force term and, for no-slip walls, the
-// mirrored velocity (Adami, Hu & Adams 2012), and the wall density ρ(p_w) into vel.w (a wall
-// writes only its own vel.w and reads only fluid neighbours). Twin: cpu::fluid::fluid_pressure.
+// mirrored velocity (Adami, Hu & Adams 2012), and the wall density ρ(p_w) into vel.w; a
+// free-slip wall also keeps the fluid's mean velocity in vel.xyz (a wall writes only its own vel
+// and reads only fluid neighbours). Twin: cpu::fluid::fluid_pressure.
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
@@ -72,12 +73,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
+    // A free-slip wall keeps the fluid's velocity along it in vel.xyz for the next continuity
+    // sum (continuity_wall_velocity in fluid_density.wgsl); walls never move.
+    // Not in coupled scenes (twin: cpu::fluid::moves_in_continuity).
+    let free_slip = params.wall_slip != 1u && params.coupled != 1u;
     if sw > 0.0 {
         let pw = (spw + dot(params.gravity.xyz, srw)) / sw;
         pres[i] = vec4<f32>(pw, -svw / sw);
         vel[i].w = density_eos(mi, pw);
+        if free_slip { vel[i] = vec4<f32>(svw / sw, vel[i].w); }
     } else {
         pres[i] = vec4<f32>(0.0);
         vel[i].w = density_eos(mi, 0.0);
+        if free_slip { vel[i] = vec4<f32>(vec3<f32>(0.0), vel[i].w); }
     }
 }

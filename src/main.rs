@@ -309,8 +309,11 @@ fn real_main() -> Result<()> {
                 c[3]
             );
             println!(
-                "spacing     {} m, h = {} m ({:?})",
-                scene.spacing, scene.h, scene.kernel
+                "spacing     {} m, h = {} m = {} dp ({:?})",
+                short(scene.spacing),
+                short(scene.h),
+                short(scene.h / scene.spacing),
+                scene.kernel
             );
             println!(
                 "grid        {:?} cells of {:.4} m",
@@ -462,4 +465,19 @@ fn real_main() -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// A length or ratio for people: six significant digits, trailing zeros dropped (h = 1.3 dp
+/// prints 0.013, not 0.013000000000000001).
+fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let digits = (5 - x.abs().log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }

@@ -69,7 +69,13 @@ impl HostFrame {
             let id = d.info[k][0] as usize;
             let q = d.pos[k];
             f.x[id] = [o[0] + q[0] as f64, o[1] + q[1] as f64, o[2] + q[2] as f64];
-            f.v[id] = [d.vel[k][0], d.vel[k][1], d.vel[k][2]];
+            // Walls never move; a free-slip wall's vel.xyz holds the fluid's velocity along it
+            // (cpu::fluid::continuity_wall_velocity), not its own.
+            f.v[id] = if crate::model::phase_bits(d.info[k][1]) == PHASE_WALL {
+                [0.0; 3]
+            } else {
+                [d.vel[k][0], d.vel[k][1], d.vel[k][2]]
+            };
             f.rho[id] = d.vel[k][3];
             f.p[id] = d.pres[k][0];
             let mat = crate::model::material_index(d.info[k][1]);

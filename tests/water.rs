@@ -320,3 +320,85 @@ fn bad_density_diffusion_scheme_names_its_key() {
         "{msg}"
     );
 }
+
+/// The floor band's pressure error against hydrostatic, per frame from 0.1 s on, in units of
+/// ρ g H: (rms, largest), and the water's mean speed at the end.
+fn wall_stream_errors(engine: &str, dp: &str) -> (f64, f64, f64) {
+    let scene = common::case_with(
+        "wall_stream_2d.toml",
+        &[("spacing = 0.01 ", &format!("spacing = {dp} "))],
+    );
+    let out = common::tmp_dir(&format!("wall-stream-{engine}-{dp}"));
+    let Some(s) = common::run_on(engine, &scene, &out) else {
+        return (0.0, 0.0, 0.5);
+    };
+    let (rho_g, depth, dp): (f64, f64, f64) = (1000.0 * 9.81, 0.1, dp.parse().unwrap());
+    let frame_dt = scene.case.simulation.frame_interval;
+    let mut errs = Vec::new();
+    let mut u_end = 0.0;
+    for k in 0..s.frames {
+        let dir = out.join(format!("frames/{k:06}"));
+        let (x, p, phase, v): (Vec<f32>, Vec<f32>, Vec<u8>, Vec<f32>) = (
+            common::npy(&dir, "x.npy"),
+            common::npy(&dir, "p.npy"),
+            common::npy(&dir, "phase.npy"),
+            common::npy(&dir, "v.npy"),
+        );
+        let (mut sum, mut n, mut su, mut nw) = (0.0, 0, 0.0, 0);
+        for i in 0..phase.len() {
+            if phase[i] != 1 {
+                continue;
+            }
+            let y = x[2 * i + 1] as f64;
+            su += v[2 * i] as f64;
+            nw += 1;
+            if y < 3.0 * dp {
+                sum += p[i] as f64 - rho_g * (depth - y);
+                n += 1;
+            }
+        }
+        u_end = su / nw as f64;
+        if k as f64 * frame_dt >= 0.1 - 1e-9 {
+            errs.push(sum / n as f64 / (rho_g * depth));
+        }
+    }
+    let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
+    let max = errs.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+    eprintln!("wall stream {engine}, dp = {dp}: floor band p − ρg(H − y): rms {rms:.4}, max {max:.4} ρgH over {} frames; mean u at the end {u_end:.4} m/s", errs.len());
+    (rms, max, u_end)
+}
+
+/// A uniform stream over a free-slip floor stays uniform and hydrostatic (exact). At dp = 0.01
+/// the floor lattice forces the layer at its quarter-wave frequency (cases/wall_stream_2d.toml).
+/// With the walls at rest in the continuity sum the floor pressure swung by 2.06 ρgH rms (4.05
+/// at most) and the stream lost 8 % of its speed; measured with them moving with the fluid's
+/// mean velocity along the wall: 0.12 and 0.020 ρgH rms at dp = 0.01 and 0.005.
+#[test]
+fn stream_over_a_free_slip_floor_stays_hydrostatic_cpu() {
+    let rms1 = check_wall_stream("cpu-f32", "0.01", 0.2, 0.01);
+    let rms2 = check_wall_stream("cpu-f32", "0.005", 0.04, 0.005);
+    assert!(
+        rms2 < 0.5 * rms1,
+        "the error does not fall with dp: {rms1:.4} → {rms2:.4}"
+    );
+}
+
+#[test]
+fn stream_over_a_free_slip_floor_stays_hydrostatic_gpu() {
+    check_wall_stream("gpu", "0.01", 0.2, 0.01);
+}
+
+/// The floor band's error within `bound` ρgH rms (and twice that at most), the stream's speed
+/// within `speed_tol` m/s of 0.5; returns the rms.
+fn check_wall_stream(engine: &str, dp: &str, bound: f64, speed_tol: f64) -> f64 {
+    let (rms, max, u) = wall_stream_errors(engine, dp);
+    assert!(
+        rms < bound && max < 2.0 * bound,
+        "{engine}, dp = {dp}: floor pressure rings: rms {rms:.4}, max {max:.4} ρgH"
+    );
+    assert!(
+        (u - 0.5).abs() < speed_tol,
+        "{engine}, dp = {dp}: the stream's speed changed to {u:.4} m/s"
+    );
+    rms
+}

@@ -144,6 +144,13 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
         let info = s.info[i];
         if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
             s.vel[i][3] = density_eos(&p.materials[(info[1] & MATERIAL_MASK) as usize], out[i][0]);
+            if moves_in_continuity(p) {
+                // The fluid's velocity along a free-slip wall, for the next continuity sum
+                // (`continuity_wall_velocity`); walls never move, so vel.xyz is free.
+                for a in 0..3 {
+                    s.vel[i][a] = -out[i][1 + a];
+                }
+            }
         }
     }
     s.pres = out;
@@ -266,6 +273,40 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
 /// tests/infiltration.rs). Forced on, Terzaghi's consolidation does not change (1.52 % against 1.51 % at
 /// D/40).
 ///
+/// Whether free-slip walls move with the fluid in the continuity: not where walls are no-slip,
+/// and not in coupled scenes. There, in the U-tube of cases/critical_gradient_2d.toml, a water
+/// particle went through the floor at 1.17 s on both engines with it (the flow turns along the
+/// floor under fixed gravel; not understood), so coupled scenes keep their walls at rest in the
+/// sum, as before session 15 (keep in sync with fluid_pressure.wgsl and fluid_density.wgsl).
+pub fn moves_in_continuity<R: Real>(p: &Params<R>) -> bool {
+    !p.no_slip && !p.coupled
+}
+
+/// The velocity of wall particle j in fluid particle i's continuity sum: at rest on a no-slip
+/// wall and in coupled scenes ([`moves_in_continuity`]); on a free-slip wall the fluid's velocity along it (`v_fluid`, the Shepard mean of the
+/// fluid around j that the last `fluid_pressure` stored in j's `vel.xyz`) and none across it
+/// (across every face it lies beyond: corners). Why: at rest in that sum, a free-slip floor under
+/// a stream of speed u turns the wall lattice into a density forcing at u/dp
+/// (Σ_walls V_j u·∇W_ij is periodic in x/dp), which rings the layer above; at its quarter-wave
+/// resonance c/4H = u/dp the floor pressure swung by ±4 ρgH (cases/wall_stream_2d.toml). A
+/// free-slip wall resists no tangential motion, and the fluid's own velocity along it completes
+/// the kernel for the divergence along the wall. (The fluid particle's own v_i instead removed
+/// the ringing as well but not that completion: the hydrostatic tank's error at dp = 0.01 rose
+/// from 0.38 % to 0.66 %, against 0.49 % with the Shepard mean.)
+pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid: [R; 3]) -> [R; 3] {
+    let mut v = [R::zero(); 3];
+    if !moves_in_continuity(p) {
+        return v;
+    }
+    for a in 0..3 {
+        let normal = x_wall[a] < p.domain_lo[a] || x_wall[a] > p.domain_hi[a];
+        if !normal {
+            v[a] = v_fluid[a];
+        }
+    }
+    v
+}
+
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`).
@@ -320,11 +361,12 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let gw = [f * r[0], f * r[1], f * r[2]];
                 // Walls carry their density from the last extrapolation in vel.w.
                 let vol_j = s.pos[j][3] / s.vel[j][3];
-                let v_ij = [
-                    v_i[0] - s.vel[j][0],
-                    v_i[1] - s.vel[j][1],
-                    v_i[2] - s.vel[j][2],
-                ];
+                let v_j = if is_wall {
+                    continuity_wall_velocity(p, &s.pos[j], [s.vel[j][0], s.vel[j][1], s.vel[j][2]])
+                } else {
+                    [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
+                };
+                let v_ij = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
                 if p.renormalised_continuity {
                     for a in 0..3 {
                         for c in 0..3 {
