@@ -477,13 +477,7 @@ fn a_resumed_venting_run_vents_alike() {
         ..common::quiet(&b)
     };
     sanso::sim::run(&scene, &mut CpuEngine::<f32>::new(&scene), &rest).unwrap();
-    for k in 2..=3 {
-        for name in ["x", "v", "rho", "p", "active"] {
-            let fa = std::fs::read(a.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
-            let fb = std::fs::read(b.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
-            assert!(fa == fb, "frame {k} {name}.npy differs after resume");
-        }
-    }
+    common::assert_frames_identical(&a, &b, 2..=3);
     let (ja, jb) = (common::run_json(&a), common::run_json(&b));
     assert_eq!(ja["vent"], jb["vent"]);
     assert!(ja["vent"]["air_vented"].as_u64().unwrap() > 0);

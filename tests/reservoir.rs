@@ -295,13 +295,7 @@ fn a_resumed_reservoir_run_fills_alike() {
         "--until",
         "0.1",
     ]);
-    for k in 2..=5 {
-        for name in ["x", "v", "rho", "p", "active"] {
-            let fa = std::fs::read(a.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
-            let fb = std::fs::read(b.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
-            assert!(fa == fb, "frame {k} {name}.npy differs after resume");
-        }
-    }
+    common::assert_frames_identical(&a, &b, 2..=5);
     let (ja, jb) = (common::run_json(&a), common::run_json(&b));
     assert_eq!(ja["reservoir"]["used"], jb["reservoir"]["used"]);
 }

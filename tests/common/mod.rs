@@ -113,3 +113,15 @@ pub fn npy<T: npyz::Deserialize>(frame_dir: &Path, name: &str) -> Vec<T> {
     let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     npyz::NpyFile::new(&bytes[..]).unwrap().into_vec().unwrap()
 }
+
+/// Frames `frames` of two output folders hold byte-identical x, v, rho, p and active arrays (a
+/// resumed run against an uninterrupted one).
+pub fn assert_frames_identical(a: &Path, b: &Path, frames: std::ops::RangeInclusive<usize>) {
+    for k in frames {
+        for name in ["x", "v", "rho", "p", "active"] {
+            let fa = std::fs::read(a.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
+            let fb = std::fs::read(b.join(format!("frames/{k:06}/{name}.npy"))).unwrap();
+            assert!(fa == fb, "frame {k} {name}.npy differs after resume");
+        }
+    }
+}
