@@ -251,6 +251,41 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
     ]
 }
 
+/// Whether free-slip walls move with the fluid in the continuity: not where walls are no-slip,
+/// and not in coupled scenes. There, in the U-tube of cases/critical_gradient_2d.toml, a water
+/// particle went through the floor at 1.17 s on both engines with it (the flow turns along the
+/// floor under fixed gravel; not understood), so coupled scenes keep their walls at rest in the
+/// sum, as before session 15 (keep in sync with fluid_pressure.wgsl and fluid_density.wgsl).
+pub fn moves_in_continuity<R: Real>(p: &Params<R>) -> bool {
+    !p.no_slip && !p.coupled
+}
+
+/// The velocity of wall particle j in fluid particle i's continuity sum: at rest on a no-slip
+/// wall and in coupled scenes ([`moves_in_continuity`]); on a free-slip wall the fluid's
+/// velocity along it (`v_fluid`, the Shepard mean of the fluid around j that the last
+/// `fluid_pressure` stored in j's `vel.xyz`) and none across it (across every face it lies
+/// beyond: corners). Why: at rest in that sum, a free-slip floor under
+/// a stream of speed u turns the wall lattice into a density forcing at u/dp
+/// (Σ_walls V_j u·∇W_ij is periodic in x/dp), which rings the layer above; at its quarter-wave
+/// resonance c/4H = u/dp the floor pressure swung by ±4 ρgH (cases/wall_stream_2d.toml). A
+/// free-slip wall resists no tangential motion, and the fluid's own velocity along it completes
+/// the kernel for the divergence along the wall. (The fluid particle's own v_i instead removed
+/// the ringing as well but not that completion: the hydrostatic tank's error at dp = 0.01 rose
+/// from 0.38 % to 0.66 %, against 0.49 % with the Shepard mean.)
+pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid: [R; 3]) -> [R; 3] {
+    let mut v = [R::zero(); 3];
+    if !moves_in_continuity(p) {
+        return v;
+    }
+    for a in 0..3 {
+        let normal = x_wall[a] < p.domain_lo[a] || x_wall[a] > p.domain_hi[a];
+        if !normal {
+            v[a] = v_fluid[a];
+        }
+    }
+    v
+}
+
 /// The fluid density loop (continuity, DESIGN §2.3), with the half-step velocities:
 /// ρ_i ← ρ_i + dt·(ρ_i Σ V_j (v_i − v_j)·∇W_ij + D_i), where D_i is the δ-SPH density diffusion
 /// (Molteni & Colagrossi 2009) between particles of one fluid,
@@ -273,43 +308,10 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
 /// tests/infiltration.rs). Forced on, Terzaghi's consolidation does not change (1.52 % against 1.51 % at
 /// D/40).
 ///
-/// Whether free-slip walls move with the fluid in the continuity: not where walls are no-slip,
-/// and not in coupled scenes. There, in the U-tube of cases/critical_gradient_2d.toml, a water
-/// particle went through the floor at 1.17 s on both engines with it (the flow turns along the
-/// floor under fixed gravel; not understood), so coupled scenes keep their walls at rest in the
-/// sum, as before session 15 (keep in sync with fluid_pressure.wgsl and fluid_density.wgsl).
-pub fn moves_in_continuity<R: Real>(p: &Params<R>) -> bool {
-    !p.no_slip && !p.coupled
-}
-
-/// The velocity of wall particle j in fluid particle i's continuity sum: at rest on a no-slip
-/// wall and in coupled scenes ([`moves_in_continuity`]); on a free-slip wall the fluid's velocity along it (`v_fluid`, the Shepard mean of the
-/// fluid around j that the last `fluid_pressure` stored in j's `vel.xyz`) and none across it
-/// (across every face it lies beyond: corners). Why: at rest in that sum, a free-slip floor under
-/// a stream of speed u turns the wall lattice into a density forcing at u/dp
-/// (Σ_walls V_j u·∇W_ij is periodic in x/dp), which rings the layer above; at its quarter-wave
-/// resonance c/4H = u/dp the floor pressure swung by ±4 ρgH (cases/wall_stream_2d.toml). A
-/// free-slip wall resists no tangential motion, and the fluid's own velocity along it completes
-/// the kernel for the divergence along the wall. (The fluid particle's own v_i instead removed
-/// the ringing as well but not that completion: the hydrostatic tank's error at dp = 0.01 rose
-/// from 0.38 % to 0.66 %, against 0.49 % with the Shepard mean.)
-pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid: [R; 3]) -> [R; 3] {
-    let mut v = [R::zero(); 3];
-    if !moves_in_continuity(p) {
-        return v;
-    }
-    for a in 0..3 {
-        let normal = x_wall[a] < p.domain_lo[a] || x_wall[a] > p.domain_hi[a];
-        if !normal {
-            v[a] = v_fluid[a];
-        }
-    }
-    v
-}
-
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
-/// Walls take the density of their last pressure extrapolation (`fluid_pressure`).
+/// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
+/// velocity of [`continuity_wall_velocity`].
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let out: Vec<(R, R)> = (0..s.pos.len())
