@@ -236,12 +236,13 @@ fn water_ponded_on_dry_sand_stays_stable_gpu() {
 /// at t = 0 the saturation S_w the sand sees averages 0.5 within 0.01 and lies within 0.15 of
 /// it away from the seam in y (the low-discrepancy pattern through the kernel). Then the mean vertical
 /// velocity of all the water is −k S̄²/n within 5 %, S̄ the sand's mean S_w, at every frame
-/// from 0.01 s (the drag's relaxation time is ≈ 1 ms; the GPU engine stops at 0.02 s). Measured
-/// (cpu-f32): −1.4 %. With the drag at the fluid particle's own S_w (which counts its own
-/// kernel weight: water sees 0.574) it was +20 %.
+/// from 0.01 s (the drag's relaxation time is ≈ 1 ms; the GPU engine stops at 0.01 s, ten of
+/// them). Measured (cpu-f32): +0.1 % at 0.01 s, +0.9 % at 0.05 s; the GPU +0.1 % at 0.01 s.
+/// With the drag at the fluid particle's own S_w (which counts its own kernel weight: water
+/// sees 0.574) it was +20 %.
 fn check_partial_drainage(engine: &str) {
     let edits: &[(&str, &str)] = if engine == "gpu" {
-        &[("end_time = 0.05 ", "end_time = 0.02 ")]
+        &[("end_time = 0.05 ", "end_time = 0.01 ")]
     } else {
         &[]
     };

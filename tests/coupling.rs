@@ -664,25 +664,38 @@ fn critical_gradient(engine: &str) {
     );
     let tag = format!("critical-{engine}");
     let out = common::tmp_dir(&tag);
-    let Some(s) = common::run_on(engine, &scene, &out) else {
+    let frame_dir = |frame: usize| out.join("frames").join(format!("{frame:06}"));
+    // The column's sand (above the gravel, right of the partition), from frame 0.
+    let sand = || -> Vec<usize> {
+        let x0: Vec<f32> = common::npy(&frame_dir(0), "x.npy");
+        let phase0: Vec<u8> = common::npy(&frame_dir(0), "phase.npy");
+        (0..scene.n())
+            .filter(|&k| phase0[k] == SOIL && x0[2 * k] > 0.14 && x0[2 * k + 1] > 0.08)
+            .collect()
+    };
+    let sand_speed = |frame: usize, sand: &[usize]| -> f64 {
+        let v: Vec<f32> = common::npy(&frame_dir(frame), "v.npy");
+        sand.iter().map(|&k| v[2 * k + 1] as f64).sum::<f64>() / sand.len() as f64
+    };
+    const LIFT_SPEED: f64 = 2e-3; // m/s
+    // The run stops at the first 0.1 s span whose last frame is past the start-up and lifted.
+    let lifted = |_: &std::path::Path| {
+        let last = (0..).take_while(|&k| frame_dir(k).exists()).count() - 1;
+        last >= 10 && sand_speed(last, &sand()) > LIFT_SPEED
+    };
+    let Some(s) = common::run_until(engine, &scene, &out, 0.1, lifted) else {
         return;
     };
     let (rho_w, g, dp) = (1000.0, 9.81, 0.02);
     let (g_s, e) = (2650.0 / 1000.0, 0.4 / 0.6);
     let i_c = (g_s - 1.0) / (1.0 + e);
-    let frame0 = out.join("frames").join(format!("{:06}", 0));
-    let x0: Vec<f32> = common::npy(&frame0, "x.npy");
-    let phase0: Vec<u8> = common::npy(&frame0, "phase.npy");
-    let sand: Vec<usize> = (0..scene.n())
-        .filter(|&k| phase0[k] == SOIL && x0[2 * k] > 0.14 && x0[2 * k + 1] > 0.08)
-        .collect();
+    let sand = sand();
     let mut lift = None;
     let mut i_rest_max: f64 = 0.0;
     let mut history = vec![];
     for frame in 0..s.frames {
-        let dir = out.join("frames").join(format!("{frame:06}"));
+        let dir = frame_dir(frame);
         let x: Vec<f32> = common::npy(&dir, "x.npy");
-        let v: Vec<f32> = common::npy(&dir, "v.npy");
         let p: Vec<f32> = common::npy(&dir, "p.npy");
         let phase: Vec<u8> = common::npy(&dir, "phase.npy");
         let active: Vec<u8> = common::npy(&dir, "active.npy");
@@ -707,13 +720,13 @@ fn critical_gradient(engine: &str) {
             szh += z * h;
         }
         let i = -(n * szh - sz * sh) / (n * szz - sz * sz);
-        let vy = sand.iter().map(|&k| v[2 * k + 1] as f64).sum::<f64>() / sand.len() as f64;
+        let vy = sand_speed(frame, &sand);
         history.push(format!("{:.2}:{i:.3}/{:.1}", frame as f64 * 0.01, vy * 1e3));
         if frame < 10 {
             // The start-up: the geostatic stress settles against the fixed neighbours.
             continue;
         }
-        if vy > 2e-3 {
+        if vy > LIFT_SPEED {
             lift = Some((frame, i));
             break;
         }

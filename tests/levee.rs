@@ -63,10 +63,22 @@ fn yield_history(
     hist
 }
 
+/// The saturated levee (seed fig. 9) on `engine` until what is checked has happened, at most
+/// `until`: the first yield at the landside toe and none on the crest, and with `expect_climb`
+/// the landside yield 3 cm higher. Measured (cpu-f32, frames every 0.05 s): the first yield at
+/// 0.10 s at z0 = 0.005 m, 0.045 m by 0.20 s, where the run stops; the GPU alike at 0.10 s.
 fn check_levee(engine: &str, until: &str, expect_climb: bool) {
     let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
-    let Some(s) = common::run_on(engine, &scene, &out) else {
+    // What the test looks for has happened: a first yield, and (expect_climb) its climb.
+    let seen = |out: &std::path::Path| {
+        let hist = yield_history(out, &scene);
+        match hist.iter().find(|h| h.3 > 0) {
+            Some(first) => !expect_climb || hist.last().unwrap().1 >= first.1 + 0.03,
+            None => false,
+        }
+    };
+    let Some(s) = common::run_until(engine, &scene, &out, 0.05, seen) else {
         return;
     };
     assert!(s.last.first_non_finite().is_none());
@@ -187,7 +199,8 @@ fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
 fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
     let scene = common::case_with("levee_dry_2d.toml", &[("end_time = 3.0 ", until)]);
     let out = common::tmp_dir(&format!("levee-dry-{engine}"));
-    let Some(s) = common::run_on(engine, &scene, &out) else {
+    let advanced = |out: &std::path::Path| dry_levee_advanced(&wetting_history(out)).is_ok();
+    let Some(s) = common::run_until(engine, &scene, &out, 0.1, advanced) else {
         return vec![];
     };
     assert!(s.last.first_non_finite().is_none());
@@ -217,25 +230,34 @@ fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
     hist
 }
 
+/// The wetting has advanced since the first frame after the start (0.05 s): twice the wetted
+/// particles, and the front more than a spacing landward. The run stops once it has (at most
+/// 1 s; measured: 16 → 58 wetted by 1 s, the landward edge 0.485 → 0.525 m, cpu-f32).
+fn dry_levee_advanced(hist: &[(f64, usize, f64, usize)]) -> Result<(), String> {
+    let (Some(first), Some(last)) = (hist.get(1), hist.last()) else {
+        return Err("fewer than two frames".into());
+    };
+    if last.1 < 2 * first.1 {
+        return Err(format!(
+            "wetted particles {} at {} s → {} at {} s: the water does not enter",
+            first.1, first.0, last.1, last.0
+        ));
+    }
+    if last.2 <= first.2 + 0.01 {
+        return Err(format!(
+            "the front did not move landward: {:.3} → {:.3} m",
+            first.2, last.2
+        ));
+    }
+    Ok(())
+}
+
 #[test]
 fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let hist = check_dry_levee("cpu-f32", "end_time = 1.0 ");
-    let (first, last) = (hist[1], *hist.last().unwrap());
-    assert!(
-        // Measured: 16 → 58 (0.05 → 1 s), the landward edge 0.485 → 0.525 m (cpu-f32).
-        last.1 >= 2 * first.1,
-        "wetted particles {} at {} s → {} at {} s: the water does not enter",
-        first.1,
-        first.0,
-        last.1,
-        last.0
-    );
-    assert!(
-        last.2 > first.2 + 0.01, // more than a spacing
-        "the front did not move landward: {:.3} → {:.3} m",
-        first.2,
-        last.2
-    );
+    if let Err(why) = dry_levee_advanced(&hist) {
+        panic!("{why}");
+    }
 }
 
 /// The dry levee with air in its pores (seed fig. 10 as the seed poses it,

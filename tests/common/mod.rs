@@ -14,6 +14,14 @@ pub fn gpu() -> Option<GpuContext> {
         let _ = std::fs::create_dir_all(&dir);
         std::env::set_var("XDG_RUNTIME_DIR", dir);
     }
+    if std::env::var_os("LP_NUM_THREADS").is_none() {
+        // Mesa's software adapter (lavapipe, llvmpipe) spreads each dispatch over a worker per
+        // core and waits for all of them; a test's small scene leaves them mostly waiting, and
+        // the suite runs two tests at once. One worker per test: two concurrent GPU runs of the
+        // critical-gradient scene (10³ particles) took 17.6 s against 19.4 s with the default.
+        // Hardware adapters ignore it.
+        std::env::set_var("LP_NUM_THREADS", "1");
+    }
     match GpuContext::new(None) {
         Ok(c) => Some(c),
         Err(e) => {
@@ -92,15 +100,47 @@ pub fn run_json(out: &Path) -> serde_json::Value {
 /// Run `scene` into `out` on "cpu" (f64), "cpu-f32" or "gpu" (None only when GPU tests are
 /// explicitly skipped, see [`gpu`]); panics with the run's error.
 pub fn run_on(engine: &str, scene: &Scene, out: &Path) -> Option<sanso::sim::RunSummary> {
+    run_with(engine, scene, &quiet(out))
+}
+
+/// Run `scene` into `out` on `engine` (as [`run_on`]) in spans of `span` seconds, each resuming
+/// the last (bit-identical to one run, tests/restart.rs), and stop after the first span at whose
+/// end `done(out)` holds, or at the case's end time. An event-driven test (a lift, a first yield)
+/// then pays for the run up to its event, not for the case's whole span.
+pub fn run_until(
+    engine: &str,
+    scene: &Scene,
+    out: &Path,
+    span: f64,
+    done: impl Fn(&Path) -> bool,
+) -> Option<sanso::sim::RunSummary> {
+    let end = scene.case.simulation.end_time;
+    let mut opts = quiet(out);
+    let mut t = 0.0;
+    loop {
+        t = (t + span).min(end);
+        opts.until = Some(t);
+        let s = run_with(engine, scene, &opts)?;
+        if t >= end - 1e-12 || s.time < t - 1e-9 || done(out) {
+            return Some(s);
+        }
+        opts.resume = true;
+    }
+}
+
+fn run_with(
+    engine: &str,
+    scene: &Scene,
+    opts: &sanso::sim::RunOptions,
+) -> Option<sanso::sim::RunSummary> {
     use sanso::cpu::CpuEngine;
-    let opts = quiet(out);
     let r = match engine {
-        "cpu" => sanso::sim::run(scene, &mut CpuEngine::<f64>::new(scene), &opts),
-        "cpu-f32" => sanso::sim::run(scene, &mut CpuEngine::<f32>::new(scene), &opts),
+        "cpu" => sanso::sim::run(scene, &mut CpuEngine::<f64>::new(scene), opts),
+        "cpu-f32" => sanso::sim::run(scene, &mut CpuEngine::<f32>::new(scene), opts),
         "gpu" => {
             let ctx = gpu()?;
             let mut e = sanso::gpu::GpuEngine::new(ctx, scene).unwrap();
-            sanso::sim::run(scene, &mut e, &opts)
+            sanso::sim::run(scene, &mut e, opts)
         }
         other => panic!("unknown engine {other}"),
     };
