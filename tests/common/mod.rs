@@ -14,14 +14,6 @@ pub fn gpu() -> Option<GpuContext> {
         let _ = std::fs::create_dir_all(&dir);
         std::env::set_var("XDG_RUNTIME_DIR", dir);
     }
-    if std::env::var_os("LP_NUM_THREADS").is_none() {
-        // Mesa's software adapter (lavapipe, llvmpipe) spreads each dispatch over a worker per
-        // core and waits for all of them; a test's small scene leaves them mostly waiting, and
-        // the suite runs two tests at once. One worker per test: two concurrent GPU runs of the
-        // critical-gradient scene (10³ particles) took 17.6 s against 19.4 s with the default.
-        // Hardware adapters ignore it.
-        std::env::set_var("LP_NUM_THREADS", "1");
-    }
     match GpuContext::new(None) {
         Ok(c) => Some(c),
         Err(e) => {
