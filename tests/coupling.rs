@@ -677,7 +677,8 @@ fn critical_gradient(engine: &str) {
         let v: Vec<f32> = common::npy(&frame_dir(frame), "v.npy");
         sand.iter().map(|&k| v[2 * k + 1] as f64).sum::<f64>() / sand.len() as f64
     };
-    const LIFT_SPEED: f64 = 2e-3; // m/s
+    // The sand's mean upward speed that marks the lift [m/s].
+    const LIFT_SPEED: f64 = 2e-3;
     // The run stops at the first 0.1 s span whose last frame is past the start-up and lifted.
     let lifted = |_: &std::path::Path| {
         let last = (0..).take_while(|&k| frame_dir(k).exists()).count() - 1;

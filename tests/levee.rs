@@ -8,6 +8,10 @@
 
 mod common;
 
+use sanso::case::Scene;
+use sanso::sim::RunSummary;
+use std::path::{Path, PathBuf};
+
 const SOIL: u8 = 3;
 
 /// Each frame run.json lists: its time [s] and its folder.
@@ -331,10 +335,17 @@ struct Overtopping {
     settlement: f64,
 }
 
-fn overtopping_run(engine: &str, tag: &str, edits: &[(&str, &str)]) -> Option<Overtopping> {
+/// The overtopping case with `edits`, and its output folder.
+fn overtopping_scene(engine: &str, tag: &str, edits: &[(&str, &str)]) -> (Scene, PathBuf) {
     let scene = common::case_with("levee_overtopping_2d.toml", edits);
-    let out = common::tmp_dir(&format!("levee-over-{tag}-{engine}"));
-    let s = common::run_on(engine, &scene, &out)?;
+    (
+        scene,
+        common::tmp_dir(&format!("levee-over-{tag}-{engine}")),
+    )
+}
+
+/// What the run in `out` shows at its last frame `s`.
+fn overtopping_measure(scene: &Scene, out: &Path, s: &RunSummary, tag: &str) -> Overtopping {
     assert!(
         s.last.first_non_finite().is_none(),
         "{tag}: non-finite state"
@@ -363,22 +374,16 @@ fn overtopping_run(engine: &str, tag: &str, edits: &[(&str, &str)]) -> Option<Ov
         .filter(|&&i| f.active[i] == 1 && f.x[i][0] > 0.625 && f.x[i][0] < 0.725)
         .map(|&i| f.x[i][1])
         .fold(f64::MIN, f64::max);
-    let events = common::run_json(&out)["events"].as_array().unwrap().clone();
-    let r = Overtopping {
+    let events = common::run_json(out)["events"].as_array().unwrap().clone();
+    Overtopping {
         events,
         crest_shift,
         settlement: top0 - top,
-    };
-    eprintln!(
-        "{engine} {tag}: crest rows moved {:.4} m landward, crest settled {:.4} m, events {:?}",
-        r.crest_shift,
-        r.settlement,
-        r.events
-            .iter()
-            .map(|e| (e["kind"].clone(), e["time"].clone()))
-            .collect::<Vec<_>>()
-    );
-    Some(r)
+    }
+}
+
+fn overtopped(r: &Overtopping) -> bool {
+    r.events.iter().any(|e| e["kind"] == "overtopping")
 }
 
 /// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`, dp = 0.0125 m) for
@@ -398,14 +403,42 @@ fn overtopping_carries_the_crest_landward_cpu() {
         ),
         ("level = [[0.0, 0.2]]", "level = [[0.0, 0.14]]"),
     ]);
-    let (over, under) = std::thread::scope(|s| {
-        let a = s.spawn(|| overtopping_run("cpu-f32", "over", &COARSE));
-        let b = s.spawn(|| overtopping_run("cpu-f32", "under", &under));
-        (a.join().unwrap().unwrap(), b.join().unwrap().unwrap())
-    });
     let dp = 0.0125;
-    let overtopped = |r: &Overtopping| r.events.iter().any(|e| e["kind"] == "overtopping");
-    // Measured (cpu-f32): over 0.75 s, 5.45 cm, 2.04 cm; under: none, 0.98 cm, 0.45 cm.
+    let (over_scene, over_out) = overtopping_scene("cpu-f32", "over", &COARSE);
+    let (under_scene, under_out) = overtopping_scene("cpu-f32", "under", &under);
+    let carried = |r: &Overtopping| overtopped(r) && r.crest_shift > 3.0 * dp && r.settlement > dp;
+    // The two runs go side by side, a frame (0.05 s) at a time, and stop together once the
+    // overflow has carried the crest (at most 1 s): the levee without overflow is compared at
+    // the same time. Measured (cpu-f32): overtopping logged at 0.70 s; at 0.75 s the crest rows
+    // 3.96 cm landward and 1.75 cm down (4.75 and 1.91 cm by 1 s), without overflow 0.84 and
+    // 0.39 cm (0.98 and 0.44 cm by 1 s).
+    let mut t = 0.0;
+    let (over, under) = loop {
+        t = ((t + 0.05) * 20.0f64).round() / 20.0;
+        let span = |scene: &Scene, out: &Path, tag: &str| {
+            let s = common::run_span("cpu-f32", scene, out, t, t > 0.05 + 1e-9).unwrap();
+            overtopping_measure(scene, out, &s, tag)
+        };
+        let (over, under) = std::thread::scope(|s| {
+            let a = s.spawn(|| span(&over_scene, &over_out, "over"));
+            let b = s.spawn(|| span(&under_scene, &under_out, "under"));
+            (a.join().unwrap(), b.join().unwrap())
+        });
+        if t >= 1.0 - 1e-9 || carried(&over) {
+            break (over, under);
+        }
+    };
+    for (r, tag) in [(&over, "over"), (&under, "under")] {
+        eprintln!(
+            "cpu-f32 {tag} at {t:.2} s: crest rows moved {:.4} m landward, crest settled {:.4} m, events {:?}",
+            r.crest_shift,
+            r.settlement,
+            r.events
+                .iter()
+                .map(|e| (e["kind"].clone(), e["time"].clone()))
+                .collect::<Vec<_>>()
+        );
+    }
     assert!(
         overtopped(&over),
         "no overtopping logged: {:?}",

@@ -107,17 +107,30 @@ pub fn run_until(
     done: impl Fn(&Path) -> bool,
 ) -> Option<sanso::sim::RunSummary> {
     let end = scene.case.simulation.end_time;
-    let mut opts = quiet(out);
     let mut t = 0.0;
     loop {
+        let resume = t > 0.0;
         t = (t + span).min(end);
-        opts.until = Some(t);
-        let s = run_with(engine, scene, &opts)?;
+        let s = run_span(engine, scene, out, t, resume)?;
         if t >= end - 1e-12 || s.time < t - 1e-9 || done(out) {
             return Some(s);
         }
-        opts.resume = true;
     }
+}
+
+/// Run `scene` into `out` on `engine` until `until` s, from the start or (`resume`) on from
+/// the run already in `out`.
+pub fn run_span(
+    engine: &str,
+    scene: &Scene,
+    out: &Path,
+    until: f64,
+    resume: bool,
+) -> Option<sanso::sim::RunSummary> {
+    let mut opts = quiet(out);
+    opts.until = Some(until);
+    opts.resume = resume;
+    run_with(engine, scene, &opts)
 }
 
 fn run_with(
