@@ -236,7 +236,8 @@ fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
 
 /// The wetting has advanced since the first frame after the start (0.05 s): twice the wetted
 /// particles, and the front more than a spacing landward. The run stops once it has (at most
-/// 1 s; measured: 16 → 58 wetted by 1 s, the landward edge 0.485 → 0.525 m, cpu-f32).
+/// 1 s; measured, cpu-f32: 16 → 46 wetted and the landward edge 0.485 → 0.500 m by 0.70 s,
+/// where it stops; 58 and 0.525 m by 1 s).
 fn dry_levee_advanced(hist: &[(f64, usize, f64, usize)]) -> Result<(), String> {
     let (Some(first), Some(last)) = (hist.get(1), hist.last()) else {
         return Err("fewer than two frames".into());
@@ -386,12 +387,12 @@ fn overtopped(r: &Overtopping) -> bool {
     r.events.iter().any(|e| e["kind"] == "overtopping")
 }
 
-/// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`, dp = 0.0125 m) for
-/// 1 s: with the river 5 cm over the crest run.json logs "overtopping", the overflow carries
-/// the crest's surface rows landward by more than 3 spacings and the crest settles by more than
-/// one; the same levee with the river held 1 cm under its crest logs no overtopping and its
-/// crest creeps (the landside slope's own slip) by less than a third of that. The two runs go
-/// side by side.
+/// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`, dp = 0.0125 m) until
+/// the crest is carried (at most 1 s): with the river 5 cm over the crest run.json logs
+/// "overtopping", the overflow carries the crest's surface rows landward by more than 3 spacings
+/// and the crest settles by more than one; the same levee with the river held 1 cm under its
+/// crest logs no overtopping and its crest creeps (the landside slope's own slip) by less than a
+/// third of that. The two runs go side by side.
 #[test]
 fn overtopping_carries_the_crest_landward_cpu() {
     const COARSE: [(&str, &str); 1] = [("end_time = 1.5 ", "end_time = 1.0 ")];
