@@ -680,8 +680,8 @@ fn critical_gradient(engine: &str) {
     // The sand's mean upward speed that marks the lift [m/s].
     const LIFT_SPEED: f64 = 2e-3;
     // The run stops at the first 0.1 s span whose last frame is past the start-up and lifted.
-    let lifted = |_: &std::path::Path| {
-        let last = (0..).take_while(|&k| frame_dir(k).exists()).count() - 1;
+    let lifted = |_: &std::path::Path, s: &sanso::sim::RunSummary| {
+        let last = s.frames - 1;
         last >= 10 && sand_speed(last, &sand()) > LIFT_SPEED
     };
     let Some(s) = common::run_until(engine, &scene, &out, 0.1, lifted) else {

@@ -75,7 +75,7 @@ fn check_levee(engine: &str, until: &str, expect_climb: bool) {
     let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
     // What the test looks for has happened: a first yield, and (expect_climb) its climb.
-    let seen = |out: &std::path::Path| {
+    let seen = |out: &Path, _: &RunSummary| {
         let hist = yield_history(out, &scene);
         match hist.iter().find(|h| h.3 > 0) {
             Some(first) => !expect_climb || hist.last().unwrap().1 >= first.1 + 0.03,
@@ -203,7 +203,7 @@ fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
 fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
     let scene = common::case_with("levee_dry_2d.toml", &[("end_time = 3.0 ", until)]);
     let out = common::tmp_dir(&format!("levee-dry-{engine}"));
-    let advanced = |out: &std::path::Path| dry_levee_advanced(&wetting_history(out)).is_ok();
+    let advanced = |out: &Path, _: &RunSummary| dry_levee_advanced(&wetting_history(out)).is_ok();
     let Some(s) = common::run_until(engine, &scene, &out, 0.1, advanced) else {
         return vec![];
     };

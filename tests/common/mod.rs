@@ -97,14 +97,14 @@ pub fn run_on(engine: &str, scene: &Scene, out: &Path) -> Option<sanso::sim::Run
 
 /// Run `scene` into `out` on `engine` (as [`run_on`]) in spans of `span` seconds, each resuming
 /// the last (bit-identical to one run, tests/restart.rs), and stop after the first span at whose
-/// end `done(out)` holds, or at the case's end time. An event-driven test (a lift, a first yield)
+/// end `done(out, summary)` holds, or at the case's end time. An event-driven test (a lift, a first yield)
 /// then pays for the run up to its event, not for the case's whole span.
 pub fn run_until(
     engine: &str,
     scene: &Scene,
     out: &Path,
     span: f64,
-    done: impl Fn(&Path) -> bool,
+    done: impl Fn(&Path, &sanso::sim::RunSummary) -> bool,
 ) -> Option<sanso::sim::RunSummary> {
     let end = scene.case.simulation.end_time;
     let mut t = 0.0;
@@ -112,7 +112,7 @@ pub fn run_until(
         let resume = t > 0.0;
         t = (t + span).min(end);
         let s = run_span(engine, scene, out, t, resume)?;
-        if t >= end - 1e-12 || s.time < t - 1e-9 || done(out) {
+        if t >= end - 1e-12 || s.time < t - 1e-9 || done(out, &s) {
             return Some(s);
         }
     }
