@@ -170,8 +170,11 @@ pub trait Engine {
     /// Continue from a checkpoint of the same engine and precision.
     fn restore_state(&mut self, c: &Checkpoint) -> anyhow::Result<()>;
     /// Overwrite the particles at buffer positions `slots` (the engine's sorted order, as in
-    /// `d`) with their pos, vel, info, acc and pres from `d`, between frames (the reservoir's
-    /// newly filled particles). Their density compensation is reset to 0.
+    /// `d`) with their pos, vel, info, acc, pres, porosity, saturation and density compensation
+    /// from `d`, between frames (the reservoir's newly filled particles, the vent's). The next
+    /// frame of a coupled scene rebuilds the neighbour grid first (its first pass walks
+    /// neighbours), as a resume does: after this call the engine holds exactly what
+    /// [`Engine::save_state`] saves and [`Engine::restore_state`] restores.
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()>;
 }
 

@@ -6,8 +6,8 @@
 //! in vacuum, where nothing holds it up; it falls back onto the surface and lies there as a
 //! film that the next air must push through. A simulated atmosphere over a levee costs most of
 //! the particles and, at the air's sound speed, most of the time steps, and its own top
-//! surface against vacuum is the least stable part of such a scene (docs/experiments/
-//! levee_dry_air_2d.toml). The atmosphere's pressure is the pores' reference, p = 0, so an air
+//! surface against vacuum is the least stable part of such a scene (docs/VERIFICATION.md,
+//! "Tried and not taken"). The atmosphere's pressure is the pores' reference, p = 0, so an air
 //! particle outside the soil has no further effect on the soil's water and air.
 
 use crate::case::Scene;
@@ -97,6 +97,10 @@ pub fn vent_pore_air(scene: &Scene, st: &mut VentState, d: &mut FrameData, t: f6
     st.vented += vented.len();
     st.first_at.get_or_insert(t);
     changed.extend(vented);
+    // A density set anew starts without compensation.
+    for &k in &changed {
+        d.rho_lo[k] = 0.0;
+    }
     changed
 }
 

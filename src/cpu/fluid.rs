@@ -254,8 +254,8 @@ pub fn solve_moments<R: Real>(dim: u32, b: &[[R; 3]; 3], g: [R; 3]) -> [R; 3] {
 /// Whether free-slip walls move with the fluid in the continuity: not where walls are no-slip,
 /// and not in coupled scenes. There, in the U-tube of cases/critical_gradient_2d.toml, a water
 /// particle went through the floor at 1.17 s on both engines with it (the flow turns along the
-/// floor under fixed gravel; not understood), so coupled scenes keep their walls at rest in the
-/// sum, as before session 15 (keep in sync with fluid_pressure.wgsl and fluid_density.wgsl).
+/// floor under fixed gravel; not understood; f5ca496), so coupled scenes keep their walls at rest
+/// in the sum (keep in sync with fluid_pressure.wgsl and fluid_density.wgsl).
 pub fn moves_in_continuity<R: Real>(p: &Params<R>) -> bool {
     !p.no_slip && !p.coupled
 }

@@ -258,6 +258,10 @@ pub struct CpuEngine<R: Real> {
     pub params: Params<R>,
     pub state: State<R>,
     passes: Vec<Pass>,
+    /// The host wrote particles (a resume, the reservoir's fill, the vent) since the grid was
+    /// built: a coupled step's first pass (drag) walks neighbours, so the next frame rebuilds
+    /// the grid before it. The same rule on both engines keeps a resumed run bit-identical.
+    grid_stale: bool,
 }
 
 impl<R: Real> CpuEngine<R> {
@@ -269,7 +273,20 @@ impl<R: Real> CpuEngine<R> {
             params,
             state,
             passes: step_passes(scene),
+            grid_stale: false,
         }
+    }
+
+    /// The neighbour-grid stages (and the soil stress's reorder) once, whatever the dispatch
+    /// arming: the stages of the GPU's `rebuild_grid`.
+    fn rebuild_grid(&mut self) {
+        let armed = self.state.armed;
+        self.state.armed = true;
+        for pass in Pass::NEIGHBOUR_GRID.into_iter().chain([Pass::ReorderSoil]) {
+            self.stage(pass);
+        }
+        self.state.armed = armed;
+        self.grid_stale = false;
     }
 
     fn step(&mut self) {
@@ -392,6 +409,9 @@ impl<R: Real> Engine for CpuEngine<R> {
     }
 
     fn run_frame(&mut self, interval: f64) -> anyhow::Result<FrameData> {
+        if self.grid_stale && self.params.coupled {
+            self.rebuild_grid();
+        }
         self.set_frame_target(interval)?;
         // An interrupt (Ctrl-C) ends the frame early; the driver writes that state.
         while self.state.armed && !crate::sim::interrupted() {
@@ -519,8 +539,11 @@ impl<R: Real> Engine for CpuEngine<R> {
             s.acc[k] = v4(&d.acc[k]);
             s.pres[k] = v4(&d.pres[k]);
             s.rho_new[k] = l(d.vel[k][3]);
-            s.rho_lo[k] = R::zero();
+            s.porosity[k] = l(d.porosity[k]);
+            s.saturation[k] = l(d.saturation[k]);
+            s.rho_lo[k] = l(d.rho_lo[k]);
         }
+        self.grid_stale = true;
         Ok(())
     }
 
@@ -574,17 +597,7 @@ impl<R: Real> Engine for CpuEngine<R> {
             bad_step: ci[2],
         };
         s.armed = ci[3] != 0;
-        if self.params.coupled {
-            // The step's first pass (drag) walks neighbours: rebuild the grid of these
-            // positions, which were sorted when saved (so the reorder is the identity).
-            // The same stages as the GPU's rebuild_grid, whatever the dispatch arming.
-            let armed = s.armed;
-            s.armed = true;
-            for pass in Pass::NEIGHBOUR_GRID.into_iter().chain([Pass::ReorderSoil]) {
-                self.stage(pass);
-            }
-            self.state.armed = armed;
-        }
+        self.grid_stale = true;
         Ok(())
     }
 }

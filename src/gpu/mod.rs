@@ -171,6 +171,8 @@ pub struct GpuEngine {
     pub extra_readbacks: u64,
     /// Last known CFL step, to plan the number of steps of a frame.
     dt_hint: f64,
+    /// The host wrote particles since the grid was built (see `CpuEngine::grid_stale`).
+    grid_stale: bool,
     dt_estimate: f64,
     /// First particle of the upper part of the split vec4 arrays (None: one binding each).
     split_at: Option<u32>,
@@ -402,6 +404,7 @@ impl GpuEngine {
             readbacks: 0,
             extra_readbacks: 0,
             dt_hint: 0.0,
+            grid_stale: false,
             dt_estimate: scene.estimated_dt(),
             split_at,
             split_hi,
@@ -1103,6 +1106,9 @@ impl Engine for GpuEngine {
     }
 
     fn run_frame(&mut self, interval: f64) -> Result<FrameData> {
+        if self.grid_stale && self.coupled() {
+            self.rebuild_grid();
+        }
         self.set_frame_target_only(interval);
         let dt = if self.dt_hint > 0.0 {
             self.dt_hint
@@ -1278,7 +1284,8 @@ impl Engine for GpuEngine {
 
     fn save_state(&mut self, last: &FrameData) -> Result<crate::engine::Checkpoint> {
         Ok(crate::engine::Checkpoint {
-            engine: "gpu".into(),
+            // The adapter too: another adapter's arithmetic would continue the run inexactly.
+            engine: self.describe(),
             sections: vec![
                 ("clock".into(), bytemuck::bytes_of(&last.clock).to_vec()),
                 ("pos".into(), bytemuck::cast_slice(&last.pos).to_vec()),
@@ -1321,18 +1328,26 @@ impl Engine for GpuEngine {
             let rho: Vec<f32> = d.vel[a..e].iter().map(|v| v[3]).collect();
             self.put(&b.rho_new, a as u64 * 4, bytemuck::cast_slice(&rho));
             if self.coupled() {
-                let zeros = vec![0f32; e - a];
-                self.put(&b.rho_lo, a as u64 * 4, bytemuck::cast_slice(&zeros));
+                let off4 = a as u64 * 4;
+                self.put(&b.rho_lo, off4, bytemuck::cast_slice(&d.rho_lo[a..e]));
+                self.put(&b.porosity, off4, bytemuck::cast_slice(&d.porosity[a..e]));
+                if self.unsaturated() {
+                    let sat = &d.saturation[a..e];
+                    self.put(&b.saturation, off4, bytemuck::cast_slice(sat));
+                }
             }
         }
+        self.grid_stale = true;
         Ok(())
     }
 
     fn restore_state(&mut self, c: &crate::engine::Checkpoint) -> Result<()> {
         anyhow::ensure!(
-            c.engine == "gpu",
-            "the checkpoint is of engine {:?}, this run is on the GPU",
-            c.engine
+            c.engine == self.describe(),
+            "the checkpoint is of engine {:?}, this run is {:?}: resume on the engine and \
+             adapter that wrote it (another adapter's arithmetic would not continue it exactly)",
+            c.engine,
+            self.describe()
         );
         let n = self.n;
         for (name, size) in [
@@ -1397,10 +1412,8 @@ impl Engine for GpuEngine {
                 );
                 self.put(&self.buf.porosity, 0, por);
             }
-            // The step's first pass (drag) walks neighbours: rebuild the grid of these
-            // positions, which were sorted when saved (so the reorder is the identity).
-            self.rebuild_grid();
         }
+        self.grid_stale = true;
         Ok(())
     }
 }
@@ -1423,6 +1436,7 @@ impl GpuEngine {
             }
         }
         self.put(&self.buf.args, 0, &[0u8; 48]);
+        self.grid_stale = false;
     }
 
     fn set_frame_target_only(&mut self, interval: f64) {
