@@ -437,7 +437,7 @@ pub fn check_stages(
         out.extend(compare_stage(pass, &state, &g, &c));
         // A comparison of two no-ops proves nothing: stages that always change the state must.
         // (The grid stages may legitimately rebuild what the last step left when no particle
-        // changed cells.)
+        // changed cells, and walls beside a soil at rest take the same stress again.)
         let must_change = !matches!(
             pass,
             Pass::GridClear
@@ -445,6 +445,7 @@ pub fn check_stages(
                 | Pass::GridSortCells
                 | Pass::Reorder
                 | Pass::ReorderSoil
+                | Pass::SoilWalls
         );
         if must_change && c == state {
             out.push(FieldDiff {

@@ -36,28 +36,35 @@ impl ReservoirState {
     }
 
     /// The checkpoint section: next, exhausted flag, exhausted time, air displaced.
+    /// The checkpoint section: the counts, then the control series (run.json's "control" of a
+    /// resumed run goes on from it).
     pub fn to_bytes(&self) -> Vec<u8> {
-        let vals = [
+        let mut vals = vec![
             self.next as f64,
             self.exhausted_at.is_some() as u8 as f64,
             self.exhausted_at.unwrap_or(0.0),
             self.air_displaced as f64,
         ];
+        for &(t, h, lowest, added) in &self.series {
+            vals.extend([t, h, lowest, added as f64]);
+        }
         crate::engine::f64s_to_section(&vals)
     }
 
     pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
         let v = crate::engine::f64s_from_section(b);
-        // Three values in checkpoints written before the air count existed.
         anyhow::ensure!(
-            v.len() == 3 || v.len() == 4,
+            v.len() >= 4 && v.len() % 4 == 0,
             "malformed checkpoint reservoir section"
         );
         Ok(ReservoirState {
             next: v[0] as usize,
             exhausted_at: (v[1] != 0.0).then_some(v[2]),
-            air_displaced: v.get(3).map_or(0, |&a| a as usize),
-            series: vec![],
+            air_displaced: v[3] as usize,
+            series: v[4..]
+                .chunks_exact(4)
+                .map(|c| (c[0], c[1], c[2], c[3] as usize))
+                .collect(),
         })
     }
 }

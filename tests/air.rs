@@ -129,28 +129,12 @@ fn air_drag_relaxes_exactly_gpu() {
     }
 }
 
-/// The GPU runs of the scenes at rest stop early (0.02 s; the unsaturated column 0.03 s) instead
-/// of 0.05 s. The air's sound speed makes these runs ≈ 5 500 steps long, and the software
-/// adapter CI runs takes 20 ms a step at this size (4× the CPU engine). 0.02 s still holds 20 of
-/// the drag's relaxation times and spans the 0.011 s at which the wetting scene once blew up.
 /// The unsaturated column's pore pressure peaks at 0.02 s, at the table's top row (5.38 % of
-/// ρ_w g H_w on both engines with the sand's saturation of session 9; 3.95 % at 0.03 s,
-/// 2.55 % at 0.05 s; with the upwind saturation of session 10 the test's metric reads 2.65 % on
-/// the GPU at 0.03 s and 2.01 % on the CPU at 0.05 s). The CPU runs keep the full span, and tests/gpu_cpu.rs compares the two
-/// engines stage by stage.
-fn gpu_span(engine: &str, until: &'static str) -> Vec<(&'static str, &'static str)> {
-    if engine == "gpu" {
-        vec![("end_time = 0.05", until)]
-    } else {
-        vec![]
-    }
-}
-
+/// ρ_w g H_w with the drag at the sand's saturation (79404f5); 3.95 % at 0.03 s, 2.55 % at
+/// 0.05 s; with the upwind saturation (ea016ea) the test's metric reads 2.01 % at 0.05 s).
+/// tests/gpu_cpu.rs compares the GPU engine with this one on the same scene.
 fn check_unsaturated_column(engine: &str) {
-    let scene = common::case_with(
-        "unsaturated_column_2d.toml",
-        &gpu_span(engine, "end_time = 0.03"),
-    );
+    let scene = common::case_with("unsaturated_column_2d.toml", &[]);
     let tag = format!("unsaturated-{engine}");
     let Some(s) = run_on(engine, &scene, &tag) else {
         return;
@@ -195,16 +179,11 @@ fn unsaturated_column_stays_at_rest_cpu() {
     check_unsaturated_column("cpu");
 }
 
-#[test]
-fn unsaturated_column_stays_at_rest_gpu() {
-    check_unsaturated_column("gpu");
-}
-
 /// Hard case: water ponded on dry sand with pore air (`cases/wetting_2d.toml`) runs its 0.05 s
-/// (0.02 s on the GPU engine) without the watchdog (it fired at 0.011 s before the pore
+/// without the watchdog (it fired at 0.011 s before the pore
 /// pressure of water–air pairs across the soil's porosity ramp), the soil at rest (< 5 mm/s).
 fn check_wetting(engine: &str) {
-    let scene = common::case_with("wetting_2d.toml", &gpu_span(engine, "end_time = 0.02"));
+    let scene = common::case_with("wetting_2d.toml", &[]);
     let tag = format!("wetting-{engine}");
     let Some(s) = run_on(engine, &scene, &tag) else {
         return;
@@ -227,26 +206,16 @@ fn water_ponded_on_dry_sand_stays_stable_cpu() {
     check_wetting("cpu");
 }
 
-#[test]
-fn water_ponded_on_dry_sand_stays_stable_gpu() {
-    check_wetting("gpu");
-}
-
 /// `cases/partial_saturation_2d.toml`, an endless column (periodic both ways, the sand fixed):
 /// at t = 0 the saturation S_w the sand sees averages 0.5 within 0.01 and lies within 0.15 of
 /// it away from the seam in y (the low-discrepancy pattern through the kernel). Then the mean vertical
 /// velocity of all the water is −k S̄²/n within 5 %, S̄ the sand's mean S_w, at every frame
-/// from 0.01 s (the drag's relaxation time is ≈ 1 ms; the GPU engine stops at 0.01 s, ten of
-/// them). Measured (cpu-f32): +0.1 % at 0.01 s, +0.9 % at 0.05 s; the GPU +0.1 % at 0.01 s.
+/// from 0.01 s (the drag's relaxation time is ≈ 1 ms). Measured (cpu-f32): +0.1 % at 0.01 s,
+/// +0.9 % at 0.05 s.
 /// With the drag at the fluid particle's own S_w (which counts its own kernel weight: water
 /// sees 0.574) it was +20 %.
 fn check_partial_drainage(engine: &str) {
-    let edits: &[(&str, &str)] = if engine == "gpu" {
-        &[("end_time = 0.05 ", "end_time = 0.01 ")]
-    } else {
-        &[]
-    };
-    let scene = common::case_with("partial_saturation_2d.toml", edits);
+    let scene = common::case_with("partial_saturation_2d.toml", &[]);
     let tag = format!("partial-{engine}");
     let out = common::tmp_dir(&tag);
     let Some(s) = common::run_on(engine, &scene, &out) else {
@@ -301,11 +270,6 @@ fn check_partial_drainage(engine: &str) {
 #[test]
 fn partly_saturated_sand_drains_at_the_cubic_law_cpu() {
     check_partial_drainage("cpu-f32");
-}
-
-#[test]
-fn partly_saturated_sand_drains_at_the_cubic_law_gpu() {
-    check_partial_drainage("gpu");
 }
 
 /// The bundled partly saturated case, its path and text, for the key-error tests to edit.

@@ -13,7 +13,6 @@ mod common;
 use sanso::case::Scene;
 use sanso::cpu::CpuEngine;
 use sanso::engine::Engine;
-use sanso::gpu::GpuEngine;
 use sanso::sim::{run, RunSummary};
 
 const AIR: u8 = 2;
@@ -122,22 +121,6 @@ fn bubble_ratio_10_starts_like_potential_flow_cpu_two_resolutions() {
     );
 }
 
-#[test]
-fn bubble_ratio_10_gpu_matches() {
-    let Some(ctx) = common::gpu() else { return };
-    let scene = bubble(true, "spacing = 0.005 ", "end_time = 0.02 ");
-    let (a_err, area_err, _) = startup(
-        &scene,
-        &mut GpuEngine::new(ctx, &scene).unwrap(),
-        "bubble10-gpu",
-    );
-    assert!(
-        a_err.abs() < 0.10,
-        "start-up acceleration off by {a_err:.3}"
-    );
-    assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
-}
-
 /// Water and air at their true densities and the air's true sound speed: the bubble starts
 /// like potential flow, then rises and deforms (a cap with a jet from below) for 0.06 s while
 /// its area changes only by the air's compression.
@@ -192,24 +175,4 @@ fn bubble_air_water_1000_to_1_2_cpu() {
         y - 0.12 > 0.005,
         "the bubble must rise: centroid at {y:.4} m"
     );
-}
-
-#[test]
-fn bubble_air_water_1000_to_1_2_gpu() {
-    let Some(ctx) = common::gpu() else { return };
-    let scene = bubble(false, "spacing = 0.005 ", "end_time = 0.01 ");
-    let (_, area_err, s) = startup(
-        &scene,
-        &mut GpuEngine::new(ctx, &scene).unwrap(),
-        "bubble1000-gpu",
-    );
-    let (v, _, _) = light_phase(&scene, &s);
-    let a0 = startup_acceleration(&scene);
-    // At 0.01 s the acoustic start is still a larger share: the rise must have begun at a
-    // speed between half and all of a0 t.
-    assert!(
-        v > 0.5 * a0 * s.time && v < 1.05 * a0 * s.time,
-        "v = {v:.4} m/s"
-    );
-    assert!(area_err.abs() < 0.02, "area changed by {area_err:.4}");
 }

@@ -93,20 +93,6 @@ fn submerged_column_carries_its_buoyant_weight_cpu() {
     );
 }
 
-#[test]
-fn submerged_column_carries_its_buoyant_weight_gpu() {
-    let Some(ctx) = common::gpu() else { return };
-    let scene = submerged("0.025");
-    let s = run_scene(&scene, &mut GpuEngine::new(ctx, &scene).unwrap(), "sub-gpu");
-    let (sv, p) = submerged_errors(&scene, &s);
-    eprintln!(
-        "gpu dp=0.025: σ'_v row error {:.2} % of γ'H, pore pressure {:.2} %",
-        100.0 * sv,
-        100.0 * p
-    );
-    assert!(sv < 0.02 && p < 0.02, "σ'_v {sv:.4}, p {p:.4}");
-}
-
 /// A uniform mixture block (no gravity, no walls): soil at rest, water moving at v0 along x.
 fn mixture(k: f64, end: f64) -> Scene {
     let text = format!(
@@ -334,10 +320,10 @@ fn falling_head(dp: f64) -> f64 {
 
 /// Water crosses a soil's surface both ways at Darcy's rate: the falling-head permeameter's pond
 /// falls within 25 % of Darcy's law at dp = 0.01 and within 15 % at dp = 0.005, the error
-/// falling. Measured (cpu-f32) 0.855 and 0.967 of Darcy's fall. Until χ took only the free fluid
-/// into its denominator (`cpu::coupling::porosity_from_sums`, session 13) this failed: 0.515 at
-/// dp = 0.01, the pore water under the pond 2.8 kPa over hydrostatic, and dp = 0.005 stopped at
-/// 0.24 s (a particle packed at the surface): docs/VERIFICATION.md, "falling-head permeameter".
+/// falling. Measured (cpu-f32) 0.855 and 0.967 of Darcy's fall. With χ divided by the fluid's
+/// kernel sum instead of the soil's plus the free fluid's (`cpu::coupling::porosity_from_sums`,
+/// 5224650) it fails: 0.515 at dp = 0.01, the pore water under the pond 2.8 kPa over
+/// hydrostatic, and dp = 0.005 stops at 0.24 s (a particle packed at the surface).
 #[test]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
     let coarse = falling_head(0.01);
@@ -640,14 +626,6 @@ fn terzaghi_consolidation_cpu_two_resolutions() {
     }
 }
 
-#[test]
-fn terzaghi_consolidation_gpu() {
-    if common::gpu().is_none() {
-        return;
-    }
-    terzaghi("gpu", "0.02");
-}
-
 /// Critical gradient (`cases/critical_gradient_2d.toml`, at dp = 0.02 m: 10 rows over L): a
 /// reservoir rising behind an impermeable partition drives water up through a sand column; the
 /// column lifts when the gradient across it reaches i_c = (G_s − 1)/(1 + e) (0.99 here). Per
@@ -760,11 +738,6 @@ fn upward_seepage_lifts_the_column_at_the_critical_gradient_cpu() {
     critical_gradient("cpu-f32");
 }
 
-#[test]
-fn upward_seepage_lifts_the_column_at_the_critical_gradient_gpu() {
-    critical_gradient("gpu");
-}
-
 /// Per frame after the first of a `cases/surface_slide_2d.toml` run, relative errors
 /// (pore water against (q/n)(1 − e^{−t/τ}), far free water against g_y t, the free water
 /// within 3 cm of the soil's surfaces against g_y t): each the mean vertical velocity of its
@@ -862,7 +835,7 @@ fn free_water_slides_over_a_porous_bed_cpu_two_resolutions() {
 /// falling head and the mixture surfaces put it (n = 0.4: solid/soil = 0.6). Inside soil and at
 /// a surface against vacuum (both sums halved, the pore water tiling its pores) it is n; beside
 /// a wall (soil and pore water fill the open 0.7) it is n; at a surface against a pond the pond
-/// fills the kernel's other half, so χ stays well under the fluid-sum χ of before session 13
+/// fills the kernel's other half, so χ stays well under the fluid-sum χ (replaced in 5224650)
 /// even when the pore water's own sum is sparse (0.6 of the soil's, as measured in the seeping
 /// column); without soil it is 1.
 #[test]

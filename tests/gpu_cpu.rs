@@ -311,3 +311,143 @@ fn every_stage_agrees_surface_slide_with_and_without_the_share() {
         &[("drag_surface_share = true ", "drag_surface_share = false")],
     );
 }
+
+/// How far two frames of one scene are apart, over the active fluid and soil particles:
+/// positions (RMS and largest, over the spacing); velocities and pressures as the RMS of the
+/// difference over the RMS of the field, and the largest difference over the largest value; the
+/// particles active on one engine only.
+struct FrameGap {
+    x_rms: f64,
+    x_max: f64,
+    v_rms: f64,
+    v_max: f64,
+    p_rms: f64,
+    p_max: f64,
+    active_differ: usize,
+}
+
+fn frame_gap(scene: &sanso::case::Scene, a: &HostFrame, b: &HostFrame) -> FrameGap {
+    let (mut x2, mut x_max, mut count) = (0.0, 0f64, 0usize);
+    let (mut dv2, mut v2, mut dv_max, mut v_max) = (0.0, 0.0, 0f64, 0f64);
+    let (mut dp2, mut p2, mut dp_max, mut p_max) = (0.0, 0.0, 0f64, 0f64);
+    let mut active_differ = 0;
+    for i in 0..scene.n() {
+        if a.active[i] != b.active[i] {
+            active_differ += 1;
+            continue;
+        }
+        if a.active[i] == 0 || a.phase[i] == 0 {
+            continue;
+        }
+        count += 1;
+        let d2: f64 = (0..3).map(|k| (a.x[i][k] - b.x[i][k]).powi(2)).sum();
+        x2 += d2;
+        x_max = x_max.max(d2.sqrt());
+        let dv: f64 = (0..3)
+            .map(|k| (a.v[i][k] as f64 - b.v[i][k] as f64).powi(2))
+            .sum();
+        let v: f64 = (0..3).map(|k| (a.v[i][k] as f64).powi(2)).sum();
+        (dv2, v2) = (dv2 + dv, v2 + v);
+        (dv_max, v_max) = (dv_max.max(dv.sqrt()), v_max.max(v.sqrt()));
+        let (dp, p) = ((a.p[i] as f64 - b.p[i] as f64).abs(), (a.p[i] as f64).abs());
+        (dp2, p2) = (dp2 + dp * dp, p2 + p * p);
+        (dp_max, p_max) = (dp_max.max(dp), p_max.max(p));
+    }
+    let m = count.max(1) as f64;
+    // Still scenes move by far less than √(g dp): 1 % of it, not their own speed, is their scale.
+    let v_floor = (9.81 * scene.spacing).sqrt() * 1e-2;
+    // A thin layer's pressures are a few spacings' head: the head of one, ρ_w g dp, is theirs.
+    let p_floor = 1000.0 * 9.81 * scene.spacing;
+    FrameGap {
+        x_rms: (x2 / m).sqrt() / scene.spacing,
+        x_max: x_max / scene.spacing,
+        v_rms: (dv2 / m).sqrt() / (v2 / m).sqrt().max(v_floor),
+        v_max: dv_max / v_max.max(v_floor),
+        p_rms: (dp2 / m).sqrt() / (p2 / m).sqrt().max(p_floor),
+        p_max: dp_max / p_max.max(p_floor),
+        active_differ,
+    }
+}
+
+/// Every bundled scene (small: `common::SMALL_CASES`) on the GPU against cpu-f32: every stage
+/// of its step from one state (src/check.rs's tolerances), then the driver's first frames
+/// (with the reservoir's fill and the vent where the case has them; 40 to 460 steps) within:
+/// - positions 2e-3 spacing RMS and 2e-2 spacing at most: the engines' dt sequences differ in
+///   the last bits (f32 sums in the same order, but FMA contraction and the GPU's pow), which
+///   the flow amplifies over the steps (measured: at most 8e-6 RMS, 9e-5 largest);
+/// - pressures 1e-2 RMS and 0.2 at the worst particle, of the field or of ρ_w g dp (a thin
+///   layer's scale): a particle's pressure is c² times its density's difference, which
+///   positions 1e-5 dp apart change by a few 1e-4 relative (measured: at most 1.2e-3 RMS);
+/// - velocities 5e-2 RMS and 0.2 at the worst particle, of the largest speed or of 1 % of
+///   √(g dp) in a scene at rest: the lightest phase's velocity follows the pressure gradient
+///   over its own density, 1000× the water's (pore air beside pore water in wetting_2d:
+///   2.2e-2 RMS, 9e-2 at one particle; every other scene 3e-3 RMS or less);
+/// - the same particles active (deactivation is a threshold: one particle in a thousand at it
+///   on one engine only is allowed);
+/// - at most frames + 3 host readbacks on the GPU (one per frame; a frame whose step shrank
+///   tops up once).
+/// The physics of each scene is verified on the CPU engine by its own test (docs/VERIFICATION.md).
+#[test]
+fn every_bundled_scene_runs_alike_on_both_engines() {
+    if common::gpu().is_none() {
+        return;
+    }
+    common::bundled_cases();
+    let mut bad = vec![];
+    for &(case, edits, interval) in common::SMALL_CASES {
+        let started = std::time::Instant::now();
+        let mut scene = common::case_with(case, edits);
+        let mut gpu = GpuEngine::new(common::gpu().unwrap(), &scene).unwrap();
+        let mut cpu = CpuEngine::<f32>::new(&scene);
+        let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
+        bad.extend(failures(&diffs).into_iter().map(|f| format!("{case}: {f}")));
+        for p in sanso::effects::step_passes(&scene) {
+            if !diffs.iter().any(|d| d.stage == p.name()) {
+                bad.push(format!("{case}: stage {} not compared", p.name()));
+            }
+        }
+        scene.case.simulation.frame_interval = interval;
+        scene.case.simulation.end_time = 2.0 * interval;
+        let dir = common::tmp_dir(&format!("alike-{}", case.trim_end_matches(".toml")));
+        let c = common::run_on("cpu-f32", &scene, &dir.join("cpu")).unwrap();
+        let g = common::run_on("gpu", &scene, &dir.join("gpu")).unwrap();
+        let gap = frame_gap(&scene, &c.last, &g.last);
+        eprintln!(
+            "{case:<28} {:>6} particles, {:>5} steps: x {:.1e} rms {:.1e} max dp, v {:.1e} rms \
+             {:.1e} max, p {:.1e} rms {:.1e} max, active differ {}, readbacks {} for {} frames \
+             ({:.1} s)",
+            scene.n(),
+            c.steps,
+            gap.x_rms,
+            gap.x_max,
+            gap.v_rms,
+            gap.v_max,
+            gap.p_rms,
+            gap.p_max,
+            gap.active_differ,
+            g.readbacks,
+            g.frames,
+            started.elapsed().as_secs_f64()
+        );
+        let checks = [
+            ("x rms [dp]", gap.x_rms, 2e-3),
+            ("x max [dp]", gap.x_max, 2e-2),
+            ("v rms", gap.v_rms, 5e-2),
+            ("v max", gap.v_max, 0.2),
+            ("p rms", gap.p_rms, 1e-2),
+            ("p max", gap.p_max, 0.2),
+            (
+                "active differ",
+                gap.active_differ as f64,
+                (scene.n() / 1000) as f64,
+            ),
+            ("readbacks", g.readbacks as f64, (g.frames + 3) as f64),
+        ];
+        for (what, value, bound) in checks {
+            if value > bound {
+                bad.push(format!("{case}: {what} {value:.3e} > {bound:.1e}"));
+            }
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}

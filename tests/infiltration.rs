@@ -175,28 +175,6 @@ fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
     }
 }
 
-/// The GPU engine takes the same step (its renormalised continuity is checked stage by stage
-/// against the CPU twin in tests/gpu_cpu.rs): 0.4 s, the front within 35 % and the volume
-/// within 20 % (measured on lavapipe −20 % and −12 %; the CPU engine −26 % and −12 %; lavapipe
-/// runs ~7× slower than the CPU engine here).
-#[test]
-fn wetting_front_follows_green_ampt_gpu() {
-    let (e, ev) = infiltrate("gpu", 0.01, 0.4);
-    if e.is_empty() {
-        return;
-    }
-    assert!(
-        e[1].abs() < 0.35,
-        "gpu: t = 0.4 s: front {:.1} %",
-        100.0 * e[1]
-    );
-    assert!(
-        ev[1].abs() < 0.20,
-        "gpu: t = 0.4 s: volume {:.1} %",
-        100.0 * ev[1]
-    );
-}
-
 /// Why the continuity is renormalised in coupled scenes: with the plain divergence the first
 /// rows of water to enter the empty pores see neighbours on one side only. Their density
 /// error either drives the pressure that throws the pond out (or trips the watchdog), or, as

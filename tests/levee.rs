@@ -70,7 +70,7 @@ fn yield_history(
 /// The saturated levee (seed fig. 9) on `engine` until what is checked has happened, at most
 /// `until`: the first yield at the landside toe and none on the crest, and with `expect_climb`
 /// the landside yield 3 cm higher. Measured (cpu-f32, frames every 0.05 s): the first yield at
-/// 0.10 s at z0 = 0.005 m, 0.045 m by 0.20 s, where the run stops; the GPU alike at 0.10 s.
+/// 0.10 s at z0 = 0.005 m, 0.045 m by 0.20 s, where the run stops.
 fn check_levee(engine: &str, until: &str, expect_climb: bool) {
     let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
@@ -124,11 +124,6 @@ fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
     check_levee("cpu-f32", "end_time = 0.3 ", true);
 }
 
-#[test]
-fn saturated_levee_first_yields_at_the_landside_toe_gpu() {
-    check_levee("gpu", "end_time = 0.15 ", false);
-}
-
 /// Hard case (issue 6): the river rises by half the levee's height (0.075 m) in one 0.01 s
 /// control period and the run stays finite (no watchdog, no NaN) while the surge hits the
 /// riverside slope.
@@ -163,11 +158,6 @@ fn sudden_rise(engine: &str, until: &str) {
 #[test]
 fn sudden_rise_of_half_the_height_stays_stable_cpu() {
     sudden_rise("cpu-f32", "end_time = 0.2 ");
-}
-
-#[test]
-fn sudden_rise_of_half_the_height_stays_stable_gpu() {
-    sudden_rise("gpu", "end_time = 0.05 ");
 }
 
 /// Per frame of a dry-levee run: (time, wetted particles — water inside the soil, φ < 0.7 —,

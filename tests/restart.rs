@@ -321,3 +321,144 @@ fn a_killed_writer_leaves_no_partial_npy() {
     )
     .expect("run.json is whole");
 }
+
+/// Every file of every frame folder of two runs, byte for byte (frame k of `a` against `b`).
+fn assert_frame_folders_identical(tag: &str, a: &Path, b: &Path) {
+    let frames = |o: &Path| {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(o.join("frames"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        v.sort();
+        v
+    };
+    let (fa, fb) = (frames(a), frames(b));
+    assert!(fa.len() >= 2, "{tag}: only {} frames", fa.len());
+    assert_eq!(fa.len(), fb.len(), "{tag}: frame counts differ");
+    for (da, db) in fa.iter().zip(&fb) {
+        let mut names: Vec<_> = std::fs::read_dir(da)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        names.sort();
+        for name in names {
+            let x = std::fs::read(da.join(&name)).unwrap();
+            let y = std::fs::read(db.join(&name))
+                .unwrap_or_else(|e| panic!("{tag}: {}: {e}", db.join(&name).display()));
+            assert!(
+                x == y,
+                "{tag}: {}/{} differs after resume",
+                da.file_name().unwrap().to_string_lossy(),
+                name.to_string_lossy()
+            );
+        }
+    }
+}
+
+/// A bundled case for a resume test: `edits` to its text (a coarser spacing), frames every
+/// `interval` s, ending at `end` s.
+fn resume_scene(case: &str, edits: &[(&str, &str)], interval: f64, end: f64) -> sanso::case::Scene {
+    let mut scene = common::case_with(case, edits);
+    scene.case.simulation.frame_interval = interval;
+    scene.case.simulation.end_time = end;
+    scene
+}
+
+/// Run `scene` straight to its end and again stopped at each of `stops` [s] and resumed there:
+/// every frame file of the two runs is identical. Where `must_fill`, the reservoir must have
+/// filled at one of the stops (its checkpoint then holds particles the host wrote), or the test
+/// would not test that.
+fn resumes_alike(
+    engine: &str,
+    case: &str,
+    scene: &sanso::case::Scene,
+    stops: &[f64],
+    must_fill: bool,
+) {
+    let tag = format!("{case} on {engine}");
+    let dir = common::tmp_dir(&format!(
+        "resume-all-{engine}-{}",
+        case.trim_end_matches(".toml")
+    ));
+    let (a, b) = (dir.join("straight"), dir.join("resumed"));
+    let end = scene.case.simulation.end_time;
+    let Some(sa) = common::run_span(engine, scene, &a, end, false) else {
+        return;
+    };
+    for (i, &t) in stops.iter().chain([end].iter()).enumerate() {
+        common::run_span(engine, scene, &b, t, i > 0);
+    }
+    assert!(
+        (sa.time - end).abs() < 1e-9,
+        "{tag}: ended at {} s",
+        sa.time
+    );
+    assert_frame_folders_identical(&tag, &a, &b);
+    let (ja, jb) = (common::run_json(&a), common::run_json(&b));
+    for key in ["deactivated", "reservoir", "vent", "events", "probes"] {
+        assert_eq!(
+            ja[key], jb[key],
+            "{tag}: run.json {key} differs after resume"
+        );
+    }
+    let steps = |j: &serde_json::Value| -> Vec<u64> {
+        let f = j["frames"].as_array().unwrap();
+        f.iter().map(|f| f["step"].as_u64().unwrap()).collect()
+    };
+    assert_eq!(steps(&ja), steps(&jb), "{tag}: step counts differ");
+    if must_fill {
+        let control = ja["reservoir"]["control"].as_array().unwrap();
+        let filled_at_a_stop = control.iter().any(|c| {
+            c["added"].as_u64().unwrap() > 0
+                && stops
+                    .iter()
+                    .any(|s| (c["time"].as_f64().unwrap() - s).abs() < 1e-9)
+        });
+        assert!(
+            filled_at_a_stop,
+            "{tag}: no fill at a stop {stops:?}: {control:?}"
+        );
+    }
+}
+
+/// Every bundled case resumes bit for bit on the CPU engine (f64, the default precision),
+/// stopped after each of its first two frames (`common::SMALL_CASES`: coarse, short); the
+/// reservoir cases run on to a fill and are stopped right after it, where the host has written
+/// particles that the checkpoint must carry (a fill followed by a resume differed from the
+/// next frame on until write_slots carried the porosity and the next frame rebuilt the grid,
+/// 8c2819b).
+#[test]
+fn every_bundled_case_resumes_bit_identically_cpu() {
+    // Reservoir cases: (case, frame interval [s], stops [s], end [s]) with a fill at a stop.
+    let fills: &[(&str, f64, &[f64], f64)] = &[
+        ("critical_gradient_2d.toml", 0.01, &[0.13], 0.15),
+        ("levee_dry_2d.toml", 0.05, &[0.05, 0.1], 0.15),
+        ("levee_saturated_2d.toml", 0.05, &[0.05, 0.1], 0.15),
+        ("reservoir_2d.toml", 0.02, &[0.02, 0.04], 0.06),
+    ];
+    common::bundled_cases();
+    for &(case, edits, interval) in common::SMALL_CASES {
+        let started = Instant::now();
+        let fill = fills.iter().find(|f| f.0 == case);
+        let (interval, stops, end) = match fill {
+            Some(&(_, i, stops, end)) => (i, stops.to_vec(), end),
+            None => (interval, vec![interval, 2.0 * interval], 3.0 * interval),
+        };
+        let scene = resume_scene(case, edits, interval, end);
+        resumes_alike("cpu", case, &scene, &stops, fill.is_some());
+        eprintln!(
+            "{case}: {} particles, {:.1} s",
+            scene.n(),
+            started.elapsed().as_secs_f64()
+        );
+    }
+}
+
+/// A coupled scene with a reservoir resumes bit for bit on the GPU, stopped right after a fill.
+#[test]
+fn a_coupled_run_resumed_after_a_fill_is_bit_identical_gpu() {
+    let case = "critical_gradient_2d.toml";
+    let edits = common::SMALL_CASES.iter().find(|c| c.0 == case).unwrap().1;
+    let scene = resume_scene(case, edits, 0.01, 0.15);
+    resumes_alike("gpu", case, &scene, &[0.13], true);
+}

@@ -104,22 +104,6 @@ fn geostatic_column_cpu_two_resolutions() {
     );
 }
 
-#[test]
-fn geostatic_column_gpu_two_resolutions() {
-    let mut errs = vec![];
-    for dp in ["0.05", "0.025"] {
-        let Some(ctx) = common::gpu() else { return };
-        let scene = column(dp);
-        let s = run_scene(
-            &scene,
-            &mut GpuEngine::new(ctx, &scene).unwrap(),
-            &format!("geo-gpu-{dp}"),
-        );
-        errs.push(check_geostatic(&format!("gpu dp={dp}"), &scene, &s));
-    }
-    assert!(errs[1] < errs[0], "σ_v error does not fall: {errs:?}");
-}
-
 /// Starting at the geostatic stress (K0 = ν/(1−ν)) with no damping, the column stays at rest:
 /// after 10 ms its fastest particle moves at < 0.5 % of the speed a free fall would reach (g t),
 /// and ≥ 20× slower than the same column started from zero stress (which rings as the
@@ -331,25 +315,6 @@ fn slope_stands_below_phi_and_slides_above_cpu() {
     );
 }
 
-#[test]
-fn slope_stands_below_phi_and_slides_above_gpu() {
-    if common::gpu().is_none() {
-        return;
-    }
-    let stand = slope_motion(PHI_DEG - 3.0, "gpu", "0.01", "0.3");
-    let slide = slope_motion(PHI_DEG + 3.0, "gpu", "0.01", "0.3");
-    assert!(
-        stand < 0.04,
-        "the φ − 3° slope moved {:.1} % of H",
-        100.0 * stand
-    );
-    assert!(
-        slide > 0.10,
-        "the φ + 3° slope moved only {:.1} % of H",
-        100.0 * slide
-    );
-}
-
 /// (top of the soil / H0, toe runout / L0) after the collapse.
 fn collapse(engine: &mut dyn Engine, scene: &Scene, tag: &str) -> (f64, f64) {
     let s = run_scene(scene, engine, tag);
@@ -384,7 +349,7 @@ fn collapse_scene() -> Scene {
 }
 
 #[test]
-fn column_collapse_keeps_its_top_and_runs_out_on_both_engines() {
+fn column_collapse_keeps_its_top_and_runs_out_cpu() {
     let scene = collapse_scene();
     let (dtop, run) = collapse(&mut CpuEngine::<f64>::new(&scene), &scene, "collapse-cpu");
     assert!(
@@ -393,18 +358,6 @@ fn column_collapse_keeps_its_top_and_runs_out_on_both_engines() {
         100.0 * dtop
     );
     assert!(run > 0.25, "cpu: the toe ran out only {:.2} L0", run);
-    let Some(ctx) = common::gpu() else { return };
-    let (dtop, run) = collapse(
-        &mut GpuEngine::new(ctx, &scene).unwrap(),
-        &scene,
-        "collapse-gpu",
-    );
-    assert!(
-        dtop < 0.05,
-        "gpu: the top moved {:.1} % of H0",
-        100.0 * dtop
-    );
-    assert!(run > 0.25, "gpu: the toe ran out only {:.2} L0", run);
 }
 
 /// Bad soil values give an error naming the key.
@@ -514,7 +467,7 @@ fn soil_scenes_run_only_their_passes() {
 }
 
 /// The seed's stiff soil (E = 100 MPa, plastic) in a walled column for 10^5 steps on the CPU
-/// (10^4 on the GPU, whose per-step cost on a software adapter is ~4 ms): no NaN, and the kinetic
+/// engine (tests/gpu_cpu.rs compares the GPU engine with it on this scene): no NaN, and the kinetic
 /// energy stays far below the potential energy the column could release (bounded, no growth).
 #[test]
 fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
@@ -565,12 +518,4 @@ fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
     let scene = stiff(1e5);
     let s = run_scene(&scene, &mut CpuEngine::<f32>::new(&scene), "stiff-cpu");
     check(&scene, &s, "cpu-f32", 1e5);
-    let Some(ctx) = common::gpu() else { return };
-    let scene = stiff(1e4);
-    let s = run_scene(
-        &scene,
-        &mut GpuEngine::new(ctx, &scene).unwrap(),
-        "stiff-gpu",
-    );
-    check(&scene, &s, "gpu", 1e4);
 }

@@ -7,7 +7,6 @@ mod common;
 use sanso::case::Scene;
 use sanso::cpu::CpuEngine;
 use sanso::engine::Engine;
-use sanso::gpu::GpuEngine;
 use sanso::sim::{run, RunSummary};
 
 fn run_scene(scene: &Scene, engine: &mut dyn Engine, tag: &str) -> RunSummary {
@@ -123,26 +122,6 @@ fn still_water_at_h_1_5_stays_at_rest_with_the_wendland_kernel_cpu() {
     );
 }
 
-#[test]
-fn hydrostatic_tank_gpu_matches_exact_pressure() {
-    let Some(ctx) = common::gpu() else { return };
-    let scene = hydrostatic("0.02", "0.6");
-    let mut e = GpuEngine::new(ctx, &scene).unwrap();
-    let s = run_scene(&scene, &mut e, "hs-gpu");
-    let (err, v) = hydrostatic_error(&scene, &s);
-    eprintln!("hydrostatic {}: error {err:.4}, speed {v:.4}", e.describe());
-    assert!(err < 0.02, "pressure error {err:.4} ≥ 2 %");
-    assert!(v < 0.01, "speeds have not decayed: {v:.4} √(gH)");
-    // One round trip per frame plus at most a few top-ups, never one per step.
-    assert!(
-        s.readbacks <= s.frames as u64 + 3,
-        "{} readbacks for {} frames, {} steps",
-        s.readbacks,
-        s.frames,
-        s.steps
-    );
-}
-
 /// Largest relative error of the simulated front against the experiment over its range.
 fn front_error(s: &RunSummary) -> f64 {
     // The metric of `sanso study accuracy` (sanso::study::front_errors).
@@ -166,19 +145,6 @@ fn dam_break_front_cpu_matches_martin_moyce() {
         &[("end_time = 0.3 ", "end_time = 0.25 ")],
     );
     let s = run_scene(&scene, &mut CpuEngine::<f64>::new(&scene), "db-cpu");
-    let e = front_error(&s);
-    assert!(e < 0.10, "front error {:.1} % ≥ 10 %", 100.0 * e);
-}
-
-#[test]
-fn dam_break_front_gpu_matches_martin_moyce() {
-    let Some(ctx) = common::gpu() else { return };
-    let scene = common::case_with(
-        "dam_break_2d.toml",
-        &[("end_time = 0.3 ", "end_time = 0.25 ")],
-    );
-    let mut g = GpuEngine::new(ctx, &scene).unwrap();
-    let s = run_scene(&scene, &mut g, "db-gpu");
     let e = front_error(&s);
     assert!(e < 0.10, "front error {:.1} % ≥ 10 %", 100.0 * e);
 }
@@ -381,11 +347,6 @@ fn stream_over_a_free_slip_floor_stays_hydrostatic_cpu() {
         rms2 < 0.5 * rms1,
         "the error does not fall with dp: {rms1:.4} → {rms2:.4}"
     );
-}
-
-#[test]
-fn stream_over_a_free_slip_floor_stays_hydrostatic_gpu() {
-    check_wall_stream("gpu", "0.01", 0.2, 0.01);
 }
 
 /// The floor band's error within `bound` ρgH rms (and twice that at most), the stream's speed

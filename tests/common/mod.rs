@@ -170,3 +170,67 @@ pub fn assert_frames_identical(a: &Path, b: &Path, frames: std::ops::RangeInclus
         }
     }
 }
+
+/// Every bundled case, made small for the tests that run them all (resume, GPU against CPU):
+/// (file, edits to its text, a short frame interval [s]). The edits coarsen the spacing where
+/// the bundled one costs more than a few seconds; a test fails when a bundled case is missing.
+pub const SMALL_CASES: &[(&str, &[(&str, &str)], f64)] = &[
+    ("bubble_2d.toml", &[FINE], 0.002),
+    ("column_collapse_2d.toml", &[FINE], 0.01),
+    ("consolidation_1d.toml", &[], 0.002),
+    ("critical_gradient_2d.toml", &[COARSE], 0.01),
+    ("dam_break_2d.toml", &[FINE], 0.01),
+    (
+        "dam_break_3d.toml",
+        &[("\nspacing = 0.01 ", "\nspacing = 0.025 ")],
+        0.01,
+    ),
+    ("falling_head_2d.toml", &[], 0.01),
+    ("hydrostatic_2d.toml", &[COARSE], 0.01),
+    ("infiltration_2d.toml", &[], 0.01),
+    ("infiltration_air_2d.toml", &[], 0.002),
+    ("interface_flow_2d.toml", &[], 0.01),
+    (
+        "levee_3d.toml",
+        &[("\nspacing = 0.01 ", "\nspacing = 0.05 ")],
+        0.01,
+    ),
+    ("levee_dry_2d.toml", &[COARSE], 0.01),
+    ("levee_dry_air_2d.toml", &[COARSE], 0.002),
+    (
+        "levee_overtopping_2d.toml",
+        &[("\nspacing = 0.0125 ", "\nspacing = 0.025 ")],
+        0.01,
+    ),
+    ("levee_saturated_2d.toml", &[COARSE], 0.01),
+    ("partial_saturation_2d.toml", &[], 0.002),
+    ("permeameter_2d.toml", &[], 0.005),
+    ("reservoir_2d.toml", &[COARSE], 0.01),
+    ("slope_2d.toml", &[FINE], 0.01),
+    ("soil_column_2d.toml", &[], 0.01),
+    ("submerged_column_2d.toml", &[], 0.01),
+    ("surface_slide_2d.toml", &[], 0.01),
+    ("unsaturated_column_2d.toml", &[], 0.002),
+    ("wall_stream_2d.toml", &[], 0.0025),
+    ("wetting_2d.toml", &[], 0.002),
+];
+const COARSE: (&str, &str) = ("\nspacing = 0.01 ", "\nspacing = 0.02 ");
+const FINE: (&str, &str) = ("\nspacing = 0.005 ", "\nspacing = 0.01 ");
+
+/// The bundled case files (names), for tests that must cover them all.
+pub fn bundled_cases() -> Vec<String> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases");
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml"))
+        .collect();
+    v.sort();
+    for name in &v {
+        assert!(
+            SMALL_CASES.iter().any(|c| c.0 == name),
+            "cases/{name} is bundled but not in tests/common SMALL_CASES"
+        );
+    }
+    v
+}
