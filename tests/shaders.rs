@@ -148,3 +148,113 @@ fn shared_structs_match_rust_layouts() {
         std::mem::offset_of!(Clock, bad_elapsed)
     );
 }
+
+/// A naga type as WGSL writes it (`array<vec4<f32>>`, `array<u32, 12>`, a struct's name).
+fn wgsl_type(module: &naga::Module, ty: naga::Handle<naga::Type>) -> String {
+    use naga::{ArraySize, ScalarKind, TypeInner};
+    let scalar = |s: naga::Scalar| {
+        let k = match s.kind {
+            ScalarKind::Float => "f",
+            ScalarKind::Uint => "u",
+            ScalarKind::Sint => "i",
+            ScalarKind::Bool => return "bool".to_string(),
+            _ => "?",
+        };
+        format!("{k}{}", s.width * 8)
+    };
+    let t = &module.types[ty];
+    match &t.inner {
+        TypeInner::Scalar(s) => scalar(*s),
+        TypeInner::Atomic(s) => format!("atomic<{}>", scalar(*s)),
+        TypeInner::Vector { size, scalar: s } => format!("vec{}<{}>", *size as u8, scalar(*s)),
+        TypeInner::Array { base, size, .. } => match size {
+            ArraySize::Constant(n) => format!("array<{}, {n}>", wgsl_type(module, *base)),
+            _ => format!("array<{}>", wgsl_type(module, *base)),
+        },
+        TypeInner::Struct { .. } => t.name.clone().unwrap_or_default(),
+        other => format!("{other:?}"),
+    }
+}
+
+/// Every stage's `@binding` declarations, reflected with naga, are the stage table's
+/// (src/gpu/stages.rs): the same count, and binding k + 1 of the table's k-th buffer with its
+/// name, element type and access. The engine builds its bind groups from the table, so a
+/// swapped, missing or mistyped binding fails here, without an adapter.
+#[test]
+fn every_stage_binds_what_the_stage_table_declares() {
+    use sanso::gpu::shaders::compose;
+    use sanso::gpu::stages::{stage_decl, Access};
+    let mut failures = vec![];
+    for pass in sanso::effects::Pass::ALL {
+        let name = pass.name();
+        let src = compose(name).unwrap();
+        let module = naga::front::wgsl::parse_str(&src).unwrap();
+        let mut declared: Vec<(u32, String, String, Option<Access>)> = module
+            .global_variables
+            .iter()
+            .filter_map(|(_, v)| {
+                let b = v.binding.as_ref()?;
+                assert_eq!(b.group, 0, "{name}: a binding outside group 0");
+                let access = match v.space {
+                    naga::AddressSpace::Storage { access } => {
+                        Some(if access.contains(naga::StorageAccess::STORE) {
+                            Access::ReadWrite
+                        } else {
+                            Access::Read
+                        })
+                    }
+                    _ => None,
+                };
+                let var = v.name.clone().unwrap_or_default();
+                Some((b.binding, var, wgsl_type(&module, v.ty), access))
+            })
+            .collect();
+        declared.sort_by_key(|d| d.0);
+        // Binding 0: the uniform Params every stage reads.
+        match declared.first() {
+            Some((0, _, ty, None)) if ty == "Params" => {
+                declared.remove(0);
+            }
+            other => failures.push(format!(
+                "{name}: binding 0 is {other:?}, not the uniform Params"
+            )),
+        }
+        let decl = stage_decl(pass);
+        if declared.len() != decl.bindings.len() {
+            failures.push(format!(
+                "{name}: the shader declares {} storage bindings, the table {}",
+                declared.len(),
+                decl.bindings.len()
+            ));
+        }
+        for (k, ((binding, var, ty, access), (buf, want))) in
+            declared.iter().zip(decl.bindings).enumerate()
+        {
+            let at = format!("{name} @binding({binding}) {var}: {ty}");
+            if *binding != k as u32 + 1 {
+                failures.push(format!(
+                    "{at}: the table's buffer {} is binding {}",
+                    k + 1,
+                    k + 1
+                ));
+            }
+            if buf.wgsl_name().is_some_and(|n| n != var) {
+                failures.push(format!("{at}: the table binds {buf:?} there"));
+            }
+            if !buf.wgsl_types().contains(&ty.as_str()) {
+                failures.push(format!("{at}: {buf:?} is {:?}", buf.wgsl_types()));
+            }
+            if *access != Some(*want) {
+                failures.push(format!(
+                    "{at}: accessed {access:?}, the table says {want:?}"
+                ));
+            }
+        }
+        for e in decl.entries {
+            if !module.entry_points.iter().any(|ep| ep.name == *e) {
+                failures.push(format!("{name}: no entry point {e}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

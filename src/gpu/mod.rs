@@ -2,12 +2,14 @@
 //! dispatch list. Each stage's CPU twin lives in `src/cpu/` under the same name.
 
 pub mod shaders;
+pub mod stages;
 
 use crate::case::Scene;
 use crate::effects::{step_passes, Pass};
 use crate::engine::{Engine, FrameData, Snapshot};
 use crate::model::{Clock, Constants, SimParams};
 use anyhow::{anyhow, bail, Context, Result};
+use stages::{Access, Buf, Dispatch};
 use std::collections::HashMap;
 use wgpu::util::DeviceExt;
 
@@ -98,23 +100,6 @@ impl GpuContext {
             self.info.name, self.info.backend, self.info.device_type
         )
     }
-}
-
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Access {
-    Read,
-    ReadWrite,
-}
-
-/// How a stage is dispatched: indirectly from the args buffer (so a finished frame turns the
-/// remaining planned steps into no-ops), or directly.
-#[derive(Clone, Copy)]
-enum Dispatch {
-    Particles,
-    Cells,
-    ScanBlocks,
-    Single,
-    Direct(u32),
 }
 
 /// A stage: its pipelines (one per entry point, run in order) and bind group.
@@ -434,263 +419,49 @@ impl GpuEngine {
         v
     }
 
-    fn build_stage(&self, pass: Pass) -> Result<Stage> {
-        use Access::*;
+    /// The buffer a stage table entry names.
+    fn buffer(&self, buf: Buf) -> &wgpu::Buffer {
         let b = &self.buf;
-        // Coupled scenes kick with the drag-integrated accelerations.
-        let kick_acc = if self.params.coupled == 1 {
-            &b.acc_eff
-        } else {
-            &b.acc
-        };
-        let (bindings, entries, dispatch): (Vec<(&wgpu::Buffer, Access)>, Vec<&str>, Dispatch) =
-            match pass {
-                Pass::FrameBegin => (
-                    vec![(&b.clock, ReadWrite), (&b.args, ReadWrite)],
-                    vec!["main"],
-                    Dispatch::Direct(1),
-                ),
-                Pass::KickDrift => (
-                    vec![
-                        (&b.clock, ReadWrite),
-                        (&b.pos, ReadWrite),
-                        (&b.vel, ReadWrite),
-                        (kick_acc, Read),
-                        (&b.info, Read),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::GridClear => (
-                    vec![(&b.cell_count, ReadWrite)],
-                    vec!["main"],
-                    Dispatch::Cells,
-                ),
-                Pass::GridCount => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.info, ReadWrite),
-                        (&b.cell_of, ReadWrite),
-                        (&b.cell_count, ReadWrite),
-                        (&b.clock, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::GridScanBlocks => (
-                    vec![(&b.cell_count, Read), (&b.block_sums, ReadWrite)],
-                    vec!["main"],
-                    Dispatch::ScanBlocks,
-                ),
-                // One workgroup; run even when disarmed it would only rescan the same block sums,
-                // but it is armed like the others.
-                Pass::GridScanTop => (
-                    vec![(&b.block_sums, ReadWrite)],
-                    vec!["main"],
-                    Dispatch::Single,
-                ),
-                Pass::GridScanApply => (
-                    vec![
-                        (&b.cell_count, Read),
-                        (&b.block_sums, Read),
-                        (&b.cell_start, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::ScanBlocks,
-                ),
-                Pass::GridScatter => (
-                    vec![
-                        (&b.cell_of, Read),
-                        (&b.cell_start, Read),
-                        (&b.cell_count, ReadWrite),
-                        (&b.sorted, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::GridSortCells => (
-                    vec![
-                        (&b.cell_start, Read),
-                        (&b.info, Read),
-                        (&b.sorted, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Cells,
-                ),
-                Pass::Reorder => (
-                    vec![
-                        (&b.sorted, Read),
-                        (&b.pos, ReadWrite),
-                        (&b.vel, ReadWrite),
-                        (&b.info, ReadWrite),
-                        (&b.pos_tmp, ReadWrite),
-                        (&b.vel_tmp, ReadWrite),
-                        (&b.info_tmp, ReadWrite),
-                    ],
-                    vec!["gather", "copy_back"],
-                    Dispatch::Particles,
-                ),
-                Pass::FluidDensity => (
-                    vec![
-                        (&b.clock, ReadWrite),
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.rho_new, ReadWrite),
-                        (&b.density_gradient, Read),
-                        (&b.rho_lo, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::FluidDensityGradient => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.porosity, Read),
-                        (&b.density_gradient, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::FluidPressure => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.vel, ReadWrite),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.rho_new, Read),
-                        (&b.pres, ReadWrite),
-                        (&b.porosity, Read),
-                        (&b.clock, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::FluidForces => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.pres, Read),
-                        (&b.rho_new, Read),
-                        (&b.acc, ReadWrite),
-                        (&b.porosity, Read),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::FluidPorosity => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.porosity, ReadWrite),
-                        (&b.saturation, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::Drag => (
-                    vec![
-                        (&b.clock, ReadWrite),
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.acc, Read),
-                        (&b.acc_eff, ReadWrite),
-                        (&b.saturation, Read),
-                        (&b.porosity, Read),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::ReorderSoil => (
-                    vec![
-                        (&b.sorted, Read),
-                        (&b.stress_a, ReadWrite),
-                        (&b.stress_b, ReadWrite),
-                        (&b.pos_tmp, ReadWrite),
-                        (&b.vel_tmp, ReadWrite),
-                        (&b.rho_lo, ReadWrite),
-                        (&b.info_tmp, ReadWrite),
-                    ],
-                    vec!["gather", "copy_back"],
-                    Dispatch::Particles,
-                ),
-                Pass::SoilStress => (
-                    vec![
-                        (&b.clock, ReadWrite),
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.pres, ReadWrite),
-                        (&b.stress_a, ReadWrite),
-                        (&b.stress_b, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::SoilWalls => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.pres, ReadWrite),
-                        (&b.stress_a, ReadWrite),
-                        (&b.stress_b, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::SoilForces => (
-                    vec![
-                        (&b.pos, Read),
-                        (&b.vel, Read),
-                        (&b.info, Read),
-                        (&b.cell_start, Read),
-                        (&b.pres, Read),
-                        (&b.stress_a, Read),
-                        (&b.stress_b, Read),
-                        (&b.acc, ReadWrite),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                Pass::Kick => (
-                    vec![
-                        (&b.clock, ReadWrite),
-                        (&b.pos, Read),
-                        (&b.vel, ReadWrite),
-                        (kick_acc, Read),
-                        (&b.info, Read),
-                        (&b.dt_cand, ReadWrite),
-                        (&b.rho_new, Read),
-                        (&b.stress_b, Read),
-                    ],
-                    vec!["main"],
-                    Dispatch::Particles,
-                ),
-                // Direct: it writes the args buffer, which cannot be its own indirect source. When
-                // disarmed it is idempotent (dt = 0, same candidates, stays disarmed).
-                Pass::DtReduce => (
-                    vec![
-                        (&b.clock, ReadWrite),
-                        (&b.args, ReadWrite),
-                        (&b.dt_cand, Read),
-                    ],
-                    vec!["main"],
-                    Dispatch::Direct(1),
-                ),
-            };
+        match buf {
+            Buf::Clock => &b.clock,
+            Buf::Args => &b.args,
+            Buf::Pos => &b.pos,
+            Buf::Vel => &b.vel,
+            Buf::Info => &b.info,
+            Buf::PosTmp => &b.pos_tmp,
+            Buf::VelTmp => &b.vel_tmp,
+            Buf::InfoTmp => &b.info_tmp,
+            Buf::Acc => &b.acc,
+            // Coupled scenes kick with the drag-integrated accelerations.
+            Buf::KickAcc if self.coupled() => &b.acc_eff,
+            Buf::KickAcc => &b.acc,
+            Buf::AccEff => &b.acc_eff,
+            Buf::Pres => &b.pres,
+            Buf::StressA => &b.stress_a,
+            Buf::StressB => &b.stress_b,
+            Buf::Porosity => &b.porosity,
+            Buf::Saturation => &b.saturation,
+            Buf::RhoLo => &b.rho_lo,
+            Buf::DensityGradient => &b.density_gradient,
+            Buf::RhoNew => &b.rho_new,
+            Buf::DtCand => &b.dt_cand,
+            Buf::CellOf => &b.cell_of,
+            Buf::CellCount => &b.cell_count,
+            Buf::CellStart => &b.cell_start,
+            Buf::BlockSums => &b.block_sums,
+            Buf::Sorted => &b.sorted,
+        }
+    }
+
+    fn build_stage(&self, pass: Pass) -> Result<Stage> {
+        let b = &self.buf;
+        let decl = stages::stage_decl(pass);
+        let bindings: Vec<(&wgpu::Buffer, Access)> = decl
+            .bindings
+            .iter()
+            .map(|&(buf, access)| (self.buffer(buf), access))
+            .collect();
+        let (entries, dispatch) = (decl.entries, decl.dispatch);
         let d = &self.ctx.device;
         let mut layout_entries = vec![wgpu::BindGroupLayoutEntry {
             binding: 0,
@@ -710,8 +481,8 @@ impl GpuEngine {
         let mut split_bindings = vec![];
         for (k, (buffer, access)) in bindings.iter().enumerate() {
             let ty = match access {
-                Read => wgpu::BufferBindingType::Storage { read_only: true },
-                ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
+                Access::Read => wgpu::BufferBindingType::Storage { read_only: true },
+                Access::ReadWrite => wgpu::BufferBindingType::Storage { read_only: false },
             };
             let mut parts = vec![(k as u32 + 1, *buffer)];
             if let Some(hi) = self.upper_part(buffer) {

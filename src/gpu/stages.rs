@@ -1,0 +1,360 @@
+//! The stage table: for each stage of the step, its shader's bindings (buffer and access, in
+//! `@binding` order from 1; binding 0 is the uniform `Params`), entry points and dispatch. The
+//! GPU engine builds its bind groups from it, and tests/shaders.rs reflects every WGSL stage
+//! with naga against it (name, element type and access of each binding), without an adapter.
+
+use crate::effects::Pass;
+
+/// How a stage may use a storage buffer. Keep in sync with each WGSL file's
+/// `var<storage, read>` / `var<storage, read_write>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Access {
+    Read,
+    ReadWrite,
+}
+
+/// How a stage is dispatched: indirectly from the args buffer (so a finished frame turns the
+/// remaining planned steps into no-ops), or directly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dispatch {
+    Particles,
+    Cells,
+    ScanBlocks,
+    Single,
+    Direct(u32),
+}
+
+/// The engine's storage buffers (fields of `gpu::Buffers`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Buf {
+    Clock,
+    Args,
+    Pos,
+    Vel,
+    Info,
+    PosTmp,
+    VelTmp,
+    InfoTmp,
+    Acc,
+    /// The accelerations the kicks apply: `AccEff` (drag-integrated) in coupled scenes, else
+    /// `Acc`.
+    KickAcc,
+    AccEff,
+    Pres,
+    StressA,
+    StressB,
+    Porosity,
+    Saturation,
+    RhoLo,
+    DensityGradient,
+    RhoNew,
+    DtCand,
+    CellOf,
+    CellCount,
+    CellStart,
+    BlockSums,
+    Sorted,
+}
+
+impl Buf {
+    /// The name of the WGSL variable bound to it (scratch buffers: None, any name).
+    pub fn wgsl_name(self) -> Option<&'static str> {
+        use Buf::*;
+        Some(match self {
+            Clock => "clock",
+            Args => "args",
+            Pos => "pos",
+            Vel => "vel",
+            Info => "info",
+            PosTmp | VelTmp | InfoTmp => return None,
+            Acc | KickAcc => "acc",
+            AccEff => "acc_eff",
+            Pres => "pres",
+            StressA => "stress_a",
+            StressB => "stress_b",
+            Porosity => "porosity",
+            Saturation => "saturation",
+            RhoLo => "rho_lo",
+            DensityGradient => "density_gradient",
+            RhoNew => "rho_new",
+            DtCand => "dt_cand",
+            CellOf => "cell_of",
+            CellCount => "cell_count",
+            CellStart => "cell_start",
+            BlockSums => "block_sums",
+            Sorted => "sorted",
+        })
+    }
+
+    /// The WGSL types a shader may give it, as naga prints them (`atomic<u32>` where a stage
+    /// counts into it): the host reads and writes each buffer with one element layout.
+    pub fn wgsl_types(self) -> &'static [&'static str] {
+        use Buf::*;
+        match self {
+            Clock => &["Clock"],
+            Args => &["array<u32, 12>"],
+            Pos | Vel | Acc | KickAcc | AccEff | Pres | StressA | StressB | DensityGradient => {
+                &["array<vec4<f32>>"]
+            }
+            Info => &["array<vec2<u32>>"],
+            Porosity | Saturation | RhoLo | RhoNew | DtCand => &["array<f32>"],
+            CellOf | CellStart | BlockSums | Sorted => &["array<u32>"],
+            CellCount => &["array<u32>", "array<atomic<u32>>"],
+            // Scratch space of the reorders' gathers, each of one element size.
+            PosTmp | VelTmp => &["array<vec4<f32>>"],
+            InfoTmp => &["array<vec2<u32>>"],
+        }
+    }
+}
+
+/// One stage's declaration.
+#[derive(Clone, Copy, Debug)]
+pub struct StageDecl {
+    /// Storage bindings 1, 2, … in order.
+    pub bindings: &'static [(Buf, Access)],
+    /// Entry points, run in order.
+    pub entries: &'static [&'static str],
+    pub dispatch: Dispatch,
+}
+
+/// The declaration of `pass`'s stage.
+pub fn stage_decl(pass: Pass) -> StageDecl {
+    use Access::*;
+    use Buf::*;
+    let (bindings, entries, dispatch): (
+        &'static [(Buf, Access)],
+        &'static [&'static str],
+        Dispatch,
+    ) = match pass {
+        Pass::FrameBegin => (
+            &[(Clock, ReadWrite), (Args, ReadWrite)],
+            &["main"],
+            Dispatch::Direct(1),
+        ),
+        Pass::KickDrift => (
+            &[
+                (Clock, ReadWrite),
+                (Pos, ReadWrite),
+                (Vel, ReadWrite),
+                (KickAcc, Read),
+                (Info, Read),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::GridClear => (&[(CellCount, ReadWrite)], &["main"], Dispatch::Cells),
+        Pass::GridCount => (
+            &[
+                (Pos, Read),
+                (Info, ReadWrite),
+                (CellOf, ReadWrite),
+                (CellCount, ReadWrite),
+                (Clock, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::GridScanBlocks => (
+            &[(CellCount, Read), (BlockSums, ReadWrite)],
+            &["main"],
+            Dispatch::ScanBlocks,
+        ),
+        // One workgroup; run even when disarmed it would only rescan the same block sums,
+        // but it is armed like the others.
+        Pass::GridScanTop => (&[(BlockSums, ReadWrite)], &["main"], Dispatch::Single),
+        Pass::GridScanApply => (
+            &[(CellCount, Read), (BlockSums, Read), (CellStart, ReadWrite)],
+            &["main"],
+            Dispatch::ScanBlocks,
+        ),
+        Pass::GridScatter => (
+            &[
+                (CellOf, Read),
+                (CellStart, Read),
+                (CellCount, ReadWrite),
+                (Sorted, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::GridSortCells => (
+            &[(CellStart, Read), (Info, Read), (Sorted, ReadWrite)],
+            &["main"],
+            Dispatch::Cells,
+        ),
+        Pass::Reorder => (
+            &[
+                (Sorted, Read),
+                (Pos, ReadWrite),
+                (Vel, ReadWrite),
+                (Info, ReadWrite),
+                (PosTmp, ReadWrite),
+                (VelTmp, ReadWrite),
+                (InfoTmp, ReadWrite),
+            ],
+            &["gather", "copy_back"],
+            Dispatch::Particles,
+        ),
+        Pass::FluidDensity => (
+            &[
+                (Clock, ReadWrite),
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (RhoNew, ReadWrite),
+                (DensityGradient, Read),
+                (RhoLo, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::FluidDensityGradient => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Porosity, Read),
+                (DensityGradient, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::FluidPressure => (
+            &[
+                (Pos, Read),
+                (Vel, ReadWrite),
+                (Info, Read),
+                (CellStart, Read),
+                (RhoNew, Read),
+                (Pres, ReadWrite),
+                (Porosity, Read),
+                (Clock, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::FluidForces => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Pres, Read),
+                (RhoNew, Read),
+                (Acc, ReadWrite),
+                (Porosity, Read),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::FluidPorosity => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Porosity, ReadWrite),
+                (Saturation, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::Drag => (
+            &[
+                (Clock, ReadWrite),
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Acc, Read),
+                (AccEff, ReadWrite),
+                (Saturation, Read),
+                (Porosity, Read),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::ReorderSoil => (
+            &[
+                (Sorted, Read),
+                (StressA, ReadWrite),
+                (StressB, ReadWrite),
+                (PosTmp, ReadWrite),
+                (VelTmp, ReadWrite),
+                (RhoLo, ReadWrite),
+                (InfoTmp, ReadWrite),
+            ],
+            &["gather", "copy_back"],
+            Dispatch::Particles,
+        ),
+        Pass::SoilStress => (
+            &[
+                (Clock, ReadWrite),
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Pres, ReadWrite),
+                (StressA, ReadWrite),
+                (StressB, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::SoilWalls => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Pres, ReadWrite),
+                (StressA, ReadWrite),
+                (StressB, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::SoilForces => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Pres, Read),
+                (StressA, Read),
+                (StressB, Read),
+                (Acc, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::Kick => (
+            &[
+                (Clock, ReadWrite),
+                (Pos, Read),
+                (Vel, ReadWrite),
+                (KickAcc, Read),
+                (Info, Read),
+                (DtCand, ReadWrite),
+                (RhoNew, Read),
+                (StressB, Read),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        // Direct: it writes the args buffer, which cannot be its own indirect source. When
+        // disarmed it is idempotent (dt = 0, same candidates, stays disarmed).
+        Pass::DtReduce => (
+            &[(Clock, ReadWrite), (Args, ReadWrite), (DtCand, Read)],
+            &["main"],
+            Dispatch::Direct(1),
+        ),
+    };
+    StageDecl {
+        bindings,
+        entries,
+        dispatch,
+    }
+}
