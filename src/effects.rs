@@ -121,54 +121,102 @@ impl Pass {
     ];
 }
 
+/// A physical effect a scene calls for (DESIGN.md §3); `sanso info` and run.json list them by
+/// [`Effect::name`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Effect {
+    NeighbourGrid,
+    WeaklyCompressibleFluid,
+    ArtificialViscosity,
+    DensityDiffusion,
+    DensityGradient,
+    Soil,
+    SoilPlasticity,
+    ArtificialStress,
+    SettlingDamping,
+    Air,
+    PorousCoupling,
+    PartialSaturation,
+    RenormalisedContinuity,
+    Walls,
+    Gravity,
+}
+
+impl Effect {
+    pub fn name(self) -> &'static str {
+        match self {
+            Effect::NeighbourGrid => "neighbour_grid",
+            Effect::WeaklyCompressibleFluid => "weakly_compressible_fluid",
+            Effect::ArtificialViscosity => "artificial_viscosity",
+            Effect::DensityDiffusion => "density_diffusion",
+            Effect::DensityGradient => "density_gradient",
+            Effect::Soil => "soil",
+            Effect::SoilPlasticity => "soil_plasticity",
+            Effect::ArtificialStress => "artificial_stress",
+            Effect::SettlingDamping => "settling_damping",
+            Effect::Air => "air",
+            Effect::PorousCoupling => "porous_coupling",
+            Effect::PartialSaturation => "partial_saturation",
+            Effect::RenormalisedContinuity => "renormalised_continuity",
+            Effect::Walls => "walls",
+            Effect::Gravity => "gravity",
+        }
+    }
+}
+
+/// Whether `scene` calls for `effect`.
+pub fn has(scene: &Scene, effect: Effect) -> bool {
+    effects(scene).contains(&effect)
+}
+
 /// The physical effects present in a scene, in a fixed order.
-pub fn effects(scene: &Scene) -> Vec<&'static str> {
+pub fn effects(scene: &Scene) -> Vec<Effect> {
     let mut phases = [false; 4];
     for m in &scene.materials[1..] {
         phases[m.phase as usize] = true;
     }
     let has_walls = scene.counts()[PHASE_WALL as usize] > 0;
-    let mut e = vec!["neighbour_grid"];
+    let mut e = vec![Effect::NeighbourGrid];
     if phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize] {
-        e.push("weakly_compressible_fluid");
+        e.push(Effect::WeaklyCompressibleFluid);
         if scene.materials[1..].iter().any(|m| m.alpha > 0.0) {
-            e.push("artificial_viscosity");
+            e.push(Effect::ArtificialViscosity);
         }
         if scene.case.simulation.density_diffusion > 0.0 {
-            e.push("density_diffusion");
+            e.push(Effect::DensityDiffusion);
             if scene.case.simulation.density_diffusion_scheme
                 == crate::case::DensityDiffusionScheme::Antuono
             {
-                e.push("density_gradient");
+                e.push(Effect::DensityGradient);
             }
         }
     }
     if phases[PHASE_SOIL as usize] {
-        e.push("soil");
+        e.push(Effect::Soil);
         let soils = scene.materials[1..].iter().filter_map(|m| m.soil.as_ref());
         let soils: Vec<_> = soils.collect();
         if soils.iter().any(|m| !m.elastic_only) {
-            e.push("soil_plasticity");
+            e.push(Effect::SoilPlasticity);
         }
         if soils.iter().any(|m| m.artificial_stress > 0.0) {
-            e.push("artificial_stress");
+            e.push(Effect::ArtificialStress);
         }
         if soils.iter().any(|m| m.damping > 0.0) {
-            e.push("settling_damping");
+            e.push(Effect::SettlingDamping);
         }
     }
     let soil_layer = scene.materials[1..]
         .iter()
         .any(|m| m.soil.is_some_and(|s| s.conductivity.is_some()));
     if phases[PHASE_AIR as usize] {
-        e.push("air");
+        e.push(Effect::Air);
     }
     let coupled = soil_layer && (phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize]);
     if coupled {
-        e.push("porous_coupling");
+        e.push(Effect::PorousCoupling);
         if phases[PHASE_AIR as usize] {
             // Saturation, relative permeability and the air's drag.
-            e.push("partial_saturation");
+            e.push(Effect::PartialSaturation);
         }
     }
     // Where water enters empty pores its partial density must follow the porosity it meets
@@ -183,13 +231,13 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
             .renormalised_continuity
             .unwrap_or(coupled && scene.empty_pores)
     {
-        e.push("renormalised_continuity");
+        e.push(Effect::RenormalisedContinuity);
     }
     if has_walls {
-        e.push("walls");
+        e.push(Effect::Walls);
     }
     if scene.gravity.iter().any(|g| *g != 0.0) {
-        e.push("gravity");
+        e.push(Effect::Gravity);
     }
     e
 }
@@ -197,7 +245,7 @@ pub fn effects(scene: &Scene) -> Vec<&'static str> {
 /// The ordered stages of one step for this scene.
 pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     let e = effects(scene);
-    let coupled = e.contains(&"porous_coupling");
+    let coupled = e.contains(&Effect::PorousCoupling);
     // The drag relaxes the velocities of both layers toward each other over each half kick: at
     // the step's start for its first half kick (the grid of the last step is still valid: the
     // particles have not moved since), and again before the second.
@@ -207,16 +255,16 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
         vec![Pass::KickDrift]
     };
     p.extend_from_slice(&Pass::NEIGHBOUR_GRID);
-    let soil = e.contains(&"soil");
+    let soil = e.contains(&Effect::Soil);
     if soil {
         p.push(Pass::ReorderSoil);
     }
-    if e.contains(&"weakly_compressible_fluid") {
+    if e.contains(&Effect::WeaklyCompressibleFluid) {
         if coupled {
             p.push(Pass::FluidPorosity);
         }
         // The density loop reads the porosity packed with the gradient (a binding fewer).
-        if coupled || e.contains(&"density_gradient") {
+        if coupled || e.contains(&Effect::DensityGradient) {
             p.push(Pass::FluidDensityGradient);
         }
         p.push(Pass::FluidDensity);
@@ -226,7 +274,7 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     if soil {
         // Walls first: their ghost velocity (in `pres.yzw`, which the fluid stages also use)
         // must be the soil's when soil_stress reads it; their stress lags the soil's by a step.
-        if e.contains(&"walls") {
+        if e.contains(&Effect::Walls) {
             p.push(Pass::SoilWalls);
         }
         p.push(Pass::SoilStress);

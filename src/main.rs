@@ -319,7 +319,11 @@ fn real_main() -> Result<()> {
                 "grid        {:?} cells of {:.4} m",
                 consts.grid_dims, consts.cell_size
             );
-            println!("effects     {}", sanso::effects::effects(&scene).join(", "));
+            let names: Vec<&str> = sanso::effects::effects(&scene)
+                .iter()
+                .map(|e| e.name())
+                .collect();
+            println!("effects     {}", names.join(", "));
             for w in scene.warnings() {
                 println!("warning     {w}");
             }

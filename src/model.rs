@@ -343,9 +343,11 @@ impl Constants {
             cfl: scene.case.simulation.cfl,
             eta2: 0.01 * scene.h * scene.h,
             density_diffusion: scene.case.simulation.density_diffusion,
-            density_gradient: crate::effects::effects(scene).contains(&"density_gradient"),
-            renormalised_continuity: crate::effects::effects(scene)
-                .contains(&"renormalised_continuity"),
+            density_gradient: crate::effects::has(scene, crate::effects::Effect::DensityGradient),
+            renormalised_continuity: crate::effects::has(
+                scene,
+                crate::effects::Effect::RenormalisedContinuity,
+            ),
             drag_surface_share: scene.case.simulation.drag_surface_share,
             particle_volume: scene.spacing.powi(dim as i32),
             speed_limit: 2.0 * c_max,
@@ -361,8 +363,8 @@ impl Constants {
             cell_inv,
             materials,
             soil,
-            coupled: crate::effects::effects(scene).contains(&"porous_coupling"),
-            unsaturated: crate::effects::effects(scene).contains(&"partial_saturation"),
+            coupled: crate::effects::has(scene, crate::effects::Effect::PorousCoupling),
+            unsaturated: crate::effects::has(scene, crate::effects::Effect::PartialSaturation),
         }
     }
 
@@ -373,10 +375,6 @@ impl Constants {
     /// Whether the step has the `fluid_density_gradient` stage (see `effects::step_passes`).
     pub fn runs_density_gradient(&self) -> bool {
         self.coupled || self.density_gradient
-    }
-
-    pub fn sim_params(&self) -> SimParams {
-        self.sim_params_split(65_535)
     }
 
     /// The uniform block with dispatches split so that no dimension exceeds `max_groups_x`.

@@ -230,10 +230,10 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
         output::write_npy(&tmp.join("stress.npy"), &[n, 6], &st)?;
         output::write_npy(&tmp.join("eps_p.npy"), &[n], &f.eps_p)?;
     }
-    if crate::effects::effects(scene).contains(&"porous_coupling") {
+    if crate::effects::has(scene, crate::effects::Effect::PorousCoupling) {
         output::write_npy(&tmp.join("porosity.npy"), &[n], &f.porosity)?;
     }
-    if crate::effects::effects(scene).contains(&"partial_saturation") {
+    if crate::effects::has(scene, crate::effects::Effect::PartialSaturation) {
         output::write_npy(&tmp.join("saturation.npy"), &[n], &f.saturation)?;
     }
     if has_pore_water(scene) {
@@ -544,7 +544,10 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         std::fs::create_dir_all(out.join("pictures"))?;
     }
     let counts = scene.counts();
-    let effects = crate::effects::effects(scene);
+    let effects: Vec<&str> = crate::effects::effects(scene)
+        .iter()
+        .map(|e| e.name())
+        .collect();
     let passes: Vec<&str> = crate::effects::step_passes(scene)
         .iter()
         .map(|p| p.name())

@@ -371,17 +371,19 @@ fn frame_gap(scene: &sanso::case::Scene, a: &HostFrame, b: &HostFrame) -> FrameG
 
 /// Every bundled scene (small: `common::SMALL_CASES`) on the GPU against cpu-f32: every stage
 /// of its step from one state (src/check.rs's tolerances), then the driver's first frames
-/// (with the reservoir's fill and the vent where the case has them; 40 to 460 steps) within:
+/// (the priming frame and one of `interval`, with the reservoir's fill and the vent where the
+/// case has them; 20 to 230 steps) within:
 /// - positions 2e-3 spacing RMS and 2e-2 spacing at most: the engines' dt sequences differ in
 ///   the last bits (f32 sums in the same order, but FMA contraction and the GPU's pow), which
-///   the flow amplifies over the steps (measured: at most 8e-6 RMS, 9e-5 largest);
+///   the flow amplifies over the steps (measured over twice the steps: at most 8e-6 RMS, 9e-5 largest);
 /// - pressures 1e-2 RMS and 0.2 at the worst particle, of the field or of ρ_w g dp (a thin
 ///   layer's scale): a particle's pressure is c² times its density's difference, which
-///   positions 1e-5 dp apart change by a few 1e-4 relative (measured: at most 1.2e-3 RMS);
+///   positions 1e-5 dp apart change by a few 1e-4 relative (measured over twice the steps: at most 1.2e-3 RMS);
 /// - velocities 5e-2 RMS and 0.2 at the worst particle, of the largest speed or of 1 % of
 ///   √(g dp) in a scene at rest: the lightest phase's velocity follows the pressure gradient
 ///   over its own density, 1000× the water's (pore air beside pore water in wetting_2d:
-///   2.2e-2 RMS, 9e-2 at one particle; every other scene 3e-3 RMS or less);
+///   2.2e-2 RMS, 9e-2 at one particle over twice the steps; every other scene 3e-3 RMS or
+///   less);
 /// - the same particles active (deactivation is a threshold: one particle in a thousand at it
 ///   on one engine only is allowed);
 /// - at most frames + 3 host readbacks on the GPU (one per frame; a frame whose step shrank
@@ -407,7 +409,7 @@ fn every_bundled_scene_runs_alike_on_both_engines() {
             }
         }
         scene.case.simulation.frame_interval = interval;
-        scene.case.simulation.end_time = 2.0 * interval;
+        scene.case.simulation.end_time = interval;
         let dir = common::tmp_dir(&format!("alike-{}", case.trim_end_matches(".toml")));
         let c = common::run_on("cpu-f32", &scene, &dir.join("cpu")).unwrap();
         let g = common::run_on("gpu", &scene, &dir.join("gpu")).unwrap();

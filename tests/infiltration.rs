@@ -79,7 +79,7 @@ fn infiltrate(engine: &str, spacing: f64, until: f64) -> (Vec<f64>, Vec<f64>) {
         &[("spacing = 0.01 ", &sp), ("end_time = 0.6 ", &end)],
     );
     assert!(
-        sanso::effects::effects(&scene).contains(&"renormalised_continuity"),
+        sanso::effects::has(&scene, sanso::effects::Effect::RenormalisedContinuity),
         "coupled scenes renormalise the continuity by default"
     );
     let tag = format!("infiltration-{engine}-{spacing}");
@@ -190,7 +190,10 @@ fn plain_continuity_fails_where_water_enters_empty_pores_cpu() {
             "density_diffusion = 0.1\nrenormalised_continuity = false",
         )],
     );
-    assert!(!sanso::effects::effects(&scene).contains(&"renormalised_continuity"));
+    assert!(!sanso::effects::has(
+        &scene,
+        sanso::effects::Effect::RenormalisedContinuity
+    ));
     let out = common::tmp_dir("infiltration-plain");
     let r = sanso::sim::run(
         &scene,

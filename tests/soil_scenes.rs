@@ -456,12 +456,14 @@ fn soil_scenes_run_only_their_passes() {
     );
     let e = sanso::effects::effects(&col);
     assert!(
-        e.contains(&"soil") && !e.contains(&"soil_plasticity"),
+        e.contains(&sanso::effects::Effect::Soil)
+            && !e.contains(&sanso::effects::Effect::SoilPlasticity),
         "{e:?}"
     );
     let e = sanso::effects::effects(&collapse_scene());
     assert!(
-        e.contains(&"soil_plasticity") && !e.contains(&"weakly_compressible_fluid"),
+        e.contains(&sanso::effects::Effect::SoilPlasticity)
+            && !e.contains(&sanso::effects::Effect::WeaklyCompressibleFluid),
         "{e:?}"
     );
 }

@@ -152,8 +152,6 @@ pub struct GpuEngine {
     stages: HashMap<Pass, Stage>,
     passes: Vec<Pass>,
     readbacks: u64,
-    /// Round trips beyond one per frame (when the planned steps fell short of the frame's end).
-    pub extra_readbacks: u64,
     /// Last known CFL step, to plan the number of steps of a frame.
     dt_hint: f64,
     /// The host wrote particles since the grid was built (see `CpuEngine::grid_stale`).
@@ -387,7 +385,6 @@ impl GpuEngine {
             stages: HashMap::new(),
             passes: passes.clone(),
             readbacks: 0,
-            extra_readbacks: 0,
             dt_hint: 0.0,
             grid_stale: false,
             dt_estimate: scene.estimated_dt(),
@@ -844,15 +841,6 @@ impl GpuEngine {
                 .collect(),
         ))
     }
-
-    /// Run `steps` steps (within the current frame) and wait for them.
-    pub fn run_steps_and_wait(&mut self, steps: usize) -> Result<Clock> {
-        self.submit_steps(steps, false);
-        let raw = self.read_buffers(&[&self.buf.clock.clone()])?;
-        Ok(*bytemuck::from_bytes::<Clock>(
-            &raw[0][..std::mem::size_of::<Clock>()],
-        ))
-    }
 }
 
 fn cast_vec<T: bytemuck::Pod>(bytes: &[u8], n: usize) -> Vec<T> {
@@ -898,7 +886,6 @@ impl Engine for GpuEngine {
             let left = (data.clock.frame_end - data.clock.elapsed) as f64;
             let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
             self.submit_steps(more.min(planned.max(16)), false);
-            self.extra_readbacks += 1;
             let before = data.clock.elapsed;
             data = self.read_frame()?;
             if data.clock.dt > 0.0 && data.clock.elapsed == before {
