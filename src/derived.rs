@@ -2,9 +2,9 @@
 //! soil), the crest height, and the event log of run.json (first yield, yield reaching the
 //! crest, overtopping). Host-side, from the frame the driver already holds.
 
-use crate::case::geometry::{PHASE_SOIL, PHASE_WATER};
 use crate::case::Scene;
-use crate::sim::HostFrame;
+use crate::frames::HostFrame;
+use crate::physics::{PHASE_SOIL, PHASE_WATER};
 use serde_json::json;
 
 /// Accumulated plastic strain above which a soil particle counts as yielded [-].

@@ -4,8 +4,8 @@
 //! ordered stages of one time step. The GPU engine builds pipelines only for these stages and the
 //! CPU engine runs only these; `sanso info` prints both lists.
 
-use crate::case::geometry::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use crate::case::Scene;
+use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 
 /// One stage of the step. Each has a WGSL file `shaders/<name>.wgsl` and a CPU twin of the same
 /// name in `src/cpu/`.

@@ -8,16 +8,19 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bench;
+pub mod cancel;
 pub mod case;
 pub mod check;
 pub mod cpu;
 pub mod derived;
 pub mod effects;
 pub mod engine;
+pub mod frames;
 pub mod gpu;
 pub mod kernel;
 pub mod model;
 pub mod output;
+pub mod physics;
 pub mod reservoir;
 pub mod sim;
 pub mod study;

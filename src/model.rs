@@ -224,7 +224,7 @@ pub struct Constants {
     pub cell_inv: [f64; 3],
     pub materials: Vec<MaterialParams64>,
     /// Soil constants per material (zero for the others).
-    pub soil: Vec<crate::cpu::soil::SoilParams<f64>>,
+    pub soil: Vec<crate::physics::SoilParams<f64>>,
     /// Soil and water share the domain.
     pub coupled: bool,
     /// Air and soil share the domain (see [`SimParams::unsaturated`]).
@@ -274,7 +274,7 @@ impl Constants {
         let water = scene
             .materials
             .iter()
-            .find(|m| m.phase == crate::case::geometry::PHASE_WATER);
+            .find(|m| m.phase == crate::physics::PHASE_WATER);
         let (rho_w, mu_w) = water
             .map(|m| (m.rho0, m.viscosity))
             .unwrap_or((1000.0, crate::case::geometry::WATER_VISCOSITY));
@@ -314,7 +314,7 @@ impl Constants {
                     }
                     p
                 }
-                None => crate::cpu::soil::SoilParams::new(0.0, 0.0, 0.0, 0.0, 0.0, true),
+                None => crate::physics::SoilParams::new(0.0, 0.0, 0.0, 0.0, 0.0, true),
             })
             .collect();
         let c_max = scene.max_sound_speed();
@@ -498,8 +498,8 @@ pub struct SoilMaterialParams {
     pub _pad: [u32; 2],
 }
 
-impl From<&crate::cpu::soil::SoilParams<f64>> for SoilMaterialParams {
-    fn from(m: &crate::cpu::soil::SoilParams<f64>) -> Self {
+impl From<&crate::physics::SoilParams<f64>> for SoilMaterialParams {
+    fn from(m: &crate::physics::SoilParams<f64>) -> Self {
         SoilMaterialParams {
             bulk: m.bulk as f32,
             shear: m.shear as f32,

@@ -107,7 +107,7 @@ pub(crate) struct NearZone {
 impl NearZone {
     /// None in scenes without soil or air: every site sees φ = 1 and has no air to displace.
     pub(crate) fn new(scene: &Scene, d: &FrameData, zone: &crate::case::BoxShape) -> Option<Self> {
-        let air = crate::case::geometry::PHASE_AIR;
+        let air = crate::physics::PHASE_AIR;
         if !scene
             .materials
             .iter()
@@ -207,7 +207,7 @@ impl NearZone {
         let mut found = vec![];
         self.for_each_within(scene, d, w, radius, |k, _| {
             let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
-            if mat.phase == crate::case::geometry::PHASE_AIR {
+            if mat.phase == crate::physics::PHASE_AIR {
                 found.push(k);
             }
         });
@@ -252,14 +252,14 @@ pub(crate) fn porosity_without(
         let wk = kernel.w(r2.sqrt());
         let (mass, rho) = (d.pos[k][3] as f64, d.vel[k][3] as f64);
         match mat.phase {
-            crate::case::geometry::PHASE_SOIL => {
+            crate::physics::PHASE_SOIL => {
                 if let Some(n) = mat.soil.as_ref().and_then(|s| s.porosity) {
                     solid += mass / (mat.rho0 / (1.0 - n)) * wk;
                     soil += mass / rho * wk;
                 }
             }
-            crate::case::geometry::PHASE_WALL => wall += mass / rho * wk,
-            crate::case::geometry::PHASE_WATER | crate::case::geometry::PHASE_AIR => {
+            crate::physics::PHASE_WALL => wall += mass / rho * wk,
+            crate::physics::PHASE_WATER | crate::physics::PHASE_AIR => {
                 fluid += mass / rho * wk;
             }
             _ => {}
@@ -267,7 +267,7 @@ pub(crate) fn porosity_without(
     });
     // The particle's own term V_i W(0): with the partial mass φ ρ0 dp^dim its volume is
     // dp^dim ρ0/ρ whatever φ.
-    crate::cpu::coupling::porosity_from_sums(solid, soil, fluid + own_volume * kernel.w(0.0), wall)
+    crate::physics::porosity_from_sums(solid, soil, fluid + own_volume * kernel.w(0.0), wall)
 }
 
 /// Air pushed out of the domain by the rising water: deactivated at rest, counted, and marked
@@ -327,8 +327,8 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
             continue;
         }
         let phase = scene.materials[crate::model::material_index(d.info[k][1])].phase;
-        let air = phase == crate::case::geometry::PHASE_AIR;
-        if inactive || (phase != crate::case::geometry::PHASE_WATER && !air) {
+        let air = phase == crate::physics::PHASE_AIR;
+        if inactive || (phase != crate::physics::PHASE_WATER && !air) {
             continue;
         }
         let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();

@@ -13,11 +13,11 @@
 //! time is measured around [`crate::sim::run`]; the report is `accuracy.csv`, `accuracy.md` and
 //! `accuracy.png` (error against wall time, log-log).
 
-use crate::case::geometry::PHASE_WATER;
 use crate::case::{build_scene, parse_case, Scene};
 use crate::cpu::CpuEngine;
 use crate::engine::Engine;
 use crate::gpu::{GpuContext, GpuEngine};
+use crate::physics::PHASE_WATER;
 use anyhow::{anyhow, bail, Context, Result};
 use std::f64::consts::PI;
 use std::fmt::Write as _;

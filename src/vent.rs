@@ -125,7 +125,7 @@ fn keep_true_density_beside(scene: &Scene, d: &mut FrameData, leaving: &[usize])
         let w = near.absolute(scene, d, k);
         near.for_each_within(scene, d, &w, support, |j, _| {
             let phase = scene.materials[crate::model::material_index(d.info[j][1])].phase;
-            if !gone.contains(&j) && crate::cpu::fluid::is_fluid(phase) {
+            if !gone.contains(&j) && crate::physics::is_fluid(phase) {
                 beside.insert(j);
             }
         });

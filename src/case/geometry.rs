@@ -5,12 +5,7 @@ use crate::kernel::KernelKind;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Phase codes as written to `phase.npy` and read by the shaders (keep in sync with
-/// `PHASE_*` in `shaders/shared/params.wgsl`).
-pub const PHASE_WALL: u32 = 0;
-pub const PHASE_WATER: u32 = 1;
-pub const PHASE_AIR: u32 = 2;
-pub const PHASE_SOIL: u32 = 3;
+pub use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 
 /// Most particles a scene may have (ids and counts are u32 on the GPU; beyond this the host
 /// memory of the scene alone exceeds ~10 GB).
@@ -73,8 +68,8 @@ impl SoilModel {
     pub fn p_wave_speed(&self, rho: f64) -> f64 {
         ((self.bulk() + 4.0 * self.shear() / 3.0) / rho).sqrt()
     }
-    pub fn params(&self) -> crate::cpu::soil::SoilParams<f64> {
-        crate::cpu::soil::SoilParams::new(
+    pub fn params(&self) -> crate::physics::SoilParams<f64> {
+        crate::physics::SoilParams::new(
             self.young,
             self.poisson,
             self.friction.tan(),
@@ -387,7 +382,7 @@ fn fill_pores(scene: &mut Scene) {
                     }
                 }
             }
-            crate::cpu::coupling::porosity_from_sums(solid, soil, fluid, wall)
+            crate::physics::porosity_from_sums(solid, soil, fluid, wall)
         })
         .collect();
     for (i, phi) in phis.into_iter().enumerate() {
@@ -418,7 +413,7 @@ pub fn geostatic_stress(sm: &SoilModel, sv: f64, k0: f64, dim: usize) -> [f64; 6
         return s;
     }
     let p = sm.params();
-    let (i1, sj2) = crate::cpu::soil::stress_invariants(&s);
+    let (i1, sj2) = crate::physics::stress_invariants(&s);
     let limit = 0.99 * (p.k_c - p.alpha_phi * i1);
     if sj2 > limit && sj2 > 0.0 {
         let scale = limit.max(0.0) / sj2;

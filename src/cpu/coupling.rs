@@ -8,14 +8,13 @@
 
 use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{Params, Real, State, V4};
-use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use crate::cpu::fluid::is_fluid;
 use crate::model::{phase_bits, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
+pub use crate::physics::{
+    porosity_from_sums, CHI_GAIN, OPEN_SPACE_MIN, PORE_WATER_SHARE, POROSITY_MIN,
+};
+use crate::physics::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use rayon::prelude::*;
-
-/// Smallest porosity a fluid particle may see: keeps ρ̄/φ finite where soil packs closer than
-/// its lattice (keep in sync with `POROSITY_MIN` in soil.wgsl).
-pub const POROSITY_MIN: f64 = 0.05;
 
 /// Porosity of a soil particle from its density, n = 1 − ρ̄_s/ρ_g (0 for a dry soil).
 #[inline]
@@ -201,44 +200,6 @@ pub fn surface_share<R: Real>(phi_f: R, n: R) -> R {
     }
     ((R::one() - phi_f) / (R::one() - n))
         .max(R::zero())
-        .min(R::one())
-}
-
-/// Gain of the soil-presence fraction χ (see [`fluid_porosity`]): χ saturates at 1 where the
-/// soil's kernel sum reaches 1/CHI_GAIN of the occupied kernel, so the lattices' ±2 % sum noise
-/// inside soil never shows (keep in sync with soil.wgsl).
-pub const CHI_GAIN: f64 = 1.25;
-
-/// Smallest open share of a kernel, 1 − Σ_wall V W, that bounds χ's denominator (keep in sync
-/// with soil.wgsl): a fluid particle pressed into a wall's corner keeps a finite χ.
-pub const OPEN_SPACE_MIN: f64 = 0.25;
-
-/// Share of the soil's kernel sum Σ_soil V W that its own pore water is taken to fill in the
-/// fluid's sum Σ_fluid V W (keep in sync with soil.wgsl). Fluid beyond it is free water or air
-/// outside the soil. 1 would be exact for pore water that tiles its pores; the pore water's
-/// continuity density does not track its packing, and its sum falls to 0.6–0.9 of the soil's
-/// in a seeping column (the falling head), which read as free space at 1 and held the inflow
-/// back to half of Darcy's rate. At 0.8 pore water up to (CHI_GAIN − 1 + 0.8) = 1.05 times the
-/// soil's sum still reads as pore water, so a mixture's surface against vacuum keeps χ = 1.
-pub const PORE_WATER_SHARE: f64 = 0.8;
-
-/// φ from the sums Σ_soil (m/ρ_g) W, Σ_soil V W, Σ_fluid V W and Σ_wall V W (see
-/// [`fluid_porosity`]). χ is the soil's share of the occupied part of the kernel: the soil plus
-/// the free fluid (the fluid beyond PORE_WATER_SHARE of the soil's sum), at most the kernel's
-/// open space 1 − Σ_wall V W. Against a pond the occupied space is the whole open kernel, so χ
-/// falls across the soil's surface whatever the pore water's packing; against vacuum it is the
-/// soil's own sum, so pore water at the surface stays in its pores (χ = 1).
-#[inline]
-pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R, wall: R) -> R {
-    if soil <= R::zero() {
-        return R::one();
-    }
-    let open = (R::one() - wall).max(R::lit(OPEN_SPACE_MIN));
-    let free = (fluid - R::lit(PORE_WATER_SHARE) * soil).max(R::zero());
-    let occupied = (soil + free).min(open);
-    let chi = (R::lit(CHI_GAIN) * soil / occupied).min(R::one());
-    (R::one() - chi * (solid / soil))
-        .max(R::lit(POROSITY_MIN))
         .min(R::one())
 }
 

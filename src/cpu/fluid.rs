@@ -4,14 +4,11 @@
 use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::ADIABATIC_GAMMA;
-use crate::case::geometry::{PHASE_AIR, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
+use crate::physics::PHASE_WALL;
 use rayon::prelude::*;
 
-#[inline]
-pub fn is_fluid(phase: u32) -> bool {
-    phase == PHASE_WATER || phase == PHASE_AIR
-}
+pub use crate::physics::is_fluid;
 
 /// Equation of state p(ρ) [Pa]: Tait p = B((ρ/ρ0)^7 − 1) (its 7th power by multiplication, as in
 /// the shader, so the engines agree to rounding), adiabatic p = B((ρ/ρ0)^1.4 − 1), or linear.

@@ -6,8 +6,8 @@
 //! v_{n+1} = v_{n+½} + ½dt a_{n+1} (kick); the next dt from the new state (dt_reduce).
 
 use super::{Params, Real, State};
-use crate::case::geometry::{PHASE_SOIL, PHASE_WALL};
 use crate::model::{material_index, phase_bits, INACTIVE, MATERIAL_FIXED, NO_PARTICLE};
+use crate::physics::{PHASE_SOIL, PHASE_WALL};
 use rayon::prelude::*;
 
 /// Time step candidates of inert particles: never the minimum.

@@ -13,16 +13,8 @@ use crate::effects::{step_passes, Pass};
 use crate::engine::{Checkpoint, Engine, FrameData, Snapshot};
 use crate::kernel::Kernel;
 use crate::model::{Clock, Constants, MaterialParams64, INACTIVE, NO_PARTICLE};
-use num_traits::Float;
 
-/// A float the CPU engine can run in.
-pub trait Real: Float + Send + Sync + std::fmt::Debug + Default + bytemuck::Pod + 'static {
-    fn lit(x: f64) -> Self {
-        Self::from(x).unwrap()
-    }
-}
-impl Real for f32 {}
-impl Real for f64 {}
+pub use crate::physics::Real;
 
 pub type V4<R> = [R; 4];
 
@@ -211,7 +203,7 @@ impl<R: Real> State<R> {
         let mut stress_b = Vec::with_capacity(n);
         for i in 0..n {
             let st = scene.stress[i];
-            let rho = if scene.phase_of(i) == crate::case::geometry::PHASE_SOIL {
+            let rho = if scene.phase_of(i) == crate::physics::PHASE_SOIL {
                 l(scene.density[i])
             } else {
                 R::zero()
@@ -414,7 +406,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         }
         self.set_frame_target(interval)?;
         // An interrupt (Ctrl-C) ends the frame early; the driver writes that state.
-        while self.state.armed && !crate::sim::interrupted() {
+        while self.state.armed && !crate::cancel::interrupted() {
             self.step();
         }
         Ok(self.frame_data())

@@ -7,85 +7,7 @@
 
 use super::Real;
 
-/// Elastic–perfectly plastic Drucker–Prager soil, constants derived once from the engineering
-/// ones. Keep in sync with `SoilMaterial` in `shaders/shared/soil.wgsl`.
-#[derive(Clone, Copy, Debug)]
-pub struct SoilParams<R> {
-    /// Bulk modulus K = E/(3(1−2ν)) [Pa].
-    pub bulk: R,
-    /// Shear modulus G = E/(2(1+ν)) [Pa].
-    pub shear: R,
-    /// α_φ = tan φ/√(9 + 12 tan²φ) [-] (plane-strain match to Mohr–Coulomb, Bui et al. 2008).
-    pub alpha_phi: R,
-    /// k_c = 3c/√(9 + 12 tan²φ) [Pa].
-    pub k_c: R,
-    /// α_ψ, as α_φ with the dilatancy angle ψ (ψ = 0: no plastic volume change).
-    pub alpha_psi: R,
-    /// Skip the plastic return (an elastic material).
-    pub elastic_only: bool,
-    /// Artificial stress coefficient ε [-] (Gray, Monaghan & Swift 2001).
-    pub artificial_stress: R,
-    /// Velocity damping ζ [1/s] of the quasi-static settling option.
-    pub damping: R,
-    /// Grain density ρ_g [kg/m³] (0: dry soil).
-    pub grain_density: R,
-    /// Hydraulic conductivity k [m/s] (0: impermeable).
-    pub conductivity: R,
-}
-
-impl<R: Real> SoilParams<R> {
-    /// From Young's modulus E [Pa], Poisson's ratio ν, tan φ, cohesion c [Pa] and tan ψ.
-    pub fn new(
-        young: f64,
-        poisson: f64,
-        tan_phi: f64,
-        cohesion: f64,
-        tan_psi: f64,
-        elastic_only: bool,
-    ) -> Self {
-        let l = R::lit;
-        let d_phi = (9.0 + 12.0 * tan_phi * tan_phi).sqrt();
-        let d_psi = (9.0 + 12.0 * tan_psi * tan_psi).sqrt();
-        SoilParams {
-            bulk: l(young / (3.0 * (1.0 - 2.0 * poisson))),
-            shear: l(young / (2.0 * (1.0 + poisson))),
-            alpha_phi: l(tan_phi / d_phi),
-            k_c: l(3.0 * cohesion / d_phi),
-            alpha_psi: l(tan_psi / d_psi),
-            elastic_only,
-            artificial_stress: R::zero(),
-            damping: R::zero(),
-            grain_density: R::zero(),
-            conductivity: R::zero(),
-        }
-    }
-
-    /// The same constants in another precision.
-    pub fn cast<S: Real>(&self) -> SoilParams<S> {
-        let c = |x: R| S::lit(x.to_f64().unwrap());
-        SoilParams {
-            bulk: c(self.bulk),
-            shear: c(self.shear),
-            alpha_phi: c(self.alpha_phi),
-            k_c: c(self.k_c),
-            alpha_psi: c(self.alpha_psi),
-            elastic_only: self.elastic_only,
-            artificial_stress: c(self.artificial_stress),
-            damping: c(self.damping),
-            grain_density: c(self.grain_density),
-            conductivity: c(self.conductivity),
-        }
-    }
-}
-
-/// I₁ = tr σ and √J₂ of a stress.
-pub fn stress_invariants<R: Real>(s: &[R; 6]) -> (R, R) {
-    let i1 = s[0] + s[1] + s[2];
-    let m = i1 / R::lit(3.0);
-    let (dx, dy, dz) = (s[0] - m, s[1] - m, s[2] - m);
-    let j2 = R::lit(0.5) * (dx * dx + dy * dy + dz * dz) + s[3] * s[3] + s[4] * s[4] + s[5] * s[5];
-    (i1, j2.max(R::zero()).sqrt())
-}
+pub use crate::physics::{stress_invariants, SoilParams};
 
 /// The yield function f = α_φ I₁ + √J₂ − k_c (f ≤ 0: admissible).
 pub fn yield_function<R: Real>(m: &SoilParams<R>, s: &[R; 6]) -> R {
@@ -223,8 +145,8 @@ pub fn soil_stress_update<R: Real>(
 
 use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{Params, State, V4};
-use crate::case::geometry::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
+use crate::physics::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use rayon::prelude::*;
 
 /// What a soil stage writes for one particle: (stress_a, stress_b, three components of `pres`),

@@ -588,7 +588,7 @@ impl GpuEngine {
                     timeout: None,
                 });
             }
-            if !first && crate::sim::interrupted() {
+            if !first && crate::cancel::interrupted() {
                 return;
             }
             let chunk = left.min(128);
@@ -881,7 +881,7 @@ impl Engine for GpuEngine {
         };
         self.submit_steps(planned, true);
         let mut data = self.read_frame()?;
-        while data.clock.dt > 0.0 && !crate::sim::interrupted() {
+        while data.clock.dt > 0.0 && !crate::cancel::interrupted() {
             // The step shrank during the frame: top up (an extra round trip).
             let left = (data.clock.frame_end - data.clock.elapsed) as f64;
             let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
