@@ -61,7 +61,7 @@ fn every_test_verification_names_exists() {
 
 #[test]
 fn the_citation_check_tells_a_test_from_a_helper() {
-    let src = "fn helper() {}\n#[test]\n#[ignore]\nfn real() {}\n";
+    let src = "fn helper() {}\n#[test]\n#[should_panic]\nfn real() {}\n";
     assert!(declares_test(src, "real"));
     assert!(!declares_test(src, "helper"));
     assert!(!declares_test(src, "absent"));
