@@ -1,7 +1,7 @@
 //! The driver: time loop, frames, watchdog, progress. It does not know which engine it drives.
 
 use crate::case::{ProbeKind, Scene, AXES};
-use crate::engine::Engine;
+use crate::engine::{Engine, FrameData};
 use crate::model::NO_PARTICLE;
 use crate::output;
 use crate::physics::PHASE_SOIL;
@@ -210,33 +210,13 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
 
     let mut reservoir = crate::reservoir::ReservoirState::new(scene);
     let mut vent = crate::vent::VentState::default();
-    let vents = crate::vent::scene_vents(scene);
     let mut events = crate::derived::Events::new(scene);
     let soil_scene = counts[PHASE_SOIL as usize] > 0;
     let progress = Progress::new(opts.progress, n_frames);
     // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
     let (first_k, mut t, mut last_step) = if opts.resume {
         let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes)?;
-        if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
-            let doc: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-            events.log = doc["events"]
-                .as_array()
-                .cloned()
-                .unwrap_or_default()
-                .into_iter()
-                .filter(|e| e["time"].as_f64().is_some_and(|te| te <= t0))
-                .collect();
-        }
-        // The host-side controls' own sections of the checkpoint.
-        if scene.case.reservoir.is_some() || vents {
-            let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
-            if scene.case.reservoir.is_some() {
-                reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
-            }
-            if vents {
-                vent = crate::vent::VentState::from_bytes(ck.section("vent")?)?;
-            }
-        }
+        resume_host_side(out, scene, t0, &mut events, &mut reservoir, &mut vent)?;
         eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
         (k + 1, t0, step)
     } else {
@@ -319,76 +299,37 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             );
         }
         t = time;
-        // The reservoir fills its zone up to h(t); the frame and the checkpoint hold the result.
-        if scene.case.reservoir.is_some() && !cut_short {
-            let slots = crate::reservoir::fill(scene, &mut reservoir, &mut d, t);
-            if !slots.is_empty() {
-                or_fail!(engine.write_slots(&d, &slots));
-                frame = HostFrame::from_engine(scene, &d, time);
-            }
-        }
-        // Pore air that has left the soil joins the atmosphere.
-        if vents && !cut_short {
-            let slots = crate::vent::vent_pore_air(scene, &mut vent, &mut d, t);
-            if !slots.is_empty() {
-                or_fail!(engine.write_slots(&d, &slots));
-                frame = HostFrame::from_engine(scene, &d, time);
-            }
+        // The host's controls between frames (the reservoir's fill up to h(t), the vent); the
+        // frame and the checkpoint hold their result.
+        if !cut_short
+            && or_fail!(apply_host_controls(
+                scene,
+                engine,
+                &mut reservoir,
+                &mut vent,
+                &mut d,
+                t
+            ))
+        {
+            frame = HostFrame::from_engine(scene, &d, time);
         }
         or_fail!(write_frame(out, k, scene, &frame)
             .with_context(|| format!("writing frame {k} in {}", out.display())));
-        // The exact engine state, so that `--resume` continues bit-identically.
-        let mut ck = or_fail!(engine.save_state(&d));
-        if scene.case.reservoir.is_some() {
-            ck.sections.push(("reservoir".into(), reservoir.to_bytes()));
-        }
-        if vents {
-            ck.sections.push(("vent".into(), vent.to_bytes()));
-        }
-        let frame_tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
-        ck.sections
-            .push(("frame".into(), crate::engine::f64s_to_section(&frame_tag)));
-        or_fail!(output::write_atomic(&out.join(CHECKPOINT), &ck.to_bytes())
-            .with_context(|| format!("writing {}/{CHECKPOINT}", out.display())));
-        for (pi, p) in probes_spec.iter().enumerate() {
-            match p.kind {
-                ProbeKind::Front => {
-                    let axis = AXES.iter().position(|a| *a == p.axis).unwrap();
-                    if let Some(v) = front(&frame, phase_code(p.phase), axis, p.direction == "max")
-                    {
-                        probes[pi].push((t, v));
-                    }
-                }
-            }
-        }
+        let tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
+        or_fail!(save_checkpoint(
+            out, scene, engine, &d, &reservoir, &vent, tag
+        ));
+        record_probes(scene, &frame, t, &mut probes);
         if opts.vtk {
-            or_fail!(write_vtk_frame(out, k, &frame));
-            let mut series: Vec<(f64, String)> = frames_json
-                .iter()
-                .map(|f| {
-                    (
-                        f["time"].as_f64().unwrap_or(0.0),
-                        format!("vtk/{:06}.vtu", f["index"].as_u64().unwrap_or(0)),
-                    )
-                })
-                .collect();
-            series.push((t, format!("vtk/{k:06}.vtu")));
-            or_fail!(output::write_atomic(
-                &out.join("frames.pvd"),
-                &output::vtk::pvd_bytes(&series)
-            ));
+            or_fail!(write_vtk_series(out, k, t, &frame, &frames_json));
         }
         if pictures {
             let path = out
                 .join("pictures")
                 .join(format!("{k:06}_{}.png", scene.case.output.picture_field));
-            or_fail!(write_picture(
-                &path,
-                scene,
-                &frame,
-                &scene.case.output.picture_field,
-                scene.case.output.picture_arrows
-            ));
+            let field = &scene.case.output.picture_field;
+            let arrows = scene.case.output.picture_arrows;
+            or_fail!(write_picture(&path, scene, &frame, field, arrows));
         }
         let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
         let sps = frame.step.saturating_sub(last_step) as f64 / wall;
@@ -444,6 +385,133 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         probes,
         last,
     })
+}
+
+/// What a resumed run's host keeps from before its checkpoint at `t0`: run.json's events up to
+/// it, and the reservoir's and the vent's state from their checkpoint sections.
+fn resume_host_side(
+    out: &Path,
+    scene: &Scene,
+    t0: f64,
+    events: &mut crate::derived::Events,
+    reservoir: &mut crate::reservoir::ReservoirState,
+    vent: &mut crate::vent::VentState,
+) -> Result<()> {
+    let vents = crate::vent::scene_vents(scene);
+    if let Ok(text) = std::fs::read_to_string(out.join("run.json")) {
+        let doc: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+        events.log = doc["events"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default()
+            .into_iter()
+            .filter(|e| e["time"].as_f64().is_some_and(|te| te <= t0))
+            .collect();
+    }
+    // The host-side controls' own sections of the checkpoint.
+    if scene.case.reservoir.is_some() || vents {
+        let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
+        if scene.case.reservoir.is_some() {
+            *reservoir = crate::reservoir::ReservoirState::from_bytes(ck.section("reservoir")?)?;
+        }
+        if vents {
+            *vent = crate::vent::VentState::from_bytes(ck.section("vent")?)?;
+        }
+    }
+    Ok(())
+}
+
+/// The host's controls between frames, on the state `d` after the frame at time `t`: the
+/// reservoir fills its zone up to h(t), pore air that has left the soil joins the atmosphere.
+/// What they change is written into the engine; returns whether anything changed.
+fn apply_host_controls(
+    scene: &Scene,
+    engine: &mut dyn Engine,
+    reservoir: &mut crate::reservoir::ReservoirState,
+    vent: &mut crate::vent::VentState,
+    d: &mut FrameData,
+    t: f64,
+) -> Result<bool> {
+    let mut changed = false;
+    if scene.case.reservoir.is_some() {
+        let slots = crate::reservoir::fill(scene, reservoir, d, t);
+        if !slots.is_empty() {
+            engine.write_slots(d, &slots)?;
+            changed = true;
+        }
+    }
+    if crate::vent::scene_vents(scene) {
+        let slots = crate::vent::vent_pore_air(scene, vent, d, t);
+        if !slots.is_empty() {
+            engine.write_slots(d, &slots)?;
+            changed = true;
+        }
+    }
+    Ok(changed)
+}
+
+/// The exact state after a frame, so that `--resume` continues bit-identically: the engine's,
+/// the host controls' and the frame's tag (index, time, step, complete).
+fn save_checkpoint(
+    out: &Path,
+    scene: &Scene,
+    engine: &mut dyn Engine,
+    d: &FrameData,
+    reservoir: &crate::reservoir::ReservoirState,
+    vent: &crate::vent::VentState,
+    tag: [f64; 4],
+) -> Result<()> {
+    let mut ck = engine.save_state(d)?;
+    if scene.case.reservoir.is_some() {
+        ck.sections.push(("reservoir".into(), reservoir.to_bytes()));
+    }
+    if crate::vent::scene_vents(scene) {
+        ck.sections.push(("vent".into(), vent.to_bytes()));
+    }
+    ck.sections
+        .push(("frame".into(), crate::engine::f64s_to_section(&tag)));
+    output::write_atomic(&out.join(CHECKPOINT), &ck.to_bytes())
+        .with_context(|| format!("writing {}/{CHECKPOINT}", out.display()))
+}
+
+/// Each probe's value at time `t`, appended to its series.
+fn record_probes(scene: &Scene, frame: &HostFrame, t: f64, probes: &mut [Vec<(f64, f64)>]) {
+    for (p, series) in scene.case.probes.iter().zip(probes) {
+        match p.kind {
+            ProbeKind::Front => {
+                let axis = AXES.iter().position(|a| *a == p.axis).unwrap();
+                let phase = phase_code(p.phase);
+                if let Some(v) = front(frame, phase, axis, p.direction == "max") {
+                    series.push((t, v));
+                }
+            }
+        }
+    }
+}
+
+/// Frame `k` as VTK, and the time series `frames.pvd` of every frame so far (`frames_json`'s
+/// and this one at `t`).
+fn write_vtk_series(
+    out: &Path,
+    k: usize,
+    t: f64,
+    frame: &HostFrame,
+    frames_json: &[serde_json::Value],
+) -> Result<()> {
+    write_vtk_frame(out, k, frame)?;
+    let mut series: Vec<(f64, String)> = frames_json
+        .iter()
+        .map(|f| {
+            let index = f["index"].as_u64().unwrap_or(0);
+            (
+                f["time"].as_f64().unwrap_or(0.0),
+                format!("vtk/{index:06}.vtu"),
+            )
+        })
+        .collect();
+    series.push((t, format!("vtk/{k:06}.vtu")));
+    output::write_atomic(&out.join("frames.pvd"), &output::vtk::pvd_bytes(&series))?;
+    Ok(())
 }
 
 /// The checkpoint file of an output folder: the exact engine state after its last frame.
