@@ -326,8 +326,12 @@ fn falling_head(dp: f64) -> f64 {
 /// hydrostatic, and dp = 0.005 stops at 0.24 s (a particle packed at the surface).
 #[test]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
-    let coarse = falling_head(0.01);
-    let fine = falling_head(0.005);
+    // The two resolutions side by side (a scene this small keeps one core busy).
+    let (coarse, fine) = std::thread::scope(|s| {
+        let coarse = s.spawn(|| falling_head(0.01));
+        let fine = s.spawn(|| falling_head(0.005));
+        (coarse.join().unwrap(), fine.join().unwrap())
+    });
     assert!(
         (coarse - 1.0).abs() < 0.25,
         "dp = 0.01: {coarse:.3} of Darcy's fall"
