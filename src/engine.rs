@@ -76,6 +76,103 @@ pub struct FrameData {
     pub rho_lo: Vec<f32>,
 }
 
+/// A per-particle field of the exact state between frames: what [`FrameData`] carries, each
+/// engine's checkpoint saves and restores, and (where `slot`) [`Engine::write_slots`] writes for
+/// the particles the host's controls change. A new field of that state is one entry of
+/// [`STATE_FIELDS`] and one arm of each accessor (`FrameData::field_bytes`, the engines').
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    Pos,
+    Vel,
+    Info,
+    Acc,
+    Pres,
+    StressA,
+    StressB,
+    Porosity,
+    Saturation,
+    RhoLo,
+}
+
+/// The scenes in which the GPU engine carries a field (elsewhere its buffer is a stub; the CPU
+/// engine holds every field).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Carried {
+    Always,
+    Soil,
+    /// Soil and water or air together (porous coupling).
+    Coupled,
+    /// Air and soil together (partial saturation).
+    Unsaturated,
+}
+
+/// One field's declaration.
+#[derive(Clone, Copy, Debug)]
+pub struct FieldDecl {
+    pub field: Field,
+    /// Its checkpoint section.
+    pub name: &'static str,
+    /// 4-byte components per particle: 4 (vec4), 2 (the info pair of u32), 1 (a scalar).
+    pub components: usize,
+    pub carried: Carried,
+    /// Set by the host's controls (the reservoir's fill, the vent) and written by `write_slots`.
+    pub slot: bool,
+}
+
+/// The exact per-particle state between frames (with the clock, which each engine saves in its
+/// own sections). The frame's grid is rebuilt from it (see [`Engine::write_slots`]); the
+/// drag-integrated accelerations of coupled scenes are rebuilt by the step's first pass.
+pub const STATE_FIELDS: [FieldDecl; 10] = {
+    use Carried::*;
+    use Field::*;
+    const fn f(
+        field: Field,
+        name: &'static str,
+        components: usize,
+        carried: Carried,
+        slot: bool,
+    ) -> FieldDecl {
+        FieldDecl {
+            field,
+            name,
+            components,
+            carried,
+            slot,
+        }
+    }
+    [
+        f(Pos, "pos", 4, Always, true),
+        f(Vel, "vel", 4, Always, true),
+        f(Info, "info", 2, Always, true),
+        f(Acc, "acc", 4, Always, true),
+        f(Pres, "pres", 4, Always, true),
+        f(StressA, "stress_a", 4, Soil, false),
+        f(StressB, "stress_b", 4, Soil, false),
+        // The step's first pass (drag) reads the last step's porosity and saturation.
+        f(Porosity, "porosity", 1, Coupled, true),
+        f(Saturation, "saturation", 1, Unsaturated, true),
+        f(RhoLo, "rho_lo", 1, Coupled, true),
+    ]
+};
+
+impl FrameData {
+    /// A field's values as bytes (f32 or u32, `components` per particle).
+    pub fn field_bytes(&self, f: Field) -> &[u8] {
+        match f {
+            Field::Pos => bytemuck::cast_slice(&self.pos),
+            Field::Vel => bytemuck::cast_slice(&self.vel),
+            Field::Info => bytemuck::cast_slice(&self.info),
+            Field::Acc => bytemuck::cast_slice(&self.acc),
+            Field::Pres => bytemuck::cast_slice(&self.pres),
+            Field::StressA => bytemuck::cast_slice(&self.stress_a),
+            Field::StressB => bytemuck::cast_slice(&self.stress_b),
+            Field::Porosity => bytemuck::cast_slice(&self.porosity),
+            Field::Saturation => bytemuck::cast_slice(&self.saturation),
+            Field::RhoLo => bytemuck::cast_slice(&self.rho_lo),
+        }
+    }
+}
+
 /// A checkpoint: named byte sections behind a magic and the engine's name, so that a resume on
 /// another engine or precision is refused rather than silently inexact.
 pub struct Checkpoint {

@@ -11,6 +11,7 @@ pub mod soil;
 use crate::case::Scene;
 use crate::effects::{step_passes, Pass};
 use crate::engine::{Checkpoint, Engine, FrameData, Snapshot};
+use crate::engine::{Field, STATE_FIELDS};
 use crate::kernel::Kernel;
 use crate::model::{Clock, Constants, MaterialParams64, INACTIVE, NO_PARTICLE};
 
@@ -175,6 +176,66 @@ pub struct State<R> {
 }
 
 impl<R: Real> State<R> {
+    /// A state field's values as bytes (R or u32, `components` per particle).
+    fn field_bytes(&self, f: Field) -> &[u8] {
+        match f {
+            Field::Pos => bytemuck::cast_slice(&self.pos),
+            Field::Vel => bytemuck::cast_slice(&self.vel),
+            Field::Info => bytemuck::cast_slice(&self.info),
+            Field::Acc => bytemuck::cast_slice(&self.acc),
+            Field::Pres => bytemuck::cast_slice(&self.pres),
+            Field::StressA => bytemuck::cast_slice(&self.stress_a),
+            Field::StressB => bytemuck::cast_slice(&self.stress_b),
+            Field::Porosity => bytemuck::cast_slice(&self.porosity),
+            Field::Saturation => bytemuck::cast_slice(&self.saturation),
+            Field::RhoLo => bytemuck::cast_slice(&self.rho_lo),
+        }
+    }
+
+    /// Replace a state field by `bytes` (as [`State::field_bytes`] wrote them), checking the count.
+    fn set_field_bytes(&mut self, f: Field, bytes: &[u8]) -> anyhow::Result<()> {
+        fn take<T: bytemuck::Pod>(v: &mut Vec<T>, b: &[u8], f: Field) -> anyhow::Result<()> {
+            let new: Vec<T> = bytemuck::pod_collect_to_vec(b);
+            anyhow::ensure!(
+                new.len() == v.len() && b.len() == new.len() * std::mem::size_of::<T>(),
+                "checkpoint {f:?} is not of {} particles",
+                v.len()
+            );
+            *v = new;
+            Ok(())
+        }
+        match f {
+            Field::Pos => take(&mut self.pos, bytes, f),
+            Field::Vel => take(&mut self.vel, bytes, f),
+            Field::Info => take(&mut self.info, bytes, f),
+            Field::Acc => take(&mut self.acc, bytes, f),
+            Field::Pres => take(&mut self.pres, bytes, f),
+            Field::StressA => take(&mut self.stress_a, bytes, f),
+            Field::StressB => take(&mut self.stress_b, bytes, f),
+            Field::Porosity => take(&mut self.porosity, bytes, f),
+            Field::Saturation => take(&mut self.saturation, bytes, f),
+            Field::RhoLo => take(&mut self.rho_lo, bytes, f),
+        }
+    }
+
+    /// Particle `k`'s value of a state field from a frame (f32, the host's).
+    fn set_field_from_frame(&mut self, f: Field, d: &FrameData, k: usize) {
+        let l = |x: f32| R::lit(x as f64);
+        let v4 = |a: &[f32; 4]| [l(a[0]), l(a[1]), l(a[2]), l(a[3])];
+        match f {
+            Field::Pos => self.pos[k] = v4(&d.pos[k]),
+            Field::Vel => self.vel[k] = v4(&d.vel[k]),
+            Field::Info => self.info[k] = d.info[k],
+            Field::Acc => self.acc[k] = v4(&d.acc[k]),
+            Field::Pres => self.pres[k] = v4(&d.pres[k]),
+            Field::StressA => self.stress_a[k] = v4(&d.stress_a[k]),
+            Field::StressB => self.stress_b[k] = v4(&d.stress_b[k]),
+            Field::Porosity => self.porosity[k] = l(d.porosity[k]),
+            Field::Saturation => self.saturation[k] = l(d.saturation[k]),
+            Field::RhoLo => self.rho_lo[k] = l(d.rho_lo[k]),
+        }
+    }
+
     pub fn from_scene(scene: &Scene, p: &Params<R>) -> Self {
         let n = scene.n();
         let l = R::lit;
@@ -486,54 +547,26 @@ impl<R: Real> Engine for CpuEngine<R> {
             c.elapsed_lo,
         ];
         let ints = [c.step, c.bad_id, c.bad_step, s.armed as u32];
+        let mut sections: Vec<(String, Vec<u8>)> = STATE_FIELDS
+            .iter()
+            .map(|fd| (fd.name.into(), s.field_bytes(fd.field).to_vec()))
+            .collect();
+        sections.push(("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()));
+        sections.push(("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()));
         Ok(Checkpoint {
             engine: self.describe(),
-            sections: vec![
-                ("pos".into(), bytemuck::cast_slice(&s.pos).to_vec()),
-                ("vel".into(), bytemuck::cast_slice(&s.vel).to_vec()),
-                ("info".into(), bytemuck::cast_slice(&s.info).to_vec()),
-                ("acc".into(), bytemuck::cast_slice(&s.acc).to_vec()),
-                ("pres".into(), bytemuck::cast_slice(&s.pres).to_vec()),
-                (
-                    "stress_a".into(),
-                    bytemuck::cast_slice(&s.stress_a).to_vec(),
-                ),
-                (
-                    "stress_b".into(),
-                    bytemuck::cast_slice(&s.stress_b).to_vec(),
-                ),
-                ("acc_eff".into(), bytemuck::cast_slice(&s.acc_eff).to_vec()),
-                ("rho_lo".into(), bytemuck::cast_slice(&s.rho_lo).to_vec()),
-                (
-                    "saturation".into(),
-                    bytemuck::cast_slice(&s.saturation).to_vec(),
-                ),
-                // The step's first pass (drag) reads the last step's porosity.
-                (
-                    "porosity".into(),
-                    bytemuck::cast_slice(&s.porosity).to_vec(),
-                ),
-                ("clock_real".into(), bytemuck::cast_slice(&clock).to_vec()),
-                ("clock_int".into(), bytemuck::cast_slice(&ints).to_vec()),
-            ],
+            sections,
         })
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()> {
-        let l = |x: f32| R::lit(x as f64);
-        let v4 = |a: &[f32; 4]| [l(a[0]), l(a[1]), l(a[2]), l(a[3])];
         let s = &mut self.state;
         for &k in slots {
             anyhow::ensure!(k < s.pos.len(), "slot {k} out of range");
-            s.pos[k] = v4(&d.pos[k]);
-            s.vel[k] = v4(&d.vel[k]);
-            s.info[k] = d.info[k];
-            s.acc[k] = v4(&d.acc[k]);
-            s.pres[k] = v4(&d.pres[k]);
-            s.rho_new[k] = l(d.vel[k][3]);
-            s.porosity[k] = l(d.porosity[k]);
-            s.saturation[k] = l(d.saturation[k]);
-            s.rho_lo[k] = l(d.rho_lo[k]);
+            for fd in STATE_FIELDS.iter().filter(|fd| fd.slot) {
+                s.set_field_from_frame(fd.field, d, k);
+            }
+            s.rho_new[k] = R::lit(d.vel[k][3] as f64);
         }
         self.grid_stale = true;
         Ok(())
@@ -546,37 +579,13 @@ impl<R: Real> Engine for CpuEngine<R> {
             c.engine,
             self.describe()
         );
-        let n = self.state.pos.len();
-        let v4 = |name: &str| -> anyhow::Result<Vec<V4<R>>> {
-            let v: Vec<V4<R>> = bytemuck::pod_collect_to_vec(c.section(name)?);
-            anyhow::ensure!(
-                v.len() == n,
-                "checkpoint has {} particles, the scene {n}",
-                v.len()
-            );
-            Ok(v)
-        };
-        let (pos, vel, acc, pres) = (v4("pos")?, v4("vel")?, v4("acc")?, v4("pres")?);
-        let (stress_a, stress_b, acc_eff) = (v4("stress_a")?, v4("stress_b")?, v4("acc_eff")?);
-        let info: Vec<[u32; 2]> = bytemuck::pod_collect_to_vec(c.section("info")?);
         let cr: Vec<R> = bytemuck::pod_collect_to_vec(c.section("clock_real")?);
         let ci: Vec<u32> = bytemuck::pod_collect_to_vec(c.section("clock_int")?);
-        anyhow::ensure!(
-            cr.len() == 6 && ci.len() == 4 && info.len() == n,
-            "malformed checkpoint"
-        );
+        anyhow::ensure!(cr.len() == 6 && ci.len() == 4, "malformed checkpoint clock");
         let s = &mut self.state;
-        (s.pos, s.vel, s.acc, s.pres, s.info) = (pos, vel, acc, pres, info);
-        (s.stress_a, s.stress_b, s.acc_eff) = (stress_a, stress_b, acc_eff);
-        let rho_lo: Vec<R> = bytemuck::pod_collect_to_vec(c.section("rho_lo")?);
-        anyhow::ensure!(rho_lo.len() == n, "malformed checkpoint rho_lo");
-        s.rho_lo = rho_lo;
-        let saturation: Vec<R> = bytemuck::pod_collect_to_vec(c.section("saturation")?);
-        anyhow::ensure!(saturation.len() == n, "malformed checkpoint saturation");
-        s.saturation = saturation;
-        let porosity: Vec<R> = bytemuck::pod_collect_to_vec(c.section("porosity")?);
-        anyhow::ensure!(porosity.len() == n, "malformed checkpoint porosity");
-        s.porosity = porosity;
+        for fd in &STATE_FIELDS {
+            s.set_field_bytes(fd.field, c.section(fd.name)?)?;
+        }
         s.clock = ClockR {
             elapsed: cr[0],
             dt: cr[1],

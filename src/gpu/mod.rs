@@ -6,7 +6,7 @@ pub mod stages;
 
 use crate::case::Scene;
 use crate::effects::{step_passes, Pass};
-use crate::engine::{Engine, FrameData, Snapshot};
+use crate::engine::{Carried, Engine, Field, FrameData, Snapshot, STATE_FIELDS};
 use crate::model::{Clock, Constants, SimParams};
 use anyhow::{anyhow, bail, Context, Result};
 use stages::{Access, Buf, Dispatch};
@@ -1041,59 +1041,30 @@ impl Engine for GpuEngine {
     }
 
     fn save_state(&mut self, last: &FrameData) -> Result<crate::engine::Checkpoint> {
+        let mut sections = vec![("clock".into(), bytemuck::bytes_of(&last.clock).to_vec())];
+        for fd in &STATE_FIELDS {
+            sections.push((fd.name.into(), last.field_bytes(fd.field).to_vec()));
+        }
         Ok(crate::engine::Checkpoint {
             // The adapter too: another adapter's arithmetic would continue the run inexactly.
             engine: self.describe(),
-            sections: vec![
-                ("clock".into(), bytemuck::bytes_of(&last.clock).to_vec()),
-                ("pos".into(), bytemuck::cast_slice(&last.pos).to_vec()),
-                ("vel".into(), bytemuck::cast_slice(&last.vel).to_vec()),
-                ("info".into(), bytemuck::cast_slice(&last.info).to_vec()),
-                ("pres".into(), bytemuck::cast_slice(&last.pres).to_vec()),
-                ("acc".into(), bytemuck::cast_slice(&last.acc).to_vec()),
-                (
-                    "stress_a".into(),
-                    bytemuck::cast_slice(&last.stress_a).to_vec(),
-                ),
-                (
-                    "stress_b".into(),
-                    bytemuck::cast_slice(&last.stress_b).to_vec(),
-                ),
-                ("rho_lo".into(), bytemuck::cast_slice(&last.rho_lo).to_vec()),
-                (
-                    "saturation".into(),
-                    bytemuck::cast_slice(&last.saturation).to_vec(),
-                ),
-                // The step's first pass (drag) reads the last step's porosity.
-                (
-                    "porosity".into(),
-                    bytemuck::cast_slice(&last.porosity).to_vec(),
-                ),
-            ],
+            sections,
         })
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> Result<()> {
-        let b = &self.buf;
         for (a, e) in crate::engine::slot_runs(slots) {
             anyhow::ensure!(e <= self.n, "slot {} out of range", e - 1);
-            let off16 = a as u64 * 16;
-            self.put(&b.pos, off16, bytemuck::cast_slice(&d.pos[a..e]));
-            self.put(&b.vel, off16, bytemuck::cast_slice(&d.vel[a..e]));
-            self.put(&b.acc, off16, bytemuck::cast_slice(&d.acc[a..e]));
-            self.put(&b.pres, off16, bytemuck::cast_slice(&d.pres[a..e]));
-            self.put(&b.info, a as u64 * 8, bytemuck::cast_slice(&d.info[a..e]));
-            let rho: Vec<f32> = d.vel[a..e].iter().map(|v| v[3]).collect();
-            self.put(&b.rho_new, a as u64 * 4, bytemuck::cast_slice(&rho));
-            if self.coupled() {
-                let off4 = a as u64 * 4;
-                self.put(&b.rho_lo, off4, bytemuck::cast_slice(&d.rho_lo[a..e]));
-                self.put(&b.porosity, off4, bytemuck::cast_slice(&d.porosity[a..e]));
-                if self.unsaturated() {
-                    let sat = &d.saturation[a..e];
-                    self.put(&b.saturation, off4, bytemuck::cast_slice(sat));
-                }
+            for fd in STATE_FIELDS
+                .iter()
+                .filter(|fd| fd.slot && self.carries(fd.carried))
+            {
+                let size = fd.components * 4;
+                let bytes = &d.field_bytes(fd.field)[a * size..e * size];
+                self.put(self.field_buffer(fd.field), (a * size) as u64, bytes);
             }
+            let rho: Vec<f32> = d.vel[a..e].iter().map(|v| v[3]).collect();
+            self.put(&self.buf.rho_new, a as u64 * 4, bytemuck::cast_slice(&rho));
         }
         self.grid_stale = true;
         Ok(())
@@ -1108,75 +1079,56 @@ impl Engine for GpuEngine {
             self.describe()
         );
         let n = self.n;
-        for (name, size) in [
-            ("pos", 16),
-            ("vel", 16),
-            ("info", 8),
-            ("pres", 16),
-            ("acc", 16),
-            ("stress_a", 16),
-            ("stress_b", 16),
-        ] {
-            anyhow::ensure!(
-                c.section(name)?.len() == n * size,
-                "checkpoint {name} is not of {n} particles"
-            );
-        }
         let clock = c.section("clock")?;
         anyhow::ensure!(
             clock.len() == std::mem::size_of::<Clock>(),
             "malformed checkpoint clock"
         );
-        let b = &self.buf;
-        for (name, buffer) in [
-            ("pos", &b.pos),
-            ("vel", &b.vel),
-            ("info", &b.info),
-            ("pres", &b.pres),
-            ("acc", &b.acc),
-        ] {
-            self.put(buffer, 0, c.section(name)?);
-        }
-        if self.has_soil() {
-            self.put(&b.stress_a, 0, c.section("stress_a")?);
-            self.put(&b.stress_b, 0, c.section("stress_b")?);
-        }
-        self.put(&b.clock, 0, clock);
-        self.put(&b.args, 0, &[0u8; 48]);
-        self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
-        if self.coupled() {
-            let lo = c.section("rho_lo")?;
+        for fd in STATE_FIELDS.iter().filter(|fd| self.carries(fd.carried)) {
+            let bytes = c.section(fd.name)?;
             anyhow::ensure!(
-                lo.len() == self.n * 4,
-                "checkpoint rho_lo is not of {} particles",
-                self.n
+                bytes.len() == n * fd.components * 4,
+                "checkpoint {} is not of {n} particles",
+                fd.name
             );
-            self.put(&self.buf.rho_lo, 0, lo);
-            if self.unsaturated() {
-                let sat = c.section("saturation")?;
-                anyhow::ensure!(
-                    sat.len() == self.n * 4,
-                    "checkpoint saturation is not of {} particles",
-                    self.n
-                );
-                self.put(&self.buf.saturation, 0, sat);
-            }
-            if self.params.coupled == 1 {
-                let por = c.section("porosity")?;
-                anyhow::ensure!(
-                    por.len() == self.n * 4,
-                    "checkpoint porosity is not of {} particles",
-                    self.n
-                );
-                self.put(&self.buf.porosity, 0, por);
-            }
+            self.put(self.field_buffer(fd.field), 0, bytes);
         }
+        self.put(&self.buf.clock, 0, clock);
+        self.put(&self.buf.args, 0, &[0u8; 48]);
+        self.dt_hint = bytemuck::pod_read_unaligned::<Clock>(clock).dt_cfl as f64;
         self.grid_stale = true;
         Ok(())
     }
 }
 
 impl GpuEngine {
+    /// The buffer of a state field.
+    fn field_buffer(&self, f: Field) -> &wgpu::Buffer {
+        let b = &self.buf;
+        match f {
+            Field::Pos => &b.pos,
+            Field::Vel => &b.vel,
+            Field::Info => &b.info,
+            Field::Acc => &b.acc,
+            Field::Pres => &b.pres,
+            Field::StressA => &b.stress_a,
+            Field::StressB => &b.stress_b,
+            Field::Porosity => &b.porosity,
+            Field::Saturation => &b.saturation,
+            Field::RhoLo => &b.rho_lo,
+        }
+    }
+
+    /// Whether this scene's buffers carry a field (the others are stubs).
+    fn carries(&self, c: Carried) -> bool {
+        match c {
+            Carried::Always => true,
+            Carried::Soil => self.has_soil(),
+            Carried::Coupled => self.coupled(),
+            Carried::Unsaturated => self.unsaturated(),
+        }
+    }
+
     /// Run the neighbour-grid stages once, whatever the dispatch arming, then disarm.
     fn rebuild_grid(&mut self) {
         let g = self.params.groups;
