@@ -355,7 +355,20 @@ pub fn parse_face(s: &str, dim: usize) -> Option<(usize, bool)> {
     }
 }
 
+/// The whole case, section by section; each error names the file and the key.
 fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    validate_simulation(c, f)?;
+    validate_domain(c, f)?;
+    validate_materials(c, f)?;
+    validate_bodies(c, f)?;
+    if let Some(r) = &c.reservoir {
+        validate_reservoir(c, r, f)?;
+    }
+    validate_probes_and_output(c, f)
+}
+
+/// `[simulation]`: dimension, spacing, h, times, CFL, gravity.
+fn validate_simulation(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     let s = &c.simulation;
     if s.dim != 2 && s.dim != 3 {
         return Err(CaseError::new(
@@ -394,7 +407,13 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             format!("must lie in [0, 1], got {}", s.density_diffusion),
         ));
     }
+    Ok(())
+}
 
+/// `[domain]`: its box, walls, periodic axes and wall layers.
+fn validate_domain(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let s = &c.simulation;
     let d = &c.domain;
     vec_dim(f, "domain.min", &d.min, dim)?;
     vec_dim(f, "domain.max", &d.max, dim)?;
@@ -493,6 +512,11 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             "the case defines no material",
         ));
     }
+    Ok(())
+}
+
+/// `[materials.*]`: each material's values, and what a mixture of them needs.
+fn validate_materials(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     let max_materials = crate::model::MAX_MATERIALS - 1;
     if c.materials.len() > max_materials {
         return Err(CaseError::new(
@@ -597,6 +621,13 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             ));
         }
     }
+    Ok(())
+}
+
+/// `[[bodies]]`: at least one, each of a known material, inside the domain.
+fn validate_bodies(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let d = &c.domain;
     if c.bodies.is_empty() {
         return Err(CaseError::new(
             f,
@@ -776,10 +807,12 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             }
         }
     }
+    Ok(())
+}
 
-    if let Some(r) = &c.reservoir {
-        validate_reservoir(c, r, f)?;
-    }
+/// `[[probes]]` and `[output]`.
+fn validate_probes_and_output(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
     for (i, p) in c.probes.iter().enumerate() {
         if !AXES[..dim].contains(&p.axis.as_str()) {
             return Err(CaseError::new(
