@@ -170,6 +170,172 @@ fn main() {
     }
 }
 
+/// `sanso check`: every stage of the step, then an N-step run, GPU against cpu-f32.
+fn check(case: &Path, steps: usize, adapter: Option<&str>) -> Result<()> {
+    let scene = load(case)?;
+    let ctx = GpuContext::new(adapter)?;
+    println!("check {} on {} against cpu-f32", scene.name, ctx.describe());
+    let mut gpu = GpuEngine::new(ctx, &scene)?;
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    let diffs = sanso::check::check_stages(&scene, &mut gpu, &mut cpu, 20)?;
+    let mut bad = 0;
+    println!(
+        "{:<18} {:<28} {:>12} {:>10}",
+        "stage", "field", "max rel diff", "tolerance"
+    );
+    for d in &diffs {
+        println!(
+            "{:<18} {:<28} {:>12.3e} {:>10.1e} {}",
+            d.stage,
+            d.field,
+            d.rel,
+            d.tol,
+            if d.ok() { "ok" } else { "FAIL" }
+        );
+        bad += (!d.ok()) as usize;
+    }
+    let mut gpu = GpuEngine::new(GpuContext::new(adapter)?, &scene)?;
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    let (rms, sc, sg) = sanso::check::check_run(&scene, &mut gpu, &mut cpu, steps)?;
+    // Both must have taken the run's steps (a watchdog stop is a disagreement too).
+    let ok = rms <= 1e-3 && sc as usize >= steps && sg as usize >= steps;
+    println!("{steps}-step run: position RMS difference {rms:.3e} spacing (tolerance 1e-3), steps cpu {sc} gpu {sg} {}", if ok { "ok" } else { "FAIL" });
+    if bad > 0 || !ok {
+        bail!("GPU and CPU disagree beyond tolerance");
+    }
+    Ok(())
+}
+
+/// `sanso info`: what the case builds and which passes its step runs.
+fn info(case: &Path) -> Result<()> {
+    let scene = load(case)?;
+    let c = scene.counts();
+    let consts = sanso::model::Constants::from_scene(&scene);
+    println!("case        {}", scene.name);
+    println!("dim         {}", scene.dim);
+    println!(
+        "particles   {} (wall {}, water {}, air {}, soil {})",
+        scene.n(),
+        c[0],
+        c[1],
+        c[2],
+        c[3]
+    );
+    println!(
+        "spacing     {} m, h = {} m = {} dp ({:?})",
+        short(scene.spacing),
+        short(scene.h),
+        short(scene.h / scene.spacing),
+        scene.kernel
+    );
+    println!(
+        "grid        {:?} cells of {:.4} m",
+        consts.grid_dims, consts.cell_size
+    );
+    let names: Vec<&str> = sanso::effects::effects(&scene)
+        .iter()
+        .map(|e| e.name())
+        .collect();
+    println!("effects     {}", names.join(", "));
+    for w in scene.warnings() {
+        println!("warning     {w}");
+    }
+    let passes: Vec<&str> = sanso::effects::step_passes(&scene)
+        .iter()
+        .map(|p| p.name())
+        .collect();
+    println!("passes      frame_begin | {}", passes.join(" → "));
+    if let Some(r) = &scene.case.reservoir {
+        println!(
+            "reservoir   {} in x ∈ [{}, {}] m, level h(t) = {:?} [s, m], pool {} particles (filled once per frame)",
+            r.material, r.zone.min[0], r.zone.max[0], r.level, r.pool
+        );
+    }
+    if sanso::vent::scene_vents(&scene) {
+        println!(
+            "vent        pore air leaving the soil (φ > {:.2}) joins the atmosphere (deactivated once per frame)",
+            sanso::vent::vent_porosity(&scene)
+        );
+    }
+    println!(
+        "dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time",
+        scene.estimated_dt(),
+        scene.case.simulation.end_time / scene.estimated_dt()
+    );
+    let mem = sanso::gpu::memory_estimate(&consts);
+    println!(
+        "GPU memory  {:.1} MiB ({} B per particle + {} B per cell)",
+        mem as f64 / 1048576.0,
+        sanso::gpu::bytes_per_particle(&consts),
+        sanso::gpu::BYTES_PER_CELL
+    );
+    println!(
+        "CPU memory  ≈ {:.1} MiB (f64 engine)",
+        (scene.n() as f64 * 220.0) / 1048576.0
+    );
+    Ok(())
+}
+
+/// `sanso adapters`: the adapters wgpu sees and the limits that bound a run.
+fn adapters() {
+    let list = sanso::gpu::list_adapters();
+    if list.is_empty() {
+        println!(
+            "no adapters (install mesa-vulkan-drivers for Vulkan lavapipe, or try WGPU_BACKEND=gl)"
+        );
+    }
+    for (a, lim) in list {
+        println!(
+            "{} — {:?}, {:?}, driver {} {}",
+            a.name, a.backend, a.device_type, a.driver, a.driver_info
+        );
+        // What bounds the largest run: one particle array of 16 B per particle must
+        // fit one storage binding.
+        let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
+        println!(
+            "    storage binding ≤ {:.0} MiB (≈ {:.1e} particles), {} storage buffers per stage",
+            binding as f64 / 1048576.0,
+            binding as f64 / 16.0,
+            lim.max_storage_buffers_per_shader_stage
+        );
+    }
+}
+
+/// The engine `sanso run` asked for: `auto` takes a hardware GPU when there is one, else the CPU
+/// engine (a software adapter is slower than it).
+fn make_engine(
+    scene: &Scene,
+    backend: Backend,
+    precision: Precision,
+    adapter: Option<&str>,
+) -> Result<Box<dyn Engine>> {
+    let backend = match backend {
+        Backend::Auto => match GpuContext::new(adapter) {
+            Ok(ctx) if ctx.info.device_type != wgpu::DeviceType::Cpu => Backend::Gpu,
+            Ok(ctx) => {
+                eprintln!(
+                    "sanso: the only GPU adapter is a software one ({}): running on the CPU engine (--backend gpu to use it anyway)",
+                    ctx.info.name
+                );
+                Backend::Cpu
+            }
+            Err(_) => {
+                eprintln!("sanso: no GPU adapter: running on the CPU engine");
+                Backend::Cpu
+            }
+        },
+        b => b,
+    };
+    let engine: Box<dyn Engine> = match (backend, precision) {
+        (Backend::Gpu | Backend::Auto, _) => {
+            Box::new(GpuEngine::new(GpuContext::new(adapter)?, scene)?)
+        }
+        (Backend::Cpu, Precision::F64) => Box::new(CpuEngine::<f64>::new(scene)),
+        (Backend::Cpu, Precision::F32) => Box::new(CpuEngine::<f32>::new(scene)),
+    };
+    Ok(engine)
+}
+
 fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
@@ -192,31 +358,7 @@ fn real_main() -> Result<()> {
                 .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
             // Ctrl-C / SIGTERM: finish with a final frame and run.json marked "interrupted".
             let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
-            let backend = match backend {
-                Backend::Auto => match GpuContext::new(adapter.as_deref()) {
-                    Ok(ctx) if ctx.info.device_type != wgpu::DeviceType::Cpu => Backend::Gpu,
-                    Ok(ctx) => {
-                        eprintln!(
-                            "sanso: the only GPU adapter is a software one ({}): running on the CPU engine (--backend gpu to use it anyway)",
-                            ctx.info.name
-                        );
-                        Backend::Cpu
-                    }
-                    Err(_) => {
-                        eprintln!("sanso: no GPU adapter: running on the CPU engine");
-                        Backend::Cpu
-                    }
-                },
-                b => b,
-            };
-            let mut engine: Box<dyn Engine> = match (backend, precision) {
-                (Backend::Gpu | Backend::Auto, _) => Box::new(GpuEngine::new(
-                    GpuContext::new(adapter.as_deref())?,
-                    &scene,
-                )?),
-                (Backend::Cpu, Precision::F64) => Box::new(CpuEngine::<f64>::new(&scene)),
-                (Backend::Cpu, Precision::F32) => Box::new(CpuEngine::<f32>::new(&scene)),
-            };
+            let mut engine = make_engine(&scene, backend, precision, adapter.as_deref())?;
             eprintln!(
                 "sanso: {} — {} particles on {}",
                 scene.name,
@@ -262,126 +404,10 @@ fn real_main() -> Result<()> {
             steps,
             adapter,
         } => {
-            let scene = load(&case)?;
-            let ctx = GpuContext::new(adapter.as_deref())?;
-            println!("check {} on {} against cpu-f32", scene.name, ctx.describe());
-            let mut gpu = GpuEngine::new(ctx, &scene)?;
-            let mut cpu = CpuEngine::<f32>::new(&scene);
-            let diffs = sanso::check::check_stages(&scene, &mut gpu, &mut cpu, 20)?;
-            let mut bad = 0;
-            println!(
-                "{:<18} {:<28} {:>12} {:>10}",
-                "stage", "field", "max rel diff", "tolerance"
-            );
-            for d in &diffs {
-                println!(
-                    "{:<18} {:<28} {:>12.3e} {:>10.1e} {}",
-                    d.stage,
-                    d.field,
-                    d.rel,
-                    d.tol,
-                    if d.ok() { "ok" } else { "FAIL" }
-                );
-                bad += (!d.ok()) as usize;
-            }
-            let mut gpu = GpuEngine::new(GpuContext::new(adapter.as_deref())?, &scene)?;
-            let mut cpu = CpuEngine::<f32>::new(&scene);
-            let (rms, sc, sg) = sanso::check::check_run(&scene, &mut gpu, &mut cpu, steps)?;
-            // Both must have taken the run's steps (a watchdog stop is a disagreement too).
-            let ok = rms <= 1e-3 && sc as usize >= steps && sg as usize >= steps;
-            println!("{steps}-step run: position RMS difference {rms:.3e} spacing (tolerance 1e-3), steps cpu {sc} gpu {sg} {}", if ok { "ok" } else { "FAIL" });
-            if bad > 0 || !ok {
-                bail!("GPU and CPU disagree beyond tolerance");
-            }
+            check(&case, steps, adapter.as_deref())?;
         }
-        Command::Info { case } => {
-            let scene = load(&case)?;
-            let c = scene.counts();
-            let consts = sanso::model::Constants::from_scene(&scene);
-            println!("case        {}", scene.name);
-            println!("dim         {}", scene.dim);
-            println!(
-                "particles   {} (wall {}, water {}, air {}, soil {})",
-                scene.n(),
-                c[0],
-                c[1],
-                c[2],
-                c[3]
-            );
-            println!(
-                "spacing     {} m, h = {} m = {} dp ({:?})",
-                short(scene.spacing),
-                short(scene.h),
-                short(scene.h / scene.spacing),
-                scene.kernel
-            );
-            println!(
-                "grid        {:?} cells of {:.4} m",
-                consts.grid_dims, consts.cell_size
-            );
-            let names: Vec<&str> = sanso::effects::effects(&scene)
-                .iter()
-                .map(|e| e.name())
-                .collect();
-            println!("effects     {}", names.join(", "));
-            for w in scene.warnings() {
-                println!("warning     {w}");
-            }
-            let passes: Vec<&str> = sanso::effects::step_passes(&scene)
-                .iter()
-                .map(|p| p.name())
-                .collect();
-            println!("passes      frame_begin | {}", passes.join(" → "));
-            if let Some(r) = &scene.case.reservoir {
-                println!(
-                    "reservoir   {} in x ∈ [{}, {}] m, level h(t) = {:?} [s, m], pool {} particles (filled once per frame)",
-                    r.material, r.zone.min[0], r.zone.max[0], r.level, r.pool
-                );
-            }
-            if sanso::vent::scene_vents(&scene) {
-                println!(
-                    "vent        pore air leaving the soil (φ > {:.2}) joins the atmosphere (deactivated once per frame)",
-                    sanso::vent::vent_porosity(&scene)
-                );
-            }
-            println!(
-                "dt (est.)   {:.3e} s at rest (C·h/c), ≈ {:.0} steps to end_time",
-                scene.estimated_dt(),
-                scene.case.simulation.end_time / scene.estimated_dt()
-            );
-            let mem = sanso::gpu::memory_estimate(&consts);
-            println!(
-                "GPU memory  {:.1} MiB ({} B per particle + {} B per cell)",
-                mem as f64 / 1048576.0,
-                sanso::gpu::bytes_per_particle(&consts),
-                sanso::gpu::BYTES_PER_CELL
-            );
-            println!(
-                "CPU memory  ≈ {:.1} MiB (f64 engine)",
-                (scene.n() as f64 * 220.0) / 1048576.0
-            );
-        }
-        Command::Adapters => {
-            let list = sanso::gpu::list_adapters();
-            if list.is_empty() {
-                println!("no adapters (install mesa-vulkan-drivers for Vulkan lavapipe, or try WGPU_BACKEND=gl)");
-            }
-            for (a, lim) in list {
-                println!(
-                    "{} — {:?}, {:?}, driver {} {}",
-                    a.name, a.backend, a.device_type, a.driver, a.driver_info
-                );
-                // What bounds the largest run: one particle array of 16 B per particle must
-                // fit one storage binding.
-                let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
-                println!(
-                    "    storage binding ≤ {:.0} MiB (≈ {:.1e} particles), {} storage buffers per stage",
-                    binding as f64 / 1048576.0,
-                    binding as f64 / 16.0,
-                    lim.max_storage_buffers_per_shader_stage
-                );
-            }
-        }
+        Command::Info { case } => info(&case)?,
+        Command::Adapters => adapters(),
         Command::Bench {
             sizes,
             steps,
