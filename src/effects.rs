@@ -263,8 +263,7 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
         if coupled {
             p.push(Pass::FluidPorosity);
         }
-        // The density loop reads the porosity packed with the gradient (a binding fewer).
-        if coupled || e.contains(&Effect::DensityGradient) {
+        if runs_density_gradient(coupled, e.contains(&Effect::DensityGradient)) {
             p.push(Pass::FluidDensityGradient);
         }
         p.push(Pass::FluidDensity);
@@ -286,4 +285,10 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     p.push(Pass::Kick);
     p.push(Pass::DtReduce);
     p
+}
+
+/// Whether the step has the `fluid_density_gradient` stage: for Antuono's δ-SPH, and in coupled
+/// scenes, whose density loop reads the porosity packed with the gradient (a binding fewer).
+pub fn runs_density_gradient(coupled: bool, density_gradient: bool) -> bool {
+    coupled || density_gradient
 }
