@@ -155,21 +155,39 @@ pub const STATE_FIELDS: [FieldDecl; 10] = {
     ]
 };
 
+/// `$body` with `$v` bound to the vector of state field `$f` of `$state` (`ref`: shared, `mut`:
+/// mutable): the one map from [`Field`] to the field names that [`FrameData`] and the CPU
+/// engine's state share.
+macro_rules! with_state_field {
+    (@arms $f:expr, $v:ident, $body:expr, $($variant:ident => $place:expr),*) => {
+        match $f {
+            $($crate::engine::Field::$variant => {
+                let $v = $place;
+                $body
+            })*
+        }
+    };
+    (ref $state:expr, $f:expr, |$v:ident| $body:expr) => {
+        with_state_field!(@arms $f, $v, $body,
+            Pos => &$state.pos, Vel => &$state.vel, Info => &$state.info, Acc => &$state.acc,
+            Pres => &$state.pres, StressA => &$state.stress_a, StressB => &$state.stress_b,
+            Porosity => &$state.porosity, Saturation => &$state.saturation,
+            RhoLo => &$state.rho_lo)
+    };
+    (mut $state:expr, $f:expr, |$v:ident| $body:expr) => {
+        with_state_field!(@arms $f, $v, $body,
+            Pos => &mut $state.pos, Vel => &mut $state.vel, Info => &mut $state.info,
+            Acc => &mut $state.acc, Pres => &mut $state.pres, StressA => &mut $state.stress_a,
+            StressB => &mut $state.stress_b, Porosity => &mut $state.porosity,
+            Saturation => &mut $state.saturation, RhoLo => &mut $state.rho_lo)
+    };
+}
+pub(crate) use with_state_field;
+
 impl FrameData {
     /// A field's values as bytes (f32 or u32, `components` per particle).
     pub fn field_bytes(&self, f: Field) -> &[u8] {
-        match f {
-            Field::Pos => bytemuck::cast_slice(&self.pos),
-            Field::Vel => bytemuck::cast_slice(&self.vel),
-            Field::Info => bytemuck::cast_slice(&self.info),
-            Field::Acc => bytemuck::cast_slice(&self.acc),
-            Field::Pres => bytemuck::cast_slice(&self.pres),
-            Field::StressA => bytemuck::cast_slice(&self.stress_a),
-            Field::StressB => bytemuck::cast_slice(&self.stress_b),
-            Field::Porosity => bytemuck::cast_slice(&self.porosity),
-            Field::Saturation => bytemuck::cast_slice(&self.saturation),
-            Field::RhoLo => bytemuck::cast_slice(&self.rho_lo),
-        }
+        with_state_field!(ref self, f, |v| bytemuck::cast_slice(v))
     }
 }
 

@@ -10,8 +10,8 @@ pub mod soil;
 
 use crate::case::Scene;
 use crate::effects::{step_passes, Pass};
+use crate::engine::{with_state_field, Field, STATE_FIELDS};
 use crate::engine::{Checkpoint, Engine, FrameData, Snapshot};
-use crate::engine::{Field, STATE_FIELDS};
 use crate::kernel::Kernel;
 use crate::model::{Clock, Constants, MaterialParams64, INACTIVE, NO_PARTICLE};
 
@@ -178,18 +178,7 @@ pub struct State<R> {
 impl<R: Real> State<R> {
     /// A state field's values as bytes (R or u32, `components` per particle).
     fn field_bytes(&self, f: Field) -> &[u8] {
-        match f {
-            Field::Pos => bytemuck::cast_slice(&self.pos),
-            Field::Vel => bytemuck::cast_slice(&self.vel),
-            Field::Info => bytemuck::cast_slice(&self.info),
-            Field::Acc => bytemuck::cast_slice(&self.acc),
-            Field::Pres => bytemuck::cast_slice(&self.pres),
-            Field::StressA => bytemuck::cast_slice(&self.stress_a),
-            Field::StressB => bytemuck::cast_slice(&self.stress_b),
-            Field::Porosity => bytemuck::cast_slice(&self.porosity),
-            Field::Saturation => bytemuck::cast_slice(&self.saturation),
-            Field::RhoLo => bytemuck::cast_slice(&self.rho_lo),
-        }
+        with_state_field!(ref self, f, |v| bytemuck::cast_slice(v))
     }
 
     /// Replace a state field by `bytes` (as [`State::field_bytes`] wrote them), checking the count.
@@ -204,18 +193,7 @@ impl<R: Real> State<R> {
             *v = new;
             Ok(())
         }
-        match f {
-            Field::Pos => take(&mut self.pos, bytes, f),
-            Field::Vel => take(&mut self.vel, bytes, f),
-            Field::Info => take(&mut self.info, bytes, f),
-            Field::Acc => take(&mut self.acc, bytes, f),
-            Field::Pres => take(&mut self.pres, bytes, f),
-            Field::StressA => take(&mut self.stress_a, bytes, f),
-            Field::StressB => take(&mut self.stress_b, bytes, f),
-            Field::Porosity => take(&mut self.porosity, bytes, f),
-            Field::Saturation => take(&mut self.saturation, bytes, f),
-            Field::RhoLo => take(&mut self.rho_lo, bytes, f),
-        }
+        with_state_field!(mut self, f, |v| take(v, bytes, f))
     }
 
     /// Particle `k`'s value of a state field from a frame (f32, the host's).
