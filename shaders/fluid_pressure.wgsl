@@ -31,6 +31,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let inf = info[i];
     if !is_active(inf) { pres[i] = vec4<f32>(0.0); return; }
     let mi = material_of(inf);
+    // Soil keeps its artificial stress here (soil_stress), none while the skeleton is held.
+    if mi.phase == PHASE_SOIL { pres[i] = vec4<f32>(0.0); return; }
     if mi.phase != PHASE_WALL {
         // Pore water: the equation of state of the true density ρ̄/φ, and (coupled scenes) the
         // watchdog's density band on it (the kick sees only the partial density).

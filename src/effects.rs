@@ -131,6 +131,9 @@ pub enum Effect {
     DensityDiffusion,
     DensityGradient,
     Soil,
+    /// The skeleton moves: the soil stress update and momentum (absent when every soil is
+    /// held: a fixed material, a stage with `skeleton = "held"`).
+    SoilDeformation,
     SoilPlasticity,
     ArtificialStress,
     SettlingDamping,
@@ -151,6 +154,7 @@ impl Effect {
             Effect::DensityDiffusion => "density_diffusion",
             Effect::DensityGradient => "density_gradient",
             Effect::Soil => "soil",
+            Effect::SoilDeformation => "soil_deformation",
             Effect::SoilPlasticity => "soil_plasticity",
             Effect::ArtificialStress => "artificial_stress",
             Effect::SettlingDamping => "settling_damping",
@@ -193,8 +197,12 @@ pub fn effects(scene: &Scene) -> Vec<Effect> {
     }
     if phases[PHASE_SOIL as usize] {
         e.push(Effect::Soil);
+        // A held skeleton has neither plasticity, artificial stress nor damping to model.
         let soils = scene.materials[1..].iter().filter_map(|m| m.soil.as_ref());
-        let soils: Vec<_> = soils.collect();
+        let soils: Vec<_> = soils.filter(|m| !m.fixed).collect();
+        if !soils.is_empty() {
+            e.push(Effect::SoilDeformation);
+        }
         if soils.iter().any(|m| !m.elastic_only) {
             e.push(Effect::SoilPlasticity);
         }
@@ -276,8 +284,12 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
         if e.contains(&Effect::Walls) {
             p.push(Pass::SoilWalls);
         }
-        p.push(Pass::SoilStress);
-        p.push(Pass::SoilForces);
+        // A held skeleton keeps its stress and moves not: its walls still take the soil's
+        // density and stress, which the fluid beside them reads.
+        if e.contains(&Effect::SoilDeformation) {
+            p.push(Pass::SoilStress);
+            p.push(Pass::SoilForces);
+        }
     }
     if coupled {
         p.push(Pass::Drag);

@@ -1,7 +1,8 @@
 //! The interface between the driver and the two engines (CPU reference, GPU).
 
 use crate::effects::Pass;
-use crate::model::Clock;
+use crate::case::Scene;
+use crate::model::{Clock, Constants};
 
 /// Everything an engine holds, as f32 arrays in the engine's internal (cell-sorted) order. Used
 /// by `sanso check` to compare the engines stage by stage and to start both from one state.
@@ -291,6 +292,26 @@ pub trait Engine {
     /// neighbours), as a resume does: after this call the engine holds exactly what
     /// [`Engine::save_state`] saves and [`Engine::restore_state`] restores.
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()>;
+    /// Between frames, take the constants and the passes of `scene`, a stage of the scene the
+    /// engine was built for: the same particles and fields, with the skeleton held or
+    /// released, the conductivities scaled, another gravity (see `crate::stages`). The state
+    /// is kept as it is.
+    fn set_scene(&mut self, scene: &Scene) -> anyhow::Result<()>;
+}
+
+/// Why `next` cannot be a stage of a scene whose constants are `now`: the buffers and the
+/// fields each engine holds follow from these, which a stage must not change.
+pub fn stage_compatible(now: &Constants, next: &Constants) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        now.n_particles == next.n_particles
+            && now.coupled == next.coupled
+            && now.unsaturated == next.unsaturated
+            && now.runs_density_gradient() == next.runs_density_gradient()
+            && now.grid_dims == next.grid_dims
+            && now.materials.len() == next.materials.len(),
+        "a stage changed the scene's particles or fields (only the skeleton, the conductivities and gravity may change)"
+    );
+    Ok(())
 }
 
 /// `slots` (sorted) as runs of consecutive positions, [start, end).

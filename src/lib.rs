@@ -23,5 +23,6 @@ pub mod output;
 pub mod physics;
 pub mod reservoir;
 pub mod sim;
+pub mod stages;
 pub mod study;
 pub mod vent;

@@ -245,6 +245,32 @@ fn info(case: &Path) -> Result<()> {
         .map(|p| p.name())
         .collect();
     println!("passes      frame_begin | {}", passes.join(" → "));
+    for (i, st) in scene.case.stages.iter().enumerate() {
+        // Start times are known only as the run goes; level tables are shown from the stage's start.
+        let s = sanso::stages::stage_scene(&scene, i, &vec![0.0; i + 1]);
+        let ends = match (st.duration, &st.steady) {
+            (Some(d), _) => format!("after {d} s"),
+            (_, Some(q)) => format!(
+                "at steady seepage (window {} s, tolerance {}, at most {} s)",
+                q.window, q.tolerance, q.max_duration
+            ),
+            _ => String::new(),
+        };
+        let names: Vec<&str> = sanso::effects::effects(&s).iter().map(|e| e.name()).collect();
+        let passes: Vec<&str> = sanso::effects::step_passes(&s).iter().map(|p| p.name()).collect();
+        println!("stage {i}     {:?}, ends {ends}", st.name);
+        println!("  effects   {}", names.join(", "));
+        println!("  passes    {}", passes.join(" → "));
+        if let (Some(r), Some(_)) = (&s.case.reservoir, &st.level) {
+            println!("  level     h(t) = {:?} [s from the stage's start, m]", r.level);
+        }
+    }
+    for d in &scene.case.drains {
+        println!(
+            "drain       {:?}: water above h(t) = {:?} [s, m] in x ∈ [{}, {}] m is removed once per frame",
+            d.name, d.level, d.zone.min[0], d.zone.max[0]
+        );
+    }
     if let Some(r) = &scene.case.reservoir {
         println!(
             "reservoir   {} in x ∈ [{}, {}] m, level h(t) = {:?} [s, m], pool {} particles (filled once per frame)",

@@ -71,7 +71,11 @@ impl ReservoirState {
 
 /// The prescribed level h(t) [m]: linear between the case's points, constant beyond the ends.
 pub fn level_at(r: &Reservoir, t: f64) -> f64 {
-    let l = &r.level;
+    level_at_table(&r.level, t)
+}
+
+/// A level table's h(t) [m]: linear between its [t, h] points, constant beyond the ends.
+pub fn level_at_table(l: &[Vec<f64>], t: f64) -> f64 {
     if t <= l[0][0] {
         return l[0][1];
     }
@@ -430,5 +434,98 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
     }
     st.series.push((t, h, lowest, changed.len()));
     changed.sort_unstable();
+    changed
+}
+
+/// The level boundaries that remove water: each `[[drains]]` entry, then the reservoir when
+/// it is two-way (`remove_above`), as (zone, level table, name).
+pub fn removing_boundaries(scene: &Scene) -> Vec<(&crate::case::BoxShape, &[Vec<f64>], String)> {
+    let mut v: Vec<_> = scene
+        .case
+        .drains
+        .iter()
+        .map(|d| (&d.zone, d.level.as_slice(), d.name.clone()))
+        .collect();
+    if let Some(r) = scene.case.reservoir.as_ref().filter(|r| r.remove_above) {
+        v.push((&r.zone, r.level.as_slice(), "reservoir".to_string()));
+    }
+    v
+}
+
+/// What the removing level boundaries have taken out, per boundary (saved in the checkpoint).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct DrainState {
+    /// Per boundary of [`removing_boundaries`]: particles removed, their mass [kg, per metre
+    /// of thickness in 2-D], and the time of the first removal [s].
+    pub removed: Vec<(usize, f64, Option<f64>)>,
+}
+
+impl DrainState {
+    pub fn new(scene: &Scene) -> Self {
+        DrainState {
+            removed: vec![(0, 0.0, None); removing_boundaries(scene).len()],
+        }
+    }
+    pub fn count(&self) -> usize {
+        self.removed.iter().map(|r| r.0).sum()
+    }
+    pub fn mass(&self) -> f64 {
+        self.removed.iter().map(|r| r.1).sum()
+    }
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let vals: Vec<f64> = self
+            .removed
+            .iter()
+            .flat_map(|&(n, m, first)| [n as f64, m, first.is_some() as u8 as f64, first.unwrap_or(0.0)])
+            .collect();
+        crate::engine::f64s_to_section(&vals)
+    }
+    pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
+        let v = crate::engine::f64s_from_section(b);
+        anyhow::ensure!(v.len() % 4 == 0, "malformed checkpoint drains section");
+        Ok(DrainState {
+            removed: v
+                .chunks_exact(4)
+                .map(|c| (c[0] as usize, c[1], (c[2] != 0.0).then_some(c[3])))
+                .collect(),
+        })
+    }
+}
+
+/// How far below h(t) a removing boundary takes water out [spacings]: a particle whose centre
+/// lies above h − dp/4 goes, so the surface (half a spacing above the top centres) is held
+/// within a quarter spacing of h, and a column at rest with its surface at h stays.
+pub const REMOVE_BELOW_LEVEL: f64 = 0.25;
+
+/// Take out the water above each removing boundary's level h(t) in its zone: deactivated at
+/// rest, counted. Edits `d` and returns the changed slots.
+pub fn remove_above_levels(scene: &Scene, st: &mut DrainState, d: &mut FrameData, t: f64) -> Vec<usize> {
+    let dim = scene.dim as usize;
+    let v = dim - 1;
+    let o = scene.grid_origin;
+    let mut changed = vec![];
+    for (b, (zone, level, _)) in removing_boundaries(scene).into_iter().enumerate() {
+        let h = level_at_table(level, t) - REMOVE_BELOW_LEVEL * scene.spacing;
+        for k in 0..d.info.len() {
+            let info = d.info[k][1];
+            let mat = &scene.materials[crate::model::material_index(info)];
+            if info & INACTIVE != 0 || mat.phase != crate::physics::PHASE_WATER {
+                continue;
+            }
+            let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();
+            let inside = (0..dim).all(|a| x[a] >= zone.min[a] && x[a] <= zone.max[a]);
+            if inside && x[v] > h {
+                d.info[k][1] |= INACTIVE;
+                d.vel[k] = [0.0, 0.0, 0.0, d.vel[k][3]];
+                let r = &mut st.removed[b];
+                r.0 += 1;
+                r.1 += d.pos[k][3] as f64;
+                r.2.get_or_insert(t);
+                changed.push(k);
+            }
+        }
+    }
+    changed.sort_unstable();
+    changed.dedup();
     changed
 }

@@ -154,7 +154,9 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                           deactivated: usize,
                           res: &crate::reservoir::ReservoirState,
                           vent: &crate::vent::VentState,
-                          events: &crate::derived::Events|
+                          events: &crate::derived::Events,
+                          drains: &crate::reservoir::DrainState,
+                          stages: &crate::stages::StageState|
      -> Result<()> {
         let reservoir_json = scene.case.reservoir.as_ref().map(|r| {
             json!({
@@ -163,14 +165,21 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 "used": res.next - scene.pool_start,
                 "exhausted_at": res.exhausted_at,
                 "air_displaced": res.air_displaced,
+                "remove_above": r.remove_above,
                 "control": res.series.iter().map(|(t, h, s, n)| json!({"time": t, "level": h, "lowest_surface": s, "added": n})).collect::<Vec<_>>(),
                 "units": {"time": "s", "level": "m", "lowest_surface": "m (before the fill)"},
             })
         });
         // Pool particles never used are inactive but have not left the domain; air the river
         // displaced is counted apart.
-        let deactivated =
-            deactivated.saturating_sub(res.unused(scene) + res.air_displaced + vent.vented);
+        let deactivated = deactivated
+            .saturating_sub(res.unused(scene) + res.air_displaced + vent.vented + drains.count());
+        let drains_json: Vec<serde_json::Value> = crate::reservoir::removing_boundaries(scene)
+            .iter()
+            .zip(&drains.removed)
+            .map(|((_, _, name), (n, m, first))| json!({"name": name, "removed": n, "removed_mass": m, "first_at": first, "units": {"removed_mass": if scene.dim == 2 { "kg/m" } else { "kg" }, "first_at": "s"}}))
+            .collect();
+        let stages_json = (!scene.case.stages.is_empty()).then(|| stages.to_json(&scene.case.stages));
         let vent_json = crate::vent::scene_vents(scene).then(|| {
             json!({"air_vented": vent.vented, "first_at": vent.first_at, "out_of_soil_porosity": crate::vent::vent_porosity(scene), "units": {"first_at": "s"}})
         });
@@ -191,6 +200,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "deactivated": deactivated,
             "reservoir": reservoir_json,
             "vent": vent_json,
+            "drains": drains_json,
+            "stages": stages_json,
             "events": events.log,
             "effects": effects,
             "passes": passes,
@@ -211,17 +222,33 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     let mut reservoir = crate::reservoir::ReservoirState::new(scene);
     let mut vent = crate::vent::VentState::default();
     let mut events = crate::derived::Events::new(scene);
+    let mut drains = crate::reservoir::DrainState::new(scene);
+    let mut stages = crate::stages::StageState::new();
+    let staged = !scene.case.stages.is_empty();
     let soil_scene = counts[PHASE_SOIL as usize] > 0;
     let progress = Progress::new(opts.progress, n_frames);
     // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
     let (first_k, mut t, mut last_step) = if opts.resume {
         let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes)?;
         resume_host_side(out, scene, t0, &mut events, &mut reservoir, &mut vent)?;
+        let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
+        if !drains.removed.is_empty() {
+            drains = crate::reservoir::DrainState::from_bytes(ck.section("drains")?)?;
+        }
+        if staged {
+            stages = crate::stages::StageState::from_bytes(ck.section("stages")?)?;
+        }
         eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
         (k + 1, t0, step)
     } else {
         (0, 0.0f64, 0u32)
     };
+    // The scene of the stage in progress: what the engine runs and the host controls follow.
+    let mut stage_scene = crate::stages::stage_scene(scene, stages.index, &stages.starts);
+    if staged {
+        engine.set_scene(&stage_scene)?;
+    }
+    let mut stages_done = stages.ends.len() == scene.case.stages.len() && staged;
     // An engine or I/O error inside the loop still leaves run.json saying why.
     macro_rules! or_fail {
         ($e:expr) => {
@@ -239,6 +266,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                         &reservoir,
                         &vent,
                         &events,
+                        &drains,
+                        &stages,
                     );
                     return Err(err);
                 }
@@ -287,6 +316,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                 &reservoir,
                 &vent,
                 &events,
+                &drains,
+                &stages,
             )?;
             progress.finish();
             if k == 0 {
@@ -303,21 +334,44 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         // frame and the checkpoint hold their result.
         if !cut_short
             && or_fail!(apply_host_controls(
-                scene,
+                &stage_scene,
                 engine,
                 &mut reservoir,
                 &mut vent,
+                &mut drains,
                 &mut d,
                 t
             ))
         {
             frame = HostFrame::from_engine(scene, &d, time);
         }
+        // The stage in progress: monitored, ended, and the next one's scene handed over.
+        if staged && !cut_short && !stages_done {
+            stages.monitor.push((
+                t,
+                crate::stages::water_left(scene, &d, reservoir.next),
+                crate::stages::pore_water_stored(scene, &d),
+            ));
+            let stage = &scene.case.stages[stages.index];
+            if let Some(why) = or_fail!(crate::stages::stage_ended(stage, &stages, t, interval)) {
+                stages.ends.push((t, why.to_string()));
+                eprintln!("stage {:?} ended at t = {t:.4} s ({why})", stage.name);
+                if stages.index + 1 < scene.case.stages.len() {
+                    stages.index += 1;
+                    stages.starts.push(t);
+                    stages.monitor.clear();
+                    stage_scene = crate::stages::stage_scene(scene, stages.index, &stages.starts);
+                    or_fail!(engine.set_scene(&stage_scene));
+                } else {
+                    stages_done = true;
+                }
+            }
+        }
         or_fail!(write_frame(out, k, scene, &frame)
             .with_context(|| format!("writing frame {k} in {}", out.display())));
         let tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
         or_fail!(save_checkpoint(
-            out, scene, engine, &d, &reservoir, &vent, tag
+            out, scene, engine, &d, &reservoir, &vent, &drains, &stages, tag
         ));
         record_probes(scene, &frame, t, &mut probes);
         if opts.vtk {
@@ -336,6 +390,9 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         last_step = frame.step;
         last_wall = Instant::now();
         let mut fj = json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short});
+        if staged {
+            fj["stage"] = json!(stages.index);
+        }
         if soil_scene {
             events.observe(scene, &frame);
             fj["crest"] = json!(events.crest(&frame, scene.dim as usize));
@@ -349,6 +406,9 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             status = "interrupted";
             break;
         }
+        if stages_done {
+            break;
+        }
         write_run_json(
             "running",
             &frames_json,
@@ -359,6 +419,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             &reservoir,
             &vent,
             &events,
+            &drains,
+            &stages,
         )?;
     }
     progress.finish();
@@ -374,6 +436,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         &reservoir,
         &vent,
         &events,
+        &drains,
+        &stages,
     )?;
     Ok(RunSummary {
         status: status.into(),
@@ -429,10 +493,18 @@ fn apply_host_controls(
     engine: &mut dyn Engine,
     reservoir: &mut crate::reservoir::ReservoirState,
     vent: &mut crate::vent::VentState,
+    drains: &mut crate::reservoir::DrainState,
     d: &mut FrameData,
     t: f64,
 ) -> Result<bool> {
     let mut changed = false;
+    if !drains.removed.is_empty() {
+        let slots = crate::reservoir::remove_above_levels(scene, drains, d, t);
+        if !slots.is_empty() {
+            engine.write_slots(d, &slots)?;
+            changed = true;
+        }
+    }
     if scene.case.reservoir.is_some() {
         let slots = crate::reservoir::fill(scene, reservoir, d, t);
         if !slots.is_empty() {
@@ -459,9 +531,17 @@ fn save_checkpoint(
     d: &FrameData,
     reservoir: &crate::reservoir::ReservoirState,
     vent: &crate::vent::VentState,
+    drains: &crate::reservoir::DrainState,
+    stages: &crate::stages::StageState,
     tag: [f64; 4],
 ) -> Result<()> {
     let mut ck = engine.save_state(d)?;
+    if !drains.removed.is_empty() {
+        ck.sections.push(("drains".into(), drains.to_bytes()));
+    }
+    if !scene.case.stages.is_empty() {
+        ck.sections.push(("stages".into(), stages.to_bytes()));
+    }
     if scene.case.reservoir.is_some() {
         ck.sections.push(("reservoir".into(), reservoir.to_bytes()));
     }

@@ -364,7 +364,187 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     if let Some(r) = &c.reservoir {
         validate_reservoir(c, r, f)?;
     }
+    validate_drains(c, f)?;
+    validate_stages(c, f)?;
     validate_probes_and_output(c, f)
+}
+
+/// A level table `[[t, h], …]`: at least one pair, times strictly increasing, every level
+/// inside the domain's vertical extent.
+fn validate_level(c: &CaseFile, f: &Path, key: &str, level: &[Vec<f64>]) -> Result<(), CaseError> {
+    let v = c.simulation.dim as usize - 1;
+    let (lo, hi) = (c.domain.min[v], c.domain.max[v]);
+    if level.is_empty() {
+        return Err(CaseError::new(f, key, "needs at least one [t, h] pair"));
+    }
+    let mut t_prev = f64::NEG_INFINITY;
+    for (j, th) in level.iter().enumerate() {
+        let kj = format!("{key}[{j}]");
+        vec_dim(f, &kj, th, 2)?;
+        if !(th[0] > t_prev) {
+            return Err(CaseError::new(f, kj, "times must increase strictly"));
+        }
+        if !(th[1] >= lo && th[1] <= hi) {
+            return Err(CaseError::new(
+                f,
+                kj,
+                format!(
+                    "the level {} m lies outside the domain's vertical extent [{lo}, {hi}] m",
+                    th[1]
+                ),
+            ));
+        }
+        t_prev = th[0];
+    }
+    Ok(())
+}
+
+/// A box inside the domain, with max > min along every axis.
+fn validate_zone(c: &CaseFile, f: &Path, key: &str, z: &BoxShape) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let d = &c.domain;
+    vec_dim(f, &format!("{key}.min"), &z.min, dim)?;
+    vec_dim(f, &format!("{key}.max"), &z.max, dim)?;
+    for a in 0..dim {
+        let inside = z.min[a] >= d.min[a] && z.max[a] <= d.max[a];
+        if !(z.max[a] > z.min[a]) || !inside {
+            return Err(CaseError::new(
+                f,
+                key,
+                format!(
+                    "must be a box with max > min inside the domain along {}",
+                    AXES[a]
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `[[drains]]`: a name each, a zone, a level table.
+fn validate_drains(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    for (i, d) in c.drains.iter().enumerate() {
+        let k = |x: &str| format!("drains[{i}].{x}");
+        if d.name.is_empty() || c.drains[..i].iter().any(|o| o.name == d.name) {
+            return Err(CaseError::new(f, k("name"), "must be non-empty and unique"));
+        }
+        validate_zone(c, f, &k("zone"), &d.zone)?;
+        validate_level(c, f, &k("level"), &d.level)?;
+    }
+    Ok(())
+}
+
+/// Whether water can leave the scene: an open face (neither walled nor periodic), a drain, or
+/// a two-way reservoir. A steady-seepage criterion needs one.
+pub fn has_drained_face(c: &CaseFile) -> bool {
+    let dim = c.simulation.dim as usize;
+    let open_face = (0..dim).any(|a| {
+        let periodic = c.domain.periodic.iter().any(|p| p == AXES[a]);
+        let walled = |side: &str| c.domain.walls.iter().any(|w| *w == format!("{}{side}", AXES[a]));
+        !periodic && (!walled("-") || !walled("+"))
+    });
+    open_face || !c.drains.is_empty() || c.reservoir.as_ref().is_some_and(|r| r.remove_above)
+}
+
+/// Whether `x` is a whole number of frame intervals (to 1e-6 of one).
+fn whole_frames(c: &CaseFile, x: f64) -> bool {
+    let n = x / c.simulation.frame_interval;
+    n >= 1.0 - 1e-6 && (n - n.round()).abs() < 1e-6
+}
+
+/// `[[stages]]`: each ends (a duration, or steady seepage with a longest duration), at frame
+/// boundaries; what it changes is well-formed.
+fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let fi = c.simulation.frame_interval;
+    for (i, st) in c.stages.iter().enumerate() {
+        let k = |x: &str| format!("stages[{i}].{x}");
+        if st.name.is_empty() || c.stages[..i].iter().any(|o| o.name == st.name) {
+            return Err(CaseError::new(f, k("name"), "must be non-empty and unique"));
+        }
+        if let Some(level) = &st.level {
+            if c.reservoir.is_none() {
+                return Err(CaseError::new(
+                    f,
+                    k("level"),
+                    "sets the reservoir's level, but the case has no [reservoir]",
+                ));
+            }
+            validate_level(c, f, &k("level"), level)?;
+        }
+        if let Some(s) = st.conductivity_scale {
+            if !(s.is_finite() && s > 0.0) {
+                return Err(CaseError::new(
+                    f,
+                    k("conductivity_scale"),
+                    format!("must be finite and > 0, got {s}"),
+                ));
+            }
+        }
+        if let Some(g) = &st.gravity {
+            vec_dim(f, &k("gravity"), g, dim)?;
+        }
+        match (st.duration, &st.steady) {
+            (Some(_), Some(_)) => {
+                return Err(CaseError::new(
+                    f,
+                    k("duration"),
+                    "a stage ends either after a duration or at steady seepage, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(CaseError::new(
+                    f,
+                    format!("stages[{i}]"),
+                    "never ends: give it a `duration` [s] or a `steady` criterion",
+                ))
+            }
+            (Some(d), None) => {
+                if !(d.is_finite() && whole_frames(c, d)) {
+                    return Err(CaseError::new(
+                        f,
+                        k("duration"),
+                        format!("must be a whole number (≥ 1) of frame intervals ({fi} s), got {d}"),
+                    ));
+                }
+            }
+            (None, Some(s)) => {
+                if !has_drained_face(c) {
+                    return Err(CaseError::new(
+                        f,
+                        k("steady"),
+                        "steady seepage needs a face the water leaves by: an open domain face, a [[drains]] entry or a reservoir with remove_above",
+                    ));
+                }
+                if !(s.window.is_finite() && whole_frames(c, s.window)) {
+                    return Err(CaseError::new(
+                        f,
+                        k("steady.window"),
+                        format!("must be a whole number (≥ 1) of frame intervals ({fi} s), got {}", s.window),
+                    ));
+                }
+                if !(s.tolerance > 0.0 && s.tolerance < 1.0) {
+                    return Err(CaseError::new(
+                        f,
+                        k("steady.tolerance"),
+                        format!("must lie in (0, 1), got {}", s.tolerance),
+                    ));
+                }
+                if !(s.max_duration.is_finite() && s.max_duration >= 2.0 * s.window) {
+                    return Err(CaseError::new(
+                        f,
+                        k("steady.max_duration"),
+                        format!(
+                            "must be finite and at least two windows ({} s), got {}",
+                            2.0 * s.window,
+                            s.max_duration
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// `[simulation]`: dimension, spacing, h, times, CFL, gravity.
@@ -868,8 +1048,6 @@ fn validate_probes_and_output(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
 // Negated comparisons on purpose: a NaN is refused too.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn validate_reservoir(c: &CaseFile, r: &Reservoir, f: &Path) -> Result<(), CaseError> {
-    let dim = c.simulation.dim as usize;
-    let d = &c.domain;
     let k = |x: &str| format!("reservoir.{x}");
     match c.materials.get(&r.material) {
         Some(m) if m.phase == PhaseName::Water => {}
@@ -881,40 +1059,8 @@ fn validate_reservoir(c: &CaseFile, r: &Reservoir, f: &Path) -> Result<(), CaseE
             ))
         }
     }
-    vec_dim(f, &k("zone.min"), &r.zone.min, dim)?;
-    vec_dim(f, &k("zone.max"), &r.zone.max, dim)?;
-    for a in 0..dim {
-        let inside = r.zone.min[a] >= d.min[a] && r.zone.max[a] <= d.max[a];
-        if !(r.zone.max[a] > r.zone.min[a]) || !inside {
-            return Err(CaseError::new(
-                f,
-                k("zone"),
-                format!(
-                    "must be a box with max > min inside the domain along {}",
-                    AXES[a]
-                ),
-            ));
-        }
-    }
-    if r.level.is_empty() {
-        return Err(CaseError::new(
-            f,
-            k("level"),
-            "needs at least one [t, h] pair",
-        ));
-    }
-    let mut t_prev = f64::NEG_INFINITY;
-    for (j, th) in r.level.iter().enumerate() {
-        vec_dim(f, &format!("reservoir.level[{j}]"), th, 2)?;
-        if !(th[0] > t_prev) {
-            return Err(CaseError::new(
-                f,
-                format!("reservoir.level[{j}]"),
-                "times must increase strictly",
-            ));
-        }
-        t_prev = th[0];
-    }
+    validate_zone(c, f, "reservoir.zone", &r.zone)?;
+    validate_level(c, f, "reservoir.level", &r.level)?;
     if r.pool == 0 || r.pool > geometry::MAX_PARTICLES {
         return Err(CaseError::new(
             f,

@@ -20,13 +20,83 @@ pub struct CaseFile {
     /// A level-controlled reservoir (optional).
     #[serde(default)]
     pub reservoir: Option<Reservoir>,
+    /// Level boundaries that remove the water above their level (a tailwater, a drain).
+    #[serde(default)]
+    pub drains: Vec<Drain>,
+    /// The analysis phases, in order (optional; without them the run is one stage to
+    /// `simulation.end_time`).
+    #[serde(default)]
+    pub stages: Vec<Stage>,
+}
+
+/// A level boundary that removes: at the end of every frame, the free water inside `zone`
+/// above the level h(t) is taken out of the domain (deactivated) and counted in run.json's
+/// `drains` (not in `deactivated`). A tailwater held at h2, a drain at the landside toe.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Drain {
+    /// A name for run.json [-].
+    pub name: String,
+    /// The box the level is held in [m]; free of soil.
+    pub zone: BoxShape,
+    /// The level h(t): [[t, h], …] as the reservoir's (t [s] strictly increasing, h [m]).
+    pub level: Vec<Vec<f64>>,
+}
+
+/// One phase of a staged analysis. Keys left out keep the previous stage's value (the first
+/// stage's: the case's own).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Stage {
+    /// The stage's name, in run.json and the log [-].
+    pub name: String,
+    /// "held": every soil skeleton is held in place (no soil stress or soil force pass runs);
+    /// "free": the skeleton moves (soils the case marks `fixed` stay held).
+    #[serde(default)]
+    pub skeleton: Option<SkeletonMode>,
+    /// The reservoir's level table for this stage, times from the stage's start [[s, m], …].
+    #[serde(default)]
+    pub level: Option<Vec<Vec<f64>>>,
+    /// A factor on every soil's hydraulic conductivity k [-], > 0 (relative to the case's k).
+    #[serde(default)]
+    pub conductivity_scale: Option<f64>,
+    /// Gravity in this stage [m/s²].
+    #[serde(default)]
+    pub gravity: Option<Vec<f64>>,
+    /// The stage ends after this long [s] (a whole number of frame intervals).
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// The stage ends at steady seepage.
+    #[serde(default)]
+    pub steady: Option<Steady>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SkeletonMode {
+    Held,
+    Free,
+}
+
+/// Steady seepage: over each of the last two windows, the discharge Q (the water mass leaving
+/// through open faces and drains per second) and the pore water stored in the soil (the area
+/// under the phreatic line × n ρ_w) change by less than `tolerance`, relative.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Steady {
+    /// The window W [s] (a whole number of frame intervals, ≥ 1).
+    pub window: f64,
+    /// Relative tolerance [-], in (0, 1).
+    pub tolerance: f64,
+    /// The stage fails if it is not steady after this long [s].
+    pub max_duration: f64,
 }
 
 /// A level-controlled reservoir (DESIGN §2.5): at the end of every frame, the columns of `zone`
 /// whose water surface lies below the prescribed level h(t) are filled up to it from a pool of
 /// particles held inactive since the start. The level is controlled once per frame: the frame
 /// interval is the control period (a step rise happens at the first frame boundary after it).
-/// The reservoir only fills; it never removes water.
+/// With `remove_above` it also takes out the water above its level (a two-way level boundary).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Reservoir {
@@ -39,6 +109,10 @@ pub struct Reservoir {
     pub level: Vec<Vec<f64>>,
     /// Particles held in reserve [-], > 0.
     pub pool: u64,
+    /// Also remove the free water above h(t) in the zone, counted in run.json's
+    /// `reservoir.removed`. Default false.
+    #[serde(default)]
+    pub remove_above: bool,
 }
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

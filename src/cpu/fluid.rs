@@ -5,7 +5,7 @@ use super::grid::{dot3, for_each_neighbour, pair_vector};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::ADIABATIC_GAMMA;
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
-use crate::physics::PHASE_WALL;
+use crate::physics::{PHASE_SOIL, PHASE_WALL};
 use rayon::prelude::*;
 
 pub use crate::physics::is_fluid;
@@ -86,6 +86,11 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 return [z; 4];
             }
             let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
+            // Soil keeps its artificial stress here (soil_stress), none while the skeleton is
+            // held.
+            if mi.phase == PHASE_SOIL {
+                return [z; 4];
+            }
             if mi.phase != PHASE_WALL {
                 // Pore water: the equation of state of the true density ρ̄/φ.
                 return [pressure_eos(mi, s.rho_new[i] / porosity(p, s, i)), z, z, z];

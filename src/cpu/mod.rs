@@ -289,6 +289,8 @@ pub struct CpuEngine<R: Real> {
     pub params: Params<R>,
     pub state: State<R>,
     passes: Vec<Pass>,
+    /// What `params` was made from (a stage's constants must be compatible).
+    constants: Constants,
     /// The host wrote particles (a resume, the reservoir's fill, the vent) since the grid was
     /// built: a coupled step's first pass (drag) walks neighbours, so the next frame rebuilds
     /// the grid before it. The same rule on both engines keeps a resumed run bit-identical.
@@ -304,6 +306,7 @@ impl<R: Real> CpuEngine<R> {
             params,
             state,
             passes: step_passes(scene),
+            constants: c,
             grid_stale: false,
         }
     }
@@ -535,6 +538,15 @@ impl<R: Real> Engine for CpuEngine<R> {
             engine: self.describe(),
             sections,
         })
+    }
+
+    fn set_scene(&mut self, scene: &Scene) -> anyhow::Result<()> {
+        let c = Constants::from_scene(scene);
+        crate::engine::stage_compatible(&self.constants, &c)?;
+        self.params = Params::new(&c);
+        self.passes = step_passes(scene);
+        self.constants = c;
+        Ok(())
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()> {

@@ -145,6 +145,8 @@ struct Buffers {
 pub struct GpuEngine {
     ctx: GpuContext,
     params: SimParams,
+    /// What `params` was made from (a stage's constants must be compatible).
+    consts: Constants,
     n: usize,
     n_cells: usize,
     n_blocks: usize,
@@ -378,6 +380,7 @@ impl GpuEngine {
         let mut eng = GpuEngine {
             ctx,
             params,
+            consts,
             n,
             n_cells,
             n_blocks,
@@ -1050,6 +1053,29 @@ impl Engine for GpuEngine {
             engine: self.describe(),
             sections,
         })
+    }
+
+    fn set_scene(&mut self, scene: &Scene) -> Result<()> {
+        let c = Constants::from_scene(scene);
+        crate::engine::stage_compatible(&self.consts, &c)?;
+        let mut params = c.sim_params_split(1);
+        // The dispatch sizes follow the particle and cell counts, which a stage keeps.
+        params.groups = self.params.groups;
+        params.groups_y = self.params.groups_y;
+        self.ctx
+            .queue
+            .write_buffer(&self.buf.params, 0, bytemuck::bytes_of(&params));
+        self.params = params;
+        self.passes = step_passes(scene);
+        for p in self.passes.clone() {
+            if !self.stages.contains_key(&p) {
+                let st = self.build_stage(p)?;
+                self.stages.insert(p, st);
+            }
+        }
+        self.consts = c;
+        self.dt_estimate = scene.estimated_dt();
+        Ok(())
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> Result<()> {
