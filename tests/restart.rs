@@ -374,7 +374,7 @@ fn resumes_alike(
     scene: &sanso::case::Scene,
     stops: &[f64],
     must_fill: bool,
-) {
+) -> PathBuf {
     let tag = format!("{case} on {engine}");
     let dir = common::tmp_dir(&format!(
         "resume-all-{engine}-{}",
@@ -383,7 +383,7 @@ fn resumes_alike(
     let (a, b) = (dir.join("straight"), dir.join("resumed"));
     let end = scene.case.simulation.end_time;
     let Some(sa) = common::run_span(engine, scene, &a, end, false) else {
-        return;
+        return a;
     };
     for (i, &t) in stops.iter().chain([end].iter()).enumerate() {
         common::run_span(engine, scene, &b, t, i > 0);
@@ -395,7 +395,15 @@ fn resumes_alike(
     );
     assert_frame_folders_identical(&tag, &a, &b);
     let (ja, jb) = (common::run_json(&a), common::run_json(&b));
-    for key in ["deactivated", "reservoir", "vent", "events", "probes"] {
+    for key in [
+        "deactivated",
+        "reservoir",
+        "vent",
+        "drains",
+        "stages",
+        "events",
+        "probes",
+    ] {
         assert_eq!(
             ja[key], jb[key],
             "{tag}: run.json {key} differs after resume"
@@ -419,6 +427,7 @@ fn resumes_alike(
             "{tag}: no fill at a stop {stops:?}: {control:?}"
         );
     }
+    a
 }
 
 /// Every bundled case resumes bit for bit on the CPU engine (f64, the default precision),
@@ -453,6 +462,74 @@ fn every_bundled_case_resumes_bit_identically_cpu() {
         );
     }
 }
+
+/// The main job staged (skeleton held with k × 10, then released as the river rises, the level
+/// table from the stage's start) resumes bit for bit, stopped inside the first stage, at the
+/// boundary and inside the second: the checkpoint holds the stage, its start and its monitor.
+#[test]
+fn a_staged_run_resumed_across_a_stage_boundary_is_bit_identical_cpu() {
+    let mut scene = common::case_with(
+        "levee_saturated_2d.toml",
+        &[
+            ("\nspacing = 0.01 ", "\nspacing = 0.02 "),
+            ("\nframe_interval = 0.05 ", "\nframe_interval = 0.01 "),
+            ("\n[output]", STAGED_LEVEE),
+        ],
+    );
+    scene.case.simulation.end_time = 0.06;
+    let straight = resumes_alike("cpu", "staged_levee", &scene, &[0.01, 0.02, 0.04], false);
+    let j = common::run_json(&straight);
+    let stages = j["stages"].as_array().unwrap();
+    let got: Vec<(f64, f64)> = stages
+        .iter()
+        .map(|s| (s["start"].as_f64().unwrap(), s["end"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(got.len(), 2, "{stages:?}");
+    for ((a, b), (ea, eb)) in got.iter().zip([(0.0, 0.02), (0.02, 0.06)]) {
+        assert!((a - ea).abs() < 1e-9 && (b - eb).abs() < 1e-9, "{stages:?}");
+    }
+    // The held skeleton does not move; released, it does (the control).
+    let soil_x = |k: usize| -> Vec<f32> {
+        let f = straight.join(format!("frames/{k:06}"));
+        let (x, phase) = (common::npy::<f32>(&f, "x.npy"), common::npy::<u8>(&f, "phase.npy"));
+        let dim = x.len() / phase.len();
+        (0..phase.len())
+            .filter(|&i| phase[i] == 3)
+            .flat_map(|i| x[i * dim..(i + 1) * dim].to_vec())
+            .collect()
+    };
+    assert_eq!(soil_x(0), soil_x(2), "the held skeleton moved");
+    let moved = soil_x(2)
+        .iter()
+        .zip(soil_x(6))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f32, f32::max);
+    assert!(moved > 1e-6, "the released skeleton did not move ({moved} m)");
+    // With a later end time, the run still ends with its last stage.
+    scene.case.simulation.end_time = 0.1;
+    let out = common::tmp_dir("staged-levee-ends");
+    let s = common::run_on("cpu-f32", &scene, &out).unwrap();
+    assert!((s.time - 0.06).abs() < 1e-9, "ended at {} s", s.time);
+    assert_eq!(common::run_json(&out)["frames"].as_array().unwrap().len(), 7);
+}
+
+/// Two stages for the main job: steady seepage with the skeleton held (k × 10), then the
+/// skeleton released as the river rises from the second stage's start.
+const STAGED_LEVEE: &str = r#"
+[[stages]]
+name = "steady seepage"
+skeleton = "held"
+conductivity_scale = 10.0
+duration = 0.02
+
+[[stages]]
+name = "rise"
+skeleton = "free"
+conductivity_scale = 1.0
+level = [[0.0, 0.1], [0.02, 0.14]]
+duration = 0.04
+
+[output]"#;
 
 /// A coupled scene with a reservoir resumes bit for bit on the GPU, stopped right after a fill.
 #[test]

@@ -434,14 +434,15 @@ fn validate_drains(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     Ok(())
 }
 
-/// Whether water can leave the scene: an open face (neither walled nor periodic), a drain, or
-/// a two-way reservoir. A steady-seepage criterion needs one.
+/// Whether water can leave the scene: an open face (neither walled nor periodic, the top
+/// aside), a drain, or a two-way reservoir. A steady-seepage criterion needs one.
 pub fn has_drained_face(c: &CaseFile) -> bool {
     let dim = c.simulation.dim as usize;
+    // The top (the vertical axis's max face) drains nothing.
     let open_face = (0..dim).any(|a| {
         let periodic = c.domain.periodic.iter().any(|p| p == AXES[a]);
         let walled = |side: &str| c.domain.walls.iter().any(|w| *w == format!("{}{side}", AXES[a]));
-        !periodic && (!walled("-") || !walled("+"))
+        !periodic && (!walled("-") || (a + 1 < dim && !walled("+")))
     });
     open_face || !c.drains.is_empty() || c.reservoir.as_ref().is_some_and(|r| r.remove_above)
 }

@@ -185,6 +185,7 @@ pub const SMALL_CASES: &[(&str, &[(&str, &str)], f64)] = &[
         &[("\nspacing = 0.01 ", "\nspacing = 0.025 ")],
         0.01,
     ),
+    ("dupuit_dam_2d.toml", &[], 0.01),
     ("falling_head_2d.toml", &[], 0.01),
     ("hydrostatic_2d.toml", &[COARSE], 0.01),
     ("infiltration_2d.toml", &[], 0.01),
