@@ -1,7 +1,7 @@
 //! The interface between the driver and the two engines (CPU reference, GPU).
 
-use crate::effects::Pass;
 use crate::case::Scene;
+use crate::effects::Pass;
 use crate::model::{Clock, Constants};
 
 /// Everything an engine holds, as f32 arrays in the engine's internal (cell-sorted) order. Used

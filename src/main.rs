@@ -256,13 +256,22 @@ fn info(case: &Path) -> Result<()> {
             ),
             _ => String::new(),
         };
-        let names: Vec<&str> = sanso::effects::effects(&s).iter().map(|e| e.name()).collect();
-        let passes: Vec<&str> = sanso::effects::step_passes(&s).iter().map(|p| p.name()).collect();
+        let names: Vec<&str> = sanso::effects::effects(&s)
+            .iter()
+            .map(|e| e.name())
+            .collect();
+        let passes: Vec<&str> = sanso::effects::step_passes(&s)
+            .iter()
+            .map(|p| p.name())
+            .collect();
         println!("stage {i}     {:?}, ends {ends}", st.name);
         println!("  effects   {}", names.join(", "));
         println!("  passes    {}", passes.join(" → "));
         if let (Some(r), Some(_)) = (&s.case.reservoir, &st.level) {
-            println!("  level     h(t) = {:?} [s from the stage's start, m]", r.level);
+            println!(
+                "  level     h(t) = {:?} [s from the stage's start, m]",
+                r.level
+            );
         }
     }
     for d in &scene.case.drains {

@@ -54,7 +54,7 @@ impl ReservoirState {
     pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
         let v = crate::engine::f64s_from_section(b);
         anyhow::ensure!(
-            v.len() >= 4 && v.len() % 4 == 0,
+            v.len() >= 4 && v.len().is_multiple_of(4),
             "malformed checkpoint reservoir section"
         );
         Ok(ReservoirState {
@@ -476,13 +476,23 @@ impl DrainState {
         let vals: Vec<f64> = self
             .removed
             .iter()
-            .flat_map(|&(n, m, first)| [n as f64, m, first.is_some() as u8 as f64, first.unwrap_or(0.0)])
+            .flat_map(|&(n, m, first)| {
+                [
+                    n as f64,
+                    m,
+                    first.is_some() as u8 as f64,
+                    first.unwrap_or(0.0),
+                ]
+            })
             .collect();
         crate::engine::f64s_to_section(&vals)
     }
     pub fn from_bytes(b: &[u8]) -> anyhow::Result<Self> {
         let v = crate::engine::f64s_from_section(b);
-        anyhow::ensure!(v.len() % 4 == 0, "malformed checkpoint drains section");
+        anyhow::ensure!(
+            v.len().is_multiple_of(4),
+            "malformed checkpoint drains section"
+        );
         Ok(DrainState {
             removed: v
                 .chunks_exact(4)
@@ -499,7 +509,12 @@ pub const REMOVE_BELOW_LEVEL: f64 = 0.25;
 
 /// Take out the water above each removing boundary's level h(t) in its zone: deactivated at
 /// rest, counted. Edits `d` and returns the changed slots.
-pub fn remove_above_levels(scene: &Scene, st: &mut DrainState, d: &mut FrameData, t: f64) -> Vec<usize> {
+pub fn remove_above_levels(
+    scene: &Scene,
+    st: &mut DrainState,
+    d: &mut FrameData,
+    t: f64,
+) -> Vec<usize> {
     let dim = scene.dim as usize;
     let v = dim - 1;
     let o = scene.grid_origin;

@@ -179,7 +179,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             .zip(&drains.removed)
             .map(|((_, _, name), (n, m, first))| json!({"name": name, "removed": n, "removed_mass": m, "first_at": first, "units": {"removed_mass": if scene.dim == 2 { "kg/m" } else { "kg" }, "first_at": "s"}}))
             .collect();
-        let stages_json = (!scene.case.stages.is_empty()).then(|| stages.to_json(&scene.case.stages));
+        let stages_json =
+            (!scene.case.stages.is_empty()).then(|| stages.to_json(&scene.case.stages));
         let vent_json = crate::vent::scene_vents(scene).then(|| {
             json!({"air_vented": vent.vented, "first_at": vent.first_at, "out_of_soil_porosity": crate::vent::vent_porosity(scene), "units": {"first_at": "s"}})
         });
@@ -524,6 +525,8 @@ fn apply_host_controls(
 
 /// The exact state after a frame, so that `--resume` continues bit-identically: the engine's,
 /// the host controls' and the frame's tag (index, time, step, complete).
+// Each host control's state is its own checkpoint section.
+#[allow(clippy::too_many_arguments)]
 fn save_checkpoint(
     out: &Path,
     scene: &Scene,

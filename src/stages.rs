@@ -192,7 +192,12 @@ fn window_figures(monitor: &[SeepageSample], t: f64, w: f64) -> Option<(f64, f64
 
 /// Whether the stage in progress has ended at `t` (after its frame's sample was recorded), and
 /// why; an error when a steady-seepage stage ran out of time.
-pub fn stage_ended(stage: &Stage, st: &StageState, t: f64, frame_interval: f64) -> anyhow::Result<Option<&'static str>> {
+pub fn stage_ended(
+    stage: &Stage,
+    st: &StageState,
+    t: f64,
+    frame_interval: f64,
+) -> anyhow::Result<Option<&'static str>> {
     let start = st.starts[st.index];
     let eps = 1e-6 * frame_interval;
     if let Some(d) = stage.duration {

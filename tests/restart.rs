@@ -491,7 +491,10 @@ fn a_staged_run_resumed_across_a_stage_boundary_is_bit_identical_cpu() {
     // The held skeleton does not move; released, it does (the control).
     let soil_x = |k: usize| -> Vec<f32> {
         let f = straight.join(format!("frames/{k:06}"));
-        let (x, phase) = (common::npy::<f32>(&f, "x.npy"), common::npy::<u8>(&f, "phase.npy"));
+        let (x, phase) = (
+            common::npy::<f32>(&f, "x.npy"),
+            common::npy::<u8>(&f, "phase.npy"),
+        );
         let dim = x.len() / phase.len();
         (0..phase.len())
             .filter(|&i| phase[i] == 3)
@@ -504,13 +507,19 @@ fn a_staged_run_resumed_across_a_stage_boundary_is_bit_identical_cpu() {
         .zip(soil_x(6))
         .map(|(a, b)| (a - b).abs())
         .fold(0.0f32, f32::max);
-    assert!(moved > 1e-6, "the released skeleton did not move ({moved} m)");
+    assert!(
+        moved > 1e-6,
+        "the released skeleton did not move ({moved} m)"
+    );
     // With a later end time, the run still ends with its last stage.
     scene.case.simulation.end_time = 0.1;
     let out = common::tmp_dir("staged-levee-ends");
     let s = common::run_on("cpu-f32", &scene, &out).unwrap();
     assert!((s.time - 0.06).abs() < 1e-9, "ended at {} s", s.time);
-    assert_eq!(common::run_json(&out)["frames"].as_array().unwrap().len(), 7);
+    assert_eq!(
+        common::run_json(&out)["frames"].as_array().unwrap().len(),
+        7
+    );
 }
 
 /// Two stages for the main job: steady seepage with the skeleton held (k × 10), then the

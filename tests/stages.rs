@@ -79,7 +79,10 @@ fn a_drain_holds_its_level_and_counts_what_it_removed() {
     assert_eq!(removed, gone, "run.json's count is the particles that left");
     let mass = d["removed_mass"].as_f64().unwrap();
     let expect = removed as f64 * 1000.0 * 0.02 * 0.02;
-    assert!((mass - expect).abs() < 1e-3 * expect, "{mass} kg/m vs {expect}");
+    assert!(
+        (mass - expect).abs() < 1e-3 * expect,
+        "{mass} kg/m vs {expect}"
+    );
     // About half the tank's 75 particles went (0.05 of 0.1 m held).
     assert!((30..=45).contains(&removed), "removed {removed}");
     for (a, b) in [(0.0, 0.15), (0.15, 0.3)] {
@@ -145,7 +148,12 @@ fn a_held_stage_runs_no_soil_stress_or_soil_force_pass() {
     let passes = step_passes(&free);
     assert!(passes.contains(&Pass::SoilStress) && passes.contains(&Pass::SoilForces));
     assert_eq!(step_passes(&free), step_passes(&scene));
-    let k = |s: &sanso::case::Scene| s.materials.iter().find_map(|m| m.soil?.conductivity).unwrap();
+    let k = |s: &sanso::case::Scene| {
+        s.materials
+            .iter()
+            .find_map(|m| m.soil?.conductivity)
+            .unwrap()
+    };
     assert!((k(&held) - 10.0 * k(&scene)).abs() < 1e-12);
     // Not set by stage 1: kept from stage 0.
     assert!((k(&free) - k(&held)).abs() < 1e-12);
@@ -231,8 +239,13 @@ fn the_steady_criterion_ends_a_settled_stage_and_not_a_rising_one() {
     );
     let rising = |t: f64| 2.0 * (1.0 + 0.1 * t);
     let st = monitor(&rising, 1.5);
-    assert_eq!(sanso::stages::stage_ended(&stage, &st, 1.5, 0.05).unwrap(), None);
+    assert_eq!(
+        sanso::stages::stage_ended(&stage, &st, 1.5, 0.05).unwrap(),
+        None
+    );
     let st = monitor(&rising, 3.0);
-    let err = sanso::stages::stage_ended(&stage, &st, 3.0, 0.05).unwrap_err().to_string();
+    let err = sanso::stages::stage_ended(&stage, &st, 3.0, 0.05)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("not steady") && err.contains('%'), "{err}");
 }

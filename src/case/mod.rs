@@ -370,7 +370,8 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
 }
 
 /// A level table `[[t, h], …]`: at least one pair, times strictly increasing, every level
-/// inside the domain's vertical extent.
+/// inside the domain's vertical extent. (Negated comparisons on purpose: a NaN fails them.)
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn validate_level(c: &CaseFile, f: &Path, key: &str, level: &[Vec<f64>]) -> Result<(), CaseError> {
     let v = c.simulation.dim as usize - 1;
     let (lo, hi) = (c.domain.min[v], c.domain.max[v]);
@@ -400,6 +401,7 @@ fn validate_level(c: &CaseFile, f: &Path, key: &str, level: &[Vec<f64>]) -> Resu
 }
 
 /// A box inside the domain, with max > min along every axis.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn validate_zone(c: &CaseFile, f: &Path, key: &str, z: &BoxShape) -> Result<(), CaseError> {
     let dim = c.simulation.dim as usize;
     let d = &c.domain;
@@ -441,7 +443,12 @@ pub fn has_drained_face(c: &CaseFile) -> bool {
     // The top (the vertical axis's max face) drains nothing.
     let open_face = (0..dim).any(|a| {
         let periodic = c.domain.periodic.iter().any(|p| p == AXES[a]);
-        let walled = |side: &str| c.domain.walls.iter().any(|w| *w == format!("{}{side}", AXES[a]));
+        let walled = |side: &str| {
+            c.domain
+                .walls
+                .iter()
+                .any(|w| *w == format!("{}{side}", AXES[a]))
+        };
         !periodic && (!walled("-") || (a + 1 < dim && !walled("+")))
     });
     open_face || !c.drains.is_empty() || c.reservoir.as_ref().is_some_and(|r| r.remove_above)
@@ -505,7 +512,9 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                     return Err(CaseError::new(
                         f,
                         k("duration"),
-                        format!("must be a whole number (≥ 1) of frame intervals ({fi} s), got {d}"),
+                        format!(
+                            "must be a whole number (≥ 1) of frame intervals ({fi} s), got {d}"
+                        ),
                     ));
                 }
             }
@@ -521,7 +530,10 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                     return Err(CaseError::new(
                         f,
                         k("steady.window"),
-                        format!("must be a whole number (≥ 1) of frame intervals ({fi} s), got {}", s.window),
+                        format!(
+                            "must be a whole number (≥ 1) of frame intervals ({fi} s), got {}",
+                            s.window
+                        ),
                     ));
                 }
                 if !(s.tolerance > 0.0 && s.tolerance < 1.0) {
