@@ -126,6 +126,12 @@ pub fn compare_stage(
                 0.0,
             ),
             d("info", mismatch(&gpu.info, &cpu.info), 0.0),
+            // A non-finite position is the watchdog's.
+            d(
+                "clock.bad_id",
+                (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
+                0.0,
+            ),
         ],
         Pass::GridScanBlocks => vec![d(
             "block_sums",

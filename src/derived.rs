@@ -46,6 +46,22 @@ pub fn phreatic_line(scene: &Scene, f: &HostFrame) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// How the skeleton moves in a frame: the largest speed of an active soil particle [m/s] and
+/// its largest displacement from its initial position [m] (run.json's `soil_speed_max` and
+/// `soil_displacement_max`): a levee that stands keeps both small, a slide does not.
+pub fn soil_motion(scene: &Scene, f: &HostFrame) -> (f32, f64) {
+    let (mut speed, mut disp) = (0.0f32, 0.0f64);
+    for i in 0..f.x.len() {
+        if f.active[i] == 0 || f.phase[i] as u32 != PHASE_SOIL {
+            continue;
+        }
+        speed = speed.max(f.speed(i));
+        let d2: f64 = (0..3).map(|a| (f.x[i][a] - scene.pos[i][a]).powi(2)).sum();
+        disp = disp.max(d2.sqrt());
+    }
+    (speed, disp)
+}
+
 /// The event log: each event once, when a frame first shows it. "first_yield": a soil particle's
 /// ε_p passes [`YIELD_STRAIN`] (the one with the largest ε_p is named); "yield_reaches_crest":
 /// a yielded particle started within 1.5 dp of the crest height; "overtopping": water beyond the

@@ -397,6 +397,9 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         if soil_scene {
             events.observe(scene, &frame);
             fj["crest"] = json!(events.crest(&frame, scene.dim as usize));
+            let (speed, displacement) = crate::derived::soil_motion(scene, &frame);
+            fj["soil_speed_max"] = json!(speed);
+            fj["soil_displacement_max"] = json!(displacement);
         }
         frames_json.push(fj);
         let deact = frame.deactivated();

@@ -258,3 +258,71 @@ fn every_stage_binds_what_the_stage_table_declares() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The buffer a `check::compare_stage` field name compares: its leading identifier; the
+/// increments Δσ_yz, Δσ_zx, Δε_p and Δρ are components of `stress_b`.
+fn compared_buffer(field: &str) -> String {
+    let f = field.trim_start_matches('Δ');
+    if f.starts_with('σ') || f.starts_with('ε') || f.starts_with('ρ') {
+        return "stress_b".into();
+    }
+    f.chars()
+        .take_while(|c| c.is_ascii_lowercase() || *c == '_')
+        .collect()
+}
+
+/// What each stage writes but the GPU = CPU comparison leaves out, and why.
+const NOT_COMPARED: &[(&str, &str, &str)] = &[
+    ("frame_begin", "args", "the indirect dispatch sizes: a wrong one shows in every later stage"),
+    ("dt_reduce", "args", "the indirect dispatch sizes: a wrong one shows in every later stage"),
+    ("kick_drift", "clock", READS_DT),
+    ("fluid_density", "clock", READS_DT),
+    ("soil_stress", "clock", READS_DT),
+    ("drag", "clock", READS_DT),
+];
+const READS_DT: &str = "reads clock.dt only: Clock holds an atomic, so WGSL binds it read_write";
+
+/// `check::compare_stage` and the stage table agree: every field the comparison checks is a
+/// buffer the stage writes, and every buffer a stage writes is compared (or listed in
+/// NOT_COMPARED with the reason), so a new output of a stage cannot go unchecked.
+#[test]
+fn the_gpu_cpu_comparison_covers_what_each_stage_writes() {
+    use sanso::engine::Engine;
+    use sanso::gpu::stages::{stage_decl, Access};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_dry_air_2d.toml");
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replacen("\nspacing = 0.01 ", "\nspacing = 0.02 ", 1);
+    let case = sanso::case::parse_case(&text, &path).unwrap();
+    let scene = sanso::case::build_scene(&case, &path).unwrap();
+    let mut cpu = sanso::cpu::CpuEngine::<f32>::new(&scene);
+    // A few steps, so that every field (the Kahan compensation among them) is non-zero.
+    sanso::check::warm_up(&mut cpu, &scene, 3).unwrap();
+    let s = cpu.snapshot().unwrap();
+    let mut problems = vec![];
+    for pass in sanso::effects::Pass::ALL {
+        let name = pass.name();
+        let compared: Vec<String> = sanso::check::compare_stage(pass, &s, &s, &s)
+            .iter()
+            .map(|d| compared_buffer(d.field))
+            .collect();
+        let written: Vec<&str> = stage_decl(pass)
+            .bindings
+            .iter()
+            .filter(|(_, a)| *a == Access::ReadWrite)
+            .filter_map(|(b, _)| b.wgsl_name())
+            .collect();
+        for c in &compared {
+            if !written.contains(&c.as_str()) {
+                problems.push(format!("{name}: compares {c:?}, which it does not write"));
+            }
+        }
+        for w in &written {
+            let exempt = NOT_COMPARED.iter().any(|(p, b, _)| *p == name && b == w);
+            if !compared.iter().any(|c| c == w) && !exempt {
+                problems.push(format!("{name}: writes {w:?}, which no comparison checks"));
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+}
