@@ -380,12 +380,15 @@ pub fn write_picture(
         ),
     };
     let vel: Vec<[f32; 2]> = idx.iter().map(|&i| [f.v[i][0], f.v[i][d - 1]]).collect();
-    let line: Option<Vec<[f32; 2]>> = has_pore_water(scene).then(|| {
-        crate::derived::phreatic_line(scene, f)
-            .iter()
-            .map(|p| [p[0] as f32, p[1] as f32])
-            .collect()
-    });
+    let lines: Vec<Vec<[f32; 2]>> = has_pore_water(scene)
+        .then(|| {
+            crate::derived::phreatic_line(scene, f)
+                .iter()
+                .map(|p| [p[0] as f32, p[1] as f32])
+                .collect()
+        })
+        .into_iter()
+        .collect();
     let lo = [scene.grid_origin[0], scene.grid_origin[d - 1]];
     let hi = [
         lo[0] + scene.grid_extent[0],
@@ -405,7 +408,7 @@ pub fn write_picture(
         range: None,
         colormap: cmap,
         arrows: if arrows { Some(&vel) } else { None },
-        polyline: line.as_deref(),
+        polylines: &lines,
     };
     picture::write_png(&spec, path).with_context(|| format!("writing {}", path.display()))
 }

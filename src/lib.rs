@@ -26,3 +26,4 @@ pub mod sim;
 pub mod stages;
 pub mod study;
 pub mod vent;
+pub mod wetting;

@@ -129,6 +129,16 @@ enum StudyBackend {
 
 #[derive(Subcommand)]
 enum Study {
+    /// The wetting front of a finished 2-D run (a dry levee, seed fig. 10) at several times:
+    /// per lattice row the landward edge of the water in the soil; writes wetting_fronts.png
+    /// and wetting_fronts.csv into the run's folder and prints the front's shape.
+    Wetting {
+        /// The run's output folder (with case.toml, run.json and frames/).
+        run: PathBuf,
+        /// Times [s]; the nearest frame of each is used.
+        #[arg(long, value_delimiter = ',', default_values_t = [0.5, 1.0, 2.0, 3.0])]
+        times: Vec<f64>,
+    },
     /// What accuracy costs: Terzaghi consolidation and the dam-break front across spacing,
     /// sound speed, CFL, kernel, δ-SPH δ, precision and engine; error against wall time.
     Accuracy {
@@ -474,6 +484,22 @@ fn real_main() -> Result<()> {
             };
             sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), !gpu_only)
                 .context("benchmark")?;
+        }
+        Command::Study {
+            study: Study::Wetting { run, times },
+        } => {
+            let fronts = sanso::wetting::wetting_study(&run, &times)?;
+            println!("time [s]  rows  front at the floor [m]  lag behind the chord at mid-height [m]");
+            for f in &fronts {
+                println!(
+                    "{:8.3}  {:4}  {:>22}  {:>38}",
+                    f.time,
+                    f.rows.len(),
+                    f.at_floor().map(|x| format!("{x:.4}")).unwrap_or("-".into()),
+                    f.lag_behind_chord().map(|x| format!("{x:+.4}")).unwrap_or("-".into())
+                );
+            }
+            println!("→ {}/wetting_fronts.{{png,csv}}", run.display());
         }
         Command::Study {
             study:

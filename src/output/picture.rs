@@ -83,9 +83,10 @@ pub struct PictureSpec<'a> {
     /// most about 600 arrows appear; arrows are scaled so that the largest
     /// finite speed over all points is 6 % of the image width.
     pub arrows: Option<&'a [[f32; 2]]>,
-    /// A polyline in metres (x, vertical) drawn over the particles as a dashed white-on-black
-    /// line (the phreatic line); consecutive points are joined.
-    pub polyline: Option<&'a [[f32; 2]]>,
+    /// Polylines in metres (x, vertical) drawn over the particles as dashed white-on-black
+    /// lines (the phreatic line; the wetting fronts of several times); consecutive points of
+    /// each are joined.
+    pub polylines: &'a [Vec<[f32; 2]>],
 }
 
 type Rgb = [u8; 3];
@@ -699,7 +700,7 @@ pub fn render_rgb(spec: &PictureSpec) -> (u32, u32, Vec<u8>) {
     if let Some(vel) = spec.arrows {
         draw_arrows(&mut canvas, &layout, spec.points, vel);
     }
-    if let Some(line) = spec.polyline {
+    for line in spec.polylines {
         draw_dashed(&mut canvas, &layout, line);
     }
     canvas.outline(plot, FRAME);
@@ -906,7 +907,7 @@ mod tests {
             range: Some((0.0, 1.0)),
             colormap: Colormap::Viridis,
             arrows: None,
-            polyline: None,
+            polylines: &[],
         }
     }
 

@@ -78,6 +78,11 @@ pub fn tmp_dir(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// The folder [`tmp_dir`] made for `name` in this test process, kept as it is.
+pub fn tmp_dir_keep(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("sanso-test-{name}-{}", std::process::id()))
+}
+
 /// Run options for tests: output in `out`, no pictures, no progress.
 pub fn quiet(out: &Path) -> sanso::sim::RunOptions {
     sanso::sim::RunOptions::quiet(out)

@@ -1,0 +1,156 @@
+//! The wetting front of a dry levee (seed fig. 10), from a finished run's frames: per lattice
+//! row, the landward edge of the water in the soil, at several times; a picture of the fronts
+//! over the last one's particles, a table, and the shape the seed names (the front leads at the
+//! floor, advances, and lags behind its chord in the levee's centre: convex downward).
+
+use crate::case::Scene;
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+
+/// A water particle that sees a porosity below this is in the soil [-] (as the phreatic line).
+const IN_SOIL: f32 = crate::derived::PORE_WATER_POROSITY;
+
+/// The front at one time: (t [s], per lattice row from the floor up: (z [m], x [m])).
+#[derive(Clone, Debug)]
+pub struct Front {
+    pub time: f64,
+    pub rows: Vec<(f64, f64)>,
+}
+
+impl Front {
+    /// The front's lag behind its chord at mid-height [m]: the chord joins its lowest and
+    /// highest rows; positive when the front at mid-height lies riverward of it (the curve
+    /// z(x), falling landward, is convex downward).
+    pub fn lag_behind_chord(&self) -> Option<f64> {
+        let (lo, hi) = (self.rows.first()?, self.rows.last()?);
+        if self.rows.len() < 3 {
+            return None;
+        }
+        let z_mid = 0.5 * (lo.0 + hi.0);
+        let mid = self
+            .rows
+            .iter()
+            .min_by(|a, b| (a.0 - z_mid).abs().total_cmp(&(b.0 - z_mid).abs()))?;
+        let chord = lo.1 + (hi.1 - lo.1) * (mid.0 - lo.0) / (hi.0 - lo.0);
+        Some(chord - mid.1)
+    }
+
+    /// The front's reach along the floor [m] (its lowest row).
+    pub fn at_floor(&self) -> Option<f64> {
+        self.rows.first().map(|r| r.1)
+    }
+}
+
+/// The front of one frame: per lattice row, the largest x of active water in the soil.
+pub fn wetting_front(scene: &Scene, x: &[[f64; 2]], phase: &[u8], active: &[u8], porosity: &[f32], time: f64) -> Front {
+    let dp = scene.spacing;
+    let z0 = scene.case.domain.min[scene.dim as usize - 1];
+    let mut rows: std::collections::BTreeMap<i64, f64> = Default::default();
+    for i in 0..x.len() {
+        let water = phase[i] as u32 == crate::physics::PHASE_WATER;
+        if !water || active[i] == 0 || porosity[i] >= IN_SOIL {
+            continue;
+        }
+        let k = ((x[i][1] - z0) / dp).floor() as i64;
+        let e = rows.entry(k).or_insert(f64::NEG_INFINITY);
+        *e = e.max(x[i][0]);
+    }
+    Front {
+        time,
+        rows: rows
+            .into_iter()
+            .map(|(k, xf)| (z0 + (k as f64 + 0.5) * dp, xf))
+            .collect(),
+    }
+}
+
+fn read_npy<T: npyz::Deserialize>(dir: &Path, name: &str) -> Result<Vec<T>> {
+    let path = dir.join(name);
+    let bytes = std::fs::read(&path).with_context(|| format!("{}", path.display()))?;
+    Ok(npyz::NpyFile::new(&bytes[..])?.into_vec()?)
+}
+
+/// The fronts of the run in `out` at the frames nearest `times` [s], the picture
+/// `out/wetting_fronts.png` and the table `out/wetting_fronts.csv`.
+pub fn wetting_study(out: &Path, times: &[f64]) -> Result<Vec<Front>> {
+    let case_path = out.join("case.toml");
+    let case = crate::case::load_case(&case_path)?;
+    let mut scene = crate::case::build_scene(&case, &case_path)?;
+    if scene.dim != 2 {
+        bail!("the wetting study draws 2-D runs; {} is {}-D", scene.name, scene.dim);
+    }
+    let doc: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("run.json")).context("reading run.json")?,
+    )?;
+    if let Some(name) = doc["case"].as_str() {
+        scene.name = name.to_string();
+    }
+    let frames: Vec<(usize, f64)> = doc["frames"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|f| Some((f["index"].as_u64()? as usize, f["time"].as_f64()?)))
+        .collect();
+    if frames.is_empty() {
+        bail!("{} has no frames", out.display());
+    }
+    let mut fronts = vec![];
+    let mut last = None;
+    for &t in times {
+        let &(k, tk) = frames
+            .iter()
+            .min_by(|a, b| (a.1 - t).abs().total_cmp(&(b.1 - t).abs()))
+            .unwrap();
+        let dir = out.join(format!("frames/{k:06}"));
+        let xs: Vec<f32> = read_npy(&dir, "x.npy")?;
+        let x: Vec<[f64; 2]> = xs.chunks_exact(2).map(|c| [c[0] as f64, c[1] as f64]).collect();
+        let phase: Vec<u8> = read_npy(&dir, "phase.npy")?;
+        let active: Vec<u8> = read_npy(&dir, "active.npy")?;
+        let porosity: Vec<f32> = read_npy(&dir, "porosity.npy")?;
+        fronts.push(wetting_front(&scene, &x, &phase, &active, &porosity, tk));
+        last = Some((x, phase, active, tk));
+    }
+    let (x, phase, active, t_last) = last.expect("times given");
+    // The table: one row per (time, height).
+    let mut csv = String::from("time_s,z_m,front_x_m\n");
+    for f in &fronts {
+        for (z, xf) in &f.rows {
+            csv.push_str(&format!("{},{z:.5},{xf:.5}\n", f.time));
+        }
+    }
+    crate::output::write_atomic(&out.join("wetting_fronts.csv"), csv.as_bytes())?;
+    // The picture: the last time's particles by phase, every front dashed.
+    let idx: Vec<usize> = (0..x.len()).filter(|&i| active[i] == 1).collect();
+    let points: Vec<[f32; 2]> = idx.iter().map(|&i| [x[i][0] as f32, x[i][1] as f32]).collect();
+    let values: Vec<f32> = idx.iter().map(|&i| phase[i] as f32).collect();
+    let lines: Vec<Vec<[f32; 2]>> = fronts
+        .iter()
+        .map(|f| f.rows.iter().map(|(z, xf)| [*xf as f32, *z as f32]).collect())
+        .collect();
+    let lo = [scene.grid_origin[0], scene.grid_origin[1]];
+    let hi = [lo[0] + scene.grid_extent[0], lo[1] + scene.grid_extent[1]];
+    let listed: Vec<String> = fronts.iter().map(|f| format!("{:.2}", f.time)).collect();
+    let title = format!(
+        "{}   wetting fronts at t = {} s (particles at {t_last:.2} s)",
+        scene.name,
+        listed.join(", ")
+    );
+    let spec = crate::output::picture::PictureSpec {
+        width_px: scene.case.output.picture_width,
+        box_min: lo,
+        box_max: hi,
+        points: &points,
+        values: &values,
+        radius_m: 0.65 * scene.spacing,
+        field_name: "phase",
+        units: "",
+        title: &title,
+        range: None,
+        colormap: crate::output::picture::Colormap::Phase,
+        arrows: None,
+        polylines: &lines,
+    };
+    let png = out.join("wetting_fronts.png");
+    crate::output::picture::write_png(&spec, &png).with_context(|| format!("writing {}", png.display()))?;
+    Ok(fronts)
+}
