@@ -488,15 +488,24 @@ fn real_main() -> Result<()> {
         Command::Study {
             study: Study::Wetting { run, times },
         } => {
-            let fronts = sanso::wetting::wetting_study(&run, &times)?;
-            println!("time [s]  rows  front at the floor [m]  lag behind the chord at mid-height [m]");
-            for f in &fronts {
+            let study = sanso::wetting::wetting_study(&run, &times)?;
+            println!("time [s]  rows  front at the floor [m]  depth into the soil [m]: floor  mid-height  top row");
+            for f in &study.fronts {
+                let depth = |r: Option<&(f64, f64)>| {
+                    r.and_then(|(z, x)| sanso::wetting::depth_into_soil(&study.surface, *z, *x))
+                        .map(|d| format!("{d:.4}"))
+                        .unwrap_or("-".into())
+                };
                 println!(
-                    "{:8.3}  {:4}  {:>22}  {:>38}",
+                    "{:8.3}  {:4}  {:>22}  {:>34}  {:>10}  {:>7}",
                     f.time,
                     f.rows.len(),
-                    f.at_floor().map(|x| format!("{x:.4}")).unwrap_or("-".into()),
-                    f.lag_behind_chord().map(|x| format!("{x:+.4}")).unwrap_or("-".into())
+                    f.at_floor()
+                        .map(|x| format!("{x:.4}"))
+                        .unwrap_or("-".into()),
+                    depth(f.rows.first()),
+                    depth(f.rows.get(f.rows.len() / 2)),
+                    depth(f.rows.last()),
                 );
             }
             println!("→ {}/wetting_fronts.{{png,csv}}", run.display());

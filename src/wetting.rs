@@ -1,7 +1,8 @@
 //! The wetting front of a dry levee (seed fig. 10), from a finished run's frames: per lattice
-//! row, the landward edge of the water in the soil, at several times; a picture of the fronts
-//! over the last one's particles, a table, and the shape the seed names (the front leads at the
-//! floor, advances, and lags behind its chord in the levee's centre: convex downward).
+//! row, the landward edge of the water in the soil and how far that lies from the soil's
+//! riverside surface, at several times; a picture of the fronts over the last one's particles
+//! and a table, for the shape the seed names (the front leads along the floor, convex downward,
+//! lagging in the levee's centre).
 
 use crate::case::Scene;
 use anyhow::{bail, Context, Result};
@@ -17,24 +18,35 @@ pub struct Front {
     pub rows: Vec<(f64, f64)>,
 }
 
-impl Front {
-    /// The front's lag behind its chord at mid-height [m]: the chord joins its lowest and
-    /// highest rows; positive when the front at mid-height lies riverward of it (the curve
-    /// z(x), falling landward, is convex downward).
-    pub fn lag_behind_chord(&self) -> Option<f64> {
-        let (lo, hi) = (self.rows.first()?, self.rows.last()?);
-        if self.rows.len() < 3 {
-            return None;
+/// The soil's riverside surface at the start: per lattice row, the smallest x of a soil
+/// particle [m] (z [m], x [m]), from the floor up.
+pub fn riverside_surface(scene: &Scene) -> Vec<(f64, f64)> {
+    let dp = scene.spacing;
+    let v = scene.dim as usize - 1;
+    let z0 = scene.case.domain.min[v];
+    let mut rows: std::collections::BTreeMap<i64, f64> = Default::default();
+    for i in 0..scene.n() {
+        if scene.phase_of(i) == crate::physics::PHASE_SOIL {
+            let k = ((scene.pos[i][v] - z0) / dp).floor() as i64;
+            let e = rows.entry(k).or_insert(f64::INFINITY);
+            *e = e.min(scene.pos[i][0]);
         }
-        let z_mid = 0.5 * (lo.0 + hi.0);
-        let mid = self
-            .rows
-            .iter()
-            .min_by(|a, b| (a.0 - z_mid).abs().total_cmp(&(b.0 - z_mid).abs()))?;
-        let chord = lo.1 + (hi.1 - lo.1) * (mid.0 - lo.0) / (hi.0 - lo.0);
-        Some(chord - mid.1)
     }
+    rows.into_iter()
+        .map(|(k, x)| (z0 + (k as f64 + 0.5) * dp, x))
+        .collect()
+}
 
+/// How far the front has gone into the soil at height `z` [m]: its x less the riverside
+/// surface's at the start (None where the row has no soil).
+pub fn depth_into_soil(surface: &[(f64, f64)], z: f64, front_x: f64) -> Option<f64> {
+    surface
+        .iter()
+        .find(|(zs, _)| (zs - z).abs() < 1e-9)
+        .map(|(_, xs)| front_x - xs)
+}
+
+impl Front {
     /// The front's reach along the floor [m] (its lowest row).
     pub fn at_floor(&self) -> Option<f64> {
         self.rows.first().map(|r| r.1)
@@ -42,7 +54,14 @@ impl Front {
 }
 
 /// The front of one frame: per lattice row, the largest x of active water in the soil.
-pub fn wetting_front(scene: &Scene, x: &[[f64; 2]], phase: &[u8], active: &[u8], porosity: &[f32], time: f64) -> Front {
+pub fn wetting_front(
+    scene: &Scene,
+    x: &[[f64; 2]],
+    phase: &[u8],
+    active: &[u8],
+    porosity: &[f32],
+    time: f64,
+) -> Front {
     let dp = scene.spacing;
     let z0 = scene.case.domain.min[scene.dim as usize - 1];
     let mut rows: std::collections::BTreeMap<i64, f64> = Default::default();
@@ -70,14 +89,24 @@ fn read_npy<T: npyz::Deserialize>(dir: &Path, name: &str) -> Result<Vec<T>> {
     Ok(npyz::NpyFile::new(&bytes[..])?.into_vec()?)
 }
 
+/// What [`wetting_study`] found: the fronts, and the soil's riverside surface at the start.
+pub struct WettingStudy {
+    pub fronts: Vec<Front>,
+    pub surface: Vec<(f64, f64)>,
+}
+
 /// The fronts of the run in `out` at the frames nearest `times` [s], the picture
 /// `out/wetting_fronts.png` and the table `out/wetting_fronts.csv`.
-pub fn wetting_study(out: &Path, times: &[f64]) -> Result<Vec<Front>> {
+pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
     let case_path = out.join("case.toml");
     let case = crate::case::load_case(&case_path)?;
     let mut scene = crate::case::build_scene(&case, &case_path)?;
     if scene.dim != 2 {
-        bail!("the wetting study draws 2-D runs; {} is {}-D", scene.name, scene.dim);
+        bail!(
+            "the wetting study draws 2-D runs; {} is {}-D",
+            scene.name,
+            scene.dim
+        );
     }
     let doc: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("run.json")).context("reading run.json")?,
@@ -103,7 +132,10 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<Vec<Front>> {
             .unwrap();
         let dir = out.join(format!("frames/{k:06}"));
         let xs: Vec<f32> = read_npy(&dir, "x.npy")?;
-        let x: Vec<[f64; 2]> = xs.chunks_exact(2).map(|c| [c[0] as f64, c[1] as f64]).collect();
+        let x: Vec<[f64; 2]> = xs
+            .chunks_exact(2)
+            .map(|c| [c[0] as f64, c[1] as f64])
+            .collect();
         let phase: Vec<u8> = read_npy(&dir, "phase.npy")?;
         let active: Vec<u8> = read_npy(&dir, "active.npy")?;
         let porosity: Vec<f32> = read_npy(&dir, "porosity.npy")?;
@@ -112,20 +144,32 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<Vec<Front>> {
     }
     let (x, phase, active, t_last) = last.expect("times given");
     // The table: one row per (time, height).
-    let mut csv = String::from("time_s,z_m,front_x_m\n");
+    let surface = riverside_surface(&scene);
+    let mut csv = String::from("time_s,z_m,front_x_m,depth_into_soil_m\n");
     for f in &fronts {
         for (z, xf) in &f.rows {
-            csv.push_str(&format!("{},{z:.5},{xf:.5}\n", f.time));
+            let depth = depth_into_soil(&surface, *z, *xf)
+                .map(|d| format!("{d:.5}"))
+                .unwrap_or_default();
+            csv.push_str(&format!("{},{z:.5},{xf:.5},{depth}\n", f.time));
         }
     }
     crate::output::write_atomic(&out.join("wetting_fronts.csv"), csv.as_bytes())?;
     // The picture: the last time's particles by phase, every front dashed.
     let idx: Vec<usize> = (0..x.len()).filter(|&i| active[i] == 1).collect();
-    let points: Vec<[f32; 2]> = idx.iter().map(|&i| [x[i][0] as f32, x[i][1] as f32]).collect();
+    let points: Vec<[f32; 2]> = idx
+        .iter()
+        .map(|&i| [x[i][0] as f32, x[i][1] as f32])
+        .collect();
     let values: Vec<f32> = idx.iter().map(|&i| phase[i] as f32).collect();
     let lines: Vec<Vec<[f32; 2]>> = fronts
         .iter()
-        .map(|f| f.rows.iter().map(|(z, xf)| [*xf as f32, *z as f32]).collect())
+        .map(|f| {
+            f.rows
+                .iter()
+                .map(|(z, xf)| [*xf as f32, *z as f32])
+                .collect()
+        })
         .collect();
     let lo = [scene.grid_origin[0], scene.grid_origin[1]];
     let hi = [lo[0] + scene.grid_extent[0], lo[1] + scene.grid_extent[1]];
@@ -151,6 +195,7 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<Vec<Front>> {
         polylines: &lines,
     };
     let png = out.join("wetting_fronts.png");
-    crate::output::picture::write_png(&spec, &png).with_context(|| format!("writing {}", png.display()))?;
-    Ok(fronts)
+    crate::output::picture::write_png(&spec, &png)
+        .with_context(|| format!("writing {}", png.display()))?;
+    Ok(WettingStudy { fronts, surface })
 }

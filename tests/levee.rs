@@ -259,7 +259,9 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let scene = common::case_with("levee_dry_2d.toml", &[]);
     std::fs::write(out.join("case.toml"), toml::to_string(&scene.case).unwrap()).unwrap();
     let t_end = hist.last().unwrap().0;
-    let fronts = sanso::wetting::wetting_study(&out, &[0.05, t_end]).unwrap();
+    let fronts = sanso::wetting::wetting_study(&out, &[0.05, t_end])
+        .unwrap()
+        .fronts;
     let (a, b) = (fronts[0].at_floor().unwrap(), fronts[1].at_floor().unwrap());
     eprintln!("wetting front at the floor: {a:.3} m at 0.05 s, {b:.3} m at {t_end:.2} s");
     assert!(b > a + 2.0 * scene.spacing, "{a} → {b} m");

@@ -273,8 +273,16 @@ fn compared_buffer(field: &str) -> String {
 
 /// What each stage writes but the GPU = CPU comparison leaves out, and why.
 const NOT_COMPARED: &[(&str, &str, &str)] = &[
-    ("frame_begin", "args", "the indirect dispatch sizes: a wrong one shows in every later stage"),
-    ("dt_reduce", "args", "the indirect dispatch sizes: a wrong one shows in every later stage"),
+    (
+        "frame_begin",
+        "args",
+        "the indirect dispatch sizes: a wrong one shows in every later stage",
+    ),
+    (
+        "dt_reduce",
+        "args",
+        "the indirect dispatch sizes: a wrong one shows in every later stage",
+    ),
     ("kick_drift", "clock", READS_DT),
     ("fluid_density", "clock", READS_DT),
     ("soil_stress", "clock", READS_DT),
@@ -290,9 +298,11 @@ fn the_gpu_cpu_comparison_covers_what_each_stage_writes() {
     use sanso::engine::Engine;
     use sanso::gpu::stages::{stage_decl, Access};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_dry_air_2d.toml");
-    let text = std::fs::read_to_string(&path)
-        .unwrap()
-        .replacen("\nspacing = 0.01 ", "\nspacing = 0.02 ", 1);
+    let text = std::fs::read_to_string(&path).unwrap().replacen(
+        "\nspacing = 0.01 ",
+        "\nspacing = 0.02 ",
+        1,
+    );
     let case = sanso::case::parse_case(&text, &path).unwrap();
     let scene = sanso::case::build_scene(&case, &path).unwrap();
     let mut cpu = sanso::cpu::CpuEngine::<f32>::new(&scene);
