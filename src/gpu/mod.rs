@@ -396,10 +396,7 @@ impl GpuEngine {
         };
         let mut needed = passes;
         needed.push(Pass::FrameBegin);
-        for p in needed {
-            let st = eng.build_stage(p)?;
-            eng.stages.insert(p, st);
-        }
+        eng.build_stages(&needed)?;
         // Initial state.
         let cpu = crate::cpu::CpuEngine::<f32>::new(scene);
         let mut s0 = cpu_snapshot(cpu);
@@ -451,6 +448,17 @@ impl GpuEngine {
             Buf::BlockSums => &b.block_sums,
             Buf::Sorted => &b.sorted,
         }
+    }
+
+    /// Pipelines for those of `passes` that have none yet.
+    fn build_stages(&mut self, passes: &[Pass]) -> Result<()> {
+        for &p in passes {
+            if !self.stages.contains_key(&p) {
+                let st = self.build_stage(p)?;
+                self.stages.insert(p, st);
+            }
+        }
+        Ok(())
     }
 
     fn build_stage(&self, pass: Pass) -> Result<Stage> {
@@ -1067,12 +1075,7 @@ impl Engine for GpuEngine {
             .write_buffer(&self.buf.params, 0, bytemuck::bytes_of(&params));
         self.params = params;
         self.passes = step_passes(scene);
-        for p in self.passes.clone() {
-            if !self.stages.contains_key(&p) {
-                let st = self.build_stage(p)?;
-                self.stages.insert(p, st);
-            }
-        }
+        self.build_stages(&self.passes.clone())?;
         self.consts = c;
         self.dt_estimate = scene.estimated_dt();
         Ok(())
