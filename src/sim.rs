@@ -95,8 +95,20 @@ impl Progress {
             }
         }
     }
-    fn frame(&self, k: usize, total: usize, t: f64, steps: u32, steps_per_s: f64) {
-        let msg = format!("t = {t:.4} s  steps {steps}  {steps_per_s:.0} steps/s");
+    /// `stage`: the name of the stage in progress, in staged runs.
+    fn frame(
+        &self,
+        k: usize,
+        total: usize,
+        t: f64,
+        steps: u32,
+        steps_per_s: f64,
+        stage: Option<&str>,
+    ) {
+        let mut msg = format!("t = {t:.4} s  steps {steps}  {steps_per_s:.0} steps/s");
+        if let Some(name) = stage {
+            msg.push_str(&format!("  stage {name:?}"));
+        }
         if let Some(b) = &self.bar {
             b.set_position(k as u64);
             b.set_message(msg);
@@ -403,7 +415,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         }
         frames_json.push(fj);
         let deact = frame.deactivated();
-        progress.frame(k, n_frames, t, frame.step, sps);
+        let stage_name = staged.then(|| scene.case.stages[stages.index].name.as_str());
+        progress.frame(k, n_frames, t, frame.step, sps, stage_name);
         last = Some(frame);
         if cut_short || interrupted() {
             // run.json is written once more below, marked "interrupted".
