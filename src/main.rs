@@ -489,26 +489,33 @@ fn real_main() -> Result<()> {
             study: Study::Wetting { run, times },
         } => {
             let study = sanso::wetting::wetting_study(&run, &times)?;
-            println!("time [s]  rows  front at the floor [m]  depth into the soil [m]: floor  mid-height  top row");
-            for f in &study.fronts {
+            println!("time [s]  front at the floor [m]  depth into the soil [m]: floor  mid-height  top row   wetting line's sag below its chord [m]");
+            for (f, xw) in study.fronts.iter().zip(&study.waterline) {
                 let depth = |r: Option<&(f64, f64)>| {
                     r.and_then(|(z, x)| sanso::wetting::depth_into_soil(&study.surface, *z, *x))
                         .map(|d| format!("{d:.4}"))
                         .unwrap_or("-".into())
                 };
+                let sag = xw
+                    .and_then(|x| f.sag_below_chord(x))
+                    .map(|s| format!("{s:+.4}"))
+                    .unwrap_or("-".into());
                 println!(
-                    "{:8.3}  {:4}  {:>22}  {:>34}  {:>10}  {:>7}",
+                    "{:8.3}  {:>22}  {:>34}  {:>10}  {:>7}   {:>38}",
                     f.time,
-                    f.rows.len(),
                     f.at_floor()
                         .map(|x| format!("{x:.4}"))
                         .unwrap_or("-".into()),
                     depth(f.rows.first()),
                     depth(f.rows.get(f.rows.len() / 2)),
                     depth(f.rows.last()),
+                    sag,
                 );
             }
-            println!("→ {}/wetting_fronts.{{png,csv}}", run.display());
+            println!(
+                "→ {0}/wetting_fronts.{{png,csv}}, {0}/wetting_lines.csv",
+                run.display()
+            );
         }
         Command::Study {
             study:

@@ -1,8 +1,8 @@
-//! The wetting front of a dry levee (seed fig. 10), from a finished run's frames: per lattice
-//! row, the landward edge of the water in the soil and how far that lies from the soil's
-//! riverside surface, at several times; a picture of the fronts over the last one's particles
-//! and a table, for the shape the seed names (the front leads along the floor, convex downward,
-//! lagging in the levee's centre).
+//! The wetting of a dry levee (seed fig. 10), from a finished run's frames, at several times:
+//! the wetting line (the seed's 浸潤線, the top of the water in the soil, per column) and how far
+//! it sags below its chord, and the front (per lattice row, the landward edge of the water in
+//! the soil) with its depth into the soil from the riverside slope. A picture of the wetting
+//! lines over the last time's particles, and two tables.
 
 use crate::case::Scene;
 use anyhow::{bail, Context, Result};
@@ -11,11 +11,14 @@ use std::path::Path;
 /// A water particle that sees a porosity below this is in the soil [-] (as the phreatic line).
 const IN_SOIL: f32 = crate::derived::PORE_WATER_POROSITY;
 
-/// The front at one time: (t [s], per lattice row from the floor up: (z [m], x [m])).
+/// The front at one time: (t [s], per lattice row from the floor up: (z [m], x [m])), and the
+/// frame's wetting line, the seed's 浸潤線 (the top of the water in the soil: the phreatic line
+/// of `derived::phreatic_line`, per column (x [m], z [m])).
 #[derive(Clone, Debug)]
 pub struct Front {
     pub time: f64,
     pub rows: Vec<(f64, f64)>,
+    pub line: Vec<(f64, f64)>,
 }
 
 /// The soil's riverside surface at the start: per lattice row, the smallest x of a soil
@@ -47,6 +50,50 @@ pub fn depth_into_soil(surface: &[(f64, f64)], z: f64, front_x: f64) -> Option<f
 }
 
 impl Front {
+    /// How far the wetting line sags below its chord inside the soil beyond `x_from` [m] (the
+    /// riverside slope's point at the river's level), from the least-squares parabola
+    /// z = a + b x + c x² through its points there (the line is noisy by a spacing from column
+    /// to column): c L²/4 over the span L. Positive: convex downward, as the seed's fig. 10
+    /// shows it.
+    pub fn sag_below_chord(&self, x_from: f64) -> Option<f64> {
+        let pts: Vec<(f64, f64)> = self.line.iter().copied().filter(|p| p.0 > x_from).collect();
+        if pts.len() < 4 {
+            return None;
+        }
+        let n = pts.len() as f64;
+        let xm = pts.iter().map(|p| p.0).sum::<f64>() / n;
+        // Normal equations of the fit in u = x − x̄: [Σ1 Σu Σu²; Σu Σu² Σu³; Σu² Σu³ Σu⁴].
+        let mut m = [[0.0; 3]; 3];
+        let mut r = [0.0; 3];
+        for &(x, z) in &pts {
+            let u = x - xm;
+            let pw = [1.0, u, u * u];
+            for i in 0..3 {
+                for j in 0..3 {
+                    m[i][j] += pw[i] * pw[j];
+                }
+                r[i] += pw[i] * z;
+            }
+        }
+        let det3 = |m: &[[f64; 3]; 3]| {
+            m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+        };
+        let d = det3(&m);
+        if d.abs() < 1e-30 {
+            return None;
+        }
+        // Cramer's rule for the quadratic coefficient.
+        let mut mc = m;
+        for i in 0..3 {
+            mc[i][2] = r[i];
+        }
+        let c = det3(&mc) / d;
+        let span = pts[pts.len() - 1].0 - pts[0].0;
+        Some(c * span * span / 4.0)
+    }
+
     /// The front's reach along the floor [m] (its lowest row).
     pub fn at_floor(&self) -> Option<f64> {
         self.rows.first().map(|r| r.1)
@@ -71,6 +118,9 @@ pub fn wetting_front(
             continue;
         }
         let k = ((x[i][1] - z0) / dp).floor() as i64;
+        if k < 0 {
+            continue; // inside the floor's wall layer: not the front
+        }
         let e = rows.entry(k).or_insert(f64::NEG_INFINITY);
         *e = e.max(x[i][0]);
     }
@@ -80,6 +130,7 @@ pub fn wetting_front(
             .into_iter()
             .map(|(k, xf)| (z0 + (k as f64 + 0.5) * dp, xf))
             .collect(),
+        line: vec![],
     }
 }
 
@@ -89,14 +140,17 @@ fn read_npy<T: npyz::Deserialize>(dir: &Path, name: &str) -> Result<Vec<T>> {
     Ok(npyz::NpyFile::new(&bytes[..])?.into_vec()?)
 }
 
-/// What [`wetting_study`] found: the fronts, and the soil's riverside surface at the start.
+/// What [`wetting_study`] found: the fronts, the soil's riverside surface at the start, and
+/// per front the x where the river's level met that surface then (None without a reservoir).
 pub struct WettingStudy {
     pub fronts: Vec<Front>,
     pub surface: Vec<(f64, f64)>,
+    pub waterline: Vec<Option<f64>>,
 }
 
-/// The fronts of the run in `out` at the frames nearest `times` [s], the picture
-/// `out/wetting_fronts.png` and the table `out/wetting_fronts.csv`.
+/// The fronts and wetting lines of the run in `out` at the frames nearest `times` [s], the
+/// picture `out/wetting_fronts.png` (the wetting lines) and the tables
+/// `out/wetting_fronts.csv` (per row) and `out/wetting_lines.csv` (per column).
 pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
     let case_path = out.join("case.toml");
     let case = crate::case::load_case(&case_path)?;
@@ -139,7 +193,13 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
         let phase: Vec<u8> = read_npy(&dir, "phase.npy")?;
         let active: Vec<u8> = read_npy(&dir, "active.npy")?;
         let porosity: Vec<f32> = read_npy(&dir, "porosity.npy")?;
-        fronts.push(wetting_front(&scene, &x, &phase, &active, &porosity, tk));
+        let mut front = wetting_front(&scene, &x, &phase, &active, &porosity, tk);
+        let line: Vec<f32> = read_npy(&dir, "phreatic.npy").unwrap_or_default();
+        front.line = line
+            .chunks_exact(2)
+            .map(|c| (c[0] as f64, c[1] as f64))
+            .collect();
+        fronts.push(front);
         last = Some((x, phase, active, tk));
     }
     let (x, phase, active, t_last) = last.expect("times given");
@@ -155,6 +215,13 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
         }
     }
     crate::output::write_atomic(&out.join("wetting_fronts.csv"), csv.as_bytes())?;
+    let mut csv = String::from("time_s,x_m,z_m\n");
+    for f in &fronts {
+        for (x, z) in &f.line {
+            csv.push_str(&format!("{},{x:.5},{z:.5}\n", f.time));
+        }
+    }
+    crate::output::write_atomic(&out.join("wetting_lines.csv"), csv.as_bytes())?;
     // The picture: the last time's particles by phase, every front dashed.
     let idx: Vec<usize> = (0..x.len()).filter(|&i| active[i] == 1).collect();
     let points: Vec<[f32; 2]> = idx
@@ -175,7 +242,7 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
     let hi = [lo[0] + scene.grid_extent[0], lo[1] + scene.grid_extent[1]];
     let listed: Vec<String> = fronts.iter().map(|f| format!("{:.2}", f.time)).collect();
     let title = format!(
-        "{}   wetting fronts at t = {} s (particles at {t_last:.2} s)",
+        "{}   wetting lines at t = {} s (particles at {t_last:.2} s)",
         scene.name,
         listed.join(", ")
     );
@@ -197,5 +264,17 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
     let png = out.join("wetting_fronts.png");
     crate::output::picture::write_png(&spec, &png)
         .with_context(|| format!("writing {}", png.display()))?;
-    Ok(WettingStudy { fronts, surface })
+    let waterline = fronts
+        .iter()
+        .map(|f| {
+            let h = crate::reservoir::level_at(scene.case.reservoir.as_ref()?, f.time);
+            // The highest row of the slope under the river's level.
+            surface.iter().rev().find(|r| r.0 <= h).map(|r| r.1)
+        })
+        .collect();
+    Ok(WettingStudy {
+        fronts,
+        surface,
+        waterline,
+    })
 }

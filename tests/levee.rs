@@ -254,7 +254,7 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
         panic!("{why}");
     }
     // The wetting study on the same run: the front along the floor moved landward by more
-    // than two spacings, and the picture and the table are written.
+    // than two spacings, and the picture and the tables are written.
     let out = common::tmp_dir_keep("levee-dry-cpu-f32");
     let scene = common::case_with("levee_dry_2d.toml", &[]);
     std::fs::write(out.join("case.toml"), toml::to_string(&scene.case).unwrap()).unwrap();
@@ -265,7 +265,13 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let (a, b) = (fronts[0].at_floor().unwrap(), fronts[1].at_floor().unwrap());
     eprintln!("wetting front at the floor: {a:.3} m at 0.05 s, {b:.3} m at {t_end:.2} s");
     assert!(b > a + 2.0 * scene.spacing, "{a} → {b} m");
-    assert!(out.join("wetting_fronts.png").exists() && out.join("wetting_fronts.csv").exists());
+    for f in [
+        "wetting_fronts.png",
+        "wetting_fronts.csv",
+        "wetting_lines.csv",
+    ] {
+        assert!(out.join(f).exists(), "{f} not written");
+    }
 }
 
 /// The dry levee with air in its pores (seed fig. 10 as the seed poses it,
