@@ -199,6 +199,17 @@ pub fn write_frame(out: &Path, index: usize, scene: &Scene, f: &HostFrame) -> Re
     Ok(())
 }
 
+/// The box a 2-D scene's pictures show [m]: the neighbour grid, (x, vertical).
+pub fn picture_box(scene: &Scene) -> ([f64; 2], [f64; 2]) {
+    let d = scene.dim as usize;
+    let lo = [scene.grid_origin[0], scene.grid_origin[d - 1]];
+    let hi = [
+        lo[0] + scene.grid_extent[0],
+        lo[1] + scene.grid_extent[d - 1],
+    ];
+    (lo, hi)
+}
+
 /// Soil and water together: frames carry the phreatic line, pictures draw it.
 fn has_pore_water(scene: &Scene) -> bool {
     let c = scene.counts();
@@ -389,11 +400,7 @@ pub fn write_picture(
         })
         .into_iter()
         .collect();
-    let lo = [scene.grid_origin[0], scene.grid_origin[d - 1]];
-    let hi = [
-        lo[0] + scene.grid_extent[0],
-        lo[1] + scene.grid_extent[d - 1],
-    ];
+    let (lo, hi) = picture_box(scene);
     let title = format!("{}   t = {:.4} s", scene.name, f.time);
     let spec = picture::PictureSpec {
         width_px: scene.case.output.picture_width,

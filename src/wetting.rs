@@ -238,8 +238,7 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
                 .collect()
         })
         .collect();
-    let lo = [scene.grid_origin[0], scene.grid_origin[1]];
-    let hi = [lo[0] + scene.grid_extent[0], lo[1] + scene.grid_extent[1]];
+    let (lo, hi) = crate::frames::picture_box(&scene);
     let listed: Vec<String> = fronts.iter().map(|f| format!("{:.2}", f.time)).collect();
     let title = format!(
         "{}   wetting lines at t = {} s (particles at {t_last:.2} s)",

@@ -1131,21 +1131,20 @@ impl Engine for GpuEngine {
 }
 
 impl GpuEngine {
-    /// The buffer of a state field.
+    /// The buffer of a state field: its stage-table buffer (one map from names to buffers).
     fn field_buffer(&self, f: Field) -> &wgpu::Buffer {
-        let b = &self.buf;
-        match f {
-            Field::Pos => &b.pos,
-            Field::Vel => &b.vel,
-            Field::Info => &b.info,
-            Field::Acc => &b.acc,
-            Field::Pres => &b.pres,
-            Field::StressA => &b.stress_a,
-            Field::StressB => &b.stress_b,
-            Field::Porosity => &b.porosity,
-            Field::Saturation => &b.saturation,
-            Field::RhoLo => &b.rho_lo,
-        }
+        self.buffer(match f {
+            Field::Pos => Buf::Pos,
+            Field::Vel => Buf::Vel,
+            Field::Info => Buf::Info,
+            Field::Acc => Buf::Acc,
+            Field::Pres => Buf::Pres,
+            Field::StressA => Buf::StressA,
+            Field::StressB => Buf::StressB,
+            Field::Porosity => Buf::Porosity,
+            Field::Saturation => Buf::Saturation,
+            Field::RhoLo => Buf::RhoLo,
+        })
     }
 
     /// Whether this scene's buffers carry a field (the others are stubs).
