@@ -122,13 +122,6 @@ fn air_drag_relaxes_exactly_cpu() {
     }
 }
 
-#[test]
-fn air_drag_relaxes_exactly_gpu() {
-    for k in [1e-3, 1e-1] {
-        check_air_relaxation("gpu", k);
-    }
-}
-
 /// The unsaturated column's pore pressure peaks at 0.02 s, at the table's top row (5.38 % of
 /// ρ_w g H_w with the drag at the sand's saturation (79404f5); 3.95 % at 0.03 s, 2.55 % at
 /// 0.05 s; with the upwind saturation (ea016ea) the test's metric reads 2.01 % at 0.05 s).

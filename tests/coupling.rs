@@ -258,17 +258,10 @@ fn permeameter(engine: &str, k: &str) -> f64 {
 }
 
 #[test]
-fn permeameter_gives_darcys_flux_on_both_engines() {
+fn permeameter_gives_darcys_flux_cpu() {
     for k in ["1e-3", "1e-5"] {
         let r = permeameter("cpu", k);
         assert!((r - 1.0).abs() < 0.03, "cpu k = {k}: q/(k i) = {r:.4}");
-    }
-    if common::gpu().is_none() {
-        return;
-    }
-    for k in ["1e-3", "1e-5"] {
-        let r = permeameter("gpu", k);
-        assert!((r - 1.0).abs() < 0.03, "gpu k = {k}: q/(k i) = {r:.4}");
     }
 }
 

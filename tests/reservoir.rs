@@ -4,7 +4,9 @@
 //!   highest particle, half a spacing under the level on the lattice) within 1.5 dp of h(t).
 //! - The water added is exactly the lattice's: 10 rows × 40 columns = 400 particles; none lost.
 //! - The tank ends hydrostatic for the new level (p within 3 % of ρ g h at the floor).
-//! - Both engines; a resumed run fills alike (bit-identical frames); bad keys name themselves.
+//! - On the CPU engine (the GPU's fill is checked by tests/gpu_cpu.rs on this case's first
+//!   frames and by tests/restart.rs's resume after a fill); a resumed run fills alike
+//!   (bit-identical frames); bad keys name themselves.
 //! - Under an atmosphere (air over the water, up to 0.25 m): the rise displaces the air of the
 //!   10 rows it fills (400 particles, and air sunk to within 0.9 dp of a top site), the rest of
 //!   the air stays above the water and at rest, and the floor is hydrostatic as without air.
@@ -78,11 +80,6 @@ fn mean_floor_pressure(out: &Path, from: usize, to: usize) -> (f64, f64) {
 #[test]
 fn reservoir_reaches_and_holds_its_level_cpu() {
     check_level("cpu-f32");
-}
-
-#[test]
-fn reservoir_reaches_and_holds_its_level_gpu() {
-    check_level("gpu");
 }
 
 /// The same tank with air over its water up to 0.25 m (air at the atmosphere's stiffness,

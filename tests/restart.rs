@@ -541,10 +541,21 @@ duration = 0.04
 [output]"#;
 
 /// A coupled scene with a reservoir resumes bit for bit on the GPU, stopped right after a fill.
+/// The river's rise starts at 0.01 s and runs ten times as fast as the case's, so that a fill
+/// comes at the fourth frame (0.15 s of the case's own table took 62 s on lavapipe; 0.05 s, 16 s).
 #[test]
 fn a_coupled_run_resumed_after_a_fill_is_bit_identical_gpu() {
     let case = "critical_gradient_2d.toml";
-    let edits = common::SMALL_CASES.iter().find(|c| c.0 == case).unwrap().1;
-    let scene = resume_scene(case, edits, 0.01, 0.15);
-    resumes_alike("gpu", case, &scene, &[0.13], true);
+    let mut edits = common::SMALL_CASES
+        .iter()
+        .find(|c| c.0 == case)
+        .unwrap()
+        .1
+        .to_vec();
+    edits.push((
+        "level = [[0.0, 0.38], [0.1, 0.38], [1.2, 0.82]]",
+        "level = [[0.0, 0.38], [0.01, 0.38], [0.1, 0.74]]",
+    ));
+    let scene = resume_scene(case, &edits, 0.01, 0.05);
+    resumes_alike("gpu", case, &scene, &[0.04], true);
 }
