@@ -159,33 +159,331 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     if pictures {
         std::fs::create_dir_all(out.join("pictures"))?;
     }
-    let counts = scene.counts();
-    let effects: Vec<&str> = crate::effects::effects(scene)
-        .iter()
-        .map(|e| e.name())
-        .collect();
-    let passes: Vec<&str> = crate::effects::step_passes(scene)
-        .iter()
-        .map(|p| p.name())
-        .collect();
-    let probes_spec = &scene.case.probes;
-    let mut probes: Vec<Vec<(f64, f64)>> = vec![vec![]; probes_spec.len()];
-    let mut frames_json = vec![];
-    let started = Instant::now();
-    let engine_desc = engine.describe();
+    let run_json = RunJson::new(scene, out, engine.describe());
+    let mut rec = HostRecord::new(scene);
+    let staged = !scene.case.stages.is_empty();
+    let progress = Progress::new(opts.progress, n_frames);
+    // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
+    let (first_k, mut t, mut last_step) = if opts.resume {
+        rec.resume(out, scene, engine)?
+    } else {
+        (0, 0.0f64, 0u32)
+    };
+    // The scene of the stage in progress: what the engine runs and the host controls follow.
+    let mut stage_scene = crate::stages::stage_scene(scene, rec.stages.index, &rec.stages.starts);
+    if staged {
+        engine.set_scene(&stage_scene)?;
+    }
+    let mut stages_done = staged && rec.stages.ends.len() == scene.case.stages.len();
+    // An engine or I/O error inside the loop still leaves run.json saying why.
+    macro_rules! or_fail {
+        ($e:expr) => {
+            match $e {
+                Ok(v) => v,
+                Err(err) => {
+                    let err = anyhow::Error::from(err);
+                    let why = Some(format!("{err:#}"));
+                    let _ = run_json.write("failed", &rec, engine.readbacks(), why, 0);
+                    return Err(err);
+                }
+            }
+        };
+    }
+    let mut last: Option<HostFrame> = None;
+    let mut last_wall = Instant::now();
+    let mut status = "completed";
+    for k in first_k..=n_frames {
+        let target = (k as f64 * interval).min(end);
+        // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
+        let mut d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
+        let cut_short = d.clock.dt > 0.0 && interrupted();
+        let time = if cut_short {
+            t + d.clock.elapsed as f64
+        } else {
+            target
+        };
+        let mut frame = HostFrame::from_engine(scene, &d, time);
+        if let Some(msg) = breakdown(scene, &d, &frame, t, time) {
+            let why = Some(msg.clone());
+            run_json.write("failed", &rec, engine.readbacks(), why, frame.deactivated())?;
+            progress.finish();
+            if k == 0 {
+                bail!("the initial state is invalid: {msg}");
+            }
+            return Err(Breakdown {
+                message: format!(
+                    "{msg}; the last good frame ({}) is kept in {}",
+                    k - 1,
+                    out.display()
+                ),
+            }
+            .into());
+        }
+        t = time;
+        // The host's controls between frames (the reservoir's fill up to h(t), the vent); the
+        // frame and the checkpoint hold their result.
+        if !cut_short && or_fail!(rec.apply_host_controls(&stage_scene, engine, &mut d, t)) {
+            frame = HostFrame::from_engine(scene, &d, time);
+        }
+        // The stage in progress: monitored, ended, and the next one's scene handed over.
+        if staged && !cut_short && !stages_done {
+            if let Some(next) = or_fail!(rec.advance_stage(scene, &d, t, interval)) {
+                stage_scene = next;
+                or_fail!(engine.set_scene(&stage_scene));
+            }
+            stages_done = rec.stages.ends.len() == scene.case.stages.len();
+        }
+        or_fail!(write_frame(out, k, scene, &frame)
+            .with_context(|| format!("writing frame {k} in {}", out.display())));
+        let tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
+        or_fail!(save_checkpoint(
+            out,
+            scene,
+            engine,
+            &d,
+            &rec.reservoir,
+            &rec.vent,
+            &rec.drains,
+            &rec.stages,
+            tag
+        ));
+        record_probes(scene, &frame, t, &mut rec.probes);
+        if opts.vtk {
+            or_fail!(write_vtk_series(out, k, t, &frame, &rec.frames));
+        }
+        if pictures {
+            let field = &scene.case.output.picture_field;
+            let path = out.join("pictures").join(format!("{k:06}_{field}.png"));
+            let arrows = scene.case.output.picture_arrows;
+            or_fail!(write_picture(&path, scene, &frame, field, arrows));
+        }
+        let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
+        let sps = frame.step.saturating_sub(last_step) as f64 / wall;
+        last_step = frame.step;
+        last_wall = Instant::now();
+        let wall_total = run_json.started.elapsed().as_secs_f64();
+        let fj = rec.frame_record(scene, &frame, k, t, wall_total, !cut_short);
+        rec.frames.push(fj);
+        let stage_name = staged.then(|| scene.case.stages[rec.stages.index].name.as_str());
+        progress.frame(k, n_frames, t, frame.step, sps, stage_name);
+        let deact = frame.deactivated();
+        last = Some(frame);
+        if cut_short || interrupted() {
+            // run.json is written once more below, marked "interrupted".
+            status = "interrupted";
+            break;
+        }
+        if stages_done {
+            break;
+        }
+        run_json.write("running", &rec, engine.readbacks(), None, deact)?;
+    }
+    progress.finish();
+    let last = last.ok_or_else(|| anyhow::anyhow!("nothing to run: the output folder already reaches t = {t} s (use --until to go further)"))?;
+    run_json.write(status, &rec, engine.readbacks(), None, last.deactivated())?;
+    Ok(RunSummary {
+        status: status.into(),
+        frames: rec.frames.len(),
+        steps: last.step,
+        time: t,
+        wall_s: run_json.started.elapsed().as_secs_f64(),
+        readbacks: engine.readbacks(),
+        probes: rec.probes,
+        last,
+    })
+}
 
-    let write_run_json = |status: &str,
-                          frames_json: &Vec<serde_json::Value>,
-                          probes: &Vec<Vec<(f64, f64)>>,
-                          readbacks: u64,
-                          failure: Option<String>,
-                          deactivated: usize,
-                          res: &crate::reservoir::ReservoirState,
-                          vent: &crate::vent::VentState,
-                          events: &crate::derived::Events,
-                          drains: &crate::reservoir::DrainState,
-                          stages: &crate::stages::StageState|
-     -> Result<()> {
+/// Why the state after a frame cannot go on, if it cannot: the watchdog's finding (the step,
+/// time and particle, described), or the first non-finite value.
+fn breakdown(scene: &Scene, d: &FrameData, frame: &HostFrame, t: f64, time: f64) -> Option<String> {
+    if d.clock.bad_id != NO_PARTICLE {
+        let id = d.clock.bad_id as usize;
+        let what = describe_bad(scene, frame, id);
+        let when = t + d.clock.bad_elapsed as f64;
+        return Some(format!(
+            "watchdog at step {} (t = {when:.6} s): particle {id}: {what}",
+            d.clock.bad_step
+        ));
+    }
+    frame.first_non_finite().map(|(i, f)| {
+        format!(
+            "non-finite {f} at particle {i} by step {} (t ≤ {time:.6} s)",
+            d.clock.step
+        )
+    })
+}
+
+/// What the host keeps across a run's frames besides the engine's state: the host controls'
+/// states, the derived events, the stages, the probes' series and run.json's frame list.
+struct HostRecord {
+    reservoir: crate::reservoir::ReservoirState,
+    vent: crate::vent::VentState,
+    events: crate::derived::Events,
+    drains: crate::reservoir::DrainState,
+    stages: crate::stages::StageState,
+    probes: Vec<Vec<(f64, f64)>>,
+    frames: Vec<serde_json::Value>,
+}
+
+impl HostRecord {
+    fn new(scene: &Scene) -> Self {
+        HostRecord {
+            reservoir: crate::reservoir::ReservoirState::new(scene),
+            vent: crate::vent::VentState::default(),
+            events: crate::derived::Events::new(scene),
+            drains: crate::reservoir::DrainState::new(scene),
+            stages: crate::stages::StageState::new(),
+            probes: vec![vec![]; scene.case.probes.len()],
+            frames: vec![],
+        }
+    }
+
+    /// Take up the run in `out` from its checkpoint: the engine's state, and the host's from the
+    /// checkpoint's sections and run.json. Returns the first frame to run, the time and step.
+    fn resume(
+        &mut self,
+        out: &Path,
+        scene: &Scene,
+        engine: &mut dyn Engine,
+    ) -> Result<(usize, f64, u32)> {
+        let (k, t0, step) = resume_from(out, engine, &mut self.frames, &mut self.probes)?;
+        resume_host_side(
+            out,
+            scene,
+            t0,
+            &mut self.events,
+            &mut self.reservoir,
+            &mut self.vent,
+        )?;
+        let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
+        if !self.drains.removed.is_empty() {
+            self.drains = crate::reservoir::DrainState::from_bytes(ck.section("drains")?)?;
+        }
+        if !scene.case.stages.is_empty() {
+            self.stages = crate::stages::StageState::from_bytes(ck.section("stages")?)?;
+        }
+        eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
+        Ok((k + 1, t0, step))
+    }
+
+    fn apply_host_controls(
+        &mut self,
+        scene: &Scene,
+        engine: &mut dyn Engine,
+        d: &mut FrameData,
+        t: f64,
+    ) -> Result<bool> {
+        apply_host_controls(
+            scene,
+            engine,
+            &mut self.reservoir,
+            &mut self.vent,
+            &mut self.drains,
+            d,
+            t,
+        )
+    }
+
+    /// Monitor the stage in progress at time `t` and end it if its criterion is met; returns the
+    /// next stage's scene when one begins.
+    fn advance_stage(
+        &mut self,
+        scene: &Scene,
+        d: &FrameData,
+        t: f64,
+        interval: f64,
+    ) -> Result<Option<Scene>> {
+        let stages = &mut self.stages;
+        stages.monitor.push((
+            t,
+            crate::stages::water_left(scene, d, self.reservoir.next),
+            crate::stages::pore_water_stored(scene, d),
+        ));
+        let stage = &scene.case.stages[stages.index];
+        let Some(why) = crate::stages::stage_ended(stage, stages, t, interval)? else {
+            return Ok(None);
+        };
+        stages.ends.push((t, why.to_string()));
+        eprintln!("stage {:?} ended at t = {t:.4} s ({why})", stage.name);
+        if stages.index + 1 == scene.case.stages.len() {
+            return Ok(None);
+        }
+        stages.index += 1;
+        stages.starts.push(t);
+        stages.monitor.clear();
+        Ok(Some(crate::stages::stage_scene(
+            scene,
+            stages.index,
+            &stages.starts,
+        )))
+    }
+
+    /// run.json's entry for frame `k` at `t` (and, in soil scenes, the events it shows).
+    fn frame_record(
+        &mut self,
+        scene: &Scene,
+        frame: &HostFrame,
+        k: usize,
+        t: f64,
+        wall_s: f64,
+        complete: bool,
+    ) -> serde_json::Value {
+        let mut fj = json!({"index": k, "time": t, "step": frame.step, "wall_time_s": wall_s, "complete": complete});
+        if !scene.case.stages.is_empty() {
+            fj["stage"] = json!(self.stages.index);
+        }
+        if scene.counts()[PHASE_SOIL as usize] > 0 {
+            self.events.observe(scene, frame);
+            fj["crest"] = json!(self.events.crest(frame, scene.dim as usize));
+            let (speed, displacement) = crate::derived::soil_motion(scene, frame);
+            fj["soil_speed_max"] = json!(speed);
+            fj["soil_displacement_max"] = json!(displacement);
+        }
+        fj
+    }
+}
+
+/// The writer of a run's run.json: what does not change over the run, and the clock.
+struct RunJson<'a> {
+    scene: &'a Scene,
+    out: &'a Path,
+    engine_desc: String,
+    effects: Vec<&'static str>,
+    passes: Vec<&'static str>,
+    started: Instant,
+}
+
+impl<'a> RunJson<'a> {
+    fn new(scene: &'a Scene, out: &'a Path, engine_desc: String) -> Self {
+        RunJson {
+            scene,
+            out,
+            engine_desc,
+            effects: crate::effects::effects(scene)
+                .iter()
+                .map(|e| e.name())
+                .collect(),
+            passes: crate::effects::step_passes(scene)
+                .iter()
+                .map(|p| p.name())
+                .collect(),
+            started: Instant::now(),
+        }
+    }
+
+    /// Write run.json with `status` (and `failure`), `deactivated` the inactive particles of the
+    /// last frame.
+    fn write(
+        &self,
+        status: &str,
+        rec: &HostRecord,
+        readbacks: u64,
+        failure: Option<String>,
+        deactivated: usize,
+    ) -> Result<()> {
+        let scene = self.scene;
+        let (res, vent, drains) = (&rec.reservoir, &rec.vent, &rec.drains);
+        let counts = scene.counts();
         let reservoir_json = scene.case.reservoir.as_ref().map(|r| {
             json!({
                 "material": r.material,
@@ -208,13 +506,15 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             .map(|((_, _, name), (n, m, first))| json!({"name": name, "removed": n, "removed_mass": m, "first_at": first, "units": {"removed_mass": if scene.dim == 2 { "kg/m" } else { "kg" }, "first_at": "s"}}))
             .collect();
         let stages_json =
-            (!scene.case.stages.is_empty()).then(|| stages.to_json(&scene.case.stages));
+            (!scene.case.stages.is_empty()).then(|| rec.stages.to_json(&scene.case.stages));
         let vent_json = crate::vent::scene_vents(scene).then(|| {
             json!({"air_vented": vent.vented, "first_at": vent.first_at, "out_of_soil_porosity": crate::vent::vent_porosity(scene), "units": {"first_at": "s"}})
         });
-        let probe_json: Vec<serde_json::Value> = probes_spec
+        let probe_json: Vec<serde_json::Value> = scene
+            .case
+            .probes
             .iter()
-            .zip(probes)
+            .zip(&rec.probes)
             .map(|(p, v)| json!({"kind": format!("{:?}", p.kind).to_lowercase(), "phase": format!("{:?}", p.phase).to_lowercase(), "axis": p.axis, "direction": p.direction, "unit": "m", "series": v.iter().map(|(t, x)| json!([t, x])).collect::<Vec<_>>()}))
             .collect();
         let doc = json!({
@@ -222,8 +522,8 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "case": scene.name,
             "status": status,
             "failure": failure,
-            "backend": if engine_desc.starts_with("cpu") { "cpu" } else { "gpu" },
-            "engine": engine_desc,
+            "backend": if self.engine_desc.starts_with("cpu") { "cpu" } else { "gpu" },
+            "engine": self.engine_desc,
             "dim": scene.dim,
             "counts": {"wall": counts[0], "water": counts[1], "air": counts[2], "soil": counts[3], "total": scene.n()},
             "deactivated": deactivated,
@@ -231,260 +531,22 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             "vent": vent_json,
             "drains": drains_json,
             "stages": stages_json,
-            "events": events.log,
-            "effects": effects,
-            "passes": passes,
+            "events": rec.events.log,
+            "effects": self.effects,
+            "passes": self.passes,
             "spacing": scene.spacing, "h": scene.h,
             "units": {"x": "m", "v": "m/s", "rho": "kg/m^3", "p": "Pa", "time": "s", "phase": "0 wall, 1 water, 2 air, 3 soil", "active": "1 active, 0 left the domain"},
-            "frames": frames_json,
+            "frames": rec.frames,
             "host_readbacks": readbacks,
-            "wall_time_s": started.elapsed().as_secs_f64(),
+            "wall_time_s": self.started.elapsed().as_secs_f64(),
             "probes": probe_json,
         });
         output::write_atomic(
-            &out.join("run.json"),
+            &self.out.join("run.json"),
             serde_json::to_string_pretty(&doc)?.as_bytes(),
         )?;
         Ok(())
-    };
-
-    let mut reservoir = crate::reservoir::ReservoirState::new(scene);
-    let mut vent = crate::vent::VentState::default();
-    let mut events = crate::derived::Events::new(scene);
-    let mut drains = crate::reservoir::DrainState::new(scene);
-    let mut stages = crate::stages::StageState::new();
-    let staged = !scene.case.stages.is_empty();
-    let soil_scene = counts[PHASE_SOIL as usize] > 0;
-    let progress = Progress::new(opts.progress, n_frames);
-    // Where the loop starts: frame 0 of a new run, or after the last frame of a resumed one.
-    let (first_k, mut t, mut last_step) = if opts.resume {
-        let (k, t0, step) = resume_from(out, engine, &mut frames_json, &mut probes)?;
-        resume_host_side(out, scene, t0, &mut events, &mut reservoir, &mut vent)?;
-        let ck = crate::engine::Checkpoint::from_bytes(&std::fs::read(out.join(CHECKPOINT))?)?;
-        if !drains.removed.is_empty() {
-            drains = crate::reservoir::DrainState::from_bytes(ck.section("drains")?)?;
-        }
-        if staged {
-            stages = crate::stages::StageState::from_bytes(ck.section("stages")?)?;
-        }
-        eprintln!("resuming after frame {k} (t = {t0:.6} s, step {step})");
-        (k + 1, t0, step)
-    } else {
-        (0, 0.0f64, 0u32)
-    };
-    // The scene of the stage in progress: what the engine runs and the host controls follow.
-    let mut stage_scene = crate::stages::stage_scene(scene, stages.index, &stages.starts);
-    if staged {
-        engine.set_scene(&stage_scene)?;
     }
-    let mut stages_done = stages.ends.len() == scene.case.stages.len() && staged;
-    // An engine or I/O error inside the loop still leaves run.json saying why.
-    macro_rules! or_fail {
-        ($e:expr) => {
-            match $e {
-                Ok(v) => v,
-                Err(err) => {
-                    let err = anyhow::Error::from(err);
-                    let _ = write_run_json(
-                        "failed",
-                        &frames_json,
-                        &probes,
-                        engine.readbacks(),
-                        Some(format!("{err:#}")),
-                        0,
-                        &reservoir,
-                        &vent,
-                        &events,
-                        &drains,
-                        &stages,
-                    );
-                    return Err(err);
-                }
-            }
-        };
-    }
-    let mut last: Option<HostFrame> = None;
-    let mut last_wall = Instant::now();
-    let mut status = "completed";
-    for k in first_k..=n_frames {
-        let target = (k as f64 * interval).min(end);
-        // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
-        let mut d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
-        let cut_short = d.clock.dt > 0.0 && interrupted();
-        let time = if cut_short {
-            t + d.clock.elapsed as f64
-        } else {
-            target
-        };
-        let mut frame = HostFrame::from_engine(scene, &d, time);
-        let bad = if d.clock.bad_id != NO_PARTICLE {
-            let id = d.clock.bad_id as usize;
-            let what = describe_bad(scene, &frame, id);
-            let when = t + d.clock.bad_elapsed as f64;
-            Some(format!(
-                "watchdog at step {} (t = {when:.6} s): particle {id}: {what}",
-                d.clock.bad_step
-            ))
-        } else {
-            frame.first_non_finite().map(|(i, f)| {
-                format!(
-                    "non-finite {f} at particle {i} by step {} (t ≤ {time:.6} s)",
-                    d.clock.step
-                )
-            })
-        };
-        if let Some(msg) = bad {
-            let deact = frame.deactivated();
-            write_run_json(
-                "failed",
-                &frames_json,
-                &probes,
-                engine.readbacks(),
-                Some(msg.clone()),
-                deact,
-                &reservoir,
-                &vent,
-                &events,
-                &drains,
-                &stages,
-            )?;
-            progress.finish();
-            if k == 0 {
-                bail!("the initial state is invalid: {msg}");
-            }
-            return Err(Breakdown {
-                message: format!(
-                    "{msg}; the last good frame ({}) is kept in {}",
-                    k - 1,
-                    out.display()
-                ),
-            }
-            .into());
-        }
-        t = time;
-        // The host's controls between frames (the reservoir's fill up to h(t), the vent); the
-        // frame and the checkpoint hold their result.
-        if !cut_short
-            && or_fail!(apply_host_controls(
-                &stage_scene,
-                engine,
-                &mut reservoir,
-                &mut vent,
-                &mut drains,
-                &mut d,
-                t
-            ))
-        {
-            frame = HostFrame::from_engine(scene, &d, time);
-        }
-        // The stage in progress: monitored, ended, and the next one's scene handed over.
-        if staged && !cut_short && !stages_done {
-            stages.monitor.push((
-                t,
-                crate::stages::water_left(scene, &d, reservoir.next),
-                crate::stages::pore_water_stored(scene, &d),
-            ));
-            let stage = &scene.case.stages[stages.index];
-            if let Some(why) = or_fail!(crate::stages::stage_ended(stage, &stages, t, interval)) {
-                stages.ends.push((t, why.to_string()));
-                eprintln!("stage {:?} ended at t = {t:.4} s ({why})", stage.name);
-                if stages.index + 1 < scene.case.stages.len() {
-                    stages.index += 1;
-                    stages.starts.push(t);
-                    stages.monitor.clear();
-                    stage_scene = crate::stages::stage_scene(scene, stages.index, &stages.starts);
-                    or_fail!(engine.set_scene(&stage_scene));
-                } else {
-                    stages_done = true;
-                }
-            }
-        }
-        or_fail!(write_frame(out, k, scene, &frame)
-            .with_context(|| format!("writing frame {k} in {}", out.display())));
-        let tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
-        or_fail!(save_checkpoint(
-            out, scene, engine, &d, &reservoir, &vent, &drains, &stages, tag
-        ));
-        record_probes(scene, &frame, t, &mut probes);
-        if opts.vtk {
-            or_fail!(write_vtk_series(out, k, t, &frame, &frames_json));
-        }
-        if pictures {
-            let path = out
-                .join("pictures")
-                .join(format!("{k:06}_{}.png", scene.case.output.picture_field));
-            let field = &scene.case.output.picture_field;
-            let arrows = scene.case.output.picture_arrows;
-            or_fail!(write_picture(&path, scene, &frame, field, arrows));
-        }
-        let wall = last_wall.elapsed().as_secs_f64().max(1e-9);
-        let sps = frame.step.saturating_sub(last_step) as f64 / wall;
-        last_step = frame.step;
-        last_wall = Instant::now();
-        let mut fj = json!({"index": k, "time": t, "step": frame.step, "wall_time_s": started.elapsed().as_secs_f64(), "complete": !cut_short});
-        if staged {
-            fj["stage"] = json!(stages.index);
-        }
-        if soil_scene {
-            events.observe(scene, &frame);
-            fj["crest"] = json!(events.crest(&frame, scene.dim as usize));
-            let (speed, displacement) = crate::derived::soil_motion(scene, &frame);
-            fj["soil_speed_max"] = json!(speed);
-            fj["soil_displacement_max"] = json!(displacement);
-        }
-        frames_json.push(fj);
-        let deact = frame.deactivated();
-        let stage_name = staged.then(|| scene.case.stages[stages.index].name.as_str());
-        progress.frame(k, n_frames, t, frame.step, sps, stage_name);
-        last = Some(frame);
-        if cut_short || interrupted() {
-            // run.json is written once more below, marked "interrupted".
-            status = "interrupted";
-            break;
-        }
-        if stages_done {
-            break;
-        }
-        write_run_json(
-            "running",
-            &frames_json,
-            &probes,
-            engine.readbacks(),
-            None,
-            deact,
-            &reservoir,
-            &vent,
-            &events,
-            &drains,
-            &stages,
-        )?;
-    }
-    progress.finish();
-    let last = last.ok_or_else(|| anyhow::anyhow!("nothing to run: the output folder already reaches t = {t} s (use --until to go further)"))?;
-    let deact = last.deactivated();
-    write_run_json(
-        status,
-        &frames_json,
-        &probes,
-        engine.readbacks(),
-        None,
-        deact,
-        &reservoir,
-        &vent,
-        &events,
-        &drains,
-        &stages,
-    )?;
-    Ok(RunSummary {
-        status: status.into(),
-        frames: frames_json.len(),
-        steps: last.step,
-        time: t,
-        wall_s: started.elapsed().as_secs_f64(),
-        readbacks: engine.readbacks(),
-        probes,
-        last,
-    })
 }
 
 /// What a resumed run's host keeps from before its checkpoint at `t0`: run.json's events up to
