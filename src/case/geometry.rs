@@ -1,6 +1,6 @@
 //! Geometry → particles: lattice filling of bodies, wall layers, initial state.
 
-use super::{parse_face, CaseError, CaseFile, EosKind, PhaseName};
+use super::{parse_face, Body, CaseError, CaseFile, EosKind, PhaseName};
 use crate::kernel::KernelKind;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -560,91 +560,11 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let (materials, mat_index) = scene_materials(case);
 
     let dmin = &case.domain.min;
-    let dmax = &case.domain.max;
     let site = |a: usize, i: i64| dmin[a] + (i as f64 + 0.5) * dp;
     let vol = dp.powi(dim as i32);
 
-    // Bodies fill lattice sites in two layers (DESIGN §2.1): the fluid layer (water, air) and the
-    // solid layer (soil), which overlap — water fills the pores of soil at the same site. Within
-    // a layer a later body replaces an earlier one at the same site.
-    // Before filling anything: the lattice of the domain grown by its walls bounds the particle
-    // count; refuse scenes that cannot be stored (a mistyped spacing must not hang the machine).
-    let layers_est = case
-        .domain
-        .wall_layers
-        .map(|l| l as f64)
-        .unwrap_or((2.0 * h / dp).ceil());
-    let sites_bound: f64 = (0..dim)
-        .map(|a| (dmax[a] - dmin[a]) / dp + 2.0 * layers_est + 1.0)
-        .product();
-    if !(sites_bound <= MAX_PARTICLES as f64) {
-        return Err(CaseError::new(
-            file,
-            "simulation.spacing",
-            format!(
-                "the domain holds up to {sites_bound:.3e} particles at this spacing, above the limit of {MAX_PARTICLES}: use a larger spacing or a smaller domain"
-            ),
-        ));
-    }
-    // Key: (lattice index, layer), layer 0 fluid, 1 solid.
-    let mut sites: BTreeMap<([i64; 3], u8), (usize, u32)> = BTreeMap::new();
-    for (bi, b) in case.bodies.iter().enumerate() {
-        let mi = mat_index[&b.material];
-        let layer = (materials[mi as usize].phase == PHASE_SOIL) as u8;
-        let (lo, hi): (Vec<f64>, Vec<f64>) = if let Some(bx) = &b.box_shape {
-            (bx.min.clone(), bx.max.clone())
-        } else if let Some(c) = &b.circle {
-            (
-                c.center.iter().map(|x| x - c.radius).collect(),
-                c.center.iter().map(|x| x + c.radius).collect(),
-            )
-        } else {
-            let poly = b.polygon.as_ref().unwrap();
-            let mut lo = vec![0.0; dim];
-            let mut hi = vec![0.0; dim];
-            lo[0] = poly.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min);
-            hi[0] = poly.iter().map(|v| v[0]).fold(f64::NEG_INFINITY, f64::max);
-            lo[dim - 1] = poly.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min);
-            hi[dim - 1] = poly.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max);
-            if dim == 3 {
-                let e = b.extrude.clone().unwrap_or(vec![dmin[1], dmax[1]]);
-                lo[1] = e[0];
-                hi[1] = e[1];
-            }
-            (lo, hi)
-        };
-        let mut range = [(0i64, 0i64); 3];
-        for a in 0..dim {
-            let i0 = ((lo[a] - dmin[a]) / dp - 0.5).ceil() as i64;
-            let i1 = ((hi[a] - dmin[a]) / dp - 0.5).floor() as i64;
-            range[a] = (i0.max(0), i1);
-        }
-        for k in range[2].0..=range[2].1 {
-            for j in range[1].0..=range[1].1 {
-                for i in range[0].0..=range[0].1 {
-                    let idx = [i, j, k];
-                    let x: Vec<f64> = (0..dim).map(|a| site(a, idx[a])).collect();
-                    let inside_domain = (0..dim).all(|a| x[a] > dmin[a] && x[a] < dmax[a]);
-                    let inside = inside_domain
-                        && (0..dim).all(|a| x[a] >= lo[a] && x[a] < hi[a])
-                        && match &b.polygon {
-                            Some(poly) => point_in_polygon(poly, x[0], x[dim - 1]),
-                            None => true,
-                        }
-                        && match &b.circle {
-                            Some(c) => {
-                                let r2: f64 = (0..dim).map(|a| (x[a] - c.center[a]).powi(2)).sum();
-                                r2 < c.radius * c.radius
-                            }
-                            None => true,
-                        };
-                    if inside && takes_site(idx, b.saturation.unwrap_or(1.0)) {
-                        sites.insert((idx, layer), (bi, mi));
-                    }
-                }
-            }
-        }
-    }
+    check_lattice_size(case, dim, dp, h, file)?;
+    let sites = fill_sites(case, &materials, &mat_index, dim, dp);
     if sites.is_empty() {
         return Err(CaseError::new(
             file,
@@ -871,6 +791,122 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         scene.grid_extent[a] = (dmax[a] - dmin[a]) + (grow_lo[a] + grow_hi[a]) as f64 * dp;
     }
     Ok(scene)
+}
+
+/// Refuse a scene that cannot be stored before filling anything: the lattice of the domain
+/// grown by its walls bounds the particle count (a mistyped spacing must not hang the machine).
+fn check_lattice_size(
+    case: &CaseFile,
+    dim: usize,
+    dp: f64,
+    h: f64,
+    file: &Path,
+) -> Result<(), CaseError> {
+    let (dmin, dmax) = (&case.domain.min, &case.domain.max);
+    let layers_est = case
+        .domain
+        .wall_layers
+        .map(|l| l as f64)
+        .unwrap_or((2.0 * h / dp).ceil());
+    let sites_bound: f64 = (0..dim)
+        .map(|a| (dmax[a] - dmin[a]) / dp + 2.0 * layers_est + 1.0)
+        .product();
+    if !(sites_bound <= MAX_PARTICLES as f64) {
+        return Err(CaseError::new(
+            file,
+            "simulation.spacing",
+            format!(
+                "the domain holds up to {sites_bound:.3e} particles at this spacing, above the limit of {MAX_PARTICLES}: use a larger spacing or a smaller domain"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A body's bounding box [lo, hi) in the domain's axes.
+fn body_bounds(b: &Body, dim: usize, dmin: &[f64], dmax: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    if let Some(bx) = &b.box_shape {
+        return (bx.min.clone(), bx.max.clone());
+    }
+    if let Some(c) = &b.circle {
+        return (
+            c.center.iter().map(|x| x - c.radius).collect(),
+            c.center.iter().map(|x| x + c.radius).collect(),
+        );
+    }
+    let poly = b.polygon.as_ref().unwrap();
+    let mut lo = vec![0.0; dim];
+    let mut hi = vec![0.0; dim];
+    lo[0] = poly.iter().map(|v| v[0]).fold(f64::INFINITY, f64::min);
+    hi[0] = poly.iter().map(|v| v[0]).fold(f64::NEG_INFINITY, f64::max);
+    lo[dim - 1] = poly.iter().map(|v| v[1]).fold(f64::INFINITY, f64::min);
+    hi[dim - 1] = poly.iter().map(|v| v[1]).fold(f64::NEG_INFINITY, f64::max);
+    if dim == 3 {
+        let e = b.extrude.clone().unwrap_or(vec![dmin[1], dmax[1]]);
+        lo[1] = e[0];
+        hi[1] = e[1];
+    }
+    (lo, hi)
+}
+
+/// Whether the site at `x` (inside the body's bounds [lo, hi)) lies in the body's shape.
+fn body_contains(b: &Body, x: &[f64], lo: &[f64], hi: &[f64]) -> bool {
+    let dim = x.len();
+    (0..dim).all(|a| x[a] >= lo[a] && x[a] < hi[a])
+        && match &b.polygon {
+            Some(poly) => point_in_polygon(poly, x[0], x[dim - 1]),
+            None => true,
+        }
+        && match &b.circle {
+            Some(c) => {
+                let r2: f64 = (0..dim).map(|a| (x[a] - c.center[a]).powi(2)).sum();
+                r2 < c.radius * c.radius
+            }
+            None => true,
+        }
+}
+
+/// The lattice sites the bodies fill, body by body, keyed by (lattice index, layer) with the
+/// body's and material's index. Bodies fill two layers (DESIGN §2.1): the fluid layer (water,
+/// air, layer 0) and the solid layer (soil, layer 1), which overlap — water fills the pores of
+/// soil at the same site. Within a layer a later body replaces an earlier one at the same site.
+fn fill_sites(
+    case: &CaseFile,
+    materials: &[MaterialModel],
+    mat_index: &BTreeMap<String, u32>,
+    dim: usize,
+    dp: f64,
+) -> BTreeMap<([i64; 3], u8), (usize, u32)> {
+    let (dmin, dmax) = (&case.domain.min, &case.domain.max);
+    let site = |a: usize, i: i64| dmin[a] + (i as f64 + 0.5) * dp;
+    let mut sites = BTreeMap::new();
+    for (bi, b) in case.bodies.iter().enumerate() {
+        let mi = mat_index[&b.material];
+        let layer = (materials[mi as usize].phase == PHASE_SOIL) as u8;
+        let (lo, hi) = body_bounds(b, dim, dmin, dmax);
+        let mut range = [(0i64, 0i64); 3];
+        for a in 0..dim {
+            let i0 = ((lo[a] - dmin[a]) / dp - 0.5).ceil() as i64;
+            let i1 = ((hi[a] - dmin[a]) / dp - 0.5).floor() as i64;
+            range[a] = (i0.max(0), i1);
+        }
+        for k in range[2].0..=range[2].1 {
+            for j in range[1].0..=range[1].1 {
+                for i in range[0].0..=range[0].1 {
+                    let idx = [i, j, k];
+                    let x: Vec<f64> = (0..dim).map(|a| site(a, idx[a])).collect();
+                    let inside_domain = (0..dim).all(|a| x[a] > dmin[a] && x[a] < dmax[a]);
+                    if inside_domain
+                        && body_contains(b, &x, &lo, &hi)
+                        && takes_site(idx, b.saturation.unwrap_or(1.0))
+                    {
+                        sites.insert((idx, layer), (bi, mi));
+                    }
+                }
+            }
+        }
+    }
+    sites
 }
 
 /// Walls: the lattice sites of the domain box grown by `wall_layers` on each walled face,
