@@ -543,8 +543,6 @@ fn scene_materials(case: &CaseFile) -> (Vec<MaterialModel>, BTreeMap<String, u32
 }
 
 /// Build the initial particle state of a validated case.
-// `!(x <= limit)` on purpose: a NaN bound is refused too.
-#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let s = &case.simulation;
     let dim = s.dim as usize;
@@ -795,6 +793,8 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
 
 /// Refuse a scene that cannot be stored before filling anything: the lattice of the domain
 /// grown by its walls bounds the particle count (a mistyped spacing must not hang the machine).
+// `!(x <= limit)` on purpose: a NaN bound is refused too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn check_lattice_size(
     case: &CaseFile,
     dim: usize,
