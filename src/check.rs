@@ -89,6 +89,33 @@ pub fn compare_stage(
     gpu: &Snapshot,
     cpu: &Snapshot,
 ) -> Vec<FieldDiff> {
+    use Pass::*;
+    match pass {
+        FrameBegin | KickDrift | GridClear | GridCount | GridScanBlocks | GridScanTop
+        | GridScanApply | GridScatter | GridSortCells | Reorder | Kick | DtReduce => {
+            compare_integrator_and_grid(pass, gpu, cpu)
+        }
+        FluidDensity | FluidPressure | FluidForces | FluidDensityGradient | FluidPorosity
+        | Drag => compare_fluid(pass, gpu, cpu),
+        ReorderSoil | SoilStress | SoilWalls | SoilForces => compare_soil(pass, before, gpu, cpu),
+    }
+}
+
+/// The clock's largest relative difference (elapsed, dt, dt_cfl), or 1 where an integer differs.
+fn clock_diff(gpu: &Snapshot, cpu: &Snapshot) -> f64 {
+    let (g, c) = (&gpu.clock, &cpu.clock);
+    let f = [(g.elapsed, c.elapsed), (g.dt, c.dt), (g.dt_cfl, c.dt_cfl)];
+    let r = f
+        .iter()
+        .map(|(a, b)| ((a - b).abs() as f64) / (b.abs() as f64).max(1e-30))
+        .fold(0f64, f64::max);
+    let ints = (g.step != c.step || g.bad_id != c.bad_id || gpu.armed != cpu.armed) as u32 as f64;
+    r.max(ints)
+}
+
+/// The integrator's and the neighbour grid's stages: exact where the integers decide, a local
+/// update's tolerance where floats are combined per particle.
+fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
     let st = pass.name().to_string();
     let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
         stage: st.clone(),
@@ -96,19 +123,8 @@ pub fn compare_stage(
         rel,
         tol,
     };
-    let clock_diff = || {
-        let (g, c) = (&gpu.clock, &cpu.clock);
-        let f = [(g.elapsed, c.elapsed), (g.dt, c.dt), (g.dt_cfl, c.dt_cfl)];
-        let r = f
-            .iter()
-            .map(|(a, b)| ((a - b).abs() as f64) / (b.abs() as f64).max(1e-30))
-            .fold(0f64, f64::max);
-        let ints =
-            (g.step != c.step || g.bad_id != c.bad_id || gpu.armed != cpu.armed) as u32 as f64;
-        r.max(ints)
-    };
     match pass {
-        Pass::FrameBegin => vec![d("clock", clock_diff(), TOL_LOCAL)],
+        Pass::FrameBegin => vec![d("clock", clock_diff(gpu, cpu), TOL_LOCAL)],
         Pass::KickDrift => vec![
             d("pos.xyz", rel4(&gpu.pos, &cpu.pos, 0..3), TOL_LOCAL),
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
@@ -222,6 +238,31 @@ pub fn compare_stage(
                 ),
             ]
         }
+        Pass::Kick => vec![
+            d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
+            d("dt_cand", rel1(&gpu.dt_cand, &cpu.dt_cand), TOL_LOCAL),
+            d(
+                "clock.bad_id",
+                (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
+                0.0,
+            ),
+        ],
+        Pass::DtReduce => vec![d("clock", clock_diff(gpu, cpu), TOL_LOCAL)],
+        _ => unreachable!("{} is not a stage of this group", pass.name()),
+    }
+}
+
+/// The fluid and coupling stages: neighbour sums within TOL_SUM, per-particle results within
+/// TOL_LOCAL.
+fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+    let st = pass.name().to_string();
+    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
+        stage: st.clone(),
+        field,
+        rel,
+        tol,
+    };
+    match pass {
         // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
         Pass::FluidDensity => {
             let inc = |s: &Snapshot| {
@@ -262,16 +303,50 @@ pub fn compare_stage(
             ),
         ],
         Pass::FluidForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
-        Pass::Kick => vec![
-            d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
-            d("dt_cand", rel1(&gpu.dt_cand, &cpu.dt_cand), TOL_LOCAL),
+        // A neighbour sum of density differences, through a 2×2 or 3×3 inverse; φ copied.
+        Pass::FluidDensityGradient => vec![
             d(
-                "clock.bad_id",
-                (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
-                0.0,
+                "density_gradient.xyz",
+                rel4(&gpu.density_gradient, &cpu.density_gradient, 0..3),
+                TOL_SUM,
+            ),
+            d(
+                "density_gradient.w (porosity)",
+                rel4(&gpu.density_gradient, &cpu.density_gradient, 3..4),
+                TOL_LOCAL,
             ),
         ],
-        Pass::DtReduce => vec![d("clock", clock_diff(), TOL_LOCAL)],
+        Pass::FluidPorosity => vec![
+            d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM),
+            // A ratio of two neighbour sums (all ones without air).
+            d(
+                "saturation",
+                rel1(&gpu.saturation, &cpu.saturation),
+                TOL_SUM,
+            ),
+        ],
+        // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
+        // acceleration) with the exponential factor: a neighbour-sum tolerance.
+        Pass::Drag => vec![d(
+            "acc_eff.xyz",
+            rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3),
+            TOL_SUM,
+        )],
+
+        _ => unreachable!("{} is not a stage of this group", pass.name()),
+    }
+}
+
+/// The soil stages (with the reorder of the soil's state).
+fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+    let st = pass.name().to_string();
+    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
+        stage: st.clone(),
+        field,
+        rel,
+        tol,
+    };
+    match pass {
         Pass::ReorderSoil => {
             // Compare by id (the sentinel range may be in another order).
             let by_id = |s: &Snapshot| {
@@ -377,35 +452,7 @@ pub fn compare_stage(
             ),
         ],
         Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
-        // A neighbour sum of density differences, through a 2×2 or 3×3 inverse; φ copied.
-        Pass::FluidDensityGradient => vec![
-            d(
-                "density_gradient.xyz",
-                rel4(&gpu.density_gradient, &cpu.density_gradient, 0..3),
-                TOL_SUM,
-            ),
-            d(
-                "density_gradient.w (porosity)",
-                rel4(&gpu.density_gradient, &cpu.density_gradient, 3..4),
-                TOL_LOCAL,
-            ),
-        ],
-        Pass::FluidPorosity => vec![
-            d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM),
-            // A ratio of two neighbour sums (all ones without air).
-            d(
-                "saturation",
-                rel1(&gpu.saturation, &cpu.saturation),
-                TOL_SUM,
-            ),
-        ],
-        // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
-        // acceleration) with the exponential factor: a neighbour-sum tolerance.
-        Pass::Drag => vec![d(
-            "acc_eff.xyz",
-            rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3),
-            TOL_SUM,
-        )],
+        _ => unreachable!("{} is not a stage of this group", pass.name()),
     }
 }
 
