@@ -47,33 +47,37 @@ struct EngineChoice {
     adapter: Option<String>,
 }
 
+/// `sanso run`'s arguments.
+#[derive(clap::Args)]
+struct RunArgs {
+    case: PathBuf,
+    #[command(flatten)]
+    engine: EngineChoice,
+    /// Output folder. Default: out/<case name>.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Stop at this simulated time [s] instead of the case's end_time.
+    #[arg(long)]
+    until: Option<f64>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    frames: Option<usize>,
+    /// Do not draw PNG pictures.
+    #[arg(long)]
+    no_pictures: bool,
+    /// Continue the run in this output folder from its last frame (bit-identical to an
+    /// uninterrupted run on the same engine and adapter); combine with --until to go further.
+    #[arg(long, value_name = "OUTDIR", conflicts_with = "out")]
+    resume: Option<PathBuf>,
+    /// Also write ParaView files: vtk/NNNNNN.vtu per frame and frames.pvd.
+    #[arg(long)]
+    vtk: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Run a case and write frames (.npy), run.json and pictures.
-    Run {
-        case: PathBuf,
-        #[command(flatten)]
-        engine: EngineChoice,
-        /// Output folder. Default: out/<case name>.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Stop at this simulated time [s] instead of the case's end_time.
-        #[arg(long)]
-        until: Option<f64>,
-        /// Stop after this many frames.
-        #[arg(long)]
-        frames: Option<usize>,
-        /// Do not draw PNG pictures.
-        #[arg(long)]
-        no_pictures: bool,
-        /// Continue the run in this output folder from its last frame (bit-identical to an
-        /// uninterrupted run on the same engine and adapter); combine with --until to go further.
-        #[arg(long, value_name = "OUTDIR", conflicts_with = "out")]
-        resume: Option<PathBuf>,
-        /// Also write ParaView files: vtk/NNNNNN.vtu per frame and frames.pvd.
-        #[arg(long)]
-        vtk: bool,
-    },
+    Run(RunArgs),
     /// Factor of safety by strength reduction: run the case with c, tan φ and tan ψ divided by
     /// F, F raised (or lowered) until the slope fails, then the bracket halved. Writes fos.json
     /// and one run folder per trial (F_1.2500/ …) into --out.
@@ -237,6 +241,69 @@ struct FosSearch {
 }
 
 /// `sanso fos`: the factor of safety by strength reduction (src/fos.rs).
+/// `sanso run`: the case to its end (or `--until`/`--frames`), with progress, and the command
+/// that continues it when it was interrupted.
+fn run_case(a: RunArgs) -> Result<()> {
+    let RunArgs {
+        case,
+        engine: choice,
+        out,
+        until,
+        frames,
+        no_pictures,
+        resume,
+        vtk,
+    } = a;
+    let scene = load(&case)?;
+    let out = resume
+        .clone()
+        .or(out)
+        .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
+    // Ctrl-C / SIGTERM: finish with a final frame and run.json marked "interrupted".
+    let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
+    let mut engine = make_engine(&scene, &choice)?;
+    eprintln!(
+        "sanso: {} — {} particles on {}",
+        scene.name,
+        scene.n(),
+        engine.describe()
+    );
+    for w in scene.warnings() {
+        eprintln!("warning: {w}");
+    }
+    let opts = sanso::sim::RunOptions {
+        out_dir: out.clone(),
+        case_path: Some(case.clone()),
+        until,
+        max_frames: frames,
+        pictures: !no_pictures,
+        progress: true,
+        resume: resume.is_some(),
+        vtk,
+    };
+    let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
+    eprintln!(
+        "done: {} frames, {} steps, t = {:.4} s, {:.1} s wall ({:.0} particle-steps/s), {} host readbacks → {}",
+        s.frames,
+        s.steps,
+        s.time,
+        s.wall_s,
+        scene.n() as f64 * s.steps as f64 / s.wall_s,
+        s.readbacks,
+        out.display()
+    );
+    if s.status == "interrupted" {
+        eprintln!(
+            "interrupted at t = {:.6} s; continue with `sanso run {} --resume {}`",
+            s.time,
+            case.display(),
+            out.display()
+        );
+        std::process::exit(130);
+    }
+    Ok(())
+}
+
 fn fos(case: &Path, engine: &EngineChoice, out: Option<PathBuf>, search: &FosSearch) -> Result<()> {
     let file = load_case(case)?;
     let name = build_scene(&file, case)?.name;
@@ -480,64 +547,7 @@ fn make_engine(scene: &Scene, choice: &EngineChoice) -> Result<Box<dyn Engine>> 
 fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run {
-            case,
-            engine: choice,
-            out,
-            until,
-            frames,
-            no_pictures,
-            resume,
-            vtk,
-        } => {
-            let scene = load(&case)?;
-            let out = resume
-                .clone()
-                .or(out)
-                .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
-            // Ctrl-C / SIGTERM: finish with a final frame and run.json marked "interrupted".
-            let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
-            let mut engine = make_engine(&scene, &choice)?;
-            eprintln!(
-                "sanso: {} — {} particles on {}",
-                scene.name,
-                scene.n(),
-                engine.describe()
-            );
-            for w in scene.warnings() {
-                eprintln!("warning: {w}");
-            }
-            let opts = sanso::sim::RunOptions {
-                out_dir: out.clone(),
-                case_path: Some(case.clone()),
-                until,
-                max_frames: frames,
-                pictures: !no_pictures,
-                progress: true,
-                resume: resume.is_some(),
-                vtk,
-            };
-            let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
-            eprintln!(
-                "done: {} frames, {} steps, t = {:.4} s, {:.1} s wall ({:.0} particle-steps/s), {} host readbacks → {}",
-                s.frames,
-                s.steps,
-                s.time,
-                s.wall_s,
-                scene.n() as f64 * s.steps as f64 / s.wall_s,
-                s.readbacks,
-                out.display()
-            );
-            if s.status == "interrupted" {
-                eprintln!(
-                    "interrupted at t = {:.6} s; continue with `sanso run {} --resume {}`",
-                    s.time,
-                    case.display(),
-                    out.display()
-                );
-                std::process::exit(130);
-            }
-        }
+        Command::Run(args) => run_case(args)?,
         Command::Check {
             case,
             steps,
