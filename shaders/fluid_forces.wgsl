@@ -1,5 +1,5 @@
 // The fused fluid force loop at the new density: pressure force (Hu & Adams 2006 form),
-// Monaghan artificial viscosity, gravity. See cpu::fluid::fluid_forces (its twin).
+// Monaghan artificial viscosity, wall contact, gravity. See cpu::fluid::fluid_forces (its twin).
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
@@ -44,6 +44,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let no_slip = params.wall_slip == 1u;
     // −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
     let phi_i = porosity_of(i);
+    // Wall contact (physics::WALL_CONTACT): the distance r0 [m], 0 for none.
+    let contact = params.wall_contact;
     var a = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
     let rz = neighbour_reach_z();
@@ -89,6 +91,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     }
                     let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
                     a -= fp * gw;
+                    if is_wall {
+                        let rr = sqrt(r2);
+                        if rr < contact && rr > 0.0 {
+                            a += c_s * c_s / (params.spacing * contact) * ((contact - rr) / rr) * r;
+                        }
+                    }
 
                     if mi.alpha > 0.0 && (!is_wall || no_slip) {
                         let vv = select(v_ij, v_i - pj.yzw, is_wall);

@@ -142,7 +142,9 @@ pub struct SimParams {
     /// 1 when the drag along the soil's surface on a free-fluid particle takes the share
     /// (1 − φ_f)/(1 − n) (`drag`), 0 for the whole drag in every direction.
     pub drag_surface_share: u32,
-    pub _pad_r: [u32; 2],
+    /// Wall contact distance r0 = WALL_CONTACT · dp [m] (`fluid_forces`), 0 without it.
+    pub wall_contact: f32,
+    pub _pad_r: u32,
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -207,6 +209,8 @@ pub struct Constants {
     pub renormalised_continuity: bool,
     /// See [`SimParams::drag_surface_share`].
     pub drag_surface_share: bool,
+    /// See [`SimParams::wall_contact`] [m].
+    pub wall_contact: f64,
     pub particle_volume: f64,
     pub speed_limit: f64,
     pub density_ratio_lo: f64,
@@ -349,6 +353,11 @@ impl Constants {
                 crate::effects::Effect::RenormalisedContinuity,
             ),
             drag_surface_share: scene.case.simulation.drag_surface_share,
+            wall_contact: if scene.case.simulation.wall_contact {
+                crate::physics::WALL_CONTACT * scene.spacing
+            } else {
+                0.0
+            },
             particle_volume: scene.spacing.powi(dim as i32),
             speed_limit: 2.0 * c_max,
             density_ratio_lo: 0.5,
@@ -445,7 +454,8 @@ impl Constants {
             density_gradient: self.density_gradient as u32,
             renormalised_continuity: self.renormalised_continuity as u32,
             drag_surface_share: self.drag_surface_share as u32,
-            _pad_r: [0; 2],
+            wall_contact: self.wall_contact as f32,
+            _pad_r: 0,
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

@@ -26,6 +26,16 @@ pub fn is_fluid(phase: u32) -> bool {
     phase == PHASE_WATER || phase == PHASE_AIR
 }
 
+/// Wall contact distance [dp]: a fluid particle nearer than WALL_CONTACT · dp to a wall particle
+/// is pushed back by a spring of its own stiffness, a = c²/(dp r0) (r0 − r) (`fluid_forces` in
+/// both engines; the case key `simulation.wall_contact = false` turns it off). Zero at rest,
+/// where the nearest wall particle is a spacing away. Why:
+/// the wall's Adami pressure is an average over the fluid beside it, so a particle in suction
+/// there (pore water leaving a soil face over a floor, at −2 kPa where hydrostatic is +300 Pa)
+/// gives the wall its own low pressure and is pushed through by the water above it:
+/// `cases/dupuit_dam_2d.toml` went through its floor at 0.16 s, and runs its 6 s with this.
+pub const WALL_CONTACT: f64 = 0.7;
+
 /// Smallest porosity a fluid particle may see: keeps ρ̄/φ finite where soil packs closer than
 /// its lattice (keep in sync with `POROSITY_MIN` in soil.wgsl).
 pub const POROSITY_MIN: f64 = 0.05;

@@ -18,11 +18,16 @@ fn failures(diffs: &[sanso::check::FieldDiff]) -> Vec<String> {
 }
 
 fn stages_agree(case: &str, edits: &[(&str, &str)]) {
+    stages_agree_after(case, edits, 20);
+}
+
+/// [`stages_agree`] from the state after `warm` CPU steps.
+fn stages_agree_after(case: &str, edits: &[(&str, &str)], warm: usize) {
     let Some(ctx) = common::gpu() else { return };
     let scene = common::case_with(case, edits);
     let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
     let mut cpu = CpuEngine::<f32>::new(&scene);
-    let diffs = check_stages(&scene, &mut gpu, &mut cpu, 20).unwrap();
+    let diffs = check_stages(&scene, &mut gpu, &mut cpu, warm).unwrap();
     let bad = failures(&diffs);
     for d in &diffs {
         eprintln!(
@@ -240,6 +245,63 @@ fn every_stage_agrees_infiltration_air() {
     // A pond over air-filled sand: the drag's upwind saturation across a sharp wetting front,
     // and each fluid particle's saturation with itself left out.
     stages_agree("infiltration_air_2d.toml", &[]);
+}
+
+/// The wall contact's branch of `fluid_forces` (`physics::WALL_CONTACT`): the Dupuit dam run to
+/// 0.15 s on the CPU (its reservoir filling, its drain draining), then stepped on until some
+/// water particle is nearer a wall particle than the contact distance (the pore water leaving
+/// the downstream face presses on the floor there: without the contact it goes through at
+/// 0.16 s), then every stage from that state on both engines.
+#[test]
+fn every_stage_agrees_at_the_wall_contact() {
+    let Some(ctx) = common::gpu() else { return };
+    // Its one stage's scene (the skeleton held), which both engines run.
+    let case = common::case_with("dupuit_dam_2d.toml", &[]);
+    let mut scene = sanso::stages::stage_scene(&case, 0, &[0.0]);
+    scene.case.simulation.end_time = 0.15;
+    let r0 = (sanso::physics::WALL_CONTACT * scene.spacing) as f32;
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    let out = common::tmp_dir("contact-stages");
+    sanso::sim::run(&scene, &mut cpu, &common::quiet(&out)).unwrap();
+    sanso::check::warm_up(&mut cpu, &scene, 0).unwrap();
+    let passes = sanso::effects::step_passes(&scene);
+    let mut steps = 0;
+    let nearest = loop {
+        let s = cpu.snapshot().unwrap();
+        let phase = |k: usize| scene.phase_of(s.info[k][0] as usize);
+        let active = |k: usize| s.info[k][1] & sanso::model::INACTIVE == 0;
+        let walls: Vec<usize> = (0..s.info.len()).filter(|&k| phase(k) == 0).collect();
+        let nearest = (0..s.info.len())
+            .filter(|&k| phase(k) == 1 && active(k))
+            .flat_map(|k| walls.iter().map(move |&w| (k, w)))
+            .map(|(k, w)| {
+                let d: f32 = (0..2).map(|a| (s.pos[k][a] - s.pos[w][a]).powi(2)).sum();
+                d.sqrt()
+            })
+            .fold(f32::MAX, f32::min);
+        if nearest < 0.98 * r0 || steps >= 400 {
+            break nearest;
+        }
+        for &p in &passes {
+            cpu.run_stage(p).unwrap();
+        }
+        steps += 1;
+    };
+    eprintln!(
+        "nearest water–wall distance {:.3} dp, {steps} steps after 0.15 s",
+        nearest / scene.spacing as f32
+    );
+    assert!(nearest < r0, "no water within the contact distance");
+    let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
+    let diffs = check_stages(&scene, &mut gpu, &mut cpu, 0).unwrap();
+    for d in diffs.iter().filter(|d| d.stage == "fluid_forces") {
+        eprintln!(
+            "{:<16} {:<26} {:.3e} (tol {:.0e})",
+            d.stage, d.field, d.rel, d.tol
+        );
+    }
+    let bad = failures(&diffs);
+    assert!(bad.is_empty(), "{bad:?}");
 }
 
 #[test]

@@ -424,3 +424,42 @@ fn the_density_band_stops_a_packed_or_torn_soil_particle_cpu() {
         }
     }
 }
+
+/// Wall contact (`simulation.wall_contact`, `physics::WALL_CONTACT`): in the Dupuit dam
+/// (`cases/dupuit_dam_2d.toml`, held, k = 0.1 m/s) the pore water leaving the downstream face
+/// over the floor is in suction, so the floor's Adami pressure, an average over the water
+/// beside it, is low, and the water above pushes it through. With the contact the run
+/// completes 0.4 s; the control without it stops on the watchdog's wall penetration (measured
+/// at 0.16 s).
+#[test]
+fn the_wall_contact_keeps_seeping_water_above_the_floor_cpu() {
+    for contact in [true, false] {
+        let edits = [
+            ("end_time = 6.0 ", "end_time = 0.4 "),
+            (
+                "density_diffusion = 0.1      # -",
+                if contact {
+                    "density_diffusion = 0.1"
+                } else {
+                    "density_diffusion = 0.1\nwall_contact = false"
+                },
+            ),
+        ];
+        let scene = common::case_with("dupuit_dam_2d.toml", &edits);
+        let out = common::tmp_dir(&format!("wall-contact-{contact}"));
+        let r = run(
+            &scene,
+            &mut CpuEngine::<f32>::new(&scene),
+            &common::quiet(&out),
+        );
+        eprintln!("wall contact {contact}: {:?}", r.as_ref().map(|s| s.time));
+        match (contact, r) {
+            (true, r) => assert!(r.is_ok_and(|s| s.time >= 0.4 - 1e-9), "with contact"),
+            (false, Ok(s)) => panic!("without contact the run completed to {} s", s.time),
+            (false, Err(e)) => assert!(
+                format!("{e:#}").contains("penetrated the wall y-"),
+                "without contact: {e:#}"
+            ),
+        }
+    }
+}

@@ -62,7 +62,7 @@ struct Params {
     density_gradient: u32,   // 1: δ-SPH removes the linear part (Antuono), 0: the hydrostatic part
     renormalised_continuity: u32, // 1: the continuity's divergence through B⁻¹∇W (fluid_density)
     drag_surface_share: u32, // 1: the drag along the soil's surface on free fluid takes its share
-    _pad_r1: u32,
+    wall_contact: f32,       // wall contact distance r0 [m], 0 without it
     _pad_r2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,

@@ -156,6 +156,10 @@ pub struct Simulation {
     /// false gives every fluid particle in the porosity ramp the whole drag, in every direction.
     #[serde(default = "default_true")]
     pub drag_surface_share: bool,
+    /// Push a fluid particle back from a wall particle nearer than `physics::WALL_CONTACT`
+    /// spacings (zero at rest). Default true; false leaves the wall to its Adami pressure alone.
+    #[serde(default = "default_true")]
+    pub wall_contact: bool,
 }
 
 /// The part of the density field the δ-SPH term must not diffuse.

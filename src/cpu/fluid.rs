@@ -426,6 +426,8 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
 ///   a_i −= (1/m_i) (V_i² + V_j²) p̃_ij ∇W_ij, p̃_ij = (ρ_j p_i + ρ_i p_j)/(ρ_i + ρ_j)
 /// - Monaghan artificial viscosity: a_i −= m_j Π_ij ∇W_ij, Π_ij = −α c h v_ij·r_ij /(ρ̄_ij (r² + η²))
 ///   when v_ij·r_ij < 0; against walls only when they are no-slip, with the ghost velocity
+/// - wall contact: a_i += c²/(dp r0) (r0 − r)/r · r_ij for a wall particle nearer than
+///   r0 = WALL_CONTACT · dp (`crate::physics::WALL_CONTACT`)
 /// - gravity.
 pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<V4<R>> = (0..s.pos.len())
@@ -451,6 +453,8 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let c = mi.sound_speed;
             // The pressure acceleration is −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
             let phi_i = porosity(p, s, i);
+            // Wall contact (`physics::WALL_CONTACT`): the distance r0 [m], 0 for none.
+            let contact = p.wall_contact;
             let mut acc = [z; 3];
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
@@ -492,6 +496,15 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
                 for a in 0..3 {
                     acc[a] = acc[a] - fp * gw[a];
+                }
+                if is_wall {
+                    let rr = r2.sqrt();
+                    if rr < contact && rr > z {
+                        let k = c * c / (p.spacing * contact) * ((contact - rr) / rr);
+                        for a in 0..3 {
+                            acc[a] = acc[a] + k * r[a];
+                        }
+                    }
                 }
                 if mi.alpha > z && (!is_wall || p.no_slip) {
                     let vv = if is_wall {

@@ -41,6 +41,8 @@ pub struct Params<R> {
     pub renormalised_continuity: bool,
     /// The drag's surface share on free fluid (see `coupling::surface_share`).
     pub drag_surface_share: bool,
+    /// Wall contact distance [m] (see `fluid::fluid_forces`), 0 without it.
+    pub wall_contact: R,
     pub particle_volume: R,
     pub speed_limit: R,
     pub density_ratio_lo: R,
@@ -95,6 +97,7 @@ impl<R: Real> Params<R> {
             density_gradient: c.density_gradient,
             renormalised_continuity: c.renormalised_continuity,
             drag_surface_share: c.drag_surface_share,
+            wall_contact: l(c.wall_contact),
             particle_volume: l(c.particle_volume),
             speed_limit: l(c.speed_limit),
             density_ratio_lo: l(c.density_ratio_lo),
