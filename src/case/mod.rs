@@ -819,8 +819,6 @@ fn validate_materials(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
 
 /// `[[bodies]]`: at least one, each of a known material, inside the domain.
 fn validate_bodies(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
-    let dim = c.simulation.dim as usize;
-    let d = &c.domain;
     if c.bodies.is_empty() {
         return Err(CaseError::new(
             f,
@@ -829,175 +827,191 @@ fn validate_bodies(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
         ));
     }
     for (i, b) in c.bodies.iter().enumerate() {
-        let k = |x: &str| format!("bodies[{i}].{x}");
-        if !c.materials.contains_key(&b.material) {
-            let names: Vec<&String> = c.materials.keys().collect();
+        validate_body_keys(c, b, i, f)?;
+        validate_body_shape(c, b, i, f)?;
+    }
+    Ok(())
+}
+
+/// A body's material and its phase-specific keys (velocity, saturation, excess pressure, K0).
+fn validate_body_keys(c: &CaseFile, b: &Body, i: usize, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let k = |x: &str| format!("bodies[{i}].{x}");
+    if !c.materials.contains_key(&b.material) {
+        let names: Vec<&String> = c.materials.keys().collect();
+        return Err(CaseError::new(
+            f,
+            k("material"),
+            format!("no material named {:?}; defined: {names:?}", b.material),
+        ));
+    }
+    if let Some(v) = &b.velocity {
+        vec_dim(f, &k("velocity"), v, dim)?;
+    }
+    if let Some(sat) = b.saturation {
+        if !(sat > 0.0 && sat <= 1.0) {
             return Err(CaseError::new(
                 f,
-                k("material"),
-                format!("no material named {:?}; defined: {names:?}", b.material),
+                k("saturation"),
+                format!("must lie in (0, 1], got {sat}"),
             ));
         }
-        if let Some(v) = &b.velocity {
-            vec_dim(f, &k("velocity"), v, dim)?;
+        if c.materials[&b.material].phase == PhaseName::Soil {
+            return Err(CaseError::new(
+                f,
+                k("saturation"),
+                "is a fluid key (the share of the sites this fluid takes); this body is soil",
+            ));
         }
-        if let Some(sat) = b.saturation {
-            if !(sat > 0.0 && sat <= 1.0) {
-                return Err(CaseError::new(
-                    f,
-                    k("saturation"),
-                    format!("must lie in (0, 1], got {sat}"),
-                ));
-            }
-            if c.materials[&b.material].phase == PhaseName::Soil {
-                return Err(CaseError::new(
-                    f,
-                    k("saturation"),
-                    "is a fluid key (the share of the sites this fluid takes); this body is soil",
-                ));
-            }
+    }
+    if let Some(e) = &b.excess_pressure {
+        if c.materials[&b.material].phase != PhaseName::Water {
+            return Err(CaseError::new(
+                f,
+                k("excess_pressure"),
+                "is a water key; this body is not water",
+            ));
         }
-        if let Some(e) = &b.excess_pressure {
-            if c.materials[&b.material].phase != PhaseName::Water {
-                return Err(CaseError::new(
-                    f,
-                    k("excess_pressure"),
-                    "is a water key; this body is not water",
-                ));
-            }
-            let origin_ok = e.origin.is_none_or(|o| o.is_finite());
-            let ok = e.amplitude.is_finite() && e.wavelength > 0.0 && e.wavelength.is_finite();
-            if !ok || !origin_ok {
-                return Err(CaseError::new(
-                    f,
-                    k("excess_pressure"),
-                    "needs a finite amplitude [Pa], a finite wavelength > 0 [m] and a finite origin [m]",
-                ));
-            }
+        let origin_ok = e.origin.is_none_or(|o| o.is_finite());
+        let ok = e.amplitude.is_finite() && e.wavelength > 0.0 && e.wavelength.is_finite();
+        if !ok || !origin_ok {
+            return Err(CaseError::new(
+                f,
+                k("excess_pressure"),
+                "needs a finite amplitude [Pa], a finite wavelength > 0 [m] and a finite origin [m]",
+            ));
         }
-        if let Some(k0) = b.k0 {
-            if !(k0.is_finite() && k0 > 0.0 && k0 <= 10.0) {
-                return Err(CaseError::new(
-                    f,
-                    k("k0"),
-                    format!("must lie in (0, 10], got {k0}"),
-                ));
-            }
-            if c.materials[&b.material].phase != PhaseName::Soil {
-                return Err(CaseError::new(
-                    f,
-                    k("k0"),
-                    "is a soil key; this body is a fluid",
-                ));
-            }
+    }
+    if let Some(k0) = b.k0 {
+        if !(k0.is_finite() && k0 > 0.0 && k0 <= 10.0) {
+            return Err(CaseError::new(
+                f,
+                k("k0"),
+                format!("must lie in (0, 10], got {k0}"),
+            ));
         }
-        let shapes =
-            b.box_shape.is_some() as u32 + b.polygon.is_some() as u32 + b.circle.is_some() as u32;
-        if let Some(c) = &b.circle {
-            if shapes == 1 {
-                vec_dim(f, &k("circle.center"), &c.center, dim)?;
-                finite_pos(f, &k("circle.radius"), c.radius)?;
-            }
+        if c.materials[&b.material].phase != PhaseName::Soil {
+            return Err(CaseError::new(
+                f,
+                k("k0"),
+                "is a soil key; this body is a fluid",
+            ));
         }
-        let (lo, hi) = match (&b.box_shape, &b.polygon) {
-            _ if shapes > 1 => {
-                return Err(CaseError::new(
-                    f,
-                    format!("bodies[{i}]"),
-                    "give one shape: `box`, `polygon`, `circle` or `slope`",
-                ))
-            }
-            (None, None) if b.circle.is_some() => {
-                let c = b.circle.as_ref().unwrap();
-                (
-                    c.center.iter().map(|x| x - c.radius).collect(),
-                    c.center.iter().map(|x| x + c.radius).collect(),
-                )
-            }
-            (None, None) => {
-                return Err(CaseError::new(
-                    f,
-                    format!("bodies[{i}]"),
-                    "needs a shape: `box`, `polygon`, `circle` or `slope`",
-                ))
-            }
-            (Some(_), Some(_)) => unreachable!("two shapes are refused above"),
-            (Some(bx), None) => {
-                vec_dim(f, &k("box.min"), &bx.min, dim)?;
-                vec_dim(f, &k("box.max"), &bx.max, dim)?;
-                for a in 0..dim {
-                    if bx.max[a] <= bx.min[a] {
-                        return Err(CaseError::new(
-                            f,
-                            k("box.max"),
-                            format!("must exceed box.min along {}", AXES[a]),
-                        ));
-                    }
-                }
-                (bx.min.clone(), bx.max.clone())
-            }
-            (None, Some(poly)) => {
-                if poly.len() < 3 {
-                    return Err(CaseError::new(f, k("polygon"), "needs at least 3 vertices"));
-                }
-                let mut lo = vec![f64::INFINITY; dim];
-                let mut hi = vec![f64::NEG_INFINITY; dim];
-                for (j, v) in poly.iter().enumerate() {
-                    vec_dim(f, &format!("bodies[{i}].polygon[{j}]"), v, 2)?;
-                    // vertex = (x, vertical)
-                    let (ax, av) = (0, dim - 1);
-                    lo[ax] = lo[ax].min(v[0]);
-                    hi[ax] = hi[ax].max(v[0]);
-                    lo[av] = lo[av].min(v[1]);
-                    hi[av] = hi[av].max(v[1]);
-                }
-                if dim == 3 {
-                    let (ylo, yhi) = match &b.extrude {
-                        Some(e) => {
-                            vec_dim(f, &k("extrude"), e, 2)?;
-                            if e[1] <= e[0] {
-                                return Err(CaseError::new(
-                                    f,
-                                    k("extrude"),
-                                    "needs [y_min, y_max] with y_max > y_min",
-                                ));
-                            }
-                            (e[0], e[1])
-                        }
-                        None => (d.min[1], d.max[1]),
-                    };
-                    lo[1] = ylo;
-                    hi[1] = yhi;
-                } else if b.extrude.is_some() {
+    }
+    Ok(())
+}
+
+/// A body's one shape (box, polygon with its extrusion, or circle), inside the domain.
+fn validate_body_shape(c: &CaseFile, b: &Body, i: usize, f: &Path) -> Result<(), CaseError> {
+    let dim = c.simulation.dim as usize;
+    let d = &c.domain;
+    let k = |x: &str| format!("bodies[{i}].{x}");
+    let shapes =
+        b.box_shape.is_some() as u32 + b.polygon.is_some() as u32 + b.circle.is_some() as u32;
+    if let Some(c) = &b.circle {
+        if shapes == 1 {
+            vec_dim(f, &k("circle.center"), &c.center, dim)?;
+            finite_pos(f, &k("circle.radius"), c.radius)?;
+        }
+    }
+    let (lo, hi) = match (&b.box_shape, &b.polygon) {
+        _ if shapes > 1 => {
+            return Err(CaseError::new(
+                f,
+                format!("bodies[{i}]"),
+                "give one shape: `box`, `polygon`, `circle` or `slope`",
+            ))
+        }
+        (None, None) if b.circle.is_some() => {
+            let c = b.circle.as_ref().unwrap();
+            (
+                c.center.iter().map(|x| x - c.radius).collect(),
+                c.center.iter().map(|x| x + c.radius).collect(),
+            )
+        }
+        (None, None) => {
+            return Err(CaseError::new(
+                f,
+                format!("bodies[{i}]"),
+                "needs a shape: `box`, `polygon`, `circle` or `slope`",
+            ))
+        }
+        (Some(_), Some(_)) => unreachable!("two shapes are refused above"),
+        (Some(bx), None) => {
+            vec_dim(f, &k("box.min"), &bx.min, dim)?;
+            vec_dim(f, &k("box.max"), &bx.max, dim)?;
+            for a in 0..dim {
+                if bx.max[a] <= bx.min[a] {
                     return Err(CaseError::new(
                         f,
-                        k("extrude"),
-                        "only 3-D cases extrude polygons",
+                        k("box.max"),
+                        format!("must exceed box.min along {}", AXES[a]),
                     ));
                 }
-                if geometry::polygon_area(poly).abs() < 1e-30 {
-                    return Err(CaseError::new(f, k("polygon"), "has zero area"));
-                }
-                (lo, hi)
             }
-        };
-        let eps = 1e-9
-            * (1.0
-                + d.max
-                    .iter()
-                    .chain(d.min.iter())
-                    .fold(0.0f64, |m, x| m.max(x.abs())));
-        for a in 0..dim {
-            if lo[a] < d.min[a] - eps || hi[a] > d.max[a] + eps {
+            (bx.min.clone(), bx.max.clone())
+        }
+        (None, Some(poly)) => {
+            if poly.len() < 3 {
+                return Err(CaseError::new(f, k("polygon"), "needs at least 3 vertices"));
+            }
+            let mut lo = vec![f64::INFINITY; dim];
+            let mut hi = vec![f64::NEG_INFINITY; dim];
+            for (j, v) in poly.iter().enumerate() {
+                vec_dim(f, &format!("bodies[{i}].polygon[{j}]"), v, 2)?;
+                // vertex = (x, vertical)
+                let (ax, av) = (0, dim - 1);
+                lo[ax] = lo[ax].min(v[0]);
+                hi[ax] = hi[ax].max(v[0]);
+                lo[av] = lo[av].min(v[1]);
+                hi[av] = hi[av].max(v[1]);
+            }
+            if dim == 3 {
+                let (ylo, yhi) = match &b.extrude {
+                    Some(e) => {
+                        vec_dim(f, &k("extrude"), e, 2)?;
+                        if e[1] <= e[0] {
+                            return Err(CaseError::new(
+                                f,
+                                k("extrude"),
+                                "needs [y_min, y_max] with y_max > y_min",
+                            ));
+                        }
+                        (e[0], e[1])
+                    }
+                    None => (d.min[1], d.max[1]),
+                };
+                lo[1] = ylo;
+                hi[1] = yhi;
+            } else if b.extrude.is_some() {
                 return Err(CaseError::new(
                     f,
-                    format!("bodies[{i}]"),
-                    format!(
-                        "lies outside the domain along {}: [{}, {}] is not inside [{}, {}]",
-                        AXES[a], lo[a], hi[a], d.min[a], d.max[a]
-                    ),
+                    k("extrude"),
+                    "only 3-D cases extrude polygons",
                 ));
             }
+            if geometry::polygon_area(poly).abs() < 1e-30 {
+                return Err(CaseError::new(f, k("polygon"), "has zero area"));
+            }
+            (lo, hi)
+        }
+    };
+    let eps = 1e-9
+        * (1.0
+            + d.max
+                .iter()
+                .chain(d.min.iter())
+                .fold(0.0f64, |m, x| m.max(x.abs())));
+    for a in 0..dim {
+        if lo[a] < d.min[a] - eps || hi[a] > d.max[a] + eps {
+            return Err(CaseError::new(
+                f,
+                format!("bodies[{i}]"),
+                format!(
+                    "lies outside the domain along {}: [{}, {}] is not inside [{}, {}]",
+                    AXES[a], lo[a], hi[a], d.min[a], d.max[a]
+                ),
+            ));
         }
     }
     Ok(())
