@@ -101,6 +101,16 @@ pub fn compare_stage(
     }
 }
 
+/// A field's difference in `pass`'s comparison: (field, relative difference, tolerance).
+fn differ(pass: Pass) -> impl Fn(&'static str, f64, f64) -> FieldDiff {
+    move |field, rel, tol| FieldDiff {
+        stage: pass.name().to_string(),
+        field,
+        rel,
+        tol,
+    }
+}
+
 /// The clock's largest relative difference (elapsed, dt, dt_cfl), or 1 where an integer differs.
 fn clock_diff(gpu: &Snapshot, cpu: &Snapshot) -> f64 {
     let (g, c) = (&gpu.clock, &cpu.clock);
@@ -116,13 +126,7 @@ fn clock_diff(gpu: &Snapshot, cpu: &Snapshot) -> f64 {
 /// The integrator's and the neighbour grid's stages: exact where the integers decide, a local
 /// update's tolerance where floats are combined per particle.
 fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
-    let st = pass.name().to_string();
-    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
-        stage: st.clone(),
-        field,
-        rel,
-        tol,
-    };
+    let d = differ(pass);
     match pass {
         Pass::FrameBegin => vec![d("clock", clock_diff(gpu, cpu), TOL_LOCAL)],
         Pass::KickDrift => vec![
@@ -255,13 +259,7 @@ fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Ve
 /// The fluid and coupling stages: neighbour sums within TOL_SUM, per-particle results within
 /// TOL_LOCAL.
 fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
-    let st = pass.name().to_string();
-    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
-        stage: st.clone(),
-        field,
-        rel,
-        tol,
-    };
+    let d = differ(pass);
     match pass {
         // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
         Pass::FluidDensity => {
@@ -339,13 +337,7 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
 
 /// The soil stages (with the reorder of the soil's state).
 fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
-    let st = pass.name().to_string();
-    let d = |field: &'static str, rel: f64, tol: f64| FieldDiff {
-        stage: st.clone(),
-        field,
-        rel,
-        tol,
-    };
+    let d = differ(pass);
     match pass {
         Pass::ReorderSoil => {
             // Compare by id (the sentinel range may be in another order).

@@ -323,6 +323,8 @@ struct HostRecord {
     stages: crate::stages::StageState,
     probes: Vec<Vec<(f64, f64)>>,
     frames: Vec<serde_json::Value>,
+    /// The scene has soil (its frames record the soil's motion and events).
+    soil_scene: bool,
 }
 
 impl HostRecord {
@@ -335,6 +337,7 @@ impl HostRecord {
             stages: crate::stages::StageState::new(),
             probes: vec![vec![]; scene.case.probes.len()],
             frames: vec![],
+            soil_scene: scene.counts()[PHASE_SOIL as usize] > 0,
         }
     }
 
@@ -432,7 +435,7 @@ impl HostRecord {
         if !scene.case.stages.is_empty() {
             fj["stage"] = json!(self.stages.index);
         }
-        if scene.counts()[PHASE_SOIL as usize] > 0 {
+        if self.soil_scene {
             self.events.observe(scene, frame);
             fj["crest"] = json!(self.events.crest(frame, scene.dim as usize));
             let (speed, displacement) = crate::derived::soil_motion(scene, frame);
@@ -450,6 +453,8 @@ struct RunJson<'a> {
     engine_desc: String,
     effects: Vec<&'static str>,
     passes: Vec<&'static str>,
+    /// Particles per phase (wall, water, air, soil).
+    counts: [usize; 4],
     started: Instant,
 }
 
@@ -467,6 +472,7 @@ impl<'a> RunJson<'a> {
                 .iter()
                 .map(|p| p.name())
                 .collect(),
+            counts: scene.counts(),
             started: Instant::now(),
         }
     }
@@ -483,7 +489,7 @@ impl<'a> RunJson<'a> {
     ) -> Result<()> {
         let scene = self.scene;
         let (res, vent, drains) = (&rec.reservoir, &rec.vent, &rec.drains);
-        let counts = scene.counts();
+        let counts = self.counts;
         let reservoir_json = scene.case.reservoir.as_ref().map(|r| {
             json!({
                 "material": r.material,
