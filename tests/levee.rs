@@ -191,7 +191,17 @@ fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
 /// rise the water enters the riverside slope and the wetted zone grows and moves landward; a
 /// phreatic line (the wetted zone's top) is extracted in every frame; no water is lost.
 fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
-    let scene = common::case_with("levee_dry_2d.toml", &[("end_time = 3.0 ", until)]);
+    // E = 1 MPa instead of the case's 5 MPa, as in the overtopping test: the step is the soil's
+    // (2.5× longer here), and the wetting does not depend on the stiffness (measured, cpu-f32:
+    // the wetted count frame by frame the same to 0.60 s at both; 5 MPa stops at 0.70 s, 1 MPa
+    // at 0.80 s, the front's step coming one frame later; 46 s against 21 s alone).
+    let scene = common::case_with(
+        "levee_dry_2d.toml",
+        &[
+            ("end_time = 3.0 ", until),
+            ("young_modulus = 5e6 ", "young_modulus = 1e6 "),
+        ],
+    );
     let out = common::tmp_dir(&format!("levee-dry-{engine}"));
     let advanced = |out: &Path, _: &RunSummary| dry_levee_advanced(&wetting_history(out)).is_ok();
     let Some(s) = common::run_until(engine, &scene, &out, 0.1, advanced) else {
@@ -226,8 +236,8 @@ fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
 
 /// The wetting has advanced since the first frame after the start (0.05 s): twice the wetted
 /// particles, and the front more than a spacing landward. The run stops once it has (at most
-/// 1 s; measured, cpu-f32: 16 → 46 wetted and the landward edge 0.485 → 0.500 m by 0.70 s,
-/// where it stops; 58 and 0.525 m by 1 s).
+/// 1 s; measured, cpu-f32 at the test's E = 1 MPa: 17 → 50 wetted and the landward edge
+/// 0.484 → 0.508 m by 0.80 s, where it stops).
 fn dry_levee_advanced(hist: &[(f64, usize, f64, usize)]) -> Result<(), String> {
     let (Some(first), Some(last)) = (hist.get(1), hist.last()) else {
         return Err("fewer than two frames".into());
@@ -404,7 +414,14 @@ fn overtopped(r: &Overtopping) -> bool {
 /// third of that. The two runs go side by side.
 #[test]
 fn overtopping_carries_the_crest_landward_cpu() {
-    const COARSE: [(&str, &str); 1] = [("end_time = 1.5 ", "end_time = 1.0 ")];
+    // E = 1 MPa instead of the case's 5 MPa: the soil's P-wave speed sets the step (65 m/s →
+    // 29 m/s), and the stiffness plays no part in what is checked. Measured at both (cpu-f32, at
+    // 0.75 s): 5 MPa 3.98 / 1.77 cm with overflow and 0.84 / 0.39 cm without, overtopping logged
+    // at 0.70 s; 1 MPa 3.85 / 1.54 cm and 0.95 / 0.44 cm, at 0.70 s; 84 s against 49 s alone.
+    const COARSE: [(&str, &str); 2] = [
+        ("end_time = 1.5 ", "end_time = 1.0 "),
+        ("young_modulus = 5e6 ", "young_modulus = 1e6 "),
+    ];
     let mut under = COARSE.to_vec();
     under.extend([
         (

@@ -186,6 +186,9 @@ fn hundred_thousand_steps_keep_the_energy_bounded() {
             ("spacing = 0.01 ", "spacing = 0.02 "),
             ("end_time = 1.0 ", "end_time = 27.0 "),
             ("frame_interval = 0.05 ", "frame_interval = 1.0 "),
+            // Half the case's width: the energy's budget is per column of particles.
+            ("max = [0.4, 0.5]", "max = [0.2, 0.5]"),
+            ("max = [0.4, 0.3]", "max = [0.2, 0.3]"),
         ],
     );
     let water = &scene.materials[1];
