@@ -298,69 +298,21 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
     let v = dim - 1;
     let dp = scene.spacing;
     let dmin = &scene.case.domain.min;
-    let o = scene.grid_origin;
     let h = level_at(r, t);
     let mat = scene
         .materials
         .iter()
         .position(|m| m.name == r.material)
         .expect("validated");
-    let m = &scene.materials[mat];
-    let g = -scene.gravity[v];
-    // Columns of the zone: x (2-D) or (x, y) (3-D) lattice indices.
-    let cx = site_range(scene, 0, r.zone.min[0], r.zone.max[0]);
-    let cy = if dim == 3 {
-        site_range(scene, 1, r.zone.min[1], r.zone.max[1])
-    } else {
-        (0, 0)
-    };
-    let (kz0, kz1) = site_range(scene, v, r.zone.min[v], r.zone.max[v]);
-    let ncx = (cx.1 - cx.0 + 1).max(0) as usize;
-    let ncy = (cy.1 - cy.0 + 1).max(0) as usize;
-    let z_floor = dmin[v] + (kz0 as f64 + 0.5) * dp - dp;
-    let mut surface = vec![z_floor; ncx * ncy];
-    // Air in the zone's columns (an atmosphere over the river, pore air of a gravel zone),
-    // (slot, height) per column: the water placed there displaces it.
-    let mut air_of: Vec<Vec<(usize, f64)>> = vec![vec![]; ncx * ncy];
-    let mut slot_of = std::collections::BTreeMap::new();
-    for k in 0..d.info.len() {
-        let id = d.info[k][0] as usize;
-        let inactive = d.info[k][1] & INACTIVE != 0;
-        if id >= st.next && inactive {
-            slot_of.insert(id, k);
-            continue;
-        }
-        let phase = scene.materials[crate::model::material_index(d.info[k][1])].phase;
-        let air = phase == crate::physics::PHASE_AIR;
-        if inactive || (phase != crate::physics::PHASE_WATER && !air) {
-            continue;
-        }
-        let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();
-        let col = |a: usize, c: (i64, i64)| -> Option<usize> {
-            let i = ((x[a] - dmin[a]) / dp - 0.5).round() as i64;
-            (i >= c.0 && i <= c.1).then_some((i - c.0) as usize)
-        };
-        let (Some(ix), Some(iy)) = (col(0, cx), if dim == 3 { col(1, cy) } else { Some(0) }) else {
-            continue;
-        };
-        if x[v] < r.zone.min[v] - dp || x[v] > r.zone.max[v] + dp {
-            continue;
-        }
-        if air {
-            air_of[iy * ncx + ix].push((k, x[v]));
-            continue;
-        }
-        let s = &mut surface[iy * ncx + ix];
-        *s = s.max(x[v]);
-    }
-    let lowest = surface.iter().copied().fold(f64::INFINITY, f64::min);
+    let zc = ZoneColumns::survey(scene, r, st, d);
+    let lowest = zc.surface.iter().copied().fold(f64::INFINITY, f64::min);
     let mut near = NearZone::new(scene, d, &r.zone);
-    let has_soil = scene.materials.iter().any(|m| m.soil.is_some());
     let mut changed = vec![];
-    'columns: for iy in 0..ncy {
-        for ix in 0..ncx {
-            let top = surface[iy * ncx + ix];
-            for kz in kz0..=kz1 {
+    'columns: for iy in 0..zc.ncy {
+        for ix in 0..zc.ncx {
+            let col = iy * zc.ncx + ix;
+            let top = zc.surface[col];
+            for kz in zc.kz.0..=zc.kz.1 {
                 let z = dmin[v] + (kz as f64 + 0.5) * dp;
                 if z >= h {
                     break;
@@ -368,23 +320,23 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 if z < top + 0.75 * dp {
                     continue;
                 }
-                let Some(&slot) = slot_of.get(&st.next) else {
+                let Some(&slot) = zc.slot_of.get(&st.next) else {
                     st.exhausted_at.get_or_insert(t);
                     break 'columns;
                 };
                 st.next += 1;
                 // The air between the water's surface and this site leaves the domain (the
                 // atmosphere is open above): the water would otherwise share its sites.
-                for &(k, za) in &air_of[iy * ncx + ix] {
+                for &(k, za) in &zc.air_of[col] {
                     let below = za < z + 0.5 * dp && za > top + 0.25 * dp;
                     if below && d.info[k][1] & INACTIVE == 0 {
                         displace_air(d, st, &mut changed, k);
                     }
                 }
                 let mut w = [0.0; 3];
-                w[0] = dmin[0] + ((cx.0 + ix as i64) as f64 + 0.5) * dp;
+                w[0] = dmin[0] + ((zc.cx.0 + ix as i64) as f64 + 0.5) * dp;
                 if dim == 3 {
-                    w[1] = dmin[1] + ((cy.0 + iy as i64) as f64 + 0.5) * dp;
+                    w[1] = dmin[1] + ((zc.cy.0 + iy as i64) as f64 + 0.5) * dp;
                 }
                 w[v] = z;
                 // Air nearer the site than its lattice neighbours, in any column (one just
@@ -397,34 +349,7 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                         displace_air(d, st, &mut changed, k);
                     }
                 }
-                let p = m.rho0 * g * (h - z);
-                let rho_true = m.density_at(p);
-                // As at the start (geometry: pore water), a particle placed in the pores
-                // carries the partial mass φ ρ0 dp^dim: a zone may lie in fixed soil (a
-                // reservoir filled through gravel), and one beside soil sees φ < 1.
-                let vol = dp.powi(dim as i32);
-                let phi = near
-                    .as_ref()
-                    .filter(|_| has_soil)
-                    .map(|nz| site_porosity(scene, d, nz, &w, vol * m.rho0 / rho_true))
-                    .unwrap_or(1.0);
-                let mass = (phi * m.rho0 * vol) as f32;
-                d.pos[slot] = [
-                    (w[0] - o[0]) as f32,
-                    (w[1] - o[1]) as f32,
-                    (w[2] - o[2]) as f32,
-                    mass,
-                ];
-                // The partial density of the porosity the site sees: beside soil a free
-                // particle sees φ < 1 (the soil's presence fades over a kernel width), and
-                // the true density ρ̄/φ must be the hydrostatic one.
-                d.vel[slot] = [0.0, 0.0, 0.0, (phi * rho_true) as f32];
-                d.info[slot][1] &= !INACTIVE;
-                d.acc[slot] = [0.0; 4];
-                d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];
-                d.rho_lo[slot] = 0.0;
-                d.porosity[slot] = phi as f32;
-                d.saturation[slot] = 1.0;
+                place_water(scene, mat, d, near.as_ref(), slot, &w, h);
                 if let Some(nz) = near.as_mut() {
                     nz.insert(scene, d, slot);
                 }
@@ -435,6 +360,138 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
     st.series.push((t, h, lowest, changed.len()));
     changed.sort_unstable();
     changed
+}
+
+/// The reservoir zone's lattice columns, surveyed before a fill: x (2-D) or (x, y) (3-D)
+/// lattice index ranges, each column's highest water particle, its air, and the pool's free
+/// slots.
+struct ZoneColumns {
+    cx: (i64, i64),
+    cy: (i64, i64),
+    /// The zone's vertical lattice range.
+    kz: (i64, i64),
+    ncx: usize,
+    ncy: usize,
+    /// Per column (y outer): the highest water particle's height [m], or a spacing under the
+    /// zone's lowest site.
+    surface: Vec<f64>,
+    /// Per column: air in it (an atmosphere over the river, pore air of a gravel zone), as
+    /// (slot, height [m]): the water placed there displaces it.
+    air_of: Vec<Vec<(usize, f64)>>,
+    /// Pool id → slot of the unused pool particles.
+    slot_of: std::collections::BTreeMap<usize, usize>,
+}
+
+impl ZoneColumns {
+    fn survey(scene: &Scene, r: &Reservoir, st: &ReservoirState, d: &FrameData) -> Self {
+        let dim = scene.dim as usize;
+        let v = dim - 1;
+        let dp = scene.spacing;
+        let dmin = &scene.case.domain.min;
+        let o = scene.grid_origin;
+        let cx = site_range(scene, 0, r.zone.min[0], r.zone.max[0]);
+        let cy = if dim == 3 {
+            site_range(scene, 1, r.zone.min[1], r.zone.max[1])
+        } else {
+            (0, 0)
+        };
+        let kz = site_range(scene, v, r.zone.min[v], r.zone.max[v]);
+        let ncx = (cx.1 - cx.0 + 1).max(0) as usize;
+        let ncy = (cy.1 - cy.0 + 1).max(0) as usize;
+        let z_floor = dmin[v] + (kz.0 as f64 + 0.5) * dp - dp;
+        let mut surface = vec![z_floor; ncx * ncy];
+        let mut air_of: Vec<Vec<(usize, f64)>> = vec![vec![]; ncx * ncy];
+        let mut slot_of = std::collections::BTreeMap::new();
+        for k in 0..d.info.len() {
+            let id = d.info[k][0] as usize;
+            let inactive = d.info[k][1] & INACTIVE != 0;
+            if id >= st.next && inactive {
+                slot_of.insert(id, k);
+                continue;
+            }
+            let phase = scene.materials[crate::model::material_index(d.info[k][1])].phase;
+            let air = phase == crate::physics::PHASE_AIR;
+            if inactive || (phase != crate::physics::PHASE_WATER && !air) {
+                continue;
+            }
+            let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();
+            let col = |a: usize, c: (i64, i64)| -> Option<usize> {
+                let i = ((x[a] - dmin[a]) / dp - 0.5).round() as i64;
+                (i >= c.0 && i <= c.1).then_some((i - c.0) as usize)
+            };
+            let (Some(ix), Some(iy)) = (col(0, cx), if dim == 3 { col(1, cy) } else { Some(0) })
+            else {
+                continue;
+            };
+            if x[v] < r.zone.min[v] - dp || x[v] > r.zone.max[v] + dp {
+                continue;
+            }
+            if air {
+                air_of[iy * ncx + ix].push((k, x[v]));
+                continue;
+            }
+            let s = &mut surface[iy * ncx + ix];
+            *s = s.max(x[v]);
+        }
+        ZoneColumns {
+            cx,
+            cy,
+            kz,
+            ncx,
+            ncy,
+            surface,
+            air_of,
+            slot_of,
+        }
+    }
+}
+
+/// Pool particle `slot` made water of material `mat` at site `w` [m], at rest, with the
+/// hydrostatic pressure of its depth below the level `h` [m].
+fn place_water(
+    scene: &Scene,
+    mat: usize,
+    d: &mut FrameData,
+    near: Option<&NearZone>,
+    slot: usize,
+    w: &[f64; 3],
+    h: f64,
+) {
+    let dim = scene.dim as usize;
+    let v = dim - 1;
+    let dp = scene.spacing;
+    let o = scene.grid_origin;
+    let m = &scene.materials[mat];
+    let g = -scene.gravity[v];
+    let z = w[v];
+    let p = m.rho0 * g * (h - z);
+    let rho_true = m.density_at(p);
+    // As at the start (geometry: pore water), a particle placed in the pores carries the
+    // partial mass φ ρ0 dp^dim: a zone may lie in fixed soil (a reservoir filled through
+    // gravel), and one beside soil sees φ < 1.
+    let vol = dp.powi(dim as i32);
+    let has_soil = scene.materials.iter().any(|m| m.soil.is_some());
+    let phi = near
+        .filter(|_| has_soil)
+        .map(|nz| site_porosity(scene, d, nz, w, vol * m.rho0 / rho_true))
+        .unwrap_or(1.0);
+    let mass = (phi * m.rho0 * vol) as f32;
+    d.pos[slot] = [
+        (w[0] - o[0]) as f32,
+        (w[1] - o[1]) as f32,
+        (w[2] - o[2]) as f32,
+        mass,
+    ];
+    // The partial density of the porosity the site sees: beside soil a free particle sees
+    // φ < 1 (the soil's presence fades over a kernel width), and the true density ρ̄/φ must be
+    // the hydrostatic one.
+    d.vel[slot] = [0.0, 0.0, 0.0, (phi * rho_true) as f32];
+    d.info[slot][1] &= !INACTIVE;
+    d.acc[slot] = [0.0; 4];
+    d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];
+    d.rho_lo[slot] = 0.0;
+    d.porosity[slot] = phi as f32;
+    d.saturation[slot] = 1.0;
 }
 
 /// The level boundaries that remove water: each `[[drains]]` entry, then the reservoir when

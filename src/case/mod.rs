@@ -158,6 +158,18 @@ pub fn soil_friction_angle(m: &Material) -> f64 {
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
 fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
     let k = |x: &str| format!("materials.{name}.{x}");
+    validate_soil_stiffness(f, &k, m)?;
+    let phi_deg = validated_friction_angle(f, &k, m)?;
+    validate_soil_strength(f, &k, m, phi_deg)?;
+    validate_soil_pores(f, &k, m)
+}
+
+/// A soil's elasticity: E and ν, and no sound speed of its own.
+fn validate_soil_stiffness(
+    f: &Path,
+    k: &dyn Fn(&str) -> String,
+    m: &Material,
+) -> Result<(), CaseError> {
     if m.sound_speed.is_some() {
         return Err(CaseError::new(
             f,
@@ -185,6 +197,16 @@ fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
             format!("must lie in (−1, 0.5) (0.5 is incompressible, which an explicit solver cannot step), got {nu}"),
         ));
     }
+    Ok(())
+}
+
+/// A soil's friction angle φ [°], from `friction_angle` or `tan_friction` (0 for an elastic
+/// soil that gives neither).
+fn validated_friction_angle(
+    f: &Path,
+    k: &dyn Fn(&str) -> String,
+    m: &Material,
+) -> Result<f64, CaseError> {
     let phi_deg =
         match (m.friction_angle, m.tan_friction) {
             (Some(_), Some(_)) => {
@@ -221,6 +243,16 @@ fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
                 "a plastic soil needs friction_angle [°] or tan_friction (or set elastic = true)",
             )),
         };
+    Ok(phi_deg)
+}
+
+/// A soil's strength beyond φ: cohesion, dilatancy, the artificial stress, damping.
+fn validate_soil_strength(
+    f: &Path,
+    k: &dyn Fn(&str) -> String,
+    m: &Material,
+    phi_deg: f64,
+) -> Result<(), CaseError> {
     if !(m.cohesion >= 0.0 && m.cohesion.is_finite()) {
         return Err(CaseError::new(
             f,
@@ -259,6 +291,15 @@ fn validate_soil(f: &Path, name: &str, m: &Material) -> Result<(), CaseError> {
             format!("must be a finite number ≥ 0 [1/s], got {}", m.damping),
         ));
     }
+    Ok(())
+}
+
+/// A soil's pores: porosity or void ratio, and the conductivity that needs them.
+fn validate_soil_pores(
+    f: &Path,
+    k: &dyn Fn(&str) -> String,
+    m: &Material,
+) -> Result<(), CaseError> {
     match (m.porosity, m.void_ratio) {
         (Some(_), Some(_)) => {
             return Err(CaseError::new(

@@ -233,144 +233,194 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
         .map(|i| {
             let info = s.info[i];
             let a_i = s.acc[i];
-            let z = R::zero();
             let phase = phase_bits(info[1]);
             let mat_i = (info[1] & MATERIAL_MASK) as usize;
             if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && !is_fluid(phase)) {
                 return a_i;
             }
             if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
-                return [z; 4];
+                return [R::zero(); 4];
             }
-            let is_soil = phase == PHASE_SOIL;
-            let s2 = p.support * p.support;
-            let (mut rho_o, mut k_o, mut vol_o) = (z, z, z);
-            let mut v_o = [z; 3];
-            let mut acc_o = [z; 3];
-            let mut fixed_o = false;
-            // A fluid particle: the direction into the soil, Σ_soil V_j ∇W_ij, and the soil's
-            // porosity around it (weighted like its drag), for the surface share below.
-            let (mut into_soil, mut n_o) = ([z; 3], z);
-            for_each_neighbour(p, s, i, |j| {
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
-                if r2 >= s2 {
-                    return;
-                }
-                let ij = s.info[j];
-                let phase_j = phase_bits(ij[1]);
-                let other = if is_soil {
-                    is_fluid(phase_j)
-                } else {
-                    phase_j == PHASE_SOIL
-                };
-                if !other {
-                    return;
-                }
-                let mat_j = (ij[1] & MATERIAL_MASK) as usize;
-                // The pair's coefficient, from the soil of the pair and the fluid's phase and
-                // viscosity, at the upwind saturation of the pair (`upwind_saturation`).
-                let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
-                    let sat = upwind_saturation(phase_j, s.saturation[i], s.saturation[j]);
-                    (mat_i, s.vel[i][3], mat_j, phase_j, sat)
-                } else {
-                    let sat = upwind_saturation(phase, s.saturation[j], s.saturation[i]);
-                    (mat_j, s.vel[j][3], mat_i, phase, sat)
-                };
-                let sm = &p.soil[soil_mat];
-                if sm.conductivity <= z {
-                    return;
-                }
-                let n = soil_porosity(sm.grain_density, soil_rho);
-                let k_pair = drag_coefficient(
-                    p.unsaturated,
-                    n,
-                    p.materials[fluid_mat].drag_scale,
-                    sm.conductivity,
-                    fluid_phase,
-                    sat,
-                );
-                let w = p.kernel.w(r2.sqrt());
-                let mw = s.pos[j][3] * w;
-                rho_o = rho_o + mw;
-                // A soil particle averages its fluid neighbours' coefficients by volume: each
-                // phase α fills S_α of the pores around it (see drag_coefficient).
-                let kw = if is_soil { mw / s.vel[j][3] } else { mw };
-                k_o = k_o + kw * k_pair;
-                vol_o = vol_o + kw;
-                if !is_soil {
-                    n_o = n_o + kw * n;
-                    let fv = p.kernel.grad_factor(r2.sqrt()) * s.pos[j][3] / s.vel[j][3];
-                    for a in 0..3 {
-                        into_soil[a] = into_soil[a] + fv * r[a];
-                    }
-                }
-                for a in 0..3 {
-                    v_o[a] = v_o[a] + mw * s.vel[j][a];
-                    acc_o[a] = acc_o[a] + mw * s.acc[j][a];
-                }
-                if p.materials[mat_j].flags & MATERIAL_FIXED != 0 {
-                    fixed_o = true;
-                }
-            });
-            if rho_o <= z || k_o <= z {
+            let other = drag_other_layer(p, s, i);
+            if other.rho <= R::zero() || other.k_sum <= R::zero() {
                 return a_i;
             }
-            let rho_i = s.vel[i][3];
-            let k_bar = k_o / vol_o;
-            // A fixed layer: infinitely heavy, at rest.
-            let (inv_o, w_o) = if fixed_o {
-                (z, R::one())
-            } else {
-                (R::one() / rho_o, rho_o / (rho_i + rho_o))
-            };
-            let inv_tau = k_bar * (R::one() / rho_i + inv_o);
-            let f = relax_factor(h * inv_tau);
-            let mut delta = [z; 3];
-            let mut force = [z; 3];
-            for a in 0..3 {
-                let (vo, ao) = if fixed_o {
-                    (z, z)
-                } else {
-                    (v_o[a] / rho_o, acc_o[a] / rho_o)
-                };
-                delta[a] = s.vel[i][a] - vo;
-                force[a] = a_i[a] - ao;
-            }
-            let share = if is_soil || !p.drag_surface_share {
-                R::one()
-            } else {
-                surface_share(s.porosity[i], n_o / vol_o)
-            };
-            let mut out = [z; 4];
-            if share >= R::one() {
-                for a in 0..3 {
-                    let a_m = a_i[a] - w_o * force[a];
-                    // w_o (1 − e^{−h/τ})/h (Fτ − Δ) = w_o f (F − Δ/τ), finite as τ → 0.
-                    out[a] = a_m + w_o * f * (force[a] - delta[a] * inv_tau);
-                }
-                return out;
-            }
-            // Across the soil's surface (along its normal) the drag acts in full; along it
-            // with the share of the soil's presence at the particle.
-            let gm = dot3(into_soil, into_soil).sqrt();
-            let nh = if gm > z {
-                [into_soil[0] / gm, into_soil[1] / gm, into_soil[2] / gm]
-            } else {
-                [z; 3]
-            };
-            let inv_tau_t = inv_tau * share;
-            let f_t = relax_factor(h * inv_tau_t);
-            let (d_n, f_n) = (dot3(delta, nh), dot3(force, nh));
-            for a in 0..3 {
-                let a_m = a_i[a] - w_o * force[a];
-                let (dn, fnr) = (d_n * nh[a], f_n * nh[a]);
-                out[a] = a_m
-                    + w_o * f * (fnr - dn * inv_tau)
-                    + w_o * f_t * ((force[a] - fnr) - (delta[a] - dn) * inv_tau_t);
-            }
-            out
+            drag_relaxed_acceleration(p, s, i, h, &other)
         })
         .collect();
     s.acc_eff = out;
+}
+
+/// The other layer around particle i, as the drag sees it (kernel-weighted sums over the soil
+/// around a fluid particle, or the fluid around a soil particle).
+struct OtherLayer<R> {
+    /// ρ̄_o = Σ m_j W [kg/m³].
+    rho: R,
+    /// Σ (m_j W, or its volume m_j W/ρ_j around soil) K_pair, and the weights' sum: K̄ is their
+    /// ratio [kg/(m³ s)].
+    k_sum: R,
+    weight: R,
+    /// Σ m_j W v_j and Σ m_j W a_j (divided by ρ̄_o: the layer's velocity and acceleration).
+    momentum: [R; 3],
+    force: [R; 3],
+    /// A fixed soil among the neighbours: the layer is infinitely heavy and at rest.
+    fixed: bool,
+    /// Around a fluid particle: Σ_soil V_j ∇W_ij (the direction into the soil) and the weighted
+    /// sum of the soil's porosity (over `weight`: the porosity n around it).
+    into_soil: [R; 3],
+    porosity_sum: R,
+}
+
+/// The neighbour sums of [`drag`] for particle i (soil or fluid, active, not fixed).
+fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLayer<R> {
+    let z = R::zero();
+    let info = s.info[i];
+    let phase = phase_bits(info[1]);
+    let mat_i = (info[1] & MATERIAL_MASK) as usize;
+    let is_soil = phase == PHASE_SOIL;
+    let s2 = p.support * p.support;
+    let mut o = OtherLayer {
+        rho: z,
+        k_sum: z,
+        weight: z,
+        momentum: [z; 3],
+        force: [z; 3],
+        fixed: false,
+        into_soil: [z; 3],
+        porosity_sum: z,
+    };
+    for_each_neighbour(p, s, i, |j| {
+        let r = pair_vector(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot3(r, r);
+        if r2 >= s2 {
+            return;
+        }
+        let ij = s.info[j];
+        let phase_j = phase_bits(ij[1]);
+        let other = if is_soil {
+            is_fluid(phase_j)
+        } else {
+            phase_j == PHASE_SOIL
+        };
+        if !other {
+            return;
+        }
+        let mat_j = (ij[1] & MATERIAL_MASK) as usize;
+        // The pair's coefficient, from the soil of the pair and the fluid's phase and
+        // viscosity, at the upwind saturation of the pair (`upwind_saturation`).
+        let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
+            let sat = upwind_saturation(phase_j, s.saturation[i], s.saturation[j]);
+            (mat_i, s.vel[i][3], mat_j, phase_j, sat)
+        } else {
+            let sat = upwind_saturation(phase, s.saturation[j], s.saturation[i]);
+            (mat_j, s.vel[j][3], mat_i, phase, sat)
+        };
+        let sm = &p.soil[soil_mat];
+        if sm.conductivity <= z {
+            return;
+        }
+        let n = soil_porosity(sm.grain_density, soil_rho);
+        let k_pair = drag_coefficient(
+            p.unsaturated,
+            n,
+            p.materials[fluid_mat].drag_scale,
+            sm.conductivity,
+            fluid_phase,
+            sat,
+        );
+        let w = p.kernel.w(r2.sqrt());
+        let mw = s.pos[j][3] * w;
+        o.rho = o.rho + mw;
+        // A soil particle averages its fluid neighbours' coefficients by volume: each phase α
+        // fills S_α of the pores around it (see drag_coefficient).
+        let kw = if is_soil { mw / s.vel[j][3] } else { mw };
+        o.k_sum = o.k_sum + kw * k_pair;
+        o.weight = o.weight + kw;
+        if !is_soil {
+            o.porosity_sum = o.porosity_sum + kw * n;
+            let fv = p.kernel.grad_factor(r2.sqrt()) * s.pos[j][3] / s.vel[j][3];
+            for a in 0..3 {
+                o.into_soil[a] = o.into_soil[a] + fv * r[a];
+            }
+        }
+        for a in 0..3 {
+            o.momentum[a] = o.momentum[a] + mw * s.vel[j][a];
+            o.force[a] = o.force[a] + mw * s.acc[j][a];
+        }
+        if p.materials[mat_j].flags & MATERIAL_FIXED != 0 {
+            o.fixed = true;
+        }
+    });
+    o
+}
+
+/// Particle i's acceleration with the drag of the `other` layer integrated exactly over the half
+/// step `h` [s] (the closed form of [`drag`]'s comment; along the soil's surface with the share
+/// of [`surface_share`]).
+fn drag_relaxed_acceleration<R: Real>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+    h: R,
+    other: &OtherLayer<R>,
+) -> V4<R> {
+    let z = R::zero();
+    let a_i = s.acc[i];
+    let is_soil = phase_bits(s.info[i][1]) == PHASE_SOIL;
+    let (rho_o, vol_o) = (other.rho, other.weight);
+    let rho_i = s.vel[i][3];
+    let k_bar = other.k_sum / vol_o;
+    // A fixed layer: infinitely heavy, at rest.
+    let (inv_o, w_o) = if other.fixed {
+        (z, R::one())
+    } else {
+        (R::one() / rho_o, rho_o / (rho_i + rho_o))
+    };
+    let inv_tau = k_bar * (R::one() / rho_i + inv_o);
+    let f = relax_factor(h * inv_tau);
+    let mut delta = [z; 3];
+    let mut force = [z; 3];
+    for a in 0..3 {
+        let (vo, ao) = if other.fixed {
+            (z, z)
+        } else {
+            (other.momentum[a] / rho_o, other.force[a] / rho_o)
+        };
+        delta[a] = s.vel[i][a] - vo;
+        force[a] = a_i[a] - ao;
+    }
+    let share = if is_soil || !p.drag_surface_share {
+        R::one()
+    } else {
+        surface_share(s.porosity[i], other.porosity_sum / vol_o)
+    };
+    let mut out = [z; 4];
+    if share >= R::one() {
+        for a in 0..3 {
+            let a_m = a_i[a] - w_o * force[a];
+            // w_o (1 − e^{−h/τ})/h (Fτ − Δ) = w_o f (F − Δ/τ), finite as τ → 0.
+            out[a] = a_m + w_o * f * (force[a] - delta[a] * inv_tau);
+        }
+        return out;
+    }
+    // Across the soil's surface (along its normal) the drag acts in full; along it with the
+    // share of the soil's presence at the particle.
+    let into_soil = other.into_soil;
+    let gm = dot3(into_soil, into_soil).sqrt();
+    let nh = if gm > z {
+        [into_soil[0] / gm, into_soil[1] / gm, into_soil[2] / gm]
+    } else {
+        [z; 3]
+    };
+    let inv_tau_t = inv_tau * share;
+    let f_t = relax_factor(h * inv_tau_t);
+    let (d_n, f_n) = (dot3(delta, nh), dot3(force, nh));
+    for a in 0..3 {
+        let a_m = a_i[a] - w_o * force[a];
+        let (dn, fnr) = (d_n * nh[a], f_n * nh[a]);
+        out[a] = a_m
+            + w_o * f * (fnr - dn * inv_tau)
+            + w_o * f_t * ((force[a] - fnr) - (delta[a] - dn) * inv_tau_t);
+    }
+    out
 }
