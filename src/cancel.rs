@@ -1,14 +1,29 @@
-//! Cancellation of a running simulation (Ctrl-C, SIGTERM): one process-wide flag that the
-//! command line sets and the engines poll between steps, below the driver that reports it.
+//! Cancellation of a running simulation: a request shared between whoever may ask for the stop
+//! (the command line's Ctrl-C / SIGTERM handler, a test, a program embedding the solver) and
+//! the run, which hands it to its engine. Each run has its own, so that one of several runs in
+//! a process can be stopped alone.
 
-static INTERRUPT: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
-/// Ask the running simulation to stop (Ctrl-C, SIGTERM): the engines end the frame early and
-/// the driver writes that state as a final frame, marks run.json "interrupted" and returns.
-pub fn request_interrupt() {
-    INTERRUPT.store(true, std::sync::atomic::Ordering::SeqCst);
-}
+/// A stop request: clones share it. The engine polls it between steps and ends its frame early;
+/// the driver (`sim::run`) writes that state as a final frame with its checkpoint, marks
+/// run.json "interrupted" and returns, so that `--resume` continues the run.
+#[derive(Clone, Debug, Default)]
+pub struct Cancel(Arc<AtomicBool>);
 
-pub fn interrupted() -> bool {
-    INTERRUPT.load(std::sync::atomic::Ordering::Relaxed)
+impl Cancel {
+    /// A request not yet made.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Ask the run to stop (safe from a signal handler's thread).
+    pub fn request(&self) {
+        self.0.store(true, Ordering::SeqCst);
+    }
+
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
+    }
 }

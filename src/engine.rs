@@ -297,6 +297,9 @@ pub trait Engine {
     /// released, the conductivities scaled, another gravity (see `crate::stages`). The state
     /// is kept as it is.
     fn set_scene(&mut self, scene: &Scene) -> anyhow::Result<()>;
+    /// The stop request this engine polls between steps (`run_frame` then returns the state
+    /// reached, its clock short of the frame's end). An engine starts with one never made.
+    fn set_cancel(&mut self, cancel: crate::cancel::Cancel);
 }
 
 /// Why `next` cannot be a stage of a scene whose constants are `now`: the buffers and the

@@ -53,6 +53,8 @@ pub struct FosOptions {
     /// Print one line per trial on stderr.
     pub progress: bool,
     pub pictures: bool,
+    /// The stop request: the trial in progress ends "interrupted" and the search fails.
+    pub cancel: sim::Cancel,
 }
 
 impl FosOptions {
@@ -68,6 +70,7 @@ impl FosOptions {
             max_trials: 24,
             progress: false,
             pictures: false,
+            cancel: sim::Cancel::new(),
         }
     }
 }
@@ -233,6 +236,7 @@ fn run_trial(
     let mut ro = RunOptions::quiet(&folder);
     ro.until = opts.until;
     ro.pictures = opts.pictures;
+    ro.cancel = opts.cancel.clone();
     let t0 = Instant::now();
     let breakdown = match sim::run(&scene, engine.as_mut(), &ro) {
         Ok(s) if s.status == "interrupted" => bail!("interrupted at F = {factor:.4}"),

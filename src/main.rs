@@ -240,7 +240,17 @@ struct FosSearch {
     pictures: bool,
 }
 
-/// `sanso fos`: the factor of safety by strength reduction (src/fos.rs).
+/// A stop request made by Ctrl-C / SIGTERM: the run finishes with a final frame and run.json
+/// marked "interrupted". (The handler is the process's one; each command sets it once.)
+fn stop_on_signal() -> sanso::sim::Cancel {
+    let cancel = sanso::sim::Cancel::new();
+    let c = cancel.clone();
+    if let Err(e) = ctrlc::set_handler(move || c.request()) {
+        eprintln!("warning: Ctrl-C will not stop the run cleanly: {e}");
+    }
+    cancel
+}
+
 /// `sanso run`: the case to its end (or `--until`/`--frames`), with progress, and the command
 /// that continues it when it was interrupted.
 fn run_case(a: RunArgs) -> Result<()> {
@@ -259,8 +269,6 @@ fn run_case(a: RunArgs) -> Result<()> {
         .clone()
         .or(out)
         .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
-    // Ctrl-C / SIGTERM: finish with a final frame and run.json marked "interrupted".
-    let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
     let mut engine = make_engine(&scene, &choice)?;
     eprintln!(
         "sanso: {} — {} particles on {}",
@@ -280,6 +288,7 @@ fn run_case(a: RunArgs) -> Result<()> {
         progress: true,
         resume: resume.is_some(),
         vtk,
+        cancel: stop_on_signal(),
     };
     let s = sanso::sim::run(&scene, engine.as_mut(), &opts)?;
     eprintln!(
@@ -304,6 +313,7 @@ fn run_case(a: RunArgs) -> Result<()> {
     Ok(())
 }
 
+/// `sanso fos`: the factor of safety by strength reduction (src/fos.rs).
 fn fos(case: &Path, engine: &EngineChoice, out: Option<PathBuf>, search: &FosSearch) -> Result<()> {
     let file = load_case(case)?;
     let name = build_scene(&file, case)?.name;
@@ -332,7 +342,7 @@ fn fos(case: &Path, engine: &EngineChoice, out: Option<PathBuf>, search: &FosSea
     opts.until = search.until;
     opts.pictures = search.pictures;
     opts.progress = true;
-    let _ = ctrlc::set_handler(sanso::sim::request_interrupt);
+    opts.cancel = stop_on_signal();
     let mut make = |scene: &Scene| make_engine(scene, engine);
     let r = sanso::fos::factor_of_safety(&file, case, &mut make, &opts)?;
     println!(

@@ -11,7 +11,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-pub use crate::cancel::{interrupted, request_interrupt};
+pub use crate::cancel::Cancel;
 use crate::frames::phase_code;
 pub use crate::frames::{front, write_frame, write_picture, write_vtk_frame, HostFrame};
 
@@ -31,6 +31,9 @@ pub struct RunOptions {
     pub resume: bool,
     /// Also write each frame as `vtk/NNNNNN.vtu` and the time series `frames.pvd` (ParaView).
     pub vtk: bool,
+    /// The stop request (Ctrl-C on the command line): the run ends with a final frame and its
+    /// checkpoint, run.json "interrupted".
+    pub cancel: Cancel,
 }
 
 impl RunOptions {
@@ -46,6 +49,7 @@ impl RunOptions {
             progress: false,
             resume: false,
             vtk: false,
+            cancel: Cancel::new(),
         }
     }
 }
@@ -160,6 +164,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         std::fs::create_dir_all(out.join("pictures"))?;
     }
     let run_json = RunJson::new(scene, out, engine.describe());
+    engine.set_cancel(opts.cancel.clone());
     let mut rec = HostRecord::new(scene);
     let staged = !scene.case.stages.is_empty();
     let progress = Progress::new(opts.progress, n_frames);
@@ -196,7 +201,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         let target = (k as f64 * interval).min(end);
         // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
         let mut d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
-        let cut_short = d.clock.dt > 0.0 && interrupted();
+        let cut_short = d.clock.dt > 0.0 && opts.cancel.requested();
         let time = if cut_short {
             t + d.clock.elapsed as f64
         } else {
@@ -235,18 +240,23 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         }
         or_fail!(write_frame(out, k, scene, &frame)
             .with_context(|| format!("writing frame {k} in {}", out.display())));
-        let tag = [k as f64, t, frame.step as f64, (!cut_short) as u8 as f64];
-        or_fail!(save_checkpoint(
-            out,
-            scene,
-            engine,
-            &d,
-            &rec.reservoir,
-            &rec.vent,
-            &rec.drains,
-            &rec.stages,
-            tag
-        ));
+        // A frame cut short keeps the last complete frame's checkpoint: `--resume` redoes the
+        // whole frame from it, bit-identical to a run never stopped (a partial frame's clock,
+        // continued in a new frame, would land its steps differently in the last bits).
+        if !cut_short {
+            let tag = [k as f64, t, frame.step as f64, 1.0];
+            or_fail!(save_checkpoint(
+                out,
+                scene,
+                engine,
+                &d,
+                &rec.reservoir,
+                &rec.vent,
+                &rec.drains,
+                &rec.stages,
+                tag
+            ));
+        }
         record_probes(scene, &frame, t, &mut rec.probes);
         if opts.vtk {
             or_fail!(write_vtk_series(out, k, t, &frame, &rec.frames));
@@ -268,7 +278,7 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
         progress.frame(k, n_frames, t, frame.step, sps, stage_name);
         let deact = frame.deactivated();
         last = Some(frame);
-        if cut_short || interrupted() {
+        if cut_short || opts.cancel.requested() {
             // run.json is written once more below, marked "interrupted".
             status = "interrupted";
             break;
@@ -724,17 +734,16 @@ fn resume_from(
     engine.restore_state(&ck)?;
     let tag = crate::engine::f64s_from_section(ck.section("frame")?);
     anyhow::ensure!(tag.len() == 4, "malformed checkpoint frame tag");
-    let (k, t, step, complete) = (tag[0] as usize, tag[1], tag[2] as u32, tag[3] != 0.0);
-    // Keep the frames before the checkpoint's, and that one itself if it was complete.
-    let keep = |i: usize| i < k || (complete && i == k);
+    let (k, t, step) = (tag[0] as usize, tag[1], tag[2] as u32);
+    // Only complete frames are checkpointed (see `run`): the tag's last entry is 1.
+    anyhow::ensure!(tag[3] != 0.0, "the checkpoint is of a frame cut short");
     *frames_json = doc["frames"]
         .as_array()
         .cloned()
         .unwrap_or_default()
         .into_iter()
-        .filter(|f| keep(f["index"].as_u64().unwrap_or(u64::MAX) as usize))
+        .filter(|f| f["index"].as_u64().is_some_and(|i| i as usize <= k))
         .collect();
-    let t_keep = |time: f64| if complete { time <= t } else { time < t };
     for (p, saved) in probes
         .iter_mut()
         .zip(doc["probes"].as_array().into_iter().flatten())
@@ -744,16 +753,10 @@ fn resume_from(
             .into_iter()
             .flatten()
             .filter_map(|v| Some((v[0].as_f64()?, v[1].as_f64()?)))
-            .filter(|(time, _)| t_keep(*time))
+            .filter(|(time, _)| *time <= t)
             .collect();
     }
-    if complete {
-        Ok((k, t, step))
-    } else {
-        // Redo frame k from the partial state.
-        anyhow::ensure!(k > 0, "the checkpoint is of an interrupted frame 0");
-        Ok((k - 1, t, step))
-    }
+    Ok((k, t, step))
 }
 
 fn describe_bad(scene: &Scene, f: &HostFrame, id: usize) -> String {

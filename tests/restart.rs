@@ -228,6 +228,71 @@ fn start_long_run(out: &Path, dir: &Path) -> (std::process::Child, PathBuf) {
     (child, case)
 }
 
+/// The stop request belongs to its run (`RunOptions::cancel`, which Ctrl-C makes on the
+/// command line): of two runs of one scene side by side in one process, the one asked to stop
+/// (once its frame 2 is written) ends "interrupted" with a final frame and its checkpoint while
+/// the other completes; resumed, the stopped run's frames are the other's bit for bit, the one
+/// it was cut inside redone from the partial state.
+#[test]
+fn a_stop_request_stops_its_own_run_and_the_resume_continues_it_cpu() {
+    let scene = common::case_with(
+        "dam_break_2d.toml",
+        &[
+            ("spacing = 0.005 ", "spacing = 0.01 "),
+            ("end_time = 0.3 ", "end_time = 0.2 "),
+        ],
+    );
+    let dir = common::tmp_dir("cancel");
+    let (a, b) = (dir.join("whole"), dir.join("stopped"));
+    let cancel = sanso::sim::Cancel::new();
+    let (whole, stopped) = std::thread::scope(|s| {
+        let whole = s.spawn(|| common::run_on("cpu-f32", &scene, &a).unwrap());
+        let stopped = s.spawn(|| {
+            let opts = sanso::sim::RunOptions {
+                cancel: cancel.clone(),
+                ..common::quiet(&b)
+            };
+            let mut engine = sanso::cpu::CpuEngine::<f32>::new(&scene);
+            sanso::sim::run(&scene, &mut engine, &opts).unwrap()
+        });
+        let t0 = Instant::now();
+        while !b.join("frames/000002").exists() {
+            assert!(t0.elapsed() < Duration::from_secs(60), "no frame 2");
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        // Into frame 3 (a frame takes ~0.1 s here), so that the cut falls inside it; one at a
+        // frame's end must resume alike too.
+        std::thread::sleep(Duration::from_millis(40));
+        cancel.request();
+        (whole.join().unwrap(), stopped.join().unwrap())
+    });
+    assert_eq!(whole.status, "completed");
+    assert_eq!(stopped.status, "interrupted");
+    assert_eq!(common::run_json(&b)["status"], "interrupted");
+    assert!(
+        stopped.time < 0.2 - 1e-9,
+        "the stopped run reached its end: {} s",
+        stopped.time
+    );
+    let inside = (stopped.time / 0.01 - (stopped.time / 0.01).round()).abs() > 1e-6;
+    eprintln!(
+        "stopped at t = {:.6} s ({} a frame) after {} frames (whole: {} frames)",
+        stopped.time,
+        if inside { "inside" } else { "at the end of" },
+        stopped.frames,
+        whole.frames
+    );
+    let resumed = common::run_span("cpu-f32", &scene, &b, 0.2, true).unwrap();
+    assert_eq!(resumed.status, "completed");
+    assert_frame_folders_identical("cancel", &a, &b);
+    let steps = |o: &Path| -> Vec<u64> {
+        let j = common::run_json(o);
+        let f = j["frames"].as_array().unwrap();
+        f.iter().map(|f| f["step"].as_u64().unwrap()).collect()
+    };
+    assert_eq!(steps(&a), steps(&b), "step counts differ after the resume");
+}
+
 #[test]
 fn sigint_writes_a_final_frame_and_resume_completes() {
     let dir = common::tmp_dir("sigint");

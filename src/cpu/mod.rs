@@ -304,6 +304,7 @@ pub struct CpuEngine<R: Real> {
     /// built: a coupled step's first pass (drag) walks neighbours, so the next frame rebuilds
     /// the grid before it. The same rule on both engines keeps a resumed run bit-identical.
     grid_stale: bool,
+    cancel: crate::cancel::Cancel,
 }
 
 impl<R: Real> CpuEngine<R> {
@@ -317,6 +318,7 @@ impl<R: Real> CpuEngine<R> {
             passes: step_passes(scene),
             constants: c,
             grid_stale: false,
+            cancel: Default::default(),
         }
     }
 
@@ -480,10 +482,10 @@ impl<R: Real> Engine for CpuEngine<R> {
         self.set_frame_target(interval)?;
         // The frame's steps run on a thread of rayon's pool: its passes' parallel loops then
         // start from a worker (no hand-off to the pool and wait per pass, ~10 % of a small
-        // scene's step). An interrupt (Ctrl-C) ends the frame early; the driver writes that
-        // state.
+        // scene's step). A stop request ends the frame early; the driver writes that state.
+        let cancel = self.cancel.clone();
         rayon::scope(|_| {
-            while self.state.armed && !crate::cancel::interrupted() {
+            while self.state.armed && !cancel.requested() {
                 self.step();
             }
         });
@@ -584,6 +586,10 @@ impl<R: Real> Engine for CpuEngine<R> {
         self.passes = step_passes(scene);
         self.constants = c;
         Ok(())
+    }
+
+    fn set_cancel(&mut self, cancel: crate::cancel::Cancel) {
+        self.cancel = cancel;
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> anyhow::Result<()> {

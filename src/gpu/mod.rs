@@ -166,6 +166,7 @@ pub struct GpuEngine {
     split_at: Option<u32>,
     /// (lower part, upper part) of each split array.
     split_hi: Vec<(wgpu::Buffer, wgpu::Buffer)>,
+    cancel: crate::cancel::Cancel,
 }
 
 /// Bytes of GPU memory per particle and per grid cell (persistent buffers): pos, vel, info and
@@ -397,6 +398,7 @@ impl GpuEngine {
             dt_estimate: scene.estimated_dt(),
             split_at,
             split_hi,
+            cancel: Default::default(),
         };
         let mut needed = passes;
         needed.push(Pass::FrameBegin);
@@ -603,7 +605,7 @@ impl GpuEngine {
                     timeout: None,
                 });
             }
-            if !first && crate::cancel::interrupted() {
+            if !first && self.cancel.requested() {
                 return;
             }
             let chunk = left.min(128);
@@ -899,7 +901,7 @@ impl Engine for GpuEngine {
         };
         self.submit_steps(planned, true);
         let mut data = self.read_frame()?;
-        while data.clock.dt > 0.0 && !crate::cancel::interrupted() {
+        while data.clock.dt > 0.0 && !self.cancel.requested() {
             // The step shrank during the frame: top up (an extra round trip).
             let left = (data.clock.frame_end - data.clock.elapsed) as f64;
             let more = (left / (data.clock.dt_cfl as f64).max(1e-12) * 1.2).ceil() as usize + 2;
@@ -1086,6 +1088,10 @@ impl Engine for GpuEngine {
         self.consts = c;
         self.dt_estimate = scene.estimated_dt();
         Ok(())
+    }
+
+    fn set_cancel(&mut self, cancel: crate::cancel::Cancel) {
+        self.cancel = cancel;
     }
 
     fn write_slots(&mut self, d: &FrameData, slots: &[usize]) -> Result<()> {
