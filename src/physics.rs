@@ -33,8 +33,8 @@ pub fn is_fluid(phase: u32) -> bool {
 /// the wall's Adami pressure is an average over the fluid beside it, so a particle in suction
 /// there (pore water leaving a soil face over a floor, at −2 kPa where hydrostatic is +300 Pa)
 /// gives the wall its own low pressure and is pushed through by the water above it:
-/// `cases/dupuit_dam_2d.toml` went through its floor at 0.16 s; with this it runs to 1.6 s, where
-/// the water leaving its downstream face leaves the density band (the exit face's own defect).
+/// `cases/dupuit_dam_2d.toml` went through its floor at 0.16 s; with this (and its drain acting
+/// every 5 ms, `simulation.control_interval`) it runs for 8 s and more.
 pub const WALL_CONTACT: f64 = 0.7;
 
 /// Smallest porosity a fluid particle may see: keeps ρ̄/φ finite where soil packs closer than

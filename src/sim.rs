@@ -200,15 +200,19 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
     for k in first_k..=n_frames {
         let target = (k as f64 * interval).min(end);
         // Frame 0 primes: accelerations and the first dt at t = 0, no time advance.
-        let mut d = or_fail!(engine.run_frame(if k == 0 { 0.0 } else { target - t }));
+        let (mut d, t_period) = if k == 0 {
+            (or_fail!(engine.run_frame(0.0)), t)
+        } else {
+            or_fail!(rec.run_frame_in_periods(&stage_scene, engine, t, target))
+        };
         let cut_short = d.clock.dt > 0.0 && opts.cancel.requested();
         let time = if cut_short {
-            t + d.clock.elapsed as f64
+            t_period + d.clock.elapsed as f64
         } else {
             target
         };
         let mut frame = HostFrame::from_engine(scene, &d, time);
-        if let Some(msg) = breakdown(scene, &d, &frame, t, time) {
+        if let Some(msg) = breakdown(scene, &d, &frame, t_period, time) {
             let why = Some(msg.clone());
             run_json.write("failed", &rec, engine.readbacks(), why, frame.deactivated())?;
             progress.finish();
@@ -379,6 +383,36 @@ impl HostRecord {
         Ok((k + 1, t0, step))
     }
 
+    /// The frame from `t` to `target` [s] in the scene's control periods
+    /// (`simulation.control_interval`), the host's controls applied at the end of each but the
+    /// last (the frame loop applies them with the frame). Returns the state and the time its
+    /// last period began; a period that ends early (a stop request, the watchdog) ends the
+    /// frame there.
+    fn run_frame_in_periods(
+        &mut self,
+        scene: &Scene,
+        engine: &mut dyn Engine,
+        t: f64,
+        target: f64,
+    ) -> Result<(FrameData, f64)> {
+        let periods = if host_controls(scene) {
+            scene.control_periods()
+        } else {
+            1
+        };
+        let mut start = t;
+        for j in 1..periods {
+            let end = t + (target - t) * j as f64 / periods as f64;
+            let mut d = engine.run_frame(end - start)?;
+            if d.clock.dt > 0.0 || d.clock.bad_id != NO_PARTICLE {
+                return Ok((d, start));
+            }
+            self.apply_host_controls(scene, engine, &mut d, end)?;
+            start = end;
+        }
+        Ok((engine.run_frame(target - start)?, start))
+    }
+
     fn apply_host_controls(
         &mut self,
         scene: &Scene,
@@ -417,7 +451,16 @@ impl HostRecord {
             return Ok(None);
         };
         stages.ends.push((t, why.to_string()));
-        eprintln!("stage {:?} ended at t = {t:.4} s ({why})", stage.name);
+        let figures = stage
+            .steady
+            .as_ref()
+            .and_then(|s| stages.last_window(s.window))
+            .map(|(q, m)| format!(": discharge {q:.4e} kg/s, pore water stored {m:.4e} kg"))
+            .unwrap_or_default();
+        eprintln!(
+            "stage {:?} ended at t = {t:.4} s ({why}){figures}",
+            stage.name
+        );
         if stages.index + 1 == scene.case.stages.len() {
             return Ok(None);
         }
@@ -602,6 +645,14 @@ fn resume_host_side(
 /// The host's controls between frames, on the state `d` after the frame at time `t`: the
 /// reservoir fills its zone up to h(t), pore air that has left the soil joins the atmosphere.
 /// What they change is written into the engine; returns whether anything changed.
+/// Whether the scene has controls the host applies between frames (a reservoir, a drain, a
+/// vent).
+fn host_controls(scene: &Scene) -> bool {
+    scene.case.reservoir.is_some()
+        || !scene.case.drains.is_empty()
+        || crate::vent::scene_vents(scene)
+}
+
 fn apply_host_controls(
     scene: &Scene,
     engine: &mut dyn Engine,

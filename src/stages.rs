@@ -90,7 +90,9 @@ impl StageState {
         })
     }
 
-    /// run.json's `stages`: each entered stage's name, start, end and why it ended.
+    /// run.json's `stages`: each entered stage's name, start, end and why it ended; for the
+    /// stage in progress (or the last, ended) with a steady-seepage criterion, its last window's
+    /// discharge and the pore water stored at its end (see [`Self::last_window`]).
     pub fn to_json(&self, stages: &[Stage]) -> serde_json::Value {
         let list: Vec<serde_json::Value> = self
             .starts
@@ -98,15 +100,31 @@ impl StageState {
             .enumerate()
             .map(|(i, start)| {
                 let end = self.ends.get(i);
-                serde_json::json!({
+                let mut entry = serde_json::json!({
                     "name": stages[i].name,
                     "start": start,
                     "end": end.map(|e| e.0),
                     "ended_by": end.map(|e| e.1.clone()),
-                })
+                });
+                let window = stages[i].steady.as_ref().map(|s| s.window);
+                if let (true, Some(w)) = (i == self.index, window) {
+                    if let Some((q, stored)) = self.last_window(w) {
+                        entry["discharge"] = q.into();
+                        entry["pore_water_stored"] = stored.into();
+                    }
+                }
+                entry
             })
             .collect();
         serde_json::Value::Array(list)
+    }
+
+    /// Over the last window of `w` [s] of the stage in progress: the discharge, the water mass
+    /// leaving the domain per second [kg/s, per metre in 2-D], and the pore water stored at its
+    /// end [kg, per metre in 2-D].
+    pub fn last_window(&self, w: f64) -> Option<(f64, f64)> {
+        let t = self.monitor.last()?.0;
+        window_figures(&self.monitor, t, w).map(|(q, _, m)| (q, m))
     }
 }
 

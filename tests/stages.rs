@@ -195,6 +195,12 @@ fn bad_stage_input_is_one_clear_error() {
             "needs a face",
         ),
         (
+            "a control interval off the frames",
+            "control_interval = 0.005 ",
+            "control_interval = 0.007 ",
+            "whole periods",
+        ),
+        (
             "a window too long for max_duration",
             stage,
             "steady = { window = 0.5, tolerance = 0.02, max_duration = 0.6 }",
@@ -248,4 +254,37 @@ fn the_steady_criterion_ends_a_settled_stage_and_not_a_rising_one() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("not steady") && err.contains('%'), "{err}");
+}
+
+/// `simulation.control_interval`: the host's controls act every control period inside a frame.
+/// The Dupuit dam to 0.1 s with frames of 0.05 s and controls every 0.005 s gives the frame at
+/// 0.1 s of a run whose frames (and so controls) are 0.005 s apart, bit for bit; with the
+/// controls once a frame (no key) the drain and the reservoir act 10× less often and the frame
+/// differs.
+#[test]
+fn the_host_controls_act_every_control_period_cpu() {
+    let run = |tag: &str, edits: &[(&str, &str)]| {
+        let mut e = vec![("end_time = 6.0 ", "end_time = 0.1 ")];
+        e.extend_from_slice(edits);
+        let scene = common::case_with("dupuit_dam_2d.toml", &e);
+        let out = common::tmp_dir(&format!("control-{tag}"));
+        common::run_on("cpu-f32", &scene, &out).unwrap();
+        let last = std::fs::read_dir(out.join("frames")).unwrap().count() - 1;
+        ["x", "v", "rho", "p", "active"]
+            .map(|f| std::fs::read(out.join(format!("frames/{last:06}/{f}.npy"))).unwrap())
+    };
+    let periods = run("periods", &[]);
+    let frames = run(
+        "frames",
+        &[
+            ("frame_interval = 0.05 ", "frame_interval = 0.005 "),
+            ("control_interval = 0.005 ", "# control_interval = 0.005 "),
+        ],
+    );
+    let once = run(
+        "once",
+        &[("control_interval = 0.005 ", "# control_interval = 0.005 ")],
+    );
+    assert!(periods == frames, "control periods differ from frames");
+    assert!(periods != once, "the control period changed nothing");
 }

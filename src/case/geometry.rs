@@ -246,6 +246,14 @@ impl Scene {
         }
         out
     }
+    /// Host-control periods per frame: frame_interval / control_interval (validated whole; 1
+    /// without the key).
+    pub fn control_periods(&self) -> usize {
+        let s = &self.case.simulation;
+        s.control_interval
+            .map_or(1, |c| (s.frame_interval / c).round().max(1.0) as usize)
+    }
+
     /// The time step at rest, C·h/c [s]: an upper bound of the first steps.
     pub fn estimated_dt(&self) -> f64 {
         self.case.simulation.cfl * self.h / self.max_sound_speed()

@@ -623,6 +623,20 @@ fn validate_simulation(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     }
     finite_pos(f, "simulation.end_time", s.end_time)?;
     finite_pos(f, "simulation.frame_interval", s.frame_interval)?;
+    if let Some(ci) = s.control_interval {
+        finite_pos(f, "simulation.control_interval", ci)?;
+        let n = s.frame_interval / ci;
+        if !(n >= 1.0 - 1e-6 && (n - n.round()).abs() < 1e-6) {
+            return Err(CaseError::new(
+                f,
+                "simulation.control_interval",
+                format!(
+                    "must divide frame_interval = {} s into whole periods, got {ci} s",
+                    s.frame_interval
+                ),
+            ));
+        }
+    }
     finite_pos(f, "simulation.cfl", s.cfl)?;
     if s.cfl > 1.0 {
         return Err(CaseError::new(

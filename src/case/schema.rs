@@ -131,6 +131,10 @@ pub struct Simulation {
     pub end_time: f64,
     /// Simulated time between output frames [s].
     pub frame_interval: f64,
+    /// Period of the host's controls (the reservoir's fill, the drains, the vent) [s]: a whole
+    /// fraction of `frame_interval`. Default: `frame_interval`.
+    #[serde(default)]
+    pub control_interval: Option<f64>,
     /// Courant number C in dt = C·min(h/(c+|v|), √(h/|a|)) [-]. Default 0.2.
     #[serde(default = "default_cfl")]
     pub cfl: f64,
