@@ -438,7 +438,7 @@ fn the_density_band_stops_a_packed_or_torn_soil_particle_cpu() {
 fn the_wall_contact_keeps_seeping_water_above_the_floor_cpu() {
     for contact in [true, false] {
         let edits = [
-            ("end_time = 6.0 ", "end_time = 0.4 "),
+            ("end_time = 12.0 ", "end_time = 0.4 "),
             (
                 "density_diffusion = 0.1      # -",
                 if contact {

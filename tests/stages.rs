@@ -167,7 +167,7 @@ fn bad_stage_input_is_one_clear_error() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/dupuit_dam_2d.toml"),
     )
     .unwrap();
-    let stage = "steady = { window = 0.5, tolerance = 0.02, max_duration = 6.0 }   # s, -, s";
+    let stage = "steady = { window = 1.0, tolerance = 0.01, max_duration = 12.0 }";
     let cases: &[(&str, &str, &str, &str)] = &[
         ("a stage that never ends", stage, "", "never ends"),
         (
@@ -264,7 +264,7 @@ fn the_steady_criterion_ends_a_settled_stage_and_not_a_rising_one() {
 #[test]
 fn the_host_controls_act_every_control_period_cpu() {
     let run = |tag: &str, edits: &[(&str, &str)]| {
-        let mut e = vec![("end_time = 6.0 ", "end_time = 0.1 ")];
+        let mut e = vec![("end_time = 12.0 ", "end_time = 0.1 ")];
         e.extend_from_slice(edits);
         let scene = common::case_with("dupuit_dam_2d.toml", &e);
         let out = common::tmp_dir(&format!("control-{tag}"));
