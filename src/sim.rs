@@ -642,17 +642,18 @@ fn resume_host_side(
     Ok(())
 }
 
-/// The host's controls between frames, on the state `d` after the frame at time `t`: the
-/// reservoir fills its zone up to h(t), pore air that has left the soil joins the atmosphere.
-/// What they change is written into the engine; returns whether anything changed.
-/// Whether the scene has controls the host applies between frames (a reservoir, a drain, a
-/// vent).
+/// Whether the scene has controls the host applies between control periods (a reservoir, a
+/// drain, a vent).
 fn host_controls(scene: &Scene) -> bool {
     scene.case.reservoir.is_some()
         || !scene.case.drains.is_empty()
         || crate::vent::scene_vents(scene)
 }
 
+/// The host's controls at the end of a control period, on the state `d` reached at time `t`:
+/// the drains take out the water above their levels, the reservoir fills its zone up to h(t),
+/// pore air that has left the soil joins the atmosphere. What they change is written into the
+/// engine; returns whether anything changed.
 fn apply_host_controls(
     scene: &Scene,
     engine: &mut dyn Engine,
