@@ -460,21 +460,28 @@ fn info(case: &Path) -> Result<()> {
             );
         }
     }
+    let period = match scene.control_periods() {
+        1 => "once per frame".to_string(),
+        n => format!(
+            "every {} s, {n} times a frame",
+            scene.case.simulation.frame_interval / n as f64
+        ),
+    };
     for d in &scene.case.drains {
         println!(
-            "drain       {:?}: water above h(t) = {:?} [s, m] in x ∈ [{}, {}] m is removed once per frame",
+            "drain       {:?}: water above h(t) = {:?} [s, m] in x ∈ [{}, {}] m is removed {period}",
             d.name, d.level, d.zone.min[0], d.zone.max[0]
         );
     }
     if let Some(r) = &scene.case.reservoir {
         println!(
-            "reservoir   {} in x ∈ [{}, {}] m, level h(t) = {:?} [s, m], pool {} particles (filled once per frame)",
+            "reservoir   {} in x ∈ [{}, {}] m, level h(t) = {:?} [s, m], pool {} particles (filled {period})",
             r.material, r.zone.min[0], r.zone.max[0], r.level, r.pool
         );
     }
     if sanso::vent::scene_vents(&scene) {
         println!(
-            "vent        pore air leaving the soil (φ > {:.2}) joins the atmosphere (deactivated once per frame)",
+            "vent        pore air leaving the soil (φ > {:.2}) joins the atmosphere (deactivated {period})",
             sanso::vent::vent_porosity(&scene)
         );
     }

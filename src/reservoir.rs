@@ -1,7 +1,8 @@
 //! The level-controlled reservoir (DESIGN §2.5): between frames, the lattice columns of the
 //! reservoir's zone are filled up to the prescribed level h(t) from a pool of particles held
-//! inactive since the start (ids `Scene::pool_start..`). Host-side and once per frame, so the
-//! engines keep their single round trip per frame; the frame interval is the control period.
+//! inactive since the start (ids `Scene::pool_start..`). Host-side, once per control period
+//! (`simulation.control_interval`, by default the frame interval): each costs the GPU one round
+//! trip.
 
 use crate::case::{Reservoir, Scene};
 use crate::engine::FrameData;

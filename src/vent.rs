@@ -1,6 +1,6 @@
 //! The atmosphere vent: pore air that leaves the soil joins an atmosphere at p = 0 that is not
-//! simulated (an air material's `vent = true`). Host-side and once per frame, like the
-//! reservoir, so the engines keep their single round trip per frame.
+//! simulated (an air material's `vent = true`). Host-side and once per control period, like the
+//! reservoir.
 //!
 //! Why: without an atmosphere a particle of pore air pushed out through the soil's surface is
 //! in vacuum, where nothing holds it up; it falls back onto the surface and lies there as a

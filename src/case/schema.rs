@@ -92,10 +92,11 @@ pub struct Steady {
     pub max_duration: f64,
 }
 
-/// A level-controlled reservoir (DESIGN §2.5): at the end of every frame, the columns of `zone`
-/// whose water surface lies below the prescribed level h(t) are filled up to it from a pool of
-/// particles held inactive since the start. The level is controlled once per frame: the frame
-/// interval is the control period (a step rise happens at the first frame boundary after it).
+/// A level-controlled reservoir (DESIGN §2.5): at the end of every control period
+/// (`simulation.control_interval`, by default the frame interval), the columns of `zone` whose
+/// water surface lies below the prescribed level h(t) are filled up to it from a pool of
+/// particles held inactive since the start (a step rise happens at the first control time after
+/// it).
 /// With `remove_above` it also takes out the water above its level (a two-way level boundary).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
