@@ -564,8 +564,8 @@ impl<'a> RunJson<'a> {
             .zip(&drains.removed)
             .map(|((_, _, name), (n, m, first))| json!({"name": name, "removed": n, "removed_mass": m, "first_at": first, "units": {"removed_mass": if scene.dim == 2 { "kg/m" } else { "kg" }, "first_at": "s"}}))
             .collect();
-        let stages_json =
-            (!scene.case.stages.is_empty()).then(|| rec.stages.to_json(&scene.case.stages));
+        let stages_json = (!scene.case.stages.is_empty())
+            .then(|| rec.stages.to_json(&scene.case.stages, scene.dim));
         let vent_json = crate::vent::scene_vents(scene).then(|| {
             json!({"air_vented": vent.vented, "first_at": vent.first_at, "out_of_soil_porosity": crate::vent::vent_porosity(scene), "units": {"first_at": "s"}})
         });

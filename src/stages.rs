@@ -93,7 +93,7 @@ impl StageState {
     /// run.json's `stages`: each entered stage's name, start, end and why it ended; for the
     /// stage in progress (or the last, ended) with a steady-seepage criterion, its last window's
     /// discharge and the pore water stored at its end (see [`Self::last_window`]).
-    pub fn to_json(&self, stages: &[Stage]) -> serde_json::Value {
+    pub fn to_json(&self, stages: &[Stage], dim: u32) -> serde_json::Value {
         let list: Vec<serde_json::Value> = self
             .starts
             .iter()
@@ -111,6 +111,11 @@ impl StageState {
                     if let Some((q, stored)) = self.last_window(w) {
                         entry["discharge"] = q.into();
                         entry["pore_water_stored"] = stored.into();
+                        let per_m = if dim == 2 { " per m" } else { "" };
+                        entry["units"] = serde_json::json!({
+                            "discharge": format!("kg/s{per_m}"),
+                            "pore_water_stored": format!("kg{per_m}"),
+                        });
                     }
                 }
                 entry
