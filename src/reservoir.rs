@@ -1,4 +1,4 @@
-//! The level-controlled reservoir (DESIGN §2.5): between frames, the lattice columns of the
+//! The level-controlled reservoir (DESIGN §2.5): between control periods, the lattice columns of the
 //! reservoir's zone are filled up to the prescribed level h(t) from a pool of particles held
 //! inactive since the start (ids `Scene::pool_start..`). Host-side, once per control period
 //! (`simulation.control_interval`, by default the frame interval): each costs the GPU one round

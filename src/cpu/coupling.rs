@@ -252,7 +252,8 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
 }
 
 /// The other layer around particle i, as the drag sees it (kernel-weighted sums over the soil
-/// around a fluid particle, or the fluid around a soil particle).
+/// around a fluid particle, or the fluid around a soil particle); all zero before the sums.
+#[derive(Default)]
 struct OtherLayer<R> {
     /// ρ̄_o = Σ m_j W [kg/m³].
     rho: R,
@@ -279,16 +280,7 @@ fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLaye
     let mat_i = (info[1] & MATERIAL_MASK) as usize;
     let is_soil = phase == PHASE_SOIL;
     let s2 = p.support * p.support;
-    let mut o = OtherLayer {
-        rho: z,
-        k_sum: z,
-        weight: z,
-        momentum: [z; 3],
-        force: [z; 3],
-        fixed: false,
-        into_soil: [z; 3],
-        porosity_sum: z,
-    };
+    let mut o = OtherLayer::<R>::default();
     for_each_neighbour(p, s, i, |j| {
         let r = pair_vector(p, &s.pos[i], &s.pos[j]);
         let r2 = dot3(r, r);
