@@ -1,5 +1,6 @@
-// Cell of each particle and the count of each cell. A particle outside the grid is
-// deactivated for good and counted in the sentinel cell. Twin: cpu::grid::grid_count.
+// Cell of each particle, the count of each cell and its count of fluid and soil particles
+// (which the walls' loops read). A particle outside the grid is deactivated for good and
+// counted in the sentinel cell. Twin: cpu::grid::grid_count.
 //#include params.wgsl
 //#include grid.wgsl
 
@@ -8,6 +9,7 @@
 @group(0) @binding(3) var<storage, read_write> cell_of: array<u32>;
 @group(0) @binding(4) var<storage, read_write> cell_count: array<atomic<u32>>;
 @group(0) @binding(5) var<storage, read_write> clock: Clock;
+@group(0) @binding(6) var<storage, read_write> cell_mobile: array<atomic<u32>>;
 
 fn finite3(x: vec3<f32>) -> bool {
     let b = bitcast<vec3<u32>>(x) & vec3<u32>(0x7f800000u);
@@ -24,6 +26,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let c = cell_coords(pos[i].xyz);
         if c.w == 1 {
             cell = cell_index(vec3<u32>(c.xyz));
+            if phase_bits(inf) != PHASE_WALL { atomicAdd(&cell_mobile[cell], 1u); }
         } else {
             info[i] = vec2<u32>(inf.x, inf.y | INACTIVE);
             // Leaving the grid is allowed; a non-finite position is a numerical failure.

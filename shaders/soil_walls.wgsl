@@ -7,6 +7,7 @@
 //#include kernel.wgsl
 //#include grid.wgsl
 //#include neighbours.wgsl
+//#include wall_neighbours.wgsl
 //#include soil.wgsl
 
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
@@ -16,6 +17,7 @@
 @group(0) @binding(5) var<storage, read_write> pres: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> stress_a: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> stress_b: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> cell_mobile: array<u32>;
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -44,7 +46,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         for (var oy = -ry; oy <= ry; oy++) {
             // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
             for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(c, oy, oz, part);
+                let range = mobile_row_range(c, oy, oz, part);
                 for (var j = range.x; j < range.y; j++) {
                 let r = pair_vector(xi, pos[j].xyz);
                 let r2 = dot(r, r);

@@ -133,16 +133,28 @@ fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Ve
             d("pos.xyz", rel4(&gpu.pos, &cpu.pos, 0..3), TOL_LOCAL),
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
         ],
-        Pass::GridClear => vec![d(
-            "cell_count",
-            mismatch(&gpu.cell_count, &cpu.cell_count),
-            0.0,
-        )],
+        Pass::GridClear => vec![
+            d(
+                "cell_count",
+                mismatch(&gpu.cell_count, &cpu.cell_count),
+                0.0,
+            ),
+            d(
+                "cell_mobile",
+                mismatch(&gpu.cell_mobile, &cpu.cell_mobile),
+                0.0,
+            ),
+        ],
         Pass::GridCount => vec![
             d("cell_of", mismatch(&gpu.cell_of, &cpu.cell_of), 0.0),
             d(
                 "cell_count",
                 mismatch(&gpu.cell_count, &cpu.cell_count),
+                0.0,
+            ),
+            d(
+                "cell_mobile",
+                mismatch(&gpu.cell_mobile, &cpu.cell_mobile),
                 0.0,
             ),
             d("info", mismatch(&gpu.info, &cpu.info), 0.0),

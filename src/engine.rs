@@ -46,6 +46,9 @@ pub struct Snapshot {
     pub dt_cand: Vec<f32>,
     pub cell_of: Vec<u32>,
     pub cell_count: Vec<u32>,
+    /// Fluid and soil particles of each cell (`n_cells + 1` entries, the sentinel's 0): a
+    /// wall's loops skip the cells that hold none.
+    pub cell_mobile: Vec<u32>,
     pub cell_start: Vec<u32>,
     pub block_sums: Vec<u32>,
     pub sorted: Vec<u32>,

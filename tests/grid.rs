@@ -10,7 +10,8 @@ use sanso::cpu::CpuEngine;
 use sanso::effects::Pass;
 use sanso::engine::{Engine, Snapshot};
 use sanso::gpu::GpuEngine;
-use sanso::model::{Constants, INACTIVE};
+use sanso::model::{phase_bits, Constants, INACTIVE};
+use sanso::physics::PHASE_WALL;
 use std::path::Path;
 
 /// A water scene of `n` particles at the given positions in a box [0, size]².
@@ -91,6 +92,7 @@ fn check_definition(scene: &Scene, s: &Snapshot) {
         acc += hist[k];
     }
     assert_eq!(s.cell_start[nc + 1], n as u32);
+    check_mobile_counts(s);
     // After reorder: a permutation, sorted by (cell, id).
     let mut seen = vec![false; n];
     let mut last = (0usize, 0u32);
@@ -131,6 +133,7 @@ fn compare(scene: &Scene) {
 
 fn compare_gpu(c: &Snapshot, g: Snapshot) {
     assert_eq!(g.cell_start, c.cell_start, "cell_start");
+    assert_eq!(g.cell_mobile, c.cell_mobile, "cell_mobile");
     let active = c.cell_start[c.cell_start.len() - 2] as usize;
     assert_eq!(g.sorted[..active], c.sorted[..active], "sorted");
     assert_eq!(g.info[..active], c.info[..active], "info");
@@ -196,4 +199,96 @@ fn empty_cells_between_clusters_and_particles_outside() {
 fn a_million_particles_and_many_scan_blocks() {
     // 10 m box, cells of 2h = 0.026 m: 385² ≈ 148 000 cells, 580 scan blocks.
     compare(&scene_at(10.0, &random(1_000_000, 10.0, 42)));
+}
+
+/// `cell_mobile` is, cell by cell, the number of fluid and soil particles the cell holds (after
+/// the reorder, its slot range), and 0 in the sentinel cell.
+fn check_mobile_counts(s: &Snapshot) {
+    let nc = s.cell_mobile.len() - 1;
+    for k in 0..nc {
+        let (lo, hi) = (s.cell_start[k] as usize, s.cell_start[k + 1] as usize);
+        let mobile = (lo..hi)
+            .filter(|&j| phase_bits(s.info[j][1]) != PHASE_WALL)
+            .count() as u32;
+        assert_eq!(s.cell_mobile[k], mobile, "cell_mobile[{k}]");
+    }
+    assert_eq!(s.cell_mobile[nc], 0, "the sentinel cell's cell_mobile");
+}
+
+/// A wall's walk (`walk_cell_rows` with `mobile_only`, the twin of `mobile_row_range` that
+/// fluid_pressure.wgsl and soil_walls.wgsl use) visits, for every wall, exactly the fluid and
+/// soil particles within the support that the full walk visits, in the same order, and skips
+/// the cells that hold only walls. The control: the full walk of the same walls reads several
+/// times the slots. The GPU's trimmed loops are checked against the CPU twins' outputs in
+/// tests/gpu_cpu.rs; this test checks the counts on both engines.
+#[test]
+fn a_walls_walk_skips_only_the_cells_without_fluid_or_soil() {
+    use sanso::cpu::grid::walk_cell_rows;
+    for (file, spacing) in [
+        ("dam_break_2d.toml", None),
+        ("levee_dry_air_2d.toml", Some("0.02")),
+        ("levee_3d.toml", Some("0.025")),
+    ] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cases")
+            .join(file);
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        if let Some(sp) = spacing {
+            let at = text.find("\nspacing = ").expect("a spacing key");
+            let end = at + 1 + text[at + 1..].find('\n').unwrap();
+            text.replace_range(at..end, &format!("\nspacing = {sp}"));
+        }
+        let case = parse_case(&text, &path).unwrap();
+        let scene = build_scene(&case, &path).unwrap();
+        let mut cpu = CpuEngine::<f32>::new(&scene);
+        let snap = run_grid(&mut cpu);
+        check_mobile_counts(&snap);
+        if let Some(ctx) = common::gpu() {
+            let mut gpu = GpuEngine::new(ctx, &scene).unwrap();
+            compare_gpu(&snap, run_grid(&mut gpu));
+        }
+        let (p, st) = (&cpu.params, &cpu.state);
+        let s2 = p.support * p.support;
+        let (mut walls, mut idle, mut full_slots, mut trimmed_slots) = (0, 0, 0usize, 0usize);
+        for i in 0..st.pos.len() {
+            if phase_bits(st.info[i][1]) != PHASE_WALL || st.info[i][1] & INACTIVE != 0 {
+                continue;
+            }
+            walls += 1;
+            let near = |mobile_only: bool, slots_read: &mut usize| {
+                let mut v = vec![];
+                walk_cell_rows(p, st, i, mobile_only, |slots| {
+                    *slots_read += slots.len();
+                    for j in slots {
+                        let d = sanso::cpu::grid::pair_vector(p, &st.pos[i], &st.pos[j]);
+                        let mobile = phase_bits(st.info[j][1]) != PHASE_WALL;
+                        if mobile && sanso::cpu::grid::dot3(d, d) < s2 {
+                            v.push(j);
+                        }
+                    }
+                });
+                v
+            };
+            let full = near(false, &mut full_slots);
+            let before = trimmed_slots;
+            let trimmed = near(true, &mut trimmed_slots);
+            assert_eq!(
+                trimmed, full,
+                "{file}: wall slot {i}'s fluid and soil neighbours"
+            );
+            idle += (trimmed_slots == before) as usize;
+        }
+        eprintln!(
+            "{file}: {walls} walls, {idle} read no slot; slots read {trimmed_slots} against \
+             {full_slots} by the full walk"
+        );
+        assert!(
+            idle > 0 && idle < walls,
+            "{file}: {idle} of {walls} walls idle"
+        );
+        assert!(
+            2 * trimmed_slots < full_slots,
+            "{file}: the trimmed walk reads {trimmed_slots} slots against {full_slots}"
+        );
+    }
 }

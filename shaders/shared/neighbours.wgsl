@@ -2,10 +2,10 @@
 // cpu::grid::for_each_neighbour. Usage:
 //   for oz in −neighbour_reach_z()…, oy in −reach…reach, part in 0..2: range = neighbour_row_range(…)
 
-// Slots [x, y) of the cells of one row of the neighbourhood of cell c: the row at offsets
-// (oy, oz), cells c.x − reach … c.x + reach, which are adjacent in the sorted order except across
-// a periodic seam in x, where the row splits in two (`part` 0 and 1). Empty outside the grid.
-fn neighbour_row_range(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+// Cells [x, y) of one row of the neighbourhood of cell c: the row at offsets (oy, oz), cells
+// c.x − reach … c.x + reach, which are adjacent in the sorted order except across a periodic
+// seam in x, where the row splits in two (`part` 0 and 1). Empty outside the grid.
+fn neighbour_row_cells(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
     let dims = vec3<i32>(params.grid_dims.xyz);
     var y = i32(c.y) + oy;
     var z = i32(c.z) + oz;
@@ -29,7 +29,14 @@ fn neighbour_row_range(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
         lo = max(lo, 0);
         hi = min(hi, dims.x - 1);
     }
-    return vec2<u32>(cell_start[row + u32(lo)], cell_start[row + u32(hi) + 1u]);
+    return vec2<u32>(row + u32(lo), row + u32(hi) + 1u);
+}
+
+// Slots [x, y) of the particles of those cells.
+fn neighbour_row_range(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let cells = neighbour_row_cells(c, oy, oz, part);
+    if cells.x == cells.y { return vec2<u32>(0u, 0u); }
+    return vec2<u32>(cell_start[cells.x], cell_start[cells.y]);
 }
 
 // Rows of the neighbourhood along z: none beyond the plane in 2-D.

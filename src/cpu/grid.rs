@@ -32,10 +32,12 @@ pub fn cell_index<R: Real>(p: &Params<R>, c: [u32; 3]) -> u32 {
 
 pub fn grid_clear<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     s.cell_count.iter_mut().for_each(|c| *c = 0);
+    s.cell_mobile.iter_mut().for_each(|c| *c = 0);
 }
 
 /// Cell of every particle; a particle outside the grid is deactivated for good and goes to
-/// the sentinel cell `n_cells`.
+/// the sentinel cell `n_cells`. `cell_mobile` counts each cell's fluid and soil particles: a
+/// wall's loops read only those, and skip the cells that hold none.
 pub fn grid_count<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let n_cells = p.n_cells;
     for i in 0..s.pos.len() {
@@ -54,6 +56,9 @@ pub fn grid_count<R: Real>(p: &Params<R>, s: &mut State<R>) {
         }
         s.cell_of[i] = cell;
         s.cell_count[cell as usize] += 1;
+        if cell < n_cells && phase_bits(s.info[i][1]) != PHASE_WALL {
+            s.cell_mobile[cell as usize] += 1;
+        }
     }
 }
 
@@ -174,7 +179,7 @@ impl NeighbourList {
                     // soil neighbours: its list leaves the walls out, and a wall far from both
                     // has none.
                     let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
-                    walk_cell_rows(p, s, i, |slots| {
+                    walk_cell_rows(p, s, i, wall_i, |slots| {
                         if len + slots.len() > index.len() {
                             index.resize((2 * index.len()).max(len + slots.len()), 0);
                         }
@@ -259,12 +264,16 @@ pub fn for_each_neighbour<R: Real>(
 
 /// Visit the slot ranges of the (2·CELL_REACH + 1)^dim cells around particle `i`'s cell, in the
 /// fixed order of the shaders' neighbour loops (z, y outer; one contiguous slot range per row
-/// of cells, two across a periodic seam).
+/// of cells, two across a periodic seam). With `mobile_only` (a wall's walk) each range is
+/// trimmed to the cells from the first to the last that hold fluid or soil (`cell_mobile`), as
+/// `mobile_row_range` in shaders/shared/wall_neighbours.wgsl does: the same fluid and soil
+/// neighbours in the same order, without the wall-only cells.
 #[inline(always)]
 pub fn walk_cell_rows<R: Real>(
     p: &Params<R>,
     s: &State<R>,
     i: usize,
+    mobile_only: bool,
     mut f: impl FnMut(std::ops::Range<usize>),
 ) {
     let Some(c) = cell_coords(p, &s.pos[i]) else {
@@ -304,7 +313,18 @@ pub fn walk_cell_rows<R: Real>(
                 if b < a {
                     continue;
                 }
-                let (a, b) = (row + a as usize, row + b as usize + 1);
+                let (mut a, mut b) = (row + a as usize, row + b as usize + 1);
+                if mobile_only {
+                    while a < b && s.cell_mobile[a] == 0 {
+                        a += 1;
+                    }
+                    while b > a && s.cell_mobile[b - 1] == 0 {
+                        b -= 1;
+                    }
+                    if a == b {
+                        continue;
+                    }
+                }
                 f(s.cell_start[a] as usize..s.cell_start[b] as usize);
             }
         }

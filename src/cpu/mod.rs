@@ -171,6 +171,8 @@ pub struct State<R> {
     pub dt_cand: Vec<R>,
     pub cell_of: Vec<u32>,
     pub cell_count: Vec<u32>,
+    /// Fluid and soil particles of each cell (see `grid::grid_count`).
+    pub cell_mobile: Vec<u32>,
     pub cell_start: Vec<u32>,
     pub block_sums: Vec<u32>,
     pub sorted: Vec<u32>,
@@ -277,6 +279,7 @@ impl<R: Real> State<R> {
             dt_cand: vec![R::zero(); n],
             cell_of: vec![0; n],
             cell_count: vec![0; nc + 1],
+            cell_mobile: vec![0; nc + 1],
             cell_start: vec![0; nc + 2],
             block_sums: vec![0; blocks],
             sorted: vec![0; n],
@@ -438,6 +441,7 @@ impl<R: Real> CpuEngine<R> {
             dt_cand: s.dt_cand.iter().map(|x| f(*x)).collect(),
             cell_of: s.cell_of.clone(),
             cell_count: s.cell_count.clone(),
+            cell_mobile: s.cell_mobile.clone(),
             cell_start: s.cell_start.clone(),
             block_sums: s.block_sums.clone(),
             sorted: s.sorted.clone(),
@@ -530,6 +534,7 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.rho_new = sn.rho_new.iter().map(|x| l(*x)).collect();
         s.cell_of = sn.cell_of.clone();
         s.cell_count = sn.cell_count.clone();
+        s.cell_mobile = sn.cell_mobile.clone();
         s.cell_start = sn.cell_start.clone();
         s.block_sums = sn.block_sums.clone();
         s.sorted = sn.sorted.clone();

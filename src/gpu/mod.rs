@@ -137,6 +137,8 @@ struct Buffers {
     dt_cand: wgpu::Buffer,
     cell_of: wgpu::Buffer,
     cell_count: wgpu::Buffer,
+    /// Fluid and soil particles of each cell, for the walls' loops.
+    cell_mobile: wgpu::Buffer,
     cell_start: wgpu::Buffer,
     block_sums: wgpu::Buffer,
     sorted: wgpu::Buffer,
@@ -169,19 +171,67 @@ pub struct GpuEngine {
     cancel: crate::cancel::Cancel,
 }
 
-/// Bytes of GPU memory per particle and per grid cell (persistent buffers): pos, vel, info and
-/// their scratch copies, acc, pres, rho_new, dt_cand, cell_of, sorted.
-pub const BYTES_PER_PARTICLE: u64 = 16 * 2 + 8 + 40 + 16 * 2 + 4 * 4;
-/// Extra bytes per particle in scenes with soil: the stress pair.
-pub const BYTES_PER_PARTICLE_SOIL: u64 = 16 * 2;
-/// Extra bytes per particle in coupled scenes (soil and water): porosity, acc_eff, rho_lo.
-pub const BYTES_PER_PARTICLE_COUPLED: u64 = 4 + 16 + 4;
-/// Extra bytes per particle in scenes that run `fluid_density_gradient` (Antuono's δ-SPH, or
-/// coupling): the packed gradient and porosity.
-pub const BYTES_PER_PARTICLE_DENSITY_GRADIENT: u64 = 16;
-/// Extra bytes per particle where air and soil share the domain: the saturation.
-pub const BYTES_PER_PARTICLE_UNSATURATED: u64 = 4;
-pub const BYTES_PER_CELL: u64 = 8;
+/// Bytes of GPU memory per grid cell (cell_count, cell_mobile, cell_start).
+pub const BYTES_PER_CELL: u64 = 12;
+
+/// The size of each storage buffer of a scene [bytes] (before the 16-byte minimum of a stub):
+/// particle arrays hold n elements, or none where the scene never uses them (soil, coupling,
+/// saturation, density-gradient fields); cell arrays n_cells + 1 (+ 2 for the scan's ends).
+/// The engine allocates from it, and the roofline of `sanso bench --roofline` reads it.
+pub fn buffer_bytes(c: &Constants, b: Buf) -> u64 {
+    let n = c.n_particles as u64;
+    let cells = c.n_cells() as u64;
+    let soil = c
+        .materials
+        .iter()
+        .any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
+    let on = |yes: bool, bytes: u64| if yes { bytes } else { 0 };
+    match b {
+        Buf::Clock => std::mem::size_of::<Clock>() as u64,
+        Buf::Args => 48,
+        Buf::Pos | Buf::Vel | Buf::PosTmp | Buf::VelTmp | Buf::Acc | Buf::Pres => 16 * n,
+        Buf::Info | Buf::InfoTmp => 8 * n,
+        Buf::StressA | Buf::StressB => on(soil, 16 * n),
+        Buf::Porosity | Buf::RhoLo => on(c.coupled, 4 * n),
+        Buf::AccEff => on(c.coupled, 16 * n),
+        Buf::KickAcc => buffer_bytes(c, if c.coupled { Buf::AccEff } else { Buf::Acc }),
+        Buf::Saturation => on(c.unsaturated, 4 * n),
+        Buf::DensityGradient => on(c.runs_density_gradient(), 16 * n),
+        Buf::RhoNew | Buf::DtCand | Buf::CellOf | Buf::Sorted => 4 * n,
+        Buf::CellCount | Buf::CellMobile => 4 * (cells + 1),
+        Buf::CellStart => 4 * (cells + 2),
+        Buf::BlockSums => 4 * (cells + 1).div_ceil(crate::model::SCAN_BLOCK as u64),
+    }
+}
+
+/// The engine's buffers, each once (`KickAcc` is `Acc` or `AccEff`).
+const ALLOCATED: [Buf; 25] = [
+    Buf::Clock,
+    Buf::Args,
+    Buf::Pos,
+    Buf::Vel,
+    Buf::Info,
+    Buf::PosTmp,
+    Buf::VelTmp,
+    Buf::InfoTmp,
+    Buf::Acc,
+    Buf::AccEff,
+    Buf::Pres,
+    Buf::StressA,
+    Buf::StressB,
+    Buf::Porosity,
+    Buf::Saturation,
+    Buf::RhoLo,
+    Buf::DensityGradient,
+    Buf::RhoNew,
+    Buf::DtCand,
+    Buf::CellOf,
+    Buf::CellCount,
+    Buf::CellMobile,
+    Buf::CellStart,
+    Buf::BlockSums,
+    Buf::Sorted,
+];
 
 /// Storage buffers per stage the split layout needs at most (the widest stage, soil_stress,
 /// binds 12 once its five particle arrays are split).
@@ -242,29 +292,30 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
     Ok(())
 }
 
-/// GPU memory per particle of a scene [bytes]: the buffers its stages use.
+/// GPU memory per particle of a scene [bytes]: its particle arrays.
 pub fn bytes_per_particle(c: &Constants) -> u64 {
-    let soil = c
-        .materials
+    let n = (c.n_particles as u64).max(1);
+    let per_cell = [
+        Buf::CellCount,
+        Buf::CellMobile,
+        Buf::CellStart,
+        Buf::BlockSums,
+    ];
+    ALLOCATED
         .iter()
-        .any(|m| m.phase == crate::case::geometry::PHASE_SOIL);
-    let extra = |on: bool, b: u64| if on { b } else { 0 };
-    BYTES_PER_PARTICLE
-        + extra(soil, BYTES_PER_PARTICLE_SOIL)
-        + extra(c.coupled, BYTES_PER_PARTICLE_COUPLED)
-        + extra(c.unsaturated, BYTES_PER_PARTICLE_UNSATURATED)
-        + extra(
-            c.runs_density_gradient(),
-            BYTES_PER_PARTICLE_DENSITY_GRADIENT,
-        )
+        .filter(|b| !per_cell.contains(b) && !matches!(b, Buf::Clock | Buf::Args))
+        .map(|&b| buffer_bytes(c, b))
+        .sum::<u64>()
+        / n
 }
 
 /// GPU memory a scene needs [bytes].
 pub fn memory_estimate(c: &Constants) -> u64 {
-    c.n_particles as u64 * bytes_per_particle(c)
-        + (c.n_cells() as u64 + 2) * BYTES_PER_CELL
+    ALLOCATED
+        .iter()
+        .map(|&b| buffer_bytes(c, b).max(16))
+        .sum::<u64>()
         + std::mem::size_of::<SimParams>() as u64
-        + 128
 }
 
 impl GpuEngine {
@@ -324,60 +375,46 @@ impl GpuEngine {
             }
             _ => storage(label, count * 16),
         };
-        let soil_n = if consts
-            .materials
-            .iter()
-            .any(|m| m.phase == crate::case::geometry::PHASE_SOIL)
-        {
-            n64
-        } else {
-            0
-        };
+        let size = |b: Buf| buffer_bytes(&consts, b);
         let buf = Buffers {
             params: d.create_buffer_init(&wgpu::util::BufferInitDescriptor {
                 label: Some("params"),
                 contents: bytemuck::bytes_of(&params),
                 usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             }),
-            clock: storage("clock", std::mem::size_of::<Clock>() as u64),
+            clock: storage("clock", size(Buf::Clock)),
             args: d.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("args"),
-                size: 48,
+                size: size(Buf::Args),
                 usage: wgpu::BufferUsages::STORAGE
                     | wgpu::BufferUsages::INDIRECT
                     | wgpu::BufferUsages::COPY_DST
                     | wgpu::BufferUsages::COPY_SRC,
                 mapped_at_creation: false,
             }),
-            pos: storage4("pos", n64),
-            vel: storage4("vel", n64),
-            info: storage("info", n64 * 8),
-            pos_tmp: storage4("pos_tmp", n64),
-            vel_tmp: storage4("vel_tmp", n64),
-            info_tmp: storage("info_tmp", n64 * 8),
-            acc: storage4("acc", n64),
-            pres: storage4("pres", n64),
-            stress_a: storage4("stress_a", soil_n),
-            stress_b: storage4("stress_b", soil_n),
-            porosity: storage("porosity", if consts.coupled { n64 * 4 } else { 0 }),
-            saturation: storage("saturation", if consts.unsaturated { n64 * 4 } else { 0 }),
-            acc_eff: storage4("acc_eff", if consts.coupled { n64 } else { 0 }),
-            rho_lo: storage("rho_lo", if consts.coupled { n64 * 4 } else { 0 }),
-            density_gradient: storage4(
-                "density_gradient",
-                if consts.runs_density_gradient() {
-                    n64
-                } else {
-                    0
-                },
-            ),
-            rho_new: storage("rho_new", n64 * 4),
-            dt_cand: storage("dt_cand", n64 * 4),
-            cell_of: storage("cell_of", n64 * 4),
-            cell_count: storage("cell_count", (n_cells as u64 + 1) * 4),
-            cell_start: storage("cell_start", (n_cells as u64 + 2) * 4),
-            block_sums: storage("block_sums", n_blocks as u64 * 4),
-            sorted: storage("sorted", n64 * 4),
+            pos: storage4("pos", size(Buf::Pos) / 16),
+            vel: storage4("vel", size(Buf::Vel) / 16),
+            info: storage("info", size(Buf::Info)),
+            pos_tmp: storage4("pos_tmp", size(Buf::PosTmp) / 16),
+            vel_tmp: storage4("vel_tmp", size(Buf::VelTmp) / 16),
+            info_tmp: storage("info_tmp", size(Buf::InfoTmp)),
+            acc: storage4("acc", size(Buf::Acc) / 16),
+            pres: storage4("pres", size(Buf::Pres) / 16),
+            stress_a: storage4("stress_a", size(Buf::StressA) / 16),
+            stress_b: storage4("stress_b", size(Buf::StressB) / 16),
+            porosity: storage("porosity", size(Buf::Porosity)),
+            saturation: storage("saturation", size(Buf::Saturation)),
+            acc_eff: storage4("acc_eff", size(Buf::AccEff) / 16),
+            rho_lo: storage("rho_lo", size(Buf::RhoLo)),
+            density_gradient: storage4("density_gradient", size(Buf::DensityGradient) / 16),
+            rho_new: storage("rho_new", size(Buf::RhoNew)),
+            dt_cand: storage("dt_cand", size(Buf::DtCand)),
+            cell_of: storage("cell_of", size(Buf::CellOf)),
+            cell_count: storage("cell_count", size(Buf::CellCount)),
+            cell_mobile: storage("cell_mobile", size(Buf::CellMobile)),
+            cell_start: storage("cell_start", size(Buf::CellStart)),
+            block_sums: storage("block_sums", size(Buf::BlockSums)),
+            sorted: storage("sorted", size(Buf::Sorted)),
         };
         let split_hi = split_hi.into_inner();
         let passes = step_passes(scene);
@@ -450,6 +487,7 @@ impl GpuEngine {
             Buf::DtCand => &b.dt_cand,
             Buf::CellOf => &b.cell_of,
             Buf::CellCount => &b.cell_count,
+            Buf::CellMobile => &b.cell_mobile,
             Buf::CellStart => &b.cell_start,
             Buf::BlockSums => &b.block_sums,
             Buf::Sorted => &b.sorted,
@@ -984,6 +1022,7 @@ impl Engine for GpuEngine {
             &b.rho_lo,
             &b.saturation,
             &b.density_gradient,
+            &b.cell_mobile,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -1026,6 +1065,7 @@ impl Engine for GpuEngine {
             } else {
                 vec![[0.0, 0.0, 0.0, 1.0]; n]
             },
+            cell_mobile: cast_vec(&raw[21], nc + 1),
         })
     }
 
@@ -1040,6 +1080,7 @@ impl Engine for GpuEngine {
         self.put(&b.rho_new, 0, bytemuck::cast_slice(&s.rho_new));
         self.put(&b.cell_of, 0, bytemuck::cast_slice(&s.cell_of));
         self.put(&b.cell_count, 0, bytemuck::cast_slice(&s.cell_count));
+        self.put(&b.cell_mobile, 0, bytemuck::cast_slice(&s.cell_mobile));
         self.put(&b.cell_start, 0, bytemuck::cast_slice(&s.cell_start));
         self.put(&b.block_sums, 0, bytemuck::cast_slice(&s.block_sums));
         self.put(&b.sorted, 0, bytemuck::cast_slice(&s.sorted));

@@ -16,6 +16,10 @@ pub const SHARED: &[(&str, &str)] = &[
         "neighbours.wgsl",
         include_str!("../../shaders/shared/neighbours.wgsl"),
     ),
+    (
+        "wall_neighbours.wgsl",
+        include_str!("../../shaders/shared/wall_neighbours.wgsl"),
+    ),
     ("eos.wgsl", include_str!("../../shaders/shared/eos.wgsl")),
     (
         "dispatch.wgsl",

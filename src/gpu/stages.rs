@@ -51,6 +51,9 @@ pub enum Buf {
     DtCand,
     CellOf,
     CellCount,
+    /// Fluid and soil particles of each cell (counted by `grid_count`), which the walls'
+    /// loops read to skip the cells that hold only walls.
+    CellMobile,
     CellStart,
     BlockSums,
     Sorted,
@@ -80,6 +83,7 @@ impl Buf {
             DtCand => "dt_cand",
             CellOf => "cell_of",
             CellCount => "cell_count",
+            CellMobile => "cell_mobile",
             CellStart => "cell_start",
             BlockSums => "block_sums",
             Sorted => "sorted",
@@ -99,7 +103,7 @@ impl Buf {
             Info => &["array<vec2<u32>>"],
             Porosity | Saturation | RhoLo | RhoNew | DtCand => &["array<f32>"],
             CellOf | CellStart | BlockSums | Sorted => &["array<u32>"],
-            CellCount => &["array<u32>", "array<atomic<u32>>"],
+            CellCount | CellMobile => &["array<u32>", "array<atomic<u32>>"],
             // Scratch space of the reorders' gathers, each of one element size.
             PosTmp | VelTmp => &["array<vec4<f32>>"],
             InfoTmp => &["array<vec2<u32>>"],
@@ -142,7 +146,11 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
             &["main"],
             Dispatch::Particles,
         ),
-        Pass::GridClear => (&[(CellCount, ReadWrite)], &["main"], Dispatch::Cells),
+        Pass::GridClear => (
+            &[(CellCount, ReadWrite), (CellMobile, ReadWrite)],
+            &["main"],
+            Dispatch::Cells,
+        ),
         Pass::GridCount => (
             &[
                 (Pos, Read),
@@ -150,6 +158,7 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (CellOf, ReadWrite),
                 (CellCount, ReadWrite),
                 (Clock, ReadWrite),
+                (CellMobile, ReadWrite),
             ],
             &["main"],
             Dispatch::Particles,
@@ -231,6 +240,7 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (Pres, ReadWrite),
                 (Porosity, Read),
                 (Clock, ReadWrite),
+                (CellMobile, Read),
             ],
             &["main"],
             Dispatch::Particles,
@@ -312,6 +322,7 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (Pres, ReadWrite),
                 (StressA, ReadWrite),
                 (StressB, ReadWrite),
+                (CellMobile, Read),
             ],
             &["main"],
             Dispatch::Particles,
