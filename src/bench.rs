@@ -179,8 +179,10 @@ pub fn run_bench(
     steps: usize,
     adapter: Option<&str>,
     engines: &[BenchEngine],
+    roofline: Option<crate::roofline::Machine>,
 ) -> Result<()> {
     let mut rows = vec![];
+    let mut ceilings = vec![];
     for &n in sizes {
         let scene = dam_break(setup, n)?;
         eprintln!(
@@ -211,6 +213,12 @@ pub fn run_bench(
             scene.spacing
         );
         let np = scene.n();
+        if let Some(m) = roofline {
+            let costs = crate::roofline::roofline(&scene)?;
+            println!("\nRoofline, {np} particles (bytes and operations per particle per step):\n");
+            println!("{}", crate::roofline::roofline_table(&costs, m));
+            ceilings.push((np, crate::roofline::ceiling(&costs, m)));
+        }
         let mut cpu = CpuEngine::<f32>::new(&scene);
         cpu.prime()?;
         let pairs = interactions(&cpu) as f64;
@@ -249,11 +257,19 @@ pub fn run_bench(
         }
     }
     println!();
-    println!("| engine | particles | steps | wall s | particle-steps/s | interactions/s | GPU B/particle |");
-    println!("|---|---:|---:|---:|---:|---:|---:|");
+    println!("| engine | particles | steps | wall s | particle-steps/s | interactions/s | GPU B/particle |{}", if roofline.is_some() { " of the ceiling |" } else { "" });
+    println!(
+        "|---|---:|---:|---:|---:|---:|---:|{}",
+        if roofline.is_some() { "---:|" } else { "" }
+    );
     for r in &rows {
+        let of_ceiling = ceilings
+            .iter()
+            .find(|c| c.0 == r.particles)
+            .map(|c| format!(" {:.2e} |", r.particle_steps_per_s / c.1))
+            .unwrap_or_default();
         println!(
-            "| {} | {} | {} | {:.2} | {:.3e} | {:.3e} | {} |",
+            "| {} | {} | {} | {:.2} | {:.3e} | {:.3e} | {} |{of_ceiling}",
             r.engine,
             r.particles,
             r.steps,

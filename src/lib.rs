@@ -23,6 +23,7 @@ pub mod model;
 pub mod output;
 pub mod physics;
 pub mod reservoir;
+pub mod roofline;
 pub mod sim;
 pub mod stages;
 pub mod study;

@@ -165,6 +165,18 @@ enum Command {
         /// scaled to each size; --dim is then the case's.
         #[arg(long)]
         case: Option<PathBuf>,
+        /// Print each size's roofline first: per pass the bytes it moves at least, the
+        /// neighbours it walks and its f32 arithmetic, and the step's ceilings on a GPU of
+        /// --bandwidth and --flops; each engine's throughput is then also given as a fraction
+        /// of the ceiling.
+        #[arg(long)]
+        roofline: bool,
+        /// Memory bandwidth of the roofline's GPU [bytes/s] (an H100 SXM's by default).
+        #[arg(long, default_value_t = sanso::roofline::H100.bandwidth)]
+        bandwidth: f64,
+        /// f32 throughput of the roofline's GPU [operations/s] (an H100 SXM's by default).
+        #[arg(long, default_value_t = sanso::roofline::H100.flops)]
+        flops: f64,
     },
     /// Numerical studies against the verification references (see docs/ACCURACY.md).
     Study {
@@ -615,6 +627,9 @@ fn real_main() -> Result<()> {
             soil,
             coupled,
             case,
+            roofline,
+            bandwidth,
+            flops,
         } => {
             if dim != 2 && dim != 3 {
                 bail!("--dim must be 2 or 3");
@@ -641,7 +656,11 @@ fn real_main() -> Result<()> {
                     .map(|e| sanso::bench::BenchEngine::parse(e))
                     .collect::<Result<Vec<_>>>()?
             };
-            sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), &engines)
+            if !(bandwidth > 0.0 && flops > 0.0) {
+                bail!("--bandwidth and --flops must be positive, got {bandwidth} and {flops}");
+            }
+            let machine = roofline.then_some(sanso::roofline::Machine { bandwidth, flops });
+            sanso::bench::run_bench(&setup, &sizes, steps, adapter.as_deref(), &engines, machine)
                 .context("benchmark")?;
         }
         Command::Study {

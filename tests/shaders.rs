@@ -336,3 +336,57 @@ fn the_gpu_cpu_comparison_covers_what_each_stage_writes() {
     }
     assert!(problems.is_empty(), "{}", problems.join("\n"));
 }
+
+/// The roofline's arithmetic count (`sanso::roofline::module_ops`) against a count by hand, on
+/// a stage-shaped module: a neighbour loop four deep, a vector difference, a dot, a square root,
+/// a called kernel and a compound sum, and integer loop counters that are not f32 work.
+#[test]
+fn the_roofline_counts_f32_operations_as_written() {
+    let src = r#"
+@group(0) @binding(0) var<storage, read_write> out: array<vec4<f32>>;
+fn w(q: f32) -> f32 { return q * q * (1.0 - q); }
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>) {
+    var s = vec3<f32>(0.0);
+    let x = out[gid.x].xyz * 2.0;
+    for (var oz = -1; oz <= 1; oz++) {
+        for (var oy = -1; oy <= 1; oy++) {
+            for (var part = 0u; part < 2u; part++) {
+                for (var j = 0u; j < 8u; j++) {
+                    let r = x - out[j].xyz;
+                    let r2 = dot(r, r);
+                    s += r * w(sqrt(r2));
+                }
+            }
+        }
+    }
+    out[gid.x] = vec4<f32>(s, 0.0);
+}
+"#;
+    let module = naga::front::wgsl::parse_str(src).unwrap();
+    let ops = sanso::roofline::module_ops(&module).unwrap();
+    // Per pair: r 3, dot 2·3 − 1 = 5, sqrt 1, w's three, r × w 3, s + … 3.
+    // Per particle: x 3.
+    assert_eq!(
+        ops,
+        sanso::roofline::ShaderOps {
+            per_particle: 3,
+            per_pair: 18
+        }
+    );
+}
+
+/// Every stage that walks neighbours does f32 work in its neighbour loop, and no other stage
+/// has one: the roofline's split of each stage's arithmetic finds the loop the stages share.
+#[test]
+fn the_roofline_finds_each_stage_s_neighbour_loop() {
+    for pass in sanso::effects::Pass::ALL {
+        let ops = sanso::roofline::shader_ops(pass.name()).unwrap();
+        assert_eq!(
+            ops.per_pair > 0,
+            pass.walks_neighbours(),
+            "{}: {ops:?}",
+            pass.name()
+        );
+    }
+}
