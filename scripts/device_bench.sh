@@ -52,10 +52,14 @@ step adapters "$BIN" adapters || {
     echo "no adapter: see $OUT/adapters.txt (is libvulkan.so.1 there? is VK_DRIVER_FILES right?)"
     exit 1
 }
-# The GPU and both CPU precisions in one command, so that their ratios come from one machine.
-step bench_1e5_1e6 "$BIN" bench --case "$CASE" --sizes 100000,1000000 --steps 10
+# The GPU's memory bandwidth and f32 throughput for the roofline (an H200's HBM3e is faster).
+if nvidia-smi -L 2>/dev/null | grep -q H200; then ROOF="--bandwidth 4.8e12 --flops 6.7e13"; else ROOF=""; fi
+# The GPU and both CPU precisions in one command, so that their ratios come from one machine;
+# with the roofline, so that each throughput is also a fraction of the card's ceiling.
+step bench_1e5_1e6 "$BIN" bench --case "$CASE" --sizes 100000,1000000 --steps 10 --roofline $ROOF
 # 10^7: the GPU alone (the CPU engine would take minutes a step at this size).
 step bench_1e7 "$BIN" bench --case "$CASE" --sizes 10000000 --steps 10 --gpu-only
 # The water-only dam break, the figure the foundation issue asked for, at two sizes.
-step bench_dam_break "$BIN" bench --sizes 1000000,10000000 --steps 10 --gpu-only
+step bench_dam_break "$BIN" bench --sizes 1000000 --steps 10 --gpu-only --roofline $ROOF
+step bench_dam_break_1e7 "$BIN" bench --sizes 10000000 --steps 10 --gpu-only
 echo "figures in $OUT"
