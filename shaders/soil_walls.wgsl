@@ -46,7 +46,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         for (var oy = -ry; oy <= ry; oy++) {
             // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
             for (var part = 0u; part < 2u; part++) {
-                let range = mobile_row_range(c, oy, oz, part);
+                let range = mobile_row_range(xi, c, oy, oz, part);
                 for (var j = range.x; j < range.y; j++) {
                 let r = pair_vector(xi, pos[j].xyz);
                 let r2 = dot(r, r);

@@ -292,3 +292,132 @@ fn a_walls_walk_skips_only_the_cells_without_fluid_or_soil() {
         );
     }
 }
+
+/// The pairs within the support of particle `i`, by the walk of every one of the
+/// (2·reach + 1)^dim cells around its cell, in the loops' order (z, y rows; a row's slots
+/// ascending, the part below a periodic seam in x first): the definition the trimmed walk of
+/// `walk_cell_rows` must keep; and the number of slots it reads.
+fn full_walk_pairs(
+    p: &sanso::cpu::Params<f32>,
+    s: &sanso::cpu::State<f32>,
+    i: usize,
+) -> (Vec<usize>, usize) {
+    use sanso::cpu::grid::{cell_coords, cell_index, dot3, pair_vector};
+    let Some(c) = cell_coords(p, &s.pos[i]) else {
+        return (vec![], 0);
+    };
+    let r = p.cell_reach as i32;
+    let rz = if p.grid_dims[2] > 1 { r } else { 0 };
+    let dims = p.grid_dims.map(|d| d as i32);
+    let s2 = p.support * p.support;
+    let mut out = vec![];
+    let mut read = 0;
+    for oz in -rz..=rz {
+        for oy in -r..=r {
+            let wrap = |v: i32, a: usize| {
+                if p.period[a] > 0.0 {
+                    (v + dims[a]) % dims[a]
+                } else {
+                    v
+                }
+            };
+            let (y, z) = (wrap(c[1] as i32 + oy, 1), wrap(c[2] as i32 + oz, 2));
+            if y < 0 || y >= dims[1] || z < 0 || z >= dims[2] {
+                continue;
+            }
+            let mut xs: Vec<i32> = (-r..=r).map(|o| wrap(c[0] as i32 + o, 0)).collect();
+            xs.retain(|&x| x >= 0 && x < dims[0]);
+            // Slot order within the row: the cells in ascending x, which puts the part below
+            // the seam first, as the loops' `part` 0 does.
+            let mut parts: Vec<Vec<i32>> = vec![vec![]];
+            let c0 = c[0] as i32;
+            let (below, above): (Vec<i32>, Vec<i32>) =
+                xs.iter().partition(|&&x| (x - c0).abs() <= r);
+            parts[0] = below;
+            parts.push(above);
+            for part in parts {
+                let (Some(&lo), Some(&hi)) = (part.iter().min(), part.iter().max()) else {
+                    continue;
+                };
+                let a = cell_index(p, [lo as u32, y as u32, z as u32]) as usize;
+                let b = cell_index(p, [hi as u32, y as u32, z as u32]) as usize + 1;
+                read += (s.cell_start[b] - s.cell_start[a]) as usize;
+                for j in s.cell_start[a] as usize..s.cell_start[b] as usize {
+                    let d = pair_vector(p, &s.pos[i], &s.pos[j]);
+                    if dot3(d, d) < s2 {
+                        out.push(j);
+                    }
+                }
+            }
+        }
+    }
+    (out, read)
+}
+
+/// `walk_cell_rows` leaves out the rows and the cells at a row's ends that lie beyond the
+/// support (the twin of `neighbour_row_cells` in shaders/shared/neighbours.wgsl, which every GPU
+/// loop walks): for every particle it finds every pair of the full walk, in its order, on a 2-D
+/// dam break, the periodic 3-D levee and a random cloud with particles on cell faces; and it
+/// reads fewer candidates than the full walk (measured: 33 % fewer in 3-D, 8–12 % in 2-D;
+/// asserted: 30 % and 5 %). The GPU's loops are
+/// checked against the CPU twins' outputs in tests/gpu_cpu.rs.
+#[test]
+fn the_trimmed_cell_walk_keeps_every_pair_of_the_full_walk_in_order() {
+    use sanso::cpu::grid::walk_cell_rows;
+    let mut cloud = random(3000, 0.3, 11);
+    // Particles on cell faces and corners, where the gap is 0 up to rounding.
+    let cs = 0.013;
+    for k in 0..20 {
+        cloud.push([cs * (k % 7) as f64, cs * (k / 7) as f64 + 0.05]);
+    }
+    let scenes: Vec<(String, Scene)> = vec![
+        ("cloud".into(), scene_at(0.3, &cloud)),
+        {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/dam_break_2d.toml");
+            let text = std::fs::read_to_string(&path).unwrap();
+            let case = parse_case(&text, &path).unwrap();
+            ("dam_break_2d".into(), build_scene(&case, &path).unwrap())
+        },
+        {
+            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_3d.toml");
+            let text = std::fs::read_to_string(&path).unwrap().replacen(
+                "\nspacing = 0.01 ",
+                "\nspacing = 0.025 ",
+                1,
+            );
+            let case = parse_case(&text, &path).unwrap();
+            ("levee_3d".into(), build_scene(&case, &path).unwrap())
+        },
+    ];
+    for (name, scene) in &scenes {
+        let mut cpu = CpuEngine::<f32>::new(scene);
+        run_grid(&mut cpu);
+        let (p, st) = (&cpu.params, &cpu.state);
+        let s2 = p.support * p.support;
+        let (mut read, mut full, mut full_read) = (0usize, 0usize, 0usize);
+        for i in 0..st.pos.len() {
+            let mut got = vec![];
+            walk_cell_rows(p, st, i, false, |slots| {
+                read += slots.len();
+                for j in slots {
+                    let d = sanso::cpu::grid::pair_vector(p, &st.pos[i], &st.pos[j]);
+                    if sanso::cpu::grid::dot3(d, d) < s2 {
+                        got.push(j);
+                    }
+                }
+            });
+            let (want, want_read) = full_walk_pairs(p, st, i);
+            assert_eq!(got, want, "{name}: slot {i}'s pairs");
+            full += want.len();
+            full_read += want_read;
+        }
+        eprintln!(
+            "{name}: {read} candidates read for {full} pairs, against {full_read} by the full walk"
+        );
+        let most = if scene.dim == 3 { 0.7 } else { 0.95 };
+        assert!(
+            (read as f64) < most * full_read as f64,
+            "{name}: the trimmed walk reads {read} slots against the full walk's {full_read}"
+        );
+    }
+}

@@ -2,10 +2,37 @@
 // cpu::grid::for_each_neighbour. Usage:
 //   for oz in −neighbour_reach_z()…, oy in −reach…reach, part in 0..2: range = neighbour_row_range(…)
 
-// Cells [x, y) of one row of the neighbourhood of cell c: the row at offsets (oy, oz), cells
-// c.x − reach … c.x + reach, which are adjacent in the sorted order except across a periodic
-// seam in x, where the row splits in two (`part` 0 and 1). Empty outside the grid.
-fn neighbour_row_cells(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+// The gap [m] along axis a between position x and the cell at offset `off` from its own cell c,
+// less a margin for rounding (2 % of a cell, and more on long axes); 0 for its own cell. Twin:
+// cpu::grid::cell_gap.
+fn cell_gap(x: vec3<f32>, c: vec3<u32>, off: i32, a: u32) -> f32 {
+    if off == 0 { return 0.0; }
+    var u: f32;
+    var w: f32;
+    if params.period[a] > 0.0 {
+        u = x[a] * params.cell_inv[a];
+        w = 1.0 / params.cell_inv[a];
+    } else {
+        u = x[a] / params.cell_size;
+        w = params.cell_size;
+    }
+    let k = f32(i32(c[a]) + off);
+    let g = select(u - (k + 1.0), k - u, off > 0);
+    let tol = 0.02 + 2.5e-7 * f32(params.grid_dims[a]);
+    return max(g - tol, 0.0) * w;
+}
+
+// Cells [x, y) of one row of the neighbourhood of position x in cell c: the row at offsets
+// (oy, oz), cells c.x − reach … c.x + reach trimmed at both ends to those that can hold a
+// particle within the support (a row that cannot is empty), which are adjacent in the sorted
+// order except across a periodic seam in x, where the row splits in two (`part` 0 and 1).
+// Empty outside the grid. The particles left out all lie beyond the support. Twin:
+// cpu::grid::walk_cell_rows.
+fn neighbour_row_cells(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let gy = cell_gap(x, c, oy, 1u);
+    let gz = cell_gap(x, c, oz, 2u);
+    let rem = params.support * params.support - gy * gy - gz * gz;
+    if rem <= 0.0 { return vec2<u32>(0u, 0u); }
     let dims = vec3<i32>(params.grid_dims.xyz);
     var y = i32(c.y) + oy;
     var z = i32(c.z) + oz;
@@ -14,8 +41,22 @@ fn neighbour_row_cells(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
     if y < 0 || y >= dims.y || z < 0 || z >= dims.z { return vec2<u32>(0u, 0u); }
     let row = cell_index(vec3<u32>(0u, u32(y), u32(z)));
     let r = i32(params.cell_reach);
-    var lo = i32(c.x) - r;
-    var hi = i32(c.x) + r;
+    var olo = -r;
+    var ohi = r;
+    loop {
+        if olo >= 0 { break; }
+        let g = cell_gap(x, c, olo, 0u);
+        if g * g < rem { break; }
+        olo++;
+    }
+    loop {
+        if ohi <= 0 { break; }
+        let g = cell_gap(x, c, ohi, 0u);
+        if g * g < rem { break; }
+        ohi--;
+    }
+    var lo = i32(c.x) + olo;
+    var hi = i32(c.x) + ohi;
     if params.period.x > 0.0 {
         if lo < 0 {
             if part == 0u { lo = 0; } else { lo = lo + dims.x; hi = dims.x - 1; }
@@ -33,8 +74,8 @@ fn neighbour_row_cells(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
 }
 
 // Slots [x, y) of the particles of those cells.
-fn neighbour_row_range(c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
-    let cells = neighbour_row_cells(c, oy, oz, part);
+fn neighbour_row_range(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let cells = neighbour_row_cells(x, c, oy, oz, part);
     if cells.x == cells.y { return vec2<u32>(0u, 0u); }
     return vec2<u32>(cell_start[cells.x], cell_start[cells.y]);
 }

@@ -262,12 +262,36 @@ pub fn for_each_neighbour<R: Real>(
     }
 }
 
-/// Visit the slot ranges of the (2·CELL_REACH + 1)^dim cells around particle `i`'s cell, in the
-/// fixed order of the shaders' neighbour loops (z, y outer; one contiguous slot range per row
-/// of cells, two across a periodic seam). With `mobile_only` (a wall's walk) each range is
-/// trimmed to the cells from the first to the last that hold fluid or soil (`cell_mobile`), as
-/// `mobile_row_range` in shaders/shared/wall_neighbours.wgsl does: the same fluid and soil
-/// neighbours in the same order, without the wall-only cells.
+/// The gap [m] along axis `a` between position `x` and the cell at offset `off` from its own
+/// cell `c`, less a margin for rounding (2 % of a cell, and more on long axes, where a
+/// coordinate in cells carries more ulps); 0 for its own cell. Same arithmetic as `cell_gap` in
+/// shaders/shared/neighbours.wgsl.
+#[inline(always)]
+pub fn cell_gap<R: Real>(p: &Params<R>, x: &[R; 4], c: [u32; 3], off: i32, a: usize) -> R {
+    if off == 0 {
+        return R::zero();
+    }
+    let (u, w) = if p.period[a] > R::zero() {
+        (x[a] * p.cell_inv[a], R::one() / p.cell_inv[a])
+    } else {
+        (x[a] / p.cell_size, p.cell_size)
+    };
+    let k = R::lit((c[a] as i32 + off) as f64);
+    let g = if off > 0 { k - u } else { u - (k + R::one()) };
+    let tol = R::lit(0.02) + R::lit(2.5e-7) * R::lit(p.grid_dims[a] as f64);
+    (g - tol).max(R::zero()) * w
+}
+
+/// Visit the slot ranges of the (2·CELL_REACH + 1)^dim cells around particle `i`'s cell that can
+/// hold a particle within its support, in the fixed order of the shaders' neighbour loops (z, y
+/// outer; one contiguous slot range per row of cells, two across a periodic seam). A row whose
+/// cells all lie farther than the support is left out, and each row is trimmed at both ends to
+/// the cells within it (the support's sphere meets about 60 % of the 125 cells in 3-D): the
+/// particles left out are all beyond the support, so the loops' pairs and their order do not
+/// change. With `mobile_only` (a wall's walk) each range is trimmed further to the cells from
+/// the first to the last that hold fluid or soil (`cell_mobile`), as `mobile_row_range` in
+/// shaders/shared/wall_neighbours.wgsl does: the same fluid and soil neighbours in the same
+/// order, without the wall-only cells.
 #[inline(always)]
 pub fn walk_cell_rows<R: Real>(
     p: &Params<R>,
@@ -276,15 +300,22 @@ pub fn walk_cell_rows<R: Real>(
     mobile_only: bool,
     mut f: impl FnMut(std::ops::Range<usize>),
 ) {
-    let Some(c) = cell_coords(p, &s.pos[i]) else {
+    let x = &s.pos[i];
+    let Some(c) = cell_coords(p, x) else {
         return;
     };
     let r = p.cell_reach as i32;
     let rz = if p.grid_dims[2] > 1 { r } else { 0 };
     let dims = p.grid_dims.map(|d| d as i32);
     let periodic = |a: usize| p.period[a] > R::zero();
+    let s2 = p.support * p.support;
     for oz in -rz..=rz {
         for oy in -r..=r {
+            let (gy, gz) = (cell_gap(p, x, c, oy, 1), cell_gap(p, x, c, oz, 2));
+            let rem = s2 - gy * gy - gz * gz;
+            if rem <= R::zero() {
+                continue;
+            }
             let (mut y, mut z) = (c[1] as i32 + oy, c[2] as i32 + oz);
             if periodic(1) {
                 y = (y + dims[1]) % dims[1];
@@ -295,11 +326,22 @@ pub fn walk_cell_rows<R: Real>(
             if y < 0 || y >= dims[1] || z < 0 || z >= dims[2] {
                 continue;
             }
+            let (mut olo, mut ohi) = (-r, r);
+            let gx2 = |o: i32| {
+                let g = cell_gap(p, x, c, o, 0);
+                g * g
+            };
+            while olo < 0 && gx2(olo) >= rem {
+                olo += 1;
+            }
+            while ohi > 0 && gx2(ohi) >= rem {
+                ohi -= 1;
+            }
             let row = cell_index(p, [0, y as u32, z as u32]) as usize;
-            // The cells x−reach … x+reach of a row are adjacent in the sorted order: one slot
-            // range, or two across a periodic seam (the same parts, in the same order, as
-            // `neighbour_row_range` in shaders/shared/neighbours.wgsl).
-            let (lo, hi) = (c[0] as i32 - r, c[0] as i32 + r);
+            // The cells of a row are adjacent in the sorted order: one slot range, or two
+            // across a periodic seam (the same parts, in the same order, as
+            // `neighbour_row_cells` in shaders/shared/neighbours.wgsl).
+            let (lo, hi) = (c[0] as i32 + olo, c[0] as i32 + ohi);
             let parts: [(i32, i32); 2] = if !periodic(0) {
                 [(lo.max(0), hi.min(dims[0] - 1)), (0, -1)]
             } else if lo < 0 {
