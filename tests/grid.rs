@@ -357,10 +357,10 @@ fn full_walk_pairs(
 /// `walk_cell_rows` leaves out the rows and the cells at a row's ends that lie beyond the
 /// support (the twin of `neighbour_row_cells` in shaders/shared/neighbours.wgsl, which every GPU
 /// loop walks): for every particle it finds every pair of the full walk, in its order, on a 2-D
-/// dam break, the periodic 3-D levee and a random cloud with particles on cell faces; and it
-/// reads fewer candidates than the full walk (measured: 33 % fewer in 3-D, 8–12 % in 2-D;
-/// asserted: 30 % and 5 %). The GPU's loops are
-/// checked against the CPU twins' outputs in tests/gpu_cpu.rs.
+/// dam break, a column periodic in x, the 3-D levee periodic in y and a random cloud with
+/// particles on cell faces; and it reads fewer candidates than the full walk (measured: 33 %
+/// fewer in 3-D, 8–12 % in 2-D; asserted: 30 % and 5 %). The GPU's loops are checked against
+/// the CPU twins' outputs in tests/gpu_cpu.rs.
 #[test]
 fn the_trimmed_cell_walk_keeps_every_pair_of_the_full_walk_in_order() {
     use sanso::cpu::grid::walk_cell_rows;
@@ -377,6 +377,13 @@ fn the_trimmed_cell_walk_keeps_every_pair_of_the_full_walk_in_order() {
             let text = std::fs::read_to_string(&path).unwrap();
             let case = parse_case(&text, &path).unwrap();
             ("dam_break_2d".into(), build_scene(&case, &path).unwrap())
+        },
+        {
+            // Periodic in x: a row split at the seam.
+            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/infiltration_2d.toml");
+            let text = std::fs::read_to_string(&path).unwrap();
+            let case = parse_case(&text, &path).unwrap();
+            ("infiltration_2d".into(), build_scene(&case, &path).unwrap())
         },
         {
             let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_3d.toml");

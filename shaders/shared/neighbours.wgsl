@@ -2,11 +2,10 @@
 // cpu::grid::for_each_neighbour. Usage:
 //   for oz in −neighbour_reach_z()…, oy in −reach…reach, part in 0..2: range = neighbour_row_range(…)
 
-// The gap [m] along axis a between position x and the cell at offset `off` from its own cell c,
-// less a margin for rounding (2 % of a cell, and more on long axes); 0 for its own cell. Twin:
-// cpu::grid::cell_gap.
-fn cell_gap(x: vec3<f32>, c: vec3<u32>, off: i32, a: u32) -> f32 {
-    if off == 0 { return 0.0; }
+// Position x along axis a in cells (u, the arithmetic of cell_coords), a cell's width [m] (w)
+// and the margin [cells] cell_gap leaves for rounding: 2 % of a cell, and more on long axes.
+// Twin: cpu::grid::cell_axis.
+fn cell_axis(x: vec3<f32>, a: u32) -> vec3<f32> {
     var u: f32;
     var w: f32;
     if params.period[a] > 0.0 {
@@ -16,10 +15,16 @@ fn cell_gap(x: vec3<f32>, c: vec3<u32>, off: i32, a: u32) -> f32 {
         u = x[a] / params.cell_size;
         w = params.cell_size;
     }
-    let k = f32(i32(c[a]) + off);
-    let g = select(u - (k + 1.0), k - u, off > 0);
-    let tol = 0.02 + 2.5e-7 * f32(params.grid_dims[a]);
-    return max(g - tol, 0.0) * w;
+    return vec3<f32>(u, w, 0.02 + 2.5e-7 * f32(params.grid_dims[a]));
+}
+
+// The gap [m] along one axis between a position (its cell_axis) in cell c and the cell at
+// offset `off` from it, less the margin; 0 for its own cell. Twin: cpu::grid::cell_gap.
+fn cell_gap(axis: vec3<f32>, c: u32, off: i32) -> f32 {
+    if off == 0 { return 0.0; }
+    let k = f32(i32(c) + off);
+    let g = select(axis.x - (k + 1.0), k - axis.x, off > 0);
+    return max(g - axis.z, 0.0) * axis.y;
 }
 
 // Cells [x, y) of one row of the neighbourhood of position x in cell c: the row at offsets
@@ -29,8 +34,8 @@ fn cell_gap(x: vec3<f32>, c: vec3<u32>, off: i32, a: u32) -> f32 {
 // Empty outside the grid. The particles left out all lie beyond the support. Twin:
 // cpu::grid::walk_cell_rows.
 fn neighbour_row_cells(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
-    let gy = cell_gap(x, c, oy, 1u);
-    let gz = cell_gap(x, c, oz, 2u);
+    let gy = cell_gap(cell_axis(x, 1u), c.y, oy);
+    let gz = cell_gap(cell_axis(x, 2u), c.z, oz);
     let rem = params.support * params.support - gy * gy - gz * gz;
     if rem <= 0.0 { return vec2<u32>(0u, 0u); }
     let dims = vec3<i32>(params.grid_dims.xyz);
@@ -41,17 +46,18 @@ fn neighbour_row_cells(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) 
     if y < 0 || y >= dims.y || z < 0 || z >= dims.z { return vec2<u32>(0u, 0u); }
     let row = cell_index(vec3<u32>(0u, u32(y), u32(z)));
     let r = i32(params.cell_reach);
+    let ax = cell_axis(x, 0u);
     var olo = -r;
     var ohi = r;
     loop {
         if olo >= 0 { break; }
-        let g = cell_gap(x, c, olo, 0u);
+        let g = cell_gap(ax, c.x, olo);
         if g * g < rem { break; }
         olo++;
     }
     loop {
         if ohi <= 0 { break; }
-        let g = cell_gap(x, c, ohi, 0u);
+        let g = cell_gap(ax, c.x, ohi);
         if g * g < rem { break; }
         ohi--;
     }

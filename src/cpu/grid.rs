@@ -137,7 +137,9 @@ pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
     s.pos = gather4(&s.pos);
     s.vel = gather4(&s.vel);
     s.info = perm.iter().map(|&j| s.info[j as usize]).collect();
-    s.neighbours = NeighbourList::build(p, s);
+    let mut list = std::mem::take(&mut s.neighbours);
+    list.build(p, s);
+    s.neighbours = list;
 }
 
 /// Each particle's neighbours within the support (itself included), in the order of the cell
@@ -149,87 +151,75 @@ pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// it, and `CpuEngine::stage` rebuilds it before the next pass that walks neighbours.
 #[derive(Clone, Debug, Default)]
 pub struct NeighbourList {
-    /// Particle i's neighbours are `index[start[i]..start[i + 1]]`.
-    start: Vec<u32>,
-    index: Vec<u32>,
+    /// One per `CHUNK` particles, built in parallel and kept as built (no merge copy); their
+    /// buffers are reused by the next build, which then rarely allocates.
+    chunks: Vec<ListChunk>,
     valid: bool,
+}
+
+/// The pairs of particles `CHUNK·c …`: particle `CHUNK·c + k`'s neighbours are
+/// `index[start[k]..start[k + 1]]`.
+#[derive(Clone, Debug, Default)]
+struct ListChunk {
+    start: Vec<u32>,
+    /// Its first `start[last]` entries are the list; the rest is room for the next build.
+    index: Vec<u32>,
 }
 
 impl NeighbourList {
     /// Particles per parallel chunk of the build.
     const CHUNK: usize = 512;
 
-    fn build<R: Real>(p: &Params<R>, s: &State<R>) -> Self {
+    fn build<R: Real>(&mut self, p: &Params<R>, s: &State<R>) {
         let s2 = p.support * p.support;
         let n = s.pos.len();
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(Self::CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                let range = c * Self::CHUNK..((c + 1) * Self::CHUNK).min(n);
-                let mut count = Vec::with_capacity(range.len());
-                // Written without a branch on the distance (about half the candidates pass,
-                // unpredictably): each candidate is stored, and kept by advancing `len`.
-                let mut index = vec![0u32; range.len() * 16 * p.dim as usize];
-                let mut len = 0usize;
-                let periodic = p.period.iter().any(|&l| l > R::zero());
-                for i in range {
-                    let before = len;
-                    let xi = s.pos[i];
-                    // A wall's loops (`fluid_pressure`, `soil_walls`) read only its fluid and
-                    // soil neighbours: its list leaves the walls out, and a wall far from both
-                    // has none.
-                    let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
-                    walk_cell_rows(p, s, i, wall_i, |slots| {
-                        if len + slots.len() > index.len() {
-                            index.resize((2 * index.len()).max(len + slots.len()), 0);
-                        }
-                        // pair_vector's arithmetic, its seam term only where there is one.
-                        let r = |xj: &[R; 4]| {
-                            if periodic {
-                                pair_vector(p, &xi, xj)
-                            } else {
-                                [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]]
-                            }
-                        };
-                        if wall_i {
-                            for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
-                                let j = slots.start + k;
-                                let d = r(xj);
-                                let keep = phase_bits(s.info[j][1]) != PHASE_WALL;
-                                index[len] = j as u32;
-                                len += (dot3(d, d) < s2 && keep) as usize;
-                            }
+        self.chunks.resize_with(n.div_ceil(Self::CHUNK), Default::default);
+        let periodic = p.period.iter().any(|&l| l > R::zero());
+        self.chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+            let range = c * Self::CHUNK..((c + 1) * Self::CHUNK).min(n);
+            chunk.start.clear();
+            let index = &mut chunk.index;
+            // Written without a branch on the distance (about half the candidates pass,
+            // unpredictably): each candidate is stored, and kept by advancing `len`.
+            let mut len = 0usize;
+            for i in range {
+                chunk.start.push(len as u32);
+                let xi = s.pos[i];
+                // A wall's loops (`fluid_pressure`, `soil_walls`) read only its fluid and soil
+                // neighbours: its list leaves the walls out, and a wall far from both has none.
+                let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
+                walk_cell_rows(p, s, i, wall_i, |slots| {
+                    if len + slots.len() > index.len() {
+                        index.resize((2 * index.len()).max(len + slots.len()).max(4096), 0);
+                    }
+                    // pair_vector's arithmetic, its seam term only where there is one.
+                    let r = |xj: &[R; 4]| {
+                        if periodic {
+                            pair_vector(p, &xi, xj)
                         } else {
-                            for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
-                                let d = r(xj);
-                                index[len] = (slots.start + k) as u32;
-                                len += (dot3(d, d) < s2) as usize;
-                            }
+                            [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]]
                         }
-                    });
-                    count.push((len - before) as u32);
-                }
-                index.truncate(len);
-                (count, index)
-            })
-            .collect();
-        let total: usize = chunks.iter().map(|c| c.1.len()).sum();
-        let mut start = Vec::with_capacity(n + 1);
-        let mut index = Vec::with_capacity(total);
-        let mut acc = 0u32;
-        for (count, part) in chunks {
-            for k in count {
-                start.push(acc);
-                acc += k;
+                    };
+                    if wall_i {
+                        for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
+                            let j = slots.start + k;
+                            let d = r(xj);
+                            let keep = phase_bits(s.info[j][1]) != PHASE_WALL;
+                            index[len] = j as u32;
+                            len += (dot3(d, d) < s2 && keep) as usize;
+                        }
+                    } else {
+                        for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
+                            let d = r(xj);
+                            index[len] = (slots.start + k) as u32;
+                            len += (dot3(d, d) < s2) as usize;
+                        }
+                    }
+                });
             }
-            index.extend_from_slice(&part);
-        }
-        start.push(acc);
-        NeighbourList {
-            start,
-            index,
-            valid: true,
-        }
+            chunk.start.push(len as u32);
+        });
+        self.valid = true;
     }
 
     pub fn invalidate(&mut self) {
@@ -239,7 +229,9 @@ impl NeighbourList {
     /// Build the list if the particles moved since it was last built.
     pub fn ensure<R: Real>(p: &Params<R>, s: &mut State<R>) {
         if !s.neighbours.valid {
-            s.neighbours = NeighbourList::build(p, s);
+            let mut list = std::mem::take(&mut s.neighbours);
+            list.build(p, s);
+            s.neighbours = list;
         }
     }
 }
@@ -257,28 +249,39 @@ pub fn for_each_neighbour<R: Real>(
 ) {
     let nb = &s.neighbours;
     assert!(nb.valid, "neighbour list used after the particles moved");
-    for &j in &nb.index[nb.start[i] as usize..nb.start[i + 1] as usize] {
+    let chunk = &nb.chunks[i / NeighbourList::CHUNK];
+    let k = i % NeighbourList::CHUNK;
+    for &j in &chunk.index[chunk.start[k] as usize..chunk.start[k + 1] as usize] {
         f(j as usize);
     }
 }
 
-/// The gap [m] along axis `a` between position `x` and the cell at offset `off` from its own
-/// cell `c`, less a margin for rounding (2 % of a cell, and more on long axes, where a
-/// coordinate in cells carries more ulps); 0 for its own cell. Same arithmetic as `cell_gap` in
-/// shaders/shared/neighbours.wgsl.
+/// Position `x` along axis `a` in cells (`u`, the arithmetic of `cell_coords`), a cell's width
+/// [m] (`w`) and the margin [cells] that [`cell_gap`] leaves for rounding: 2 % of a cell, and
+/// more on long axes, where a coordinate in cells carries more ulps. Same arithmetic as
+/// `cell_axis` in shaders/shared/neighbours.wgsl.
 #[inline(always)]
-pub fn cell_gap<R: Real>(p: &Params<R>, x: &[R; 4], c: [u32; 3], off: i32, a: usize) -> R {
-    if off == 0 {
-        return R::zero();
-    }
+pub fn cell_axis<R: Real>(p: &Params<R>, x: &[R; 4], a: usize) -> [R; 3] {
     let (u, w) = if p.period[a] > R::zero() {
         (x[a] * p.cell_inv[a], R::one() / p.cell_inv[a])
     } else {
         (x[a] / p.cell_size, p.cell_size)
     };
-    let k = R::lit((c[a] as i32 + off) as f64);
-    let g = if off > 0 { k - u } else { u - (k + R::one()) };
     let tol = R::lit(0.02) + R::lit(2.5e-7) * R::lit(p.grid_dims[a] as f64);
+    [u, w, tol]
+}
+
+/// The gap [m] along one axis between a position (its [`cell_axis`]) in cell `c` and the cell
+/// at offset `off` from it, less the margin; 0 for its own cell. Same arithmetic as `cell_gap`
+/// in shaders/shared/neighbours.wgsl.
+#[inline(always)]
+pub fn cell_gap<R: Real>(axis: [R; 3], c: u32, off: i32) -> R {
+    if off == 0 {
+        return R::zero();
+    }
+    let [u, w, tol] = axis;
+    let k = R::lit((c as i32 + off) as f64);
+    let g = if off > 0 { k - u } else { u - (k + R::one()) };
     (g - tol).max(R::zero()) * w
 }
 
@@ -309,9 +312,11 @@ pub fn walk_cell_rows<R: Real>(
     let dims = p.grid_dims.map(|d| d as i32);
     let periodic = |a: usize| p.period[a] > R::zero();
     let s2 = p.support * p.support;
+    let axes = [0, 1, 2].map(|a| cell_axis(p, x, a));
     for oz in -rz..=rz {
+        let gz = cell_gap(axes[2], c[2], oz);
         for oy in -r..=r {
-            let (gy, gz) = (cell_gap(p, x, c, oy, 1), cell_gap(p, x, c, oz, 2));
+            let gy = cell_gap(axes[1], c[1], oy);
             let rem = s2 - gy * gy - gz * gz;
             if rem <= R::zero() {
                 continue;
@@ -328,7 +333,7 @@ pub fn walk_cell_rows<R: Real>(
             }
             let (mut olo, mut ohi) = (-r, r);
             let gx2 = |o: i32| {
-                let g = cell_gap(p, x, c, o, 0);
+                let g = cell_gap(axes[0], c[0], o);
                 g * g
             };
             while olo < 0 && gx2(olo) >= rem {
