@@ -12,8 +12,10 @@
 # target/ab/runs/. Compare only within one call: this 2-core machine's speed varies by ±20–35 %
 # between runs of the same binary.
 set -euo pipefail
-if [ $# -lt 5 ] || [ "$4" != "--" ]; then
-    echo "usage: $0 OLD NEW ROUNDS -- SANSO_ARGS..." >&2
+# A failed build inside $(binary …) must stop the script, not time a stale binary.
+shopt -s inherit_errexit
+if [ $# -lt 5 ] || [ "$4" != "--" ] || ! [[ "$3" =~ ^[1-9][0-9]*$ ]]; then
+    echo "usage: $0 OLD NEW ROUNDS -- SANSO_ARGS...   (ROUNDS a whole number ≥ 1)" >&2
     exit 2
 fi
 old=$1 new=$2 rounds=$3
@@ -26,7 +28,7 @@ mkdir -p "$ab/runs"
 binary() {
     local rev=$1
     if [ "$rev" = . ]; then
-        (cd "$root" && cargo build --release --bin sanso >&2)
+        (cd "$root" && cargo build --release --bin sanso >&2) || return 1
         echo "$root/target/release/sanso"
         return
     fi
@@ -34,9 +36,10 @@ binary() {
     sha=$(git -C "$root" rev-parse --short "$rev")
     local tree=$ab/tree-$sha
     if [ ! -x "$ab/bin-$sha" ]; then
-        [ -d "$tree" ] || git -C "$root" worktree add --detach "$tree" "$sha" >&2
-        (cd "$tree" && CARGO_TARGET_DIR=$ab/target-$sha cargo build --release --bin sanso >&2)
-        cp "$ab/target-$sha/release/sanso" "$ab/bin-$sha"
+        [ -d "$tree" ] || git -C "$root" worktree add --detach "$tree" "$sha" >&2 || return 1
+        (cd "$tree" && CARGO_TARGET_DIR=$ab/target-$sha cargo build --release --bin sanso >&2) ||
+            return 1
+        cp "$ab/target-$sha/release/sanso" "$ab/bin-$sha" || return 1
     fi
     echo "$ab/bin-$sha"
 }
@@ -55,7 +58,7 @@ summary=()
 for r in $(seq 1 "$rounds"); do
     for which in old new; do
         if [ $which = old ]; then bin=$bin_old; label=$name_old; else bin=$bin_new; label=$name_new; fi
-        log=$ab/runs/$(date -u +%H%M%S)-$which-$r.txt
+        log=$ab/runs/$(date -u +%Y%m%d-%H%M%S)-$which-$r.txt
         "$bin" "$@" >"$log" 2>&1 || { echo "$label failed, see $log" >&2; exit 1; }
         echo
         echo "## Round $r, $which ($label)"
@@ -64,7 +67,7 @@ for r in $(seq 1 "$rounds"); do
         # The throughput rows of the engines' table: | engine | particles | steps | wall s | p-s/s | …
         while IFS= read -r row; do
             summary+=("$r|$which|$row")
-        done < <(grep -E '^\| (gpu|cpu)' "$log" | awk -F'|' '{gsub(/ /, "", $3); gsub(/^ +| +$/, "", $2); print $2 "|" $3 "|" $6}')
+        done < <(grep -E '^\| (gpu|cpu)' "$log" | awk -F'|' '{gsub(/ /, "", $3); gsub(/ /, "", $6); gsub(/^ +| +$/, "", $2); print $2 "|" $3 "|" $6}')
     done
 done
 echo

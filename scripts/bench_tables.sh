@@ -11,11 +11,13 @@
 # comparisons are scripts/bench_ab.sh's.
 set -euo pipefail
 root=$(git rev-parse --show-toplevel)
+# Paths given by the caller are the caller's; the default ones the repository's.
+BIN=$(realpath "${SANSO_BIN:-$root/target/release/sanso}")
+out=$(realpath -m "${1:-$root/docs/bench/$(git -C "$root" rev-parse --short HEAD).md}")
 cd "$root"
-BIN=${SANSO_BIN:-target/release/sanso}
 commit=$(git rev-parse --short HEAD)
-dirty=$(git status --porcelain --untracked-files=no | grep -q . && echo " (with uncommitted changes)" || true)
-out=${1:-docs/bench/$commit.md}
+changes=$(git status --porcelain --untracked-files=no)
+dirty=$([ -n "$changes" ] && echo " (with uncommitted changes)" || true)
 mkdir -p "$(dirname "$out")"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/sanso-xdg}
 mkdir -p "$XDG_RUNTIME_DIR"

@@ -130,6 +130,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let t = (rho_i + y) * params.unit;
         rho_lo[i] = (t - rho_i) - y;
         rho_new[i] = t;
+        // The watchdog's density band on the true density ρ̄/φ (the kick sees only the partial
+        // density).
+        let ratio = (t / phi_i) / mi.rho0;
+        if !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
+            atomicMin(&clock.bad_id, inf.x);
+        }
     } else {
         rho_new[i] = rho_i + clock.dt * drho;
     }

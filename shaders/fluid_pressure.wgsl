@@ -18,8 +18,7 @@
 @group(0) @binding(6) var<storage, read_write> pres: array<vec4<f32>>;
 // Porosity seen by each particle (coupled scenes; read only when params.coupled = 1).
 @group(0) @binding(7) var<storage, read> porosity: array<f32>;
-@group(0) @binding(8) var<storage, read_write> clock: Clock;
-@group(0) @binding(9) var<storage, read> cell_mobile: array<u32>;
+@group(0) @binding(8) var<storage, read> cell_mobile: array<u32>;
 
 fn porosity_of(k: u32) -> f32 {
     if params.coupled == 1u { return porosity[k]; }
@@ -36,14 +35,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // Soil keeps its artificial stress here (soil_stress), none while the skeleton is held.
     if mi.phase == PHASE_SOIL { pres[i] = vec4<f32>(0.0); return; }
     if mi.phase != PHASE_WALL {
-        // Pore water: the equation of state of the true density ρ̄/φ, and (coupled scenes) the
-        // watchdog's density band on it (the kick sees only the partial density).
-        let rho_true = rho_new[i] / porosity_of(i);
-        pres[i] = vec4<f32>(pressure_eos(mi, rho_true), 0.0, 0.0, 0.0);
-        let ratio = rho_true / mi.rho0;
-        if params.coupled == 1u && is_fluid(mi.phase) && !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
-            atomicMin(&clock.bad_id, inf.x);
-        }
+        // Pore water: the equation of state of the true density ρ̄/φ (its density band is
+        // fluid_density's).
+        pres[i] = vec4<f32>(pressure_eos(mi, rho_new[i] / porosity_of(i)), 0.0, 0.0, 0.0);
         return;
     }
     let xi = pos[i].xyz;

@@ -35,7 +35,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let speed = sqrt(dot(v.xyz, v.xyz));
     let amag = sqrt(dot(a.xyz, a.xyz));
     // Pore water (coupled scenes) has its density band checked on the true density in
-    // fluid_pressure.
+    // fluid_density.
     var ratio = v.w / m.rho0;
     if params.coupled == 1u && is_fluid(m.phase) { ratio = 1.0; }
     let x = pos[i];

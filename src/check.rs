@@ -285,6 +285,12 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
             let mut v = vec![
                 d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM),
                 d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL),
+                // Coupled scenes: the watchdog's density band on the true density.
+                d(
+                    "clock.bad_id",
+                    (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
+                    0.0,
+                ),
             ];
             // Coupled scenes: the Kahan compensation (a few ulps of ρ̄, so compared against
             // the increment's scale; a compiler that reassociated it away gives zeros here).
@@ -300,11 +306,6 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
             v
         }
         Pass::FluidPressure => vec![
-            d(
-                "clock.bad_id",
-                (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
-                0.0,
-            ),
             d("pres", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM),
             d(
                 "vel.w (wall density)",

@@ -13,12 +13,15 @@ use crate::cpu::CpuEngine;
 use crate::effects::{step_passes, Pass};
 use crate::engine::Engine;
 use crate::gpu::stages::stage_decl;
-use crate::model::{phase_bits, Constants, INACTIVE};
+use crate::model::{phase_bits, Constants, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
 use crate::physics::{is_fluid, PHASE_SOIL, PHASE_WALL};
 use anyhow::Result;
 
-/// The f32 operations of a stage's entry points, counted once per expression in naga's IR
-/// (every branch counted, as if taken; a called function's body counted at each call).
+/// The f32 operations of a stage's entry points, counted once per expression in naga's IR: every
+/// branch counted, as if taken (a kernel's cubic and Wendland branches both); a called
+/// function's body counted at each call; a loop's body once, whatever its trip count (a 3-axis
+/// or 3×3 loop inside a pair is undercounted 3–9×); matrix arithmetic not at all. An estimate of
+/// a pair's work within a factor of about two, not an exact count.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ShaderOps {
     /// Outside the neighbour loop: per invocation.
@@ -178,12 +181,16 @@ pub fn module_ops(module: &naga::Module) -> Result<ShaderOps> {
     Ok(total)
 }
 
-/// Which particles walk their neighbours in a pass (the others return before the loop; see
-/// each shader's first lines).
-fn walks(pass: Pass, phase: u32) -> bool {
+/// Whether a particle of `material` walks its neighbours in a pass (the others return before
+/// the loop; see each shader's first lines).
+fn walks(pass: Pass, consts: &Constants, material: usize) -> bool {
+    let m = &consts.materials[material];
+    let (phase, fixed) = (m.phase, m.flags & MATERIAL_FIXED != 0);
     match pass {
-        Pass::FluidDensityGradient | Pass::FluidDensity | Pass::FluidForces => is_fluid(phase),
-        Pass::FluidPorosity | Pass::Drag => is_fluid(phase) || phase == PHASE_SOIL,
+        Pass::FluidDensityGradient => is_fluid(phase) && consts.density_gradient,
+        Pass::FluidDensity | Pass::FluidForces => is_fluid(phase),
+        Pass::FluidPorosity => is_fluid(phase) || (phase == PHASE_SOIL && consts.unsaturated),
+        Pass::Drag => (is_fluid(phase) || phase == PHASE_SOIL) && !fixed,
         Pass::FluidPressure | Pass::SoilWalls => phase == PHASE_WALL,
         Pass::SoilStress | Pass::SoilForces => phase == PHASE_SOIL,
         _ => false,
@@ -239,7 +246,8 @@ pub fn roofline(scene: &Scene) -> Result<Vec<PassCost>> {
         let (mut walkers, mut candidates, mut pairs) = (0usize, 0usize, 0usize);
         for i in 0..s.pos.len() {
             let phase = phase_bits(s.info[i][1]);
-            if s.info[i][1] & INACTIVE != 0 || !walks(pass, phase) {
+            let material = (s.info[i][1] & MATERIAL_MASK) as usize;
+            if s.info[i][1] & INACTIVE != 0 || !walks(pass, &consts, material) {
                 continue;
             }
             walkers += 1;

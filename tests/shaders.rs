@@ -390,3 +390,33 @@ fn the_roofline_finds_each_stage_s_neighbour_loop() {
         );
     }
 }
+
+/// A water-only or dry-soil scene's stages bind at most 8 storage buffers each (WebGPU's default
+/// `maxStorageBuffersPerShaderStage`, which every adapter offers without asking); a coupled
+/// scene's at most 9 (the drag's). Unsplit particle arrays: the split layout asks for more and
+/// says so (`gpu::SPLIT_STORAGE_BUFFERS`).
+#[test]
+fn every_stage_of_an_uncoupled_scene_binds_at_most_eight_storage_buffers() {
+    for (file, most) in [
+        ("dam_break_2d.toml", 8),
+        ("dam_break_3d.toml", 8),
+        ("column_collapse_2d.toml", 8),
+        ("levee_saturated_2d.toml", 9),
+        ("levee_dry_air_2d.toml", 9),
+    ] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("cases")
+            .join(file);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let case = sanso::case::parse_case(&text, &path).unwrap();
+        let scene = sanso::case::build_scene(&case, &path).unwrap();
+        for pass in sanso::effects::step_passes(&scene) {
+            let n = sanso::gpu::stages::stage_decl(pass).bindings.len();
+            assert!(
+                n <= most,
+                "{file}: {} binds {n} storage buffers",
+                pass.name()
+            );
+        }
+    }
+}

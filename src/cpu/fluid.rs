@@ -127,21 +127,6 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
         })
         .collect();
-    // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
-    // sees only the partial one).
-    if p.coupled {
-        for i in 0..s.pos.len() {
-            let info = s.info[i];
-            let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
-            if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
-                let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
-                #[allow(clippy::neg_cmp_op_on_partial_ord)]
-                if !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi) {
-                    s.clock.bad_id = s.clock.bad_id.min(info[0]);
-                }
-            }
-        }
-    }
     for i in 0..s.pos.len() {
         let info = s.info[i];
         if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
@@ -419,6 +404,21 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
         s.rho_lo = out.iter().map(|x| x.1).collect();
     }
     s.rho_new = out.into_iter().map(|x| x.0).collect();
+    // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
+    // sees only the partial one), where the density is made.
+    if p.coupled {
+        for i in 0..s.pos.len() {
+            let info = s.info[i];
+            let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
+            if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
+                let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                if !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi) {
+                    s.clock.bad_id = s.clock.bad_id.min(info[0]);
+                }
+            }
+        }
+    }
 }
 
 /// The fused fluid force loop, at the new density. For fluid particle i and each neighbour j:

@@ -173,52 +173,56 @@ impl NeighbourList {
     fn build<R: Real>(&mut self, p: &Params<R>, s: &State<R>) {
         let s2 = p.support * p.support;
         let n = s.pos.len();
-        self.chunks.resize_with(n.div_ceil(Self::CHUNK), Default::default);
+        self.chunks
+            .resize_with(n.div_ceil(Self::CHUNK), Default::default);
         let periodic = p.period.iter().any(|&l| l > R::zero());
-        self.chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
-            let range = c * Self::CHUNK..((c + 1) * Self::CHUNK).min(n);
-            chunk.start.clear();
-            let index = &mut chunk.index;
-            // Written without a branch on the distance (about half the candidates pass,
-            // unpredictably): each candidate is stored, and kept by advancing `len`.
-            let mut len = 0usize;
-            for i in range {
-                chunk.start.push(len as u32);
-                let xi = s.pos[i];
-                // A wall's loops (`fluid_pressure`, `soil_walls`) read only its fluid and soil
-                // neighbours: its list leaves the walls out, and a wall far from both has none.
-                let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
-                walk_cell_rows(p, s, i, wall_i, |slots| {
-                    if len + slots.len() > index.len() {
-                        index.resize((2 * index.len()).max(len + slots.len()).max(4096), 0);
-                    }
-                    // pair_vector's arithmetic, its seam term only where there is one.
-                    let r = |xj: &[R; 4]| {
-                        if periodic {
-                            pair_vector(p, &xi, xj)
+        self.chunks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let range = c * Self::CHUNK..((c + 1) * Self::CHUNK).min(n);
+                chunk.start.clear();
+                let index = &mut chunk.index;
+                // Written without a branch on the distance (about half the candidates pass,
+                // unpredictably): each candidate is stored, and kept by advancing `len`.
+                let mut len = 0usize;
+                for i in range {
+                    chunk.start.push(len as u32);
+                    let xi = s.pos[i];
+                    // A wall's loops (`fluid_pressure`, `soil_walls`) read only its fluid and soil
+                    // neighbours: its list leaves the walls out, and a wall far from both has none.
+                    let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
+                    walk_cell_rows(p, s, i, wall_i, |slots| {
+                        if len + slots.len() > index.len() {
+                            index.resize((2 * index.len()).max(len + slots.len()).max(4096), 0);
+                        }
+                        // pair_vector's arithmetic, its seam term only where there is one.
+                        let r = |xj: &[R; 4]| {
+                            if periodic {
+                                pair_vector(p, &xi, xj)
+                            } else {
+                                [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]]
+                            }
+                        };
+                        if wall_i {
+                            for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
+                                let j = slots.start + k;
+                                let d = r(xj);
+                                let keep = phase_bits(s.info[j][1]) != PHASE_WALL;
+                                index[len] = j as u32;
+                                len += (dot3(d, d) < s2 && keep) as usize;
+                            }
                         } else {
-                            [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]]
+                            for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
+                                let d = r(xj);
+                                index[len] = (slots.start + k) as u32;
+                                len += (dot3(d, d) < s2) as usize;
+                            }
                         }
-                    };
-                    if wall_i {
-                        for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
-                            let j = slots.start + k;
-                            let d = r(xj);
-                            let keep = phase_bits(s.info[j][1]) != PHASE_WALL;
-                            index[len] = j as u32;
-                            len += (dot3(d, d) < s2 && keep) as usize;
-                        }
-                    } else {
-                        for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
-                            let d = r(xj);
-                            index[len] = (slots.start + k) as u32;
-                            len += (dot3(d, d) < s2) as usize;
-                        }
-                    }
-                });
-            }
-            chunk.start.push(len as u32);
-        });
+                    });
+                }
+                chunk.start.push(len as u32);
+            });
         self.valid = true;
     }
 

@@ -98,7 +98,7 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
             // Pore water (coupled scenes) has its density band checked on the true density in
-            // fluid_pressure.
+            // fluid_density.
             let ratio = if p.coupled && crate::cpu::fluid::is_fluid(m.phase) {
                 R::one()
             } else {

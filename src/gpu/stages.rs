@@ -239,7 +239,6 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (RhoNew, Read),
                 (Pres, ReadWrite),
                 (Porosity, Read),
-                (Clock, ReadWrite),
                 (CellMobile, Read),
             ],
             &["main"],
