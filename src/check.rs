@@ -127,44 +127,40 @@ fn clock_diff(gpu: &Snapshot, cpu: &Snapshot) -> f64 {
 /// update's tolerance where floats are combined per particle.
 fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
     let d = differ(pass);
+    // The cell counts, and each cell's count of fluid and soil particles, exact.
+    let cell_counts = || {
+        vec![
+            d(
+                "cell_count",
+                mismatch(&gpu.cell_count, &cpu.cell_count),
+                0.0,
+            ),
+            d(
+                "cell_mobile",
+                mismatch(&gpu.cell_mobile, &cpu.cell_mobile),
+                0.0,
+            ),
+        ]
+    };
     match pass {
         Pass::FrameBegin => vec![d("clock", clock_diff(gpu, cpu), TOL_LOCAL)],
         Pass::KickDrift => vec![
             d("pos.xyz", rel4(&gpu.pos, &cpu.pos, 0..3), TOL_LOCAL),
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
         ],
-        Pass::GridClear => vec![
-            d(
-                "cell_count",
-                mismatch(&gpu.cell_count, &cpu.cell_count),
-                0.0,
-            ),
-            d(
-                "cell_mobile",
-                mismatch(&gpu.cell_mobile, &cpu.cell_mobile),
-                0.0,
-            ),
-        ],
-        Pass::GridCount => vec![
-            d("cell_of", mismatch(&gpu.cell_of, &cpu.cell_of), 0.0),
-            d(
-                "cell_count",
-                mismatch(&gpu.cell_count, &cpu.cell_count),
-                0.0,
-            ),
-            d(
-                "cell_mobile",
-                mismatch(&gpu.cell_mobile, &cpu.cell_mobile),
-                0.0,
-            ),
-            d("info", mismatch(&gpu.info, &cpu.info), 0.0),
+        Pass::GridClear => cell_counts(),
+        Pass::GridCount => {
+            let mut v = vec![d("cell_of", mismatch(&gpu.cell_of, &cpu.cell_of), 0.0)];
+            v.extend(cell_counts());
+            v.push(d("info", mismatch(&gpu.info, &cpu.info), 0.0));
             // A non-finite position is the watchdog's.
-            d(
+            v.push(d(
                 "clock.bad_id",
                 (gpu.clock.bad_id != cpu.clock.bad_id) as u32 as f64,
                 0.0,
-            ),
-        ],
+            ));
+            v
+        }
         Pass::GridScanBlocks => vec![d(
             "block_sums",
             mismatch(&gpu.block_sums, &cpu.block_sums),
