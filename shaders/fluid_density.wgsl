@@ -59,6 +59,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if params.density_gradient == 1u { grad_i = density_gradient[i].xyz; }
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
+    let axes = cell_axes(xi);
     // Renormalised: B and G_ac = Σ V_j (v_i − v_j)_a ∇W_c in this loop, Σ_a (B⁻¹ G_a)_a after it
     // (B⁻¹ acts linearly; see the twin).
     var bm = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
@@ -69,7 +70,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         for (var oy = -ry; oy <= ry; oy++) {
             // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
             for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(xi, c, oy, oz, part);
+                let range = neighbour_row_range(axes, c, oy, oz, part);
                 for (var j = range.x; j < range.y; j++) {
                     if j == i { continue; }
                     // Distance first: most candidates lie outside the support. (Inactive

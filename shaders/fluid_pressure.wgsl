@@ -47,13 +47,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var srw = vec3<f32>(0.0);
     var svw = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
+    let axes = cell_axes(xi);
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
     for (var oz = -rz; oz <= rz; oz++) {
         for (var oy = -ry; oy <= ry; oy++) {
             // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
             for (var part = 0u; part < 2u; part++) {
-                let range = mobile_row_range(xi, c, oy, oz, part);
+                let range = mobile_row_range(axes, c, oy, oz, part);
                 for (var j = range.x; j < range.y; j++) {
                     let r = pair_vector(xi, pos[j].xyz);
                     let r2 = dot(r, r);

@@ -33,13 +33,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var l1 = vec3<f32>(0.0);
     var l2 = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
+    let axes = cell_axes(xi);
     let rz = neighbour_reach_z();
     let ry = i32(params.cell_reach);
     for (var oz = -rz; oz <= rz; oz++) {
         for (var oy = -ry; oy <= ry; oy++) {
             // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
             for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(xi, c, oy, oz, part);
+                let range = neighbour_row_range(axes, c, oy, oz, part);
                 for (var j = range.x; j < range.y; j++) {
                 if j == i { continue; }
                 let r = pair_vector(xi, pos[j].xyz);

@@ -18,6 +18,18 @@ fn cell_axis(x: vec3<f32>, a: u32) -> vec3<f32> {
     return vec3<f32>(u, w, 0.02 + 2.5e-7 * f32(params.grid_dims[a]));
 }
 
+// cell_axis of a position along x, y and z: what its walk's rows are trimmed by, once a
+// particle. Twin: the `axes` of cpu::grid::walk_cell_rows.
+struct CellAxes {
+    x: vec3<f32>,
+    y: vec3<f32>,
+    z: vec3<f32>,
+}
+
+fn cell_axes(x: vec3<f32>) -> CellAxes {
+    return CellAxes(cell_axis(x, 0u), cell_axis(x, 1u), cell_axis(x, 2u));
+}
+
 // The gap [m] along one axis between a position (its cell_axis) in cell c and the cell at
 // offset `off` from it, less the margin; 0 for its own cell. Twin: cpu::grid::cell_gap.
 fn cell_gap(axis: vec3<f32>, c: u32, off: i32) -> f32 {
@@ -27,15 +39,15 @@ fn cell_gap(axis: vec3<f32>, c: u32, off: i32) -> f32 {
     return max(g - axis.z, 0.0) * axis.y;
 }
 
-// Cells [x, y) of one row of the neighbourhood of position x in cell c: the row at offsets
+// Cells [x, y) of one row of the neighbourhood of a position (its cell_axes) in cell c: the row at offsets
 // (oy, oz), cells c.x − reach … c.x + reach trimmed at both ends to those that can hold a
 // particle within the support (a row that cannot is empty), which are adjacent in the sorted
 // order except across a periodic seam in x, where the row splits in two (`part` 0 and 1).
 // Empty outside the grid. The particles left out all lie beyond the support. Twin:
 // cpu::grid::walk_cell_rows.
-fn neighbour_row_cells(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
-    let gy = cell_gap(cell_axis(x, 1u), c.y, oy);
-    let gz = cell_gap(cell_axis(x, 2u), c.z, oz);
+fn neighbour_row_cells(ax: CellAxes, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let gy = cell_gap(ax.y, c.y, oy);
+    let gz = cell_gap(ax.z, c.z, oz);
     let rem = params.support * params.support - gy * gy - gz * gz;
     if rem <= 0.0 { return vec2<u32>(0u, 0u); }
     let dims = vec3<i32>(params.grid_dims.xyz);
@@ -46,18 +58,17 @@ fn neighbour_row_cells(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) 
     if y < 0 || y >= dims.y || z < 0 || z >= dims.z { return vec2<u32>(0u, 0u); }
     let row = cell_index(vec3<u32>(0u, u32(y), u32(z)));
     let r = i32(params.cell_reach);
-    let ax = cell_axis(x, 0u);
     var olo = -r;
     var ohi = r;
     loop {
         if olo >= 0 { break; }
-        let g = cell_gap(ax, c.x, olo);
+        let g = cell_gap(ax.x, c.x, olo);
         if g * g < rem { break; }
         olo++;
     }
     loop {
         if ohi <= 0 { break; }
-        let g = cell_gap(ax, c.x, ohi);
+        let g = cell_gap(ax.x, c.x, ohi);
         if g * g < rem { break; }
         ohi--;
     }
@@ -80,8 +91,8 @@ fn neighbour_row_cells(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) 
 }
 
 // Slots [x, y) of the particles of those cells.
-fn neighbour_row_range(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
-    let cells = neighbour_row_cells(x, c, oy, oz, part);
+fn neighbour_row_range(ax: CellAxes, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let cells = neighbour_row_cells(ax, c, oy, oz, part);
     if cells.x == cells.y { return vec2<u32>(0u, 0u); }
     return vec2<u32>(cell_start[cells.x], cell_start[cells.y]);
 }

@@ -6,8 +6,8 @@
 // Slots [x, y) of one row of the neighbourhood (see `neighbour_row_range`), trimmed to the cells
 // from the first to the last that hold fluid or soil: the same fluid and soil neighbours in
 // the same order.
-fn mobile_row_range(x: vec3<f32>, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
-    let cells = neighbour_row_cells(x, c, oy, oz, part);
+fn mobile_row_range(ax: CellAxes, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> vec2<u32> {
+    let cells = neighbour_row_cells(ax, c, oy, oz, part);
     var a = cells.x;
     var b = cells.y;
     while a < b && cell_mobile[a] == 0u { a++; }
