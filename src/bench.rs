@@ -144,6 +144,9 @@ pub struct BenchRow {
     pub interactions_per_s: f64,
     pub passes: Option<Vec<(&'static str, f64)>>,
     pub bytes_per_particle: f64,
+    /// The CPU engine's neighbour-list builds over the timed steps (its list outlasts a step
+    /// while particles move less than its skin: from rest, one build serves many).
+    pub list_builds: Option<u64>,
 }
 
 /// An engine `sanso bench` can time.
@@ -223,6 +226,7 @@ pub fn run_bench(
         cpu.prime()?;
         let pairs = interactions(&cpu) as f64;
         for &engine in engines {
+            let mut list_builds = None;
             let (name, st, secs, passes, bytes_per_particle) = if engine == BenchEngine::Gpu {
                 let ctx = GpuContext::new(adapter)?;
                 let name = ctx.describe();
@@ -236,11 +240,12 @@ pub fn run_bench(
                 let bytes = crate::gpu::memory_estimate(&consts) as f64 / np as f64;
                 (name, st, secs, passes, bytes)
             } else {
-                let (name, st, secs, passes) = if engine == BenchEngine::CpuF32 {
+                let (name, st, secs, passes, builds) = if engine == BenchEngine::CpuF32 {
                     time_cpu::<f32>(&scene, steps)?
                 } else {
                     time_cpu::<f64>(&scene, steps)?
                 };
+                list_builds = Some(builds);
                 (name, st, secs, Some(passes), f64::NAN)
             };
             rows.push(BenchRow {
@@ -252,6 +257,7 @@ pub fn run_bench(
                 interactions_per_s: pairs * st as f64 / secs,
                 passes,
                 bytes_per_particle,
+                list_builds,
             });
             print_row(rows.last().unwrap());
         }
@@ -285,8 +291,12 @@ pub fn run_bench(
     }
     for r in rows.iter().filter(|r| r.passes.is_some()) {
         println!();
+        let builds = r
+            .list_builds
+            .map(|b| format!(" (neighbour list built {b} times in {} steps)", r.steps))
+            .unwrap_or_default();
         println!(
-            "Time per pass, {} particles ({}), ms per step:",
+            "Time per pass, {} particles ({}), ms per step{builds}:",
             r.particles, r.engine
         );
         let p = r.passes.as_ref().unwrap();
@@ -308,20 +318,23 @@ pub fn run_bench(
 type PassTimes = Vec<(&'static str, f64)>;
 
 /// A CPU engine's throughput over `steps` steps of one frame, then its time per pass over
-/// the same number of steps (at most 5) [s per step].
+/// the same number of steps (at most 5) [s per step], and its list builds in the timed frame.
 fn time_cpu<R: crate::cpu::Real>(
     scene: &Scene,
     steps: usize,
-) -> Result<(String, usize, f64, PassTimes)> {
+) -> Result<(String, usize, f64, PassTimes, u64)> {
     let mut e = CpuEngine::<R>::new(scene);
+    e.prime()?;
+    let before = e.state.neighbours.builds;
     let (st, secs) = time_engine(&mut e, steps)?;
+    let builds = e.state.neighbours.builds - before;
     let k = steps.clamp(1, 5);
     let passes = e
         .profile_steps(k)
         .into_iter()
         .map(|(n, t)| (n, t / k as f64))
         .collect();
-    Ok((e.describe(), st, secs, passes))
+    Ok((e.describe(), st, secs, passes, builds))
 }
 
 fn print_row(r: &BenchRow) {

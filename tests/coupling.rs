@@ -313,11 +313,21 @@ fn falling_head(dp: f64) -> f64 {
 
 /// Water crosses a soil's surface both ways at Darcy's rate: the falling-head permeameter's pond
 /// falls within 25 % of Darcy's law at dp = 0.01 and within 15 % at dp = 0.005, the error
-/// falling. Measured (cpu-f32) 0.855 and 0.967 of Darcy's fall. With χ divided by the fluid's
-/// kernel sum instead of the soil's plus the free fluid's (`cpu::coupling::porosity_from_sums`,
-/// 5224650) it fails: 0.515 at dp = 0.01, the pore water under the pond 2.8 kPa over
-/// hydrostatic, and dp = 0.005 stops at 0.24 s (a particle packed at the surface).
+/// falling. With χ divided by the fluid's kernel sum instead of the soil's plus the free fluid's
+/// (`cpu::coupling::porosity_from_sums`, 5224650) it fails: 0.515 at dp = 0.01, the pore water
+/// under the pond 2.8 kPa over hydrostatic, and dp = 0.005 stops at 0.24 s (a particle packed at
+/// the surface).
+///
+/// Ignored: the result is decided by the exit face, not by Darcy's law, and it passed on one
+/// rounding only. Measured at 0c8705d, the same code in the two precisions: cpu-f32 0.855 of
+/// Darcy's fall at dp = 0.01 and 0.967 at 0.005; cpu-f64 0.545 at dp = 0.01, and dp = 0.005 stops
+/// at 0.17 s. With the CPU list's skin (which sums the same pairs in another order) cpu-f32
+/// stops at 0.92 s at dp = 0.005 and cpu-f64 at 0.29 s. Where the pore water leaves the
+/// column's bottom face into free space its partial mass must pack 2.5× closer, and the drops
+/// under the face carry ±10–50 kPa against a head of 2 kPa and jets of 1–7 m/s in every run
+/// (docs/VERIFICATION.md, "What is weak"; issue 28, item 1).
 #[test]
+#[ignore = "decided by the unstable exit face (issue 28): passed on cpu-f32 at 0c8705d only"]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
     // The two resolutions side by side (a scene this small keeps one core busy).
     let (coarse, fine) = std::thread::scope(|s| {

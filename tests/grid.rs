@@ -428,3 +428,115 @@ fn the_trimmed_cell_walk_keeps_every_pair_of_the_full_walk_in_order() {
         );
     }
 }
+
+/// Particle `i`'s neighbours within the support in the CPU engine's list (its stale entries
+/// beyond the support dropped, as every loop drops them), sorted.
+fn listed_pairs(p: &sanso::cpu::Params<f32>, s: &sanso::cpu::State<f32>, i: usize) -> Vec<usize> {
+    use sanso::cpu::grid::{dot3, for_each_neighbour, pair_vector};
+    let s2 = p.support * p.support;
+    let mut got = vec![];
+    for_each_neighbour(p, s, i, |j| {
+        let d = pair_vector(p, &s.pos[i], &s.pos[j]);
+        if dot3(d, d) < s2 {
+            got.push(j);
+        }
+    });
+    got.sort_unstable();
+    got
+}
+
+/// Every pair within the support, by testing all pairs, of the particles a loop visits from
+/// `i` (a wall's loops read only fluid and soil), sorted; and how many the list misses.
+fn missed_pairs(p: &sanso::cpu::Params<f32>, s: &sanso::cpu::State<f32>) -> (usize, usize) {
+    use sanso::cpu::grid::{dot3, pair_vector};
+    let s2 = p.support * p.support;
+    let n = s.pos.len();
+    let active = |k: usize| s.info[k][1] & INACTIVE == 0;
+    let (mut pairs, mut missed) = (0, 0);
+    for i in (0..n).filter(|&i| active(i)) {
+        let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
+        let want: Vec<usize> = (0..n)
+            .filter(|&j| active(j) && !(wall_i && phase_bits(s.info[j][1]) == PHASE_WALL))
+            .filter(|&j| {
+                let d = pair_vector(p, &s.pos[i], &s.pos[j]);
+                dot3(d, d) < s2
+            })
+            .collect();
+        let got = listed_pairs(p, s, i);
+        pairs += want.len();
+        missed += want
+            .iter()
+            .filter(|j| got.binary_search(j).is_err())
+            .count();
+    }
+    (pairs, missed)
+}
+
+/// The CPU engine keeps its neighbour list over several steps while no particle has moved more
+/// than 0.45 of the list's skin (`NeighbourList::covers`), skipping the grid and the reorder:
+/// on the 2-D dam break through its impact on the far wall, after every 7th of 350 steps, the
+/// list holds every pair within the support (checked against all pairs), while it was built
+/// in fewer than a third of the steps. Control: the same list kept without the test of the
+/// displacement (the step's other passes only) misses pairs once the fastest particles have
+/// moved past the skin.
+#[test]
+fn the_cpu_list_holds_every_pair_within_the_support_for_as_long_as_it_is_kept() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/dam_break_2d.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let case = parse_case(&text, &path).unwrap();
+    let scene = build_scene(&case, &path).unwrap();
+    let steps = 350;
+    // Late in the collapse, where the front runs at ≈ 2 √(g a) and splashes.
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    cpu.prime().unwrap();
+    cpu.run_frame(0.2).unwrap();
+    assert!(
+        cpu.params.list_skin > 0.0,
+        "the dam break's list has a skin"
+    );
+    cpu.set_frame_target(1.0).unwrap();
+    let first = cpu.state.neighbours.builds;
+    let (mut checked, mut pairs) = (0, 0);
+    for k in 0..steps {
+        cpu.step();
+        if k % 7 == 6 {
+            let (n, missed) = missed_pairs(&cpu.params, &cpu.state);
+            assert_eq!(missed, 0, "step {k}: the list misses {missed} of {n} pairs");
+            checked += 1;
+            pairs += n;
+        }
+    }
+    let builds = cpu.state.neighbours.builds - first;
+    assert!(pairs > 0 && checked == steps / 7);
+    assert!(
+        builds > 0 && 3 * builds < steps as u64,
+        "the list was built {builds} times in {steps} steps"
+    );
+
+    // Control: keep the list without testing how far the particles moved.
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    cpu.prime().unwrap();
+    cpu.run_frame(0.2).unwrap();
+    cpu.set_frame_target(1.0).unwrap();
+    let passes: Vec<Pass> = sanso::effects::step_passes(&scene)
+        .into_iter()
+        .filter(|p| !Pass::NEIGHBOUR_GRID.contains(p))
+        .collect();
+    let mut missed_at = None;
+    for k in 0..steps {
+        for &p in &passes {
+            cpu.run_stage(p).unwrap();
+        }
+        if k % 7 == 6 {
+            let (_, missed) = missed_pairs(&cpu.params, &cpu.state);
+            if missed > 0 {
+                missed_at = Some(k);
+                break;
+            }
+        }
+    }
+    assert!(
+        missed_at.is_some(),
+        "a list kept {steps} steps without the displacement test still held every pair"
+    );
+}

@@ -128,8 +128,9 @@ pub fn grid_sort_cells<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     }
 }
 
-/// Gather particle data into cell order, then find each particle's pairs within the support
-/// for the loops of this step (and the next step's first drag, which precedes its drift).
+/// Gather particle data into cell order, then list each particle's candidate neighbours for
+/// the loops of this step and of the steps after it while the list covers them (and the next
+/// step's first drag, which precedes its drift).
 pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
     let gather4 =
@@ -139,23 +140,53 @@ pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
     s.info = perm.iter().map(|&j| s.info[j as usize]).collect();
     let mut list = std::mem::take(&mut s.neighbours);
     list.build(p, s);
+    list.kept = true;
     s.neighbours = list;
 }
 
-/// Each particle's neighbours within the support (itself included), in the order of the cell
-/// walk, valid while no particle moves. Why: every loop of a step would walk the same
-/// (2·reach + 1)^dim cells, of whose candidates about half lie within the support; the list
-/// walks them once per step, and the loops visit the same pairs in the same order
-/// (bit-identical sums) without the distance test of the rest. Whatever moves particles or
-/// rewrites the state (the drift, a snapshot or checkpoint loaded, slots written) invalidates
-/// it, and `CpuEngine::stage` rebuilds it before the next pass that walks neighbours.
-#[derive(Clone, Debug, Default)]
-pub struct NeighbourList {
+/// Each particle's candidate neighbours (itself included), in the order of the cell walk: every
+/// particle within the support plus a skin ([`Params::list_skin`]) when the list was built.
+/// Why: every loop of a step would walk the same (2·reach + 1)^dim cells, of whose candidates
+/// about half lie within the support; the list walks them once, and the loops, which each test
+/// the distance themselves, visit the pairs within the support in the list's order. While no
+/// particle has moved more than [`LIST_SLACK`] of the skin since the build, every pair within
+/// the support is still in the list ([`NeighbourList::covers`]), and the step skips the grid
+/// and the reorder (`CpuEngine::step`): a particle moves ≈ 0.02 h a step at the CFL limit, so
+/// one build serves several steps. Whatever rewrites the state (a snapshot or checkpoint
+/// loaded, slots written, a new frame) invalidates it.
+#[derive(Clone, Debug)]
+pub struct NeighbourList<R> {
     /// One per `CHUNK` particles, built in parallel and kept as built (no merge copy); their
     /// buffers are reused by the next build, which then rarely allocates.
     chunks: Vec<ListChunk>,
+    /// Each particle's position when the list was built.
+    anchor: Vec<[R; 4]>,
     valid: bool,
+    /// Built by `reorder` from the grid of the same positions, so that it may outlast the
+    /// step. A list built elsewhere (`ensure`: a pass that walks neighbours before the step's
+    /// grid, as a coupled step's first drag does) is built from whatever grid the state holds,
+    /// which need not be its own, and serves until the next grid only.
+    kept: bool,
+    /// Builds so far (`sanso bench` reports them per step).
+    pub builds: u64,
 }
+
+impl<R> Default for NeighbourList<R> {
+    fn default() -> Self {
+        NeighbourList {
+            chunks: vec![],
+            anchor: vec![],
+            valid: false,
+            kept: false,
+            builds: 0,
+        }
+    }
+}
+
+/// The share of the skin a particle may move before the list is rebuilt: half the skin for
+/// each of a pair (the two may move towards each other), less 10 % for the rounding of the
+/// distances the list was built from.
+pub const LIST_SLACK: f64 = 0.45;
 
 /// The pairs of particles `CHUNK·c …`: particle `CHUNK·c + k`'s neighbours are
 /// `index[start[k]..start[k + 1]]`.
@@ -166,21 +197,22 @@ struct ListChunk {
     index: Vec<u32>,
 }
 
-impl NeighbourList {
-    /// Particles per parallel chunk of the build.
-    const CHUNK: usize = 512;
+/// Particles per parallel chunk of the list's build.
+const CHUNK: usize = 512;
 
-    fn build<R: Real>(&mut self, p: &Params<R>, s: &State<R>) {
-        let s2 = p.support * p.support;
+impl<R: Real> NeighbourList<R> {
+    fn build(&mut self, p: &Params<R>, s: &State<R>) {
+        let radius = p.support + p.list_skin;
+        let s2 = radius * radius;
+        let reach = p.list_reach;
         let n = s.pos.len();
-        self.chunks
-            .resize_with(n.div_ceil(Self::CHUNK), Default::default);
+        self.chunks.resize_with(n.div_ceil(CHUNK), Default::default);
         let periodic = p.period.iter().any(|&l| l > R::zero());
         self.chunks
             .par_iter_mut()
             .enumerate()
             .for_each(|(c, chunk)| {
-                let range = c * Self::CHUNK..((c + 1) * Self::CHUNK).min(n);
+                let range = c * CHUNK..((c + 1) * CHUNK).min(n);
                 chunk.start.clear();
                 let index = &mut chunk.index;
                 // Written without a branch on the distance (about half the candidates pass,
@@ -192,7 +224,7 @@ impl NeighbourList {
                     // A wall's loops (`fluid_pressure`, `soil_walls`) read only its fluid and soil
                     // neighbours: its list leaves the walls out, and a wall far from both has none.
                     let wall_i = phase_bits(s.info[i][1]) == PHASE_WALL;
-                    walk_cell_rows(p, s, i, wall_i, |slots| {
+                    walk_cell_rows_within(p, s, i, wall_i, reach, radius, |slots| {
                         if len + slots.len() > index.len() {
                             index.resize((2 * index.len()).max(len + slots.len()).max(4096), 0);
                         }
@@ -223,15 +255,46 @@ impl NeighbourList {
                 }
                 chunk.start.push(len as u32);
             });
+        self.anchor.clear();
+        self.anchor.extend_from_slice(&s.pos);
         self.valid = true;
+        self.kept = false;
+        self.builds += 1;
     }
 
     pub fn invalidate(&mut self) {
         self.valid = false;
     }
 
+    /// Whether the list still holds every pair within the support: it is valid, it has a skin,
+    /// and no active particle has moved more than [`LIST_SLACK`] of it since the build (nearest
+    /// image across a periodic seam) or left the grid (which `grid_count` must see).
+    pub fn covers(&self, p: &Params<R>, s: &State<R>) -> bool {
+        if !(self.valid && self.kept)
+            || p.list_skin <= R::zero()
+            || self.anchor.len() != s.pos.len()
+        {
+            return false;
+        }
+        let lim = p.list_skin * R::lit(LIST_SLACK);
+        let lim2 = lim * lim;
+        s.pos
+            .par_iter()
+            .zip(self.anchor.par_iter())
+            .zip(s.info.par_iter())
+            .all(|((x, a), inf)| {
+                if inf[1] & INACTIVE != 0 {
+                    return true;
+                }
+                let inside = (0..3).all(|k| x[k] >= R::zero() && x[k] <= p.grid_extent[k]);
+                let d = pair_vector(p, x, a);
+                // Written so that a NaN position fails it.
+                inside && dot3(d, d) <= lim2
+            })
+    }
+
     /// Build the list if the particles moved since it was last built.
-    pub fn ensure<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    pub fn ensure(p: &Params<R>, s: &mut State<R>) {
         if !s.neighbours.valid {
             let mut list = std::mem::take(&mut s.neighbours);
             list.build(p, s);
@@ -253,8 +316,8 @@ pub fn for_each_neighbour<R: Real>(
 ) {
     let nb = &s.neighbours;
     assert!(nb.valid, "neighbour list used after the particles moved");
-    let chunk = &nb.chunks[i / NeighbourList::CHUNK];
-    let k = i % NeighbourList::CHUNK;
+    let chunk = &nb.chunks[i / CHUNK];
+    let k = i % CHUNK;
     for &j in &chunk.index[chunk.start[k] as usize..chunk.start[k + 1] as usize] {
         f(j as usize);
     }
@@ -305,17 +368,32 @@ pub fn walk_cell_rows<R: Real>(
     s: &State<R>,
     i: usize,
     mobile_only: bool,
+    f: impl FnMut(std::ops::Range<usize>),
+) {
+    walk_cell_rows_within(p, s, i, mobile_only, p.cell_reach, p.support, f)
+}
+
+/// [`walk_cell_rows`] out to `radius` [m] over ±`reach` cells (the CPU list's walk, which
+/// reaches past the support by the skin).
+#[inline(always)]
+pub fn walk_cell_rows_within<R: Real>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+    mobile_only: bool,
+    reach: u32,
+    radius: R,
     mut f: impl FnMut(std::ops::Range<usize>),
 ) {
     let x = &s.pos[i];
     let Some(c) = cell_coords(p, x) else {
         return;
     };
-    let r = p.cell_reach as i32;
+    let r = reach as i32;
     let rz = if p.grid_dims[2] > 1 { r } else { 0 };
     let dims = p.grid_dims.map(|d| d as i32);
     let periodic = |a: usize| p.period[a] > R::zero();
-    let s2 = p.support * p.support;
+    let s2 = radius * radius;
     let axes = [0, 1, 2].map(|a| cell_axis(p, x, a));
     for oz in -rz..=rz {
         let gz = cell_gap(axes[2], c[2], oz);

@@ -36,7 +36,6 @@ pub fn frame_begin<R: Real>(_p: &Params<R>, s: &mut State<R>) {
 pub fn kick_drift<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let half = dt * R::lit(0.5);
-    s.neighbours.invalidate();
     // Coupled scenes kick with the drag-integrated accelerations.
     let acc = if p.coupled { &s.acc_eff } else { &s.acc };
     let (pos, vel, info) = (&mut s.pos, &mut s.vel, &s.info);

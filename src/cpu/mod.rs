@@ -49,6 +49,10 @@ pub struct Params<R> {
     pub density_ratio_hi: R,
     pub dt_max: R,
     pub cell_reach: u32,
+    /// How far past the support the neighbour list reaches [m] (0: rebuilt every step), and
+    /// over how many cells its walk goes (see `grid::NeighbourList`).
+    pub list_skin: R,
+    pub list_reach: u32,
     pub walled_faces: u32,
     /// Soil and water share the domain (porosity, pore pressure, drag).
     pub coupled: bool,
@@ -62,6 +66,28 @@ pub struct Params<R> {
     pub materials: Vec<MaterialR<R>>,
     /// Soil constants per material (zero for the others).
     pub soil: Vec<soil::SoilParams<R>>,
+}
+
+/// The CPU neighbour list's skin as a share of the support. The list then holds up to
+/// (1 + s)^dim times the pairs within the support, which every loop reads and skips, and lasts
+/// until a particle has moved 0.45 s times the support (measured: every 6 steps in the 2-D dam
+/// break after the impact, every 12 in the 3-D one to 0.1 s, 16 builds in the saturated
+/// levee's first 4 340 steps). 0.05 and 0.2 ran slower on the 3-D dam break
+/// (docs/BENCHMARKS.md).
+pub const LIST_SKIN: f64 = 0.1;
+
+/// The neighbour list's skin [m] and the cells its walk reaches: a whole number of cells past
+/// the support, or no skin where a periodic axis has too few cells for that walk (it would
+/// meet a cell twice).
+fn list_skin(c: &Constants) -> (f64, u32) {
+    let skin = LIST_SKIN * c.support;
+    let reach = ((c.support + skin) / c.cell_size).ceil() as u32;
+    let fits = (0..3).all(|a| c.period[a] <= 0.0 || c.grid_dims[a] > 2 * reach);
+    if fits {
+        (skin, reach)
+    } else {
+        (0.0, c.cell_reach)
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -79,6 +105,7 @@ pub struct MaterialR<R> {
 impl<R: Real> Params<R> {
     pub fn new(c: &Constants) -> Self {
         let l = R::lit;
+        let (list_skin, list_reach) = list_skin(c);
         let v3 = |v: [f64; 3]| [l(v[0]), l(v[1]), l(v[2])];
         Params {
             dim: c.dim,
@@ -104,6 +131,8 @@ impl<R: Real> Params<R> {
             density_ratio_hi: l(c.density_ratio_hi),
             dt_max: l(c.dt_max),
             cell_reach: c.cell_reach,
+            list_skin: l(list_skin),
+            list_reach,
             walled_faces: c.walled_faces,
             coupled: c.coupled,
             unsaturated: c.unsaturated,
@@ -178,7 +207,7 @@ pub struct State<R> {
     pub sorted: Vec<u32>,
     /// The pairs within the support, found once per grid rebuild (the CPU engine's own cache;
     /// the GPU walks the cells in every loop).
-    pub neighbours: grid::NeighbourList,
+    pub neighbours: grid::NeighbourList<R>,
     pub clock: ClockR<R>,
     pub armed: bool,
 }
@@ -303,10 +332,6 @@ pub struct CpuEngine<R: Real> {
     passes: Vec<Pass>,
     /// What `params` was made from (a stage's constants must be compatible).
     constants: Constants,
-    /// The host wrote particles (a resume, the reservoir's fill, the vent) since the grid was
-    /// built: a coupled step's first pass (drag) walks neighbours, so the next frame rebuilds
-    /// the grid before it. The same rule on both engines keeps a resumed run bit-identical.
-    grid_stale: bool,
     cancel: crate::cancel::Cancel,
 }
 
@@ -320,7 +345,6 @@ impl<R: Real> CpuEngine<R> {
             state,
             passes: step_passes(scene),
             constants: c,
-            grid_stale: false,
             cancel: Default::default(),
         }
     }
@@ -334,14 +358,27 @@ impl<R: Real> CpuEngine<R> {
             self.stage(pass);
         }
         self.state.armed = armed;
-        self.grid_stale = false;
     }
 
-    fn step(&mut self) {
+    /// One step as a frame runs it: the grid and the reorders only where the neighbour list
+    /// no longer covers the particles' moves.
+    pub fn step(&mut self) {
+        let mut regrid = true;
         for i in 0..self.passes.len() {
             let p = self.passes[i];
-            self.stage(p);
+            if p == Pass::GridClear {
+                regrid = !self.state.neighbours.covers(&self.params, &self.state);
+            }
+            if regrid || !Self::regrids(p) {
+                self.stage(p);
+            }
         }
+    }
+
+    /// The passes a step skips while the neighbour list covers it: the grid, and the reorders,
+    /// which then would not change the order.
+    fn regrids(pass: Pass) -> bool {
+        Pass::NEIGHBOUR_GRID.contains(&pass) || pass == Pass::ReorderSoil
     }
 
     /// Wall time of each pass of the step [s], summed over `steps` steps, in step order (a
@@ -352,10 +389,17 @@ impl<R: Real> CpuEngine<R> {
         let armed = self.state.armed;
         for _ in 0..steps {
             self.state.armed = true;
+            let mut regrid = true;
             for (k, time) in t.iter_mut().enumerate() {
                 let pass = self.passes[k];
                 let t0 = std::time::Instant::now();
-                self.stage(pass);
+                // As `step` decides it, the test of the list timed with the grid's first pass.
+                if pass == Pass::GridClear {
+                    regrid = !self.state.neighbours.covers(&self.params, &self.state);
+                }
+                if regrid || !Self::regrids(pass) {
+                    self.stage(pass);
+                }
                 *time += t0.elapsed().as_secs_f64();
             }
         }
@@ -480,7 +524,12 @@ impl<R: Real> Engine for CpuEngine<R> {
     }
 
     fn run_frame(&mut self, interval: f64) -> anyhow::Result<FrameData> {
-        if self.grid_stale && self.params.coupled {
+        // Each frame starts from a list built from its first state, so that a run resumed from
+        // a frame's checkpoint sums in the same order as the run that wrote it. A coupled
+        // step's first pass (drag) walks neighbours before the step's grid: the frame sorts the
+        // particles first, as the resumed run must (its host may have written particles).
+        self.state.neighbours.invalidate();
+        if self.params.coupled {
             self.rebuild_grid();
         }
         self.set_frame_target(interval)?;
@@ -606,7 +655,6 @@ impl<R: Real> Engine for CpuEngine<R> {
             }
             s.rho_new[k] = R::lit(d.vel[k][3] as f64);
         }
-        self.grid_stale = true;
         Ok(())
     }
 
@@ -636,7 +684,6 @@ impl<R: Real> Engine for CpuEngine<R> {
             bad_step: ci[2],
         };
         s.armed = ci[3] != 0;
-        self.grid_stale = true;
         Ok(())
     }
 }

@@ -161,7 +161,9 @@ pub struct GpuEngine {
     staging: Option<wgpu::Buffer>,
     /// Last known CFL step, to plan the number of steps of a frame.
     dt_hint: f64,
-    /// The host wrote particles since the grid was built (see `CpuEngine::grid_stale`).
+    /// The host wrote particles (a resume, the reservoir's fill, the vent) since the grid was
+    /// built: a coupled step's first pass (drag) walks neighbours, so the next frame rebuilds
+    /// the grid before it, which keeps a resumed run bit-identical.
     grid_stale: bool,
     dt_estimate: f64,
     /// First particle of the upper part of the split vec4 arrays (None: one binding each).
