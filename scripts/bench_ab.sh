@@ -3,9 +3,10 @@
 # are made: builds two revisions of this repository (each in its own worktree and target folder
 # under target/ab/, kept for the next call), then runs the same `sanso` command with each,
 # old first, ROUNDS times, and prints each run's throughput rows and time per pass, then a
-# summary table of particle-steps/s per engine and round.
+# summary table of particle-steps/s per engine and round, and the wall time of each run.
 #
 #   scripts/bench_ab.sh OLD NEW ROUNDS -- bench --case cases/levee_3d.toml --sizes 30000 --steps 10
+#   scripts/bench_ab.sh OLD NEW ROUNDS -- run cases/dam_break_2d.toml --backend cpu --no-pictures --out /tmp/ab
 #
 # OLD and NEW are anything `git rev-parse` takes (a commit, a branch, HEAD); NEW may also be
 # `.`, the working tree as built in target/release. Each run's full output is kept in
@@ -55,11 +56,14 @@ echo "# sanso $*"
 echo
 echo "Old: $name_old; new: $name_new; $rounds rounds, old first; $(nproc) cores, $(date -u +%F)."
 summary=()
+wall=()
 for r in $(seq 1 "$rounds"); do
     for which in old new; do
         if [ $which = old ]; then bin=$bin_old; label=$name_old; else bin=$bin_new; label=$name_new; fi
         log=$ab/runs/$(date -u +%Y%m%d-%H%M%S)-$which-$r.txt
+        t0=$(date +%s%N)
         "$bin" "$@" >"$log" 2>&1 || { echo "$label failed, see $log" >&2; exit 1; }
+        wall+=("$r|$which|$((($(date +%s%N) - t0) / 1000000))")
         echo
         echo "## Round $r, $which ($label)"
         echo
@@ -79,4 +83,14 @@ for s in "${summary[@]}"; do
     IFS='|' read -r r which engine particles rate <<<"$s"
     label=$([ "$which" = old ] && echo "$name_old" || echo "$name_new")
     echo "| $r | $label | $engine | $particles | $rate |"
+done
+echo
+echo "## Wall time of each whole command [s] (for \`run\` commands the figure to compare)"
+echo
+echo "| round | binary | wall s |"
+echo "|---|---|---:|"
+for w in "${wall[@]}"; do
+    IFS='|' read -r r which ms <<<"$w"
+    label=$([ "$which" = old ] && echo "$name_old" || echo "$name_new")
+    printf "| %s | %s | %d.%02d |\n" "$r" "$label" $((ms / 1000)) $((ms % 1000 / 10))
 done
