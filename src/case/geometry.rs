@@ -644,6 +644,24 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     // the interface.
     let fluid_site = |idx: &[i64; 3]| sites.get(&(*idx, 0u8)).copied();
     let rho0_of: Vec<f64> = materials.iter().map(|m| m.rho0).collect();
+    // The top site of each fluid site's unbroken run of its own body up its lattice column,
+    // found once per column from the top down (the sites are ordered with the vertical index
+    // last, so a column's sites come in ascending height): walking up from every site instead
+    // costs the column's height per particle, seconds at 10⁵ particles.
+    let v = dim - 1;
+    let mut run_top: BTreeMap<[i64; 3], [i64; 3]> = BTreeMap::new();
+    for ((idx, layer), (bi, _)) in sites.iter().rev() {
+        if *layer != 0 {
+            continue;
+        }
+        let mut above = *idx;
+        above[v] += 1;
+        let top = match fluid_site(&above) {
+            Some((bj, _)) if bj == *bi => run_top[&above],
+            _ => *idx,
+        };
+        run_top.insert(*idx, top);
+    }
     let hydrostatic_pressure = |idx: &[i64; 3]| -> f64 {
         let v = dim - 1;
         let mut p = 0.0;
@@ -655,17 +673,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             let rho0 = rho0_of[mi as usize];
             let z = site(v, cur[v]);
             // The top of this body in this column.
-            let mut k = cur;
-            while let Some((bj, _)) = fluid_site(&[
-                k[0] + (v == 0) as i64,
-                k[1] + (v == 1) as i64,
-                k[2] + (v == 2) as i64,
-            ]) {
-                if bj != bi {
-                    break;
-                }
-                k[v] += 1;
-            }
+            let k = run_top[&cur];
             let mut above = k;
             above[v] += 1;
             match fluid_site(&above) {
