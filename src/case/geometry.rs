@@ -393,11 +393,8 @@ fn fill_pores(scene: &mut Scene) {
             crate::physics::porosity_from_sums(solid, soil, fluid, wall)
         })
         .collect();
-    let equal_mass = std::env::var("SANSO_EQUAL_MASS").is_ok();
     for (i, phi) in phis.into_iter().enumerate() {
-        if !equal_mass {
-            scene.mass[i] *= phi;
-        }
+        scene.mass[i] *= phi;
         scene.density[i] *= phi;
     }
 }
@@ -920,28 +917,6 @@ fn fill_sites(
                         && takes_site(idx, b.saturation.unwrap_or(1.0))
                     {
                         sites.insert((idx, layer), (bi, mi));
-                    }
-                }
-            }
-        }
-    }
-    if std::env::var("SANSO_EQUAL_MASS").is_ok() {
-        let keys: Vec<_> = sites.keys().copied().collect();
-        for (idx, layer) in keys {
-            if layer != 0 {
-                continue;
-            }
-            let (bi, mi) = sites[&(idx, 0)];
-            if materials[mi as usize].phase != PHASE_WATER {
-                continue;
-            }
-            if let Some(&(_, si)) = sites.get(&(idx, 1u8)) {
-                if let Some(sm) = materials[si as usize].soil {
-                    if let (Some(n), Some(_)) = (sm.porosity, sm.conductivity) {
-                        let share = n * case.bodies[bi].saturation.unwrap_or(1.0);
-                        if !takes_site(idx, share) {
-                            sites.remove(&(idx, 0));
-                        }
                     }
                 }
             }
