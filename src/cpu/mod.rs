@@ -366,19 +366,20 @@ impl<R: Real> CpuEngine<R> {
         let mut regrid = true;
         for i in 0..self.passes.len() {
             let p = self.passes[i];
-            if p == Pass::GridClear {
-                regrid = !self.state.neighbours.covers(&self.params, &self.state);
-            }
-            if regrid || !Self::regrids(p) {
+            if self.runs(p, &mut regrid) {
                 self.stage(p);
             }
         }
     }
 
-    /// The passes a step skips while the neighbour list covers it: the grid, and the reorders,
-    /// which then would not change the order.
-    fn regrids(pass: Pass) -> bool {
-        Pass::NEIGHBOUR_GRID.contains(&pass) || pass == Pass::ReorderSoil
+    /// Whether a step runs `pass`: the grid and the reorders (which then would not change the
+    /// order) are skipped while the neighbour list covers the particles' moves, decided at the
+    /// grid's first pass and carried in `regrid` through the step.
+    fn runs(&self, pass: Pass, regrid: &mut bool) -> bool {
+        if pass == Pass::GridClear {
+            *regrid = !self.state.neighbours.covers(&self.params, &self.state);
+        }
+        *regrid || !(Pass::NEIGHBOUR_GRID.contains(&pass) || pass == Pass::ReorderSoil)
     }
 
     /// Wall time of each pass of the step [s], summed over `steps` steps, in step order (a
@@ -394,10 +395,7 @@ impl<R: Real> CpuEngine<R> {
                 let pass = self.passes[k];
                 let t0 = std::time::Instant::now();
                 // As `step` decides it, the test of the list timed with the grid's first pass.
-                if pass == Pass::GridClear {
-                    regrid = !self.state.neighbours.covers(&self.params, &self.state);
-                }
-                if regrid || !Self::regrids(pass) {
+                if self.runs(pass, &mut regrid) {
                     self.stage(pass);
                 }
                 *time += t0.elapsed().as_secs_f64();
