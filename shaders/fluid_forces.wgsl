@@ -1,10 +1,13 @@
 // The fused fluid force loop at the new density: pressure force (Hu & Adams 2006 form),
-// Monaghan artificial viscosity, wall contact, gravity. See cpu::fluid::fluid_forces (its twin).
+// Monaghan artificial viscosity, wall contact, gravity, and outside coupled scenes the next
+// step's density gradient (cpu::fluid::gradient_in_forces). See cpu::fluid::fluid_forces (its
+// twin).
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
 //#include neighbours.wgsl
 //#include eos.wgsl
+//#include moments.wgsl
 
 @group(0) @binding(1) var<storage, read> pos: array<vec4<f32>>;
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
@@ -13,14 +16,16 @@
 @group(0) @binding(5) var<storage, read> pres: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> rho_new: array<f32>;
 @group(0) @binding(7) var<storage, read_write> acc: array<vec4<f32>>;
-// Porosity seen by each particle (coupled scenes; read only when params.coupled = 1).
-@group(0) @binding(8) var<storage, read> porosity: array<f32>;
+// Coupled scenes: (∇ρ̃, φ) of fluid_density_gradient, read for the porosity (w). Scenes where
+// the force loop gathers the gradient: written, (∇ρ̃, 1) for the next step's density loop.
+// Otherwise a stub, untouched.
+@group(0) @binding(8) var<storage, read_write> density_gradient: array<vec4<f32>>;
 
 // Keep in sync with cpu::fluid::PORE_PRESSURE_GAIN.
 const PORE_PRESSURE_GAIN: f32 = 4.0;
 
 fn porosity_of(k: u32) -> f32 {
-    if params.coupled == 1u { return porosity[k]; }
+    if params.coupled == 1u { return density_gradient[k].w; }
     return 1.0;
 }
 
@@ -29,10 +34,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
-    if !is_active(inf) { acc[i] = vec4<f32>(0.0); return; }
+    let fused_gradient = params.density_gradient == 1u && params.coupled == 0u;
     let mat_i = inf.y & MATERIAL_MASK;
     let mi = params.materials[mat_i];
-    if !is_fluid(mi.phase) { acc[i] = vec4<f32>(0.0); return; }
+    if !is_active(inf) || !is_fluid(mi.phase) {
+        acc[i] = vec4<f32>(0.0);
+        if fused_gradient { density_gradient[i] = vec4<f32>(0.0, 0.0, 0.0, 1.0); }
+        return;
+    }
     let s2 = params.support * params.support;
     let xi = pos[i].xyz;
     let m_i = pos[i].w;
@@ -47,6 +56,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // Wall contact (physics::WALL_CONTACT): the distance r0 [m], 0 for none.
     let contact = params.wall_contact;
     var a = vec3<f32>(0.0);
+    // The density gradient's sums (cpu::fluid::GradientSums).
+    var b = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+    var g = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
     let axes = cell_axes(xi);
     let rz = neighbour_reach_z();
@@ -76,6 +88,15 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     // Walls: this step's extrapolated density, stored in vel.w.
                     let rho_j = select(rho_new[j], vel[j].w, is_wall);
                     let vol_j = m_j / rho_j;
+                    if fused_gradient && mat_j == mat_i {
+                        // φ = 1 here: the densities are the true ones.
+                        let gv = gw * vol_j;
+                        g += (rho_j - rho_i) * gv;
+                        // Row a of B gains ∇W_a V r_ji, r_ji = −r.
+                        b[0] -= gv.x * r;
+                        b[1] -= gv.y * r;
+                        b[2] -= gv.z * r;
+                    }
                     let v_ij = v_i - vel[j].xyz;
                     // Weighted by the true densities: the partial ones jump with the porosity.
                     let phi_j = porosity_of(j);
@@ -114,4 +135,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
     }
     acc[i] = vec4<f32>(a + params.gravity.xyz, 0.0);
+    if fused_gradient { density_gradient[i] = vec4<f32>(solve_moments(b, g), 1.0); }
 }

@@ -92,9 +92,8 @@ pub fn compare_stage(
     use Pass::*;
     match pass {
         FrameBegin | KickDrift | GridClear | GridCount | GridScanBlocks | GridScanTop
-        | GridScanApply | GridScatter | GridSortCells | Reorder | Kick | DtReduce => {
-            compare_integrator_and_grid(pass, gpu, cpu)
-        }
+        | GridScanApply | GridScatter | GridSortCells | Reorder | ReorderFluid | Kick
+        | DtReduce => compare_integrator_and_grid(pass, gpu, cpu),
         FluidDensity | FluidPressure | FluidForces | FluidDensityGradient | FluidPorosity
         | Drag => compare_fluid(pass, gpu, cpu),
         ReorderSoil | SoilStress | SoilWalls | SoilForces => compare_soil(pass, before, gpu, cpu),
@@ -250,6 +249,21 @@ fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Ve
                 ),
             ]
         }
+        // A permutation: exact, by id (the sentinel range may be in another order).
+        Pass::ReorderFluid => {
+            let by_id = |s: &Snapshot| {
+                let mut v: Vec<(u32, [f32; 4])> = (0..s.info.len())
+                    .map(|k| (s.info[k][0], s.density_gradient[k]))
+                    .collect();
+                v.sort_by_key(|e| e.0);
+                v.into_iter().map(|e| e.1).collect::<Vec<_>>()
+            };
+            vec![d(
+                "density_gradient",
+                rel4(&by_id(gpu), &by_id(cpu), 0..4),
+                0.0,
+            )]
+        }
         Pass::Kick => vec![
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
             d("dt_cand", rel1(&gpu.dt_cand, &cpu.dt_cand), TOL_LOCAL),
@@ -309,7 +323,19 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                 TOL_SUM,
             ),
         ],
-        Pass::FluidForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
+        // Where the loop gathers the next step's density gradient (a sum through an inverse,
+        // as the gradient stage's), that too; elsewhere the field is untouched, or absent.
+        Pass::FluidForces => {
+            let mut v = vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)];
+            if !gpu.density_gradient.is_empty() {
+                v.push(d(
+                    "density_gradient.xyz",
+                    rel4(&gpu.density_gradient, &cpu.density_gradient, 0..3),
+                    TOL_SUM,
+                ));
+            }
+            v
+        }
         // A neighbour sum of density differences, through a 2×2 or 3×3 inverse; φ copied.
         Pass::FluidDensityGradient => vec![
             d(
@@ -499,6 +525,7 @@ pub fn check_stages(
                 | Pass::GridSortCells
                 | Pass::Reorder
                 | Pass::ReorderSoil
+                | Pass::ReorderFluid
                 | Pass::SoilWalls
         );
         if must_change && c == state {

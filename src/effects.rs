@@ -27,17 +27,22 @@ pub enum Pass {
     /// where air shares the soil the water saturation S_w of fluid and soil particles.
     FluidPorosity,
     /// Renormalised gradient of the fluid's true density (Antuono et al. 2010's δ-SPH), packed
-    /// with the porosity the density loop reads.
+    /// with the porosity the density loop reads: coupled scenes (elsewhere the force loop
+    /// gathers the gradient for the next step).
     FluidDensityGradient,
     /// Fluid density loop: ρ_{n+1} = ρ_n + dt·dρ/dt with the half-step velocities (continuity
     /// and density diffusion). A loop of its own because the pressure force needs its result.
     FluidDensity,
     /// Fluid equation of state; wall pressure extrapolated from the fluid (Adami et al. 2012).
     FluidPressure,
-    /// The fused fluid force loop: pressure force, artificial viscosity, gravity.
+    /// The fused fluid force loop: pressure force, artificial viscosity, gravity, and outside
+    /// coupled scenes the next step's density gradient.
     FluidForces,
     /// Gather the soil stress into the new cell order.
     ReorderSoil,
+    /// Gather the density gradient the last force loop gathered into the new cell order
+    /// (scenes whose force loop gathers it: `cpu::fluid::gradient_in_forces`).
+    ReorderFluid,
     /// Soil strain rate and spin, Jaumann stress update and Drucker–Prager return, continuity
     /// density, artificial stress.
     SoilStress,
@@ -74,6 +79,7 @@ impl Pass {
             Pass::FluidPressure => "fluid_pressure",
             Pass::FluidForces => "fluid_forces",
             Pass::ReorderSoil => "reorder_soil",
+            Pass::ReorderFluid => "reorder_fluid",
             Pass::SoilStress => "soil_stress",
             Pass::SoilWalls => "soil_walls",
             Pass::SoilForces => "soil_forces",
@@ -100,7 +106,7 @@ impl Pass {
     }
 
     /// Every stage, in step order (frame_begin first).
-    pub const ALL: [Pass; 22] = [
+    pub const ALL: [Pass; 23] = [
         Pass::FrameBegin,
         Pass::KickDrift,
         Pass::GridClear,
@@ -112,6 +118,7 @@ impl Pass {
         Pass::GridSortCells,
         Pass::Reorder,
         Pass::ReorderSoil,
+        Pass::ReorderFluid,
         Pass::FluidPorosity,
         Pass::FluidDensityGradient,
         Pass::FluidDensity,
@@ -124,6 +131,9 @@ impl Pass {
         Pass::Kick,
         Pass::DtReduce,
     ];
+
+    /// The reorders of the state beyond `reorder`'s, which follow it where the scene has them.
+    pub const REORDERS: [Pass; 2] = [Pass::ReorderSoil, Pass::ReorderFluid];
 
     pub const NEIGHBOUR_GRID: [Pass; 8] = [
         Pass::GridClear,
@@ -283,12 +293,13 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     if soil {
         p.push(Pass::ReorderSoil);
     }
+    let gradient = e.contains(&Effect::DensityGradient);
     if e.contains(&Effect::WeaklyCompressibleFluid) {
         if coupled {
             p.push(Pass::FluidPorosity);
-        }
-        if runs_density_gradient(coupled, e.contains(&Effect::DensityGradient)) {
             p.push(Pass::FluidDensityGradient);
+        } else if gradient {
+            p.push(Pass::ReorderFluid);
         }
         p.push(Pass::FluidDensity);
         p.push(Pass::FluidPressure);
@@ -315,8 +326,10 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     p
 }
 
-/// Whether the step has the `fluid_density_gradient` stage: for Antuono's δ-SPH, and in coupled
-/// scenes, whose density loop reads the porosity packed with the gradient (a binding fewer).
-pub fn runs_density_gradient(coupled: bool, density_gradient: bool) -> bool {
+/// Whether the state holds a density gradient (`density_gradient`): for Antuono's δ-SPH, and in
+/// coupled scenes, whose density loop reads the porosity packed with the gradient (a binding
+/// fewer). Coupled scenes make it in the `fluid_density_gradient` stage, the others in the force
+/// loop of the step before (`cpu::fluid::gradient_in_forces`), which the checkpoint then keeps.
+pub fn holds_density_gradient(coupled: bool, density_gradient: bool) -> bool {
     coupled || density_gradient
 }

@@ -312,7 +312,7 @@ pub fn stage_compatible(now: &Constants, next: &Constants) -> anyhow::Result<()>
         now.n_particles == next.n_particles
             && now.coupled == next.coupled
             && now.unsaturated == next.unsaturated
-            && now.runs_density_gradient() == next.runs_density_gradient()
+            && now.holds_density_gradient() == next.holds_density_gradient()
             && now.grid_dims == next.grid_dims
             && now.materials.len() == next.materials.len(),
         "a stage changed the scene's particles or fields (only the skeleton, the conductivities and gravity may change)"

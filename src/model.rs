@@ -381,9 +381,9 @@ impl Constants {
         self.grid_dims[0] * self.grid_dims[1] * self.grid_dims[2]
     }
 
-    /// Whether the step has the `fluid_density_gradient` stage (`effects::step_passes`' rule).
-    pub fn runs_density_gradient(&self) -> bool {
-        crate::effects::runs_density_gradient(self.coupled, self.density_gradient)
+    /// Whether the state holds a density gradient (`effects::holds_density_gradient`).
+    pub fn holds_density_gradient(&self) -> bool {
+        crate::effects::holds_density_gradient(self.coupled, self.density_gradient)
     }
 
     /// The uniform block with dispatches split so that no dimension exceeds `max_groups_x`.

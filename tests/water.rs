@@ -238,6 +238,26 @@ fn antuono_diffusion_leaves_a_linear_density_alone_cpu() {
                 }
                 eprintln!("{dim}-D: renormalised gradient off by {worst:.2e} of ρ0|a|");
                 assert!(worst < 1e-9, "{dim}-D: gradient off by {worst:e}");
+                // The force loop gathers the same gradient for the next step (this scene has
+                // no soil: `gradient_in_forces`), from the new densities: give it the field.
+                let stage_gradient = e.state.density_gradient.clone();
+                e.state
+                    .density_gradient
+                    .iter_mut()
+                    .for_each(|g| *g = [0.0; 4]);
+                e.state.rho_new = e.state.vel.iter().map(|v| v[3]).collect();
+                e.run_stage(Pass::FluidForces).unwrap();
+                let s = &e.state;
+                let fused = (0..s.pos.len())
+                    .filter(|&i| s.info[i][1] & sanso::model::MATERIAL_MASK == 1)
+                    .flat_map(|i| (0..4).map(move |k| (i, k)))
+                    .map(|(i, k)| (s.density_gradient[i][k] - stage_gradient[i][k]).abs() / rho0)
+                    .fold(0.0, f64::max);
+                eprintln!("{dim}-D: the force loop's gradient differs by {fused:.2e} of ρ0|a|");
+                assert!(
+                    fused < 1e-12,
+                    "{dim}-D: force loop's gradient off by {fused:e}"
+                );
             }
             e.run_stage(Pass::FluidDensity).unwrap();
             let s = &e.state;

@@ -170,8 +170,7 @@ pub fn fluid_density_gradient<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let s2 = p.support * p.support;
             let rho_true_i = s.vel[i][3] / phi_i;
-            let mut b = [[z; 3]; 3];
-            let mut g = [z; 3];
+            let mut sums = GradientSums::default();
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
                     return;
@@ -183,21 +182,63 @@ pub fn fluid_density_gradient<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
                 let vol_j = s.pos[j][3] / s.vel[j][3];
-                let d = s.vel[j][3] / porosity(p, s, j) - rho_true_i;
-                for a in 0..3 {
-                    let gw = f * r[a] * vol_j;
-                    g[a] = g[a] + d * gw;
-                    // r_ji = −r.
-                    for c in 0..3 {
-                        b[a][c] = b[a][c] - gw * r[c];
-                    }
-                }
+                sums.add(f, r, vol_j, s.vel[j][3] / porosity(p, s, j) - rho_true_i);
             });
-            let x = solve_moments(p.dim, &b, g);
+            let x = sums.solve(p.dim);
             [x[0], x[1], x[2], phi_i]
         })
         .collect();
     s.density_gradient = out;
+}
+
+/// Whether the density gradient is gathered in the force loop (`fluid_forces`) rather than by
+/// its own stage: in scenes without soil on Antuono's δ-SPH (keep in sync with
+/// fluid_forces.wgsl and `effects::step_passes`). The force loop of step n visits the pairs at
+/// x_{n+1} with the densities ρ_{n+1} that step n + 1's density loop diffuses, so the gradient
+/// it gathers is the stage's of that step but for the positions: x_{n+1} instead of x_{n+2}, a
+/// drift of |v| dt ≈ 0.02 h at the CFL limit. It saves the stage's walk over the neighbours,
+/// a quarter of a water-only step. Coupled scenes keep the stage: it carries the porosity of
+/// the same step to the density loop.
+pub fn gradient_in_forces<R: Real>(p: &Params<R>) -> bool {
+    p.density_gradient && !p.coupled
+}
+
+/// The pair sums of the renormalised density gradient: B = Σ_j V_j ∇W_ij ⊗ r_ji and
+/// g = Σ_j (ρ̃_j − ρ̃_i) ∇W_ij V_j, gathered by `fluid_density_gradient` or `fluid_forces`
+/// in the same order of operations (so that the two give the same gradient from the same pairs).
+#[derive(Clone, Copy)]
+pub struct GradientSums<R> {
+    b: [[R; 3]; 3],
+    g: [R; 3],
+}
+
+impl<R: Real> Default for GradientSums<R> {
+    fn default() -> Self {
+        GradientSums {
+            b: [[R::zero(); 3]; 3],
+            g: [R::zero(); 3],
+        }
+    }
+}
+
+impl<R: Real> GradientSums<R> {
+    /// Pair i–j at r = x_i − x_j with ∇W = f r, volume V_j and d = ρ̃_j − ρ̃_i.
+    #[inline]
+    pub fn add(&mut self, f: R, r: [R; 3], vol_j: R, d: R) {
+        for a in 0..3 {
+            let gw = f * r[a] * vol_j;
+            self.g[a] = self.g[a] + d * gw;
+            // r_ji = −r.
+            for c in 0..3 {
+                self.b[a][c] = self.b[a][c] - gw * r[c];
+            }
+        }
+    }
+
+    /// ⟨∇ρ̃⟩ = B⁻¹ g ([`solve_moments`]).
+    pub fn solve(&self, dim: u32) -> [R; 3] {
+        solve_moments(dim, &self.b, self.g)
+    }
 }
 
 /// x = B⁻¹ g by Cramer's rule in the particle's dimension (the shader's twin), or g itself where
@@ -428,20 +469,25 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
 ///   when v_ij·r_ij < 0; against walls only when they are no-slip, with the ghost velocity
 /// - wall contact: a_i += c²/(dp r0) (r0 − r)/r · r_ij for a wall particle nearer than
 ///   r0 = WALL_CONTACT · dp (`crate::physics::WALL_CONTACT`)
-/// - gravity.
+/// - gravity;
+/// - where [`gradient_in_forces`], the density gradient of the next step's density loop, over
+///   the pairs of one material (written to `density_gradient`).
 pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    let out: Vec<V4<R>> = (0..s.pos.len())
+    let fused_gradient = gradient_in_forces(p);
+    let out: Vec<(V4<R>, V4<R>)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let z = R::zero();
+            // No gradient: (0, 0, 0, φ = 1), as the stage writes outside soil.
+            let none = ([z; 4], [z, z, z, R::one()]);
             let info = s.info[i];
             if info[1] & INACTIVE != 0 {
-                return [z; 4];
+                return none;
             }
             let mat_i = info[1] & MATERIAL_MASK;
             let mi = &p.materials[mat_i as usize];
             if !is_fluid(mi.phase) {
-                return [z; 4];
+                return none;
             }
             let two = R::lit(2.0);
             let s2 = p.support * p.support;
@@ -456,6 +502,7 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             // Wall contact (`physics::WALL_CONTACT`): the distance r0 [m], 0 for none.
             let contact = p.wall_contact;
             let mut acc = [z; 3];
+            let mut gradient = GradientSums::default();
             for_each_neighbour(p, s, i, |j| {
                 if j == i {
                     return;
@@ -480,6 +527,10 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 // Walls: the density of this step's extrapolation, stored in vel.w.
                 let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
                 let vol_j = m_j / rho_j;
+                if fused_gradient && ij[1] & MATERIAL_MASK == mat_i {
+                    // φ = 1 here: the densities are the true ones.
+                    gradient.add(f, r, vol_j, rho_j - rho_i);
+                }
                 // Weighted by the true densities: the partial ones jump with the porosity.
                 let phi_j = porosity(p, s, j);
                 let (ti, tj) = (rho_i / phi_i, rho_j / phi_j);
@@ -530,13 +581,20 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     }
                 }
             });
-            [
-                acc[0] + p.gravity[0],
-                acc[1] + p.gravity[1],
-                acc[2] + p.gravity[2],
-                z,
-            ]
+            let g = gradient.solve(p.dim);
+            (
+                [
+                    acc[0] + p.gravity[0],
+                    acc[1] + p.gravity[1],
+                    acc[2] + p.gravity[2],
+                    z,
+                ],
+                [g[0], g[1], g[2], R::one()],
+            )
         })
         .collect();
-    s.acc = out;
+    if fused_gradient {
+        s.density_gradient = out.iter().map(|x| x.1).collect();
+    }
+    s.acc = out.into_iter().map(|x| x.0).collect();
 }

@@ -144,6 +144,16 @@ pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
     s.neighbours = list;
 }
 
+/// Gather the density gradient of the last force loop into the new cell order, like
+/// [`reorder`] (scenes where `fluid::gradient_in_forces`).
+pub fn reorder_fluid<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+    let perm = &s.sorted;
+    s.density_gradient = perm
+        .par_iter()
+        .map(|&j| s.density_gradient[j as usize])
+        .collect();
+}
+
 /// Each particle's candidate neighbours (itself included), in the order of the cell walk: every
 /// particle within the support plus a skin ([`Params::list_skin`]) when the list was built.
 /// Why: every loop of a step would walk the same (2·reach + 1)^dim cells, of whose candidates

@@ -349,13 +349,15 @@ impl<R: Real> CpuEngine<R> {
         }
     }
 
-    /// The neighbour-grid stages (and the soil stress's reorder) once, whatever the dispatch
+    /// The neighbour-grid stages (and the scene's other reorders) once, whatever the dispatch
     /// arming: the stages of the GPU's `rebuild_grid`.
     fn rebuild_grid(&mut self) {
         let armed = self.state.armed;
         self.state.armed = true;
-        for pass in Pass::NEIGHBOUR_GRID.into_iter().chain([Pass::ReorderSoil]) {
-            self.stage(pass);
+        for pass in Pass::NEIGHBOUR_GRID.into_iter().chain(Pass::REORDERS) {
+            if self.passes.contains(&pass) {
+                self.stage(pass);
+            }
         }
         self.state.armed = armed;
     }
@@ -379,7 +381,7 @@ impl<R: Real> CpuEngine<R> {
         if pass == Pass::GridClear {
             *regrid = !self.state.neighbours.covers(&self.params, &self.state);
         }
-        *regrid || !(Pass::NEIGHBOUR_GRID.contains(&pass) || pass == Pass::ReorderSoil)
+        *regrid || !(Pass::NEIGHBOUR_GRID.contains(&pass) || Pass::REORDERS.contains(&pass))
     }
 
     /// Wall time of each pass of the step [s], summed over `steps` steps, in step order (a
@@ -431,6 +433,7 @@ impl<R: Real> CpuEngine<R> {
             Pass::FluidPressure => fluid::fluid_pressure(p, s),
             Pass::FluidForces => fluid::fluid_forces(p, s),
             Pass::ReorderSoil => soil::reorder_soil(p, s),
+            Pass::ReorderFluid => grid::reorder_fluid(p, s),
             Pass::SoilStress => soil::soil_stress(p, s),
             Pass::SoilWalls => soil::soil_walls(p, s),
             Pass::SoilForces => soil::soil_forces(p, s),

@@ -198,7 +198,7 @@ pub fn buffer_bytes(c: &Constants, b: Buf) -> u64 {
         Buf::AccEff => on(c.coupled, 16 * n),
         Buf::KickAcc => buffer_bytes(c, if c.coupled { Buf::AccEff } else { Buf::Acc }),
         Buf::Saturation => on(c.unsaturated, 4 * n),
-        Buf::DensityGradient => on(c.runs_density_gradient(), 16 * n),
+        Buf::DensityGradient => on(c.holds_density_gradient(), 16 * n),
         Buf::RhoNew | Buf::DtCand | Buf::CellOf | Buf::Sorted => 4 * n,
         Buf::CellCount | Buf::CellMobile => 4 * (cells + 1),
         Buf::CellStart => 4 * (cells + 2),
@@ -831,8 +831,9 @@ impl GpuEngine {
         }
     }
 
-    fn runs_density_gradient(&self) -> bool {
+    fn holds_density_gradient(&self) -> bool {
         self.passes.contains(&Pass::FluidDensityGradient)
+            || self.passes.contains(&Pass::ReorderFluid)
     }
 
     fn saturation_vec(&self, raw: &[u8]) -> Vec<f32> {
@@ -1062,7 +1063,7 @@ impl Engine for GpuEngine {
                 vec![0.0; n]
             },
             saturation: self.saturation_vec(&raw[19]),
-            density_gradient: if self.runs_density_gradient() {
+            density_gradient: if self.holds_density_gradient() {
                 cast_vec(&raw[20], n)
             } else {
                 vec![[0.0, 0.0, 0.0, 1.0]; n]
@@ -1099,7 +1100,7 @@ impl Engine for GpuEngine {
         if self.unsaturated() {
             self.put(&b.saturation, 0, bytemuck::cast_slice(&s.saturation));
         }
-        if self.runs_density_gradient() {
+        if self.holds_density_gradient() {
             self.put(
                 &b.density_gradient,
                 0,
@@ -1237,10 +1238,7 @@ impl GpuEngine {
         self.ctx
             .queue
             .write_buffer(&self.buf.args, 0, bytemuck::cast_slice(&args));
-        for p in Pass::NEIGHBOUR_GRID
-            .iter()
-            .chain([Pass::ReorderSoil].iter())
-        {
+        for p in Pass::NEIGHBOUR_GRID.iter().chain(Pass::REORDERS.iter()) {
             if self.stages.contains_key(p) {
                 let _ = self.run_stage(*p);
             }

@@ -92,6 +92,10 @@ pub const STAGES: &[(&str, &str)] = &[
         include_str!("../../shaders/reorder_soil.wgsl"),
     ),
     (
+        "reorder_fluid",
+        include_str!("../../shaders/reorder_fluid.wgsl"),
+    ),
+    (
         "soil_stress",
         include_str!("../../shaders/soil_stress.wgsl"),
     ),

@@ -253,7 +253,7 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (Pres, Read),
                 (RhoNew, Read),
                 (Acc, ReadWrite),
-                (Porosity, Read),
+                (DensityGradient, ReadWrite),
             ],
             &["main"],
             Dispatch::Particles,
@@ -294,6 +294,16 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (VelTmp, ReadWrite),
                 (RhoLo, ReadWrite),
                 (InfoTmp, ReadWrite),
+            ],
+            &["gather", "copy_back"],
+            Dispatch::Particles,
+        ),
+        // Through the scratch of `reorder`, free once it has copied back.
+        Pass::ReorderFluid => (
+            &[
+                (Sorted, Read),
+                (DensityGradient, ReadWrite),
+                (PosTmp, ReadWrite),
             ],
             &["gather", "copy_back"],
             Dispatch::Particles,
