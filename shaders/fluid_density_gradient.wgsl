@@ -37,8 +37,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let s2 = params.support * params.support;
     let xi = pos[i].xyz;
     let rho_true_i = vel[i].w / phi_i;
-    var b = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
-    var g = vec3<f32>(0.0);
+    var sums = gradient_sums();
     let c = vec3<u32>(cell_coords(xi).xyz);
     let axes = cell_axes(xi);
     let rz = neighbour_reach_z();
@@ -56,16 +55,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let f = kernel_grad_factor(sqrt(r2));
                     let vj = vel[j];
                     let vol_j = pos[j].w / vj.w;
-                    let d = vj.w / porosity_of(j) - rho_true_i;
-                    let gw = f * r * vol_j;
-                    g += d * gw;
-                    // Row a of B gains ∇W_a V r_ji, r_ji = −r.
-                    b[0] -= gw.x * r;
-                    b[1] -= gw.y * r;
-                    b[2] -= gw.z * r;
+                    gradient_sums_add(&sums, f, r, vol_j, vj.w / porosity_of(j) - rho_true_i);
                 }
             }
         }
     }
-    density_gradient[i] = vec4<f32>(solve_moments(b, g), phi_i);
+    density_gradient[i] = vec4<f32>(gradient_sums_solve(sums), phi_i);
 }

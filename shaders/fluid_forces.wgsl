@@ -56,9 +56,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // Wall contact (physics::WALL_CONTACT): the distance r0 [m], 0 for none.
     let contact = params.wall_contact;
     var a = vec3<f32>(0.0);
-    // The density gradient's sums (cpu::fluid::GradientSums).
-    var b = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
-    var g = vec3<f32>(0.0);
+    var gradient = gradient_sums();
     let c = vec3<u32>(cell_coords(xi).xyz);
     let axes = cell_axes(xi);
     let rz = neighbour_reach_z();
@@ -90,12 +88,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let vol_j = m_j / rho_j;
                     if fused_gradient && mat_j == mat_i {
                         // φ = 1 here: the densities are the true ones.
-                        let gv = gw * vol_j;
-                        g += (rho_j - rho_i) * gv;
-                        // Row a of B gains ∇W_a V r_ji, r_ji = −r.
-                        b[0] -= gv.x * r;
-                        b[1] -= gv.y * r;
-                        b[2] -= gv.z * r;
+                        gradient_sums_add(&gradient, f, r, vol_j, rho_j - rho_i);
                     }
                     let v_ij = v_i - vel[j].xyz;
                     // Weighted by the true densities: the partial ones jump with the porosity.
@@ -135,5 +128,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
     }
     acc[i] = vec4<f32>(a + params.gravity.xyz, 0.0);
-    if fused_gradient { density_gradient[i] = vec4<f32>(solve_moments(b, g), 1.0); }
+    if fused_gradient { density_gradient[i] = vec4<f32>(gradient_sums_solve(gradient), 1.0); }
 }

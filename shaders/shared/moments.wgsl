@@ -39,3 +39,31 @@ fn solve_moments(b: mat3x3<f32>, g: vec3<f32>) -> vec3<f32> {
         (c02 * g.x + c12 * g.y + c22 * g.z) / det,
     );
 }
+
+// The density gradient's pair sums (twin: cpu::fluid::GradientSums): g = Σ_j (ρ̃_j − ρ̃_i) V_j ∇W
+// and, B = −Σ_j V_j f r ⊗ r being symmetric, its diagonal and upper triangle (xy, xz, yz).
+struct GradientSums {
+    g: vec3<f32>,
+    diag: vec3<f32>,
+    upper: vec3<f32>,
+}
+
+fn gradient_sums() -> GradientSums {
+    return GradientSums(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
+}
+
+// Pair i–j at r = x_i − x_j with ∇W = f r, volume V_j and d = ρ̃_j − ρ̃_i.
+fn gradient_sums_add(s: ptr<function, GradientSums>, f: f32, r: vec3<f32>, vol_j: f32, d: f32) {
+    let gw = f * r * vol_j;
+    (*s).g += d * gw;
+    (*s).diag -= gw * r;
+    (*s).upper -= gw.xxy * r.yzz;
+}
+
+// ⟨∇ρ̃⟩ = B⁻¹ g.
+fn gradient_sums_solve(s: GradientSums) -> vec3<f32> {
+    let d = s.diag;
+    let u = s.upper;
+    let b = mat3x3<f32>(vec3<f32>(d.x, u.x, u.y), vec3<f32>(u.x, d.y, u.z), vec3<f32>(u.y, u.z, d.z));
+    return solve_moments(b, s.g);
+}

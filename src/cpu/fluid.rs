@@ -182,7 +182,13 @@ pub fn fluid_density_gradient<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let f = p.kernel.grad_factor(r2.sqrt());
                 let vol_j = s.pos[j][3] / s.vel[j][3];
-                sums.add(f, r, vol_j, s.vel[j][3] / porosity(p, s, j) - rho_true_i);
+                sums.add(
+                    p.dim,
+                    f,
+                    r,
+                    vol_j,
+                    s.vel[j][3] / porosity(p, s, j) - rho_true_i,
+                );
             });
             let x = sums.solve(p.dim);
             [x[0], x[1], x[2], phi_i]
@@ -206,16 +212,20 @@ pub fn gradient_in_forces<R: Real>(p: &Params<R>) -> bool {
 /// The pair sums of the renormalised density gradient: B = Σ_j V_j ∇W_ij ⊗ r_ji and
 /// g = Σ_j (ρ̃_j − ρ̃_i) ∇W_ij V_j, gathered by `fluid_density_gradient` or `fluid_forces`
 /// in the same order of operations (so that the two give the same gradient from the same pairs).
+/// With ∇W = f r, B = −Σ V f r ⊗ r is symmetric: its diagonal and upper triangle are summed,
+/// in 2-D the plane's alone (a third of the 3-D work: the force loop is arithmetic-bound on the
+/// CPU, where the stage's sums cost two thirds of the stage).
 #[derive(Clone, Copy)]
 pub struct GradientSums<R> {
-    b: [[R; 3]; 3],
+    /// B_xx, B_yy, B_zz, B_xy, B_xz, B_yz.
+    b: [R; 6],
     g: [R; 3],
 }
 
 impl<R: Real> Default for GradientSums<R> {
     fn default() -> Self {
         GradientSums {
-            b: [[R::zero(); 3]; 3],
+            b: [R::zero(); 6],
             g: [R::zero(); 3],
         }
     }
@@ -224,20 +234,28 @@ impl<R: Real> Default for GradientSums<R> {
 impl<R: Real> GradientSums<R> {
     /// Pair i–j at r = x_i − x_j with ∇W = f r, volume V_j and d = ρ̃_j − ρ̃_i.
     #[inline]
-    pub fn add(&mut self, f: R, r: [R; 3], vol_j: R, d: R) {
-        for a in 0..3 {
-            let gw = f * r[a] * vol_j;
-            self.g[a] = self.g[a] + d * gw;
-            // r_ji = −r.
-            for c in 0..3 {
-                self.b[a][c] = self.b[a][c] - gw * r[c];
-            }
+    pub fn add(&mut self, dim: u32, f: R, r: [R; 3], vol_j: R, d: R) {
+        let (b, g) = (&mut self.b, &mut self.g);
+        // V ∇W; B gains −V ∇W ⊗ r (r_ji = −r).
+        let gw = [f * r[0] * vol_j, f * r[1] * vol_j, f * r[2] * vol_j];
+        g[0] = g[0] + d * gw[0];
+        g[1] = g[1] + d * gw[1];
+        b[0] = b[0] - gw[0] * r[0];
+        b[1] = b[1] - gw[1] * r[1];
+        b[3] = b[3] - gw[0] * r[1];
+        if dim == 3 {
+            g[2] = g[2] + d * gw[2];
+            b[2] = b[2] - gw[2] * r[2];
+            b[4] = b[4] - gw[0] * r[2];
+            b[5] = b[5] - gw[1] * r[2];
         }
     }
 
     /// ⟨∇ρ̃⟩ = B⁻¹ g ([`solve_moments`]).
     pub fn solve(&self, dim: u32) -> [R; 3] {
-        solve_moments(dim, &self.b, self.g)
+        let b = &self.b;
+        let m = [[b[0], b[3], b[4]], [b[3], b[1], b[5]], [b[4], b[5], b[2]]];
+        solve_moments(dim, &m, self.g)
     }
 }
 
@@ -529,7 +547,7 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let vol_j = m_j / rho_j;
                 if fused_gradient && ij[1] & MATERIAL_MASK == mat_i {
                     // φ = 1 here: the densities are the true ones.
-                    gradient.add(f, r, vol_j, rho_j - rho_i);
+                    gradient.add(p.dim, f, r, vol_j, rho_j - rho_i);
                 }
                 // Weighted by the true densities: the partial ones jump with the porosity.
                 let phi_j = porosity(p, s, j);
