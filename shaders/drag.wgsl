@@ -13,7 +13,7 @@
 @group(0) @binding(5) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(6) var<storage, read> acc: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
-// Water saturation of fluid particles (read only when params.unsaturated = 1).
+// Water saturation of fluid particles (read only when UNSATURATED).
 @group(0) @binding(8) var<storage, read> saturation: array<f32>;
 // Porosity each fluid particle sees (fluid_porosity), for the drag's surface share.
 @group(0) @binding(9) var<storage, read> porosity: array<f32>;
@@ -25,7 +25,7 @@ fn upwind_saturation(fluid_phase: u32, soil_sat: f32, fluid_sat: f32) -> f32 {
 }
 
 fn saturation_of(k: u32) -> f32 {
-    if params.unsaturated == 1u { return saturation[k]; }
+    if UNSATURATED { return saturation[k]; }
     return 1.0;
 }
 
@@ -87,7 +87,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let sm = params.soil[soil_mat];
                 if sm.conductivity <= 0.0 { continue; }
                 let n = soil_porosity(sm.grain_density, soil_rho);
-                let k_pair = drag_coefficient(params.unsaturated == 1u, n, params.materials[fluid_mat].drag_scale, sm.conductivity, fluid_phase, sat);
+                let k_pair = drag_coefficient(UNSATURATED, n, params.materials[fluid_mat].drag_scale, sm.conductivity, fluid_phase, sat);
                 let mw = pos[j].w * kernel_w(sqrt(r2));
                 rho_o += mw;
                 // A soil particle averages its fluid neighbours' coefficients by volume (twin).

@@ -21,7 +21,7 @@
 @group(0) @binding(8) var<storage, read_write> rho_lo: array<f32>;
 
 fn porosity_of(k: u32) -> f32 {
-    if params.coupled == 1u { return density_gradient[k].w; }
+    if COUPLED { return density_gradient[k].w; }
     return 1.0;
 }
 
@@ -30,7 +30,7 @@ fn porosity_of(k: u32) -> f32 {
 // across it. Twins: cpu::fluid::continuity_wall_velocity, moves_in_continuity.
 fn continuity_wall_velocity(x_wall: vec3<f32>, v_fluid: vec3<f32>) -> vec3<f32> {
     var v = vec3<f32>(0.0);
-    if params.wall_slip == 1u || params.coupled == 1u { return v; }
+    if params.wall_slip == 1u || COUPLED { return v; }
     for (var a = 0u; a < 3u; a++) {
         let normal = x_wall[a] < params.domain_lo[a] || x_wall[a] > params.domain_hi[a];
         if !normal { v[a] = v_fluid[a]; }
@@ -56,7 +56,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let rho_true_i = rho_i / phi_i;
     // Read once: the pair loop below needs only the neighbour's gradient.
     var grad_i = vec3<f32>(0.0);
-    if params.density_gradient == 1u { grad_i = density_gradient[i].xyz; }
+    if DENSITY_GRADIENT { grad_i = density_gradient[i].xyz; }
     var drho = 0.0;
     let c = vec3<u32>(cell_coords(xi).xyz);
     let axes = cell_axes(xi);
@@ -90,7 +90,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let vol_j = pos[j].w / vj.w;
                     var v_ij = v_i - vj.xyz;
                     if is_wall { v_ij = v_i - continuity_wall_velocity(pos[j].xyz, vj.xyz); }
-                    if params.renormalised_continuity == 1u {
+                    if RENORMALISED_CONTINUITY {
                         for (var a = 0; a < 3; a++) {
                             for (var k = 0; k < 3; k++) {
                                 bm[a][k] = bm[a][k] - gw[a] * vol_j * r[k];
@@ -104,7 +104,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         // On true densities (see the twin).
                         let d = vj.w / porosity_of(j) - rho_true_i;
                         var psi: f32;
-                        if params.density_gradient == 1u {
+                        if DENSITY_GRADIENT {
                             // Antuono: ψ = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
                             let gsum = grad_i + density_gradient[j].xyz;
                             let linear = -(gsum.x * r.x + gsum.y * r.y + gsum.z * r.z);
@@ -119,12 +119,12 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
-    if params.renormalised_continuity == 1u {
+    if RENORMALISED_CONTINUITY {
         for (var a = 0; a < 3; a++) {
             drho += rho_i * solve_moments(bm, gm[a])[a];
         }
     }
-    if params.coupled == 1u {
+    if COUPLED {
         let lo = rho_lo[i];
         let y = clock.dt * drho - lo;
         // × unit (= 1): stops the compiler from reducing (t − ρ) − y to 0.

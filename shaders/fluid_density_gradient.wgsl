@@ -14,12 +14,12 @@
 @group(0) @binding(2) var<storage, read> vel: array<vec4<f32>>;
 @group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> cell_start: array<u32>;
-// Porosity seen by each particle (coupled scenes; a stub read only when params.coupled = 1).
+// Porosity seen by each particle (coupled scenes; a stub read only when COUPLED).
 @group(0) @binding(5) var<storage, read> porosity: array<f32>;
 @group(0) @binding(6) var<storage, read_write> density_gradient: array<vec4<f32>>;
 
 fn porosity_of(k: u32) -> f32 {
-    if params.coupled == 1u { return porosity[k]; }
+    if COUPLED { return porosity[k]; }
     return 1.0;
 }
 
@@ -30,7 +30,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let inf = info[i];
     let phi_i = porosity_of(i);
     let mat_i = inf.y & MATERIAL_MASK;
-    if !is_active(inf) || !is_fluid(params.materials[mat_i].phase) || params.density_gradient == 0u {
+    if !is_active(inf) || !is_fluid(params.materials[mat_i].phase) || !DENSITY_GRADIENT {
         density_gradient[i] = vec4<f32>(0.0, 0.0, 0.0, phi_i);
         return;
     }

@@ -25,7 +25,7 @@
 const PORE_PRESSURE_GAIN: f32 = 4.0;
 
 fn porosity_of(k: u32) -> f32 {
-    if params.coupled == 1u { return density_gradient[k].w; }
+    if COUPLED { return density_gradient[k].w; }
     return 1.0;
 }
 
@@ -34,7 +34,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
     let inf = info[i];
-    let fused_gradient = params.density_gradient == 1u && params.coupled == 0u;
+    let fused_gradient = DENSITY_GRADIENT && !COUPLED;
     let mat_i = inf.y & MATERIAL_MASK;
     let mi = params.materials[mat_i];
     if !is_active(inf) || !is_fluid(mi.phase) {

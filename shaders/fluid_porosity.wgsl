@@ -14,7 +14,7 @@
 @group(0) @binding(3) var<storage, read> info: array<vec2<u32>>;
 @group(0) @binding(4) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(5) var<storage, read_write> porosity: array<f32>;
-// Water saturation (written only when params.unsaturated = 1; a stub otherwise).
+// Water saturation (written only when UNSATURATED; a stub otherwise).
 @group(0) @binding(6) var<storage, read_write> saturation: array<f32>;
 
 @compute @workgroup_size(WG)
@@ -24,7 +24,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let inf = info[i];
     if !is_active(inf) { return; }
     let phase = phase_bits(inf);
-    let unsat = params.unsaturated == 1u;
+    let unsat = UNSATURATED;
     if phase == PHASE_WALL {
         porosity[i] = 1.0;
         if unsat { saturation[i] = 1.0; }

@@ -16,12 +16,12 @@
 @group(0) @binding(4) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(5) var<storage, read> rho_new: array<f32>;
 @group(0) @binding(6) var<storage, read_write> pres: array<vec4<f32>>;
-// Porosity seen by each particle (coupled scenes; read only when params.coupled = 1).
+// Porosity seen by each particle (coupled scenes; read only when COUPLED).
 @group(0) @binding(7) var<storage, read> porosity: array<f32>;
 @group(0) @binding(8) var<storage, read> cell_mobile: array<u32>;
 
 fn porosity_of(k: u32) -> f32 {
-    if params.coupled == 1u { return porosity[k]; }
+    if COUPLED { return porosity[k]; }
     return 1.0;
 }
 
@@ -75,7 +75,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // A free-slip wall keeps the fluid's velocity along it in vel.xyz for the next continuity
     // sum (continuity_wall_velocity in fluid_density.wgsl); walls never move.
     // Not in coupled scenes (twin: cpu::fluid::moves_in_continuity).
-    let free_slip = params.wall_slip != 1u && params.coupled != 1u;
+    let free_slip = params.wall_slip != 1u && !COUPLED;
     if sw > 0.0 {
         let pw = (spw + dot(params.gravity.xyz, srw)) / sw;
         pres[i] = vec4<f32>(pw, -svw / sw);

@@ -37,7 +37,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // Pore water (coupled scenes) has its density band checked on the true density in
     // fluid_density.
     var ratio = v.w / m.rho0;
-    if params.coupled == 1u && is_fluid(m.phase) { ratio = 1.0; }
+    if COUPLED && is_fluid(m.phase) { ratio = 1.0; }
     let x = pos[i];
     let ok_finite = finite(v.x) && finite(v.y) && finite(v.z) && finite(v.w)
         && finite(x.x) && finite(x.y) && finite(x.z);

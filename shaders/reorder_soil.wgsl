@@ -19,7 +19,7 @@ fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups
     let j = sorted[k];
     tmp_a[k] = stress_a[j];
     tmp_b[k] = stress_b[j];
-    if params.coupled == 1u { tmp_lo[k] = vec2<u32>(bitcast<u32>(rho_lo[j]), 0u); }
+    if COUPLED { tmp_lo[k] = vec2<u32>(bitcast<u32>(rho_lo[j]), 0u); }
 }
 
 @compute @workgroup_size(WG)
@@ -28,5 +28,5 @@ fn copy_back(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
     if k >= params.n_particles { return; }
     stress_a[k] = tmp_a[k];
     stress_b[k] = tmp_b[k];
-    if params.coupled == 1u { rho_lo[k] = bitcast<f32>(tmp_lo[k].x); }
+    if COUPLED { rho_lo[k] = bitcast<f32>(tmp_lo[k].x); }
 }

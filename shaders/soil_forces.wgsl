@@ -37,7 +37,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let v_i = vel[i].xyz;
     var a = vec3<f32>(0.0);
     // Pore pressure around the particle (see the twin).
-    let pore = params.coupled == 1u && m.grain_density > 0.0;
+    let pore = COUPLED && m.grain_density > 0.0;
     var spw = 0.0;
     var sw = 0.0;
     var spg = vec3<f32>(0.0);

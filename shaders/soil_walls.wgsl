@@ -53,7 +53,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let r2 = dot(r, r);
                 if r2 >= s2 { continue; }
                 let phase_j = phase_bits(info[j]);
-                if params.coupled == 1u && phase_j == PHASE_WATER {
+                if COUPLED && phase_j == PHASE_WATER {
                     rho_water = params.materials[info[j].y & MATERIAL_MASK].rho0;
                     continue;
                 }

@@ -306,13 +306,15 @@ pub trait Engine {
 }
 
 /// Why `next` cannot be a stage of a scene whose constants are `now`: the buffers and the
-/// fields each engine holds follow from these, which a stage must not change.
+/// fields each engine holds follow from these, and the GPU's pipelines are compiled for them
+/// (`gpu::scene_constants`), so a stage must not change them.
 pub fn stage_compatible(now: &Constants, next: &Constants) -> anyhow::Result<()> {
     anyhow::ensure!(
         now.n_particles == next.n_particles
             && now.coupled == next.coupled
             && now.unsaturated == next.unsaturated
-            && now.holds_density_gradient() == next.holds_density_gradient()
+            && now.density_gradient == next.density_gradient
+            && now.renormalised_continuity == next.renormalised_continuity
             && now.grid_dims == next.grid_dims
             && now.materials.len() == next.materials.len(),
         "a stage changed the scene's particles or fields (only the skeleton, the conductivities and gravity may change)"

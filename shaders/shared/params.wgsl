@@ -4,6 +4,15 @@
 //#include soil_material.wgsl
 
 const WG: u32 = 64u;
+
+// The scene's switches as pipeline-overridable constants, each the `SimParams` field of the same
+// name (set per pipeline by gpu::scene_constants; keep in sync): the compiler then drops the
+// branches a scene never takes, and the registers they held (the density loop's renormalised
+// continuity kept 18 sums live in every scene: a quarter of that stage on lavapipe).
+override COUPLED: bool = false;
+override UNSATURATED: bool = false;
+override DENSITY_GRADIENT: bool = false;
+override RENORMALISED_CONTINUITY: bool = false;
 const INACTIVE: u32 = 0x80000000u;
 const MATERIAL_MASK: u32 = 0xffu;
 const PHASE_SHIFT: u32 = 8u;

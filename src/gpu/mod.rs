@@ -595,6 +595,7 @@ impl GpuEngine {
             label: Some(name),
             source: wgpu::ShaderSource::Wgsl(src.into()),
         });
+        let constants = scene_constants(&self.params);
         let pipelines = entries
             .iter()
             .map(|e| {
@@ -603,7 +604,10 @@ impl GpuEngine {
                     layout: Some(&layout),
                     module: &module,
                     entry_point: Some(e),
-                    compilation_options: Default::default(),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
                     cache: None,
                 })
             })
@@ -919,6 +923,19 @@ fn cast_vec<T: bytemuck::Pod>(bytes: &[u8], n: usize) -> Vec<T> {
         .chunks_exact(sz)
         .map(bytemuck::pod_read_unaligned)
         .collect()
+}
+
+/// The pipeline-overridable constants of every stage (shaders/shared/params.wgsl's `override`s):
+/// the scene's switches, fixed for the engine's life (`engine::stage_compatible`), so that each
+/// pipeline is compiled for the branches its scene takes.
+pub fn scene_constants(p: &SimParams) -> [(&'static str, f64); 4] {
+    let on = |x: u32| (x != 0) as u32 as f64;
+    [
+        ("COUPLED", on(p.coupled)),
+        ("UNSATURATED", on(p.unsaturated)),
+        ("DENSITY_GRADIENT", on(p.density_gradient)),
+        ("RENORMALISED_CONTINUITY", on(p.renormalised_continuity)),
+    ]
 }
 
 fn cpu_snapshot(mut cpu: crate::cpu::CpuEngine<f32>) -> Snapshot {
