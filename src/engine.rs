@@ -38,7 +38,8 @@ pub struct Snapshot {
     /// Kahan compensation of the fluid density [kg/m³] (coupled scenes).
     pub rho_lo: Vec<f32>,
     /// Fluid particles: the renormalised gradient of the true density [kg/m⁴] (xyz) and the
-    /// porosity (w), for the density loop (`fluid_density_gradient`).
+    /// porosity (w), for the density loop: from `fluid_density_gradient` in coupled scenes, from
+    /// the last step's `fluid_forces` elsewhere (w = 1).
     pub density_gradient: Vec<[f32; 4]>,
     /// Density after this step's continuity update [kg/m³] (fluid_density → kick).
     pub rho_new: Vec<f32>,
@@ -78,6 +79,9 @@ pub struct FrameData {
     pub saturation: Vec<f32>,
     /// Kahan compensation of the fluid density (coupled scenes; part of the exact state).
     pub rho_lo: Vec<f32>,
+    /// The density gradient the last force loop gathered (see [`Snapshot::density_gradient`];
+    /// part of the exact state where `Carried::GradientInForces`, zeros elsewhere).
+    pub density_gradient: Vec<[f32; 4]>,
 }
 
 /// A per-particle field of the exact state between frames: what [`FrameData`] carries, each
@@ -96,6 +100,7 @@ pub enum Field {
     Porosity,
     Saturation,
     RhoLo,
+    DensityGradient,
 }
 
 /// The scenes in which the GPU engine carries a field (elsewhere its buffer is a stub; the CPU
@@ -108,6 +113,9 @@ pub enum Carried {
     Coupled,
     /// Air and soil together (partial saturation).
     Unsaturated,
+    /// Scenes whose force loop gathers the next step's density gradient
+    /// (`cpu::fluid::gradient_in_forces`; coupled scenes make theirs within the step).
+    GradientInForces,
 }
 
 /// One field's declaration.
@@ -126,7 +134,7 @@ pub struct FieldDecl {
 /// The exact per-particle state between frames (with the clock, which each engine saves in its
 /// own sections). The frame's grid is rebuilt from it (see [`Engine::write_slots`]); the
 /// drag-integrated accelerations of coupled scenes are rebuilt by the step's first pass.
-pub const STATE_FIELDS: [FieldDecl; 10] = {
+pub const STATE_FIELDS: [FieldDecl; 11] = {
     use Carried::*;
     use Field::*;
     const fn f(
@@ -156,6 +164,15 @@ pub const STATE_FIELDS: [FieldDecl; 10] = {
         f(Porosity, "porosity", 1, Coupled, true),
         f(Saturation, "saturation", 1, Unsaturated, true),
         f(RhoLo, "rho_lo", 1, Coupled, true),
+        // The first density loop reads the last force loop's gradient; a slot the host fills
+        // keeps the inactive particle's zero gradient, as in the run that continues.
+        f(
+            DensityGradient,
+            "density_gradient",
+            4,
+            GradientInForces,
+            false,
+        ),
     ]
 };
 
@@ -176,14 +193,15 @@ macro_rules! with_state_field {
             Pos => &$state.pos, Vel => &$state.vel, Info => &$state.info, Acc => &$state.acc,
             Pres => &$state.pres, StressA => &$state.stress_a, StressB => &$state.stress_b,
             Porosity => &$state.porosity, Saturation => &$state.saturation,
-            RhoLo => &$state.rho_lo)
+            RhoLo => &$state.rho_lo, DensityGradient => &$state.density_gradient)
     };
     (mut $state:expr, $f:expr, |$v:ident| $body:expr) => {
         with_state_field!(@arms $f, $v, $body,
             Pos => &mut $state.pos, Vel => &mut $state.vel, Info => &mut $state.info,
             Acc => &mut $state.acc, Pres => &mut $state.pres, StressA => &mut $state.stress_a,
             StressB => &mut $state.stress_b, Porosity => &mut $state.porosity,
-            Saturation => &mut $state.saturation, RhoLo => &mut $state.rho_lo)
+            Saturation => &mut $state.saturation, RhoLo => &mut $state.rho_lo,
+            DensityGradient => &mut $state.density_gradient)
     };
 }
 pub(crate) use with_state_field;

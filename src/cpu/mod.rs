@@ -250,6 +250,7 @@ impl<R: Real> State<R> {
             Field::Porosity => self.porosity[k] = l(d.porosity[k]),
             Field::Saturation => self.saturation[k] = l(d.saturation[k]),
             Field::RhoLo => self.rho_lo[k] = l(d.rho_lo[k]),
+            Field::DensityGradient => self.density_gradient[k] = v4(&d.density_gradient[k]),
         }
     }
 
@@ -458,6 +459,7 @@ impl<R: Real> CpuEngine<R> {
             porosity: s.porosity,
             saturation: s.saturation,
             rho_lo: s.rho_lo,
+            density_gradient: s.density_gradient,
         }
     }
 

@@ -761,6 +761,12 @@ impl GpuEngine {
             &b.porosity,
             &b.rho_lo,
             &b.saturation,
+            // Coupled scenes remake theirs within the step: the clock stands in, unread.
+            if self.carries(Carried::GradientInForces) {
+                &b.density_gradient
+            } else {
+                &b.clock
+            },
         ];
         let list: Vec<wgpu::Buffer> = list.iter().map(|x| (*x).clone()).collect();
         let refs: Vec<&wgpu::Buffer> = list.iter().collect();
@@ -782,6 +788,11 @@ impl GpuEngine {
                 vec![0.0; n]
             },
             saturation: self.saturation_vec(&raw[10]),
+            density_gradient: if self.carries(Carried::GradientInForces) {
+                cast_vec(&raw[11], n)
+            } else {
+                vec![[0.0; 4]; n]
+            },
         })
     }
 
@@ -1234,6 +1245,7 @@ impl GpuEngine {
             Field::Porosity => Buf::Porosity,
             Field::Saturation => Buf::Saturation,
             Field::RhoLo => Buf::RhoLo,
+            Field::DensityGradient => Buf::DensityGradient,
         })
     }
 
@@ -1244,6 +1256,7 @@ impl GpuEngine {
             Carried::Soil => self.has_soil(),
             Carried::Coupled => self.coupled(),
             Carried::Unsaturated => self.unsaturated(),
+            Carried::GradientInForces => self.passes.contains(&Pass::ReorderFluid),
         }
     }
 
