@@ -62,4 +62,10 @@ step bench_1e7 "$BIN" bench --case "$CASE" --sizes 10000000 --steps 10 --gpu-onl
 # The water-only dam break, the figure the foundation issue asked for, at two sizes.
 step bench_dam_break "$BIN" bench --sizes 1000000 --steps 10 --gpu-only --roofline $ROOF
 step bench_dam_break_1e7 "$BIN" bench --sizes 10000000 --steps 10 --gpu-only
+# The workgroup size per adapter (issue 27, item 4: a pipeline constant, 64 by default): the
+# coupled levee and the dam break at 10^6 under each size, to choose this card's default.
+for wg in 32 64 128 256; do
+    step "workgroup_$wg" env SANSO_WORKGROUP_SIZE=$wg "$BIN" bench --case "$CASE" --sizes 1000000 --steps 10 --gpu-only
+    step "workgroup_${wg}_dam_break" env SANSO_WORKGROUP_SIZE=$wg "$BIN" bench --sizes 1000000 --steps 10 --gpu-only
+done
 echo "figures in $OUT"

@@ -8,7 +8,8 @@ use bytemuck::{Pod, Zeroable};
 
 /// Most materials a scene may have (the wall included): the size of the uniform array.
 pub const MAX_MATERIALS: usize = 8;
-/// Threads per workgroup of the per-particle and per-cell stages (keep in sync with `WG` in
+/// Threads per workgroup of the per-particle and per-cell stages unless the adapter's context
+/// chooses another (`gpu::GpuContext::workgroup_size`; `WG`, a pipeline constant, in
 /// `shaders/shared/params.wgsl`).
 pub const WORKGROUP: u32 = 64;
 /// Elements per block of the grid scan (keep in sync with `SCAN_BLOCK` in the scan shaders).
@@ -386,13 +387,14 @@ impl Constants {
         crate::effects::holds_density_gradient(self.coupled, self.density_gradient)
     }
 
-    /// The uniform block with dispatches split so that no dimension exceeds `max_groups_x`.
-    pub fn sim_params_split(&self, max_groups_x: u32) -> SimParams {
+    /// The uniform block with dispatches of `workgroup` threads per group split so that no
+    /// dimension exceeds `max_groups_x`.
+    pub fn sim_params_split(&self, max_groups_x: u32, workgroup: u32) -> SimParams {
         let n_cells = self.n_cells();
         let groups = |n: u32, per: u32| n.div_ceil(per).max(1);
         let total = [
-            groups(self.n_particles, WORKGROUP),
-            groups(n_cells + 1, WORKGROUP),
+            groups(self.n_particles, workgroup),
+            groups(n_cells + 1, workgroup),
             groups(n_cells + 1, SCAN_BLOCK),
             1,
         ];

@@ -181,6 +181,50 @@ fn every_stage_agrees_with_two_dimensional_dispatches() {
     assert!(rms < 1e-3, "{rms}");
 }
 
+/// The workgroup size is a pipeline constant the dispatch counts follow
+/// (`gpu::GpuContext::workgroup_size`): the smallest and largest sizes allowed, with the
+/// dispatches also split over y, give the CPU's stages and the same run as 64 does to rounding;
+/// a coupled scene (drag, porosity, soil) at 16.
+#[test]
+fn every_stage_agrees_at_workgroup_sizes_16_and_256() {
+    for (wg, file, edits) in [
+        (
+            16u32,
+            "dam_break_2d.toml",
+            &[("spacing = 0.005 ", "spacing = 0.01 ")][..],
+        ),
+        (
+            256,
+            "dam_break_2d.toml",
+            &[("spacing = 0.005 ", "spacing = 0.01 ")][..],
+        ),
+        (16, "infiltration_air_2d.toml", &[][..]),
+    ] {
+        let Some(mut ctx) = common::gpu() else { return };
+        ctx.workgroup_size = wg;
+        let scene = common::case_with(file, edits);
+        let mut gpu = GpuEngine::with_max_groups(ctx, &scene, 5).unwrap();
+        let mut cpu = CpuEngine::<f32>::new(&scene);
+        let diffs = check_stages(&scene, &mut gpu, &mut cpu, 5).unwrap();
+        let bad = failures(&diffs);
+        assert!(bad.is_empty(), "workgroup {wg}, {file}: {bad:?}");
+    }
+    let Some(mut ctx) = common::gpu() else { return };
+    ctx.workgroup_size = 16;
+    let scene = common::case_with(
+        "dam_break_2d.toml",
+        &[("spacing = 0.005 ", "spacing = 0.01 ")],
+    );
+    let (rms, _, _) = check_run(
+        &scene,
+        &mut GpuEngine::new(ctx, &scene).unwrap(),
+        &mut CpuEngine::<f32>::new(&scene),
+        50,
+    )
+    .unwrap();
+    assert!(rms < 1e-3, "{rms}");
+}
+
 #[test]
 fn every_stage_agrees_soil_column_collapse() {
     // A plastic soil in motion (yield, no-slip walls, artificial stress armed).

@@ -301,9 +301,12 @@ fn too_large_for_the_adapter_is_a_clear_error() {
         max_storage_buffer_binding_size: 128 << 20,
         ..wgpu::Limits::downlevel_defaults()
     };
-    assert!(sanso::gpu::check_fits(&limits, &c).is_ok());
+    assert!(sanso::gpu::check_fits(&limits, &c, sanso::model::WORKGROUP).is_ok());
     c.n_particles = 10_000_000;
-    let msg = format!("{:#}", sanso::gpu::check_fits(&limits, &c).unwrap_err());
+    let msg = format!(
+        "{:#}",
+        sanso::gpu::check_fits(&limits, &c, sanso::model::WORKGROUP).unwrap_err()
+    );
     eprintln!("{msg}");
     assert!(
         msg.contains("10000000 particles")
@@ -318,13 +321,16 @@ fn too_large_for_the_adapter_is_a_clear_error() {
         max_storage_buffers_per_shader_stage: 16,
         ..limits
     };
-    assert!(sanso::gpu::check_fits(&limits, &c).is_ok());
+    assert!(sanso::gpu::check_fits(&limits, &c, sanso::model::WORKGROUP).is_ok());
     assert_eq!(
         sanso::gpu::split_point(128 << 20, 10_000_000),
         Some(8_388_608)
     );
     c.n_particles = 20_000_000;
-    let msg = format!("{:#}", sanso::gpu::check_fits(&limits, &c).unwrap_err());
+    let msg = format!(
+        "{:#}",
+        sanso::gpu::check_fits(&limits, &c, sanso::model::WORKGROUP).unwrap_err()
+    );
     assert!(
         msg.contains("two bindings per particle array")
             && msg.contains("largest run that fits has about 16777216"),

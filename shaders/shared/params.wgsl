@@ -3,7 +3,9 @@
 
 //#include soil_material.wgsl
 
-const WG: u32 = 64u;
+// Threads per workgroup of the per-particle and per-cell stages: a pipeline constant, set from
+// gpu::GpuContext::workgroup_size (the dispatch sizes follow it).
+override WG: u32 = 64u;
 
 // The scene's switches as pipeline-overridable constants, each the `SimParams` field of the same
 // name (set per pipeline by gpu::scene_constants; keep in sync): the compiler then drops the

@@ -24,6 +24,32 @@ pub struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// Whether timestamp queries are available (for `sanso bench`).
     pub timestamps: bool,
+    /// Threads per workgroup of the per-particle and per-cell stages ([`workgroup_size`]); an
+    /// engine built on this context compiles and dispatches its stages for it.
+    pub workgroup_size: u32,
+}
+
+/// The workgroup size for an adapter: `SANSO_WORKGROUP_SIZE` where set (a power of two from 16 to
+/// 256 within the adapter's limits), else [`crate::model::WORKGROUP`]. Measured on lavapipe
+/// (docs/BENCHMARKS.md): 16, 64 and 256 within ±5 %; no hardware GPU has been measured, so every
+/// adapter gets 64 (two warps, one AMD wave) until one is (scripts/device_bench.sh sweeps it).
+pub fn workgroup_size(lim: &wgpu::Limits) -> Result<u32> {
+    let Ok(text) = std::env::var("SANSO_WORKGROUP_SIZE") else {
+        return Ok(crate::model::WORKGROUP);
+    };
+    let wg: u32 = text
+        .trim()
+        .parse()
+        .map_err(|_| anyhow!("SANSO_WORKGROUP_SIZE = {text:?} is not a whole number"))?;
+    let most = lim
+        .max_compute_invocations_per_workgroup
+        .min(lim.max_compute_workgroup_size_x)
+        .min(256);
+    anyhow::ensure!(
+        wg.is_power_of_two() && (16..=most).contains(&wg),
+        "SANSO_WORKGROUP_SIZE = {wg}: a power of two from 16 to {most} (this adapter's limit)"
+    );
+    Ok(wg)
 }
 
 fn instance() -> wgpu::Instance {
@@ -70,6 +96,7 @@ impl GpuContext {
             })?,
         };
         let info = adapter.get_info();
+        let workgroup_size = workgroup_size(&adapter.limits())?;
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let mut features = wgpu::Features::empty();
         if timestamps {
@@ -91,6 +118,7 @@ impl GpuContext {
             queue,
             info,
             timestamps,
+            workgroup_size,
         })
     }
 
@@ -254,7 +282,7 @@ pub fn split_point(binding: u64, n: u64) -> Option<u32> {
 /// binding (the cell arrays; particle arrays of 16 B, which are split over two bindings past
 /// the limit where the adapter has the storage buffers for it) and the dispatch sizes. The
 /// error gives the numbers and the largest run that fits.
-pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
+pub fn check_fits(lim: &wgpu::Limits, c: &Constants, workgroup: u32) -> Result<()> {
     let n = c.n_particles as u64;
     let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
     let per_particle = 16u64;
@@ -283,12 +311,12 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants) -> Result<()> {
         );
     }
     let wg_limit = lim.max_compute_workgroups_per_dimension as u64;
-    let total = (n.div_ceil(crate::model::WORKGROUP as u64))
-        .max((c.n_cells() as u64 + 1).div_ceil(crate::model::WORKGROUP as u64));
+    let wg = workgroup as u64;
+    let total = (n.div_ceil(wg)).max((c.n_cells() as u64 + 1).div_ceil(wg));
     if total > wg_limit * wg_limit {
         bail!(
             "{n} particles need {total} workgroups in one dispatch, above this adapter's limit of {wg_limit}² (x × y): the largest run that fits has {} particles",
-            wg_limit * wg_limit * crate::model::WORKGROUP as u64
+            wg_limit * wg_limit * wg
         );
     }
     Ok(())
@@ -348,11 +376,12 @@ impl GpuEngine {
         let split_at = split_at.filter(|&a| (a as usize) < scene.n());
         let params = consts.sim_params_split(
             max_groups_x.min(ctx.device.limits().max_compute_workgroups_per_dimension),
+            ctx.workgroup_size,
         );
         let n = scene.n();
         let n_cells = consts.n_cells() as usize;
         let n_blocks = params.n_blocks as usize;
-        check_fits(&ctx.device.limits(), &consts)?;
+        check_fits(&ctx.device.limits(), &consts, ctx.workgroup_size)?;
         let d = &ctx.device;
         let storage = |label: &str, size: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -595,7 +624,7 @@ impl GpuEngine {
             label: Some(name),
             source: wgpu::ShaderSource::Wgsl(src.into()),
         });
-        let constants = scene_constants(&self.params);
+        let constants = scene_constants(&self.params, self.ctx.workgroup_size);
         let pipelines = entries
             .iter()
             .map(|e| {
@@ -937,11 +966,13 @@ fn cast_vec<T: bytemuck::Pod>(bytes: &[u8], n: usize) -> Vec<T> {
 }
 
 /// The pipeline-overridable constants of every stage (shaders/shared/params.wgsl's `override`s):
-/// the scene's switches, fixed for the engine's life (`engine::stage_compatible`), so that each
-/// pipeline is compiled for the branches its scene takes.
-pub fn scene_constants(p: &SimParams) -> [(&'static str, f64); 4] {
+/// the workgroup size the dispatches are counted in, and the scene's switches, fixed for the
+/// engine's life (`engine::stage_compatible`), so that each pipeline is compiled for the
+/// branches its scene takes.
+pub fn scene_constants(p: &SimParams, workgroup: u32) -> [(&'static str, f64); 5] {
     let on = |x: u32| (x != 0) as u32 as f64;
     [
+        ("WG", workgroup as f64),
         ("COUPLED", on(p.coupled)),
         ("UNSATURATED", on(p.unsaturated)),
         ("DENSITY_GRADIENT", on(p.density_gradient)),
@@ -1163,7 +1194,7 @@ impl Engine for GpuEngine {
     fn set_scene(&mut self, scene: &Scene) -> Result<()> {
         let c = Constants::from_scene(scene);
         crate::engine::stage_compatible(&self.consts, &c)?;
-        let mut params = c.sim_params_split(1);
+        let mut params = c.sim_params_split(1, self.ctx.workgroup_size);
         // The dispatch sizes follow the particle and cell counts, which a stage keeps.
         params.groups = self.params.groups;
         params.groups_y = self.params.groups_y;
