@@ -198,13 +198,13 @@ pub fn fluid_density_gradient<R: Real>(p: &Params<R>, s: &mut State<R>) {
 }
 
 /// Whether the density gradient is gathered in the force loop (`fluid_forces`) rather than by
-/// its own stage: in scenes without soil on Antuono's δ-SPH (keep in sync with
+/// its own stage: in scenes without porous coupling on Antuono's δ-SPH (keep in sync with
 /// fluid_forces.wgsl and `effects::step_passes`). The force loop of step n visits the pairs at
 /// x_{n+1} with the densities ρ_{n+1} that step n + 1's density loop diffuses, so the gradient
 /// it gathers is the stage's of that step but for the positions: x_{n+1} instead of x_{n+2}, a
-/// drift of |v| dt ≈ 0.02 h at the CFL limit. It saves the stage's walk over the neighbours,
-/// a quarter of a water-only step. Coupled scenes keep the stage: it carries the porosity of
-/// the same step to the density loop.
+/// drift of |v| dt ≈ 0.02 h at the CFL limit. It saves the stage's walk over the neighbours
+/// (its sums move into the force loop). Coupled scenes keep the stage: it carries the porosity
+/// of the same step to the density loop.
 pub fn gradient_in_forces<R: Real>(p: &Params<R>) -> bool {
     p.density_gradient && !p.coupled
 }
@@ -213,8 +213,7 @@ pub fn gradient_in_forces<R: Real>(p: &Params<R>) -> bool {
 /// g = Σ_j (ρ̃_j − ρ̃_i) ∇W_ij V_j, gathered by `fluid_density_gradient` or `fluid_forces`
 /// in the same order of operations (so that the two give the same gradient from the same pairs).
 /// With ∇W = f r, B = −Σ V f r ⊗ r is symmetric: its diagonal and upper triangle are summed,
-/// in 2-D the plane's alone (a third of the 3-D work: the force loop is arithmetic-bound on the
-/// CPU, where the stage's sums cost two thirds of the stage).
+/// in 2-D the plane's alone.
 #[derive(Clone, Copy)]
 pub struct GradientSums<R> {
     /// B_xx, B_yy, B_zz, B_xy, B_xz, B_yz.
