@@ -71,6 +71,18 @@ pub fn porosity<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
     }
 }
 
+/// The true density ρ̃ = ρ̄/φ of fluid particle `k` whose partial density is `rho`: `rho` itself
+/// outside coupled scenes (φ = 1, and no division per pair: x/1 = x exactly, so the results are
+/// the same).
+#[inline(always)]
+pub fn true_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R {
+    if p.coupled {
+        rho / s.porosity[k]
+    } else {
+        rho
+    }
+}
+
 /// Fluid particles: p from their equation of state. Wall particles: pressure extrapolated from
 /// the fluid around them with the body-force term, p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the
 /// mirrored ("ghost") velocity −Σ v_f W/Σ W for no-slip walls (Adami, Hu & Adams 2012, eqs. 22, 27).
@@ -111,7 +123,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
                 let w = p.kernel.w(r2.sqrt());
-                let rho_j = s.rho_new[j] / porosity(p, s, j);
+                let rho_j = true_density(p, s, j, s.rho_new[j]);
                 sw = sw + w;
                 spw = spw + pressure_eos(mj, rho_j) * w;
                 for a in 0..3 {
@@ -427,7 +439,7 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if p.delta > z && mat_j == mat_i {
                     // On the true densities: partial densities jump with the porosity at the
                     // soil's surface, which diffusion must not smooth away.
-                    let d = s.vel[j][3] / porosity(p, s, j) - rho_true_i;
+                    let d = true_density(p, s, j, s.vel[j][3]) - rho_true_i;
                     let psi = if p.density_gradient {
                         let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
                         // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
@@ -550,7 +562,7 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 // Weighted by the true densities: the partial ones jump with the porosity.
                 let phi_j = porosity(p, s, j);
-                let (ti, tj) = (rho_i / phi_i, rho_j / phi_j);
+                let (ti, tj) = (rho_i / phi_i, true_density(p, s, j, rho_j));
                 let mut p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
                 if !is_wall && phase_j != mi.phase {
                     // A water–air pair across a porosity contrast (the soil's surface): toward
