@@ -28,6 +28,9 @@ pub struct Kernel<R> {
     pub h: R,
     /// Normalisation σ_d [m^-dim] such that ∫ W dV = 1.
     pub sigma: R,
+    /// σ_d/h² [m^-dim-2], the scale of [`Kernel::grad_factor`], computed once (the same
+    /// arithmetic as per call, so the same value: a division fewer per pair).
+    grad_scale: R,
 }
 
 /// Normalisation constant σ_d of a kernel [m^-dim].
@@ -45,11 +48,16 @@ pub fn kernel_sigma(kind: KernelKind, dim: u32, h: f64) -> f64 {
 
 impl<R: Float> Kernel<R> {
     pub fn new(kind: KernelKind, dim: u32, h: f64) -> Self {
+        let (hr, sigma) = (
+            R::from(h).unwrap(),
+            R::from(kernel_sigma(kind, dim, h)).unwrap(),
+        );
         Kernel {
             kind,
             dim,
-            h: R::from(h).unwrap(),
-            sigma: R::from(kernel_sigma(kind, dim, h)).unwrap(),
+            h: hr,
+            sigma,
+            grad_scale: sigma / (hr * hr),
         }
     }
 
@@ -123,7 +131,7 @@ impl<R: Float> Kernel<R> {
         if q >= two {
             return R::zero();
         }
-        let s = self.sigma / (self.h * self.h);
+        let s = self.grad_scale;
         match self.kind {
             KernelKind::CubicSpline => {
                 if q < one {
