@@ -382,6 +382,13 @@ impl Constants {
         self.grid_dims[0] * self.grid_dims[1] * self.grid_dims[2]
     }
 
+    /// Whether the force loop gathers the next step's density gradient, which is then part of
+    /// the exact state (`cpu::fluid::gradient_in_forces`' rule; `effects::step_passes` gives
+    /// such scenes `reorder_fluid`).
+    pub fn gradient_in_forces(&self) -> bool {
+        self.density_gradient && !self.coupled
+    }
+
     /// Whether the state holds a density gradient (`effects::holds_density_gradient`).
     pub fn holds_density_gradient(&self) -> bool {
         crate::effects::holds_density_gradient(self.coupled, self.density_gradient)

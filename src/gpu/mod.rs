@@ -31,7 +31,7 @@ pub struct GpuContext {
 
 /// The workgroup size for an adapter: `SANSO_WORKGROUP_SIZE` where set (a power of two from 16 to
 /// 256 within the adapter's limits), else [`crate::model::WORKGROUP`]. Measured on lavapipe
-/// (docs/BENCHMARKS.md): 16, 64 and 256 within ±5 %; no hardware GPU has been measured, so every
+/// (docs/BENCHMARKS.md): 16 to 256 all within that machine's noise; no hardware GPU has been measured, so every
 /// adapter gets 64 (two warps, one AMD wave) until one is (scripts/device_bench.sh sweeps it).
 pub fn workgroup_size(lim: &wgpu::Limits) -> Result<u32> {
     let Ok(text) = std::env::var("SANSO_WORKGROUP_SIZE") else {
@@ -876,8 +876,7 @@ impl GpuEngine {
     }
 
     fn holds_density_gradient(&self) -> bool {
-        self.passes.contains(&Pass::FluidDensityGradient)
-            || self.passes.contains(&Pass::ReorderFluid)
+        self.consts.holds_density_gradient()
     }
 
     fn saturation_vec(&self, raw: &[u8]) -> Vec<f32> {
@@ -1287,7 +1286,7 @@ impl GpuEngine {
             Carried::Soil => self.has_soil(),
             Carried::Coupled => self.coupled(),
             Carried::Unsaturated => self.unsaturated(),
-            Carried::GradientInForces => self.passes.contains(&Pass::ReorderFluid),
+            Carried::GradientInForces => self.consts.gradient_in_forces(),
         }
     }
 
