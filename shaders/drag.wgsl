@@ -1,10 +1,12 @@
 // Darcy drag between soil and fluid (water, air), integrated exactly over the coming half step: the
-// accelerations the kicks apply. See cpu::coupling::drag (its twin) for the equations.
+// accelerations the kicks apply, and the other layer around each particle as the next step's
+// first drag (drag_from_sums) will find it. See cpu::coupling::drag (its twin) for the equations.
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
 //#include neighbours.wgsl
 //#include soil.wgsl
+//#include drag.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
@@ -17,6 +19,10 @@
 @group(0) @binding(8) var<storage, read> saturation: array<f32>;
 // Porosity each fluid particle sees (fluid_porosity), for the drag's surface share.
 @group(0) @binding(9) var<storage, read> porosity: array<f32>;
+// The drag sums (twin: cpu::coupling::DragSums).
+@group(0) @binding(10) var<storage, read_write> drag_velocity: array<vec4<f32>>;
+@group(0) @binding(11) var<storage, read_write> drag_acceleration: array<vec4<f32>>;
+@group(0) @binding(12) var<storage, read_write> drag_surface: array<vec4<f32>>;
 
 // Twin: cpu::coupling::upwind_saturation.
 fn upwind_saturation(fluid_phase: u32, soil_sat: f32, fluid_sat: f32) -> f32 {
@@ -29,6 +35,14 @@ fn saturation_of(k: u32) -> f32 {
     return 1.0;
 }
 
+// The drag leaves a_eff = a (or 0), and no layer for the next step's first drag.
+fn leave_alone(i: u32, a_eff: vec4<f32>) {
+    acc_eff[i] = a_eff;
+    drag_velocity[i] = vec4<f32>(0.0);
+    drag_acceleration[i] = vec4<f32>(0.0);
+    drag_surface[i] = vec4<f32>(0.0);
+}
+
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
@@ -37,8 +51,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let a_i = acc[i];
     let phase = phase_bits(inf);
     let mat_i = inf.y & MATERIAL_MASK;
-    if !is_active(inf) || (phase != PHASE_SOIL && !is_fluid(phase)) { acc_eff[i] = a_i; return; }
-    if (params.materials[mat_i].flags & MATERIAL_FIXED) != 0u { acc_eff[i] = vec4<f32>(0.0); return; }
+    if !is_active(inf) || (phase != PHASE_SOIL && !is_fluid(phase)) { leave_alone(i, a_i); return; }
+    if (params.materials[mat_i].flags & MATERIAL_FIXED) != 0u { leave_alone(i, vec4<f32>(0.0)); return; }
     let is_soil = phase == PHASE_SOIL;
     let h = clock.dt * 0.5;
     let s2 = params.support * params.support;
@@ -107,38 +121,31 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
-    if rho_o <= 0.0 || k_o <= 0.0 { acc_eff[i] = a_i; return; }
-    let rho_i = vel[i].w;
-    let k_bar = k_o / vol_o;
-    var inv_o = 1.0 / rho_o;
-    var w_o = rho_o / (rho_i + rho_o);
-    var vo = v_o / rho_o;
-    var ao = acc_o / rho_o;
-    if fixed_o {
-        inv_o = 0.0;
-        w_o = 1.0;
-        vo = vec3<f32>(0.0);
-        ao = vec3<f32>(0.0);
-    }
-    let inv_tau = k_bar * (1.0 / rho_i + inv_o);
-    let f = relax_factor(h * inv_tau);
-    let delta = vel[i].xyz - vo;
-    let force = a_i.xyz - ao;
-    let a_m = a_i.xyz - w_o * force;
+    if rho_o <= 0.0 || k_o <= 0.0 { leave_alone(i, a_i); return; }
+    // The layer (twin: cpu::coupling::OtherLayer::layer).
     var share = 1.0;
     if !is_soil && params.drag_surface_share == 1u { share = surface_share(porosity[i], n_o / vol_o); }
-    if share >= 1.0 {
-        acc_eff[i] = vec4<f32>(a_m + w_o * f * (force - delta * inv_tau), 0.0);
-        return;
-    }
-    // Whole across the soil's surface, the share along it (twin: cpu::coupling::drag).
-    let gm = sqrt(dot(into_soil, into_soil));
     var nh = vec3<f32>(0.0);
-    if gm > 0.0 { nh = into_soil / gm; }
-    let inv_tau_t = inv_tau * share;
-    let f_t = relax_factor(h * inv_tau_t);
-    let dn = dot(delta, nh) * nh;
-    let fnr = dot(force, nh) * nh;
-    let a_eff = a_m + w_o * f * (fnr - dn * inv_tau) + w_o * f_t * ((force - fnr) - (delta - dn) * inv_tau_t);
+    if share < 1.0 {
+        let gm = sqrt(dot(into_soil, into_soil));
+        if gm > 0.0 { nh = into_soil / gm; }
+    }
+    var o = Layer(fixed_o, rho_o, k_o / vol_o, v_o / rho_o, acc_o / rho_o, nh, share);
+    if fixed_o {
+        o.velocity = vec3<f32>(0.0);
+        o.acceleration = vec3<f32>(0.0);
+    }
+    let rho_i = vel[i].w;
+    let a_eff = drag_relaxed_acceleration(a_i.xyz, vel[i].xyz, rho_i, h, o);
     acc_eff[i] = vec4<f32>(a_eff, 0.0);
+    // The layer after the kick of h (twin: cpu::coupling::DragSums::after_kick): its mean
+    // acceleration from the pair's momentum balance.
+    var v_after = vec4<f32>(0.0, 0.0, 0.0, -1.0);
+    if !fixed_o {
+        let a_eff_o = o.acceleration + rho_i / rho_o * (a_i.xyz - a_eff);
+        v_after = vec4<f32>(o.velocity + h * a_eff_o, rho_o);
+    }
+    drag_velocity[i] = v_after;
+    drag_acceleration[i] = vec4<f32>(o.acceleration, o.k_bar);
+    drag_surface[i] = vec4<f32>(nh, share);
 }

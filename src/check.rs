@@ -95,7 +95,7 @@ pub fn compare_stage(
         | GridScanApply | GridScatter | GridSortCells | Reorder | ReorderFluid | Kick
         | DtReduce => compare_integrator_and_grid(pass, gpu, cpu),
         FluidDensity | FluidPressure | FluidForces | FluidDensityGradient | FluidPorosity
-        | Drag => compare_fluid(pass, gpu, cpu),
+        | Drag | DragFromSums => compare_fluid(pass, gpu, cpu),
         ReorderSoil | SoilStress | SoilWalls | SoilForces => compare_soil(pass, before, gpu, cpu),
     }
 }
@@ -359,8 +359,44 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
             ),
         ],
         // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
-        // acceleration) with the exponential factor: a neighbour-sum tolerance.
-        Pass::Drag => vec![d(
+        // acceleration) with the exponential factor: a neighbour-sum tolerance. So do the sums
+        // it keeps; the normal into the soil as (1 − share) n̂, which is continuous where the
+        // share reaches 1 (there the normal is not kept, and the two engines' shares may fall
+        // on either side of 1 by an ulp).
+        Pass::Drag => {
+            let surface = |s: &Snapshot| -> Vec<[f32; 4]> {
+                s.drag_surface
+                    .iter()
+                    .map(|v| {
+                        let t = 1.0 - v[3];
+                        [t * v[0], t * v[1], t * v[2], v[3]]
+                    })
+                    .collect()
+            };
+            let (va, vb) = (&gpu.drag_velocity, &cpu.drag_velocity);
+            let (aa, ab) = (&gpu.drag_acceleration, &cpu.drag_acceleration);
+            let (sa, sb) = (surface(gpu), surface(cpu));
+            vec![
+                d(
+                    "acc_eff.xyz",
+                    rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3),
+                    TOL_SUM,
+                ),
+                d("drag_velocity.xyz", rel4(va, vb, 0..3), TOL_SUM),
+                d(
+                    "drag_velocity.w (layer density)",
+                    rel4(va, vb, 3..4),
+                    TOL_SUM,
+                ),
+                d("drag_acceleration.xyz", rel4(aa, ab, 0..3), TOL_SUM),
+                d("drag_acceleration.w (K̄)", rel4(aa, ab, 3..4), TOL_SUM),
+                d("drag_surface (1 − share) n̂", rel4(&sa, &sb, 0..3), TOL_SUM),
+                d("drag_surface.w (share)", rel4(&sa, &sb, 3..4), TOL_SUM),
+            ]
+        }
+        // Per particle from the kept sums, but the closed form's terms cancel where the
+        // coupling is stiff (Δ/τ far above the result): the drag's tolerance.
+        Pass::DragFromSums => vec![d(
             "acc_eff.xyz",
             rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3),
             TOL_SUM,

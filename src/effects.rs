@@ -51,9 +51,14 @@ pub enum Pass {
     /// Soil momentum: stress divergence, pore pressure, artificial viscosity and stress, gravity,
     /// damping.
     SoilForces,
-    /// Darcy drag between soil and fluid, integrated exactly over a half step (run before each
-    /// kick): the accelerations the kicks apply.
+    /// Darcy drag between soil and fluid, integrated exactly over a half step: the
+    /// accelerations the kicks apply. Before the second kick of each step (and the first of a
+    /// frame), from the sums over the other layer around each particle, which it keeps for the
+    /// next step's first kick.
     Drag,
+    /// The drag before a step's first kick, from the sums the last step's second drag kept
+    /// (`cpu::coupling::drag_from_sums`): no neighbour walk.
+    DragFromSums,
     /// Second half kick, the new density stored, watchdog, per-particle time-step candidates.
     Kick,
     /// Global min-reduction of the time step, clock update, stop at the frame's end.
@@ -84,8 +89,21 @@ impl Pass {
             Pass::SoilWalls => "soil_walls",
             Pass::SoilForces => "soil_forces",
             Pass::Drag => "drag",
+            Pass::DragFromSums => "drag_from_sums",
             Pass::Kick => "kick",
             Pass::DtReduce => "dt_reduce",
+        }
+    }
+
+    /// The pass a frame's first step runs in this one's place: the first drag sums over the
+    /// neighbours (`drag`) where later steps reuse the last step's sums (`drag_from_sums`). A
+    /// frame starts from the state between frames (a checkpoint holds no drag sums, and the
+    /// host may have written or reordered particles), so a resumed run sums alike.
+    pub fn at_frame_start(self) -> Pass {
+        if self == Pass::DragFromSums {
+            Pass::Drag
+        } else {
+            self
         }
     }
 
@@ -106,8 +124,9 @@ impl Pass {
     }
 
     /// Every stage, in step order (frame_begin first).
-    pub const ALL: [Pass; 23] = [
+    pub const ALL: [Pass; 24] = [
         Pass::FrameBegin,
+        Pass::DragFromSums,
         Pass::KickDrift,
         Pass::GridClear,
         Pass::GridCount,
@@ -281,10 +300,11 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     let e = effects(scene);
     let coupled = e.contains(&Effect::PorousCoupling);
     // The drag relaxes the velocities of both layers toward each other over each half kick: at
-    // the step's start for its first half kick (the grid of the last step is still valid: the
-    // particles have not moved since), and again before the second.
+    // the step's start for its first half kick, from the sums the last step's second drag kept
+    // (the particles have not moved since; a frame's first step sums anew, see
+    // `Pass::at_frame_start`), and again before the second.
     let mut p = if coupled {
-        vec![Pass::Drag, Pass::KickDrift]
+        vec![Pass::DragFromSums, Pass::KickDrift]
     } else {
         vec![Pass::KickDrift]
     };

@@ -35,6 +35,13 @@ pub struct Snapshot {
     /// Accelerations the kicks apply, with the drag integrated over the half step [m/s²]
     /// (coupled scenes).
     pub acc_eff: Vec<[f32; 4]>,
+    /// The other layer around each particle as a step's second drag leaves it for the next
+    /// step's first (coupled scenes, `cpu::coupling::DragSums`): (v̄_o after the kick [m/s],
+    /// ρ̄_o [kg/m³], −1 fixed, 0 none), (ā_o [m/s²], K̄ [kg/(m³ s)]), (normal into the soil,
+    /// share of the drag along its surface).
+    pub drag_velocity: Vec<[f32; 4]>,
+    pub drag_acceleration: Vec<[f32; 4]>,
+    pub drag_surface: Vec<[f32; 4]>,
     /// Kahan compensation of the fluid density [kg/m³] (coupled scenes).
     pub rho_lo: Vec<f32>,
     /// Fluid particles: the renormalised gradient of the true density [kg/m⁴] (xyz) and the

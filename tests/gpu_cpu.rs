@@ -377,6 +377,25 @@ fn split_particle_arrays_change_nothing() {
         // Not a multiple of anything, so a workgroup straddles the seam.
         let half = scene.n() as u32 / 2 + 7;
         let at = Some(half);
+        // A coupled scene's drag binds 19 storage buffers split: an adapter with fewer (GL's
+        // 16) refuses the split layout with a clear error, and runs such scenes unsplit only.
+        let consts = sanso::model::Constants::from_scene(&scene);
+        let need = sanso::gpu::split_storage_buffers(consts.coupled);
+        let have = common::gpu()
+            .unwrap()
+            .device
+            .limits()
+            .max_storage_buffers_per_shader_stage;
+        if have < need {
+            let e = GpuEngine::with_options(common::gpu().unwrap(), &scene, 65_535, at);
+            let msg = format!("{:#}", e.err().expect("the split layout is refused"));
+            assert!(
+                msg.contains(&format!("need {need} storage buffers")),
+                "{msg}"
+            );
+            eprintln!("{case}: NOT SPLIT on this adapter ({have} storage buffers per stage, the split layout needs {need}): {msg}");
+            continue;
+        }
         let mut gpu = GpuEngine::with_options(common::gpu().unwrap(), &scene, 65_535, at).unwrap();
         assert_eq!(gpu.split_at(), at, "{case}: not split");
         let mut cpu = CpuEngine::<f32>::new(&scene);

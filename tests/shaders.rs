@@ -287,6 +287,7 @@ const NOT_COMPARED: &[(&str, &str, &str)] = &[
     ("fluid_density", "clock", READS_DT),
     ("soil_stress", "clock", READS_DT),
     ("drag", "clock", READS_DT),
+    ("drag_from_sums", "clock", READS_DT),
 ];
 const READS_DT: &str = "reads clock.dt only: Clock holds an atomic, so WGSL binds it read_write";
 
@@ -393,16 +394,17 @@ fn the_roofline_finds_each_stage_s_neighbour_loop() {
 
 /// A water-only or dry-soil scene's stages bind at most 8 storage buffers each (WebGPU's default
 /// `maxStorageBuffersPerShaderStage`, which every adapter offers without asking); a coupled
-/// scene's at most 9 (the drag's). Unsplit particle arrays: the split layout asks for more and
-/// says so (`gpu::SPLIT_STORAGE_BUFFERS`).
+/// scene's at most 12 (the drag's, which keeps its sums for the next step's first drag; GL's
+/// 16 and lavapipe's 32 hold it). Unsplit particle arrays: the split layout asks for more and
+/// says so (`gpu::split_storage_buffers`).
 #[test]
 fn every_stage_of_an_uncoupled_scene_binds_at_most_eight_storage_buffers() {
     for (file, most) in [
         ("dam_break_2d.toml", 8),
         ("dam_break_3d.toml", 8),
         ("column_collapse_2d.toml", 8),
-        ("levee_saturated_2d.toml", 9),
-        ("levee_dry_air_2d.toml", 9),
+        ("levee_saturated_2d.toml", 12),
+        ("levee_dry_air_2d.toml", 12),
     ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("cases")

@@ -226,7 +226,50 @@ pub fn relax_factor<R: Real>(x: R) -> R {
 /// w_o = ρ̄_o/(ρ̄_i + ρ̄_o): for k → ∞ the plain a_i, for k → 0 the layers move as one (undrained)
 /// with their relative velocity at its terminal value F τ. A fixed soil acts as infinitely heavy.
 /// Particles without the other layer around keep a_eff = a.
+///
+/// This is the drag before the step's second kick, and before the first kick of a frame's
+/// first step. It also leaves the other layer around each particle, as the next step's first
+/// kick will find it, in `drag_velocity`, `drag_acceleration` and `drag_surface`
+/// ([`DragSums`]): the next step's first drag ([`drag_from_sums`]) then walks no neighbours.
 pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    let h = s.clock.dt * R::lit(0.5);
+    let out: Vec<(V4<R>, DragSums<R>)> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|i| {
+            let info = s.info[i];
+            let a_i = s.acc[i];
+            let phase = phase_bits(info[1]);
+            let mat_i = (info[1] & MATERIAL_MASK) as usize;
+            if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && !is_fluid(phase)) {
+                return (a_i, DragSums::none());
+            }
+            if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
+                return ([R::zero(); 4], DragSums::none());
+            }
+            let sums = drag_other_layer(p, s, i);
+            if sums.rho <= R::zero() || sums.k_sum <= R::zero() {
+                return (a_i, DragSums::none());
+            }
+            let layer = sums.layer(p, s, i);
+            let a_eff = drag_relaxed_acceleration(s, i, h, &layer);
+            (a_eff, DragSums::after_kick(s, i, h, &layer, a_eff))
+        })
+        .collect();
+    s.acc_eff = out.iter().map(|x| x.0).collect();
+    s.drag_velocity = out.iter().map(|x| x.1.velocity).collect();
+    s.drag_acceleration = out.iter().map(|x| x.1.acceleration).collect();
+    s.drag_surface = out.iter().map(|x| x.1.surface).collect();
+}
+
+/// The first drag of a step after a frame's first (see [`drag`] for the closed form): the other
+/// layer around each particle from the last step's second drag ([`DragSums`]), not from its
+/// neighbours. Between that drag and this one the particles have not moved and the forces are
+/// the same; only the second kick has changed velocities and densities. Particle i's own velocity
+/// and density are read anew; the other layer's velocity was moved by its kick as the pair's
+/// momentum balance predicts it (see [`DragSums::after_kick`]). The one neighbour walk of the
+/// drag per step is then the second drag's; measured against the exact sums in
+/// docs/PHYSICS.md ("The drag's neighbour sums, once a step").
+pub fn drag_from_sums<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let h = s.clock.dt * R::lit(0.5);
     let out: Vec<V4<R>> = (0..s.pos.len())
         .into_par_iter()
@@ -241,14 +284,99 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
                 return [R::zero(); 4];
             }
-            let other = drag_other_layer(p, s, i);
-            if other.rho <= R::zero() || other.k_sum <= R::zero() {
-                return a_i;
+            let sums = DragSums {
+                velocity: s.drag_velocity[i],
+                acceleration: s.drag_acceleration[i],
+                surface: s.drag_surface[i],
+            };
+            match sums.layer() {
+                None => a_i,
+                Some(layer) => drag_relaxed_acceleration(s, i, h, &layer),
             }
-            drag_relaxed_acceleration(p, s, i, h, &other)
         })
         .collect();
     s.acc_eff = out;
+}
+
+/// The other layer around a particle as the drag's closed form uses it.
+struct Layer<R> {
+    /// Infinitely heavy and at rest (a fixed soil among the neighbours).
+    fixed: bool,
+    /// ρ̄_o [kg/m³], K̄ [kg/(m³ s)], v̄_o [m/s], ā_o [m/s²].
+    rho: R,
+    k_bar: R,
+    velocity: [R; 3],
+    acceleration: [R; 3],
+    /// Around a fluid particle: the unit normal into the soil and the share of the drag along
+    /// the surface ([`surface_share`]); 1 elsewhere.
+    normal: [R; 3],
+    share: R,
+}
+
+/// The other layer around particle i as the second drag of a step leaves it for the next
+/// step's first (keep in sync with shaders/shared/drag.wgsl's `drag_sums_*`): three vec4 per
+/// particle, zero where the drag leaves a_eff = a.
+#[derive(Clone, Copy, Debug)]
+pub struct DragSums<R> {
+    /// (v̄_o after the second kick [m/s], ρ̄_o [kg/m³]; −1: a fixed layer, 0: no layer).
+    pub velocity: V4<R>,
+    /// (ā_o [m/s²], K̄ [kg/(m³ s)]).
+    pub acceleration: V4<R>,
+    /// (unit normal into the soil, the share of the drag along the surface).
+    pub surface: V4<R>,
+}
+
+impl<R: Real> DragSums<R> {
+    fn none() -> Self {
+        let z = [R::zero(); 4];
+        DragSums {
+            velocity: z,
+            acceleration: z,
+            surface: z,
+        }
+    }
+
+    /// The layer around particle i after the kick of `h` [s] with `a_eff` [m/s²]: every
+    /// neighbour j moves by h a_eff,j, whose mass-weighted mean over the layer the pair's
+    /// momentum balance gives, ρ̄_o (ā_eff,o − ā_o) = −ρ̄_i (a_eff,i − a_i): what the drag takes
+    /// from i it gives to the layer around i.
+    fn after_kick(s: &State<R>, i: usize, h: R, layer: &Layer<R>, a_eff: V4<R>) -> Self {
+        let z = R::zero();
+        let mut velocity = [z, z, z, layer.rho];
+        if layer.fixed {
+            velocity[3] = -R::one();
+        } else {
+            let (rho_i, a_i) = (s.vel[i][3], s.acc[i]);
+            for a in 0..3 {
+                let a_eff_o = layer.acceleration[a] + rho_i / layer.rho * (a_i[a] - a_eff[a]);
+                velocity[a] = layer.velocity[a] + h * a_eff_o;
+            }
+        }
+        let [ax, ay, az] = layer.acceleration;
+        let [nx, ny, nz] = layer.normal;
+        DragSums {
+            velocity,
+            acceleration: [ax, ay, az, layer.k_bar],
+            surface: [nx, ny, nz, layer.share],
+        }
+    }
+
+    /// The layer these sums describe (None: no layer, a_eff = a).
+    fn layer(&self) -> Option<Layer<R>> {
+        let (v, a, n) = (self.velocity, self.acceleration, self.surface);
+        if v[3] == R::zero() {
+            return None;
+        }
+        Some(Layer {
+            fixed: v[3] < R::zero(),
+            rho: v[3],
+            k_bar: a[3],
+            velocity: [v[0], v[1], v[2]],
+            acceleration: [a[0], a[1], a[2]],
+            normal: [n[0], n[1], n[2]],
+            share: n[3],
+        })
+    }
 }
 
 /// The other layer around particle i, as the drag sees it (kernel-weighted sums over the soil
@@ -346,46 +474,63 @@ fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLaye
     o
 }
 
+impl<R: Real> OtherLayer<R> {
+    /// What the sums say of the layer around particle i (`rho` and `k_sum` positive).
+    fn layer(&self, p: &Params<R>, s: &State<R>, i: usize) -> Layer<R> {
+        let z = R::zero();
+        let is_soil = phase_bits(s.info[i][1]) == PHASE_SOIL;
+        let (rho_o, vol_o) = (self.rho, self.weight);
+        let share = if is_soil || !p.drag_surface_share {
+            R::one()
+        } else {
+            surface_share(s.porosity[i], self.porosity_sum / vol_o)
+        };
+        let mut normal = [z; 3];
+        if share < R::one() {
+            let gm = dot3(self.into_soil, self.into_soil).sqrt();
+            if gm > z {
+                normal = self.into_soil.map(|x| x / gm);
+            }
+        }
+        let (mut velocity, mut acceleration) = ([z; 3], [z; 3]);
+        if !self.fixed {
+            velocity = self.momentum.map(|x| x / rho_o);
+            acceleration = self.force.map(|x| x / rho_o);
+        }
+        Layer {
+            fixed: self.fixed,
+            rho: rho_o,
+            k_bar: self.k_sum / vol_o,
+            velocity,
+            acceleration,
+            normal,
+            share,
+        }
+    }
+}
+
 /// Particle i's acceleration with the drag of the `other` layer integrated exactly over the half
 /// step `h` [s] (the closed form of [`drag`]'s comment; along the soil's surface with the share
 /// of [`surface_share`]).
-fn drag_relaxed_acceleration<R: Real>(
-    p: &Params<R>,
-    s: &State<R>,
-    i: usize,
-    h: R,
-    other: &OtherLayer<R>,
-) -> V4<R> {
+fn drag_relaxed_acceleration<R: Real>(s: &State<R>, i: usize, h: R, other: &Layer<R>) -> V4<R> {
     let z = R::zero();
     let a_i = s.acc[i];
-    let is_soil = phase_bits(s.info[i][1]) == PHASE_SOIL;
-    let (rho_o, vol_o) = (other.rho, other.weight);
     let rho_i = s.vel[i][3];
-    let k_bar = other.k_sum / vol_o;
     // A fixed layer: infinitely heavy, at rest.
     let (inv_o, w_o) = if other.fixed {
         (z, R::one())
     } else {
-        (R::one() / rho_o, rho_o / (rho_i + rho_o))
+        (R::one() / other.rho, other.rho / (rho_i + other.rho))
     };
-    let inv_tau = k_bar * (R::one() / rho_i + inv_o);
+    let inv_tau = other.k_bar * (R::one() / rho_i + inv_o);
     let f = relax_factor(h * inv_tau);
     let mut delta = [z; 3];
     let mut force = [z; 3];
     for a in 0..3 {
-        let (vo, ao) = if other.fixed {
-            (z, z)
-        } else {
-            (other.momentum[a] / rho_o, other.force[a] / rho_o)
-        };
-        delta[a] = s.vel[i][a] - vo;
-        force[a] = a_i[a] - ao;
+        delta[a] = s.vel[i][a] - other.velocity[a];
+        force[a] = a_i[a] - other.acceleration[a];
     }
-    let share = if is_soil || !p.drag_surface_share {
-        R::one()
-    } else {
-        surface_share(s.porosity[i], other.porosity_sum / vol_o)
-    };
+    let share = other.share;
     let mut out = [z; 4];
     if share >= R::one() {
         for a in 0..3 {
@@ -397,13 +542,7 @@ fn drag_relaxed_acceleration<R: Real>(
     }
     // Across the soil's surface (along its normal) the drag acts in full; along it with the
     // share of the soil's presence at the particle.
-    let into_soil = other.into_soil;
-    let gm = dot3(into_soil, into_soil).sqrt();
-    let nh = if gm > z {
-        [into_soil[0] / gm, into_soil[1] / gm, into_soil[2] / gm]
-    } else {
-        [z; 3]
-    };
+    let nh = other.normal;
     let inv_tau_t = inv_tau * share;
     let f_t = relax_factor(h * inv_tau_t);
     let (d_n, f_n) = (dot3(delta, nh), dot3(force, nh));

@@ -192,6 +192,11 @@ pub struct State<R> {
     /// Accelerations with the drag integrated exactly over the half step (coupled scenes): what
     /// the kicks apply [m/s²].
     pub acc_eff: Vec<V4<R>>,
+    /// The other layer around each particle as the step's second drag leaves it for the next
+    /// step's first (coupled scenes; see `coupling::DragSums`).
+    pub drag_velocity: Vec<V4<R>>,
+    pub drag_acceleration: Vec<V4<R>>,
+    pub drag_surface: Vec<V4<R>>,
     /// Kahan compensation of the fluid density (coupled scenes): the true ρ̄ is vel.w − rho_lo.
     pub rho_lo: Vec<R>,
     /// (∇ρ̃ [kg/m⁴], φ) of fluid particles (see `fluid::fluid_density_gradient`).
@@ -303,6 +308,9 @@ impl<R: Real> State<R> {
             porosity: vec![R::one(); n],
             saturation: vec![R::one(); n],
             acc_eff: vec![[R::zero(); 4]; n],
+            drag_velocity: vec![[R::zero(); 4]; n],
+            drag_acceleration: vec![[R::zero(); 4]; n],
+            drag_surface: vec![[R::zero(); 4]; n],
             rho_lo: vec![R::zero(); n],
             density_gradient: vec![[R::zero(), R::zero(), R::zero(), R::one()]; n],
             rho_new: scene.density.iter().map(|d| l(*d)).collect(),
@@ -331,6 +339,8 @@ pub struct CpuEngine<R: Real> {
     pub params: Params<R>,
     pub state: State<R>,
     passes: Vec<Pass>,
+    /// The next step is a frame's first (`Pass::at_frame_start`).
+    frame_first: bool,
     /// What `params` was made from (a stage's constants must be compatible).
     constants: Constants,
     cancel: crate::cancel::Cancel,
@@ -345,6 +355,7 @@ impl<R: Real> CpuEngine<R> {
             params,
             state,
             passes: step_passes(scene),
+            frame_first: true,
             constants: c,
             cancel: Default::default(),
         }
@@ -367,8 +378,13 @@ impl<R: Real> CpuEngine<R> {
     /// no longer covers the particles' moves.
     pub fn step(&mut self) {
         let mut regrid = true;
+        let first = std::mem::take(&mut self.frame_first);
         for i in 0..self.passes.len() {
-            let p = self.passes[i];
+            let p = if first {
+                self.passes[i].at_frame_start()
+            } else {
+                self.passes[i]
+            };
             if self.runs(p, &mut regrid) {
                 self.stage(p);
             }
@@ -440,6 +456,7 @@ impl<R: Real> CpuEngine<R> {
             Pass::SoilForces => soil::soil_forces(p, s),
             Pass::FluidPorosity => coupling::fluid_porosity(p, s),
             Pass::Drag => coupling::drag(p, s),
+            Pass::DragFromSums => coupling::drag_from_sums(p, s),
             Pass::Kick => integrate::kick(p, s),
             Pass::DtReduce => integrate::dt_reduce(p, s),
         }
@@ -482,6 +499,9 @@ impl<R: Real> CpuEngine<R> {
             porosity: s.porosity.iter().map(|x| f(*x)).collect(),
             saturation: s.saturation.iter().map(|x| f(*x)).collect(),
             acc_eff: v4(&s.acc_eff),
+            drag_velocity: v4(&s.drag_velocity),
+            drag_acceleration: v4(&s.drag_acceleration),
+            drag_surface: v4(&s.drag_surface),
             rho_lo: s.rho_lo.iter().map(|x| f(*x)).collect(),
             density_gradient: v4(&s.density_gradient),
             rho_new: s.rho_new.iter().map(|x| f(*x)).collect(),
@@ -580,6 +600,9 @@ impl<R: Real> Engine for CpuEngine<R> {
         s.porosity = sn.porosity.iter().map(|x| l(*x)).collect();
         s.saturation = sn.saturation.iter().map(|x| l(*x)).collect();
         s.acc_eff = v4(&sn.acc_eff);
+        s.drag_velocity = v4(&sn.drag_velocity);
+        s.drag_acceleration = v4(&sn.drag_acceleration);
+        s.drag_surface = v4(&sn.drag_surface);
         s.rho_lo = sn.rho_lo.iter().map(|x| l(*x)).collect();
         s.density_gradient = v4(&sn.density_gradient);
         s.dt_cand = sn.dt_cand.iter().map(|x| l(*x)).collect();
@@ -609,6 +632,7 @@ impl<R: Real> Engine for CpuEngine<R> {
     fn set_frame_target(&mut self, interval: f64) -> anyhow::Result<()> {
         self.state.clock.frame_end = R::lit(interval);
         self.stage(Pass::FrameBegin);
+        self.frame_first = true;
         Ok(())
     }
 

@@ -158,6 +158,9 @@ struct Buffers {
     /// Air and soil together only (a stub otherwise): the water saturation.
     saturation: wgpu::Buffer,
     acc_eff: wgpu::Buffer,
+    drag_velocity: wgpu::Buffer,
+    drag_acceleration: wgpu::Buffer,
+    drag_surface: wgpu::Buffer,
     rho_lo: wgpu::Buffer,
     /// Scenes that run `fluid_density_gradient` only (a stub otherwise): (∇ρ̃, φ).
     density_gradient: wgpu::Buffer,
@@ -223,7 +226,9 @@ pub fn buffer_bytes(c: &Constants, b: Buf) -> u64 {
         Buf::Info | Buf::InfoTmp => 8 * n,
         Buf::StressA | Buf::StressB => on(soil, 16 * n),
         Buf::Porosity | Buf::RhoLo => on(c.coupled, 4 * n),
-        Buf::AccEff => on(c.coupled, 16 * n),
+        Buf::AccEff | Buf::DragVelocity | Buf::DragAcceleration | Buf::DragSurface => {
+            on(c.coupled, 16 * n)
+        }
         Buf::KickAcc => buffer_bytes(c, if c.coupled { Buf::AccEff } else { Buf::Acc }),
         Buf::Saturation => on(c.unsaturated, 4 * n),
         Buf::DensityGradient => on(c.holds_density_gradient(), 16 * n),
@@ -235,7 +240,7 @@ pub fn buffer_bytes(c: &Constants, b: Buf) -> u64 {
 }
 
 /// The engine's buffers, each once (`KickAcc` is `Acc` or `AccEff`).
-const ALLOCATED: [Buf; 25] = [
+const ALLOCATED: [Buf; 28] = [
     Buf::Clock,
     Buf::Args,
     Buf::Pos,
@@ -246,6 +251,9 @@ const ALLOCATED: [Buf; 25] = [
     Buf::InfoTmp,
     Buf::Acc,
     Buf::AccEff,
+    Buf::DragVelocity,
+    Buf::DragAcceleration,
+    Buf::DragSurface,
     Buf::Pres,
     Buf::StressA,
     Buf::StressB,
@@ -263,9 +271,25 @@ const ALLOCATED: [Buf; 25] = [
     Buf::Sorted,
 ];
 
-/// Storage buffers per stage the split layout needs at most (the widest stage, soil_stress,
-/// binds 12 once its five particle arrays are split).
-pub const SPLIT_STORAGE_BUFFERS: u32 = 16;
+/// Storage buffers per stage the split layout needs: the widest stage's bindings, each vec4
+/// particle array bound twice. Coupled scenes add the drag's stages (the drag binds 19 split,
+/// above GL's 16: there a coupled scene's particle arrays cannot be split).
+pub fn split_storage_buffers(coupled: bool) -> u32 {
+    use crate::gpu::stages::stage_decl;
+    let coupled_only = [Pass::FluidPorosity, Pass::Drag, Pass::DragFromSums];
+    Pass::ALL
+        .iter()
+        .filter(|p| coupled || !coupled_only.contains(p))
+        .map(|&p| {
+            let b = stage_decl(p).bindings;
+            let vec4 = b
+                .iter()
+                .filter(|(x, _)| x.wgsl_types() == ["array<vec4<f32>>"]);
+            (b.len() + vec4.count()) as u32
+        })
+        .max()
+        .unwrap_or(0)
+}
 
 /// Where the vec4 particle arrays are split over two bindings on an adapter whose largest storage
 /// binding is `binding` bytes: None when one binding holds all `n` particles, else the first
@@ -286,7 +310,7 @@ pub fn check_fits(lim: &wgpu::Limits, c: &Constants, workgroup: u32) -> Result<(
     let n = c.n_particles as u64;
     let binding = lim.max_storage_buffer_binding_size.min(lim.max_buffer_size);
     let per_particle = 16u64;
-    let can_split = lim.max_storage_buffers_per_shader_stage >= SPLIT_STORAGE_BUFFERS;
+    let can_split = lim.max_storage_buffers_per_shader_stage >= split_storage_buffers(c.coupled);
     let parts = if can_split { 2 } else { 1 };
     let particles_fit = match split_point(binding, n) {
         None => true,
@@ -382,6 +406,13 @@ impl GpuEngine {
         let n_cells = consts.n_cells() as usize;
         let n_blocks = params.n_blocks as usize;
         check_fits(&ctx.device.limits(), &consts, ctx.workgroup_size)?;
+        let (need, have) = (
+            split_storage_buffers(consts.coupled),
+            ctx.device.limits().max_storage_buffers_per_shader_stage,
+        );
+        if split_at.is_some() && have < need {
+            bail!("this scene's particle arrays split over two bindings need {need} storage buffers per stage; this adapter has {have}");
+        }
         let d = &ctx.device;
         let storage = |label: &str, size: u64| {
             d.create_buffer(&wgpu::BufferDescriptor {
@@ -436,6 +467,9 @@ impl GpuEngine {
             porosity: storage("porosity", size(Buf::Porosity)),
             saturation: storage("saturation", size(Buf::Saturation)),
             acc_eff: storage4("acc_eff", size(Buf::AccEff) / 16),
+            drag_velocity: storage4("drag_velocity", size(Buf::DragVelocity) / 16),
+            drag_acceleration: storage4("drag_acceleration", size(Buf::DragAcceleration) / 16),
+            drag_surface: storage4("drag_surface", size(Buf::DragSurface) / 16),
             rho_lo: storage("rho_lo", size(Buf::RhoLo)),
             density_gradient: storage4("density_gradient", size(Buf::DensityGradient) / 16),
             rho_new: storage("rho_new", size(Buf::RhoNew)),
@@ -507,6 +541,9 @@ impl GpuEngine {
             Buf::KickAcc if self.coupled() => &b.acc_eff,
             Buf::KickAcc => &b.acc,
             Buf::AccEff => &b.acc_eff,
+            Buf::DragVelocity => &b.drag_velocity,
+            Buf::DragAcceleration => &b.drag_acceleration,
+            Buf::DragSurface => &b.drag_surface,
             Buf::Pres => &b.pres,
             Buf::StressA => &b.stress_a,
             Buf::StressB => &b.stress_b,
@@ -525,9 +562,10 @@ impl GpuEngine {
         }
     }
 
-    /// Pipelines for those of `passes` that have none yet.
+    /// Pipelines for those of `passes` that have none yet (and for what a frame's first step
+    /// runs in their place).
     fn build_stages(&mut self, passes: &[Pass]) -> Result<()> {
-        for &p in passes {
+        for p in passes.iter().flat_map(|&p| [p, p.at_frame_start()]) {
             if !self.stages.contains_key(&p) {
                 let st = self.build_stage(p)?;
                 self.stages.insert(p, st);
@@ -693,14 +731,18 @@ impl GpuEngine {
                     label: Some("steps"),
                     timestamp_writes: None,
                 });
+                let mut frame_start = false;
                 if first {
                     self.encode_stage(&mut cp, Pass::FrameBegin);
                     first = false;
+                    frame_start = true;
                 }
                 for _ in 0..chunk {
                     for &p in &self.passes {
+                        let p = if frame_start { p.at_frame_start() } else { p };
                         self.encode_stage(&mut cp, p);
                     }
+                    frame_start = false;
                 }
             }
             in_flight.push_back(self.ctx.queue.submit([enc.finish()]));
@@ -828,6 +870,15 @@ impl GpuEngine {
     /// A soil buffer as n vec4s (zeros in scenes without soil, whose buffers are stubs).
     fn soil_vec(&self, raw: &[u8]) -> Vec<[f32; 4]> {
         if raw.len() >= self.n * 16 {
+            cast_vec(raw, self.n)
+        } else {
+            vec![[0.0; 4]; self.n]
+        }
+    }
+
+    /// A vec4 particle array of coupled scenes (zeros elsewhere, as the CPU holds them).
+    fn coupled_vec(&self, raw: &[u8]) -> Vec<[f32; 4]> {
+        if self.coupled() {
             cast_vec(raw, self.n)
         } else {
             vec![[0.0; 4]; self.n]
@@ -1084,6 +1135,9 @@ impl Engine for GpuEngine {
             &b.saturation,
             &b.density_gradient,
             &b.cell_mobile,
+            &b.drag_velocity,
+            &b.drag_acceleration,
+            &b.drag_surface,
         ]
         .iter()
         .map(|x| (*x).clone())
@@ -1110,11 +1164,7 @@ impl Engine for GpuEngine {
             stress_a: self.soil_vec(&raw[14]),
             stress_b: self.soil_vec(&raw[15]),
             porosity: self.porosity_vec(&raw[16]),
-            acc_eff: if self.coupled() {
-                cast_vec(&raw[17], n)
-            } else {
-                vec![[0.0; 4]; n]
-            },
+            acc_eff: self.coupled_vec(&raw[17]),
             rho_lo: if self.coupled() {
                 cast_vec(&raw[18], n)
             } else {
@@ -1127,6 +1177,9 @@ impl Engine for GpuEngine {
                 vec![[0.0, 0.0, 0.0, 1.0]; n]
             },
             cell_mobile: cast_vec(&raw[21], nc + 1),
+            drag_velocity: self.coupled_vec(&raw[22]),
+            drag_acceleration: self.coupled_vec(&raw[23]),
+            drag_surface: self.coupled_vec(&raw[24]),
         })
     }
 
@@ -1153,6 +1206,13 @@ impl Engine for GpuEngine {
         if self.coupled() {
             self.put(&b.porosity, 0, bytemuck::cast_slice(&s.porosity));
             self.put(&b.acc_eff, 0, bytemuck::cast_slice(&s.acc_eff));
+            self.put(&b.drag_velocity, 0, bytemuck::cast_slice(&s.drag_velocity));
+            self.put(
+                &b.drag_acceleration,
+                0,
+                bytemuck::cast_slice(&s.drag_acceleration),
+            );
+            self.put(&b.drag_surface, 0, bytemuck::cast_slice(&s.drag_surface));
             self.put(&b.rho_lo, 0, bytemuck::cast_slice(&s.rho_lo));
         }
         if self.unsaturated() {

@@ -34,6 +34,7 @@ pub const SHARED: &[(&str, &str)] = &[
         "moments.wgsl",
         include_str!("../../shaders/shared/moments.wgsl"),
     ),
+    ("drag.wgsl", include_str!("../../shaders/shared/drag.wgsl")),
 ];
 
 /// Stage shaders, by stage name (= file stem in `shaders/`).
@@ -71,6 +72,10 @@ pub const STAGES: &[(&str, &str)] = &[
         include_str!("../../shaders/fluid_porosity.wgsl"),
     ),
     ("drag", include_str!("../../shaders/drag.wgsl")),
+    (
+        "drag_from_sums",
+        include_str!("../../shaders/drag_from_sums.wgsl"),
+    ),
     (
         "fluid_density_gradient",
         include_str!("../../shaders/fluid_density_gradient.wgsl"),

@@ -40,6 +40,11 @@ pub enum Buf {
     /// `Acc`.
     KickAcc,
     AccEff,
+    /// The other layer around each particle as a step's second drag leaves it for the next
+    /// step's first (`cpu::coupling::DragSums`).
+    DragVelocity,
+    DragAcceleration,
+    DragSurface,
     Pres,
     StressA,
     StressB,
@@ -72,6 +77,9 @@ impl Buf {
             PosTmp | VelTmp | InfoTmp => return None,
             Acc | KickAcc => "acc",
             AccEff => "acc_eff",
+            DragVelocity => "drag_velocity",
+            DragAcceleration => "drag_acceleration",
+            DragSurface => "drag_surface",
             Pres => "pres",
             StressA => "stress_a",
             StressB => "stress_b",
@@ -97,9 +105,8 @@ impl Buf {
         match self {
             Clock => &["Clock"],
             Args => &["array<u32, 12>"],
-            Pos | Vel | Acc | KickAcc | AccEff | Pres | StressA | StressB | DensityGradient => {
-                &["array<vec4<f32>>"]
-            }
+            Pos | Vel | Acc | KickAcc | AccEff | DragVelocity | DragAcceleration | DragSurface
+            | Pres | StressA | StressB | DensityGradient => &["array<vec4<f32>>"],
             Info => &["array<vec2<u32>>"],
             Porosity | Saturation | RhoLo | RhoNew | DtCand => &["array<f32>"],
             CellOf | CellStart | BlockSums | Sorted => &["array<u32>"],
@@ -281,6 +288,23 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (AccEff, ReadWrite),
                 (Saturation, Read),
                 (Porosity, Read),
+                (DragVelocity, ReadWrite),
+                (DragAcceleration, ReadWrite),
+                (DragSurface, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        Pass::DragFromSums => (
+            &[
+                (Clock, ReadWrite),
+                (Vel, Read),
+                (Info, Read),
+                (Acc, Read),
+                (AccEff, ReadWrite),
+                (DragVelocity, Read),
+                (DragAcceleration, Read),
+                (DragSurface, Read),
             ],
             &["main"],
             Dispatch::Particles,
