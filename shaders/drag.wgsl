@@ -138,12 +138,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let rho_i = vel[i].w;
     let a_eff = drag_relaxed_acceleration(a_i.xyz, vel[i].xyz, rho_i, h, o);
     acc_eff[i] = vec4<f32>(a_eff, 0.0);
-    // The layer after the kick of h (twin: cpu::coupling::DragSums::after_kick): its mean
-    // acceleration from the pair's momentum balance.
+    // The layer after the kick of h, moved by the local mixture's acceleration (twin:
+    // cpu::coupling::DragSums::after_kick).
     var v_after = vec4<f32>(0.0, 0.0, 0.0, -1.0);
     if !fixed_o {
-        let a_eff_o = o.acceleration + rho_i / rho_o * (a_i.xyz - a_eff);
-        v_after = vec4<f32>(o.velocity + h * a_eff_o, rho_o);
+        let w_o = rho_o / (rho_i + rho_o);
+        let a_m = a_i.xyz - w_o * (a_i.xyz - o.acceleration);
+        v_after = vec4<f32>(o.velocity + h * a_m, rho_o);
     }
     drag_velocity[i] = v_after;
     drag_acceleration[i] = vec4<f32>(o.acceleration, o.k_bar);

@@ -879,3 +879,84 @@ fn porosity_from_sums_reads_the_soil_share_of_the_occupied_kernel() {
     );
     assert_eq!(at(0.0, 1.0, 0.0), 1.0, "no soil");
 }
+
+/// The first drag of a step from the sums the last step's second drag kept (`drag_from_sums`)
+/// against the drag summed anew over the neighbours at the same moment (after the second kick
+/// and the new dt), cpu-f64, 40 steps into five coupled scenes: a consolidating layer, a
+/// settling submerged column, water wetting sand with air in its pores, the saturated levee,
+/// upward seepage at the critical gradient. The error is measured on what the drag changes,
+/// max |a_kept − a_summed| / max |a_summed − a|, and must stay below 0.5 %. The kept sums move
+/// the other layer's velocity by the kick with the local mixture's acceleration. Control: the
+/// same sums without that move (the second drag run at dt = 0 keeps the layer's velocity before
+/// the kick) are further off where the mixture accelerates (all but the consolidating layer,
+/// whose mixture is nearly at rest: there both are within 0.2 %). Measured: 0.19, 0.28, 0.003,
+/// 0.32, 0.036 % against 0.15, 0.63, 0.006, 0.58, 0.12 %; the two-body prediction of 593dac7,
+/// ā_o + (ρ̄_i/ρ̄_o)(a_i − a_eff,i), gave 1.2, 0.24, 0.002, 8.0, 0.039 %.
+#[test]
+fn the_kept_drag_sums_give_the_summed_drag_cpu() {
+    use sanso::effects::{step_passes, Pass};
+    use sanso::engine::Snapshot;
+    fn first_drag(e: &mut CpuEngine<f64>, s: &Snapshot, pass: Pass) -> Vec<[f32; 4]> {
+        e.load_snapshot(s).unwrap();
+        e.run_stage(pass).unwrap();
+        e.snapshot().unwrap().acc_eff
+    }
+    for (case, accelerates) in [
+        ("consolidation_1d.toml", false),
+        ("submerged_column_2d.toml", true),
+        ("wetting_2d.toml", true),
+        ("levee_saturated_2d.toml", true),
+        ("critical_gradient_2d.toml", true),
+    ] {
+        let scene = common::case_with(case, &[]);
+        let mut e = CpuEngine::<f64>::new(&scene);
+        sanso::check::warm_up(&mut e, &scene, 40).unwrap();
+        let passes = step_passes(&scene);
+        let second = passes.iter().rposition(|p| *p == Pass::Drag).unwrap();
+        for &p in &passes[..second] {
+            e.run_stage(p).unwrap();
+        }
+        let before_drag = e.snapshot().unwrap();
+        for &p in &passes[second..] {
+            e.run_stage(p).unwrap();
+        }
+        let after_kick = e.snapshot().unwrap();
+        let summed = first_drag(&mut e, &after_kick, Pass::Drag);
+        let kept = first_drag(&mut e, &after_kick, Pass::DragFromSums);
+        let mut at_rest = before_drag.clone();
+        at_rest.clock.dt = 0.0;
+        e.load_snapshot(&at_rest).unwrap();
+        e.run_stage(Pass::Drag).unwrap();
+        let mut unmoved = after_kick.clone();
+        unmoved.drag_velocity = e.snapshot().unwrap().drag_velocity;
+        let stale = first_drag(&mut e, &unmoved, Pass::DragFromSums);
+        let max_diff = |x: &[[f32; 4]], y: &[[f32; 4]]| {
+            x.iter()
+                .zip(y)
+                .flat_map(|(a, b)| (0..3).map(move |k| (a[k] as f64 - b[k] as f64).abs()))
+                .fold(0.0, f64::max)
+        };
+        let drag = max_diff(&summed, &after_kick.acc);
+        let err_kept = max_diff(&kept, &summed) / drag;
+        let err_stale = max_diff(&stale, &summed) / drag;
+        eprintln!(
+            "{case}: the drag changes a by up to {drag:.3e} m/s²; kept sums off by {:.3} % of it, without the kick's move {:.3} %",
+            100.0 * err_kept,
+            100.0 * err_stale
+        );
+        assert!(drag > 0.0, "{case}: no drag to compare");
+        assert!(
+            err_kept < 0.005,
+            "{case}: the kept sums are off by {:.2} % of the drag",
+            100.0 * err_kept
+        );
+        if accelerates {
+            assert!(
+                err_stale > 1.5 * err_kept,
+                "{case}: the control ({:.3} %) is not worse than the kept sums ({:.3} %)",
+                100.0 * err_stale,
+                100.0 * err_kept
+            );
+        }
+    }
+}

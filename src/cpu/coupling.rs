@@ -252,7 +252,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let layer = sums.layer(p, s, i);
             let a_eff = drag_relaxed_acceleration(s, i, h, &layer);
-            (a_eff, DragSums::after_kick(s, i, h, &layer, a_eff))
+            (a_eff, DragSums::after_kick(s, i, h, &layer))
         })
         .collect();
     s.acc_eff = out.iter().map(|x| x.0).collect();
@@ -265,8 +265,8 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// layer around each particle from the last step's second drag ([`DragSums`]), not from its
 /// neighbours. Between that drag and this one the particles have not moved and the forces are
 /// the same; only the second kick has changed velocities and densities. Particle i's own velocity
-/// and density are read anew; the other layer's velocity was moved by its kick as the pair's
-/// momentum balance predicts it (see [`DragSums::after_kick`]). The one neighbour walk of the
+/// and density are read anew; the other layer's velocity was moved by its kick with the local
+/// mixture's acceleration (see [`DragSums::after_kick`]). The one neighbour walk of the
 /// drag per step is then the second drag's; measured against the exact sums in
 /// docs/PHYSICS.md ("The drag's neighbour sums, once a step").
 pub fn drag_from_sums<R: Real>(p: &Params<R>, s: &mut State<R>) {
@@ -336,20 +336,25 @@ impl<R: Real> DragSums<R> {
         }
     }
 
-    /// The layer around particle i after the kick of `h` [s] with `a_eff` [m/s²]: every
-    /// neighbour j moves by h a_eff,j, whose mass-weighted mean over the layer the pair's
-    /// momentum balance gives, ρ̄_o (ā_eff,o − ā_o) = −ρ̄_i (a_eff,i − a_i): what the drag takes
-    /// from i it gives to the layer around i.
-    fn after_kick(s: &State<R>, i: usize, h: R, layer: &Layer<R>, a_eff: V4<R>) -> Self {
+    /// The layer around particle i after the kick of `h` [s]: its velocity moved by the local
+    /// mixture's acceleration a_m = (ρ̄_i a_i + ρ̄_o ā_o)/(ρ̄_i + ρ̄_o), the drag being internal
+    /// to the mixture. Where the coupling is stiff the layers move as one with a_m (the exact
+    /// two-body solution); in a steady seepage a_m ≈ 0 (the drag balances the forces). The
+    /// two-body prediction ā_o + (ρ̄_i/ρ̄_o)(a_i − a_eff,i) is exact for an isolated pair but
+    /// puts i's drag on a sparse layer as if i were its only partner: tests/coupling.rs
+    /// (`the_kept_drag_sums_give_the_summed_drag_cpu`) measured it 8 % off at the saturated
+    /// levee's phreatic line, where a_m is 0.3 % off.
+    fn after_kick(s: &State<R>, i: usize, h: R, layer: &Layer<R>) -> Self {
         let z = R::zero();
         let mut velocity = [z, z, z, layer.rho];
         if layer.fixed {
             velocity[3] = -R::one();
         } else {
             let (rho_i, a_i) = (s.vel[i][3], s.acc[i]);
+            let w_o = layer.rho / (rho_i + layer.rho);
             for a in 0..3 {
-                let a_eff_o = layer.acceleration[a] + rho_i / layer.rho * (a_i[a] - a_eff[a]);
-                velocity[a] = layer.velocity[a] + h * a_eff_o;
+                let a_m = a_i[a] - w_o * (a_i[a] - layer.acceleration[a]);
+                velocity[a] = layer.velocity[a] + h * a_m;
             }
         }
         let [ax, ay, az] = layer.acceleration;
