@@ -66,13 +66,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     // A fluid particle: the direction into the soil and the soil's porosity around it (twin).
     var into_soil = vec3<f32>(0.0);
     var n_o = 0.0;
-    // The partial densities the other layer's particles carry, and i's own layer around it
-    // (twin: cpu::coupling::OtherLayer's carried, own_*).
+    // Σ m_j W ρ_j: the partial density the other layer's particles carry (twin:
+    // cpu::coupling::OtherLayer::carried).
     var carried_o = 0.0;
-    var own_rho = 0.0;
-    var own_carried = 0.0;
-    var own_v = vec3<f32>(0.0);
-    var own_acc = vec3<f32>(0.0);
     let c = vec3<u32>(cell_coords(xi).xyz);
     let axes = cell_axes(xi);
     let rz = neighbour_reach_z();
@@ -89,20 +85,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 let ij = info[j];
                 let phase_j = phase_bits(ij);
                 let other = select(phase_j == PHASE_SOIL, is_fluid(phase_j), is_soil);
+                if !other { continue; }
                 let mat_j = ij.y & MATERIAL_MASK;
-                if !other {
-                    let own = select(is_fluid(phase_j), phase_j == PHASE_SOIL, is_soil);
-                    if own {
-                        let mw = pos[j].w * kernel_w(sqrt(r2));
-                        own_rho += mw;
-                        own_carried += mw * vel[j].w;
-                        if (params.materials[mat_j].flags & MATERIAL_FIXED) == 0u {
-                            own_v += mw * vel[j].xyz;
-                            own_acc += mw * acc[j].xyz;
-                        }
-                    }
-                    continue;
-                }
                 var soil_mat = mat_j;
                 var soil_rho = vel[j].w;
                 var fluid_mat = mat_i;
@@ -158,21 +142,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let rho_i = vel[i].w;
     let a_eff = drag_relaxed_acceleration(a_i.xyz, vel[i].xyz, rho_i, h, o);
     acc_eff[i] = vec4<f32>(a_eff, 0.0);
-    // The layer after the kick of h: the two-body relaxation of the two smoothed layers, at
-    // the partial densities their particles carry (twin: cpu::coupling::DragSums::after_kick).
+    // The layer after the kick of h: the two-body solution seen from the layer's side, at the
+    // partial density its particles carry (twin: cpu::coupling::DragSums::after_kick).
     var v_after = vec4<f32>(0.0, 0.0, 0.0, -1.0);
     if !fixed_o {
-        let rho_s = own_carried / own_rho;
         let rho_c = carried_o / rho_o;
-        let w_s = rho_s / (rho_s + rho_c);
-        let inv_tau = o.k_bar * (1.0 / rho_s + 1.0 / rho_c);
+        let w_i = rho_i / (rho_i + rho_c);
+        let inv_tau = o.k_bar * (1.0 / rho_i + 1.0 / rho_c);
         let f = relax_factor(h * inv_tau);
-        let v_s = own_v / own_rho;
-        let a_s = own_acc / own_rho;
-        let force = a_s - o.acceleration;
-        let delta = v_s - o.velocity;
-        let a_m = a_s - (1.0 - w_s) * force;
-        let a_eff_o = a_m - w_s * f * (force - delta * inv_tau);
+        let force = a_i.xyz - o.acceleration;
+        let delta = vel[i].xyz - o.velocity;
+        let a_m = a_i.xyz - (1.0 - w_i) * force;
+        let a_eff_o = a_m - w_i * f * (force - delta * inv_tau);
         v_after = vec4<f32>(o.velocity + h * a_eff_o, rho_o);
     }
     drag_velocity[i] = v_after;

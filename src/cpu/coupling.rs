@@ -252,7 +252,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let layer = sums.layer(p, s, i);
             let a_eff = drag_relaxed_acceleration(s, i, h, &layer);
-            (a_eff, DragSums::after_kick(&sums, h, &layer))
+            (a_eff, DragSums::after_kick(s, i, &sums, h, &layer))
         })
         .collect();
     s.acc_eff = out.iter().map(|x| x.0).collect();
@@ -336,42 +336,33 @@ impl<R: Real> DragSums<R> {
         }
     }
 
-    /// The layer around particle i after the kick of `h` [s]. Each neighbour j of the other
-    /// layer moves by h a_eff,j, relaxing toward the velocity of i's layer around it; so the
-    /// layer's mean moves as the exact two-body solution of [`drag`] gives it for two smoothed
-    /// layers: i's own layer around i (v̄_s, ā_s: `sums.own_*`, i itself included) and the
-    /// other (v̄_o, ā_o, K̄), each at the partial density its particles carry (ρ̂_s, ρ̂_o: the
-    /// mass-weighted mean of their ρ̄, what each j's own drag sees; the kernel sums around i
-    /// are cut short at a layer's edge):
-    /// a_eff,o = a_m − w_s f (F − Δ/τ),  F = ā_s − ā_o, Δ = v̄_s − v̄_o, w_s = ρ̂_s/(ρ̂_s + ρ̂_o),
-    /// 1/τ = K̄ (1/ρ̂_s + 1/ρ̂_o), a_m = ā_s − (1 − w_s) F the mixture's acceleration. In a
-    /// uniform mixture this is exact. With i's own velocity and density in place of its layer's
-    /// (the two-body prediction ā_o + (ρ̄_i/ρ̄_o)(a_i − a_eff,i)) a sparse layer around i
-    /// follows i alone, noise and all: 8 % off at the saturated levee's phreatic line
-    /// (593dac7; `coupling::the_kept_drag_sums_give_the_summed_drag_cpu` measures each).
-    fn after_kick(sums: &OtherLayer<R>, h: R, layer: &Layer<R>) -> Self {
+    /// The layer around particle i after the kick of `h` [s]: its mean velocity moved by the
+    /// exact two-body solution of [`drag`] seen from the layer's side, a_eff,o = a_m − w_i f
+    /// (F − Δ/τ) (F = a_i − ā_o, Δ = v_i − v̄_o, a_m = a_i − (1 − w_i) F), with the layer at the
+    /// partial density its particles carry, ρ̂_o = Σ m_j W ρ̄_j / Σ m_j W, in w_i = ρ̄_i/(ρ̄_i + ρ̂_o)
+    /// and 1/τ = K̄ (1/ρ̄_i + 1/ρ̂_o). Why ρ̂_o and not the kernel sum ρ̄_o = Σ m_j W of i's own
+    /// drag: each neighbour j relaxes at its own partial density, and at a layer's edge the
+    /// kernel sum around i is cut short. With ρ̄_o (the two-body prediction
+    /// ā_o + (ρ̄_i/ρ̄_o)(a_i − a_eff,i) of 593dac7) a sparse layer around i followed i alone: 8 %
+    /// off at the saturated levee's phreatic line, 0.09 % with ρ̂_o
+    /// (`coupling::the_kept_drag_sums_give_the_summed_drag_cpu` measures both). In a uniform
+    /// mixture the two agree and the move is exact.
+    fn after_kick(s: &State<R>, i: usize, sums: &OtherLayer<R>, h: R, layer: &Layer<R>) -> Self {
         let z = R::zero();
         let mut velocity = [z, z, z, layer.rho];
         if layer.fixed {
             velocity[3] = -R::one();
         } else {
-            // The partial densities the layers' particles carry (their mass-weighted means):
-            // what each j's own drag sees, where the kernel sums around i are cut short at a
-            // layer's edge.
-            let rho_s = sums.own_carried / sums.own_rho;
+            let rho_i = s.vel[i][3];
             let rho_o = sums.carried / sums.rho;
-            let w_s = rho_s / (rho_s + rho_o);
-            let inv_tau = layer.k_bar * (R::one() / rho_s + R::one() / rho_o);
+            let w_i = rho_i / (rho_i + rho_o);
+            let inv_tau = layer.k_bar * (R::one() / rho_i + R::one() / rho_o);
             let f = relax_factor(h * inv_tau);
             for a in 0..3 {
-                let (v_s, a_s) = (
-                    sums.own_momentum[a] / sums.own_rho,
-                    sums.own_force[a] / sums.own_rho,
-                );
-                let force = a_s - layer.acceleration[a];
-                let delta = v_s - layer.velocity[a];
-                let a_m = a_s - (R::one() - w_s) * force;
-                let a_eff_o = a_m - w_s * f * (force - delta * inv_tau);
+                let force = s.acc[i][a] - layer.acceleration[a];
+                let delta = s.vel[i][a] - layer.velocity[a];
+                let a_m = s.acc[i][a] - (R::one() - w_i) * force;
+                let a_eff_o = a_m - w_i * f * (force - delta * inv_tau);
                 velocity[a] = layer.velocity[a] + h * a_eff_o;
             }
         }
@@ -421,15 +412,9 @@ struct OtherLayer<R> {
     /// sum of the soil's porosity (over `weight`: the porosity n around it).
     into_soil: [R; 3],
     porosity_sum: R,
-    /// Particle i's own layer around it, itself included: Σ m_j W, Σ m_j W v_j, Σ m_j W a_j
-    /// (fixed soil at rest), for the layer's move over the kick (`DragSums::after_kick`).
-    own_rho: R,
-    own_momentum: [R; 3],
-    own_force: [R; 3],
-    /// Σ m_j W ρ_j over the other layer and over i's own: the partial densities its particles
-    /// carry, mass-weighted (over `rho`, `own_rho`).
+    /// Σ m_j W ρ_j: over `rho`, the partial density the layer's particles carry (mass-weighted),
+    /// for the layer's move over the kick (`DragSums::after_kick`).
     carried: R,
-    own_carried: R,
 }
 
 /// The neighbour sums of [`drag`] for particle i (soil or fluid, active, not fixed).
@@ -454,26 +439,10 @@ fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLaye
         } else {
             phase_j == PHASE_SOIL
         };
-        let mat_j = (ij[1] & MATERIAL_MASK) as usize;
         if !other {
-            let own = if is_soil {
-                phase_j == PHASE_SOIL
-            } else {
-                is_fluid(phase_j)
-            };
-            if own {
-                let mw = s.pos[j][3] * p.kernel.w(r2.sqrt());
-                o.own_rho = o.own_rho + mw;
-                o.own_carried = o.own_carried + mw * s.vel[j][3];
-                if p.materials[mat_j].flags & MATERIAL_FIXED == 0 {
-                    for a in 0..3 {
-                        o.own_momentum[a] = o.own_momentum[a] + mw * s.vel[j][a];
-                        o.own_force[a] = o.own_force[a] + mw * s.acc[j][a];
-                    }
-                }
-            }
             return;
         }
+        let mat_j = (ij[1] & MATERIAL_MASK) as usize;
         // The pair's coefficient, from the soil of the pair and the fluid's phase and
         // viscosity, at the upwind saturation of the pair (`upwind_saturation`).
         let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
