@@ -449,6 +449,14 @@ fn info(case: &Path) -> Result<()> {
         .map(|p| p.name())
         .collect();
     println!("passes      frame_begin | {}", passes.join(" → "));
+    let swapped: Vec<String> = sanso::effects::step_passes(&scene)
+        .iter()
+        .filter(|p| p.at_frame_start() != **p)
+        .map(|p| format!("{} in place of {}", p.at_frame_start().name(), p.name()))
+        .collect();
+    if !swapped.is_empty() {
+        println!("            a frame's first step: {}", swapped.join(", "));
+    }
     for (i, st) in scene.case.stages.iter().enumerate() {
         // Start times are known only as the run goes; level tables are shown from the stage's start.
         let s = sanso::stages::stage_scene(&scene, i, &vec![0.0; i + 1]);
