@@ -56,6 +56,24 @@ fn rel4(a: &[[f32; 4]], b: &[[f32; 4]], comps: std::ops::Range<usize>) -> f64 {
     diff / scale
 }
 
+/// The largest |a − b| over components `comps`, for fields whose natural scale is 1.
+fn abs4(a: &[[f32; 4]], b: &[[f32; 4]], comps: std::ops::Range<usize>) -> f64 {
+    if a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| {
+            comps
+                .clone()
+                .map(move |k| (x[k] as f64 - y[k] as f64).abs())
+        })
+        .fold(
+            0f64,
+            |m, d| if d.is_nan() { f64::INFINITY } else { m.max(d) },
+        )
+}
+
 fn rel1(a: &[f32], b: &[f32]) -> f64 {
     let scale = b.iter().fold(0f64, |m, x| m.max(x.abs() as f64)).max(1e-30);
     let diff = a.iter().zip(b).fold(0f64, |m, (x, y)| {
@@ -362,7 +380,8 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
         // acceleration) with the exponential factor: a neighbour-sum tolerance. So do the sums
         // it keeps; the normal into the soil as (1 − share) n̂, which is continuous where the
         // share reaches 1 (there the normal is not kept, and the two engines' shares may fall
-        // on either side of 1 by an ulp).
+        // on either side of 1 by an ulp), against its natural scale 1: inside a soil every
+        // share is 1 to rounding and the field's own largest value is rounding noise.
         Pass::Drag => {
             let surface = |s: &Snapshot| -> Vec<[f32; 4]> {
                 s.drag_surface
@@ -390,7 +409,7 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                 ),
                 d("drag_acceleration.xyz", rel4(aa, ab, 0..3), TOL_SUM),
                 d("drag_acceleration.w (K̄)", rel4(aa, ab, 3..4), TOL_SUM),
-                d("drag_surface (1 − share) n̂", rel4(&sa, &sb, 0..3), TOL_SUM),
+                d("drag_surface (1 − share) n̂", abs4(&sa, &sb, 0..3), TOL_SUM),
                 d("drag_surface.w (share)", rel4(&sa, &sb, 3..4), TOL_SUM),
             ]
         }
