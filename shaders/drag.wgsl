@@ -51,8 +51,9 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let a_i = acc[i];
     let phase = phase_bits(inf);
     let mat_i = inf.y & MATERIAL_MASK;
-    if !is_active(inf) || (phase != PHASE_SOIL && !is_fluid(phase)) { leave_alone(i, a_i); return; }
-    if (params.materials[mat_i].flags & MATERIAL_FIXED) != 0u { leave_alone(i, vec4<f32>(0.0)); return; }
+    let applies = drag_applies(inf);
+    if applies == DRAG_KEEPS { leave_alone(i, a_i); return; }
+    if applies == DRAG_ZERO { leave_alone(i, vec4<f32>(0.0)); return; }
     let is_soil = phase == PHASE_SOIL;
     let h = clock.dt * 0.5;
     let s2 = params.support * params.support;

@@ -17,12 +17,10 @@
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
     if i >= params.n_particles { return; }
-    let inf = info[i];
     let a_i = acc[i];
-    let phase = phase_bits(inf);
-    let mat_i = inf.y & MATERIAL_MASK;
-    if !is_active(inf) || (phase != PHASE_SOIL && !is_fluid(phase)) { acc_eff[i] = a_i; return; }
-    if (params.materials[mat_i].flags & MATERIAL_FIXED) != 0u { acc_eff[i] = vec4<f32>(0.0); return; }
+    let applies = drag_applies(info[i]);
+    if applies == DRAG_KEEPS { acc_eff[i] = a_i; return; }
+    if applies == DRAG_ZERO { acc_eff[i] = vec4<f32>(0.0); return; }
     let sums_v = drag_velocity[i];
     if sums_v.w == 0.0 { acc_eff[i] = a_i; return; }
     let o = layer_from_sums(sums_v, drag_acceleration[i], drag_surface[i]);

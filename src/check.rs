@@ -38,22 +38,7 @@ fn rel4(a: &[[f32; 4]], b: &[[f32; 4]], comps: std::ops::Range<usize>) -> f64 {
         .flat_map(|v| v[comps.clone()].iter())
         .fold(0f64, |m, x| m.max(x.abs() as f64))
         .max(1e-30);
-    let diff = a
-        .iter()
-        .zip(b)
-        .flat_map(|(x, y)| {
-            comps
-                .clone()
-                .map(move |k| (x[k] as f64 - y[k] as f64).abs())
-        })
-        .fold(
-            0f64,
-            |m, d| if d.is_nan() { f64::INFINITY } else { m.max(d) },
-        );
-    if a.len() != b.len() {
-        return f64::INFINITY;
-    }
-    diff / scale
+    abs4(a, b, comps) / scale
 }
 
 /// The largest |a − b| over components `comps`, for fields whose natural scale is 1.

@@ -1,6 +1,19 @@
 // The drag's closed form, shared by the two drag stages. Twin: cpu::coupling (Layer, DragSums,
 // drag_relaxed_acceleration). Needs soil.wgsl (relax_factor).
 
+// What the drag does to a particle before any sum (twin: cpu::coupling::drag_applies): keeps its
+// acceleration (inactive, or a wall), zeroes it (a fixed material), or relaxes it.
+const DRAG_KEEPS: u32 = 0u;
+const DRAG_ZERO: u32 = 1u;
+const DRAG_RELAXES: u32 = 2u;
+
+fn drag_applies(inf: vec2<u32>) -> u32 {
+    let phase = phase_bits(inf);
+    if !is_active(inf) || (phase != PHASE_SOIL && !is_fluid(phase)) { return DRAG_KEEPS; }
+    if (params.materials[inf.y & MATERIAL_MASK].flags & MATERIAL_FIXED) != 0u { return DRAG_ZERO; }
+    return DRAG_RELAXES;
+}
+
 // The other layer around a particle (twin: cpu::coupling::Layer).
 struct Layer {
     fixed: bool,

@@ -236,15 +236,11 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<(V4<R>, DragSums<R>)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
-            let info = s.info[i];
             let a_i = s.acc[i];
-            let phase = phase_bits(info[1]);
-            let mat_i = (info[1] & MATERIAL_MASK) as usize;
-            if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && !is_fluid(phase)) {
-                return (a_i, DragSums::none());
-            }
-            if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
-                return ([R::zero(); 4], DragSums::none());
+            match drag_applies(p, s.info[i]) {
+                DragApplies::Keeps => return (a_i, DragSums::none()),
+                DragApplies::Zero => return ([R::zero(); 4], DragSums::none()),
+                DragApplies::Relaxes => {}
             }
             let sums = drag_other_layer(p, s, i);
             if sums.rho <= R::zero() || sums.k_sum <= R::zero() {
@@ -274,15 +270,11 @@ pub fn drag_from_sums<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<V4<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
-            let info = s.info[i];
             let a_i = s.acc[i];
-            let phase = phase_bits(info[1]);
-            let mat_i = (info[1] & MATERIAL_MASK) as usize;
-            if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && !is_fluid(phase)) {
-                return a_i;
-            }
-            if p.materials[mat_i].flags & MATERIAL_FIXED != 0 {
-                return [R::zero(); 4];
+            match drag_applies(p, s.info[i]) {
+                DragApplies::Keeps => return a_i,
+                DragApplies::Zero => return [R::zero(); 4],
+                DragApplies::Relaxes => {}
             }
             let sums = DragSums {
                 velocity: s.drag_velocity[i],
@@ -296,6 +288,28 @@ pub fn drag_from_sums<R: Real>(p: &Params<R>, s: &mut State<R>) {
         })
         .collect();
     s.acc_eff = out;
+}
+
+/// What the drag does to a particle before any sum (twin: `drag_applies` in
+/// shaders/shared/drag.wgsl).
+enum DragApplies {
+    /// Inactive, or a wall: a_eff = a.
+    Keeps,
+    /// A fixed material: at rest.
+    Zero,
+    /// Soil or fluid: the closed form.
+    Relaxes,
+}
+
+fn drag_applies<R: Real>(p: &Params<R>, info: [u32; 2]) -> DragApplies {
+    let phase = phase_bits(info[1]);
+    if info[1] & INACTIVE != 0 || (phase != PHASE_SOIL && !is_fluid(phase)) {
+        DragApplies::Keeps
+    } else if p.materials[(info[1] & MATERIAL_MASK) as usize].flags & MATERIAL_FIXED != 0 {
+        DragApplies::Zero
+    } else {
+        DragApplies::Relaxes
+    }
 }
 
 /// The other layer around a particle as the drag's closed form uses it.
