@@ -616,7 +616,7 @@ fn terzaghi(engine: &str, spacing: &str) -> Vec<sanso::study::TerzaghiError> {
 }
 
 /// Both resolutions within 2 %, and the profile's RMS error falls from D/20 to D/40 at every
-/// T_v (the largest error sits on the rows next to the faces and falls little: 1.79 → 1.44 %
+/// T_v (the largest error sits on the rows next to the faces and falls little: 1.78 → 1.43 %
 /// at T_v = 0.05).
 #[test]
 fn terzaghi_consolidation_cpu_two_resolutions() {
