@@ -38,6 +38,39 @@ fn continuity_wall_velocity(x_wall: vec3<f32>, v_fluid: vec3<f32>) -> vec3<f32> 
     return v;
 }
 
+// Equal-mass water: ρ̄_i = Σ_j m_j W_ij over i's own material (j = i included) + ρ̄_i Σ_walls
+// V_w W_iw. Twin: cpu::fluid::summation_density (why a sum, there).
+fn summation_density(i: u32, mat_i: u32) -> f32 {
+    let s2 = params.support * params.support;
+    let xi = pos[i].xyz;
+    var sum = pos[i].w * kernel_w(0.0);
+    var wall = 0.0;
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let axes = cell_axes(xi);
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            for (var part = 0u; part < 2u; part++) {
+                let range = neighbour_row_range(axes, c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                    if j == i { continue; }
+                    let r = pair_vector(xi, pos[j].xyz);
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
+                    let ij = info[j];
+                    if phase_bits(ij) == PHASE_WALL {
+                        wall += params.particle_volume * kernel_w(sqrt(r2));
+                    } else if (ij.y & MATERIAL_MASK) == mat_i {
+                        sum += pos[j].w * kernel_w(sqrt(r2));
+                    }
+                }
+            }
+        }
+    }
+    return sum + vel[i].w * wall;
+}
+
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
@@ -48,6 +81,17 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let mat_i = inf.y & MATERIAL_MASK;
     let mi = params.materials[mat_i];
     if !is_fluid(mi.phase) { rho_new[i] = rho_i; return; }
+    if SUMMATION_DENSITY {
+        // Only in coupled scenes (the effect needs a porous soil): the band on ρ̄/φ as below.
+        let t = summation_density(i, mat_i);
+        rho_lo[i] = 0.0;
+        rho_new[i] = t;
+        let ratio = (t / porosity_of(i)) / mi.rho0;
+        if !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
+            atomicMin(&clock.bad_id, inf.x);
+        }
+        return;
+    }
     let s2 = params.support * params.support;
     let xi = pos[i].xyz;
     let v_i = vel[i].xyz;

@@ -186,6 +186,9 @@ pub enum Effect {
     PorousCoupling,
     PartialSaturation,
     RenormalisedContinuity,
+    /// The water's partial density as its kernel sum, every water particle of one mass
+    /// (`simulation.equal_mass_water`).
+    SummationDensity,
     Walls,
     Gravity,
 }
@@ -207,6 +210,7 @@ impl Effect {
             Effect::PorousCoupling => "porous_coupling",
             Effect::PartialSaturation => "partial_saturation",
             Effect::RenormalisedContinuity => "renormalised_continuity",
+            Effect::SummationDensity => "summation_density",
             Effect::Walls => "walls",
             Effect::Gravity => "gravity",
         }
@@ -285,6 +289,9 @@ pub fn effects(scene: &Scene) -> Vec<Effect> {
             .unwrap_or(coupled && scene.empty_pores)
     {
         e.push(Effect::RenormalisedContinuity);
+    }
+    if coupled && crate::case::equal_mass_porosity(&scene.case).is_some() {
+        e.push(Effect::SummationDensity);
     }
     if has_walls {
         e.push(Effect::Walls);

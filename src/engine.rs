@@ -340,6 +340,7 @@ pub fn stage_compatible(now: &Constants, next: &Constants) -> anyhow::Result<()>
             && now.unsaturated == next.unsaturated
             && now.density_gradient == next.density_gradient
             && now.renormalised_continuity == next.renormalised_continuity
+            && now.summation_density == next.summation_density
             && now.grid_dims == next.grid_dims
             && now.materials.len() == next.materials.len(),
         "a stage changed the scene's particles or fields (only the skeleton, the conductivities and gravity may change)"

@@ -145,7 +145,9 @@ pub struct SimParams {
     pub drag_surface_share: u32,
     /// Wall contact distance r0 = WALL_CONTACT · dp [m] (`fluid_forces`), 0 without it.
     pub wall_contact: f32,
-    pub _pad_r: u32,
+    /// 1 when the water's partial density is its kernel sum (`fluid_density`), 0 for the
+    /// continuity.
+    pub summation_density: u32,
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -208,6 +210,8 @@ pub struct Constants {
     pub density_gradient: bool,
     /// See [`SimParams::renormalised_continuity`].
     pub renormalised_continuity: bool,
+    /// See [`SimParams::summation_density`].
+    pub summation_density: bool,
     /// See [`SimParams::drag_surface_share`].
     pub drag_surface_share: bool,
     /// See [`SimParams::wall_contact`] [m].
@@ -353,6 +357,10 @@ impl Constants {
                 scene,
                 crate::effects::Effect::RenormalisedContinuity,
             ),
+            summation_density: crate::effects::has(
+                scene,
+                crate::effects::Effect::SummationDensity,
+            ),
             drag_surface_share: scene.case.simulation.drag_surface_share,
             wall_contact: if scene.case.simulation.wall_contact {
                 crate::physics::WALL_CONTACT * scene.spacing
@@ -464,7 +472,7 @@ impl Constants {
             renormalised_continuity: self.renormalised_continuity as u32,
             drag_surface_share: self.drag_surface_share as u32,
             wall_contact: self.wall_contact as f32,
-            _pad_r: 0,
+            summation_density: self.summation_density as u32,
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

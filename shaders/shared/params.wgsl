@@ -15,6 +15,7 @@ override COUPLED: bool = false;
 override UNSATURATED: bool = false;
 override DENSITY_GRADIENT: bool = false;
 override RENORMALISED_CONTINUITY: bool = false;
+override SUMMATION_DENSITY: bool = false;
 const INACTIVE: u32 = 0x80000000u;
 const MATERIAL_MASK: u32 = 0xffu;
 const PHASE_SHIFT: u32 = 8u;
@@ -74,7 +75,7 @@ struct Params {
     renormalised_continuity: u32, // 1: the continuity's divergence through B⁻¹∇W (fluid_density)
     drag_surface_share: u32, // 1: the drag along the soil's surface on free fluid takes its share
     wall_contact: f32,       // wall contact distance r0 [m], 0 without it
-    _pad_r2: u32,
+    summation_density: u32,  // 1: the water's partial density is its kernel sum (fluid_density)
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     period: vec4<f32>,       // per axis: the period [m] of a periodic axis, 0 otherwise

@@ -328,7 +328,6 @@ fn fill_pores(scene: &mut Scene) {
             fluid_cells.entry(cell(&scene.pos[i])).or_default().push(i);
         }
     }
-    let vol = scene.spacing.powi(scene.dim as i32);
     let reach: i64 = if scene.dim == 3 { 1 } else { 0 };
     // All φ first (from the true densities), then the partial masses and densities. Each
     // site's φ is its own sum: computed in parallel (10⁷ particles), the same in any order.
@@ -382,9 +381,10 @@ fn fill_pores(scene: &mut Scene) {
                         for &j in fluid_cells.get(&key).into_iter().flatten() {
                             let rj = r(j);
                             if rj < support {
-                                // V = m/ρ̄ as the engines will see it: dp^dim ρ0/ρ(p).
-                                let rho0 = scene.materials[scene.material[j] as usize].rho0;
-                                fluid += vol * rho0 / scene.density[j] * kernel.w(rj);
+                                // V = m/ρ̄ as the engines will see it: V_site ρ0/ρ(p).
+                                // (m = ρ0 V_site before the fill: bit for bit ρ0 dp^dim on the
+                                // soil's lattice, ρ0 V_site on the free water's own.)
+                                fluid += scene.mass[j] / scene.density[j] * kernel.w(rj);
                             }
                         }
                     }
@@ -396,6 +396,64 @@ fn fill_pores(scene: &mut Scene) {
     for (i, phi) in phis.into_iter().enumerate() {
         scene.mass[i] *= phi;
         scene.density[i] *= phi;
+    }
+}
+
+/// A free-water site of the soil's lattice, kept for `fill_free_water`.
+struct FreeWaterSite {
+    material: u32,
+    /// Pressure at the site [Pa].
+    p: f64,
+    /// Height of the site [m].
+    z: f64,
+    hydrostatic: bool,
+    v: [f64; 3],
+}
+
+/// Equal-mass water (`simulation.equal_mass_water`): the free water fills its own lattice of
+/// spacing s_f = dp·n^(1/dim) over the cells of the soil's lattice it occupies, each site of
+/// mass ρ0 s_f^dim (n ρ0 dp^dim, a pore-water particle's) before the pore fill. A fine site's
+/// pressure is its cell's, moved hydrostatically to its own height.
+fn fill_free_water(scene: &mut Scene, free: &BTreeMap<[i64; 3], FreeWaterSite>, g_vert: f64) {
+    let dim = scene.dim as usize;
+    let dp = scene.spacing;
+    let n = super::equal_mass_porosity(&scene.case).expect("equal-mass water");
+    let sf = super::free_water_spacing(&scene.case, n);
+    let (dmin, dmax) = (scene.case.domain.min.clone(), scene.case.domain.max.clone());
+    let mut count = [1i64; 3];
+    for a in 0..dim {
+        count[a] = ((dmax[a] - dmin[a]) / sf).ceil() as i64;
+    }
+    for kz in 0..count[2] {
+        for ky in 0..count[1] {
+            for kx in 0..count[0] {
+                let idx = [kx, ky, kz];
+                let mut x = [0.0; 3];
+                let mut cell = [0i64; 3];
+                for a in 0..dim {
+                    x[a] = dmin[a] + (idx[a] as f64 + 0.5) * sf;
+                    cell[a] = ((x[a] - dmin[a]) / dp).floor() as i64;
+                }
+                if (0..dim).any(|a| x[a] >= dmax[a]) {
+                    continue;
+                }
+                let Some(site) = free.get(&cell) else {
+                    continue;
+                };
+                let m = &scene.materials[site.material as usize];
+                let p = if site.hydrostatic {
+                    site.p + m.rho0 * g_vert * (site.z - x[dim - 1])
+                } else {
+                    site.p
+                };
+                scene.pos.push(x);
+                scene.vel.push(site.v);
+                scene.density.push(m.density_at(p));
+                scene.mass.push(m.rho0 * sf.powi(dim as i32));
+                scene.material.push(site.material);
+                scene.stress.push([0.0; 6]);
+            }
+        }
     }
 }
 
@@ -730,7 +788,10 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     // so that ids run along x fastest, like a lattice.
     let mut ordered: Vec<_> = sites.iter().collect();
     ordered.sort_by_key(|((idx, layer), _)| (idx[2], idx[1], idx[0], *layer));
-    for ((idx, _), &(bi, mi)) in ordered {
+    // Equal-mass water: the free water's sites of the soil's lattice, refilled on its own.
+    let equal_mass = super::equal_mass_porosity(case).is_some();
+    let mut free_water: BTreeMap<[i64; 3], FreeWaterSite> = BTreeMap::new();
+    for ((idx, layer), &(bi, mi)) in ordered {
         let b = &case.bodies[bi];
         let m = &scene.materials[mi as usize];
         let mut x = [0.0; 3];
@@ -742,6 +803,23 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         } else {
             0.0
         } + excess(bi, x[dim - 1]);
+        if equal_mass && *layer == 0 && !sites.contains_key(&(*idx, 1u8)) {
+            let mut v = [0.0; 3];
+            if let Some(bv) = &b.velocity {
+                v[..dim].copy_from_slice(bv);
+            }
+            free_water.insert(
+                *idx,
+                FreeWaterSite {
+                    material: mi,
+                    p,
+                    z: x[dim - 1],
+                    hydrostatic: b.hydrostatic,
+                    v,
+                },
+            );
+            continue;
+        }
         let mut stress = [0.0; 6];
         let rho = match &m.soil {
             Some(sm) => {
@@ -795,6 +873,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         scene.stress.push(stress);
     }
 
+    if !free_water.is_empty() {
+        fill_free_water(&mut scene, &free_water, g_vert);
+    }
     let (grow_lo, grow_hi) = add_walls(&mut scene);
     // After the walls: the porosity counts the walls' share of a kernel.
     fill_pores(&mut scene);

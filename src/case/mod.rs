@@ -407,7 +407,94 @@ fn validate(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     }
     validate_drains(c, f)?;
     validate_stages(c, f)?;
+    validate_equal_mass_water(c, f)?;
     validate_probes_and_output(c, f)
+}
+
+/// The porosity whose pore-water mass every water particle carries, when
+/// `simulation.equal_mass_water` is on: that of the scene's one porous soil.
+pub fn equal_mass_porosity(c: &CaseFile) -> Option<f64> {
+    if !c.simulation.equal_mass_water {
+        return None;
+    }
+    c.materials
+        .values()
+        .filter(|m| m.hydraulic_conductivity.is_some())
+        .find_map(soil_porosity)
+}
+
+/// Spacing of the free-water lattice of `simulation.equal_mass_water` [m]: dp·n^(1/dim), so
+/// that a free-water site holds the mass n ρ0 dp^dim of a pore-water one.
+pub fn free_water_spacing(c: &CaseFile, n: f64) -> f64 {
+    c.simulation.spacing * n.powf(1.0 / c.simulation.dim as f64)
+}
+
+/// `simulation.equal_mass_water`: one porous soil (its porosity sets the mass), water and no
+/// air, no reservoir (its pool fills the soil's lattice), and periodic axes that span a whole
+/// number of free-water spacings.
+fn validate_equal_mass_water(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
+    if !c.simulation.equal_mass_water {
+        return Ok(());
+    }
+    let key = "simulation.equal_mass_water";
+    let porous: Vec<f64> = c
+        .materials
+        .values()
+        .filter(|m| m.hydraulic_conductivity.is_some())
+        .filter_map(soil_porosity)
+        .collect();
+    let Some(&n) = porous.first() else {
+        return Err(CaseError::new(
+            f,
+            key,
+            "needs a porous soil (porosity and hydraulic_conductivity): its porosity sets the \
+             water's particle mass",
+        ));
+    };
+    if porous.iter().any(|&m| (m - n).abs() > 1e-12) {
+        return Err(CaseError::new(
+            f,
+            key,
+            format!(
+                "needs one porosity among the porous soils (one pore-water mass), got {porous:?}"
+            ),
+        ));
+    }
+    if c.materials.values().any(|m| m.phase == PhaseName::Air) {
+        return Err(CaseError::new(
+            f,
+            key,
+            "is for water alone: air's particles keep the lattice's mass (a scene with air \
+             cannot use it yet)",
+        ));
+    }
+    if c.reservoir.is_some() {
+        return Err(CaseError::new(
+            f,
+            key,
+            "cannot be combined with a reservoir yet: its pool fills the soil's lattice with \
+             free water of the lattice's mass",
+        ));
+    }
+    let sf = free_water_spacing(c, n);
+    for ax in &c.domain.periodic {
+        if let Some(a) = axis_index(ax) {
+            let span = c.domain.max[a] - c.domain.min[a];
+            let k = span / sf;
+            if (k - k.round()).abs() > 1e-6 {
+                return Err(CaseError::new(
+                    f,
+                    key,
+                    format!(
+                        "the periodic axis {ax} spans {span} m, not a whole number of free-water \
+                         spacings dp·n^(1/dim) = {sf} m ({k:.4} of them): choose the spacing or \
+                         the porosity so that it does (n = 0.390625 = (5/8)² in 2-D gives 5/8 dp)"
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A level table `[[t, h], …]`: at least one pair, times strictly increasing, every level

@@ -170,6 +170,12 @@ pub struct Simulation {
     /// spacings (zero at rest). Default true; false leaves the wall to its Adami pressure alone.
     #[serde(default = "default_true")]
     pub wall_contact: bool,
+    /// Every water particle carries the pore water's mass n ρ0 dp^dim: free water fills a
+    /// lattice of spacing dp·n^(1/dim) (pore water keeps the soil's lattice), and the water's
+    /// partial density is its kernel sum (summation density), so that a particle crossing the
+    /// soil's surface takes the volume the porosity there gives it (issue 28). Default false.
+    #[serde(default)]
+    pub equal_mass_water: bool,
 }
 
 /// The part of the density field the δ-SPH term must not diffuse.

@@ -369,6 +369,45 @@ pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid:
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
 /// velocity of [`continuity_wall_velocity`].
+/// Equal-mass water (`simulation.equal_mass_water`): the partial density of fluid particle i
+/// as its kernel sum over the particles of its own material, ρ̄_i = Σ_j m_j W_ij (j = i
+/// included), with the walls' share of the kernel filled at i's own last density,
+/// + ρ̄_i Σ_walls V_w W_iw (a wall mirrors the fluid beside it). Soil does not enter: pore water
+/// and skeleton overlap, and the soil's share of the mixture is the porosity's (ρ̄/φ is the
+/// true density).
+///
+/// Why a sum and not the continuity: a particle crossing the soil's surface must change its
+/// partial density by the factor n while its porosity φ, a kernel sum of the soil, changes by
+/// n; the continuity integrates the first from the velocity divergence, step by step, and
+/// its error accumulates with every crossing (cases/interface_flow_2d.toml: the mean true
+/// density +10 % within 1 s, the run stopped at 0.11–1.26 s), while the sum is a function of
+/// where the particles are, as φ is, and cannot drift. With every particle of one mass the
+/// sum also gives n ρ0 in the pores and ρ0 in free water without any weighting: the
+/// particles' number density carries the porosity.
+pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
+    let s2 = p.support * p.support;
+    let mat_i = s.info[i][1] & MATERIAL_MASK;
+    let mut sum = s.pos[i][3] * p.kernel.w(R::zero());
+    let mut wall = R::zero();
+    for_each_neighbour(p, s, i, |j| {
+        if j == i {
+            return;
+        }
+        let r = pair_vector(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot3(r, r);
+        if r2 >= s2 {
+            return;
+        }
+        let ij = s.info[j][1];
+        if phase_bits(ij) == PHASE_WALL {
+            wall = wall + p.particle_volume * p.kernel.w(r2.sqrt());
+        } else if ij & MATERIAL_MASK == mat_i {
+            sum = sum + s.pos[j][3] * p.kernel.w(r2.sqrt());
+        }
+    });
+    sum + s.vel[i][3] * wall
+}
+
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let out: Vec<(R, R)> = (0..s.pos.len())
@@ -388,6 +427,9 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             let two = R::lit(2.0);
             let s2 = p.support * p.support;
+            if p.summation_density {
+                return (summation_density(p, s, i), z);
+            }
             let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
             let c = mi.sound_speed;
             let phi_i = porosity(p, s, i);

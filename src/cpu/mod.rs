@@ -39,6 +39,8 @@ pub struct Params<R> {
     pub density_gradient: bool,
     /// The continuity's divergence through B⁻¹∇W (see `fluid::fluid_density`).
     pub renormalised_continuity: bool,
+    /// The water's partial density as its kernel sum (see `fluid::fluid_density`).
+    pub summation_density: bool,
     /// The drag's surface share on free fluid (see `coupling::surface_share`).
     pub drag_surface_share: bool,
     /// Wall contact distance [m] (see `fluid::fluid_forces`), 0 without it.
@@ -123,6 +125,7 @@ impl<R: Real> Params<R> {
             delta: l(c.density_diffusion),
             density_gradient: c.density_gradient,
             renormalised_continuity: c.renormalised_continuity,
+            summation_density: c.summation_density,
             drag_surface_share: c.drag_surface_share,
             wall_contact: l(c.wall_contact),
             particle_volume: l(c.particle_volume),

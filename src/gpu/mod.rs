@@ -1019,7 +1019,7 @@ fn cast_vec<T: bytemuck::Pod>(bytes: &[u8], n: usize) -> Vec<T> {
 /// the workgroup size the dispatches are counted in, and the scene's switches, fixed for the
 /// engine's life (`engine::stage_compatible`), so that each pipeline is compiled for the
 /// branches its scene takes.
-pub fn scene_constants(p: &SimParams, workgroup: u32) -> [(&'static str, f64); 5] {
+pub fn scene_constants(p: &SimParams, workgroup: u32) -> [(&'static str, f64); 6] {
     let on = |x: u32| (x != 0) as u32 as f64;
     [
         ("WG", workgroup as f64),
@@ -1027,6 +1027,7 @@ pub fn scene_constants(p: &SimParams, workgroup: u32) -> [(&'static str, f64); 5
         ("UNSATURATED", on(p.unsaturated)),
         ("DENSITY_GRADIENT", on(p.density_gradient)),
         ("RENORMALISED_CONTINUITY", on(p.renormalised_continuity)),
+        ("SUMMATION_DENSITY", on(p.summation_density)),
     ]
 }
 
