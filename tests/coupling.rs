@@ -965,3 +965,102 @@ fn the_kept_drag_sums_give_the_summed_drag_cpu() {
         }
     }
 }
+
+/// Time-mean Darcy flux along x through the whole periodic box of `cases/interface_flow_2d.toml`
+/// between frames `f1` and `f2` [m/s]: Σ V_i Δx_i / (A Δt) over the water, with V_i = m_i/ρ0
+/// each particle's water volume and Δx_i its displacement unwrapped across the periodic seam
+/// frame by frame (a particle moves far less than half the period in a frame). In steady flow
+/// every cross-section carries the same flux, so the box's mean is it, and a displacement over
+/// many frames averages the flow's noise exactly where a frame's velocities sample it.
+fn interface_flux(scene: &Scene, out: &std::path::Path, f1: usize, f2: usize) -> f64 {
+    let (lo, hi) = (&scene.case.domain.min, &scene.case.domain.max);
+    let (period, area) = (hi[0] - lo[0], (hi[0] - lo[0]) * (hi[1] - lo[1]));
+    let x_at = |f: usize| -> Vec<f32> {
+        common::npy(&out.join("frames").join(format!("{f:06}")), "x.npy")
+    };
+    let phase: Vec<u8> = common::npy(&out.join("frames").join("000000"), "phase.npy");
+    let mut moved = vec![0.0f64; phase.len()];
+    let mut prev = x_at(f1);
+    for f in f1 + 1..=f2 {
+        let cur = x_at(f);
+        for i in 0..phase.len() {
+            let mut d = (cur[2 * i] - prev[2 * i]) as f64;
+            if d > 0.5 * period {
+                d -= period;
+            } else if d < -0.5 * period {
+                d += period;
+            }
+            moved[i] += d;
+        }
+        prev = cur;
+    }
+    let dt = (f2 - f1) as f64 * scene.case.simulation.frame_interval;
+    let rho0 = 1000.0;
+    (0..phase.len())
+        .filter(|&i| phase[i] == WATER)
+        .map(|i| scene.mass[i] / rho0 * moved[i])
+        .sum::<f64>()
+        / (area * dt)
+}
+
+/// Water driven through a soil/free-water interface both ways (`cases/interface_flow_2d.toml`:
+/// a doubly periodic box, half fixed gravel, k = 0.1 m/s, i = 0.5; exact Darcy flux
+/// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.6 s lies within 8 % of q
+/// at dp = 0.01 and within 3 % at dp = 0.005 (a box half as high, the flow being uniform in y),
+/// the error falling (measured −3.5 % and +0.2 %, cpu-f32). The control, the same case with the
+/// lattice's masses and the continuity, stops on the watchdog before 0.6 s (at 0.26 s, a water
+/// particle entering the soil at 1.5 ρ0): the key is what carries the water across.
+#[test]
+fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
+    let q = 0.1;
+    let mut errors = vec![];
+    for (label, edits, tol) in [
+        ("dp = 0.01", vec![], 0.08),
+        (
+            "dp = 0.005",
+            vec![
+                ("spacing = 0.01 ", "spacing = 0.005 "),
+                ("max = [0.2, 0.1] ", "max = [0.2, 0.05] "),
+                ("max = [0.1, 0.1] }", "max = [0.1, 0.05] }"),
+                ("max = [0.2, 0.1] }", "max = [0.2, 0.05] }"),
+            ],
+            0.03,
+        ),
+    ] {
+        let mut edits = edits;
+        edits.push(("end_time = 1.0 ", "end_time = 0.6 "));
+        let scene = common::case_with("interface_flow_2d.toml", &edits);
+        let out = common::tmp_dir(&format!("interface-{}", label.replace(' ', "")));
+        let s = common::run_on("cpu-f32", &scene, &out).unwrap();
+        assert_eq!(s.frames, 13, "{label}: frames");
+        let flux = interface_flux(&scene, &out, 4, 12);
+        let e = flux / q - 1.0;
+        eprintln!(
+            "interface flow {label}: Darcy flux over 0.2-0.6 s {flux:.5} m/s ({:+.2} %)",
+            100.0 * e
+        );
+        assert!(e.abs() < tol, "{label}: flux {flux} against {q}");
+        errors.push(e.abs());
+    }
+    assert!(
+        errors[1] < errors[0],
+        "the flux's error must fall: {errors:?}"
+    );
+    // Control: the lattice's masses, the continuity.
+    let scene = common::case_with(
+        "interface_flow_2d.toml",
+        &[
+            ("equal_mass_water = true ", "equal_mass_water = false "),
+            ("end_time = 1.0 ", "end_time = 0.6 "),
+        ],
+    );
+    let out = common::tmp_dir("interface-control");
+    let r = run(
+        &scene,
+        &mut CpuEngine::<f32>::new(&scene),
+        &common::quiet(&out),
+    );
+    let err = format!("{:#}", r.expect_err("the control must stop"));
+    eprintln!("interface flow without equal-mass water: {err}");
+    assert!(err.contains("watchdog"), "{err}");
+}

@@ -428,6 +428,13 @@ fn split_particle_arrays_change_nothing() {
 }
 
 #[test]
+fn every_stage_agrees_interface_flow_equal_mass_water() {
+    // Equal-mass water: the free water's own lattice and the summation density, 300 steps in,
+    // where the water crosses the soil's surface both ways.
+    stages_agree_after("interface_flow_2d.toml", &[], 300);
+}
+
+#[test]
 fn every_stage_agrees_surface_slide_with_and_without_the_share() {
     // Free water sliding along a fixed bed: the drag's surface share, on and off.
     stages_agree("surface_slide_2d.toml", &[]);
