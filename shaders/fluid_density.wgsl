@@ -86,8 +86,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let t = summation_density(i, mat_i);
         rho_lo[i] = 0.0;
         rho_new[i] = t;
+        // Only the band's top: a summed density falls by geometry at a free surface (see the
+        // twin).
         let ratio = (t / porosity_of(i)) / mi.rho0;
-        if !(ratio >= params.density_ratio_lo && ratio <= params.density_ratio_hi) {
+        if !(ratio <= params.density_ratio_hi) {
             atomicMin(&clock.bad_id, inf.x);
         }
         return;

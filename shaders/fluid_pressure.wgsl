@@ -20,6 +20,14 @@
 @group(0) @binding(7) var<storage, read> porosity: array<f32>;
 @group(0) @binding(8) var<storage, read> cell_mobile: array<u32>;
 
+// The equation of state, with no tension where the density is summed. Twin:
+// cpu::fluid::fluid_pressure_eos (why, there).
+fn fluid_pressure_eos(m: Material, rho: f32) -> f32 {
+    let p = pressure_eos(m, rho);
+    if SUMMATION_DENSITY { return max(p, 0.0); }
+    return p;
+}
+
 fn porosity_of(k: u32) -> f32 {
     if COUPLED { return porosity[k]; }
     return 1.0;
@@ -37,7 +45,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if mi.phase != PHASE_WALL {
         // Pore water: the equation of state of the true density ρ̄/φ (its density band is
         // fluid_density's).
-        pres[i] = vec4<f32>(pressure_eos(mi, rho_new[i] / porosity_of(i)), 0.0, 0.0, 0.0);
+        pres[i] = vec4<f32>(fluid_pressure_eos(mi, rho_new[i] / porosity_of(i)), 0.0, 0.0, 0.0);
         return;
     }
     let xi = pos[i].xyz;
@@ -65,7 +73,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let w = kernel_w(sqrt(r2));
                     let rho_j = rho_new[j] / porosity_of(j);
                     sw += w;
-                    spw += pressure_eos(mj, rho_j) * w;
+                    spw += fluid_pressure_eos(mj, rho_j) * w;
                     srw += rho_j * r * w;
                     svw += vel[j].xyz * w;
             }

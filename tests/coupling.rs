@@ -6,7 +6,9 @@
 //!   conserved — for k = 1e-3 m/s (τ ≈ 4 steps) and, stiff, k = 1e-5 and 1e-7 m/s (τ ≪ dt: the
 //!   layers move together at once, with the CFL step alone, no NaN);
 //! - the falling-head permeameter: a pond draining through a sand column, in and out across two
-//!   soil surfaces, should fall at Darcy's rate (ignored: a known defect, half the rate today).
+//!   soil surfaces, falls at Darcy's rate with equal-mass water;
+//! - water driven through a soil/free-water interface both ways carries Darcy's flux with
+//!   equal-mass water, and stops on the watchdog without it.
 
 mod common;
 use sanso::case::Scene;
@@ -312,22 +314,14 @@ fn falling_head(dp: f64) -> f64 {
 }
 
 /// Water crosses a soil's surface both ways at Darcy's rate: the falling-head permeameter's pond
-/// falls within 25 % of Darcy's law at dp = 0.01 and within 15 % at dp = 0.005, the error
-/// falling. With χ divided by the fluid's kernel sum instead of the soil's plus the free fluid's
-/// (`cpu::coupling::porosity_from_sums`, 5224650) it fails: 0.515 at dp = 0.01, the pore water
-/// under the pond 2.8 kPa over hydrostatic, and dp = 0.005 stops at 0.24 s (a particle packed at
-/// the surface).
-///
-/// Ignored: the result is decided by the exit face, not by Darcy's law, and it passed on one
-/// rounding only. Measured at 0c8705d, the same code in the two precisions: cpu-f32 0.855 of
-/// Darcy's fall at dp = 0.01 and 0.967 at 0.005; cpu-f64 0.545 at dp = 0.01, and dp = 0.005 stops
-/// at 0.17 s. With the CPU list's skin (which sums the same pairs in another order) cpu-f32
-/// stops at 0.92 s at dp = 0.005 and cpu-f64 at 0.29 s. Where the pore water leaves the
-/// column's bottom face into free space its partial mass must pack 2.5× closer, and the drops
-/// under the face carry ±10–50 kPa against a head of 2 kPa and jets of 1–7 m/s in every run
-/// (docs/VERIFICATION.md, "What is weak"; issue 28, item 1).
+/// (`cases/falling_head_2d.toml`, equal-mass water) falls within 10 % of Darcy's law at
+/// dp = 0.01 and within 5 % at dp = 0.005, the error falling. In at the top, the pond's water takes the pores'
+/// volume; out at the bottom the pore water leaves into free fall. Measured (cpu-f32, the fall
+/// over 0.8–1 s): see docs/VERIFICATION.md. The lattice's masses with the continuity, the
+/// control, were decided by the exit face, not by Darcy's law: 0.855 of Darcy's fall at
+/// dp = 0.01 on cpu-f32 and 0.545 on cpu-f64, and at dp = 0.005 a stop at 0.17 s (0c8705d; the
+/// drops under the face carried ±10–50 kPa against a head of 2 kPa).
 #[test]
-#[ignore = "decided by the unstable exit face (issue 28): passed on cpu-f32 at 0c8705d only"]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
     // The two resolutions side by side (a scene this small keeps one core busy).
     let (coarse, fine) = std::thread::scope(|s| {
@@ -336,11 +330,11 @@ fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
         (coarse.join().unwrap(), fine.join().unwrap())
     });
     assert!(
-        (coarse - 1.0).abs() < 0.25,
+        (coarse - 1.0).abs() < 0.10,
         "dp = 0.01: {coarse:.3} of Darcy's fall"
     );
     assert!(
-        (fine - 1.0).abs() < 0.15,
+        (fine - 1.0).abs() < 0.05,
         "dp = 0.005: {fine:.3} of Darcy's fall"
     );
     assert!(

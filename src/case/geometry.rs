@@ -264,6 +264,86 @@ impl Scene {
     }
 }
 
+/// Cells of one kernel support over the scene's sites, as the engines' neighbour loops see
+/// them: a whole number of cells over a periodic axis, wrapped keys and nearest images.
+struct SiteCells {
+    dim: usize,
+    dmin: Vec<f64>,
+    support: f64,
+    period: [f64; 3],
+    n_cells: [i64; 3],
+}
+
+impl SiteCells {
+    fn new(scene: &Scene) -> Self {
+        let support = scene.support();
+        let mut period = [0.0f64; 3];
+        let mut n_cells = [0i64; 3];
+        for ax in &scene.case.domain.periodic {
+            if let Some(a) = super::axis_index(ax) {
+                period[a] = scene.case.domain.max[a] - scene.case.domain.min[a];
+                n_cells[a] = ((period[a] / support).floor() as i64).max(1);
+            }
+        }
+        SiteCells {
+            dim: scene.dim as usize,
+            dmin: scene.case.domain.min.clone(),
+            support,
+            period,
+            n_cells,
+        }
+    }
+
+    fn cell(&self, x: &[f64; 3]) -> [i64; 3] {
+        let mut c = [0i64; 3];
+        for a in 0..self.dim {
+            c[a] = if self.period[a] > 0.0 {
+                ((x[a] - self.dmin[a]) * self.n_cells[a] as f64 / self.period[a]).floor() as i64
+            } else {
+                ((x[a] - self.dmin[a]) / self.support).floor() as i64
+            };
+        }
+        c
+    }
+
+    fn wrap(&self, mut k: [i64; 3]) -> [i64; 3] {
+        for a in 0..3 {
+            if self.period[a] > 0.0 {
+                k[a] = k[a].rem_euclid(self.n_cells[a]);
+            }
+        }
+        k
+    }
+
+    /// Distance to the nearest image (|d| < 1.5 L here: both lie in the box).
+    fn distance(&self, x: &[f64; 3], y: &[f64; 3]) -> f64 {
+        (0..3)
+            .map(|a| {
+                let mut d = x[a] - y[a];
+                if self.period[a] > 0.0 {
+                    if d >= 0.5 * self.period[a] {
+                        d -= self.period[a];
+                    } else if d <= -0.5 * self.period[a] {
+                        d += self.period[a];
+                    }
+                }
+                d * d
+            })
+            .sum::<f64>()
+            .sqrt()
+    }
+
+    /// The keys of the cells within one support of cell `c`.
+    fn near(&self, c: [i64; 3]) -> impl Iterator<Item = [i64; 3]> + '_ {
+        let reach: i64 = if self.dim == 3 { 1 } else { 0 };
+        (-reach..=reach).flat_map(move |dz| {
+            (-1..=1).flat_map(move |dy| {
+                (-1..=1).map(move |dx| self.wrap([c[0] + dx, c[1] + dy, c[2] + dz]))
+            })
+        })
+    }
+}
+
 /// Water in the pores of soil: each fluid particle's mass and density become φ ρ0 dp^dim and
 /// φ ρ(p), with φ the porosity the engines' `fluid_porosity` will compute at t = 0 (the same
 /// kernel sums of the soil, the fluid and the walls, so the pore water starts at its intended
@@ -285,36 +365,8 @@ fn fill_pores(scene: &mut Scene) {
     }
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let support = scene.support();
-    // Periodic axes: a whole number of cells over the period, wrapped keys and nearest images,
-    // as the engines' `fluid_porosity` sees it.
-    let dmin = scene.case.domain.min.clone();
-    let mut period = [0.0f64; 3];
-    let mut n_cells = [0i64; 3];
-    for ax in &scene.case.domain.periodic {
-        if let Some(a) = super::axis_index(ax) {
-            period[a] = scene.case.domain.max[a] - dmin[a];
-            n_cells[a] = ((period[a] / support).floor() as i64).max(1);
-        }
-    }
-    let cell = |x: &[f64; 3]| -> [i64; 3] {
-        let mut c = [0i64; 3];
-        for a in 0..scene.dim as usize {
-            c[a] = if period[a] > 0.0 {
-                ((x[a] - dmin[a]) * n_cells[a] as f64 / period[a]).floor() as i64
-            } else {
-                ((x[a] - dmin[a]) / support).floor() as i64
-            };
-        }
-        c
-    };
-    let wrap = |mut k: [i64; 3]| -> [i64; 3] {
-        for a in 0..3 {
-            if period[a] > 0.0 {
-                k[a] = k[a].rem_euclid(n_cells[a]);
-            }
-        }
-        k
-    };
+    let grid = SiteCells::new(scene);
+    let cell = |x: &[f64; 3]| grid.cell(x);
     let mut soil_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     let mut wall_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     let mut fluid_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
@@ -328,7 +380,6 @@ fn fill_pores(scene: &mut Scene) {
             fluid_cells.entry(cell(&scene.pos[i])).or_default().push(i);
         }
     }
-    let reach: i64 = if scene.dim == 3 { 1 } else { 0 };
     // All φ first (from the true densities), then the partial masses and densities. Each
     // site's φ is its own sum: computed in parallel (10⁷ particles), the same in any order.
     use rayon::prelude::*;
@@ -343,50 +394,29 @@ fn fill_pores(scene: &mut Scene) {
             }
             let c = cell(&scene.pos[i]);
             let (mut solid, mut soil, mut fluid, mut wall) = (0.0, 0.0, 0.0, 0.0);
-            let r = |j: usize| -> f64 {
-                (0..3)
-                    .map(|a| {
-                        let mut d = scene.pos[i][a] - scene.pos[j][a];
-                        // The nearest image (|d| < 1.5 L here: both lie in the box).
-                        if period[a] > 0.0 {
-                            if d >= 0.5 * period[a] {
-                                d -= period[a];
-                            } else if d <= -0.5 * period[a] {
-                                d += period[a];
-                            }
-                        }
-                        d * d
-                    })
-                    .sum::<f64>()
-                    .sqrt()
-            };
-            for dz in -reach..=reach {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let key = wrap([c[0] + dx, c[1] + dy, c[2] + dz]);
-                        for &j in soil_cells.get(&key).into_iter().flatten() {
-                            let rj = r(j);
-                            if rj < support {
-                                let w = kernel.w(rj);
-                                solid += scene.mass[j] / grain[scene.material[j] as usize] * w;
-                                soil += scene.mass[j] / scene.density[j] * w;
-                            }
-                        }
-                        for &j in wall_cells.get(&key).into_iter().flatten() {
-                            let rj = r(j);
-                            if rj < support {
-                                wall += scene.mass[j] / scene.density[j] * kernel.w(rj);
-                            }
-                        }
-                        for &j in fluid_cells.get(&key).into_iter().flatten() {
-                            let rj = r(j);
-                            if rj < support {
-                                // V = m/ρ̄ as the engines will see it: V_site ρ0/ρ(p).
-                                // (m = ρ0 V_site before the fill: bit for bit ρ0 dp^dim on the
-                                // soil's lattice, ρ0 V_site on the free water's own.)
-                                fluid += scene.mass[j] / scene.density[j] * kernel.w(rj);
-                            }
-                        }
+            let r = |j: usize| grid.distance(&scene.pos[i], &scene.pos[j]);
+            for key in grid.near(c) {
+                for &j in soil_cells.get(&key).into_iter().flatten() {
+                    let rj = r(j);
+                    if rj < support {
+                        let w = kernel.w(rj);
+                        solid += scene.mass[j] / grain[scene.material[j] as usize] * w;
+                        soil += scene.mass[j] / scene.density[j] * w;
+                    }
+                }
+                for &j in wall_cells.get(&key).into_iter().flatten() {
+                    let rj = r(j);
+                    if rj < support {
+                        wall += scene.mass[j] / scene.density[j] * kernel.w(rj);
+                    }
+                }
+                for &j in fluid_cells.get(&key).into_iter().flatten() {
+                    let rj = r(j);
+                    if rj < support {
+                        // V = m/ρ̄ as the engines will see it: V_site ρ0/ρ(p).
+                        // (m = ρ0 V_site before the fill: bit for bit ρ0 dp^dim on the
+                        // soil's lattice, ρ0 V_site on the free water's own.)
+                        fluid += scene.mass[j] / scene.density[j] * kernel.w(rj);
                     }
                 }
             }
@@ -396,6 +426,80 @@ fn fill_pores(scene: &mut Scene) {
     for (i, phi) in phis.into_iter().enumerate() {
         scene.mass[i] *= phi;
         scene.density[i] *= phi;
+    }
+}
+
+/// Equal-mass water: each water particle's mass scaled so that the engines' first summed density
+/// (`cpu::fluid::summation_density`) is the density the start intends, φ ρ(p), wherever its
+/// kernel is full. A summed density has no memory of the start: on the lattices as filled it
+/// would read the lattice's kernel sum (off ρ0 by up to a percent on the soil's lattice at
+/// h = 1.5 dp), without the hydrostatic compression, and a stiff water turns 0.1 % into
+/// ρ0 c² · 10⁻³ (400 Pa at c = 20 m/s, a 4 cm head). Jacobi sweeps of m_i ← m_i ρ̄_i/Σ_j m_j W_ij;
+/// where the kernel is cut (a free surface: the volume sum under 0.97) the mass stays, and the
+/// sum reads low there, which the pressure takes as none. The masses stay within a percent of
+/// each other's lattice value: equal in what matters, the factor n.
+fn calibrate_summed_masses(scene: &mut Scene) {
+    use rayon::prelude::*;
+    const SWEEPS: usize = 8;
+    const FULL: f64 = 0.97;
+    let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
+    let support = scene.support();
+    let grid = SiteCells::new(scene);
+    let mut water_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+    let mut wall_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+    for i in 0..scene.n() {
+        match scene.phase_of(i) {
+            PHASE_WATER => water_cells.entry(grid.cell(&scene.pos[i])).or_default().push(i),
+            PHASE_WALL => wall_cells.entry(grid.cell(&scene.pos[i])).or_default().push(i),
+            _ => {}
+        }
+    }
+    // (Σ_j m_j W_ij, Σ_j V_j W_ij over the water, Σ_w V_w W_iw over the walls) at site i.
+    let sums = |scene: &Scene, i: usize| -> (f64, f64, f64) {
+        let (mut mass, mut volume, mut wall) = (0.0, 0.0, 0.0);
+        for key in grid.near(grid.cell(&scene.pos[i])) {
+            for &j in water_cells.get(&key).into_iter().flatten() {
+                let r = grid.distance(&scene.pos[i], &scene.pos[j]);
+                if r < support && scene.material[j] == scene.material[i] {
+                    let w = kernel.w(r);
+                    mass += scene.mass[j] * w;
+                    volume += scene.mass[j] / scene.density[j] * w;
+                }
+            }
+            for &j in wall_cells.get(&key).into_iter().flatten() {
+                let r = grid.distance(&scene.pos[i], &scene.pos[j]);
+                if r < support {
+                    wall += scene.mass[j] / scene.density[j] * kernel.w(r);
+                }
+            }
+        }
+        (mass, volume, wall)
+    };
+    let full: Vec<bool> = (0..scene.n())
+        .into_par_iter()
+        .map(|i| {
+            scene.phase_of(i) == PHASE_WATER && {
+                let (_, volume, wall) = sums(scene, i);
+                volume + wall >= FULL
+            }
+        })
+        .collect();
+    for _ in 0..SWEEPS {
+        let scene_ref = &*scene;
+        let factor: Vec<f64> = (0..scene_ref.n())
+            .into_par_iter()
+            .map(|i| {
+                if !full[i] {
+                    return 1.0;
+                }
+                let (mass, _, wall) = sums(scene_ref, i);
+                let rho = scene_ref.density[i];
+                rho / (mass + rho * wall)
+            })
+            .collect();
+        for (m, f) in scene.mass.iter_mut().zip(factor) {
+            *m *= f;
+        }
     }
 }
 
@@ -879,6 +983,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let (grow_lo, grow_hi) = add_walls(&mut scene);
     // After the walls: the porosity counts the walls' share of a kernel.
     fill_pores(&mut scene);
+    if equal_mass {
+        calibrate_summed_masses(&mut scene);
+    }
     add_reservoir_pool(&mut scene, &mat_index);
     let (dmin, dmax) = (&case.domain.min, &case.domain.max);
     for a in 0..dim {

@@ -13,6 +13,20 @@ pub use crate::physics::is_fluid;
 /// Equation of state p(ρ) [Pa]: Tait p = B((ρ/ρ0)^7 − 1) (its 7th power by multiplication, as in
 /// the shader, so the engines agree to rounding), adiabatic p = B((ρ/ρ0)^1.4 − 1), or linear.
 #[inline]
+/// A fluid particle's pressure from its true density: the equation of state, but where the
+/// density is summed (`summation_density`) no tension. A kernel cut by a free surface sums too
+/// little, and its pressure would pull the surface's particles apart and throw the top row off
+/// (a pond over sand: −55 kPa at its surface, the row flying up at 1.9 m/s); water without
+/// capillarity holds no tension anyway. Twin: fluid_pressure_eos in shaders/fluid_pressure.wgsl.
+pub fn fluid_pressure_eos<R: Real>(p: &Params<R>, m: &MaterialR<R>, rho: R) -> R {
+    let pressure = pressure_eos(m, rho);
+    if p.summation_density {
+        pressure.max(R::zero())
+    } else {
+        pressure
+    }
+}
+
 pub fn pressure_eos<R: Real>(m: &MaterialR<R>, rho: R) -> R {
     if m.eos == EOS_TAIT {
         let x = rho / m.rho0;
@@ -105,7 +119,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             if mi.phase != PHASE_WALL {
                 // Pore water: the equation of state of the true density ρ̄/φ.
-                return [pressure_eos(mi, s.rho_new[i] / porosity(p, s, i)), z, z, z];
+                return [fluid_pressure_eos(p, mi, s.rho_new[i] / porosity(p, s, i)), z, z, z];
             }
             let s2 = p.support * p.support;
             let (mut sw, mut spw) = (z, z);
@@ -125,7 +139,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let w = p.kernel.w(r2.sqrt());
                 let rho_j = true_density(p, s, j, s.rho_new[j]);
                 sw = sw + w;
-                spw = spw + pressure_eos(mj, rho_j) * w;
+                spw = spw + fluid_pressure_eos(p, mj, rho_j) * w;
                 for a in 0..3 {
                     srw[a] = srw[a] + rho_j * r[a] * w;
                     svw[a] = svw[a] + s.vel[j][a] * w;
@@ -524,8 +538,12 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
             if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
                 let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
+                // A summed density falls by geometry at a free surface (a drop: its own
+                // kernel alone), which is no blow-up: only the band's top applies there.
                 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-                if !(ratio >= p.density_ratio_lo && ratio <= p.density_ratio_hi) {
+                if !(ratio <= p.density_ratio_hi)
+                    || (!p.summation_density && !(ratio >= p.density_ratio_lo))
+                {
                     s.clock.bad_id = s.clock.bad_id.min(info[0]);
                 }
             }
