@@ -435,6 +435,18 @@ fn every_stage_agrees_interface_flow_equal_mass_water() {
 }
 
 #[test]
+fn every_stage_agrees_falling_head_equal_mass_water() {
+    // Equal-mass water with free surfaces: the pressure without tension where the summed density
+    // falls (the pond's surface, the drops under the column), 400 steps in.
+    stages_agree_after("falling_head_2d.toml", &[], 400);
+    // Beside walls (the sum's wall term) and a free surface over a settling soil.
+    stages_agree(
+        "submerged_column_2d.toml",
+        &[("[simulation]\n", "[simulation]\nequal_mass_water = true\n")],
+    );
+}
+
+#[test]
 fn every_stage_agrees_surface_slide_with_and_without_the_share() {
     // Free water sliding along a fixed bed: the drag's surface share, on and off.
     stages_agree("surface_slide_2d.toml", &[]);

@@ -436,12 +436,17 @@ fn fill_pores(scene: &mut Scene) {
 /// h = 1.5 dp), without the hydrostatic compression, and a stiff water turns 0.1 % into
 /// ρ0 c² · 10⁻³ (400 Pa at c = 20 m/s, a 4 cm head). Jacobi sweeps of m_i ← m_i ρ̄_i/Σ_j m_j W_ij;
 /// where the kernel is cut (a free surface: the volume sum under 0.97) the mass stays, and the
-/// sum reads low there, which the pressure takes as none. The masses stay within a percent of
-/// each other's lattice value: equal in what matters, the factor n.
+/// sum reads low there, which the pressure takes as none. Each mass stays within a percent of
+/// its lattice value: equal in what matters, the factor n.
 fn calibrate_summed_masses(scene: &mut Scene) {
     use rayon::prelude::*;
     const SWEEPS: usize = 8;
     const FULL: f64 = 0.97;
+    // What a start needs (the lattice's sum, a hydrostatic compression gH/c² ≤ 0.5 % for the
+    // sound speed a case should choose), and no more: across the soil's surface the two
+    // lattices' sums miss φ ρ0 by far more, and masses bent to match them there would carry
+    // the mismatch into the flow (the interface case's flux +8.6 % at dp = 0.005 unbounded).
+    const MAX_CHANGE: f64 = 0.01;
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let support = scene.support();
     let grid = SiteCells::new(scene);
@@ -484,6 +489,7 @@ fn calibrate_summed_masses(scene: &mut Scene) {
             }
         })
         .collect();
+    let lattice_mass = scene.mass.clone();
     for _ in 0..SWEEPS {
         let scene_ref = &*scene;
         let factor: Vec<f64> = (0..scene_ref.n())
@@ -497,8 +503,12 @@ fn calibrate_summed_masses(scene: &mut Scene) {
                 rho / (mass + rho * wall)
             })
             .collect();
-        for (m, f) in scene.mass.iter_mut().zip(factor) {
-            *m *= f;
+        for (i, f) in factor.into_iter().enumerate() {
+            let m = scene.mass[i] * f;
+            scene.mass[i] = m.clamp(
+                (1.0 - MAX_CHANGE) * lattice_mass[i],
+                (1.0 + MAX_CHANGE) * lattice_mass[i],
+            );
         }
     }
 }
