@@ -357,10 +357,7 @@ impl Constants {
                 scene,
                 crate::effects::Effect::RenormalisedContinuity,
             ),
-            summation_density: crate::effects::has(
-                scene,
-                crate::effects::Effect::SummationDensity,
-            ),
+            summation_density: crate::effects::has(scene, crate::effects::Effect::SummationDensity),
             drag_surface_share: scene.case.simulation.drag_surface_share,
             wall_contact: if scene.case.simulation.wall_contact {
                 crate::physics::WALL_CONTACT * scene.spacing

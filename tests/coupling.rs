@@ -1001,12 +1001,12 @@ fn interface_flux(scene: &Scene, out: &std::path::Path, f1: usize, f2: usize) ->
 /// a doubly periodic box, half fixed gravel, k = 0.1 m/s, i = 0.5; exact Darcy flux
 /// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.6 s lies within 10 % of q
 /// at dp = 0.01 and at dp = 0.005 (a box half as high, the flow being uniform in y). Measured
-/// (cpu-f32): +0.2 % and +6.0 %. No trend is asserted: the summed densities' noise (a fifth of
-/// the water at p = 0, the 95th percentile at 12 kPa, against the 0.5 kPa that drives the flow)
-/// makes the flux of a window swing by several percent (dp = 0.005 over 0.4 s windows to 2 s:
-/// +1.7 … +5.7 %). The control, the same case with the lattice's masses and the continuity,
-/// stops on the watchdog before 0.6 s (at 0.22 s, a water particle at the soil's surface at
-/// 1.56 ρ0): the key is what carries the water across.
+/// (cpu-f32): −1.8 % and +3.4 % (over 0.2–2 s: −1.7 % and +2.5 %). No trend is asserted: the
+/// summed densities' noise (a fifth to a third of the water at p = 0, the 95th percentile at
+/// 8–14 kPa, against the 0.5 kPa that drives the flow) makes the flux of a window swing by
+/// percents (0.4 s windows to 2 s: −2.3 … −0.4 % at dp = 0.01, +1.0 … +3.4 % at 0.005). The control, the same case with the lattice's masses and the continuity,
+/// stops on the watchdog before 0.6 s (at 0.24 s, a water particle at the soil's surface at
+/// 1.51 ρ0): the key is what carries the water across.
 #[test]
 fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
     let q = 0.1;
@@ -1054,4 +1054,77 @@ fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
     let err = format!("{:#}", r.expect_err("the control must stop"));
     eprintln!("interface flow without equal-mass water: {err}");
     assert!(err.contains("watchdog"), "{err}");
+}
+
+/// Equal-mass water fills the soil's pores and the free water alike with one mass, n ρ0 dp²:
+/// away from the soil's surface (a kernel and more) every water particle of
+/// `cases/interface_flow_2d.toml` carries it within 3 % (the pore fill's φ and the calibration
+/// of the start's summed density move it by the lattices' sums: measured 0.981), and the free
+/// water fills 1/n as many sites per area. In the porosity's ramp across the surface the masses
+/// keep the pore fill's φ ρ0 V_site (printed: 0.73 … 1.14 of n ρ0 dp², docs/PHYSICS.md); and
+/// invalid uses of the key are refused, each with its reason.
+#[test]
+fn equal_mass_water_carries_one_mass_and_refuses_what_it_cannot_fill() {
+    let scene = common::case_with("interface_flow_2d.toml", &[]);
+    let (n, dp, rho0) = (0.390625, 0.01, 1000.0);
+    let pore_mass = n * rho0 * dp * dp;
+    let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
+    let (mut pore, mut free) = (0usize, 0usize);
+    for i in 0..scene.n() {
+        if scene.phase_of(i) != WATER as u32 {
+            continue;
+        }
+        let (x, m) = (scene.pos[i][0], scene.mass[i]);
+        lo = lo.min(m / pore_mass);
+        hi = hi.max(m / pore_mass);
+        let interior = (0.03..0.07).contains(&x) || (0.13..0.17).contains(&x);
+        if interior {
+            assert!(
+                (m / pore_mass - 1.0).abs() < 0.03,
+                "particle {i} at x = {x:.4}: mass {:.4} of n ρ0 dp²",
+                m / pore_mass
+            );
+        }
+        if x < 0.1 {
+            pore += 1;
+        } else {
+            free += 1;
+        }
+    }
+    eprintln!(
+        "equal-mass water: {pore} pore and {free} free particles, masses {lo:.3} … {hi:.3} of n ρ0 dp²"
+    );
+    assert_eq!(pore, 100, "the pores keep the soil's lattice");
+    assert_eq!(
+        free, 256,
+        "the free water fills (dp/s_f)² = 1/n times the sites"
+    );
+    let refused = |edits: &[(&str, &str)], why: &str| {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/interface_flow_2d.toml");
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        for (a, b) in edits {
+            assert!(text.contains(a), "edit target {a:?}");
+            text = text.replacen(a, b, 1);
+        }
+        let err = sanso::case::parse_case(&text, &path)
+            .expect_err(why)
+            .to_string();
+        eprintln!("refused: {err}");
+        assert!(
+            err.contains("equal_mass_water") && err.contains(why),
+            "{err}"
+        );
+    };
+    refused(
+        &[("porosity = 0.390625 ", "porosity = 0.4 ")],
+        "whole number of free-water spacings",
+    );
+    refused(
+        &[(
+            "[materials.water]",
+            "[materials.air]\nphase = \"air\"\ndensity = 1.2\nsound_speed = 30.0\n\n[materials.water]",
+        )],
+        "water alone",
+    );
 }

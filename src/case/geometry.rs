@@ -348,7 +348,7 @@ impl SiteCells {
 /// φ ρ(p), with φ the porosity the engines' `fluid_porosity` will compute at t = 0 (the same
 /// kernel sums of the soil, the fluid and the walls, so the pore water starts at its intended
 /// pressure rather than at a lattice error times the water's stiffness).
-fn fill_pores(scene: &mut Scene) {
+fn fill_pores(scene: &mut Scene) -> Vec<f64> {
     let grain: Vec<f64> = scene
         .materials
         .iter()
@@ -361,7 +361,7 @@ fn fill_pores(scene: &mut Scene) {
         })
         .collect();
     if grain.iter().all(|g| *g == 0.0) {
-        return;
+        return vec![1.0; scene.n()];
     }
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let support = scene.support();
@@ -423,30 +423,30 @@ fn fill_pores(scene: &mut Scene) {
             crate::physics::porosity_from_sums(solid, soil, fluid, wall)
         })
         .collect();
-    for (i, phi) in phis.into_iter().enumerate() {
+    for (i, phi) in phis.iter().enumerate() {
         scene.mass[i] *= phi;
         scene.density[i] *= phi;
     }
+    phis
 }
 
 /// Equal-mass water: each water particle's mass scaled so that the engines' first summed density
 /// (`cpu::fluid::summation_density`) is the density the start intends, φ ρ(p), wherever its
-/// kernel is full. A summed density has no memory of the start: on the lattices as filled it
-/// would read the lattice's kernel sum (off ρ0 by up to a percent on the soil's lattice at
-/// h = 1.5 dp), without the hydrostatic compression, and a stiff water turns 0.1 % into
-/// ρ0 c² · 10⁻³ (400 Pa at c = 20 m/s, a 4 cm head). Jacobi sweeps of m_i ← m_i ρ̄_i/Σ_j m_j W_ij;
-/// where the kernel is cut (a free surface: the volume sum under 0.97) the mass stays, and the
-/// sum reads low there, which the pressure takes as none. Each mass stays within a percent of
-/// its lattice value: equal in what matters, the factor n.
-fn calibrate_summed_masses(scene: &mut Scene) {
+/// kernel is full and it lies off the soil's surface. A summed density has no memory of the
+/// start: on the lattices as filled it would read the lattice's kernel sum (off ρ0 by up to a
+/// percent on the soil's lattice at h = 1.5 dp), without the hydrostatic compression, and a
+/// stiff water turns 0.1 % into ρ0 c² · 10⁻³ (400 Pa at c = 20 m/s, a 4 cm head). Jacobi sweeps
+/// of m_i ← m_i ρ̄_i/Σ_j m_j W_ij. Where the kernel is cut (a free surface: the volume sum under
+/// 0.97) the mass stays, and the sum reads low there, which the pressure takes as none. In the
+/// porosity's ramp across the soil's surface (φ neither n nor 1) the mass stays too, the pore
+/// fill's φ ρ0 V_site: the two lattices' sums miss φ ρ0 there by up to a half, and masses bent
+/// to match them carried the mismatch into the flow (docs/PHYSICS.md). Elsewhere the masses
+/// end within 3 % of n ρ0 dp^dim: equal in what matters, the factor n.
+fn calibrate_summed_masses(scene: &mut Scene, porosity: &[f64]) {
     use rayon::prelude::*;
     const SWEEPS: usize = 8;
     const FULL: f64 = 0.97;
-    // What a start needs (the lattice's sum, a hydrostatic compression gH/c² ≤ 0.5 % for the
-    // sound speed a case should choose), and no more: across the soil's surface the two
-    // lattices' sums miss φ ρ0 by far more, and masses bent to match them there would carry
-    // the mismatch into the flow (the interface case's flux +8.6 % at dp = 0.005 unbounded).
-    const MAX_CHANGE: f64 = 0.01;
+    const RAMP: f64 = 0.01;
     let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
     let support = scene.support();
     let grid = SiteCells::new(scene);
@@ -454,8 +454,14 @@ fn calibrate_summed_masses(scene: &mut Scene) {
     let mut wall_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
     for i in 0..scene.n() {
         match scene.phase_of(i) {
-            PHASE_WATER => water_cells.entry(grid.cell(&scene.pos[i])).or_default().push(i),
-            PHASE_WALL => wall_cells.entry(grid.cell(&scene.pos[i])).or_default().push(i),
+            PHASE_WATER => water_cells
+                .entry(grid.cell(&scene.pos[i]))
+                .or_default()
+                .push(i),
+            PHASE_WALL => wall_cells
+                .entry(grid.cell(&scene.pos[i]))
+                .or_default()
+                .push(i),
             _ => {}
         }
     }
@@ -480,16 +486,18 @@ fn calibrate_summed_masses(scene: &mut Scene) {
         }
         (mass, volume, wall)
     };
+    let n = super::equal_mass_porosity(&scene.case).expect("equal-mass water");
     let full: Vec<bool> = (0..scene.n())
         .into_par_iter()
         .map(|i| {
-            scene.phase_of(i) == PHASE_WATER && {
+            // Off the soil's surface: in the pores (φ = n) or in free water (φ = 1).
+            let off_ramp = (porosity[i] - n).abs() < RAMP || porosity[i] > 1.0 - RAMP;
+            scene.phase_of(i) == PHASE_WATER && off_ramp && {
                 let (_, volume, wall) = sums(scene, i);
                 volume + wall >= FULL
             }
         })
         .collect();
-    let lattice_mass = scene.mass.clone();
     for _ in 0..SWEEPS {
         let scene_ref = &*scene;
         let factor: Vec<f64> = (0..scene_ref.n())
@@ -503,12 +511,8 @@ fn calibrate_summed_masses(scene: &mut Scene) {
                 rho / (mass + rho * wall)
             })
             .collect();
-        for (i, f) in factor.into_iter().enumerate() {
-            let m = scene.mass[i] * f;
-            scene.mass[i] = m.clamp(
-                (1.0 - MAX_CHANGE) * lattice_mass[i],
-                (1.0 + MAX_CHANGE) * lattice_mass[i],
-            );
+        for (m, f) in scene.mass.iter_mut().zip(factor) {
+            *m *= f;
         }
     }
 }
@@ -992,9 +996,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     }
     let (grow_lo, grow_hi) = add_walls(&mut scene);
     // After the walls: the porosity counts the walls' share of a kernel.
-    fill_pores(&mut scene);
+    let porosity = fill_pores(&mut scene);
     if equal_mass {
-        calibrate_summed_masses(&mut scene);
+        calibrate_summed_masses(&mut scene, &porosity);
     }
     add_reservoir_pool(&mut scene, &mat_index);
     let (dmin, dmax) = (&case.domain.min, &case.domain.max);

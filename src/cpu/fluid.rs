@@ -119,7 +119,12 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             }
             if mi.phase != PHASE_WALL {
                 // Pore water: the equation of state of the true density ρ̄/φ.
-                return [fluid_pressure_eos(p, mi, s.rho_new[i] / porosity(p, s, i)), z, z, z];
+                return [
+                    fluid_pressure_eos(p, mi, s.rho_new[i] / porosity(p, s, i)),
+                    z,
+                    z,
+                    z,
+                ];
             }
             let s2 = p.support * p.support;
             let (mut sw, mut spw) = (z, z);
