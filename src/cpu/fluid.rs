@@ -362,36 +362,10 @@ pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid:
     v
 }
 
-/// The fluid density loop (continuity, DESIGN §2.3), with the half-step velocities:
-/// ρ_i ← ρ_i + dt·(ρ_i Σ V_j (v_i − v_j)·∇W_ij + D_i), where D_i is the δ-SPH density diffusion
-/// (Molteni & Colagrossi 2009) between particles of one fluid,
-/// D_i = δ h c Σ ψ_ij (r_ji·∇W_ij)/(r² + η²) V_j, on the true densities ρ̃ = ρ̄/φ, with
-/// - `antuono` (Antuono et al. 2010): ψ_ij = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, zero on
-///   any linear field (the gradients of `fluid_density_gradient`);
-/// - `fourtakas` (Fourtakas et al. 2019): ψ_ij = 2 (ρ̃_j − ρ̃_i − Δρ^H_ij), Δρ^H_ij = −ρ0 g·r_ij/c²,
-///   zero on the hydrostatic field only. On a smooth pore pressure it acts as a diffusivity of
-///   order δ h c, which speeds up consolidation (4 % of u0 at D/20 in Terzaghi's test).
-///
-/// With `renormalised_continuity` the divergence takes B_i⁻¹∇W_ij, B_i = Σ_j V_j ∇W_ij ⊗ r_ji
-/// over the same pairs (fluid and walls; gathered in the one loop with G_ac = Σ V_j (v_i − v_j)_a ∂_c W,
-/// then Σ_a (B⁻¹G_a)_a by [`solve_moments`]), so it is exact for any linear
-/// velocity field in any neighbourhood. Why it matters: a water particle that enters soil must
-/// lose 1 − n of its partial density ρ̄ = φ ρ̃ while its φ falls across the porosity ramp, and
-/// only the divergence can take it away. Entering empty pores it has neighbours on one side
-/// only; the plain sum then finds about half the divergence, the true density ρ̄/φ rises, its
-/// pressure pushes it further down the ramp, and the loop runs away (water ponded on dry sand:
-/// watchdog at 0.025 s; with the renormalised divergence the wetting front follows Green–Ampt,
-/// tests/infiltration.rs). Forced on, Terzaghi's consolidation does not change (1.52 % against 1.51 % at
-/// D/40).
-///
-/// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
-/// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
-/// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
-/// velocity of [`continuity_wall_velocity`].
 /// Equal-mass water (`simulation.equal_mass_water`): the partial density of fluid particle i
 /// as its kernel sum over the particles of its own material, ρ̄_i = Σ_j m_j W_ij (j = i
-/// included), with the walls' share of the kernel filled at i's own last density,
-/// + ρ̄_i Σ_walls V_w W_iw (a wall mirrors the fluid beside it). Soil does not enter: pore water
+/// included), with the walls' share of the kernel filled at i's own last density, the term
+/// ρ̄_i Σ_walls V_w W_iw (a wall mirrors the fluid beside it). Soil does not enter: pore water
 /// and skeleton overlap, and the soil's share of the mixture is the porosity's (ρ̄/φ is the
 /// true density).
 ///
@@ -427,6 +401,32 @@ pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
     sum + s.vel[i][3] * wall
 }
 
+/// The fluid density loop (continuity, DESIGN §2.3), with the half-step velocities:
+/// ρ_i ← ρ_i + dt·(ρ_i Σ V_j (v_i − v_j)·∇W_ij + D_i), where D_i is the δ-SPH density diffusion
+/// (Molteni & Colagrossi 2009) between particles of one fluid,
+/// D_i = δ h c Σ ψ_ij (r_ji·∇W_ij)/(r² + η²) V_j, on the true densities ρ̃ = ρ̄/φ, with
+/// - `antuono` (Antuono et al. 2010): ψ_ij = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, zero on
+///   any linear field (the gradients of `fluid_density_gradient`);
+/// - `fourtakas` (Fourtakas et al. 2019): ψ_ij = 2 (ρ̃_j − ρ̃_i − Δρ^H_ij), Δρ^H_ij = −ρ0 g·r_ij/c²,
+///   zero on the hydrostatic field only. On a smooth pore pressure it acts as a diffusivity of
+///   order δ h c, which speeds up consolidation (4 % of u0 at D/20 in Terzaghi's test).
+///
+/// With `renormalised_continuity` the divergence takes B_i⁻¹∇W_ij, B_i = Σ_j V_j ∇W_ij ⊗ r_ji
+/// over the same pairs (fluid and walls; gathered in the one loop with G_ac = Σ V_j (v_i − v_j)_a ∂_c W,
+/// then Σ_a (B⁻¹G_a)_a by [`solve_moments`]), so it is exact for any linear
+/// velocity field in any neighbourhood. Why it matters: a water particle that enters soil must
+/// lose 1 − n of its partial density ρ̄ = φ ρ̃ while its φ falls across the porosity ramp, and
+/// only the divergence can take it away. Entering empty pores it has neighbours on one side
+/// only; the plain sum then finds about half the divergence, the true density ρ̄/φ rises, its
+/// pressure pushes it further down the ramp, and the loop runs away (water ponded on dry sand:
+/// watchdog at 0.025 s; with the renormalised divergence the wetting front follows Green–Ampt,
+/// tests/infiltration.rs). Forced on, Terzaghi's consolidation does not change (1.52 % against 1.51 % at
+/// D/40).
+///
+/// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
+/// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
+/// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
+/// velocity of [`continuity_wall_velocity`].
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let out: Vec<(R, R)> = (0..s.pos.len())
