@@ -281,7 +281,10 @@ pub fn effects(scene: &Scene) -> Vec<Effect> {
     // empty pores. Not everywhere: in sand whose pores hold water and air interleaved it
     // changes the drainage (partial_saturation_2d: +2.2 % → +7.8 % of the cubic law's speed).
     let fluid = phases[PHASE_WATER as usize] || phases[PHASE_AIR as usize];
+    // Summed water has no continuity to renormalise.
+    let summed = coupled && crate::case::equal_mass_porosity(&scene.case).is_some();
     if fluid
+        && !summed
         && scene
             .case
             .simulation
@@ -290,7 +293,7 @@ pub fn effects(scene: &Scene) -> Vec<Effect> {
     {
         e.push(Effect::RenormalisedContinuity);
     }
-    if coupled && crate::case::equal_mass_porosity(&scene.case).is_some() {
+    if summed {
         e.push(Effect::SummationDensity);
     }
     if has_walls {
