@@ -272,14 +272,39 @@ fn permeameter_gives_darcys_flux_cpu() {
 /// H(t) + L = (H0 + L) e^{−k t/L} alike; returns measured/exact. The pond's surface is the mean
 /// over the lattice columns of the highest water particle, so its offset from the true surface
 /// cancels in the fall.
-fn falling_head(dp: f64) -> f64 {
+///
+/// `lattice_masses`: the control, the case without equal-mass water (n = 0.4, the lattice's
+/// masses, the continuity); None where that run stops before 1 s.
+fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
     let (l, h0, k) = (0.1f64, 0.1f64, 0.02f64);
-    let scene = common::case_with(
-        "falling_head_2d.toml",
-        &[("spacing = 0.01 ", &format!("spacing = {dp} "))],
-    );
-    let out = common::tmp_dir(&format!("falling-head-{dp}"));
-    let s = common::run_on("cpu-f32", &scene, &out).expect("the CPU engine always runs");
+    let spacing = format!("spacing = {dp} ");
+    let mut edits = vec![("spacing = 0.01 ", spacing.as_str())];
+    if lattice_masses {
+        edits.push(("equal_mass_water = true ", "equal_mass_water = false "));
+        edits.push(("porosity = 0.390625 ", "porosity = 0.4 "));
+    }
+    let scene = common::case_with("falling_head_2d.toml", &edits);
+    let tag = if lattice_masses { "-lattice" } else { "" };
+    let out = common::tmp_dir(&format!("falling-head-{dp}{tag}"));
+    let s = if lattice_masses {
+        let r = run(
+            &scene,
+            &mut CpuEngine::<f32>::new(&scene),
+            &common::quiet(&out),
+        );
+        match r {
+            Ok(s) if s.time >= 1.0 - 1e-9 => s,
+            other => {
+                eprintln!(
+                    "falling head, lattice masses, dp = {dp}: stopped ({:?})",
+                    other.err()
+                );
+                return None;
+            }
+        }
+    } else {
+        common::run_on("cpu-f32", &scene, &out).expect("the CPU engine always runs")
+    };
     assert!(s.time >= 1.0 - 1e-9, "dp = {dp}: stopped at {} s", s.time);
     let surface = |frame: usize| {
         let dir = out.join("frames").join(format!("{frame:06}"));
@@ -304,31 +329,39 @@ fn falling_head(dp: f64) -> f64 {
         exact += h0 - ((h0 + l) * (-k * t / l).exp() - l);
     }
     eprintln!(
-        "falling head, dp = {dp}: the pond's fall over 0.8–1 s {:.4} m against Darcy's {:.4} m \
+        "falling head{tag}, dp = {dp}: the pond's fall over 0.8–1 s {:.4} m against Darcy's {:.4} m \
          (ratio {:.3})",
         fall / 11.0,
         exact / 11.0,
         fall / exact
     );
-    fall / exact
+    Some(fall / exact)
 }
 
 /// Water crosses a soil's surface both ways at Darcy's rate: the falling-head permeameter's pond
 /// (`cases/falling_head_2d.toml`, equal-mass water) falls within 10 % of Darcy's law at
 /// dp = 0.01 and within 5 % at dp = 0.005, the error falling. In at the top, the pond's water takes the pores'
 /// volume; out at the bottom the pore water leaves into free fall. Measured (cpu-f32, the fall
-/// over 0.8–1 s): see docs/VERIFICATION.md. The lattice's masses with the continuity, the
-/// control, were decided by the exit face, not by Darcy's law: 0.855 of Darcy's fall at
+/// over 0.8–1 s): see docs/VERIFICATION.md. The control runs the coarse case with the lattice's
+/// masses and the continuity and must miss the bound (0.827 at c2c74f1). Those were decided by
+/// the exit face, not by Darcy's law: 0.855 of Darcy's fall at
 /// dp = 0.01 on cpu-f32 and 0.545 on cpu-f64, and at dp = 0.005 a stop at 0.17 s (0c8705d; the
 /// drops under the face carried ±10–50 kPa against a head of 2 kPa).
 #[test]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
     // The two resolutions side by side (a scene this small keeps one core busy).
-    let (coarse, fine) = std::thread::scope(|s| {
-        let coarse = s.spawn(|| falling_head(0.01));
-        let fine = s.spawn(|| falling_head(0.005));
-        (coarse.join().unwrap(), fine.join().unwrap())
+    let (coarse, fine, control) = std::thread::scope(|s| {
+        let fine = s.spawn(|| falling_head(0.005, false));
+        let coarse = falling_head(0.01, false);
+        let control = falling_head(0.01, true);
+        (coarse.unwrap(), fine.join().unwrap().unwrap(), control)
     });
+    // The control: with the lattice's masses the coarse pond misses Darcy's fall by more than
+    // the bound (0.82 at c2c74f1; 0.545–0.855 at 0c8705d), or its run stops.
+    assert!(
+        control.is_none_or(|c| (c - 1.0).abs() >= 0.10),
+        "the lattice's masses drain at Darcy's rate too ({control:?}): the key does nothing"
+    );
     assert!(
         (coarse - 1.0).abs() < 0.10,
         "dp = 0.01: {coarse:.3} of Darcy's fall"
