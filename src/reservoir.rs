@@ -89,12 +89,23 @@ pub fn level_at_table(l: &[Vec<f64>], t: f64) -> f64 {
     l[l.len() - 1][1]
 }
 
-/// Lattice index range [lo, hi] of the sites of the domain lattice inside [a, b] along axis `ax`.
+/// Spacing of the lattice the reservoir fills [m]: the free water's. That is the domain's
+/// spacing dp, or with `simulation.equal_mass_water` the free-water lattice's dp·n^(1/dim),
+/// whose sites each hold the pore-water mass n ρ0 dp^dim (= ρ0 s_f^dim) as at the start.
+pub fn site_spacing(scene: &Scene) -> f64 {
+    match crate::case::equal_mass_porosity(&scene.case) {
+        Some(n) => crate::case::free_water_spacing(&scene.case, n),
+        None => scene.spacing,
+    }
+}
+
+/// Lattice index range [lo, hi] of the sites of the free-water lattice (origin the domain's
+/// minimum corner, spacing [`site_spacing`]) inside [a, b] along axis `ax`.
 fn site_range(scene: &Scene, ax: usize, a: f64, b: f64) -> (i64, i64) {
-    let (o, dp) = (scene.case.domain.min[ax], scene.spacing);
+    let (o, ds) = (scene.case.domain.min[ax], site_spacing(scene));
     (
-        ((a - o) / dp - 0.5).ceil() as i64,
-        ((b - o) / dp - 0.5 - 1e-9).floor() as i64,
+        ((a - o) / ds - 0.5).ceil() as i64,
+        ((b - o) / ds - 0.5 - 1e-9).floor() as i64,
     )
 }
 
@@ -219,6 +230,16 @@ impl NearZone {
         found
     }
 
+    /// Whether an active soil particle lies closer to `w` than `radius`.
+    fn soil_within(&self, scene: &Scene, d: &FrameData, w: &[f64; 3], radius: f64) -> bool {
+        let mut found = false;
+        self.for_each_within(scene, d, w, radius, |k, _| {
+            let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
+            found |= mat.phase == crate::physics::PHASE_SOIL;
+        });
+        found
+    }
+
     fn insert(&mut self, scene: &Scene, d: &FrameData, k: usize) {
         let c = self.cell(&self.absolute(scene, d, k));
         self.cells.entry(c).or_default().push(k);
@@ -287,6 +308,12 @@ fn displace_air(d: &mut FrameData, st: &mut ReservoirState, changed: &mut Vec<us
 /// A new site displaces every air particle nearer than this many spacings, whatever its column.
 pub const AIR_CLEARANCE: f64 = 0.9;
 
+/// With equal-mass water a site is left empty when a soil particle lies nearer than this
+/// fraction of dp + s_f: at the start the nearest free-water site is (dp + s_f)/2 from the
+/// soil's surface row (the soil's centre dp/2 inside its surface, the water's s_f/2 outside),
+/// and a skeleton at rest keeps that clearance give or take its settlement.
+pub const SOIL_CLEARANCE: f64 = 0.45;
+
 /// Fill the zone's columns up to h(t): in each column, the lattice sites below h(t) at least
 /// 3/4 of a spacing above the column's highest water particle get a pool particle at rest with
 /// the hydrostatic density of its depth below h(t). Edits `d` (the state after the frame) and
@@ -297,7 +324,8 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
     };
     let dim = scene.dim as usize;
     let v = dim - 1;
-    let dp = scene.spacing;
+    let ds = site_spacing(scene);
+    let equal_mass = crate::case::equal_mass_porosity(&scene.case).is_some();
     let dmin = &scene.case.domain.min;
     let h = level_at(r, t);
     let mat = scene
@@ -314,11 +342,29 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
             let col = iy * zc.ncx + ix;
             let top = zc.surface[col];
             for kz in zc.kz.0..=zc.kz.1 {
-                let z = dmin[v] + (kz as f64 + 0.5) * dp;
+                let z = dmin[v] + (kz as f64 + 0.5) * ds;
                 if z >= h {
                     break;
                 }
-                if z < top + 0.75 * dp {
+                if z < top + 0.75 * ds {
+                    continue;
+                }
+                let mut w = [0.0; 3];
+                w[0] = dmin[0] + ((zc.cx.0 + ix as i64) as f64 + 0.5) * ds;
+                if dim == 3 {
+                    w[1] = dmin[1] + ((zc.cy.0 + iy as i64) as f64 + 0.5) * ds;
+                }
+                w[v] = z;
+                // Equal-mass water fills no pores: a particle of the free lattice's spacing
+                // among the soil's would sum 1/n times the pore water's density. The sites the
+                // start leaves free beside soil, (dp + s_f)/2 from the nearest soil particle,
+                // are filled; the pores take their water from the free water, as they do
+                // from the start.
+                if equal_mass
+                    && near.as_ref().is_some_and(|nz| {
+                        nz.soil_within(scene, d, &w, SOIL_CLEARANCE * (scene.spacing + ds))
+                    })
+                {
                     continue;
                 }
                 let Some(&slot) = zc.slot_of.get(&st.next) else {
@@ -329,24 +375,18 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 // The air between the water's surface and this site leaves the domain (the
                 // atmosphere is open above): the water would otherwise share its sites.
                 for &(k, za) in &zc.air_of[col] {
-                    let below = za < z + 0.5 * dp && za > top + 0.25 * dp;
+                    let below = za < z + 0.5 * ds && za > top + 0.25 * ds;
                     if below && d.info[k][1] & INACTIVE == 0 {
                         displace_air(d, st, &mut changed, k);
                     }
                 }
-                let mut w = [0.0; 3];
-                w[0] = dmin[0] + ((zc.cx.0 + ix as i64) as f64 + 0.5) * dp;
-                if dim == 3 {
-                    w[1] = dmin[1] + ((zc.cy.0 + iy as i64) as f64 + 0.5) * dp;
-                }
-                w[v] = z;
                 // Air nearer the site than its lattice neighbours, in any column (one just
                 // outside the zone, over the riverside slope), would be squeezed to a fraction
                 // of its volume by a particle a thousand times heavier and shot out at tens of
-                // m/s: it leaves too. (0.9 dp: air on the lattice beside the zone, exactly dp
+                // m/s: it leaves too. (0.9 ds: air on the lattice beside the zone, exactly ds
                 // away, stays.)
                 if let Some(nz) = near.as_ref() {
-                    for k in nz.air_within(scene, d, &w, AIR_CLEARANCE * dp) {
+                    for k in nz.air_within(scene, d, &w, AIR_CLEARANCE * ds) {
                         displace_air(d, st, &mut changed, k);
                     }
                 }
@@ -387,7 +427,7 @@ impl ZoneColumns {
     fn survey(scene: &Scene, r: &Reservoir, st: &ReservoirState, d: &FrameData) -> Self {
         let dim = scene.dim as usize;
         let v = dim - 1;
-        let dp = scene.spacing;
+        let ds = site_spacing(scene);
         let dmin = &scene.case.domain.min;
         let o = scene.grid_origin;
         let cx = site_range(scene, 0, r.zone.min[0], r.zone.max[0]);
@@ -399,7 +439,7 @@ impl ZoneColumns {
         let kz = site_range(scene, v, r.zone.min[v], r.zone.max[v]);
         let ncx = (cx.1 - cx.0 + 1).max(0) as usize;
         let ncy = (cy.1 - cy.0 + 1).max(0) as usize;
-        let z_floor = dmin[v] + (kz.0 as f64 + 0.5) * dp - dp;
+        let z_floor = dmin[v] + (kz.0 as f64 + 0.5) * ds - ds;
         let mut surface = vec![z_floor; ncx * ncy];
         let mut air_of: Vec<Vec<(usize, f64)>> = vec![vec![]; ncx * ncy];
         let mut slot_of = std::collections::BTreeMap::new();
@@ -417,14 +457,14 @@ impl ZoneColumns {
             }
             let x: Vec<f64> = (0..dim).map(|a| o[a] + d.pos[k][a] as f64).collect();
             let col = |a: usize, c: (i64, i64)| -> Option<usize> {
-                let i = ((x[a] - dmin[a]) / dp - 0.5).round() as i64;
+                let i = ((x[a] - dmin[a]) / ds - 0.5).round() as i64;
                 (i >= c.0 && i <= c.1).then_some((i - c.0) as usize)
             };
             let (Some(ix), Some(iy)) = (col(0, cx), if dim == 3 { col(1, cy) } else { Some(0) })
             else {
                 continue;
             };
-            if x[v] < r.zone.min[v] - dp || x[v] > r.zone.max[v] + dp {
+            if x[v] < r.zone.min[v] - ds || x[v] > r.zone.max[v] + ds {
                 continue;
             }
             if air {
@@ -460,7 +500,6 @@ fn place_water(
 ) {
     let dim = scene.dim as usize;
     let v = dim - 1;
-    let dp = scene.spacing;
     let o = scene.grid_origin;
     let m = &scene.materials[mat];
     let g = -scene.gravity[v];
@@ -469,14 +508,19 @@ fn place_water(
     let rho_true = m.density_at(p);
     // As at the start (geometry: pore water), a particle placed in the pores carries the
     // partial mass φ ρ0 dp^dim: a zone may lie in fixed soil (a reservoir filled through
-    // gravel), and one beside soil sees φ < 1.
-    let vol = dp.powi(dim as i32);
+    // gravel), and one beside soil sees φ < 1. Equal-mass water carries ρ0 s_f^dim wherever
+    // it is placed (its site lies outside the pores).
+    let vol = site_spacing(scene).powi(dim as i32);
     let has_soil = scene.materials.iter().any(|m| m.soil.is_some());
     let phi = near
         .filter(|_| has_soil)
         .map(|nz| site_porosity(scene, d, nz, w, vol * m.rho0 / rho_true))
         .unwrap_or(1.0);
-    let mass = (phi * m.rho0 * vol) as f32;
+    let mass = if crate::case::equal_mass_porosity(&scene.case).is_some() {
+        (m.rho0 * vol) as f32
+    } else {
+        (phi * m.rho0 * vol) as f32
+    };
     d.pos[slot] = [
         (w[0] - o[0]) as f32,
         (w[1] - o[1]) as f32,
@@ -560,9 +604,10 @@ impl DrainState {
     }
 }
 
-/// How far below h(t) a removing boundary takes water out [spacings]: a particle whose centre
-/// lies above h − dp/4 goes, so the surface (half a spacing above the top centres) is held
-/// within a quarter spacing of h, and a column at rest with its surface at h stays.
+/// How far below h(t) a removing boundary takes water out [free-water spacings,
+/// [`site_spacing`]]: a particle whose centre lies above h − ds/4 goes, so the surface (half a
+/// spacing above the top centres) is held within a quarter spacing of h, and a column at rest
+/// with its surface at h stays.
 pub const REMOVE_BELOW_LEVEL: f64 = 0.25;
 
 /// Take out the water above each removing boundary's level h(t) in its zone: deactivated at
@@ -578,7 +623,7 @@ pub fn remove_above_levels(
     let o = scene.grid_origin;
     let mut changed = vec![];
     for (b, (zone, level, _)) in removing_boundaries(scene).into_iter().enumerate() {
-        let h = level_at_table(level, t) - REMOVE_BELOW_LEVEL * scene.spacing;
+        let h = level_at_table(level, t) - REMOVE_BELOW_LEVEL * site_spacing(scene);
         for k in 0..d.info.len() {
             let info = d.info[k][1];
             let mat = &scene.materials[crate::model::material_index(info)];

@@ -327,3 +327,105 @@ fn bad_reservoir_keys_name_themselves() {
         assert!(err.to_string().contains(key), "{key}: {err}");
     }
 }
+
+/// With `simulation.equal_mass_water` the reservoir fills the free water's lattice (spacing
+/// s_f = dp·n^(1/dim)) with particles of the pore water's mass n ρ0 dp^dim and leaves the
+/// pores alone: the Dupuit dam (n = (5/8)², s_f = 5/8 dp) with its zone widened over the dam and
+/// its level raised to 0.17 m, over the crest at 0.14 m, called directly after a first step.
+/// The control, the same fill on the soil's lattice (n = 0.4, the key off), places water inside
+/// the dam's empty pores.
+#[test]
+fn an_equal_mass_reservoir_fills_the_free_lattice_and_not_the_pores() {
+    use sanso::engine::Engine;
+    let fill = |equal_mass: bool| {
+        let mut edits = vec![
+            (
+                "zone = { min = [0.0, 0.0], max = [0.1, 0.2] }",
+                "zone = { min = [0.0, 0.0], max = [0.2, 0.2] }",
+            ),
+            ("level = [[0.0, 0.1]] ", "level = [[0.0, 0.17]] "),
+            ("pool = 3000 ", "pool = 6000 "),
+        ];
+        if equal_mass {
+            edits.push(("porosity = 0.4 ", "porosity = 0.390625 "));
+            edits.push((
+                "density_diffusion = 0.1      # -",
+                "density_diffusion = 0.1\nequal_mass_water = true",
+            ));
+        }
+        let scene = common::case_with("dupuit_dam_2d.toml", &edits);
+        let mut engine = sanso::cpu::CpuEngine::<f64>::new(&scene);
+        let mut d = engine.run_frame(1e-4).unwrap();
+        let mut st = sanso::reservoir::ReservoirState::new(&scene);
+        let slots = sanso::reservoir::fill(&scene, &mut st, &mut d, 0.05);
+        (scene, d, slots)
+    };
+    let (dp, rho0) = (0.01, 1000.0);
+    let (scene, d, slots) = fill(true);
+    let sf = 0.625 * dp;
+    assert_eq!(sanso::reservoir::site_spacing(&scene), sf);
+    let o = scene.grid_origin;
+    let at = |d: &sanso::engine::FrameData, k: usize| {
+        [o[0] + d.pos[k][0] as f64, o[1] + d.pos[k][1] as f64]
+    };
+    let soil: Vec<[f64; 2]> = (0..d.info.len())
+        .filter(|&k| {
+            let m = &scene.materials[sanso::model::material_index(d.info[k][1])];
+            m.phase == sanso::case::geometry::PHASE_SOIL
+        })
+        .map(|k| at(&d, k))
+        .collect();
+    let clearance = sanso::reservoir::SOIL_CLEARANCE * (dp + sf);
+    let mut over_dam = 0;
+    for &k in &slots {
+        let w = at(&d, k);
+        let mass = d.pos[k][3] as f64;
+        assert!(
+            (mass / (rho0 * sf * sf) - 1.0).abs() < 1e-6,
+            "particle {k} at {w:?}: mass {mass:.4e} kg/m against ρ0 s_f² = {:.4e}",
+            rho0 * sf * sf
+        );
+        for (a, c) in w.iter().enumerate() {
+            let site = c / sf - 0.5;
+            assert!(
+                (site - site.round()).abs() < 1e-4,
+                "particle {k}: axis {a} at {c} m is off the free lattice"
+            );
+        }
+        assert!(w[1] < 0.17, "particle {k} above the level: {w:?}");
+        let near = soil
+            .iter()
+            .map(|s| (s[0] - w[0]).hypot(s[1] - w[1]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            near >= clearance,
+            "particle {k} at {w:?} lies {near:.4} m from soil (clearance {clearance:.4} m)"
+        );
+        if w[0] > 0.1 && w[0] < 0.2 {
+            assert!(w[1] > 0.14, "particle {k} at {w:?}: inside the dam");
+            over_dam += 1;
+        }
+    }
+    // Headwater: 16 columns from its top centre 0.096875 m to 0.17 m, 11 sites each; over the
+    // dam's 16 columns, the sites above 0.14 m + the clearance to 0.17 m, 4 each.
+    eprintln!(
+        "equal-mass fill: {} particles, {over_dam} over the dam",
+        slots.len()
+    );
+    assert_eq!(slots.len(), 16 * 11 + 16 * 4, "particles placed");
+    // The control: on the soil's lattice the fill puts water into the dam's empty pores.
+    let (scene, d, slots) = fill(false);
+    assert_eq!(sanso::reservoir::site_spacing(&scene), dp);
+    let in_pores = slots
+        .iter()
+        .filter(|&&k| {
+            let w = at(&d, k);
+            w[0] > 0.1 && w[0] < 0.2 && w[1] < 0.14
+        })
+        .count();
+    eprintln!(
+        "lattice fill: {} particles, {in_pores} in the dam's pores",
+        slots.len()
+    );
+    assert!(in_pores > 0, "the control placed no water in the pores");
+}

@@ -1192,7 +1192,9 @@ fn add_reservoir_pool(scene: &mut Scene, mat_index: &BTreeMap<String, u32>) {
     let dim = scene.dim as usize;
     let mi = mat_index[&r.material];
     let m = &scene.materials[mi as usize];
-    let (rho0, mass) = (m.rho0, m.rho0 * scene.spacing.powi(dim as i32));
+    // The mass of a site of the lattice the reservoir fills (equal-mass water: s_f^dim ρ0).
+    let ds = crate::reservoir::site_spacing(scene);
+    let (rho0, mass) = (m.rho0, m.rho0 * ds.powi(dim as i32));
     let mut corner = [0.0; 3];
     corner[..dim].copy_from_slice(&scene.case.domain.min[..dim]);
     for _ in 0..r.pool {

@@ -430,8 +430,8 @@ pub fn free_water_spacing(c: &CaseFile, n: f64) -> f64 {
 }
 
 /// `simulation.equal_mass_water`: one porous soil (its porosity sets the mass), water and no
-/// air, no reservoir (its pool fills the soil's lattice), and periodic axes that span a whole
-/// number of free-water spacings.
+/// air, and periodic axes that span a whole number of free-water spacings. A reservoir fills
+/// the free-water lattice (`reservoir::site_spacing`).
 fn validate_equal_mass_water(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
     if !c.simulation.equal_mass_water {
         return Ok(());
@@ -466,14 +466,6 @@ fn validate_equal_mass_water(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             key,
             "is for water alone: air's particles keep the lattice's mass (a scene with air \
              cannot use it yet)",
-        ));
-    }
-    if c.reservoir.is_some() {
-        return Err(CaseError::new(
-            f,
-            key,
-            "cannot be combined with a reservoir yet: its pool fills the soil's lattice with \
-             free water of the lattice's mass",
         ));
     }
     let sf = free_water_spacing(c, n);
