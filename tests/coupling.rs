@@ -267,7 +267,8 @@ fn permeameter_gives_darcys_flux_cpu() {
     }
 }
 
-/// The falling-head permeameter (cases/falling_head_2d.toml) at spacing `dp` on cpu-f32: the
+/// The falling-head permeameter (cases/falling_head_2d.toml) at spacing `dp` on cpu-f32 (finer
+/// than 0.01 m, in a column 0.05 m wide): the
 /// pond's fall over the last 0.2 s (frames 40–50, every 0.02 s), averaged, against Darcy's
 /// H(t) + L = (H0 + L) e^{−k t/L} alike; returns measured/exact. The pond's surface is the mean
 /// over the lattice columns of the highest water particle, so its offset from the true surface
@@ -279,6 +280,15 @@ fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
     let (l, h0, k) = (0.1f64, 0.1f64, 0.02f64);
     let spacing = format!("spacing = {dp} ");
     let mut edits = vec![("spacing = 0.01 ", spacing.as_str())];
+    if dp < 0.01 {
+        // Finer, a column half as wide: the flow is 1-D (periodic x), and 0.05 m still spans
+        // 3.3 supports at dp = 0.005 (16 columns of the free water's lattice).
+        edits.extend([
+            ("max = [0.1, 0.35] ", "max = [0.05, 0.35] "),
+            ("max = [0.1, 0.2] }", "max = [0.05, 0.2] }"),
+            ("max = [0.1, 0.3] }", "max = [0.05, 0.3] }"),
+        ]);
+    }
     if lattice_masses {
         edits.push(("equal_mass_water = true ", "equal_mass_water = false "));
         edits.push(("porosity = 0.390625 ", "porosity = 0.4 "));
