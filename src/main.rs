@@ -245,6 +245,17 @@ fn main() {
     }
 }
 
+/// A report command whose reader stops early (`sanso info case | head`) ends at once, as Unix
+/// tools do, instead of panicking on the closed pipe. Not for `run`, `fos` and `study`: a run
+/// piped into a reader that quits keeps going and writes its last frame and run.json.
+fn end_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of SIGPIPE, before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 /// What `sanso fos` was asked for, beside the case and the engine.
 struct FosSearch {
     displacement: Option<f64>,
@@ -621,8 +632,14 @@ fn real_main() -> Result<()> {
             };
             fos(&case, &engine, out, &search)?
         }
-        Command::Info { case } => info(&case)?,
-        Command::Adapters => adapters(),
+        Command::Info { case } => {
+            end_quietly_on_a_closed_pipe();
+            info(&case)?
+        }
+        Command::Adapters => {
+            end_quietly_on_a_closed_pipe();
+            adapters()
+        }
         Command::Bench {
             sizes,
             steps,

@@ -716,3 +716,27 @@ fn fos_brackets_a_factor_and_refuses_what_it_cannot_do() {
         text(&o.stderr)
     );
 }
+
+/// `sanso info case | head`: a reader that closes the pipe before the report is written ends
+/// the command quietly (SIGPIPE's default on Unix), without a panic on stderr.
+#[test]
+fn info_into_a_closed_pipe_ends_quietly() {
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sanso"))
+        .args(["info", "cases/levee_saturated_2d.toml"])
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Closed before the child has parsed its case: its first write meets a closed pipe.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        out.status.success() || out.status.code().is_none(),
+        "{:?}: {err}",
+        out.status
+    );
+}
