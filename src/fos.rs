@@ -99,7 +99,8 @@ pub struct FosResult {
     pub trials: Vec<Trial>,
 }
 
-/// The case with every plastic soil's strength divided by `factor`: c/F, tan φ/F, tan ψ/F.
+/// The case with every plastic soil's strength divided by `factor`: c/F, tan φ/F, tan ψ/F
+/// (and μ(I)'s μ2/F).
 pub fn reduce_strength(case: &CaseFile, factor: f64) -> CaseFile {
     let mut c = case.clone();
     for m in c.materials.values_mut() {
@@ -110,6 +111,10 @@ pub fn reduce_strength(case: &CaseFile, factor: f64) -> CaseFile {
         m.friction_angle = None;
         m.tan_friction = Some(tan_phi);
         m.cohesion /= factor;
+        // μ(I): the whole friction law scaled, its limit with its rest.
+        if let Some(mu_2) = m.tan_friction_limit.as_mut() {
+            *mu_2 /= factor;
+        }
         let tan_psi = m.dilatancy_angle.to_radians().tan() / factor;
         // ψ ≤ φ is required; at ψ = φ the two come from the same tangent and stay equal.
         m.dilatancy_angle = tan_psi.atan().to_degrees().min(tan_phi.atan().to_degrees());

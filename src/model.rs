@@ -321,6 +321,14 @@ impl Constants {
                         p.grain_density = m.rho0 / (1.0 - n);
                         p.conductivity = k;
                     }
+                    if let Some(inr) = &sm.inertial {
+                        // ρ_g of I: the grains' density where a porosity is given, else the
+                        // material's.
+                        let rho_g = sm.porosity.map_or(m.rho0, |n| m.rho0 / (1.0 - n));
+                        p.mu_2 = inr.mu_2;
+                        p.inertial_i0 = inr.i0;
+                        p.inertial_scale = inr.grain_diameter * rho_g.sqrt();
+                    }
                     p
                 }
                 None => crate::physics::SoilParams::new(0.0, 0.0, 0.0, 0.0, 0.0, true),
@@ -519,6 +527,12 @@ pub struct SoilMaterialParams {
     pub grain_density: f32,
     /// Hydraulic conductivity k [m/s] (0: impermeable).
     pub conductivity: f32,
+    /// μ(I): μs, μ2, I0 [-] and d √ρ_g (0: rate-independent), see
+    /// `physics::inertial_alpha_phi`.
+    pub mu_s: f32,
+    pub mu_2: f32,
+    pub inertial_i0: f32,
+    pub inertial_scale: f32,
     pub _pad: [u32; 2],
 }
 
@@ -535,6 +549,10 @@ impl From<&crate::physics::SoilParams<f64>> for SoilMaterialParams {
             damping: m.damping as f32,
             grain_density: m.grain_density as f32,
             conductivity: m.conductivity as f32,
+            mu_s: m.mu_s as f32,
+            mu_2: m.mu_2 as f32,
+            inertial_i0: m.inertial_i0 as f32,
+            inertial_scale: m.inertial_scale as f32,
             _pad: [0; 2],
         }
     }

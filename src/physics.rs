@@ -103,6 +103,15 @@ pub struct SoilParams<R> {
     pub grain_density: R,
     /// Hydraulic conductivity k [m/s] (0: impermeable).
     pub conductivity: R,
+    /// μ(I): tan φ at rest, μs [-] (the tan φ of α_φ).
+    pub mu_s: R,
+    /// μ(I): tan φ at a large inertial number, μ2 [-].
+    pub mu_2: R,
+    /// μ(I): I0 [-].
+    pub inertial_i0: R,
+    /// μ(I): d √ρ_g [m (kg/m³)^½], so that I = γ̇ d √ρ_g/√P (0: tan φ does not depend on
+    /// the shear rate).
+    pub inertial_scale: R,
 }
 
 impl<R: Real> SoilParams<R> {
@@ -129,6 +138,10 @@ impl<R: Real> SoilParams<R> {
             damping: R::zero(),
             grain_density: R::zero(),
             conductivity: R::zero(),
+            mu_s: l(tan_phi),
+            mu_2: l(tan_phi),
+            inertial_i0: R::one(),
+            inertial_scale: R::zero(),
         }
     }
 
@@ -146,8 +159,39 @@ impl<R: Real> SoilParams<R> {
             damping: c(self.damping),
             grain_density: c(self.grain_density),
             conductivity: c(self.conductivity),
+            mu_s: c(self.mu_s),
+            mu_2: c(self.mu_2),
+            inertial_i0: c(self.inertial_i0),
+            inertial_scale: c(self.inertial_scale),
         }
     }
+}
+
+/// The Drucker–Prager friction coefficient α_φ of one stress update. Rate-independent soil:
+/// the material's. With μ(I) (GDR MiDi 2004; Jop, Forterre & Pouliquen 2006): the inertial
+/// number I = γ̇ d √ρ_g/√P of the shear rate γ̇ = √(2 D′:D′) (D′ the deviatoric strain rate;
+/// γ̇ is the shear rate of a simple shear) and the mean pressure P = −I₁/3 of the trial stress,
+/// then μ(I) = μs + (μ2 − μs) I/(I0 + I) in place of tan φ in α_φ = tan φ/√(9 + 12 tan²φ),
+/// so that at rest the soil is the rate-independent one. In steady simple shear (plastic flow
+/// only, ψ = 0: the normal stresses equal) the cone gives τ/P = 3 α_φ = μ/√(1 + 4μ²/3). Where
+/// P ≤ 0 (the grains out of contact) the friction is μs. Twin: inertial_alpha_phi in
+/// shaders/shared/soil.wgsl.
+pub fn inertial_alpha_phi<R: Real>(m: &SoilParams<R>, rate: &[R; 6], i1: R) -> R {
+    let z = R::zero();
+    let pressure = -i1 / R::lit(3.0);
+    if m.inertial_scale <= z || pressure <= z {
+        return m.alpha_phi;
+    }
+    let mean = (rate[0] + rate[1] + rate[2]) / R::lit(3.0);
+    let (dx, dy, dz) = (rate[0] - mean, rate[1] - mean, rate[2] - mean);
+    let dd = dx * dx
+        + dy * dy
+        + dz * dz
+        + R::lit(2.0) * (rate[3] * rate[3] + rate[4] * rate[4] + rate[5] * rate[5]);
+    let shear_rate = (R::lit(2.0) * dd).sqrt();
+    let inertial = shear_rate * m.inertial_scale / pressure.sqrt();
+    let mu = m.mu_s + (m.mu_2 - m.mu_s) * inertial / (m.inertial_i0 + inertial);
+    mu / (R::lit(9.0) + R::lit(12.0) * mu * mu).sqrt()
 }
 
 /// I₁ = tr σ and √J₂ of a stress.

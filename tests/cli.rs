@@ -740,3 +740,62 @@ fn info_into_a_closed_pipe_ends_quietly() {
         out.status
     );
 }
+
+/// The μ(I) keys: all three together, on a plastic soil, μ2 above tan φ, I0 and d positive,
+/// and none on a fluid; each refused with its key.
+#[test]
+fn bad_inertial_friction_keys_name_themselves() {
+    let sand = |extra: &str| {
+        edit(
+            "[[bodies]]",
+            &format!(
+                "[materials.sand]\nphase = \"soil\"\ndensity = 1600.0\nyoung_modulus = 1e6\n\
+                 poisson_ratio = 0.3\ntan_friction = 0.4\nporosity = 0.4\n\
+                 hydraulic_conductivity = 1e-3\n{extra}\n\n[[bodies]]"
+            ),
+        )
+    };
+    let all = "tan_friction_limit = 0.6\ninertial_number_i0 = 0.3\ngrain_diameter = 0.001";
+    let (path, out) = info_of("mu_i_ok", &sand(all));
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+    assert_case_error(
+        "mu_i_missing",
+        &sand("tan_friction_limit = 0.6\ninertial_number_i0 = 0.3"),
+        "materials.sand.grain_diameter",
+        &["together"],
+    );
+    assert_case_error(
+        "mu_i_low",
+        &sand(&all.replace("limit = 0.6", "limit = 0.3")),
+        "materials.sand.tan_friction_limit",
+        &["> tan φ"],
+    );
+    assert_case_error(
+        "mu_i_i0",
+        &sand(&all.replace("i0 = 0.3", "i0 = 0.0")),
+        "materials.sand.inertial_number_i0",
+        &["> 0"],
+    );
+    assert_case_error(
+        "mu_i_d",
+        &sand(&all.replace("diameter = 0.001", "diameter = -1.0")),
+        "materials.sand.grain_diameter",
+        &["> 0", "[m]"],
+    );
+    assert_case_error(
+        "mu_i_elastic",
+        &sand(&format!("{all}\nelastic = true")),
+        "materials.sand.tan_friction_limit",
+        &["elastic"],
+    );
+    assert_case_error(
+        "mu_i_fluid",
+        &edit(
+            "sound_speed = 20.0",
+            "sound_speed = 20.0\ngrain_diameter = 0.001",
+        ),
+        "materials.water.grain_diameter",
+        &["soil key"],
+    );
+}

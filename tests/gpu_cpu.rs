@@ -348,6 +348,46 @@ fn every_stage_agrees_at_the_wall_contact() {
     assert!(bad.is_empty(), "{bad:?}");
 }
 
+/// The μ(I) friction (`inertial_alpha_phi` in soil_stress): the granular incline after 2 000
+/// CPU steps (0.33 s), flowing at a mean 0.1 m/s, so that every soil particle's friction is
+/// raised by its inertial number. The control: a step from that state without μ(I) gives
+/// another stress, so the stages compared the branch that μ(I) takes.
+#[test]
+fn every_stage_agrees_granular_incline() {
+    stages_agree_after("granular_incline_2d.toml", &[], 2000);
+    let with = common::case_with("granular_incline_2d.toml", &[]);
+    let without = common::case_with(
+        "granular_incline_2d.toml",
+        &[
+            ("tan_friction_limit = 0.643468 ", "# "),
+            ("inertial_number_i0 = 0.279 ", "# "),
+            ("grain_diameter = 0.02 ", "# "),
+        ],
+    );
+    let mut a = CpuEngine::<f32>::new(&with);
+    sanso::check::warm_up(&mut a, &with, 2000).unwrap();
+    let state = a.snapshot().unwrap();
+    let mut b = CpuEngine::<f32>::new(&without);
+    b.load_snapshot(&state).unwrap();
+    for p in sanso::effects::step_passes(&with) {
+        a.run_stage(p).unwrap();
+        b.run_stage(p).unwrap();
+    }
+    let (sa, sb) = (a.snapshot().unwrap(), b.snapshot().unwrap());
+    let (mut diff, mut scale) = (0.0f64, 0.0f64);
+    for (x, y) in sa.stress_a.iter().zip(&sb.stress_a) {
+        for k in 0..4 {
+            diff = diff.max((x[k] - y[k]).abs() as f64);
+            scale = scale.max(x[k].abs() as f64);
+        }
+    }
+    eprintln!(
+        "one step with and without μ(I): stress differs by {:.2e} of its largest",
+        diff / scale
+    );
+    assert!(diff > 1e-3 * scale, "μ(I) did not change the stress update");
+}
+
 #[test]
 fn every_stage_agrees_wetting() {
     // Water–air pairs across the soil's porosity ramp (the pore pressure share).

@@ -795,3 +795,133 @@ fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
     let s = run_scene(&scene, &mut CpuEngine::<f32>::new(&scene), "stiff-cpu");
     check(&scene, &s, "cpu-f32", 1e5);
 }
+
+/// Bagnold's profile of `cases/granular_incline_2d.toml` (see its comment): the surface speed
+/// u(H) of u(y) = (2/3)(I_θ/d)√(g cos θ)[H^{3/2} − (H − y)^{3/2}] [m/s].
+fn bagnold_velocity(y: f64) -> f64 {
+    let (h, d, g_cos) = (0.05f64, 0.02f64, 9.002273f64);
+    let (mu_s, mu_2, i0, mu_theta) = (0.381863f64, 0.643468f64, 0.279f64, 0.5f64);
+    let i_theta = i0 * (mu_theta - mu_s) / (mu_2 - mu_theta);
+    2.0 / 3.0 * i_theta / d * g_cos.sqrt() * (h.powf(1.5) - (h - y.min(h)).powf(1.5))
+}
+
+/// The incline at spacing `dp` (finer than 0.005 m, a period half as long: the flow is uniform
+/// along x) on cpu-f32 to `until`; `edits` on the case. Returns, per frame from `from` on, the
+/// layer's mean velocity down the slope [m/s], and over those frames the mean height and
+/// velocity (y [m], u [m/s]) of each band 5 mm thick.
+fn incline_flow(
+    dp: f64,
+    edits: &[(&str, &str)],
+    until: f64,
+    from: usize,
+) -> (Vec<f64>, Vec<(f64, f64)>) {
+    let spacing = format!("spacing = {dp} ");
+    let end = format!("end_time = {until} ");
+    let mut all = vec![
+        ("spacing = 0.005 ", spacing.as_str()),
+        ("end_time = 1.5 ", end.as_str()),
+    ];
+    if dp < 0.005 {
+        all.extend([
+            ("max = [0.05, 0.08] ", "max = [0.025, 0.08] "),
+            ("max = [0.05, 0.05] }", "max = [0.025, 0.05] }"),
+        ]);
+    }
+    all.extend_from_slice(edits);
+    let scene = common::case_with("granular_incline_2d.toml", &all);
+    let tag = format!("incline-{dp}-{}", edits.len());
+    let out = common::tmp_dir(&tag);
+    let s = common::run_on("cpu-f32", &scene, &out).expect("the CPU engine always runs");
+    assert!(s.time >= until - 1e-9, "{tag}: stopped at {} s", s.time);
+    let frames = (until / 0.05).round() as usize;
+    let (mut means, mut bands) = (
+        vec![],
+        std::collections::BTreeMap::<i64, (f64, f64, f64)>::new(),
+    );
+    for k in from..=frames {
+        let dir = out.join("frames").join(format!("{k:06}"));
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let v: Vec<f32> = common::npy(&dir, "v.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let soil: Vec<usize> = (0..phase.len())
+            .filter(|&i| phase[i] == PHASE_SOIL)
+            .collect();
+        means.push(soil.iter().map(|&i| v[2 * i] as f64).sum::<f64>() / soil.len() as f64);
+        for &i in &soil {
+            let y = x[2 * i + 1] as f64;
+            let b = bands.entry((y / 0.005).floor() as i64).or_default();
+            *b = (b.0 + y, b.1 + v[2 * i] as f64, b.2 + 1.0);
+        }
+    }
+    let bands = bands.values().map(|b| (b.0 / b.2, b.1 / b.2)).collect();
+    (means, bands)
+}
+
+/// The μ(I) rheology (`tan_friction_limit`, `inertial_number_i0`, `grain_diameter`): a dry
+/// granular layer on an incline between its static and its limiting friction flows steadily
+/// with Bagnold's profile (`cases/granular_incline_2d.toml`; the exact solution in its
+/// comment). The layer's mean velocity over 2.5–3 s lies within 10 % of Bagnold's
+/// ū = (3/5) u(H) at dp = 0.005 and within 6 % at 0.0025, the error falling, and each band
+/// above the base within 8 % at 0.0025. Measured (cpu-f32): −6.9 % and −3.8 %, the bands
+/// −1.0 … −4.3 %; the plateau the flow reaches by 4–5 s lies at −4.4 % and −3.2 % (8 s runs), of
+/// which the artificial viscosity (α = 0.1) is most: at α = 0.02 the coarse layer reads
+/// −1.2 % at 4 s (cpu-f64). The control: without μ(I) (tan φ = μs at every rate, below
+/// tan θ) the layer has no steady state and accelerates, past twice Bagnold's ū within 1 s.
+#[test]
+fn a_granular_layer_flows_down_an_incline_with_bagnolds_profile_cpu_two_resolutions() {
+    let exact = 0.6 * bagnold_velocity(0.05);
+    let ((coarse, _), (fine, bands), control) = std::thread::scope(|s| {
+        let fine = s.spawn(|| incline_flow(0.0025, &[], 3.0, 50));
+        let coarse = incline_flow(0.005, &[], 3.0, 50);
+        let control = incline_flow(
+            0.005,
+            &[
+                ("tan_friction_limit = 0.643468 ", "# "),
+                ("inertial_number_i0 = 0.279 ", "# "),
+                ("grain_diameter = 0.02 ", "# "),
+            ],
+            1.0,
+            10,
+        );
+        (coarse, fine.join().unwrap(), control.0)
+    });
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (ec, ef) = (mean(&coarse) / exact - 1.0, mean(&fine) / exact - 1.0);
+    eprintln!(
+        "incline: ū over 2.5–3 s {:.4} / {:.4} m/s (dp = 0.005 / 0.0025) against Bagnold's \
+         {exact:.4} m/s: {:+.1} / {:+.1} %",
+        mean(&coarse),
+        mean(&fine),
+        100.0 * ec,
+        100.0 * ef
+    );
+    assert!(
+        ec.abs() < 0.10,
+        "dp = 0.005: ū {:+.1} % of Bagnold's",
+        100.0 * ec
+    );
+    assert!(
+        ef.abs() < 0.06,
+        "dp = 0.0025: ū {:+.1} % of Bagnold's",
+        100.0 * ef
+    );
+    assert!(ef.abs() < ec.abs(), "the error does not fall with dp");
+    for &(y, u) in bands.iter().skip(1) {
+        let e = u / bagnold_velocity(y) - 1.0;
+        eprintln!(
+            "  y = {y:.4} m: u {u:.4} m/s, {:+.1} % of Bagnold's",
+            100.0 * e
+        );
+        assert!(
+            e.abs() < 0.08,
+            "dp = 0.0025, y = {y:.4} m: {:+.1} %",
+            100.0 * e
+        );
+    }
+    let (half, end) = (control[0], control[control.len() - 1]);
+    eprintln!("without μ(I): ū {half:.3} m/s at 0.5 s, {end:.3} m/s at 1 s");
+    assert!(
+        end > 2.0 * exact && end > 1.5 * half,
+        "without μ(I) the layer should accelerate past Bagnold's ū: {half:.3} → {end:.3} m/s"
+    );
+}

@@ -22,6 +22,23 @@ fn stress_invariants(s: array<f32, 6>) -> vec2<f32> {
     return vec2<f32>(i1, sqrt(max(j2, 0.0)));
 }
 
+// The Drucker–Prager α_φ of one update: the material's, or with μ(I) that of
+// μ = μs + (μ2 − μs) I/(I0 + I), I = γ̇ d √ρ_g/√P. Twin: physics::inertial_alpha_phi (why,
+// there).
+fn inertial_alpha_phi(m: SoilMaterial, e: array<f32, 6>, i1: f32) -> f32 {
+    let pressure = -i1 / 3.0;
+    if m.inertial_scale <= 0.0 || pressure <= 0.0 { return m.alpha_phi; }
+    let mean = (e[0] + e[1] + e[2]) / 3.0;
+    let dx = e[0] - mean;
+    let dy = e[1] - mean;
+    let dz = e[2] - mean;
+    let dd = dx * dx + dy * dy + dz * dz + 2.0 * (e[3] * e[3] + e[4] * e[4] + e[5] * e[5]);
+    let shear_rate = sqrt(2.0 * dd);
+    let inertial = shear_rate * m.inertial_scale / sqrt(pressure);
+    let mu = m.mu_s + (m.mu_2 - m.mu_s) * inertial / (m.inertial_i0 + inertial);
+    return mu / sqrt(9.0 + 12.0 * mu * mu);
+}
+
 fn soil_stress_update(m: SoilMaterial, s: array<f32, 6>, e: array<f32, 6>, spin: vec3<f32>, dt: f32) -> StressUpdate {
     let tr = e[0] + e[1] + e[2];
     let sg = mat3x3<f32>(vec3<f32>(s[0], s[3], s[5]), vec3<f32>(s[3], s[1], s[4]), vec3<f32>(s[5], s[4], s[2]));
@@ -58,9 +75,11 @@ fn soil_stress_update(m: SoilMaterial, s: array<f32, 6>, e: array<f32, 6>, spin:
     let inv = stress_invariants(t);
     var i1 = inv.x;
     let sj2 = inv.y;
+    // The friction of this update: the material's, or μ(I)'s at this strain rate.
+    let alpha_phi = inertial_alpha_phi(m, e, i1);
     var apex = 3.4e38;
-    if m.alpha_phi > 0.0 { apex = m.k_c / m.alpha_phi; }
-    let separated = m.alpha_phi > 0.0 && i1 > apex;
+    if alpha_phi > 0.0 { apex = m.k_c / alpha_phi; }
+    let separated = alpha_phi > 0.0 && i1 > apex;
     if separated {
         let shift = (i1 - apex) / 3.0;
         t[0] = t[0] - shift;
@@ -68,17 +87,17 @@ fn soil_stress_update(m: SoilMaterial, s: array<f32, 6>, e: array<f32, 6>, spin:
         t[2] = t[2] - shift;
         i1 = apex;
     }
-    let f = m.alpha_phi * i1 + sj2 - m.k_c;
+    let f = alpha_phi * i1 + sj2 - m.k_c;
     if f <= 0.0 {
         return StressUpdate(t, 0.0, select(0u, 1u, separated));
     }
-    let dl = f / (m.shear + 9.0 * m.bulk * m.alpha_phi * m.alpha_psi);
+    let dl = f / (m.shear + 9.0 * m.bulk * alpha_phi * m.alpha_psi);
     var sj2_new = sj2 - m.shear * dl;
     var i1_new = i1 - 9.0 * m.bulk * m.alpha_psi * dl;
     var dl_used = dl;
-    if sj2_new <= 0.0 || m.alpha_phi * i1_new + sj2_new - m.k_c > 1e-6 * (abs(m.k_c) + abs(i1_new)) {
+    if sj2_new <= 0.0 || alpha_phi * i1_new + sj2_new - m.k_c > 1e-6 * (abs(m.k_c) + abs(i1_new)) {
         sj2_new = 0.0;
-        if m.alpha_phi > 0.0 { i1_new = apex; }
+        if alpha_phi > 0.0 { i1_new = apex; }
         dl_used = sj2 / m.shear;
     }
     let mean_old = i1 / 3.0;

@@ -10,6 +10,10 @@ struct SoilMaterial {
     damping: f32,           // ζ [1/s]
     grain_density: f32,     // ρ_g [kg/m³] (0: dry)
     conductivity: f32,      // k [m/s] (0: impermeable)
+    mu_s: f32,              // μ(I): μs [-]
+    mu_2: f32,              // μ(I): μ2 [-]
+    inertial_i0: f32,       // μ(I): I0 [-]
+    inertial_scale: f32,    // μ(I): d √ρ_g (0: rate-independent)
     pad0: u32,
     pad1: u32,
 }

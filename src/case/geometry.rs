@@ -53,6 +53,20 @@ pub struct SoilModel {
     pub conductivity: Option<f64>,
     /// The skeleton is held in place.
     pub fixed: bool,
+    /// The μ(I) rheology's constants, when tan φ depends on the shear rate.
+    pub inertial: Option<InertialFriction>,
+}
+
+/// The μ(I) friction law (GDR MiDi 2004; Jop, Forterre & Pouliquen 2006): tan φ becomes
+/// μ(I) = μs + (μ2 − μs)/(I0/I + 1) at the inertial number I = γ̇ d/√(P/ρ_g).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InertialFriction {
+    /// μ2 = tan φ at I → ∞ [-].
+    pub mu_2: f64,
+    /// I0 [-].
+    pub i0: f64,
+    /// d [m].
+    pub grain_diameter: f64,
 }
 
 impl SoilModel {
@@ -717,6 +731,11 @@ fn scene_materials(case: &CaseFile) -> (Vec<MaterialModel>, BTreeMap<String, u32
                 porosity: super::soil_porosity(m),
                 conductivity: m.hydraulic_conductivity,
                 fixed: m.fixed,
+                inertial: m.tan_friction_limit.map(|mu_2| InertialFriction {
+                    mu_2,
+                    i0: m.inertial_number_i0.expect("validated"),
+                    grain_diameter: m.grain_diameter.expect("validated"),
+                }),
             };
             let last = materials.last_mut().unwrap();
             last.sound_speed = sm.p_wave_speed(m.density);

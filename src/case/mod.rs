@@ -246,6 +246,63 @@ fn validated_friction_angle(
     Ok(phi_deg)
 }
 
+/// The μ(I) keys of a soil: all three or none, on a plastic soil, μ2 > tan φ, I0 and d > 0.
+fn validate_inertial_friction(
+    f: &Path,
+    k: &dyn Fn(&str) -> String,
+    m: &Material,
+    phi_deg: f64,
+) -> Result<(), CaseError> {
+    let given = [
+        ("tan_friction_limit", m.tan_friction_limit),
+        ("inertial_number_i0", m.inertial_number_i0),
+        ("grain_diameter", m.grain_diameter),
+    ];
+    if given.iter().all(|g| g.1.is_none()) {
+        return Ok(());
+    }
+    if let Some((missing, _)) = given.iter().find(|g| g.1.is_none()) {
+        return Err(CaseError::new(
+            f,
+            k(missing),
+            "the μ(I) friction needs tan_friction_limit, inertial_number_i0 and grain_diameter \
+             together",
+        ));
+    }
+    if m.elastic {
+        return Err(CaseError::new(
+            f,
+            k("tan_friction_limit"),
+            "an elastic soil has no friction for μ(I) to raise (remove elastic = true)",
+        ));
+    }
+    let mu_s = phi_deg.to_radians().tan();
+    let mu_2 = m.tan_friction_limit.unwrap();
+    if !(mu_2.is_finite() && mu_2 > mu_s) {
+        return Err(CaseError::new(
+            f,
+            k("tan_friction_limit"),
+            format!("must be a finite number > tan φ = {mu_s:.6}, got {mu_2}"),
+        ));
+    }
+    for key in ["inertial_number_i0", "grain_diameter"] {
+        let v = if key == "grain_diameter" {
+            m.grain_diameter.unwrap()
+        } else {
+            m.inertial_number_i0.unwrap()
+        };
+        if !(v.is_finite() && v > 0.0) {
+            let unit = if key == "grain_diameter" { " [m]" } else { "" };
+            return Err(CaseError::new(
+                f,
+                k(key),
+                format!("must be a finite number > 0{unit}, got {v}"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A soil's strength beyond φ: cohesion, dilatancy, the artificial stress, damping.
 fn validate_soil_strength(
     f: &Path,
@@ -253,6 +310,7 @@ fn validate_soil_strength(
     m: &Material,
     phi_deg: f64,
 ) -> Result<(), CaseError> {
+    validate_inertial_friction(f, k, m, phi_deg)?;
     if !(m.cohesion >= 0.0 && m.cohesion.is_finite()) {
         return Err(CaseError::new(
             f,
@@ -883,6 +941,9 @@ fn validate_materials(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 ("cohesion", m.cohesion != 0.0),
                 ("dilatancy_angle", m.dilatancy_angle != 0.0),
                 ("elastic", m.elastic),
+                ("tan_friction_limit", m.tan_friction_limit.is_some()),
+                ("inertial_number_i0", m.inertial_number_i0.is_some()),
+                ("grain_diameter", m.grain_diameter.is_some()),
                 ("damping", m.damping != 0.0),
                 ("porosity", m.porosity.is_some()),
                 ("void_ratio", m.void_ratio.is_some()),

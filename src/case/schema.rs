@@ -287,6 +287,19 @@ pub struct Material {
     /// Soil: dilatancy angle ψ [degrees], in [0, φ]. Default 0 (no plastic volume change).
     #[serde(default)]
     pub dilatancy_angle: f64,
+    /// Soil: tan of the friction angle at a large inertial number, μ2 [-]: with it the soil's
+    /// tan φ follows the μ(I) rheology (GDR MiDi 2004; Jop, Forterre & Pouliquen 2006),
+    /// μ(I) = μs + (μ2 − μs)/(I0/I + 1), μs = tan φ, I = γ̇ d/√(P/ρ_g). Give it with
+    /// `inertial_number_i0` and `grain_diameter`; > tan φ. Default: none (a rate-independent
+    /// friction).
+    #[serde(default)]
+    pub tan_friction_limit: Option<f64>,
+    /// Soil, μ(I): the inertial number I0 [-] at which tan φ lies halfway from μs to μ2; > 0.
+    #[serde(default)]
+    pub inertial_number_i0: Option<f64>,
+    /// Soil, μ(I): the grain diameter d [m]; > 0.
+    #[serde(default)]
+    pub grain_diameter: Option<f64>,
     /// Soil: elastic only (no plastic return). Default false.
     #[serde(default)]
     pub elastic: bool,

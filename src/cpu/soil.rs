@@ -29,7 +29,8 @@ pub struct StressUpdate<R> {
 /// One step of the stress: the Jaumann rate
 /// σ̇ = 2G(ε̇ − ⅓ tr ε̇ I) + K tr ε̇ I + ω·σ − σ·ω (ω_ij = ½(∂v_i/∂x_j − ∂v_j/∂x_i), given as
 /// [ω_xy, ω_yz, ω_zx]), an explicit trial σ* = σ + dt σ̇, then — unless elastic — the tension
-/// cut-off (I₁ beyond the apex k_c/α_φ is moved back to it) and the Drucker–Prager return.
+/// cut-off (I₁ beyond the apex k_c/α_φ is moved back to it) and the Drucker–Prager return,
+/// with α_φ from [`crate::physics::inertial_alpha_phi`] (the material's, or μ(I)'s).
 /// The return is exact for this linear cone: with the potential g = α_ψ I₁ + √J₂,
 /// Δλ = f*/(G + 9 K α_φ α_ψ), √J₂ ← √J₂* − G Δλ, I₁ ← I₁* − 9 K α_ψ Δλ; when √J₂ would turn
 /// negative the stress returns to the apex.
@@ -80,13 +81,15 @@ pub fn soil_stress_update<R: Real>(
         };
     }
     let (mut i1, sj2) = stress_invariants(&t);
-    let apex = if m.alpha_phi > R::zero() {
-        m.k_c / m.alpha_phi
+    // The friction of this update: the material's, or μ(I)'s at this strain rate.
+    let alpha_phi = crate::physics::inertial_alpha_phi(m, e, i1);
+    let apex = if alpha_phi > R::zero() {
+        m.k_c / alpha_phi
     } else {
         l(f64::MAX)
     };
     // Tension cut-off: no mean stress beyond the apex.
-    let separated = m.alpha_phi > R::zero() && i1 > apex;
+    let separated = alpha_phi > R::zero() && i1 > apex;
     if separated {
         let shift = (i1 - apex) / three;
         t[0] = t[0] - shift;
@@ -94,7 +97,7 @@ pub fn soil_stress_update<R: Real>(
         t[2] = t[2] - shift;
         i1 = apex;
     }
-    let f = m.alpha_phi * i1 + sj2 - m.k_c;
+    let f = alpha_phi * i1 + sj2 - m.k_c;
     if f <= R::zero() {
         return StressUpdate {
             stress: t,
@@ -102,16 +105,16 @@ pub fn soil_stress_update<R: Real>(
             separated,
         };
     }
-    let dl = f / (m.shear + l(9.0) * m.bulk * m.alpha_phi * m.alpha_psi);
+    let dl = f / (m.shear + l(9.0) * m.bulk * alpha_phi * m.alpha_psi);
     let mut sj2_new = sj2 - m.shear * dl;
     let mut i1_new = i1 - l(9.0) * m.bulk * m.alpha_psi * dl;
     let mut dl_used = dl;
     if sj2_new <= R::zero()
-        || m.alpha_phi * i1_new + sj2_new - m.k_c > l(1e-6) * (m.k_c.abs() + i1_new.abs())
+        || alpha_phi * i1_new + sj2_new - m.k_c > l(1e-6) * (m.k_c.abs() + i1_new.abs())
     {
         // Past the apex: return to it (cohesionless: zero stress).
         sj2_new = R::zero();
-        if m.alpha_phi > R::zero() {
+        if alpha_phi > R::zero() {
             i1_new = apex;
         }
         dl_used = sj2 / m.shear;

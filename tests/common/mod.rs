@@ -195,6 +195,7 @@ pub const SMALL_CASES: &[SmallCase] = &[
     ),
     ("dupuit_dam_2d.toml", &[], 0.01),
     ("falling_head_2d.toml", &[], 0.01),
+    ("granular_incline_2d.toml", &[], 0.01),
     ("hydrostatic_2d.toml", &[COARSE], 0.01),
     ("infiltration_2d.toml", &[], 0.01),
     ("infiltration_air_2d.toml", &[], 0.002),
