@@ -925,3 +925,38 @@ fn a_granular_layer_flows_down_an_incline_with_bagnolds_profile_cpu_two_resoluti
         "without μ(I) the layer should accelerate past Bagnold's ū: {half:.3} → {end:.3} m/s"
     );
 }
+
+/// μ(I) in the seed's stiff soil: the granular incline at E = 100 MPa (a step 30× shorter)
+/// flows for 0.1 s without breaking down, its mean velocity between rest and a frictionless
+/// slide's g sin θ t. Measured (cpu-f32): 0.032 m/s at 0.1 s against 0.053 m/s at E = 0.1 MPa:
+/// the artificial viscosity grows with c_p ∝ √E (docs/PHYSICS.md).
+#[test]
+fn a_stiff_granular_layer_flows_on_its_incline_without_breaking_down_cpu() {
+    let scene = common::case_with(
+        "granular_incline_2d.toml",
+        &[
+            ("young_modulus = 1e5 ", "young_modulus = 1e8 "),
+            ("end_time = 1.5 ", "end_time = 0.1 "),
+        ],
+    );
+    let out = common::tmp_dir("incline-stiff");
+    let s = run(
+        &scene,
+        &mut CpuEngine::<f32>::new(&scene),
+        &common::quiet(&out),
+    )
+    .expect("the stiff layer breaks down");
+    let soil: Vec<usize> = (0..scene.n())
+        .filter(|&i| s.last.phase[i] == PHASE_SOIL)
+        .collect();
+    let mean = soil.iter().map(|&i| s.last.v[i][0] as f64).sum::<f64>() / soil.len() as f64;
+    let frictionless = 3.898099 * 0.1;
+    eprintln!(
+        "stiff incline: ū {mean:.4} m/s at 0.1 s (frictionless {frictionless:.3}), {} steps",
+        s.steps
+    );
+    assert!(
+        mean > 0.01 && mean < frictionless,
+        "ū {mean:.4} m/s at 0.1 s"
+    );
+}
