@@ -180,6 +180,9 @@ pub enum Effect {
     /// held: a fixed material, a stage with `skeleton = "held"`).
     SoilDeformation,
     SoilPlasticity,
+    /// The friction follows μ(I), rising with the inertial number (`tan_friction_limit`,
+    /// `inertial_number_i0`, `grain_diameter`; `physics::inertial_alpha_phi`).
+    InertialFriction,
     ArtificialStress,
     SettlingDamping,
     Air,
@@ -204,6 +207,7 @@ impl Effect {
             Effect::Soil => "soil",
             Effect::SoilDeformation => "soil_deformation",
             Effect::SoilPlasticity => "soil_plasticity",
+            Effect::InertialFriction => "inertial_friction",
             Effect::ArtificialStress => "artificial_stress",
             Effect::SettlingDamping => "settling_damping",
             Effect::Air => "air",
@@ -254,6 +258,12 @@ pub fn effects(scene: &Scene) -> Vec<Effect> {
         }
         if soils.iter().any(|m| !m.elastic_only) {
             e.push(Effect::SoilPlasticity);
+        }
+        if soils
+            .iter()
+            .any(|m| !m.elastic_only && m.inertial.is_some())
+        {
+            e.push(Effect::InertialFriction);
         }
         if soils.iter().any(|m| m.artificial_stress > 0.0) {
             e.push(Effect::ArtificialStress);

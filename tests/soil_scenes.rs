@@ -829,6 +829,11 @@ fn incline_flow(
     }
     all.extend_from_slice(edits);
     let scene = common::case_with("granular_incline_2d.toml", &all);
+    assert_eq!(
+        sanso::effects::has(&scene, sanso::effects::Effect::InertialFriction),
+        edits.is_empty(),
+        "μ(I) is listed where the case gives its keys, and only there"
+    );
     let tag = format!("incline-{dp}-{}", edits.len());
     let out = common::tmp_dir(&tag);
     let s = common::run_on("cpu-f32", &scene, &out).expect("the CPU engine always runs");
