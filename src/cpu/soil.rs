@@ -764,4 +764,40 @@ mod tests {
             assert!(eps_p > 0.01, "plastic strain {eps_p}");
         }
     }
+
+    #[test]
+    fn simple_shear_saturates_at_the_mu_of_its_inertial_number() {
+        // The same shear with μ(I): √J₂ saturates at −α(μ(I)) I₁ with I = γ̇ d √ρ_g/√P, for
+        // shear rates from quasi-static to I ≫ I0, and at the static strength without μ(I).
+        let (mu_s, mu_2, i0, d, rho_g) = (0.38, 0.64, 0.279, 1e-3, 2650.0);
+        let pressure = 1e4;
+        for gamma in [0.0, 10.0, 100.0, 1000.0, 1e4] {
+            let mut m = SoilParams::<f64>::new(100e6, 0.3, mu_s, 0.0, 0.0, false);
+            m.mu_2 = mu_2;
+            m.inertial_i0 = i0;
+            m.inertial_scale = d * f64::sqrt(rho_g);
+            let mut s = [-pressure, -pressure, -pressure, 0.0, 0.0, 0.0];
+            // Simple shear: ε̇_xy = γ̇/2; as many steps as it takes to pass the elastic range.
+            let dt = if gamma > 0.0 { 0.02 / gamma } else { 1.0 };
+            let rate = [0.0, 0.0, 0.0, 0.5 * gamma, 0.0, 0.0];
+            for _ in 0..200 {
+                s = soil_stress_update(&m, &s, &rate, &[0.0; 3], dt).stress;
+            }
+            let (i1, sj2) = stress_invariants(&s);
+            let inertial = gamma * d / (pressure / rho_g).sqrt();
+            let mu = mu_s + (mu_2 - mu_s) * inertial / (i0 + inertial);
+            let strength = -i1 * mu / (9.0 + 12.0 * mu * mu).sqrt();
+            if gamma == 0.0 {
+                assert_eq!(sj2, 0.0, "at rest the stress stays isotropic");
+                continue;
+            }
+            assert!(
+                (sj2 - strength).abs() < 1e-9 * strength,
+                "γ̇ = {gamma}/s, I = {inertial:.4}: √J2 = {sj2}, μ(I)'s strength {strength}"
+            );
+            // The rate-independent soil saturates at μs's strength, below.
+            let static_strength = -i1 * m.alpha_phi;
+            assert!(strength > static_strength, "γ̇ = {gamma}/s");
+        }
+    }
 }
