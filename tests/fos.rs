@@ -496,3 +496,27 @@ fn the_criterion_follows_a_layer_across_the_seam_and_the_strength_is_divided() {
         m.dilatancy_angle
     );
 }
+
+/// Strength reduction of a μ(I) soil divides its whole friction law by F: tan φ (μs) and μ2
+/// alike, so μ(I)/F holds at every inertial number and μ2 stays above μs.
+#[test]
+fn strength_reduction_divides_the_mu_of_i_law_with_tan_phi() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/granular_incline_2d.toml");
+    let case = sanso::case::parse_case(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+    let reduced = sanso::fos::reduce_strength(&case, 2.0);
+    let (a, b) = (&case.materials["beads"], &reduced.materials["beads"]);
+    let mu_s = |m: &sanso::case::Material| sanso::case::soil_friction_angle(m).tan();
+    assert!(
+        (mu_s(b) - mu_s(a) / 2.0).abs() < 1e-12,
+        "tan φ {} → {}",
+        mu_s(a),
+        mu_s(b)
+    );
+    let (m2a, m2b) = (a.tan_friction_limit.unwrap(), b.tan_friction_limit.unwrap());
+    assert!((m2b - m2a / 2.0).abs() < 1e-12, "μ2 {m2a} → {m2b}");
+    assert_eq!(a.inertial_number_i0, b.inertial_number_i0);
+    assert_eq!(a.grain_diameter, b.grain_diameter);
+    // The reduced case is still a valid one (μ2 > tan φ).
+    let text = toml::to_string(&reduced).unwrap();
+    sanso::case::parse_case(&text, &path).expect("the reduced case validates");
+}

@@ -796,8 +796,8 @@ fn stiff_soil_is_stable_for_a_hundred_thousand_steps() {
     check(&scene, &s, "cpu-f32", 1e5);
 }
 
-/// Bagnold's profile of `cases/granular_incline_2d.toml` (see its comment): the surface speed
-/// u(H) of u(y) = (2/3)(I_θ/d)√(g cos θ)[H^{3/2} − (H − y)^{3/2}] [m/s].
+/// Bagnold's profile of `cases/granular_incline_2d.toml` (see its comment): the velocity
+/// u(y) = (2/3)(I_θ/d)√(g cos θ)[H^{3/2} − (H − y)^{3/2}] [m/s] at the height y [m].
 fn bagnold_velocity(y: f64) -> f64 {
     let (h, d, g_cos) = (0.05f64, 0.02f64, 9.002273f64);
     let (mu_s, mu_2, i0, mu_theta) = (0.381863f64, 0.643468f64, 0.279f64, 0.5f64);
@@ -819,7 +819,7 @@ fn incline_flow(
     let end = format!("end_time = {until} ");
     let mut all = vec![
         ("spacing = 0.005 ", spacing.as_str()),
-        ("end_time = 1.5 ", end.as_str()),
+        ("end_time = 5.0 ", end.as_str()),
     ];
     if dp < 0.005 {
         all.extend([
@@ -867,10 +867,12 @@ fn incline_flow(
 /// with Bagnold's profile (`cases/granular_incline_2d.toml`; the exact solution in its
 /// comment). The layer's mean velocity over 2.5–3 s lies within 10 % of Bagnold's
 /// ū = (3/5) u(H) at dp = 0.005 and within 6 % at 0.0025, the error falling, and each band
-/// above the base within 8 % at 0.0025. Measured (cpu-f32): −6.9 % and −3.8 %, the bands
-/// −1.0 … −4.3 %; the plateau the flow reaches by 4–5 s lies at −4.4 % and −3.2 % (8 s runs), of
-/// which the artificial viscosity (α = 0.1) is most: at α = 0.02 the coarse layer reads
-/// −1.2 % at 4 s (cpu-f64). The control: without μ(I) (tan φ = μs at every rate, below
+/// above the base within 8 % at 0.0025 (the lowest band, beside the no-slip base's ghosts, is
+/// left out). Measured (cpu-f32): −6.9 % and −3.8 %, the bands −1.0 … −4.3 %. These include the
+/// last of the approach from rest: the plateau the flow reaches by 4–5 s lies at −4.4 % and
+/// −3.2 % (8 s runs), so the error falls with dp there too; most of it is the artificial
+/// viscosity (α = 0.1): at α = 0.02 the coarse layer holds −2.5 % (cpu-f32; −1.2 % at 4 s on
+/// cpu-f64). The control: without μ(I) (tan φ = μs at every rate, below
 /// tan θ) the layer has no steady state and accelerates, past twice Bagnold's ū within 1 s.
 #[test]
 fn a_granular_layer_flows_down_an_incline_with_bagnolds_profile_cpu_two_resolutions() {
@@ -941,7 +943,7 @@ fn a_stiff_granular_layer_flows_on_its_incline_without_breaking_down_cpu() {
         "granular_incline_2d.toml",
         &[
             ("young_modulus = 1e5 ", "young_modulus = 1e8 "),
-            ("end_time = 1.5 ", "end_time = 0.1 "),
+            ("end_time = 5.0 ", "end_time = 0.1 "),
         ],
     );
     let out = common::tmp_dir("incline-stiff");

@@ -767,19 +767,30 @@ mod tests {
 
     #[test]
     fn simple_shear_saturates_at_the_mu_of_its_inertial_number() {
-        // The same shear with μ(I): √J₂ saturates at −α(μ(I)) I₁ with I = γ̇ d √ρ_g/√P, for
-        // shear rates from quasi-static to I ≫ I0, and at the static strength without μ(I).
+        // Shear with μ(I): √J₂ saturates at −α(μ(I)) I₁ with I = γ̇ d √ρ_g/√P, for shear rates
+        // from quasi-static to I ≫ I0, above the static strength.
         let (mu_s, mu_2, i0, d, rho_g) = (0.38, 0.64, 0.279, 1e-3, 2650.0);
         let pressure = 1e4;
-        for gamma in [0.0, 10.0, 100.0, 1000.0, 1e4] {
+        // x–y shear, y–z shear (3-D) and pure shear: each of shear rate γ̇ = √(2 D′:D′).
+        let rates = |g: f64| {
+            [
+                [0.0, 0.0, 0.0, 0.5 * g, 0.0, 0.0],
+                [0.0, 0.0, 0.0, 0.0, 0.5 * g, 0.0],
+                [0.5 * g, -0.5 * g, 0.0, 0.0, 0.0, 0.0],
+            ]
+        };
+        for (gamma, form) in [0.0, 10.0, 100.0, 1000.0, 1e4]
+            .into_iter()
+            .flat_map(|g| (0..3).map(move |k| (g, k)))
+        {
             let mut m = SoilParams::<f64>::new(100e6, 0.3, mu_s, 0.0, 0.0, false);
             m.mu_2 = mu_2;
             m.inertial_i0 = i0;
             m.inertial_scale = d * f64::sqrt(rho_g);
             let mut s = [-pressure, -pressure, -pressure, 0.0, 0.0, 0.0];
-            // Simple shear: ε̇_xy = γ̇/2; as many steps as it takes to pass the elastic range.
+            // As many steps as it takes to pass the elastic range.
             let dt = if gamma > 0.0 { 0.02 / gamma } else { 1.0 };
-            let rate = [0.0, 0.0, 0.0, 0.5 * gamma, 0.0, 0.0];
+            let rate = rates(gamma)[form];
             for _ in 0..200 {
                 s = soil_stress_update(&m, &s, &rate, &[0.0; 3], dt).stress;
             }
@@ -793,7 +804,8 @@ mod tests {
             }
             assert!(
                 (sj2 - strength).abs() < 1e-9 * strength,
-                "γ̇ = {gamma}/s, I = {inertial:.4}: √J2 = {sj2}, μ(I)'s strength {strength}"
+                "form {form}, γ̇ = {gamma}/s, I = {inertial:.4}: √J2 = {sj2}, μ(I)'s strength \
+                 {strength}"
             );
             // The rate-independent soil saturates at μs's strength, below.
             let static_strength = -i1 * m.alpha_phi;
