@@ -285,14 +285,11 @@ fn validate_inertial_friction(
             format!("must be a finite number > tan φ = {mu_s:.6}, got {mu_2}"),
         ));
     }
-    for key in ["inertial_number_i0", "grain_diameter"] {
-        let v = if key == "grain_diameter" {
-            m.grain_diameter.unwrap()
-        } else {
-            m.inertial_number_i0.unwrap()
-        };
+    for (key, v, unit) in [
+        ("inertial_number_i0", m.inertial_number_i0.unwrap(), ""),
+        ("grain_diameter", m.grain_diameter.unwrap(), " [m]"),
+    ] {
         if !(v.is_finite() && v > 0.0) {
-            let unit = if key == "grain_diameter" { " [m]" } else { "" };
             return Err(CaseError::new(
                 f,
                 k(key),
@@ -303,7 +300,7 @@ fn validate_inertial_friction(
     Ok(())
 }
 
-/// A soil's strength beyond φ: cohesion, dilatancy, the artificial stress, damping.
+/// A soil's strength beyond φ: μ(I), cohesion, dilatancy, the artificial stress, damping.
 fn validate_soil_strength(
     f: &Path,
     k: &dyn Fn(&str) -> String,
