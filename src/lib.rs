@@ -24,6 +24,7 @@ pub mod output;
 pub mod physics;
 pub mod reservoir;
 pub mod roofline;
+pub mod seepage;
 pub mod sim;
 pub mod stages;
 pub mod study;

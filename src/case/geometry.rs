@@ -1061,7 +1061,12 @@ fn check_lattice_size(
 }
 
 /// A body's bounding box [lo, hi) in the domain's axes.
-fn body_bounds(b: &Body, dim: usize, dmin: &[f64], dmax: &[f64]) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn body_bounds(
+    b: &Body,
+    dim: usize,
+    dmin: &[f64],
+    dmax: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
     if let Some(bx) = &b.box_shape {
         return (bx.min.clone(), bx.max.clone());
     }
@@ -1087,7 +1092,7 @@ fn body_bounds(b: &Body, dim: usize, dmin: &[f64], dmax: &[f64]) -> (Vec<f64>, V
 }
 
 /// Whether the site at `x` (inside the body's bounds [lo, hi)) lies in the body's shape.
-fn body_contains(b: &Body, x: &[f64], lo: &[f64], hi: &[f64]) -> bool {
+pub(crate) fn body_contains(b: &Body, x: &[f64], lo: &[f64], hi: &[f64]) -> bool {
     let dim = x.len();
     (0..dim).all(|a| x[a] >= lo[a] && x[a] < hi[a])
         && match &b.polygon {

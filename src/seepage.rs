@@ -1,0 +1,552 @@
+//! Steady seepage through a 2-D section, solved on a grid of square cells: the groundwater-flow
+//! phase that geotechnical practice computes before a deformation or stability analysis (a
+//! finite-element code's "steady-state groundwater flow"), here for the start of an SPH run and
+//! for the limit-equilibrium factor of safety of a slope under seepage.
+//!
+//! The model is the one the SPH pore water reaches at rest: Darcy's law q = −k k_r ∇H for the
+//! total head H = z + p/(ρ_w g), and ∇·q = 0 in the soil. The phreatic surface is where p = 0;
+//! above it the pores are drained. A cell's relative conductivity k_r is the share of its height
+//! that lies below the phreatic surface, k_r = clamp(1/2 + ψ/Δ, ε, 1), with ψ = H − z the
+//! pressure head at its centre and Δ the cell's size: a cell that the surface crosses conducts
+//! by its saturated part, so the transmissivity of a column is that of its saturated thickness
+//! to second order in Δ, and the drained zone keeps a conductivity ε k (ε = 1e-4) that keeps
+//! the system regular without carrying flow.
+//!
+//! Boundaries, face by face: a face on ponded water (a river, a tailwater) holds H at the
+//! water's level; a face open to air is a seepage face, where water leaves at p = 0 (H = z of
+//! the face) and none enters; walls and the floor carry no flow. The fluxes are two-point
+//! differences between cell centres (finite volumes), the conductivity between two soils their
+//! harmonic mean, k_r the two cells' mean. Which seepage faces discharge, and k_r, follow the
+//! heads: a Picard iteration, each step a conjugate-gradient solve, until the heads move less
+//! than a ten-millionth of the head range.
+//!
+//! Exact checks (tests/seepage.rs): Charny's discharge of a rectangular dam,
+//! q = k (h1² − h2²)/(2L), with its seepage face; and, the heads being free of k's magnitude,
+//! a discharge proportional to k.
+
+use crate::case::geometry::{body_bounds, body_contains};
+use crate::case::{CaseError, CaseFile, PhaseName};
+use std::path::Path;
+
+/// The relative conductivity of a drained cell [-].
+pub const DRAINED_CONDUCTIVITY: f64 = 1e-4;
+
+/// What a cell of the grid is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SeepageCell {
+    /// Soil of hydraulic conductivity k [m/s].
+    Soil { k: f64 },
+    /// Ponded water whose surface is at `head` [m]; `source` numbers the water body (0: the
+    /// reservoir, 1…: the drains in their order).
+    Ponded { head: f64, source: usize },
+    /// Open to air: a soil face beside it is a seepage face.
+    Air,
+    /// No flow across.
+    Wall,
+}
+
+/// A regular grid of square cells over a vertical section (x, z).
+#[derive(Clone, Debug)]
+pub struct SeepageGrid {
+    /// The lower left corner of cell (0, 0) [m].
+    pub origin: [f64; 2],
+    /// The cells' size Δ [m].
+    pub cell: f64,
+    pub nx: usize,
+    pub nz: usize,
+    /// Cell (i, j) at i + j nx.
+    pub cells: Vec<SeepageCell>,
+    /// Beyond the grid's x-, x+, z- and z+ edges.
+    pub edges: [SeepageCell; 4],
+}
+
+/// Heads and discharges of the steady state.
+#[derive(Clone, Debug)]
+pub struct SeepageSolution {
+    /// Total head H of each soil cell [m]; NaN elsewhere.
+    pub head: Vec<f64>,
+    /// Per water body (the `source` of its cells): the discharge entering the soil from it
+    /// [m²/s, per unit width].
+    pub inflow: Vec<f64>,
+    /// Per water body: the discharge leaving the soil into it [m²/s].
+    pub outflow: Vec<f64>,
+    /// The discharge leaving through seepage faces, into air [m²/s].
+    pub seepage_face: f64,
+    /// Picard iterations taken.
+    pub iterations: usize,
+}
+
+impl SeepageGrid {
+    pub fn index(&self, i: usize, j: usize) -> usize {
+        i + j * self.nx
+    }
+
+    /// The centre of cell (i, j) [m].
+    pub fn centre(&self, i: usize, j: usize) -> [f64; 2] {
+        [
+            self.origin[0] + (i as f64 + 0.5) * self.cell,
+            self.origin[1] + (j as f64 + 0.5) * self.cell,
+        ]
+    }
+
+    /// The cell across face `f` (0: x−, 1: x+, 2: z−, 3: z+) of cell (i, j).
+    fn across(&self, i: usize, j: usize, f: usize) -> (SeepageCell, Option<usize>) {
+        let (di, dj) = [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)][f];
+        let (a, b) = (i as i64 + di, j as i64 + dj);
+        if a < 0 || b < 0 || a >= self.nx as i64 || b >= self.nz as i64 {
+            return (self.edges[f], None);
+        }
+        let c = self.index(a as usize, b as usize);
+        (self.cells[c], Some(c))
+    }
+
+    /// The grid of a case's 2-D section at cell size `cell`: soil where a soil body with a
+    /// hydraulic conductivity holds the cell's centre (the last such body), ponded water below
+    /// the reservoir's and the drains' levels at `t` [s] (or, for the reservoir, `river_level`)
+    /// wherever that water reaches from its zone without crossing soil or a wall, air elsewhere.
+    /// The domain's walled faces are walls; its open faces are air.
+    pub fn from_case(
+        case: &CaseFile,
+        file: &Path,
+        cell: f64,
+        river_level: Option<f64>,
+    ) -> Result<SeepageGrid, CaseError> {
+        if case.simulation.dim != 2 {
+            return Err(CaseError::new(
+                file,
+                "simulation.dim",
+                "steady seepage is solved on 2-D sections only",
+            ));
+        }
+        if !case.domain.periodic.is_empty() {
+            return Err(CaseError::new(
+                file,
+                "domain.periodic",
+                "steady seepage needs a closed section: periodic axes are not supported",
+            ));
+        }
+        if !(cell > 0.0) {
+            return Err(CaseError::new(file, "(cell)", "the cell size must be > 0"));
+        }
+        let (dmin, dmax) = (&case.domain.min, &case.domain.max);
+        let nx = ((dmax[0] - dmin[0]) / cell).round() as usize;
+        let nz = ((dmax[1] - dmin[1]) / cell).round() as usize;
+        if nx < 2 || nz < 2 || nx * nz > 20_000_000 {
+            return Err(CaseError::new(
+                file,
+                "(cell)",
+                format!("the cell size gives a {nx} × {nz} grid: choose one with 2 … 2e7 cells"),
+            ));
+        }
+        let mut grid = SeepageGrid {
+            origin: [dmin[0], dmin[1]],
+            cell,
+            nx,
+            nz,
+            cells: vec![SeepageCell::Air; nx * nz],
+            edges: [SeepageCell::Air; 4],
+        };
+        for (f, name) in ["x-", "x+", "y-", "y+"].iter().enumerate() {
+            if case.domain.walls.iter().any(|w| w == name) {
+                grid.edges[f] = SeepageCell::Wall;
+            }
+        }
+        let mut any_soil = false;
+        for b in &case.bodies {
+            let m = &case.materials[&b.material];
+            if m.phase != PhaseName::Soil {
+                continue;
+            }
+            let Some(k) = m.hydraulic_conductivity else {
+                continue;
+            };
+            let (lo, hi) = body_bounds(b, 2, dmin, dmax);
+            for j in 0..nz {
+                for i in 0..nx {
+                    let x = grid.centre(i, j);
+                    if body_contains(b, &x, &lo, &hi) {
+                        let c = grid.index(i, j);
+                        grid.cells[c] = SeepageCell::Soil { k };
+                        any_soil = true;
+                    }
+                }
+            }
+        }
+        if !any_soil {
+            return Err(CaseError::new(
+                file,
+                "bodies",
+                "no soil with a hydraulic_conductivity fills a cell of the seepage grid",
+            ));
+        }
+        // The water bodies: each flooded from its zone up to its level.
+        let mut waters: Vec<(&crate::case::BoxShape, f64)> = vec![];
+        if let Some(r) = &case.reservoir {
+            let level = river_level.unwrap_or_else(|| level_at(&r.level, 0.0));
+            waters.push((&r.zone, level));
+        } else if river_level.is_some() {
+            return Err(CaseError::new(
+                file,
+                "reservoir",
+                "a river level was given but the case has no reservoir",
+            ));
+        }
+        for d in &case.drains {
+            waters.push((&d.zone, level_at(&d.level, 0.0)));
+        }
+        if waters.is_empty() {
+            return Err(CaseError::new(
+                file,
+                "reservoir",
+                "steady seepage needs a head: a reservoir or a drain holding a level",
+            ));
+        }
+        for (source, (zone, level)) in waters.into_iter().enumerate() {
+            grid.flood(zone, level, source);
+        }
+        Ok(grid)
+    }
+
+    /// Marks ponded at `level` every non-soil cell below it that water reaches from the cells
+    /// of `zone` without crossing soil or a wall (4-connected).
+    fn flood(&mut self, zone: &crate::case::BoxShape, level: f64, source: usize) {
+        let mut stack = vec![];
+        for j in 0..self.nz {
+            for i in 0..self.nx {
+                let x = self.centre(i, j);
+                let inside = x[0] >= zone.min[0]
+                    && x[0] < zone.max[0]
+                    && x[1] >= zone.min[1]
+                    && x[1] < zone.max[1];
+                if inside && x[1] < level && self.cells[self.index(i, j)] == SeepageCell::Air {
+                    stack.push((i, j));
+                }
+            }
+        }
+        while let Some((i, j)) = stack.pop() {
+            let c = self.index(i, j);
+            if self.cells[c] != SeepageCell::Air || self.centre(i, j)[1] >= level {
+                continue;
+            }
+            self.cells[c] = SeepageCell::Ponded {
+                head: level,
+                source,
+            };
+            if i > 0 {
+                stack.push((i - 1, j));
+            }
+            if i + 1 < self.nx {
+                stack.push((i + 1, j));
+            }
+            if j > 0 {
+                stack.push((i, j - 1));
+            }
+            if j + 1 < self.nz {
+                stack.push((i, j + 1));
+            }
+        }
+    }
+
+    fn sources(&self) -> usize {
+        let mut n = 0;
+        for c in self.cells.iter().chain(self.edges.iter()) {
+            if let SeepageCell::Ponded { source, .. } = c {
+                n = n.max(source + 1);
+            }
+        }
+        n
+    }
+}
+
+/// The value of a level table [[t, h], …] at t (linear between points, constant beyond).
+pub fn level_at(table: &[Vec<f64>], t: f64) -> f64 {
+    if t <= table[0][0] {
+        return table[0][1];
+    }
+    for w in table.windows(2) {
+        if t <= w[1][0] {
+            let s = (t - w[0][0]) / (w[1][0] - w[0][0]);
+            return w[0][1] + s * (w[1][1] - w[0][1]);
+        }
+    }
+    table[table.len() - 1][1]
+}
+
+/// k_r of a cell whose centre has pressure head ψ [m], for cells of size Δ [m].
+pub fn relative_conductivity(psi: f64, cell: f64) -> f64 {
+    (0.5 + psi / cell).clamp(DRAINED_CONDUCTIVITY, 1.0)
+}
+
+/// One face of a soil cell in the linear system of a Picard step.
+#[derive(Clone, Copy)]
+enum Face {
+    None,
+    /// To the unknown `v` with this conductance [m/s].
+    Soil(usize, f64),
+    /// To a fixed head: (conductance [m/s], head [m]).
+    Fixed(f64, f64),
+}
+
+/// Solves for the steady heads. Errors when the grid has no soil or the iteration does not
+/// settle.
+pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
+    let d = grid.cell;
+    let mut unknown = vec![usize::MAX; grid.cells.len()];
+    let mut soil = vec![];
+    for j in 0..grid.nz {
+        for i in 0..grid.nx {
+            let c = grid.index(i, j);
+            if let SeepageCell::Soil { .. } = grid.cells[c] {
+                unknown[c] = soil.len();
+                soil.push((i, j, c));
+            }
+        }
+    }
+    let n = soil.len();
+    if n == 0 {
+        return Err("no soil cell".into());
+    }
+    let heads: Vec<f64> = grid
+        .cells
+        .iter()
+        .chain(grid.edges.iter())
+        .filter_map(|c| match c {
+            SeepageCell::Ponded { head, .. } => Some(*head),
+            _ => None,
+        })
+        .collect();
+    if heads.is_empty() {
+        return Err("no ponded water touches the grid: no head drives the flow".into());
+    }
+    let h_max = heads.iter().cloned().fold(f64::MIN, f64::max);
+    let z_of = |u: usize| grid.centre(soil[u].0, soil[u].1)[1];
+    let z_min = (0..n).map(z_of).fold(f64::MAX, f64::min);
+    let scale = (h_max - z_min).max(d);
+    // Saturated everywhere at the highest head: the Picard iteration drains from above.
+    let mut h = vec![h_max; n];
+    let mut faces = vec![[Face::None; 4]; n];
+    let mut diag = vec![0.0; n];
+    let mut rhs = vec![0.0; n];
+    let mut last_active: Vec<bool> = vec![];
+    let max_iterations = 2000;
+    for iteration in 1..=max_iterations {
+        let kr: Vec<f64> = (0..n)
+            .map(|u| relative_conductivity(h[u] - z_of(u), d))
+            .collect();
+        let mut active = vec![];
+        for u in 0..n {
+            let (i, j, c) = soil[u];
+            let SeepageCell::Soil { k } = grid.cells[c] else {
+                unreachable!()
+            };
+            let zc = z_of(u);
+            diag[u] = 0.0;
+            rhs[u] = 0.0;
+            for f in 0..4 {
+                let (other, oc) = grid.across(i, j, f);
+                faces[u][f] = match other {
+                    SeepageCell::Soil { k: k2 } => {
+                        let v = unknown[oc.unwrap()];
+                        let kf = 2.0 * k * k2 / (k + k2) * 0.5 * (kr[u] + kr[v]);
+                        Face::Soil(v, kf)
+                    }
+                    SeepageCell::Ponded { head, .. } => Face::Fixed(2.0 * k, head),
+                    SeepageCell::Air => {
+                        // The face's height: its middle for a side face, the top for an upper
+                        // face, the bottom for a lower one.
+                        let zf = zc + [0.0, 0.0, -0.5, 0.5][f] * d;
+                        let on = h[u] > zf;
+                        active.push(on);
+                        if on {
+                            Face::Fixed(2.0 * k, zf)
+                        } else {
+                            Face::None
+                        }
+                    }
+                    SeepageCell::Wall => Face::None,
+                };
+                match faces[u][f] {
+                    Face::Soil(_, kf) => diag[u] += kf,
+                    Face::Fixed(cf, hf) => {
+                        diag[u] += cf;
+                        rhs[u] += cf * hf;
+                    }
+                    Face::None => {}
+                }
+            }
+            if diag[u] == 0.0 {
+                // A soil cell closed on all sides by walls: it keeps its head.
+                diag[u] = 1.0;
+                rhs[u] = h[u];
+            }
+        }
+        let mut next = h.clone();
+        conjugate_gradient(&faces, &diag, &rhs, &mut next, 1e-12 * scale);
+        // Under-relaxed: k_r and the seepage faces follow the heads, and a full step can
+        // flip a cell back and forth across the phreatic surface.
+        let omega = 0.7;
+        let mut change: f64 = 0.0;
+        for u in 0..n {
+            let s = omega * (next[u] - h[u]);
+            change = change.max(s.abs());
+            h[u] += s;
+        }
+        let settled = active == last_active;
+        last_active = active;
+        if settled && change < 1e-7 * scale {
+            return Ok(discharges(grid, &soil, h, iteration));
+        }
+    }
+    Err(format!(
+        "the seepage iteration did not settle in {max_iterations} steps"
+    ))
+}
+
+/// y = A x for the system of `faces` and `diag`.
+fn apply(faces: &[[Face; 4]], diag: &[f64], x: &[f64], y: &mut [f64]) {
+    for u in 0..x.len() {
+        let mut s = diag[u] * x[u];
+        for f in &faces[u] {
+            if let Face::Soil(v, kf) = f {
+                s -= kf * x[*v];
+            }
+        }
+        y[u] = s;
+    }
+}
+
+/// Jacobi-preconditioned conjugate gradients, from `x` as given, until the residual's largest
+/// component over the diagonal (a head) is under `tol` [m].
+fn conjugate_gradient(faces: &[[Face; 4]], diag: &[f64], b: &[f64], x: &mut [f64], tol: f64) {
+    let n = x.len();
+    let mut r = vec![0.0; n];
+    apply(faces, diag, x, &mut r);
+    for u in 0..n {
+        r[u] = b[u] - r[u];
+    }
+    let mut z: Vec<f64> = (0..n).map(|u| r[u] / diag[u]).collect();
+    let mut p = z.clone();
+    let mut rz: f64 = (0..n).map(|u| r[u] * z[u]).sum();
+    let mut ap = vec![0.0; n];
+    for _ in 0..20 * n + 100 {
+        if z.iter().all(|v| v.abs() < tol) {
+            return;
+        }
+        apply(faces, diag, &p, &mut ap);
+        let pap: f64 = (0..n).map(|u| p[u] * ap[u]).sum();
+        if pap <= 0.0 {
+            return;
+        }
+        let a = rz / pap;
+        for u in 0..n {
+            x[u] += a * p[u];
+            r[u] -= a * ap[u];
+            z[u] = r[u] / diag[u];
+        }
+        let rz_next: f64 = (0..n).map(|u| r[u] * z[u]).sum();
+        let beta = rz_next / rz;
+        rz = rz_next;
+        for u in 0..n {
+            p[u] = z[u] + beta * p[u];
+        }
+    }
+}
+
+fn discharges(
+    grid: &SeepageGrid,
+    soil: &[(usize, usize, usize)],
+    h: Vec<f64>,
+    iterations: usize,
+) -> SeepageSolution {
+    let d = grid.cell;
+    let sources = grid.sources();
+    let mut inflow = vec![0.0; sources];
+    let mut outflow = vec![0.0; sources];
+    let mut seepage_face = 0.0;
+    let mut head = vec![f64::NAN; grid.cells.len()];
+    for (u, &(i, j, c)) in soil.iter().enumerate() {
+        head[c] = h[u];
+        let SeepageCell::Soil { k } = grid.cells[c] else {
+            unreachable!()
+        };
+        let zc = grid.centre(i, j)[1];
+        for f in 0..4 {
+            match grid.across(i, j, f).0 {
+                SeepageCell::Ponded { head: hp, source } => {
+                    // The flux into the soil per unit width: conductance × head difference,
+                    // the face Δ long and the centre Δ/2 away.
+                    let q = 2.0 * k * (hp - h[u]);
+                    if q > 0.0 {
+                        inflow[source] += q;
+                    } else {
+                        outflow[source] -= q;
+                    }
+                }
+                SeepageCell::Air => {
+                    let zf = zc + [0.0, 0.0, -0.5, 0.5][f] * d;
+                    if h[u] > zf {
+                        seepage_face += 2.0 * k * (h[u] - zf);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    SeepageSolution {
+        head,
+        inflow,
+        outflow,
+        seepage_face,
+        iterations,
+    }
+}
+
+impl SeepageSolution {
+    /// The pressure head ψ = H − z [m] at a point of the section, from the head of the soil cell
+    /// that holds it (None outside soil).
+    pub fn pressure_head(&self, grid: &SeepageGrid, x: f64, z: f64) -> Option<f64> {
+        let i = ((x - grid.origin[0]) / grid.cell).floor();
+        let j = ((z - grid.origin[1]) / grid.cell).floor();
+        if i < 0.0 || j < 0.0 || i >= grid.nx as f64 || j >= grid.nz as f64 {
+            return None;
+        }
+        let hc = self.head[grid.index(i as usize, j as usize)];
+        (!hc.is_nan()).then_some(hc - z)
+    }
+
+    /// The phreatic surface, one point per grid column that holds soil: the height at which
+    /// the column's saturated share ends (its cells' k_r summed from the bottom of the soil),
+    /// as (x, z) [m]. Columns whose soil is drained throughout are left out.
+    pub fn phreatic_line(&self, grid: &SeepageGrid) -> Vec<[f64; 2]> {
+        let mut line = vec![];
+        for i in 0..grid.nx {
+            let mut top: Option<f64> = None;
+            for j in 0..grid.nz {
+                let hc = self.head[grid.index(i, j)];
+                if hc.is_nan() {
+                    continue;
+                }
+                let zc = grid.centre(i, j)[1];
+                let kr = (0.5 + (hc - zc) / grid.cell).clamp(0.0, 1.0);
+                if kr > 0.0 {
+                    top = Some(zc - 0.5 * grid.cell + kr * grid.cell);
+                }
+            }
+            if let Some(z) = top {
+                line.push([grid.centre(i, 0)[0], z]);
+            }
+        }
+        line
+    }
+
+    /// Total discharge in and out [m²/s], and their mismatch relative to the larger.
+    pub fn balance(&self) -> (f64, f64, f64) {
+        let q_in: f64 = self.inflow.iter().sum();
+        let q_out: f64 = self.outflow.iter().sum::<f64>() + self.seepage_face;
+        (
+            q_in,
+            q_out,
+            (q_in - q_out).abs() / q_in.max(q_out).max(1e-300),
+        )
+    }
+}
