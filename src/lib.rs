@@ -19,6 +19,7 @@ pub mod fos;
 pub mod frames;
 pub mod gpu;
 pub mod kernel;
+pub mod limit_equilibrium;
 pub mod model;
 pub mod output;
 pub mod physics;

@@ -124,6 +124,29 @@ enum Command {
         #[arg(long)]
         adapter: Option<String>,
     },
+    /// Steady seepage through the case's 2-D section, solved on a grid of cells (Darcy, a
+    /// phreatic surface, seepage faces; the reservoir and the drains hold the heads): prints
+    /// the discharges and writes seepage.json and seepage_p.png into --out.
+    Seepage {
+        case: PathBuf,
+        /// The cells' size [m]. Default: a quarter of the case's spacing.
+        #[arg(long)]
+        cell: Option<f64>,
+        /// The reservoir's level [m]. Default: its level at t = 0.
+        #[arg(long)]
+        level: Option<f64>,
+        /// Also Bishop's factor of safety of the slope whose circles enter and leave the ground
+        /// within x0,x1 [m] (moist soil above the phreatic surface, saturated below, the pore
+        /// pressure of the steady heads).
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        slope: Option<Vec<f64>>,
+        /// The direction the slope's mass slides along x: +1 (a slope facing +x) or -1.
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        toward: f64,
+        /// Output folder. Default: out/<case name>_seepage.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Particle counts, effects, passes, estimated dt and memory of a case.
     Info { case: PathBuf },
     /// The GPU adapters wgpu sees.
@@ -343,6 +366,69 @@ fn run_case(a: RunArgs) -> Result<()> {
 }
 
 /// `sanso fos`: the factor of safety by strength reduction (src/fos.rs).
+fn seepage(
+    case: &Path,
+    cell: Option<f64>,
+    level: Option<f64>,
+    slope: Option<Vec<f64>>,
+    toward: f64,
+    out: Option<PathBuf>,
+) -> Result<()> {
+    if toward != 1.0 && toward != -1.0 {
+        bail!("--toward must be 1 or -1, got {toward}");
+    }
+    if let Some(s) = &slope {
+        if s.len() != 2 {
+            bail!("--slope needs two numbers, x0,x1 [m], got {}", s.len());
+        }
+    }
+    let slope = slope.map(|s| ([s[0].min(s[1]), s[0].max(s[1])], toward));
+    let file = load_case(case)?;
+    let name = case
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "case".into());
+    let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{name}_seepage")));
+    let (r, _, _) = sanso::seepage::seepage_report(&file, case, cell, level, slope, Some(&out))?;
+    println!(
+        "{name}: steady seepage on {} × {} cells of {} m, {} iterations",
+        r.grid[0], r.grid[1], r.cell, r.iterations
+    );
+    for w in &r.waters {
+        println!(
+            "  {:<12} level {:.4} m: in {:.4e} m²/s, out {:.4e} m²/s",
+            w.name, w.level, w.inflow, w.outflow
+        );
+    }
+    println!("  seepage faces: out {:.4e} m²/s", r.seepage_face);
+    println!(
+        "  balance: in and out differ by {:.1e} of the discharge",
+        r.mismatch
+    );
+    if let (Some(a), Some(b)) = (r.phreatic_line.first(), r.phreatic_line.last()) {
+        println!(
+            "  phreatic line: from ({:.4}, {:.4}) to ({:.4}, {:.4}) m",
+            a[0], a[1], b[0], b[1]
+        );
+    }
+    if let Some(f) = &r.slope {
+        println!(
+            "  slope in x ∈ [{}, {}] m, sliding toward {}x: Bishop's F = {:.3} on the circle centred at ({:.4}, {:.4}) m of radius {:.4} m, from x = {:.4} to {:.4} m",
+            f.x_range[0],
+            f.x_range[1],
+            if f.facing > 0.0 { "+" } else { "−" },
+            f.factor,
+            f.circle[0],
+            f.circle[1],
+            f.circle[2],
+            f.entry_exit[0],
+            f.entry_exit[1]
+        );
+    }
+    println!("  wrote {}", out.display());
+    Ok(())
+}
+
 fn fos(case: &Path, engine: &EngineChoice, out: Option<PathBuf>, search: &FosSearch) -> Result<()> {
     let file = load_case(case)?;
     let name = build_scene(&file, case)?.name;
@@ -632,6 +718,14 @@ fn real_main() -> Result<()> {
             };
             fos(&case, &engine, out, &search)?
         }
+        Command::Seepage {
+            case,
+            cell,
+            level,
+            slope,
+            toward,
+            out,
+        } => seepage(&case, cell, level, slope, toward, out)?,
         Command::Info { case } => {
             end_quietly_on_a_closed_pipe();
             info(&case)?

@@ -125,6 +125,15 @@ impl SeepageGrid {
                 "steady seepage needs a closed section: periodic axes are not supported",
             ));
         }
+        if let Some(g) = &case.simulation.gravity {
+            if g[0] != 0.0 || g[1] >= 0.0 {
+                return Err(CaseError::new(
+                    file,
+                    "simulation.gravity",
+                    "steady seepage takes the head along the vertical: gravity must be [0, −g]",
+                ));
+            }
+        }
         if !(cell > 0.0) {
             return Err(CaseError::new(file, "(cell)", "the cell size must be > 0"));
         }
@@ -549,4 +558,299 @@ impl SeepageSolution {
             (q_in - q_out).abs() / q_in.max(q_out).max(1e-300),
         )
     }
+}
+
+/// What `sanso seepage` writes: seepage.json and seepage_p.png.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SeepageReport {
+    /// The cell size Δ [m].
+    pub cell: f64,
+    /// The grid's columns and rows.
+    pub grid: [usize; 2],
+    /// The reservoir's level the heads were solved for [m] (None without a reservoir).
+    pub river_level: Option<f64>,
+    /// Per water body (the reservoir first, then the drains): its name, its level [m], the
+    /// discharge entering the soil from it and leaving into it [m²/s].
+    pub waters: Vec<WaterBalance>,
+    /// The discharge through seepage faces, into air [m²/s].
+    pub seepage_face: f64,
+    /// |in − out| / max(in, out) [-].
+    pub mismatch: f64,
+    pub iterations: usize,
+    /// The phreatic surface, (x, z) per grid column [m].
+    pub phreatic_line: Vec<[f64; 2]>,
+    /// Bishop's factor of the slope asked for, under this seepage.
+    pub slope: Option<SlopeFactor>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct WaterBalance {
+    pub name: String,
+    pub level: f64,
+    pub inflow: f64,
+    pub outflow: f64,
+}
+
+/// Solves a case's steady seepage (the reservoir at `river_level`, default its level at t = 0)
+/// on cells of size `cell` (default a quarter of the case's spacing), with Bishop's factor of
+/// the slope `slope` = (the circles' entry and exit range [m], the direction of sliding ±1)
+/// when asked, and writes seepage.json and a picture of the pore pressure into `out`.
+pub fn seepage_report(
+    case: &CaseFile,
+    file: &Path,
+    cell: Option<f64>,
+    river_level: Option<f64>,
+    slope: Option<([f64; 2], f64)>,
+    out: Option<&Path>,
+) -> anyhow::Result<(SeepageReport, SeepageGrid, SeepageSolution)> {
+    let cell = cell.unwrap_or(0.25 * case.simulation.spacing);
+    let grid = SeepageGrid::from_case(case, file, cell, river_level)?;
+    let sol = solve(&grid).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
+    let mut waters = vec![];
+    if let Some(r) = &case.reservoir {
+        waters.push((
+            "reservoir".to_string(),
+            river_level.unwrap_or(level_at(&r.level, 0.0)),
+        ));
+    }
+    for d in &case.drains {
+        waters.push((d.name.clone(), level_at(&d.level, 0.0)));
+    }
+    let waters = waters
+        .into_iter()
+        .enumerate()
+        .map(|(s, (name, level))| WaterBalance {
+            name,
+            level,
+            inflow: sol.inflow.get(s).copied().unwrap_or(0.0),
+            outflow: sol.outflow.get(s).copied().unwrap_or(0.0),
+        })
+        .collect();
+    let (_, _, mismatch) = sol.balance();
+    let report = SeepageReport {
+        cell,
+        grid: [grid.nx, grid.nz],
+        river_level: case
+            .reservoir
+            .as_ref()
+            .map(|r| river_level.unwrap_or(level_at(&r.level, 0.0))),
+        waters,
+        seepage_face: sol.seepage_face,
+        mismatch,
+        iterations: sol.iterations,
+        phreatic_line: sol.phreatic_line(&grid),
+        slope: match slope {
+            Some((range, facing)) => Some(slope_factor(case, file, &grid, &sol, range, facing)?),
+            None => None,
+        },
+    };
+    if let Some(out) = out {
+        std::fs::create_dir_all(out)?;
+        crate::output::write_atomic(
+            &out.join("seepage.json"),
+            serde_json::to_string_pretty(&report)?.as_bytes(),
+        )?;
+        write_pressure_picture(case, file, &grid, &sol, &report, &out.join("seepage_p.png"))?;
+    }
+    Ok((report, grid, sol))
+}
+
+/// The pore pressure ρ_w g ψ of each soil cell (drained cells at their suction-free 0), the
+/// phreatic line over it.
+fn write_pressure_picture(
+    case: &CaseFile,
+    file: &Path,
+    grid: &SeepageGrid,
+    sol: &SeepageSolution,
+    report: &SeepageReport,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let rho_w = case
+        .materials
+        .values()
+        .find(|m| m.phase == PhaseName::Water)
+        .map(|m| m.density)
+        .unwrap_or(1000.0);
+    let g = gravity_magnitude(case);
+    let mut points = vec![];
+    let mut values = vec![];
+    for j in 0..grid.nz {
+        for i in 0..grid.nx {
+            let hc = sol.head[grid.index(i, j)];
+            if hc.is_nan() {
+                continue;
+            }
+            let x = grid.centre(i, j);
+            points.push([x[0] as f32, x[1] as f32]);
+            values.push((rho_w * g * (hc - x[1])).max(0.0) as f32);
+        }
+    }
+    let line: Vec<[f32; 2]> = report
+        .phreatic_line
+        .iter()
+        .map(|p| [p[0] as f32, p[1] as f32])
+        .collect();
+    let name = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let title = format!(
+        "{name}   steady seepage, q = {:.3e} m2/s",
+        report.waters.iter().map(|w| w.inflow).sum::<f64>()
+    );
+    let spec = crate::output::picture::PictureSpec {
+        width_px: case.output.picture_width.max(400),
+        box_min: [case.domain.min[0], case.domain.min[1]],
+        box_max: [case.domain.max[0], case.domain.max[1]],
+        points: &points,
+        values: &values,
+        radius_m: 0.6 * grid.cell,
+        field_name: "p",
+        units: "Pa",
+        title: &title,
+        range: None,
+        colormap: crate::output::picture::Colormap::Viridis,
+        arrows: None,
+        polylines: &[line],
+    };
+    crate::output::picture::write_png(&spec, path)?;
+    Ok(())
+}
+
+/// |g| of the case [m/s²] (9.81 by default).
+pub fn gravity_magnitude(case: &CaseFile) -> f64 {
+    match &case.simulation.gravity {
+        Some(g) => g.iter().map(|c| c * c).sum::<f64>().sqrt(),
+        None => 9.81,
+    }
+}
+
+/// Bishop's least factor of safety of the section's slope under this steady seepage.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SlopeFactor {
+    /// F [-].
+    pub factor: f64,
+    /// The critical circle: centre x, centre z, radius [m].
+    pub circle: [f64; 3],
+    /// Where it enters and leaves the ground [m].
+    pub entry_exit: [f64; 2],
+    /// The search limits the circle's entry and exit kept to [m], and the direction of
+    /// sliding (+1: toward +x).
+    pub x_range: [f64; 2],
+    pub facing: f64,
+}
+
+/// The least Bishop factor (src/limit_equilibrium.rs) of circles entering and leaving the ground
+/// within `x_range` and sliding toward `facing` (±1 along x), with the soil moist (ρ̄_s g) above
+/// the phreatic surface and saturated ((ρ̄_s + n ρ_w) g) below it, and the pore pressure
+/// ρ_w g ψ of the steady heads; c and tan φ of the section's soil. One soil only.
+pub fn slope_factor(
+    case: &CaseFile,
+    file: &Path,
+    grid: &SeepageGrid,
+    sol: &SeepageSolution,
+    x_range: [f64; 2],
+    facing: f64,
+) -> Result<SlopeFactor, CaseError> {
+    let soils: Vec<&crate::case::Material> = case
+        .bodies
+        .iter()
+        .map(|b| &case.materials[&b.material])
+        .filter(|m| m.phase == PhaseName::Soil)
+        .collect();
+    let Some(soil) = soils.first() else {
+        return Err(CaseError::new(
+            file,
+            "bodies",
+            "no soil body: no slope to analyse",
+        ));
+    };
+    if soils.iter().any(|m| !std::ptr::eq(*m, *soil)) {
+        return Err(CaseError::new(
+            file,
+            "bodies",
+            "the slope's factor is computed for sections of one soil material",
+        ));
+    }
+    let tan_phi = crate::case::soil_friction_angle(soil).tan();
+    let n = crate::case::soil_porosity(soil).unwrap_or(0.0);
+    let rho_w = case
+        .materials
+        .values()
+        .find(|m| m.phase == PhaseName::Water)
+        .map(|m| m.density)
+        .unwrap_or(1000.0);
+    let g = gravity_magnitude(case);
+    // The ground: each column's highest soil cell's top, linear between column centres.
+    let tops: Vec<Option<f64>> = (0..grid.nx)
+        .map(|i| {
+            (0..grid.nz)
+                .rev()
+                .find(|&j| matches!(grid.cells[grid.index(i, j)], SeepageCell::Soil { .. }))
+                .map(|j| grid.centre(i, j)[1] + 0.5 * grid.cell)
+        })
+        .collect();
+    let surface = |x: f64| -> Option<f64> {
+        let u = (x - grid.origin[0]) / grid.cell - 0.5;
+        let i = u.floor();
+        if i < 0.0 || i + 1.0 >= grid.nx as f64 {
+            return None;
+        }
+        let (a, b) = (tops[i as usize]?, tops[i as usize + 1]?);
+        let t = u - i;
+        Some(a + t * (b - a))
+    };
+    let base = (0..grid.nx)
+        .filter_map(|i| {
+            (0..grid.nz)
+                .find(|&j| matches!(grid.cells[grid.index(i, j)], SeepageCell::Soil { .. }))
+                .map(|j| grid.centre(i, j)[1] - 0.5 * grid.cell)
+        })
+        .fold(f64::MAX, f64::min);
+    let psi = |x: f64, z: f64| {
+        sol.pressure_head(grid, x, z.max(base + 1e-9))
+            .unwrap_or(0.0)
+    };
+    let unit_weight = |x: f64, z: f64| {
+        let wet = if psi(x, z) > 0.0 { n * rho_w } else { 0.0 };
+        g * (soil.density + wet)
+    };
+    let pore_pressure = |x: f64, z: f64| rho_w * g * psi(x, z).max(0.0);
+    let section = crate::limit_equilibrium::Section {
+        surface: &surface,
+        base,
+        unit_weight: &unit_weight,
+        pore_pressure: &pore_pressure,
+        cohesion: soil.cohesion,
+        tan_phi,
+        facing,
+        x_range,
+    };
+    let height = tops.iter().flatten().fold(f64::MIN, |a, &b| a.max(b)) - base;
+    let centres = [x_range[0] - height, x_range[1] + height];
+    let (factor, circle) = crate::limit_equilibrium::critical_circle(&section, height, centres)
+        .ok_or_else(|| {
+            CaseError::new(
+                file,
+                "(slope)",
+                "no circle enters and leaves the ground within the slope's x range",
+            )
+        })?;
+    let [xc, zc, r] = circle;
+    let mut entry_exit = [f64::MAX, f64::MIN];
+    for k in 0..2000 {
+        let x = xc - r + 2.0 * r * (k as f64 + 0.5) / 2000.0;
+        let z = zc - (r * r - (x - xc).powi(2)).max(0.0).sqrt();
+        if surface(x).is_some_and(|zs| z < zs) {
+            entry_exit[0] = entry_exit[0].min(x);
+            entry_exit[1] = entry_exit[1].max(x);
+        }
+    }
+    Ok(SlopeFactor {
+        factor,
+        circle,
+        entry_exit,
+        x_range,
+        facing,
+    })
 }

@@ -21,6 +21,7 @@ use sanso::case::{CaseFile, Scene};
 use sanso::cpu::CpuEngine;
 use sanso::engine::Engine;
 use sanso::fos::{factor_of_safety, FosOptions, FosResult};
+use sanso::limit_equilibrium::{critical_circle, Section};
 use std::path::Path;
 
 const FAIL_DISPLACEMENT: f64 = 0.0025;
@@ -275,102 +276,24 @@ impl Slope {
         }
     }
 
-    /// Bishop's simplified factor of safety of the circle (xc, yc, r) for a slope facing +x,
-    /// by 80 vertical slices: F = Σ (c b + W tan φ)/m_α / Σ W sin α, m_α = cos α + sin α tan φ/F,
-    /// α the base's inclination, positive where the base rises away from the toe. None for a
-    /// circle that leaves the ground nowhere, or cuts the rigid base.
-    fn bishop(&self, xc: f64, yc: f64, r: f64) -> Option<f64> {
-        if yc - r < -1e-12 {
-            return None;
-        }
-        // Where the circle's lower arc lies under the ground.
-        let n = 400;
-        let (mut xa, mut xb) = (f64::MAX, f64::MIN);
-        for k in 0..n {
-            let x = xc - r + 2.0 * r * (k as f64 + 0.5) / n as f64;
-            let y = yc - (r * r - (x - xc).powi(2)).max(0.0).sqrt();
-            if y < self.surface(x) {
-                xa = xa.min(x);
-                xb = xb.max(x);
-            }
-        }
-        if xb - xa < 1e-3 * self.height {
-            return None;
-        }
-        let ns = 80;
-        let b = (xb - xa) / ns as f64;
-        let mut slices = vec![];
-        for k in 0..ns {
-            let x = xa + (k as f64 + 0.5) * b;
-            let base = yc - (r * r - (x - xc).powi(2)).max(0.0).sqrt();
-            let h = self.surface(x) - base;
-            if h > 0.0 {
-                let alpha = ((xc - x) / r).clamp(-1.0, 1.0).asin();
-                slices.push((self.unit_weight * h * b, alpha));
-            }
-        }
-        let driving: f64 = slices.iter().map(|(w, a)| w * a.sin()).sum();
-        if driving <= 0.0 {
-            return None;
-        }
-        let mut f = 1.0;
-        for _ in 0..200 {
-            let resisting: f64 = slices
-                .iter()
-                .map(|(w, a)| {
-                    (self.cohesion * b + w * self.tan_phi) / (a.cos() + a.sin() * self.tan_phi / f)
-                })
-                .sum();
-            let next = resisting / driving;
-            if (next - f).abs() < 1e-10 {
-                return Some(next);
-            }
-            f = next;
-        }
-        Some(f)
-    }
-
-    /// The least Bishop factor over circles: a grid of centres and radii, then a pattern search
-    /// from the best, halving its steps.
+    /// The least factor of Bishop's simplified method (src/limit_equilibrium.rs) over circles
+    /// centred from a height behind the crest to 1.5 heights beyond it, and its circle.
     fn critical_circle(&self) -> (f64, [f64; 3]) {
+        let surface = |x: f64| Some(self.surface(x));
+        let unit_weight = |_: f64, _: f64| self.unit_weight;
+        let dry = |_: f64, _: f64| 0.0;
+        let section = Section {
+            surface: &surface,
+            base: 0.0,
+            unit_weight: &unit_weight,
+            pore_pressure: &dry,
+            cohesion: self.cohesion,
+            tan_phi: self.tan_phi,
+            facing: 1.0,
+            x_range: [f64::NEG_INFINITY, f64::INFINITY],
+        };
         let h = self.height;
-        let mut best = (f64::MAX, [0.0; 3]);
-        for i in 0..=40 {
-            for j in 0..=40 {
-                for k in 1..=40 {
-                    let c = [
-                        self.crest() - h + 2.5 * h * i as f64 / 40.0,
-                        0.5 * h + 2.5 * h * j as f64 / 40.0,
-                        3.0 * h * k as f64 / 40.0,
-                    ];
-                    if let Some(f) = self.bishop(c[0], c[1], c[2]) {
-                        if f < best.0 {
-                            best = (f, c);
-                        }
-                    }
-                }
-            }
-        }
-        let mut step = 0.05 * h;
-        while step > 1e-4 * h {
-            let mut moved = false;
-            for a in 0..3 {
-                for s in [-step, step] {
-                    let mut c = best.1;
-                    c[a] += s;
-                    if let Some(f) = self.bishop(c[0], c[1], c[2]) {
-                        if f < best.0 {
-                            best = (f, c);
-                            moved = true;
-                        }
-                    }
-                }
-            }
-            if !moved {
-                step *= 0.5;
-            }
-        }
-        best
+        critical_circle(&section, h, [self.crest() - h, self.crest() + 1.5 * h]).unwrap()
     }
 }
 
@@ -391,6 +314,58 @@ fn bishop_finds_the_infinite_slope_factor_for_a_cohesionless_slope() {
     assert!(
         f >= inf - 1e-6 && f < 1.02 * inf,
         "c = 0: Bishop {f:.4} (circle {c:?}) against the infinite slope's {inf:.4}"
+    );
+}
+
+#[test]
+fn bishop_with_seepage_parallel_to_the_slope_finds_the_infinite_slopes_factor() {
+    // The pore-pressure term: the water table at the surface and seepage parallel to it,
+    // u = γ_w d cos²β at the depth d under the surface, soil at its saturated weight: the
+    // infinite slope's factor is (γ'/γ_sat) tan φ/tan β, which the critical circle of a
+    // cohesionless slope approaches from above as it shrinks to the face. The control is the
+    // same slope dry (γ_sat, u = 0), whose factor is tan φ/tan β.
+    let (beta, tan_phi, gamma_sat, gamma_w) = (20f64.to_radians(), 0.5, 2000.0 * 9.81, 9810.0);
+    let s = Slope {
+        height: 0.1,
+        tan_beta: beta.tan(),
+        toe: 0.4,
+        cohesion: 0.0,
+        tan_phi,
+        unit_weight: gamma_sat,
+    };
+    let surface = |x: f64| Some(s.surface(x));
+    let unit_weight = |_: f64, _: f64| gamma_sat;
+    let parallel = |x: f64, z: f64| gamma_w * (s.surface(x) - z) * beta.cos().powi(2);
+    let dry = |_: f64, _: f64| 0.0;
+    let factor = |u: &dyn Fn(f64, f64) -> f64| {
+        let section = Section {
+            surface: &surface,
+            base: 0.0,
+            unit_weight: &unit_weight,
+            pore_pressure: u,
+            cohesion: 0.0,
+            tan_phi,
+            facing: 1.0,
+            x_range: [f64::NEG_INFINITY, f64::INFINITY],
+        };
+        critical_circle(&section, s.height, [s.crest() - s.height, s.toe]).unwrap()
+    };
+    let (wet, c) = factor(&parallel);
+    let (dry_f, _) = factor(&dry);
+    let exact = (1.0 - gamma_w / gamma_sat) * tan_phi / beta.tan();
+    eprintln!(
+        "parallel seepage: Bishop {wet:.4} (circle {c:?}) against (γ'/γ_sat) tan φ/tan β = {exact:.4}; dry {dry_f:.4} against {:.4}",
+        tan_phi / beta.tan()
+    );
+    // Within 1 %: the slices' quadrature (80 slices, 16 layers) puts the least circle a little
+    // under the exact limit (−0.16 % measured).
+    assert!(
+        (wet - exact).abs() < 0.01 * exact,
+        "with seepage: {wet:.4} against {exact:.4}"
+    );
+    assert!(
+        (dry_f - tan_phi / beta.tan()).abs() < 0.02 * tan_phi / beta.tan(),
+        "dry {dry_f:.4}"
     );
 }
 
