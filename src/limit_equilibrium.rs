@@ -33,9 +33,12 @@ pub struct Section<'a> {
     pub x_range: [f64; 2],
 }
 
-/// The slices a circle cuts: (weight W per unit width [N/m], α [rad], u at the base [Pa]),
-/// and the slice width [m].
-fn slices(s: &Section, c: [f64; 3]) -> Option<(Vec<(f64, f64, f64)>, f64)> {
+/// One slice: weight W per unit width [N/m], base inclination α [rad], pore pressure u at the
+/// base [Pa].
+type Slice = (f64, f64, f64);
+
+/// The slices a circle cuts, and their width [m].
+fn slices(s: &Section, c: [f64; 3]) -> Option<(Vec<Slice>, f64)> {
     let [xc, zc, r] = c;
     if zc - r < s.base - 1e-12 || r <= 0.0 {
         return None;

@@ -400,17 +400,25 @@ fn seepage(
             w.name, w.level, w.inflow, w.outflow
         );
     }
-    println!("  seepage faces: out {:.4e} m²/s", r.seepage_face);
+    match r.seepage_face_extent {
+        Some([lo, hi]) => println!(
+            "  seepage faces: out {:.4e} m²/s, from ({:.4}, {:.4}) up to ({:.4}, {:.4}) m",
+            r.seepage_face, lo[0], lo[1], hi[0], hi[1]
+        ),
+        None => println!("  seepage faces: none"),
+    }
     println!(
         "  balance: in and out differ by {:.1e} of the discharge",
         r.mismatch
     );
-    if let (Some(a), Some(b)) = (r.phreatic_line.first(), r.phreatic_line.last()) {
-        println!(
-            "  phreatic line: from ({:.4}, {:.4}) to ({:.4}, {:.4}) m",
-            a[0], a[1], b[0], b[1]
-        );
-    }
+    println!(
+        "  phreatic line: {} columns (seepage.json), highest {:.4} m",
+        r.phreatic_line.len(),
+        r.phreatic_line
+            .iter()
+            .map(|p| p[1])
+            .fold(f64::MIN, f64::max)
+    );
     if let Some(f) = &r.slope {
         println!(
             "  slope in x ∈ [{}, {}] m, sliding toward {}x: Bishop's F = {:.3} on the circle centred at ({:.4}, {:.4}) m of radius {:.4} m, from x = {:.4} to {:.4} m",

@@ -72,6 +72,9 @@ pub struct SeepageSolution {
     pub outflow: Vec<f64>,
     /// The discharge leaving through seepage faces, into air [m²/s].
     pub seepage_face: f64,
+    /// The lowest and highest point of the faces it leaves through [m] (x, z of each face's
+    /// middle); None when no water leaves into air.
+    pub seepage_face_extent: Option<[[f64; 2]; 2]>,
     /// Picard iterations taken.
     pub iterations: usize,
 }
@@ -134,7 +137,7 @@ impl SeepageGrid {
                 ));
             }
         }
-        if !(cell > 0.0) {
+        if cell.is_nan() || cell <= 0.0 {
             return Err(CaseError::new(file, "(cell)", "the cell size must be > 0"));
         }
         let (dmin, dmax) = (&case.domain.min, &case.domain.max);
@@ -472,6 +475,7 @@ fn discharges(
     let mut inflow = vec![0.0; sources];
     let mut outflow = vec![0.0; sources];
     let mut seepage_face = 0.0;
+    let mut extent: Option<[[f64; 2]; 2]> = None;
     let mut head = vec![f64::NAN; grid.cells.len()];
     for (u, &(i, j, c)) in soil.iter().enumerate() {
         head[c] = h[u];
@@ -495,6 +499,14 @@ fn discharges(
                     let zf = zc + [0.0, 0.0, -0.5, 0.5][f] * d;
                     if h[u] > zf {
                         seepage_face += 2.0 * k * (h[u] - zf);
+                        let xf = grid.centre(i, j)[0] + [-0.5, 0.5, 0.0, 0.0][f] * d;
+                        let e = extent.get_or_insert([[xf, zf], [xf, zf]]);
+                        if zf < e[0][1] {
+                            e[0] = [xf, zf];
+                        }
+                        if zf > e[1][1] {
+                            e[1] = [xf, zf];
+                        }
                     }
                 }
                 _ => {}
@@ -506,6 +518,7 @@ fn discharges(
         inflow,
         outflow,
         seepage_face,
+        seepage_face_extent: extent,
         iterations,
     }
 }
@@ -521,6 +534,35 @@ impl SeepageSolution {
         }
         let hc = self.head[grid.index(i as usize, j as usize)];
         (!hc.is_nan()).then_some(hc - z)
+    }
+
+    /// The pressure head at (x, z) as `pressure_head` gives it, or, where the cell holding the
+    /// point is not soil (a particle site on a slope's surface whose cell's centre lies outside
+    /// it), from the head of the nearest soil cell within two cells. None farther from soil.
+    pub fn pressure_head_near(&self, grid: &SeepageGrid, x: f64, z: f64) -> Option<f64> {
+        if let Some(psi) = self.pressure_head(grid, x, z) {
+            return Some(psi);
+        }
+        let i = ((x - grid.origin[0]) / grid.cell).floor() as i64;
+        let j = ((z - grid.origin[1]) / grid.cell).floor() as i64;
+        let mut best: Option<(f64, f64)> = None;
+        for b in j - 2..=j + 2 {
+            for a in i - 2..=i + 2 {
+                if a < 0 || b < 0 || a >= grid.nx as i64 || b >= grid.nz as i64 {
+                    continue;
+                }
+                let hc = self.head[grid.index(a as usize, b as usize)];
+                if hc.is_nan() {
+                    continue;
+                }
+                let c = grid.centre(a as usize, b as usize);
+                let d2 = (c[0] - x).powi(2) + (c[1] - z).powi(2);
+                if best.is_none_or(|(d, _)| d2 < d) {
+                    best = Some((d2, hc));
+                }
+            }
+        }
+        best.map(|(_, hc)| hc - z)
     }
 
     /// The phreatic surface, one point per grid column that holds soil: the height at which
@@ -574,6 +616,8 @@ pub struct SeepageReport {
     pub waters: Vec<WaterBalance>,
     /// The discharge through seepage faces, into air [m²/s].
     pub seepage_face: f64,
+    /// The lowest and the highest point water leaves into air from, (x, z) [m].
+    pub seepage_face_extent: Option<[[f64; 2]; 2]>,
     /// |in − out| / max(in, out) [-].
     pub mismatch: f64,
     pub iterations: usize,
@@ -636,6 +680,7 @@ pub fn seepage_report(
             .map(|r| river_level.unwrap_or(level_at(&r.level, 0.0))),
         waters,
         seepage_face: sol.seepage_face,
+        seepage_face_extent: sol.seepage_face_extent,
         mismatch,
         iterations: sol.iterations,
         phreatic_line: sol.phreatic_line(&grid),

@@ -489,3 +489,116 @@ fn overtopping_carries_the_crest_landward_cpu() {
         under.settlement
     );
 }
+
+/// Per frame of a run of `cases/levee_steady_seepage_2d.toml`: (time, the landside slope's mean
+/// displacement [m], landside particles past 1 % plastic strain, the highest initial height
+/// among them [m]). The landside slope: the soil that starts at x ∈ [0.725, 1.1] m.
+fn landside_history(out: &Path, scene: &Scene) -> Vec<(f64, f64, usize, f64)> {
+    let zone: Vec<usize> = (0..scene.n())
+        .filter(|&i| {
+            scene.phase_of(i) == SOIL as u32 && scene.pos[i][0] >= 0.725 && scene.pos[i][0] <= 1.1
+        })
+        .collect();
+    let mut hist = vec![];
+    for (time, dir) in frame_dirs(out) {
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let eps: Vec<f32> = common::npy(&dir, "eps_p.npy");
+        let mut sum = 0.0;
+        let (mut yielded, mut top) = (0, -1.0f64);
+        for &i in &zone {
+            let p0 = scene.pos[i];
+            sum +=
+                ((x[2 * i] as f64 - p0[0]).powi(2) + (x[2 * i + 1] as f64 - p0[1]).powi(2)).sqrt();
+            if eps[i] > 0.01 {
+                yielded += 1;
+                top = top.max(p0[1]);
+            }
+        }
+        hist.push((time, sum / zone.len() as f64, yielded, top));
+    }
+    hist
+}
+
+/// The levee started from the steady seepage of its river (seed figs. 7 and 9 as a phased
+/// analysis sees them): under the first level (0.1 m, Bishop's F = 1.10 with these pore
+/// pressures) it stands; under the raised level's seepage (0.14 m, F = 0.86) the landside slope
+/// slides, its plastic zone starting at the toe and climbing. The river's level is the only
+/// difference between the two runs: the control of each is the other. dp = 0.02 m (7 particles
+/// over the height, 0.6 s, cpu-f32, about 12 s a run). Measured: first level 0.38 mm mean
+/// displacement at 0.6 s, 9 landside particles past 1 % (from z0 ≤ 0.09 m); raised 3.65 mm, 62
+/// particles, the first yield at the toe (z0 = 0.01 m at 0.1 s), up to z0 = 0.13 m by 0.2 s.
+#[test]
+fn a_levee_under_steady_seepage_stands_at_the_first_level_and_slides_when_the_river_is_higher_cpu()
+{
+    let mut runs = vec![];
+    for level in ["0.1", "0.14"] {
+        let scene = common::case_with(
+            "levee_steady_seepage_2d.toml",
+            &[
+                ("spacing = 0.01 ", "spacing = 0.02 "),
+                ("end_time = 1.0 ", "end_time = 0.6 "),
+                ("max = [0.5, 0.1] }", &format!("max = [0.5, {level}] }}")),
+                ("level = [[0.0, 0.1]]", &format!("level = [[0.0, {level}]]")),
+            ],
+        );
+        // The limit-equilibrium reference of the same section, seepage and strength.
+        let path = Path::new("cases/levee_steady_seepage_2d.toml");
+        let (report, _, _) = sanso::seepage::seepage_report(
+            &scene.case,
+            path,
+            None,
+            None,
+            Some(([0.625, 1.4], 1.0)),
+            None,
+        )
+        .unwrap();
+        let bishop = report.slope.unwrap().factor;
+        let out = common::tmp_dir(&format!("levee-steady-{level}"));
+        let Some(s) = common::run_on("cpu-f32", &scene, &out) else {
+            return;
+        };
+        assert!(s.last.first_non_finite().is_none());
+        let hist = landside_history(&out, &scene);
+        for h in &hist {
+            eprintln!(
+                "level {level} m (Bishop F = {bishop:.3}): t = {:.2} s: landside mean displacement {:.2e} m, {} yielded, up to z0 = {:.3} m",
+                h.0, h.1, h.2, h.3
+            );
+        }
+        runs.push((bishop, hist));
+    }
+    let (f_first, first) = &runs[0];
+    let (f_raised, raised) = &runs[1];
+    assert!(
+        *f_first > 1.05 && *f_raised < 0.95,
+        "Bishop's factors {f_first:.3} and {f_raised:.3} do not bracket 1"
+    );
+    let dp = 0.02;
+    let (a, b) = (first.last().unwrap(), raised.last().unwrap());
+    assert!(
+        a.1 < 0.1 * dp,
+        "the first level's landside slope moved {:.2e} m on average (stands: < dp/10)",
+        a.1
+    );
+    assert!(
+        b.1 > 0.1 * dp && b.1 > 5.0 * a.1,
+        "the raised level's landside slope moved {:.2e} m against the first level's {:.2e} m",
+        b.1,
+        a.1
+    );
+    assert!(
+        b.2 >= 4 * a.2.max(1),
+        "plastic zones: {} landside particles at the raised level against {} at the first",
+        b.2,
+        a.2
+    );
+    let onset = raised.iter().find(|h| h.2 > 0).unwrap();
+    assert!(
+        onset.3 < 0.05,
+        "the raised level's first landside yield is not at the toe: {onset:?}"
+    );
+    assert!(
+        b.3 >= 0.1,
+        "the raised level's plastic zone did not climb to 2/3 of the height: {b:?}"
+    );
+}

@@ -765,7 +765,20 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let vol = dp.powi(dim as i32);
 
     check_lattice_size(case, dim, dp, h, file)?;
-    let sites = fill_sites(case, &materials, &mat_index, dim, dp);
+    // The steady seepage that `steady_seepage` water bodies start from, on cells of dp/4.
+    let seep = if case.bodies.iter().any(|b| b.steady_seepage) {
+        let grid = crate::seepage::SeepageGrid::from_case(case, file, 0.25 * dp, None)?;
+        let sol = crate::seepage::solve(&grid)
+            .map_err(|e| CaseError::new(file, "bodies", format!("the steady seepage: {e}")))?;
+        Some((grid, sol))
+    } else {
+        None
+    };
+    let seepage_head = |x: f64, z: f64| -> Option<f64> {
+        let (grid, sol) = seep.as_ref()?;
+        sol.pressure_head_near(grid, x, z)
+    };
+    let sites = fill_sites(case, &materials, &mat_index, dim, dp, &seepage_head);
     if sites.is_empty() {
         return Err(CaseError::new(
             file,
@@ -808,6 +821,14 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             }
         }
     }
+    // The lattice columns whose pore water a steady-seepage body put there.
+    let seepage_pore_water: BTreeMap<(i64, i64), ()> = sites
+        .iter()
+        .filter(|((idx, layer), (bi, _))| {
+            *layer == 0 && case.bodies[*bi].steady_seepage && sites.contains_key(&(*idx, 1u8))
+        })
+        .map(|((idx, _), _)| ((idx[0], if dim == 3 { idx[1] } else { 0 }), ()))
+        .collect();
     // Porous soil whose pores hold no fluid at some site: water may enter empty pores there.
     let empty_pores = sites.iter().any(|((idx, layer), (_, mi))| {
         *layer == 1
@@ -935,7 +956,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
         for a in 0..dim {
             x[a] = site(a, idx[a]);
         }
-        let p = if b.hydrostatic {
+        let p = if b.steady_seepage {
+            m.rho0 * g_vert * seepage_head(x[0], x[dim - 1]).unwrap_or(0.0).max(0.0)
+        } else if b.hydrostatic {
             hydrostatic_pressure(idx)
         } else {
             0.0
@@ -974,7 +997,19 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                         .map(|&(wt, share)| ((wt.min(column_top[&col]) - z).max(0.0), share))
                         .unwrap_or((0.0, 1.0));
                     let n = sm.porosity.unwrap_or(0.0);
-                    let sv = g_vert * (m.rho0 * depth - (1.0 - n) * share * rho_water * submerged);
+                    // The effective stress: the total vertical stress less the pore pressure,
+                    // the steady seepage's where it starts the pore water, else hydrostatic
+                    // under the column's water table.
+                    let sv = match seepage_pore_water.get(&(col.1, col.2)) {
+                        Some(_) => {
+                            let pore =
+                                rho_water * g_vert * seepage_head(x[0], z).unwrap_or(0.0).max(0.0);
+                            g_vert * (m.rho0 * depth + n * share * rho_water * submerged) - pore
+                        }
+                        None => {
+                            g_vert * (m.rho0 * depth - (1.0 - n) * share * rho_water * submerged)
+                        }
+                    };
                     let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
                     // The along-layer weight of the pore water reaches the skeleton by the drag
                     // of the seepage it drives, so the skeleton carries the saturated weight's
@@ -1118,6 +1153,7 @@ fn fill_sites(
     mat_index: &BTreeMap<String, u32>,
     dim: usize,
     dp: f64,
+    seepage_head: &dyn Fn(f64, f64) -> Option<f64>,
 ) -> BTreeMap<([i64; 3], u8), (usize, u32)> {
     let (dmin, dmax) = (&case.domain.min, &case.domain.max);
     let site = |a: usize, i: i64| dmin[a] + (i as f64 + 0.5) * dp;
@@ -1138,9 +1174,15 @@ fn fill_sites(
                     let idx = [i, j, k];
                     let x: Vec<f64> = (0..dim).map(|a| site(a, idx[a])).collect();
                     let inside_domain = (0..dim).all(|a| x[a] > dmin[a] && x[a] < dmax[a]);
+                    // A steady-seepage body takes the soil's saturated pores alone.
+                    let saturated = || {
+                        !b.steady_seepage
+                            || seepage_head(x[0], x[dim - 1]).is_some_and(|psi| psi >= 0.0)
+                    };
                     if inside_domain
                         && body_contains(b, &x, &lo, &hi)
                         && takes_site(idx, b.saturation.unwrap_or(1.0))
+                        && saturated()
                     {
                         sites.insert((idx, layer), (bi, mi));
                     }

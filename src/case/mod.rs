@@ -1081,6 +1081,36 @@ fn validate_body_keys(c: &CaseFile, b: &Body, i: usize, f: &Path) -> Result<(), 
             ));
         }
     }
+    if b.steady_seepage {
+        if c.materials[&b.material].phase != PhaseName::Water {
+            return Err(CaseError::new(
+                f,
+                k("steady_seepage"),
+                "is a water key; this body is not water",
+            ));
+        }
+        if dim != 2 {
+            return Err(CaseError::new(
+                f,
+                k("steady_seepage"),
+                "steady seepage is solved on 2-D sections only",
+            ));
+        }
+        if c.reservoir.is_none() && c.drains.is_empty() {
+            return Err(CaseError::new(
+                f,
+                k("steady_seepage"),
+                "the steady seepage needs a head: a [reservoir] or [[drains]] holding a level",
+            ));
+        }
+        if b.saturation.is_some() || b.excess_pressure.is_some() {
+            return Err(CaseError::new(
+                f,
+                k("steady_seepage"),
+                "takes its pressure and its sites from the seepage: leave out saturation and excess_pressure",
+            ));
+        }
+    }
     if let Some(k0) = b.k0 {
         if !(k0.is_finite() && k0 > 0.0 && k0 <= 10.0) {
             return Err(CaseError::new(

@@ -430,6 +430,14 @@ pub struct Body {
     /// Default ν/(1−ν) (a laterally confined elastic medium).
     #[serde(default)]
     pub k0: Option<f64>,
+    /// Water, 2-D: fill the soil's pores inside the body's shape where the steady seepage of
+    /// the case (src/seepage.rs: the reservoir at its level at t = 0 and the drains holding
+    /// the heads, on cells of a quarter spacing) leaves them saturated, at that seepage's pore
+    /// pressure ρ_w g ψ instead of the hydrostatic column; the soil under it starts at the
+    /// effective stress of that pore pressure. No free water: the shape's sites outside soil
+    /// stay empty. Default false.
+    #[serde(default)]
+    pub steady_seepage: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
