@@ -28,7 +28,7 @@ fn main() {
         ],
     );
     let section = common::case_with(
-        "levee_saturated_2d.toml",
+        "levee_sudden_rise_2d.toml",
         &[
             ("spacing = 0.01 ", "spacing = 0.02 "),
             ("end_time = 1.5 ", "end_time = 0.1 "),

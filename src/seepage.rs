@@ -194,7 +194,8 @@ impl SeepageGrid {
         // The water bodies: each flooded from its zone up to its level.
         let mut waters: Vec<(&crate::case::BoxShape, f64)> = vec![];
         if let Some(r) = &case.reservoir {
-            let level = river_level.unwrap_or_else(|| level_at(&r.level, 0.0));
+            let level =
+                river_level.unwrap_or_else(|| crate::reservoir::level_at_table(&r.level, 0.0));
             waters.push((&r.zone, level));
         } else if river_level.is_some() {
             return Err(CaseError::new(
@@ -204,7 +205,7 @@ impl SeepageGrid {
             ));
         }
         for d in &case.drains {
-            waters.push((&d.zone, level_at(&d.level, 0.0)));
+            waters.push((&d.zone, crate::reservoir::level_at_table(&d.level, 0.0)));
         }
         if waters.is_empty() {
             return Err(CaseError::new(
@@ -268,20 +269,6 @@ impl SeepageGrid {
         }
         n
     }
-}
-
-/// The value of a level table [[t, h], …] at t (linear between points, constant beyond).
-pub fn level_at(table: &[Vec<f64>], t: f64) -> f64 {
-    if t <= table[0][0] {
-        return table[0][1];
-    }
-    for w in table.windows(2) {
-        if t <= w[1][0] {
-            let s = (t - w[0][0]) / (w[1][0] - w[0][0]);
-            return w[0][1] + s * (w[1][1] - w[0][1]);
-        }
-    }
-    table[table.len() - 1][1]
 }
 
 /// k_r of a cell whose centre has pressure head ψ [m], for cells of size Δ [m].
@@ -654,11 +641,14 @@ pub fn seepage_report(
     if let Some(r) = &case.reservoir {
         waters.push((
             "reservoir".to_string(),
-            river_level.unwrap_or(level_at(&r.level, 0.0)),
+            river_level.unwrap_or(crate::reservoir::level_at_table(&r.level, 0.0)),
         ));
     }
     for d in &case.drains {
-        waters.push((d.name.clone(), level_at(&d.level, 0.0)));
+        waters.push((
+            d.name.clone(),
+            crate::reservoir::level_at_table(&d.level, 0.0),
+        ));
     }
     let waters = waters
         .into_iter()
@@ -677,7 +667,7 @@ pub fn seepage_report(
         river_level: case
             .reservoir
             .as_ref()
-            .map(|r| river_level.unwrap_or(level_at(&r.level, 0.0))),
+            .map(|r| river_level.unwrap_or(crate::reservoir::level_at_table(&r.level, 0.0))),
         waters,
         seepage_face: sol.seepage_face,
         seepage_face_extent: sol.seepage_face_extent,
@@ -898,4 +888,155 @@ pub fn slope_factor(
         x_range,
         facing,
     })
+}
+
+/// What [`reset_pore_water`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PoreWaterReset {
+    /// The river level whose steady seepage the pore water took [m].
+    pub level: f64,
+    /// Pore-water particles given the steady pressure.
+    pub set: usize,
+    /// Pool particles placed in pores the steady seepage saturates that held no water.
+    pub added: usize,
+    /// The slots changed, in order.
+    pub slots: Vec<usize>,
+}
+
+/// A stage's start from the steady seepage of the river at `level` (`pore_water =
+/// "steady_seepage"`): every active water particle in a soil cell of the section's grid (cells
+/// of dp/4 on the case's geometry) below the steady phreatic surface takes the seepage's pore
+/// pressure ρ_w g ψ, with the partial density φ ρ(p) of the porosity it sees; each soil
+/// particle in the saturated zone with no water particle within dp/2 of it gets one from the
+/// reservoir's pool at its position, of the pore water's mass n ρ0 dp^dim. Pore water above
+/// the new phreatic surface is left to drain. The skeleton is not touched: its effective stress
+/// follows the new pore pressure through the coupling.
+pub fn reset_pore_water(
+    scene: &crate::case::Scene,
+    pool: &mut crate::reservoir::ReservoirState,
+    d: &mut crate::engine::FrameData,
+    level: f64,
+) -> anyhow::Result<PoreWaterReset> {
+    use crate::model::{material_index, INACTIVE};
+    use crate::physics::{PHASE_SOIL, PHASE_WATER};
+    let file = Path::new(&scene.name);
+    let dp = scene.spacing;
+    let grid = SeepageGrid::from_case(&scene.case, file, 0.25 * dp, Some(level))?;
+    let sol = solve(&grid).map_err(|e| anyhow::anyhow!("the steady seepage of {level} m: {e}"))?;
+    let r = scene
+        .case
+        .reservoir
+        .as_ref()
+        .ok_or_else(|| anyhow::anyhow!("a pore-water reset needs a reservoir"))?;
+    let water = scene
+        .materials
+        .iter()
+        .position(|m| m.name == r.material)
+        .expect("validated");
+    let wm = &scene.materials[water];
+    let g = -scene.gravity[1];
+    let o = scene.grid_origin;
+    let at = |pos: &[f32; 4]| [o[0] + pos[0] as f64, o[1] + pos[1] as f64];
+    let mut out = PoreWaterReset {
+        level,
+        ..Default::default()
+    };
+    // The water particles by lattice cell, to find the pores without water.
+    let cell_of = |x: [f64; 2]| ((x[0] / dp).floor() as i64, (x[1] / dp).floor() as i64);
+    let mut water_cells: std::collections::HashMap<(i64, i64), Vec<[f64; 2]>> =
+        std::collections::HashMap::new();
+    for k in 0..d.info.len() {
+        let info = d.info[k][1];
+        let m = &scene.materials[material_index(info)];
+        if info & INACTIVE != 0 || m.phase != PHASE_WATER {
+            continue;
+        }
+        let x = at(&d.pos[k]);
+        water_cells.entry(cell_of(x)).or_default().push(x);
+        let Some(psi) = sol.pressure_head(&grid, x[0], x[1]) else {
+            continue;
+        };
+        if psi < 0.0 {
+            continue;
+        }
+        let p = m.rho0 * g * psi;
+        let phi = d.porosity[k] as f64;
+        d.vel[k][3] = (phi * m.density_at(p)) as f32;
+        d.pres[k][0] = p as f32;
+        d.rho_lo[k] = 0.0;
+        out.set += 1;
+        out.slots.push(k);
+    }
+    // The pool's free slots, in id order.
+    let mut free: std::collections::BTreeMap<usize, usize> = std::collections::BTreeMap::new();
+    for k in 0..d.info.len() {
+        let id = d.info[k][0] as usize;
+        if id >= pool.next && d.info[k][1] & INACTIVE != 0 {
+            free.insert(id, k);
+        }
+    }
+    let vol = dp * dp;
+    for s in 0..d.info.len() {
+        let info = d.info[s][1];
+        let m = &scene.materials[material_index(info)];
+        if info & INACTIVE != 0 || m.phase != PHASE_SOIL {
+            continue;
+        }
+        let Some(n) = m.soil.as_ref().and_then(|sm| sm.porosity) else {
+            continue;
+        };
+        let x = at(&d.pos[s]);
+        let Some(psi) = sol.pressure_head(&grid, x[0], x[1]) else {
+            continue;
+        };
+        if psi < 0.0 {
+            continue;
+        }
+        let (ci, cj) = cell_of(x);
+        let wet = (ci - 1..=ci + 1).any(|a| {
+            (cj - 1..=cj + 1).any(|b| {
+                water_cells.get(&(a, b)).is_some_and(|v| {
+                    v.iter()
+                        .any(|w| (w[0] - x[0]).powi(2) + (w[1] - x[1]).powi(2) < 0.25 * dp * dp)
+                })
+            })
+        });
+        if wet {
+            continue;
+        }
+        let Some((&id, &slot)) = free.iter().next() else {
+            anyhow::bail!(
+                "the reservoir's pool ran out filling the pores of the steady seepage of {level} m: raise reservoir.pool"
+            );
+        };
+        free.remove(&id);
+        pool.next = pool.next.max(id + 1);
+        let p = wm.rho0 * g * psi;
+        d.pos[slot] = [
+            d.pos[s][0],
+            d.pos[s][1],
+            d.pos[s][2],
+            (n * wm.rho0 * vol) as f32,
+        ];
+        d.vel[slot] = [
+            d.vel[s][0],
+            d.vel[s][1],
+            d.vel[s][2],
+            (n * wm.density_at(p)) as f32,
+        ];
+        d.info[slot][1] &= !INACTIVE;
+        d.acc[slot] = [0.0; 4];
+        d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];
+        d.rho_lo[slot] = 0.0;
+        d.porosity[slot] = n as f32;
+        d.saturation[slot] = 1.0;
+        if !d.density_gradient.is_empty() {
+            d.density_gradient[slot] = [0.0; 4];
+        }
+        water_cells.entry((ci, cj)).or_default().push(x);
+        out.added += 1;
+        out.slots.push(slot);
+    }
+    out.slots.sort_unstable();
+    Ok(out)
 }

@@ -252,6 +252,24 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
             if let Some(next) = or_fail!(rec.advance_stage(scene, &d, t, interval)) {
                 stage_scene = next;
                 or_fail!(engine.set_scene(&stage_scene));
+                // A stage that starts from the steady seepage of its river level.
+                let stage = &scene.case.stages[rec.stages.index];
+                if stage.pore_water == Some(crate::case::PoreWaterStart::SteadySeepage) {
+                    let r = stage_scene.case.reservoir.as_ref().expect("validated");
+                    let level = crate::reservoir::level_at(r, t);
+                    let reset = or_fail!(crate::seepage::reset_pore_water(
+                        &stage_scene,
+                        &mut rec.reservoir,
+                        &mut d,
+                        level
+                    ));
+                    or_fail!(engine.write_slots(&d, &reset.slots));
+                    frame = HostFrame::from_engine(scene, &d, time);
+                    eprintln!(
+                        "stage {:?}: the pore water takes the steady seepage of the river at {level:.4} m ({} particles set, {} placed from the pool)",
+                        stage.name, reset.set, reset.added
+                    );
+                }
             }
             stages_done = rec.stages.ends.len() == scene.case.stages.len();
         }

@@ -723,7 +723,7 @@ fn fos_brackets_a_factor_and_refuses_what_it_cannot_do() {
 fn info_into_a_closed_pipe_ends_quietly() {
     use std::process::Stdio;
     let mut child = Command::new(env!("CARGO_BIN_EXE_sanso"))
-        .args(["info", "cases/levee_saturated_2d.toml"])
+        .args(["info", "cases/levee_sudden_rise_2d.toml"])
         .current_dir(root())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

@@ -947,7 +947,7 @@ fn the_kept_drag_sums_give_the_summed_drag_cpu() {
         ("consolidation_1d.toml", false),
         ("submerged_column_2d.toml", true),
         ("wetting_2d.toml", true),
-        ("levee_saturated_2d.toml", true),
+        ("levee_sudden_rise_2d.toml", true),
         ("critical_gradient_2d.toml", true),
     ] {
         let scene = common::case_with(case, &[]);

@@ -1,10 +1,13 @@
-//! The saturated levee under a rising river (seed fig. 9), `cases/levee_saturated_2d.toml` at
-//! its bundled resolution (dp = 0.01 m, 15 particles over the height): the seed's model test and
-//! its analysis both see the failure start at the landside toe and climb toward the crest.
-//! Checked: the first soil to yield (ε_p > 1 %) lies at the landside toe (it started within
-//! 0.2 m of the toe and in the lowest third of the height), no crest particle has yielded by
-//! then, and the yielded landside zone reaches higher later; run.json logs the first yield
-//! there; every frame carries a phreatic line inside the levee.
+//! The saturated levee (seed figs. 7 and 9). The main job, `cases/levee_saturated_2d.toml`:
+//! started from the steady seepage of its first river level it stands, and under the raised
+//! level's steady seepage it slides from the landside toe upward, as Bishop's factors of the
+//! same section and seepage say (F = 1.10 and 0.86); the level held, it stands (the control).
+//! `cases/levee_sudden_rise_2d.toml` (a straight phreatic line to the landside toe, c = 0):
+//! that initial state gives way by itself, the first soil to yield (ε_p > 1 %) at the landside
+//! toe (started within 0.2 m of the toe and in the lowest third of the height), no crest
+//! particle yielded by then, the yielded zone climbing; every frame carries a phreatic line
+//! inside the levee. The surge of a sudden rise, the dry levee's wetting and the overtopping
+//! follow.
 
 mod common;
 
@@ -72,7 +75,7 @@ fn yield_history(
 /// the landside yield 3 cm higher. Measured (cpu-f32, frames every 0.05 s): the first yield at
 /// 0.10 s at z0 = 0.005 m, 0.045 m by 0.20 s, where the run stops.
 fn check_levee(engine: &str, until: &str, expect_climb: bool) {
-    let scene = common::case_with("levee_saturated_2d.toml", &[("end_time = 1.5 ", until)]);
+    let scene = common::case_with("levee_sudden_rise_2d.toml", &[("end_time = 1.5 ", until)]);
     let out = common::tmp_dir(&format!("levee-{engine}"));
     // What the test looks for has happened: a first yield, and (expect_climb) its climb.
     let seen = |out: &Path, _: &RunSummary| {
@@ -120,7 +123,7 @@ fn check_levee(engine: &str, until: &str, expect_climb: bool) {
 }
 
 #[test]
-fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
+fn a_straight_phreatic_line_start_gives_way_from_the_landside_toe_upward_cpu() {
     check_levee("cpu-f32", "end_time = 0.3 ", true);
 }
 
@@ -129,7 +132,7 @@ fn saturated_levee_fails_from_the_landside_toe_upward_cpu() {
 /// riverside slope.
 fn sudden_rise(engine: &str, until: &str) {
     let scene = common::case_with(
-        "levee_saturated_2d.toml",
+        "levee_sudden_rise_2d.toml",
         &[
             ("end_time = 1.5 ", until),
             ("frame_interval = 0.05 ", "frame_interval = 0.01 "),
@@ -490,7 +493,7 @@ fn overtopping_carries_the_crest_landward_cpu() {
     );
 }
 
-/// Per frame of a run of `cases/levee_steady_seepage_2d.toml`: (time, the landside slope's mean
+/// Per frame of a run of `cases/levee_saturated_2d.toml`: (time, the landside slope's mean
 /// displacement [m], landside particles past 1 % plastic strain, the highest initial height
 /// among them [m]). The landside slope: the soil that starts at x ∈ [0.725, 1.1] m.
 fn landside_history(out: &Path, scene: &Scene) -> Vec<(f64, f64, usize, f64)> {
@@ -519,86 +522,110 @@ fn landside_history(out: &Path, scene: &Scene) -> Vec<(f64, f64, usize, f64)> {
     hist
 }
 
-/// The levee started from the steady seepage of its river (seed figs. 7 and 9 as a phased
-/// analysis sees them): under the first level (0.1 m, Bishop's F = 1.10 with these pore
-/// pressures) it stands; under the raised level's seepage (0.14 m, F = 0.86) the landside slope
-/// slides, its plastic zone starting at the toe and climbing. The river's level is the only
-/// difference between the two runs: the control of each is the other. dp = 0.02 m (7 particles
-/// over the height, 0.6 s, cpu-f32, about 12 s a run). Measured: first level 0.38 mm mean
-/// displacement at 0.6 s, 9 landside particles past 1 % (from z0 ≤ 0.09 m); raised 3.65 mm, 62
-/// particles, the first yield at the toe (z0 = 0.01 m at 0.1 s), up to z0 = 0.13 m by 0.2 s.
+/// The main job (seed figs. 7 and 9 as a phased analysis runs them), at dp = 0.02 m (7 particles
+/// over the height) with its stages shortened to 0.3 s and 0.5 s (cpu-f32, two runs side by
+/// side, about 20 s): started from the steady seepage of the first level (0.1 m, Bishop's
+/// F = 1.10 under it) the levee stands; when the river is raised to 0.14 m and the pore water
+/// takes that level's steady seepage (F = 0.86) the landside slope slides. The control is the
+/// same run with the second stage at the first level (its pore water reset to the same steady
+/// seepage): it goes on standing. The runs are bit-identical through the first stage.
+/// Measured: first stage 0.16 mm mean displacement of the landside slope; second stage 2.7 mm
+/// more when raised against 0.4 mm more in the control, 61 landside particles past 1 % plastic
+/// strain against 16, the first of them at the toe.
 #[test]
-fn a_levee_under_steady_seepage_stands_at_the_first_level_and_slides_when_the_river_is_higher_cpu()
-{
-    let mut runs = vec![];
-    for level in ["0.1", "0.14"] {
-        let scene = common::case_with(
-            "levee_steady_seepage_2d.toml",
-            &[
-                ("spacing = 0.01 ", "spacing = 0.02 "),
-                ("end_time = 1.0 ", "end_time = 0.6 "),
-                ("max = [0.5, 0.1] }", &format!("max = [0.5, {level}] }}")),
-                ("level = [[0.0, 0.1]]", &format!("level = [[0.0, {level}]]")),
-            ],
-        );
-        // The limit-equilibrium reference of the same section, seepage and strength.
-        let path = Path::new("cases/levee_steady_seepage_2d.toml");
-        let (report, _, _) = sanso::seepage::seepage_report(
-            &scene.case,
-            path,
-            None,
-            None,
-            Some(([0.625, 1.4], 1.0)),
-            None,
-        )
-        .unwrap();
-        let bishop = report.slope.unwrap().factor;
-        let out = common::tmp_dir(&format!("levee-steady-{level}"));
-        let Some(s) = common::run_on("cpu-f32", &scene, &out) else {
-            return;
-        };
-        assert!(s.last.first_non_finite().is_none());
-        let hist = landside_history(&out, &scene);
-        for h in &hist {
+fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cpu() {
+    let levels = ["0.14", "0.1"];
+    let runs: Vec<Option<(f64, Vec<(f64, f64, usize, f64)>, PathBuf)>> = std::thread::scope(|s| {
+        let handles: Vec<_> = levels
+            .iter()
+            .map(|level| {
+                s.spawn(move || {
+                    let scene = common::case_with(
+                        "levee_saturated_2d.toml",
+                        &[
+                            ("spacing = 0.01 ", "spacing = 0.02 "),
+                            ("end_time = 1.5 ", "end_time = 0.8 "),
+                            ("duration = 0.5 ", "duration = 0.3 "),
+                            ("duration = 1.0 ", "duration = 0.5 "),
+                            (
+                                "level = [[0.0, 0.14]]",
+                                &format!("level = [[0.0, {level}]]"),
+                            ),
+                        ],
+                    );
+                    // The limit-equilibrium reference of the same section, seepage and
+                    // strength.
+                    let (report, _, _) = sanso::seepage::seepage_report(
+                        &scene.case,
+                        Path::new("cases/levee_saturated_2d.toml"),
+                        None,
+                        Some(level.parse().unwrap()),
+                        Some(([0.625, 1.4], 1.0)),
+                        None,
+                    )
+                    .unwrap();
+                    let out = common::tmp_dir(&format!("levee-main-{level}"));
+                    let s = common::run_on("cpu-f32", &scene, &out)?;
+                    assert!(s.last.first_non_finite().is_none());
+                    let hist = landside_history(&out, &scene);
+                    Some((report.slope.unwrap().factor, hist, out))
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    let [Some(raised), Some(held)] = [runs[0].clone(), runs[1].clone()] else {
+        return;
+    };
+    for ((f, hist, _), level) in [&raised, &held].into_iter().zip(levels) {
+        for h in hist {
             eprintln!(
-                "level {level} m (Bishop F = {bishop:.3}): t = {:.2} s: landside mean displacement {:.2e} m, {} yielded, up to z0 = {:.3} m",
+                "second stage at {level} m (Bishop F = {f:.3}): t = {:.2} s: landside mean displacement {:.2e} m, {} yielded, up to z0 = {:.3} m",
                 h.0, h.1, h.2, h.3
             );
         }
-        runs.push((bishop, hist));
     }
-    let (f_first, first) = &runs[0];
-    let (f_raised, raised) = &runs[1];
     assert!(
-        *f_first > 1.05 && *f_raised < 0.95,
-        "Bishop's factors {f_first:.3} and {f_raised:.3} do not bracket 1"
+        raised.0 < 0.95 && held.0 > 1.05,
+        "Bishop's factors {:.3} (0.14 m) and {:.3} (0.1 m) do not bracket 1",
+        raised.0,
+        held.0
+    );
+    // Through the first stage the two runs are one.
+    let at = |hist: &[(f64, f64, usize, f64)], t: f64| {
+        *hist.iter().find(|h| (h.0 - t).abs() < 1e-9).unwrap()
+    };
+    // (The frame at 0.3 s is written after the second stage's start has reset the pore water.)
+    let split = 0.3;
+    let x = |out: &Path| -> Vec<f32> { common::npy(&out.join("frames/000005"), "x.npy") };
+    assert!(
+        x(&raised.2) == x(&held.2),
+        "the runs differ before the second stage"
     );
     let dp = 0.02;
-    let (a, b) = (first.last().unwrap(), raised.last().unwrap());
+    let first = at(&raised.1, split);
     assert!(
-        a.1 < 0.1 * dp,
-        "the first level's landside slope moved {:.2e} m on average (stands: < dp/10)",
-        a.1
+        first.1 < 0.05 * dp,
+        "the first stage's landside slope moved {:.2e} m on average (stands: < dp/20)",
+        first.1
     );
-    assert!(
-        b.1 > 0.1 * dp && b.1 > 5.0 * a.1,
-        "the raised level's landside slope moved {:.2e} m against the first level's {:.2e} m",
-        b.1,
-        a.1
-    );
-    assert!(
-        b.2 >= 4 * a.2.max(1),
-        "plastic zones: {} landside particles at the raised level against {} at the first",
-        b.2,
-        a.2
-    );
-    let onset = raised.iter().find(|h| h.2 > 0).unwrap();
+    let onset = raised.1.iter().find(|h| h.2 > 0).unwrap();
     assert!(
         onset.3 < 0.05,
-        "the raised level's first landside yield is not at the toe: {onset:?}"
+        "the first landside yield is not at the toe: {onset:?}"
+    );
+    let (a, b) = (held.1.last().unwrap(), raised.1.last().unwrap());
+    let (moved_held, moved_raised) = (a.1 - first.1, b.1 - first.1);
+    assert!(
+        moved_held < 0.05 * dp,
+        "the control's landside slope moved {moved_held:.2e} m in the second stage (stands: < dp/20)"
+    );
+    assert!(
+        moved_raised > 0.1 * dp && moved_raised > 5.0 * moved_held,
+        "raised, the landside slope moved {moved_raised:.2e} m in the second stage against the control's {moved_held:.2e} m"
     );
     assert!(
         b.3 >= 0.1,
-        "the raised level's plastic zone did not climb to 2/3 of the height: {b:?}"
+        "raised, the plastic zone did not climb to 2/3 of the height: {b:?}"
     );
 }

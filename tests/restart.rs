@@ -585,7 +585,7 @@ fn every_bundled_case_resumes_bit_identically_cpu() {
     let fills: &[(&str, f64, &[f64], f64)] = &[
         ("critical_gradient_2d.toml", 0.01, &[0.13], 0.15),
         ("levee_dry_2d.toml", 0.05, &[0.05, 0.1], 0.15),
-        ("levee_saturated_2d.toml", 0.05, &[0.05, 0.1], 0.15),
+        ("levee_sudden_rise_2d.toml", 0.05, &[0.05, 0.1], 0.15),
         ("reservoir_2d.toml", 0.02, &[0.02, 0.04], 0.06),
     ];
     common::bundled_cases();
@@ -612,7 +612,7 @@ fn every_bundled_case_resumes_bit_identically_cpu() {
 #[test]
 fn a_staged_run_resumed_across_a_stage_boundary_is_bit_identical_cpu() {
     let mut scene = common::case_with(
-        "levee_saturated_2d.toml",
+        "levee_sudden_rise_2d.toml",
         &[
             ("\nspacing = 0.01 ", "\nspacing = 0.02 "),
             ("\nframe_interval = 0.05 ", "\nframe_interval = 0.01 "),

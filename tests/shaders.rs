@@ -403,7 +403,7 @@ fn every_stage_of_an_uncoupled_scene_binds_at_most_eight_storage_buffers() {
         ("dam_break_2d.toml", 8),
         ("dam_break_3d.toml", 8),
         ("column_collapse_2d.toml", 8),
-        ("levee_saturated_2d.toml", 12),
+        ("levee_sudden_rise_2d.toml", 12),
         ("levee_dry_air_2d.toml", 12),
     ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -130,7 +130,7 @@ fn a_two_way_reservoir_lowers_the_water_with_its_level() {
 #[test]
 fn a_held_stage_runs_no_soil_stress_or_soil_force_pass() {
     let scene = common::case_with(
-        "levee_saturated_2d.toml",
+        "levee_sudden_rise_2d.toml",
         &[
             ("\nframe_interval = 0.05 ", "\nframe_interval = 0.01 "),
             (

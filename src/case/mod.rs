@@ -655,6 +655,20 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             }
             validate_level(c, f, &k("level"), level)?;
         }
+        if st.pore_water.is_some() {
+            let why = if i == 0 {
+                Some("the first stage starts from the bodies: give the pore water's body `steady_seepage = true`")
+            } else if c.reservoir.is_none() {
+                Some("the steady seepage is that of the reservoir's level: the case has no [reservoir]")
+            } else if dim != 2 || !c.domain.periodic.is_empty() {
+                Some("steady seepage is solved on closed 2-D sections only")
+            } else {
+                None
+            };
+            if let Some(why) = why {
+                return Err(CaseError::new(f, k("pore_water"), why));
+            }
+        }
         if let Some(s) = st.conductivity_scale {
             if !(s.is_finite() && s > 0.0) {
                 return Err(CaseError::new(

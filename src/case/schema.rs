@@ -69,6 +69,17 @@ pub struct Stage {
     /// The stage ends at steady seepage.
     #[serde(default)]
     pub steady: Option<Steady>,
+    /// "steady_seepage": at the stage's start the pore water takes the steady seepage of the
+    /// reservoir's level then (src/seepage.rs), as a phase of a staged analysis takes the
+    /// groundwater flow of its water level. Default: the pore water goes on as it is.
+    #[serde(default)]
+    pub pore_water: Option<PoreWaterStart>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PoreWaterStart {
+    SteadySeepage,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

@@ -214,7 +214,18 @@ pub const SMALL_CASES: &[SmallCase] = &[
         &[("\nspacing = 0.0125 ", "\nspacing = 0.025 ")],
         0.01,
     ),
-    ("levee_saturated_2d.toml", &[COARSE], 0.01),
+    // The first stage shortened to two frames: the second stage's start, where the pore water
+    // takes the raised level's steady seepage, falls inside the short runs.
+    (
+        "levee_saturated_2d.toml",
+        &[
+            COARSE,
+            ("frame_interval = 0.05 ", "frame_interval = 0.01 "),
+            ("duration = 0.5 ", "duration = 0.02 "),
+        ],
+        0.01,
+    ),
+    ("levee_sudden_rise_2d.toml", &[COARSE], 0.01),
     ("partial_saturation_2d.toml", &[], 0.002),
     ("permeameter_2d.toml", &[], 0.005),
     ("reservoir_2d.toml", &[COARSE], 0.01),
