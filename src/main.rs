@@ -590,6 +590,9 @@ fn info(case: &Path) -> Result<()> {
                 r.level
             );
         }
+        if st.pore_water == Some(sanso::case::PoreWaterStart::SteadySeepage) {
+            println!("  pore water the steady seepage of the river's level at the stage's start");
+        }
     }
     let period = match scene.control_periods() {
         1 => "once per frame".to_string(),

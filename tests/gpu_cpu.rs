@@ -639,6 +639,62 @@ fn every_bundled_scene_runs_alike_on_both_engines() {
     assert!(bad.is_empty(), "{bad:#?}");
 }
 
+/// The main job's second stage starts by resetting the pore water to the raised level's steady
+/// seepage on the host (particles written, pool particles placed) and both engines run on from
+/// it alike: the main job at dp = 0.02 m, its first stage two frames of 0.01 s, two frames
+/// after the reset; the last frame compared with the bounds of the bundled scenes' check. The
+/// control: the reset placed particles (the pool was used), so the GPU ran from a written state.
+#[test]
+fn the_main_job_runs_alike_on_both_engines_after_its_pore_water_reset_gpu() {
+    if common::gpu().is_none() {
+        return;
+    }
+    let mut scene = common::case_with(
+        "levee_saturated_2d.toml",
+        &[
+            ("\nspacing = 0.01 ", "\nspacing = 0.02 "),
+            ("frame_interval = 0.05 ", "frame_interval = 0.01 "),
+            ("duration = 0.5 ", "duration = 0.02 "),
+        ],
+    );
+    scene.case.simulation.end_time = 0.04;
+    let dir = common::tmp_dir("alike-main-job-reset");
+    let c = common::run_on("cpu-f32", &scene, &dir.join("cpu")).unwrap();
+    let g = common::run_on("gpu", &scene, &dir.join("gpu")).unwrap();
+    let gap = frame_gap(&scene, &c.last, &g.last);
+    let used = |out: &std::path::Path| common::run_json(out)["reservoir"]["used"].as_u64().unwrap();
+    eprintln!(
+        "main job after its reset: x {:.1e} rms {:.1e} max dp, v {:.1e} rms {:.1e} max, p {:.1e} rms {:.1e} max, active differ {}; pool used {} / {}",
+        gap.x_rms, gap.x_max, gap.v_rms, gap.v_max, gap.p_rms, gap.p_max, gap.active_differ,
+        used(&dir.join("cpu")), used(&dir.join("gpu"))
+    );
+    assert!(
+        gap.x_rms < 2e-3 && gap.x_max < 2e-2,
+        "x {:.2e} / {:.2e} dp",
+        gap.x_rms,
+        gap.x_max
+    );
+    assert!(
+        gap.v_rms < 5e-2 && gap.v_max < 0.2,
+        "v {:.2e} / {:.2e}",
+        gap.v_rms,
+        gap.v_max
+    );
+    assert!(
+        gap.p_rms < 1e-2 && gap.p_max < 0.2,
+        "p {:.2e} / {:.2e}",
+        gap.p_rms,
+        gap.p_max
+    );
+    assert!(
+        gap.active_differ <= scene.n() / 1000,
+        "active differ {}",
+        gap.active_differ
+    );
+    let (uc, ug) = (used(&dir.join("cpu")), used(&dir.join("gpu")));
+    assert!(uc == ug && uc > 0, "pool used: cpu {uc}, gpu {ug}");
+}
+
 /// A frame whose step shrinks as it runs is topped up on the GPU by reading the clock alone,
 /// and the state once the frame is done: a block of water in free fall (no walls; its speed
 /// reaches 2.9 m/s against c = 10 m/s within the 0.3 s frame, so the step shrinks by a fifth and
