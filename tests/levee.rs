@@ -493,10 +493,13 @@ fn overtopping_carries_the_crest_landward_cpu() {
     );
 }
 
+/// A frame of [`landside_history`]: (time [s], mean displacement [m], yielded, highest z0 [m]).
+type Landside = (f64, f64, usize, f64);
+
 /// Per frame of a run of `cases/levee_saturated_2d.toml`: (time, the landside slope's mean
 /// displacement [m], landside particles past 1 % plastic strain, the highest initial height
 /// among them [m]). The landside slope: the soil that starts at x ∈ [0.725, 1.1] m.
-fn landside_history(out: &Path, scene: &Scene) -> Vec<(f64, f64, usize, f64)> {
+fn landside_history(out: &Path, scene: &Scene) -> Vec<Landside> {
     let zone: Vec<usize> = (0..scene.n())
         .filter(|&i| {
             scene.phase_of(i) == SOIL as u32 && scene.pos[i][0] >= 0.725 && scene.pos[i][0] <= 1.1
@@ -535,7 +538,7 @@ fn landside_history(out: &Path, scene: &Scene) -> Vec<(f64, f64, usize, f64)> {
 #[test]
 fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cpu() {
     let levels = ["0.14", "0.1"];
-    let runs: Vec<Option<(f64, Vec<(f64, f64, usize, f64)>, PathBuf)>> = std::thread::scope(|s| {
+    let runs: Vec<Option<(f64, Vec<Landside>, PathBuf)>> = std::thread::scope(|s| {
         let handles: Vec<_> = levels
             .iter()
             .map(|level| {
@@ -592,9 +595,7 @@ fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cp
         held.0
     );
     // Through the first stage the two runs are one.
-    let at = |hist: &[(f64, f64, usize, f64)], t: f64| {
-        *hist.iter().find(|h| (h.0 - t).abs() < 1e-9).unwrap()
-    };
+    let at = |hist: &[Landside], t: f64| *hist.iter().find(|h| (h.0 - t).abs() < 1e-9).unwrap();
     // (The frame at 0.3 s is written after the second stage's start has reset the pore water.)
     let split = 0.3;
     let x = |out: &Path| -> Vec<f32> { common::npy(&out.join("frames/000005"), "x.npy") };
