@@ -143,6 +143,21 @@ enum Command {
         /// The direction the slope's mass slides along x: +1 (a slope facing +x) or -1.
         #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
         toward: f64,
+        /// Also the transient seepage from the steady seepage of the level table's first level,
+        /// over this long [s] of seepage time, under the level table (`--levels`, default the
+        /// reservoir's): discharges, stored water, the seepage face and (with --slope) the
+        /// factor of safety over time, in seepage_transient.json.
+        #[arg(long)]
+        transient: Option<f64>,
+        /// The transient's level table t0,h0,t1,h1,… [s, m].
+        #[arg(long, value_delimiter = ',')]
+        levels: Option<Vec<f64>>,
+        /// The transient's time step [s]. Default: a 200th of --transient.
+        #[arg(long)]
+        dt: Option<f64>,
+        /// The transient's record interval [s]. Default: a 20th of --transient.
+        #[arg(long)]
+        every: Option<f64>,
         /// Output folder. Default: out/<case name>_seepage.
         #[arg(long)]
         out: Option<PathBuf>,
@@ -366,12 +381,21 @@ fn run_case(a: RunArgs) -> Result<()> {
 }
 
 /// `sanso fos`: the factor of safety by strength reduction (src/fos.rs).
+/// `sanso seepage --transient`'s options.
+struct Transient {
+    until: f64,
+    levels: Option<Vec<f64>>,
+    dt: Option<f64>,
+    every: Option<f64>,
+}
+
 fn seepage(
     case: &Path,
     cell: Option<f64>,
     level: Option<f64>,
     slope: Option<Vec<f64>>,
     toward: f64,
+    transient: Option<Transient>,
     out: Option<PathBuf>,
 ) -> Result<()> {
     if toward != 1.0 && toward != -1.0 {
@@ -432,6 +456,62 @@ fn seepage(
             f.entry_exit[0],
             f.entry_exit[1]
         );
+    }
+    if let Some(tr) = transient {
+        let levels: Vec<Vec<f64>> = match &tr.levels {
+            Some(v) => {
+                if v.len() < 2 || v.len() % 2 != 0 {
+                    bail!("--levels needs pairs t,h [s, m], got {} numbers", v.len());
+                }
+                v.chunks(2).map(|p| p.to_vec()).collect()
+            }
+            None => match &file.reservoir {
+                Some(r) => r.level.clone(),
+                None => bail!("--transient needs a level table: --levels, or a [reservoir]"),
+            },
+        };
+        if levels.windows(2).any(|w| w[1][0] <= w[0][0]) {
+            bail!("--levels: the times must increase");
+        }
+        let dt = tr.dt.unwrap_or(tr.until / 200.0);
+        let every = tr.every.unwrap_or(tr.until / 20.0);
+        let (recs, _, _) = sanso::seepage::transient_seepage(
+            &file, case, r.cell, &levels, tr.until, dt, every, slope,
+        )?;
+        println!("  transient seepage, dt = {dt} s (seepage time):");
+        println!(
+            "  {:>9} {:>8} {:>11} {:>11} {:>11} {:>10} {:>8}",
+            "t [s]", "level", "in [m²/s]", "out [m²/s]", "stored", "face top", "F"
+        );
+        for rec in &recs {
+            println!(
+                "  {:>9.2} {:>8.4} {:>11.4e} {:>11.4e} {:>11.4e} {:>10} {:>8}",
+                rec.time,
+                rec.level,
+                rec.inflow,
+                rec.outflow,
+                rec.stored,
+                rec.seepage_face_top
+                    .map(|z| format!("{z:.4}"))
+                    .unwrap_or_else(|| "-".into()),
+                rec.factor
+                    .map(|f| format!("{f:.3}"))
+                    .unwrap_or_else(|| "-".into())
+            );
+        }
+        if let Some(c) = recs
+            .windows(2)
+            .find(|w| w[0].factor.is_some_and(|f| f >= 1.0) && w[1].factor.is_some_and(|f| f < 1.0))
+        {
+            println!(
+                "  the factor falls below 1 between t = {:.2} and {:.2} s",
+                c[0].time, c[1].time
+            );
+        }
+        sanso::output::write_atomic(
+            &out.join("seepage_transient.json"),
+            serde_json::to_string_pretty(&recs)?.as_bytes(),
+        )?;
     }
     println!("  wrote {}", out.display());
     Ok(())
@@ -735,8 +815,20 @@ fn real_main() -> Result<()> {
             level,
             slope,
             toward,
+            transient,
+            levels,
+            dt,
+            every,
             out,
-        } => seepage(&case, cell, level, slope, toward, out)?,
+        } => {
+            let transient = transient.map(|until| Transient {
+                until,
+                levels,
+                dt,
+                every,
+            });
+            seepage(&case, cell, level, slope, toward, transient, out)?
+        }
         Command::Info { case } => {
             end_quietly_on_a_closed_pipe();
             info(&case)?

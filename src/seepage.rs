@@ -31,11 +31,18 @@ use std::path::Path;
 /// The relative conductivity of a drained cell [-].
 pub const DRAINED_CONDUCTIVITY: f64 = 1e-4;
 
+/// The cell size of the steady seepage that starts a case's pore water (`steady_seepage`,
+/// `pore_water = "steady_seepage"`), as a share of the spacing [-]: half a spacing resolves the
+/// heads at the particles' sites (the levee's factors at dp/2 and dp/4 cells agree to 0.8 %)
+/// for a solve in a tenth of a second where dp/4 took over one.
+pub const START_CELL_SHARE: f64 = 0.5;
+
 /// What a cell of the grid is.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SeepageCell {
-    /// Soil of hydraulic conductivity k [m/s].
-    Soil { k: f64 },
+    /// Soil of hydraulic conductivity k [m/s] and porosity n [-] (the water a cell stores
+    /// between drained and saturated, in transient seepage).
+    Soil { k: f64, n: f64 },
     /// Ponded water whose surface is at `head` [m]; `source` numbers the water body (0: the
     /// reservoir, 1…: the drains in their order).
     Ponded { head: f64, source: usize },
@@ -172,13 +179,14 @@ impl SeepageGrid {
             let Some(k) = m.hydraulic_conductivity else {
                 continue;
             };
+            let n = crate::case::soil_porosity(m).unwrap_or(0.0);
             let (lo, hi) = body_bounds(b, 2, dmin, dmax);
             for j in 0..nz {
                 for i in 0..nx {
                     let x = grid.centre(i, j);
                     if body_contains(b, &x, &lo, &hi) {
                         let c = grid.index(i, j);
-                        grid.cells[c] = SeepageCell::Soil { k };
+                        grid.cells[c] = SeepageCell::Soil { k, n };
                         any_soil = true;
                     }
                 }
@@ -289,6 +297,34 @@ enum Face {
 /// Solves for the steady heads. Errors when the grid has no soil or the iteration does not
 /// settle.
 pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
+    iterate(grid, None)
+}
+
+/// The saturated share S of a cell whose centre has pressure head ψ [m] (cells of size Δ): the
+/// water it holds is n S Δ² per unit width. k_r is S, kept above ε.
+pub fn saturated_share(psi: f64, cell: f64) -> f64 {
+    (0.5 + psi / cell).clamp(0.0, 1.0)
+}
+
+/// One implicit Euler step of transient seepage over `dt` [s] from `before` (the heads of the
+/// same grid's soil cells a step earlier; the boundaries are `grid`'s, those at the step's end):
+/// each soil cell stores n S Δ² of water, and n Δ² (S − S_before)/dt is the net inflow of its
+/// faces. Below the phreatic surface the water is incompressible (S = 1); the surface moves by
+/// the cells it crosses filling and draining (n is the specific yield). Picard iterations on
+/// the storage linearised in the head (Celia et al. 1990's modified Picard, which conserves
+/// the stored water to the solver's tolerance).
+pub fn step(
+    grid: &SeepageGrid,
+    before: &SeepageSolution,
+    dt: f64,
+) -> Result<SeepageSolution, String> {
+    iterate(grid, Some((before, dt)))
+}
+
+fn iterate(
+    grid: &SeepageGrid,
+    storage: Option<(&SeepageSolution, f64)>,
+) -> Result<SeepageSolution, String> {
     let d = grid.cell;
     let mut unknown = vec![usize::MAX; grid.cells.len()];
     let mut soil = vec![];
@@ -321,8 +357,17 @@ pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
     let z_of = |u: usize| grid.centre(soil[u].0, soil[u].1)[1];
     let z_min = (0..n).map(z_of).fold(f64::MAX, f64::min);
     let scale = (h_max - z_min).max(d);
-    // Saturated everywhere at the highest head: the Picard iteration drains from above.
+    // Steady: saturated everywhere at the highest head, and the Picard iteration drains from
+    // above. Transient: from the step's start.
     let mut h = vec![h_max; n];
+    let mut stored_before = vec![0.0; n];
+    if let Some((before, _)) = storage {
+        for u in 0..n {
+            let c = soil[u].2;
+            h[u] = before.head[c];
+            stored_before[u] = saturated_share(h[u] - z_of(u), d);
+        }
+    }
     let mut faces = vec![[Face::None; 4]; n];
     let mut diag = vec![0.0; n];
     let mut rhs = vec![0.0; n];
@@ -335,7 +380,7 @@ pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
         let mut active = vec![];
         for u in 0..n {
             let (i, j, c) = soil[u];
-            let SeepageCell::Soil { k } = grid.cells[c] else {
+            let SeepageCell::Soil { k, n: porosity } = grid.cells[c] else {
                 unreachable!()
             };
             let zc = z_of(u);
@@ -344,7 +389,7 @@ pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
             for f in 0..4 {
                 let (other, oc) = grid.across(i, j, f);
                 faces[u][f] = match other {
-                    SeepageCell::Soil { k: k2 } => {
+                    SeepageCell::Soil { k: k2, .. } => {
                         let v = unknown[oc.unwrap()];
                         let kf = 2.0 * k * k2 / (k + k2) * 0.5 * (kr[u] + kr[v]);
                         Face::Soil(v, kf)
@@ -373,6 +418,19 @@ pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
                     Face::None => {}
                 }
             }
+            if let Some((_, dt)) = storage {
+                // n Δ² (S(ψ) − S_before)/dt with S(ψ) ≈ S(ψ_m) + S'(ψ_m) (H − H_m).
+                let psi = h[u] - zc;
+                let share = saturated_share(psi, d);
+                let slope = if share > 0.0 && share < 1.0 {
+                    1.0 / d
+                } else {
+                    0.0
+                };
+                let a = porosity * d * d / dt;
+                diag[u] += a * slope;
+                rhs[u] += a * (stored_before[u] - share + slope * h[u]);
+            }
             if diag[u] == 0.0 {
                 // A soil cell closed on all sides by walls: it keeps its head.
                 diag[u] = 1.0;
@@ -380,7 +438,7 @@ pub fn solve(grid: &SeepageGrid) -> Result<SeepageSolution, String> {
             }
         }
         let mut next = h.clone();
-        conjugate_gradient(&faces, &diag, &rhs, &mut next, 1e-12 * scale);
+        conjugate_gradient(&faces, &diag, &rhs, &mut next, 1e-10 * scale);
         // Under-relaxed: k_r and the seepage faces follow the heads, and a full step can
         // flip a cell back and forth across the phreatic surface.
         let omega = 0.7;
@@ -466,7 +524,7 @@ fn discharges(
     let mut head = vec![f64::NAN; grid.cells.len()];
     for (u, &(i, j, c)) in soil.iter().enumerate() {
         head[c] = h[u];
-        let SeepageCell::Soil { k } = grid.cells[c] else {
+        let SeepageCell::Soil { k, .. } = grid.cells[c] else {
             unreachable!()
         };
         let zc = grid.centre(i, j)[1];
@@ -905,7 +963,7 @@ pub struct PoreWaterReset {
 
 /// A stage's start from the steady seepage of the river at `level` (`pore_water =
 /// "steady_seepage"`): every active water particle in a soil cell of the section's grid (cells
-/// of dp/4 on the case's geometry) below the steady phreatic surface takes the seepage's pore
+/// of `START_CELL_SHARE` dp on the case's geometry) below the steady phreatic surface takes the seepage's pore
 /// pressure ρ_w g ψ, with the partial density φ ρ(p) of the porosity it sees; each soil
 /// particle in the saturated zone with no water particle within dp/2 of it gets one from the
 /// reservoir's pool at its position, of the pore water's mass n ρ0 dp^dim. Pore water above
@@ -921,7 +979,7 @@ pub fn reset_pore_water(
     use crate::physics::{PHASE_SOIL, PHASE_WATER};
     let file = Path::new(&scene.name);
     let dp = scene.spacing;
-    let grid = SeepageGrid::from_case(&scene.case, file, 0.25 * dp, Some(level))?;
+    let grid = SeepageGrid::from_case(&scene.case, file, START_CELL_SHARE * dp, Some(level))?;
     let sol = solve(&grid).map_err(|e| anyhow::anyhow!("the steady seepage of {level} m: {e}"))?;
     let r = scene
         .case
@@ -1039,4 +1097,109 @@ pub fn reset_pore_water(
     }
     out.slots.sort_unstable();
     Ok(out)
+}
+
+/// One record of a transient seepage (`sanso seepage --transient`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TransientRecord {
+    /// Seepage time [s] from the start.
+    pub time: f64,
+    /// The reservoir's level [m].
+    pub level: f64,
+    /// Discharge entering the soil from the water bodies, and leaving it (into them and through
+    /// seepage faces) [m²/s].
+    pub inflow: f64,
+    pub outflow: f64,
+    /// The water stored in the soil's pores, Σ n S Δ² [m² per unit width].
+    pub stored: f64,
+    /// The stored water's change since the start against the time integral of inflow − outflow
+    /// [m²]: equal, to the solver's tolerance, for the implicit Euler steps.
+    pub stored_change: f64,
+    pub net_inflow: f64,
+    /// The highest point water leaves into air from [m], if any.
+    pub seepage_face_top: Option<f64>,
+    /// Bishop's factor of the slope asked for, under this seepage.
+    pub factor: Option<f64>,
+}
+
+/// The water a solution stores in the pores, Σ n S Δ² [m²].
+pub fn stored_water(grid: &SeepageGrid, sol: &SeepageSolution) -> f64 {
+    let mut v = 0.0;
+    for j in 0..grid.nz {
+        for i in 0..grid.nx {
+            let c = grid.index(i, j);
+            if let SeepageCell::Soil { n, .. } = grid.cells[c] {
+                let z = grid.centre(i, j)[1];
+                v += n * saturated_share(sol.head[c] - z, grid.cell) * grid.cell * grid.cell;
+            }
+        }
+    }
+    v
+}
+
+/// Transient seepage under the level table `levels` ([[t, h], …], seepage time [s]) from the
+/// steady seepage of its level at t = 0, stepped by `dt` [s] to `until` [s], recorded every
+/// `every` [s] (a whole number of steps), with Bishop's factor of `slope` (entry and exit range
+/// [m], direction ±1) at each record. The drains hold their levels at t = 0. Returns the records
+/// and the last step's grid and heads.
+#[allow(clippy::too_many_arguments)]
+pub fn transient_seepage(
+    case: &CaseFile,
+    file: &Path,
+    cell: f64,
+    levels: &[Vec<f64>],
+    until: f64,
+    dt: f64,
+    every: f64,
+    slope: Option<([f64; 2], f64)>,
+) -> anyhow::Result<(Vec<TransientRecord>, SeepageGrid, SeepageSolution)> {
+    anyhow::ensure!(
+        dt > 0.0 && until > 0.0 && every >= dt,
+        "the transient needs dt > 0, until > 0 and every ≥ dt"
+    );
+    let level = |t: f64| crate::reservoir::level_at_table(levels, t);
+    let grid0 = SeepageGrid::from_case(case, file, cell, Some(level(0.0)))?;
+    let mut sol = solve(&grid0).map_err(|e| anyhow::anyhow!("the start's steady seepage: {e}"))?;
+    let stored0 = stored_water(&grid0, &sol);
+    let record = |t: f64,
+                  grid: &SeepageGrid,
+                  sol: &SeepageSolution,
+                  net: f64|
+     -> anyhow::Result<TransientRecord> {
+        let (inflow, outflow, _) = sol.balance();
+        let stored = stored_water(grid, sol);
+        Ok(TransientRecord {
+            time: t,
+            level: level(t),
+            inflow,
+            outflow,
+            stored,
+            stored_change: stored - stored0,
+            net_inflow: net,
+            seepage_face_top: sol.seepage_face_extent.map(|e| e[1][1]),
+            factor: match slope {
+                Some((range, facing)) => {
+                    Some(slope_factor(case, file, grid, sol, range, facing)?.factor)
+                }
+                None => None,
+            },
+        })
+    };
+    let mut out = vec![record(0.0, &grid0, &sol, 0.0)?];
+    let steps = (until / dt).round() as usize;
+    let per_record = ((every / dt).round() as usize).max(1);
+    let mut net = 0.0;
+    let mut grid = grid0.clone();
+    for k in 1..=steps {
+        let t = k as f64 * dt;
+        grid = SeepageGrid::from_case(case, file, cell, Some(level(t)))?;
+        sol = step(&grid, &sol, dt)
+            .map_err(|e| anyhow::anyhow!("the transient seepage at t = {t} s: {e}"))?;
+        let (inflow, outflow, _) = sol.balance();
+        net += dt * (inflow - outflow);
+        if k % per_record == 0 || k == steps {
+            out.push(record(t, &grid, &sol, net)?);
+        }
+    }
+    Ok((out, grid, sol))
 }

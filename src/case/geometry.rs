@@ -765,9 +765,10 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let vol = dp.powi(dim as i32);
 
     check_lattice_size(case, dim, dp, h, file)?;
-    // The steady seepage that `steady_seepage` water bodies start from, on cells of dp/4.
+    // The steady seepage that `steady_seepage` water bodies start from.
     let seep = if case.bodies.iter().any(|b| b.steady_seepage) {
-        let grid = crate::seepage::SeepageGrid::from_case(case, file, 0.25 * dp, None)?;
+        let cell = crate::seepage::START_CELL_SHARE * dp;
+        let grid = crate::seepage::SeepageGrid::from_case(case, file, cell, None)?;
         let sol = crate::seepage::solve(&grid)
             .map_err(|e| CaseError::new(file, "bodies", format!("the steady seepage: {e}")))?;
         Some((grid, sol))
