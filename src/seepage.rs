@@ -311,8 +311,9 @@ pub fn saturated_share(psi: f64, cell: f64) -> f64 {
 /// each soil cell stores n S Δ² of water, and n Δ² (S − S_before)/dt is the net inflow of its
 /// faces. Below the phreatic surface the water is incompressible (S = 1); the surface moves by
 /// the cells it crosses filling and draining (n is the specific yield). Picard iterations on
-/// the storage linearised in the head (Celia et al. 1990's modified Picard, which conserves
-/// the stored water to the solver's tolerance).
+/// the storage linearised in the head along its chord from the step's start (a modified Picard
+/// in the manner of Celia et al. 1990: the stored water is conserved to the iteration's
+/// tolerance).
 pub fn step(
     grid: &SeepageGrid,
     before: &SeepageSolution,
@@ -361,17 +362,20 @@ fn iterate(
     // above. Transient: from the step's start.
     let mut h = vec![h_max; n];
     let mut stored_before = vec![0.0; n];
+    let mut before_psi = vec![0.0; n];
     if let Some((before, _)) = storage {
         for u in 0..n {
             let c = soil[u].2;
             h[u] = before.head[c];
-            stored_before[u] = saturated_share(h[u] - z_of(u), d);
+            before_psi[u] = h[u] - z_of(u);
+            stored_before[u] = saturated_share(before_psi[u], d);
         }
     }
     let mut faces = vec![[Face::None; 4]; n];
     let mut diag = vec![0.0; n];
     let mut rhs = vec![0.0; n];
     let mut last_active: Vec<bool> = vec![];
+    let (mut omega, mut last_change) = (0.7, f64::MAX);
     let max_iterations = 2000;
     for iteration in 1..=max_iterations {
         let kr: Vec<f64> = (0..n)
@@ -419,10 +423,16 @@ fn iterate(
                 }
             }
             if let Some((_, dt)) = storage {
-                // n Δ² (S(ψ) − S_before)/dt with S(ψ) ≈ S(ψ_m) + S'(ψ_m) (H − H_m).
+                // n Δ² (S(ψ) − S_before)/dt with S(ψ) ≈ S(ψ_m) + C (H − H_m), C the chord of S
+                // from the step's start to the iterate (its slope where they coincide): a cell
+                // wetting from drained, whose tangent is 0 on either side of its ramp, would
+                // otherwise swing between empty and full.
                 let psi = h[u] - zc;
                 let share = saturated_share(psi, d);
-                let slope = if share > 0.0 && share < 1.0 {
+                let psi_before = before_psi[u];
+                let slope = if (psi - psi_before).abs() > 1e-9 * d {
+                    (share - stored_before[u]) / (psi - psi_before)
+                } else if share > 0.0 && share < 1.0 {
                     1.0 / d
                 } else {
                     0.0
@@ -440,14 +450,18 @@ fn iterate(
         let mut next = h.clone();
         conjugate_gradient(&faces, &diag, &rhs, &mut next, 1e-10 * scale);
         // Under-relaxed: k_r and the seepage faces follow the heads, and a full step can
-        // flip a cell back and forth across the phreatic surface.
-        let omega = 0.7;
+        // flip a cell back and forth across the phreatic surface. Where the heads' change
+        // stops falling (a cell swinging across its ramp), the relaxation tightens.
         let mut change: f64 = 0.0;
         for u in 0..n {
             let s = omega * (next[u] - h[u]);
             change = change.max(s.abs());
             h[u] += s;
         }
+        if iteration > 10 && change > 0.95 * last_change {
+            omega = (0.7 * omega).max(0.05);
+        }
+        last_change = change;
         let settled = active == last_active;
         last_active = active;
         if settled && change < 1e-7 * scale {

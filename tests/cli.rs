@@ -799,3 +799,86 @@ fn bad_inertial_friction_keys_name_themselves() {
         &["soil key"],
     );
 }
+
+/// `sanso seepage` on the main job: the steady seepage and the landside slope's factor, then the
+/// transient as the river rises 0.10 → 0.14 m over 10 s (the GeoStudio workflow: transient
+/// seepage, the factor of safety over time): the factor starts above 1 and falls below it as
+/// the seepage follows the rise. The control: the level held, the factor stays where it was.
+/// Bad options are one clear line.
+#[test]
+fn seepage_reports_the_factor_falling_as_the_river_rises_and_refuses_bad_options() {
+    let run = |tag: &str, levels: &str| -> Vec<serde_json::Value> {
+        let out = scratch(tag);
+        let o = sanso(&[
+            "seepage",
+            "cases/levee_saturated_2d.toml",
+            "--cell",
+            "0.01",
+            "--slope",
+            "0.625,1.4",
+            "--transient",
+            "40",
+            "--levels",
+            levels,
+            "--dt",
+            "2",
+            "--every",
+            "10",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            o.status.success(),
+            "sanso seepage failed: {}",
+            text(&o.stderr)
+        );
+        assert!(
+            text(&o.stdout).contains("Bishop's F"),
+            "{}",
+            text(&o.stdout)
+        );
+        for f in ["seepage.json", "seepage_p.png", "seepage_transient.json"] {
+            assert!(out.join(f).exists(), "{f} not written");
+        }
+        let doc: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("seepage_transient.json")).unwrap(),
+        )
+        .unwrap();
+        doc.as_array().unwrap().clone()
+    };
+    let factor = |r: &serde_json::Value| r["factor"].as_f64().unwrap();
+    let rise = run("seepage-rise", "0,0.1,10,0.14");
+    let held = run("seepage-held", "0,0.1");
+    let (first, last) = (factor(&rise[0]), factor(rise.last().unwrap()));
+    eprintln!(
+        "rise: F {first:.3} → {last:.3}; held: {:.3} → {:.3}",
+        factor(&held[0]),
+        factor(held.last().unwrap())
+    );
+    assert!(first > 1.0 && last < 1.0, "rise: F {first:.3} → {last:.3}");
+    for r in &held {
+        assert!((factor(r) - first).abs() < 0.01, "held: F {:.3}", factor(r));
+    }
+    for (args, says) in [
+        (vec!["--slope", "0.6"], "--slope needs two numbers"),
+        (vec!["--toward", "2"], "--toward must be 1 or -1"),
+        (
+            vec!["--transient", "10", "--levels", "0,0.1,5"],
+            "--levels needs pairs",
+        ),
+        (vec!["--cell", "0"], "cell size"),
+    ] {
+        let mut a = vec!["seepage", "cases/levee_saturated_2d.toml"];
+        a.extend(args.iter());
+        let o = sanso(&a);
+        assert!(!o.status.success(), "{args:?} accepted");
+        assert!(
+            text(&o.stderr).contains(says),
+            "{args:?}: {}",
+            text(&o.stderr)
+        );
+    }
+    let o = sanso(&["seepage", "cases/dam_break_2d.toml"]);
+    assert!(!o.status.success());
+    assert!(text(&o.stderr).contains("no soil"), "{}", text(&o.stderr));
+}
