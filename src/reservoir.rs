@@ -521,7 +521,7 @@ fn place_water(
     } else {
         (phi * m.rho0 * vol) as f32
     };
-    d.pos[slot] = [
+    let pos = [
         (w[0] - o[0]) as f32,
         (w[1] - o[1]) as f32,
         (w[2] - o[2]) as f32,
@@ -530,7 +530,23 @@ fn place_water(
     // The partial density of the porosity the site sees: beside soil a free particle sees
     // φ < 1 (the soil's presence fades over a kernel width), and the true density ρ̄/φ must be
     // the hydrostatic one.
-    d.vel[slot] = [0.0, 0.0, 0.0, (phi * rho_true) as f32];
+    let vel = [0.0, 0.0, 0.0, (phi * rho_true) as f32];
+    activate_water(d, slot, pos, vel, p, phi);
+}
+
+/// Makes pool particle `slot` active water at `pos` (grid-relative position, mass) and `vel`
+/// (velocity, partial density), at pressure p [Pa] and porosity φ [-], fully saturated, at rest
+/// otherwise: the reservoir's fill and a stage's pore-water reset place water alike.
+pub fn activate_water(
+    d: &mut FrameData,
+    slot: usize,
+    pos: [f32; 4],
+    vel: [f32; 4],
+    p: f64,
+    phi: f64,
+) {
+    d.pos[slot] = pos;
+    d.vel[slot] = vel;
     d.info[slot][1] &= !INACTIVE;
     d.acc[slot] = [0.0; 4];
     d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];

@@ -32,10 +32,11 @@ use std::path::Path;
 pub const DRAINED_CONDUCTIVITY: f64 = 1e-4;
 
 /// The cell size of the steady seepage that starts a case's pore water (`steady_seepage`,
-/// `pore_water = "steady_seepage"`), as a share of the spacing [-]: half a spacing resolves the
-/// heads at the particles' sites (the levee's factors at dp/2 and dp/4 cells agree to 0.8 %)
-/// for a solve in a tenth of a second where dp/4 took over one.
-pub const START_CELL_SHARE: f64 = 0.5;
+/// `pore_water = "steady_seepage"`), as a share of the spacing [-]. A quarter: on cells of half
+/// a spacing the main job's raised level drove its landside slope 40 % less far at dp = 0.02
+/// (1.6 against 2.8 mm in 0.5 s; Bishop's factor 0.885 against 0.869), for a solve 10× cheaper
+/// (0.14 against 1.3 s at dp = 0.01).
+pub const START_CELL_SHARE: f64 = 0.25;
 
 /// What a cell of the grid is.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -772,12 +773,7 @@ fn write_pressure_picture(
     report: &SeepageReport,
     path: &Path,
 ) -> anyhow::Result<()> {
-    let rho_w = case
-        .materials
-        .values()
-        .find(|m| m.phase == PhaseName::Water)
-        .map(|m| m.density)
-        .unwrap_or(1000.0);
+    let rho_w = water_density(case);
     let g = gravity_magnitude(case);
     let mut points = vec![];
     let mut values = vec![];
@@ -822,6 +818,15 @@ fn write_pressure_picture(
     };
     crate::output::picture::write_png(&spec, path)?;
     Ok(())
+}
+
+/// ρ_w of the case's water [kg/m³] (its first water material; 1000 without one).
+fn water_density(case: &CaseFile) -> f64 {
+    case.materials
+        .values()
+        .find(|m| m.phase == PhaseName::Water)
+        .map(|m| m.density)
+        .unwrap_or(1000.0)
 }
 
 /// |g| of the case [m/s²] (9.81 by default).
@@ -881,12 +886,7 @@ pub fn slope_factor(
     }
     let tan_phi = crate::case::soil_friction_angle(soil).tan();
     let n = crate::case::soil_porosity(soil).unwrap_or(0.0);
-    let rho_w = case
-        .materials
-        .values()
-        .find(|m| m.phase == PhaseName::Water)
-        .map(|m| m.density)
-        .unwrap_or(1000.0);
+    let rho_w = water_density(case);
     let g = gravity_magnitude(case);
     // The ground: each column's highest soil cell's top, linear between column centres.
     let tops: Vec<Option<f64>> = (0..grid.nx)
@@ -1084,27 +1084,19 @@ pub fn reset_pore_water(
         free.remove(&id);
         pool.next = pool.next.max(id + 1);
         let p = wm.rho0 * g * psi;
-        d.pos[slot] = [
+        let pos = [
             d.pos[s][0],
             d.pos[s][1],
             d.pos[s][2],
             (n * wm.rho0 * vol) as f32,
         ];
-        d.vel[slot] = [
+        let vel = [
             d.vel[s][0],
             d.vel[s][1],
             d.vel[s][2],
             (n * wm.density_at(p)) as f32,
         ];
-        d.info[slot][1] &= !INACTIVE;
-        d.acc[slot] = [0.0; 4];
-        d.pres[slot] = [p as f32, 0.0, 0.0, 0.0];
-        d.rho_lo[slot] = 0.0;
-        d.porosity[slot] = n as f32;
-        d.saturation[slot] = 1.0;
-        if !d.density_gradient.is_empty() {
-            d.density_gradient[slot] = [0.0; 4];
-        }
+        crate::reservoir::activate_water(d, slot, pos, vel, p, n);
         water_cells.entry((ci, cj)).or_default().push(x);
         out.added += 1;
         out.slots.push(slot);

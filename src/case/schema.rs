@@ -443,7 +443,7 @@ pub struct Body {
     pub k0: Option<f64>,
     /// Water, 2-D: fill the soil's pores inside the body's shape where the steady seepage of
     /// the case (src/seepage.rs: the reservoir at its level at t = 0 and the drains holding
-    /// the heads, on cells of half a spacing) leaves them saturated, at that seepage's pore
+    /// the heads, on cells of a quarter spacing) leaves them saturated, at that seepage's pore
     /// pressure ρ_w g ψ instead of the hydrostatic column; the soil under it starts at the
     /// effective stress of that pore pressure. No free water: the shape's sites outside soil
     /// stay empty. Default false.
