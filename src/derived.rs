@@ -67,7 +67,8 @@ pub fn soil_motion(scene: &Scene, f: &HostFrame) -> (f32, f64) {
 /// a yielded particle started within 1.5 dp of the crest height; "overtopping": water beyond the
 /// crest's landside edge (+x), in the upper half of the soil's height, above the soil's initial
 /// surface there (outside the levee's outline, so not pore water however thin the overflowing
-/// sheet is: a sheet a few spacings thick sees the soil's porosity through the kernel).
+/// sheet is: a sheet a few spacings thick sees the soil's porosity through the kernel). The run
+/// adds "pore_water_reset" where a stage starts from steady seepage (src/sim.rs).
 #[derive(Clone, Debug, Default)]
 pub struct Events {
     pub log: Vec<serde_json::Value>,

@@ -265,6 +265,14 @@ pub fn run(scene: &Scene, engine: &mut dyn Engine, opts: &RunOptions) -> Result<
                     ));
                     or_fail!(engine.write_slots(&d, &reset.slots));
                     frame = HostFrame::from_engine(scene, &d, time);
+                    rec.events.log.push(json!({
+                        "kind": "pore_water_reset",
+                        "time": t,
+                        "stage": stage.name,
+                        "level": level,
+                        "set": reset.set,
+                        "placed": reset.added,
+                    }));
                     eprintln!(
                         "stage {:?}: the pore water takes the steady seepage of the river at {level:.4} m ({} particles set, {} placed from the pool)",
                         stage.name, reset.set, reset.added

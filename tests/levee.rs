@@ -629,4 +629,21 @@ fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cp
         b.3 >= 0.1,
         "raised, the plastic zone did not climb to 2/3 of the height: {b:?}"
     );
+    // run.json logs each reset: raised, pool particles filled the newly saturated pores; held
+    // at the first level, none were needed.
+    let reset = |out: &Path| -> serde_json::Value {
+        let j = common::run_json(out);
+        let e = j["events"].as_array().unwrap();
+        e.iter()
+            .find(|e| e["kind"] == "pore_water_reset")
+            .cloned()
+            .expect("no pore_water_reset event")
+    };
+    let (r, h) = (reset(&raised.2), reset(&held.2));
+    assert!(
+        (r["time"].as_f64().unwrap() - split).abs() < 1e-9,
+        "the reset at {r}"
+    );
+    assert!(r["placed"].as_u64().unwrap() > 0, "{r}");
+    assert_eq!(h["placed"].as_u64().unwrap(), 0, "{h}");
 }
