@@ -606,7 +606,7 @@ fn every_bundled_case_resumes_bit_identically_cpu() {
     }
 }
 
-/// The main job staged (skeleton held with k × 10, then released as the river rises, the level
+/// The sudden-rise levee staged (skeleton held with k × 10, then released as the river rises, the level
 /// table from the stage's start) resumes bit for bit, stopped inside the first stage, at the
 /// boundary and inside the second: the checkpoint holds the stage, its start and its monitor.
 #[test]
@@ -665,7 +665,7 @@ fn a_staged_run_resumed_across_a_stage_boundary_is_bit_identical_cpu() {
     );
 }
 
-/// Two stages for the main job: steady seepage with the skeleton held (k × 10), then the
+/// Two stages for the sudden-rise levee: steady seepage with the skeleton held (k × 10), then the
 /// skeleton released as the river rises from the second stage's start.
 const STAGED_LEVEE: &str = r#"
 [[stages]]
