@@ -882,3 +882,49 @@ fn seepage_reports_the_factor_falling_as_the_river_rises_and_refuses_bad_options
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("no soil"), "{}", text(&o.stderr));
 }
+
+/// The steady-seepage keys refuse what they cannot do, each with its key and reason: a soil body
+/// that asks for `steady_seepage`, a case with no head for it, a first stage that asks for a
+/// pore-water reset (the bodies start the first stage), a reset with no reservoir.
+#[test]
+fn bad_steady_seepage_keys_name_themselves() {
+    let main = std::fs::read_to_string(root().join("cases/levee_saturated_2d.toml")).unwrap();
+    let main_with = |from: &str, to: &str| {
+        assert_eq!(main.matches(from).count(), 1, "{from:?}");
+        main.replacen(from, to, 1)
+    };
+    assert_case_error(
+        "seepage_on_soil",
+        &main_with("\nk0 = 0.6 ", "\nsteady_seepage = true\nk0 = 0.6 "),
+        "bodies[1].steady_seepage",
+        &["water key"],
+    );
+    assert_case_error(
+        "seepage_no_head",
+        &edit(
+            "max = [0.4, 0.3] }\n",
+            "max = [0.4, 0.3] }\nsteady_seepage = true\n",
+        ),
+        "bodies[0].steady_seepage",
+        &["needs a head"],
+    );
+    assert_case_error(
+        "reset_first_stage",
+        &main_with(
+            "name = \"first level\"\n",
+            "name = \"first level\"\npore_water = \"steady_seepage\"\n",
+        ),
+        "stages[0].pore_water",
+        &["first stage", "steady_seepage = true"],
+    );
+    let staged = format!(
+        "{BASE}\n[[stages]]\nname = \"a\"\nduration = 0.05\n\n[[stages]]\nname = \"b\"\n\
+         pore_water = \"steady_seepage\"\nduration = 0.05\n"
+    );
+    assert_case_error(
+        "reset_no_reservoir",
+        &staged,
+        "stages[1].pore_water",
+        &["no [reservoir]"],
+    );
+}
