@@ -43,17 +43,7 @@ fn slices(s: &Section, c: [f64; 3]) -> Option<(Vec<Slice>, f64)> {
     if zc - r < s.base - 1e-12 || r <= 0.0 {
         return None;
     }
-    // Where the circle's lower arc lies under the ground.
-    let n = 400;
-    let (mut xa, mut xb) = (f64::MAX, f64::MIN);
-    for k in 0..n {
-        let x = xc - r + 2.0 * r * (k as f64 + 0.5) / n as f64;
-        let z = zc - (r * r - (x - xc).powi(2)).max(0.0).sqrt();
-        if (s.surface)(x).is_some_and(|zs| z < zs) {
-            xa = xa.min(x);
-            xb = xb.max(x);
-        }
-    }
+    let [xa, xb] = arc_under_ground(s.surface, c, 400);
     if xb <= xa || xa < s.x_range[0] || xb > s.x_range[1] {
         return None;
     }
@@ -79,6 +69,22 @@ fn slices(s: &Section, c: [f64; 3]) -> Option<(Vec<Slice>, f64)> {
         out.push((w, alpha, (s.pore_pressure)(x, zb).max(0.0)));
     }
     Some((out, b))
+}
+
+/// Where the lower arc of the circle (x_c, z_c, r) lies under the ground, sampled at `n`
+/// points: [first x, last x] [m] (first > last where it never does).
+pub fn arc_under_ground(surface: &dyn Fn(f64) -> Option<f64>, c: [f64; 3], n: usize) -> [f64; 2] {
+    let [xc, zc, r] = c;
+    let (mut xa, mut xb) = (f64::MAX, f64::MIN);
+    for k in 0..n {
+        let x = xc - r + 2.0 * r * (k as f64 + 0.5) / n as f64;
+        let z = zc - (r * r - (x - xc).powi(2)).max(0.0).sqrt();
+        if surface(x).is_some_and(|zs| z < zs) {
+            xa = xa.min(x);
+            xb = xb.max(x);
+        }
+    }
+    [xa, xb]
 }
 
 /// Bishop's simplified factor of the circle (x_c, z_c, r); None for a circle that cuts the

@@ -943,16 +943,7 @@ pub fn slope_factor(
                 "no circle enters and leaves the ground within the slope's x range",
             )
         })?;
-    let [xc, zc, r] = circle;
-    let mut entry_exit = [f64::MAX, f64::MIN];
-    for k in 0..2000 {
-        let x = xc - r + 2.0 * r * (k as f64 + 0.5) / 2000.0;
-        let z = zc - (r * r - (x - xc).powi(2)).max(0.0).sqrt();
-        if surface(x).is_some_and(|zs| z < zs) {
-            entry_exit[0] = entry_exit[0].min(x);
-            entry_exit[1] = entry_exit[1].max(x);
-        }
-    }
+    let entry_exit = crate::limit_equilibrium::arc_under_ground(&surface, circle, 2000);
     Ok(SlopeFactor {
         factor,
         circle,
