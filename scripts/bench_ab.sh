@@ -5,7 +5,7 @@
 # old first, ROUNDS times, and prints each run's throughput rows and time per pass, then a
 # summary table of particle-steps/s per engine and round, and the wall time of each run.
 #
-#   scripts/bench_ab.sh OLD NEW ROUNDS -- bench --case cases/levee_3d.toml --sizes 30000 --steps 10
+#   scripts/bench_ab.sh OLD NEW ROUNDS -- bench --case cases/levee_sudden_rise_3d.toml --sizes 30000 --steps 10
 #   scripts/bench_ab.sh OLD NEW ROUNDS -- run cases/dam_break_2d.toml --backend cpu --no-pictures --out /tmp/ab
 #
 # OLD and NEW are anything `git rev-parse` takes (a commit, a branch, HEAD); NEW may also be

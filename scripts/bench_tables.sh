@@ -54,6 +54,6 @@ bench bench --sizes 20000 --steps 10 --h-over-spacing 1.7320508 --kernel cubic_s
 bench bench --dim 3 --soil --sizes 30000 --steps 10
 bench bench --dim 3 --coupled --sizes 20000 --steps 10
 # The 3-D levee and the sudden-rise levee (the 2-D section the 3-D reach copies), with their rooflines.
-bench bench --case cases/levee_3d.toml --sizes 30000,100000 --steps 10 --roofline
+bench bench --case cases/levee_sudden_rise_3d.toml --sizes 30000,100000 --steps 10 --roofline
 bench bench --case cases/levee_sudden_rise_2d.toml --sizes 5000 --steps 100 --roofline
 echo "figures in $out" >&2

@@ -23,7 +23,7 @@
 set -uo pipefail
 OUT=${OUT:-out/device}
 BIN=${SANSO_BIN:-.device/sanso}
-CASE=cases/levee_3d.toml
+CASE=cases/levee_sudden_rise_3d.toml
 mkdir -p "$OUT"
 
 # The Vulkan loader, where the machine has none (the NVIDIA driver brings only its ICD).

@@ -135,6 +135,9 @@ enum Command {
         /// The reservoir's level [m]. Default: its level at t = 0.
         #[arg(long)]
         level: Option<f64>,
+        /// 3-D cases: the y [m] of the x–z section to solve (each section is solved alone).
+        #[arg(long)]
+        y: Option<f64>,
         /// Also Bishop's factor of safety of the slope whose circles enter and leave the ground
         /// within x0,x1 [m] (moist soil above the phreatic surface, saturated below, the pore
         /// pressure of the steady heads).
@@ -389,10 +392,12 @@ struct Transient {
     every: Option<f64>,
 }
 
+#[allow(clippy::too_many_arguments)]
 fn seepage(
     case: &Path,
     cell: Option<f64>,
     level: Option<f64>,
+    y: Option<f64>,
     slope: Option<Vec<f64>>,
     toward: f64,
     transient: Option<Transient>,
@@ -413,7 +418,7 @@ fn seepage(
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "case".into());
     let out = out.unwrap_or_else(|| PathBuf::from("out").join(format!("{name}_seepage")));
-    let (r, _, _) = sanso::seepage::seepage_report(&file, case, cell, level, slope, Some(&out))?;
+    let (r, _, _) = sanso::seepage::seepage_report(&file, case, cell, level, slope, y, Some(&out))?;
     println!(
         "{name}: steady seepage on {} × {} cells of {} m, {} iterations",
         r.grid[0], r.grid[1], r.cell, r.iterations
@@ -476,7 +481,7 @@ fn seepage(
         let dt = tr.dt.unwrap_or(tr.until / 200.0);
         let every = tr.every.unwrap_or(tr.until / 20.0);
         let (recs, _, _) = sanso::seepage::transient_seepage(
-            &file, case, r.cell, &levels, tr.until, dt, every, slope,
+            &file, case, r.cell, &levels, tr.until, dt, every, slope, y,
         )?;
         println!("  transient seepage, dt = {dt} s (seepage time):");
         println!(
@@ -813,6 +818,7 @@ fn real_main() -> Result<()> {
             case,
             cell,
             level,
+            y,
             slope,
             toward,
             transient,
@@ -827,7 +833,7 @@ fn real_main() -> Result<()> {
                 dt,
                 every,
             });
-            seepage(&case, cell, level, slope, toward, transient, out)?
+            seepage(&case, cell, level, y, slope, toward, transient, out)?
         }
         Command::Info { case } => {
             end_quietly_on_a_closed_pipe();

@@ -38,6 +38,100 @@ pub const DRAINED_CONDUCTIVITY: f64 = 1e-4;
 /// (0.14 against 1.3 s at dp = 0.01).
 pub const START_CELL_SHARE: f64 = 0.25;
 
+/// The steady seepage of every section of a case: in 2-D its one section; in 3-D the x–z
+/// section through each lattice row along y, each solved alone (the flow along y between
+/// sections is left out: exact where the bodies do not change along y, and the plane-flow
+/// approximation of a feature many heights long where they do). Rows that cut the bodies alike
+/// share one solve.
+#[derive(Clone, Debug)]
+pub struct SectionSeepage {
+    /// The distinct sections' grids and solutions.
+    pub sections: Vec<(SeepageGrid, SeepageSolution)>,
+    /// 3-D: the section of each lattice row along y (rows of the spacing from the domain's
+    /// y min); empty in 2-D.
+    row_section: Vec<usize>,
+    /// 3-D: the domain's y min [m] and the rows' spacing [m].
+    y0: f64,
+    dp: f64,
+}
+
+impl SectionSeepage {
+    /// Solves the sections of `case` on cells of `START_CELL_SHARE` of its spacing, with the
+    /// reservoir at `river_level` (None: its level at t = 0).
+    pub fn solve_case(
+        case: &CaseFile,
+        file: &Path,
+        river_level: Option<f64>,
+    ) -> Result<SectionSeepage, CaseError> {
+        let dp = case.simulation.spacing;
+        let cell = START_CELL_SHARE * dp;
+        let solve_grid = |grid: &SeepageGrid| {
+            solve(grid)
+                .map_err(|e| CaseError::new(file, "bodies", format!("the steady seepage: {e}")))
+        };
+        if case.simulation.dim == 2 {
+            let grid = SeepageGrid::from_case(case, file, cell, river_level)?;
+            let sol = solve_grid(&grid)?;
+            return Ok(SectionSeepage {
+                sections: vec![(grid, sol)],
+                row_section: vec![],
+                y0: 0.0,
+                dp,
+            });
+        }
+        let (y0, y1) = (case.domain.min[1], case.domain.max[1]);
+        let rows = (((y1 - y0) / dp).round() as usize).max(1);
+        let mut sections: Vec<(SeepageGrid, SeepageSolution)> = vec![];
+        let mut row_section = Vec::with_capacity(rows);
+        for r in 0..rows {
+            let y = y0 + (r as f64 + 0.5) * dp;
+            let grid = SeepageGrid::section_of_case(case, file, cell, river_level, Some(y))?;
+            let same = sections
+                .iter()
+                .position(|(g, _)| g.cells == grid.cells && g.edges == grid.edges);
+            let k = match same {
+                Some(k) => k,
+                None => {
+                    let sol = solve_grid(&grid)?;
+                    sections.push((grid, sol));
+                    sections.len() - 1
+                }
+            };
+            row_section.push(k);
+        }
+        Ok(SectionSeepage {
+            sections,
+            row_section,
+            y0,
+            dp,
+        })
+    }
+
+    /// The section that holds the point `x` (the case's coordinates, 2 or 3 of them), and the
+    /// point's (x, z) in it.
+    pub fn section(&self, x: &[f64]) -> (&(SeepageGrid, SeepageSolution), f64, f64) {
+        let z = x[x.len() - 1];
+        if self.row_section.is_empty() {
+            return (&self.sections[0], x[0], z);
+        }
+        let r = ((x[1] - self.y0) / self.dp).floor().max(0.0) as usize;
+        let k = self.row_section[r.min(self.row_section.len() - 1)];
+        (&self.sections[k], x[0], z)
+    }
+
+    /// [`SeepageSolution::pressure_head`] in the section that holds `x`.
+    pub fn pressure_head(&self, x: &[f64]) -> Option<f64> {
+        let ((grid, sol), a, z) = self.section(x);
+        sol.pressure_head(grid, a, z)
+    }
+
+    /// [`SeepageSolution::pressure_head_near`] in the section that holds `x`.
+    pub fn pressure_head_near(&self, x: &[f64]) -> Option<f64> {
+        let ((grid, sol), a, z) = self.section(x);
+        sol.pressure_head_near(grid, a, z)
+    }
+}
+
 /// What a cell of the grid is.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SeepageCell {
@@ -122,35 +216,65 @@ impl SeepageGrid {
         cell: f64,
         river_level: Option<f64>,
     ) -> Result<SeepageGrid, CaseError> {
-        if case.simulation.dim != 2 {
-            return Err(CaseError::new(
+        Self::section_of_case(case, file, cell, river_level, None)
+    }
+
+    /// As [`from_case`](Self::from_case), for the vertical x–z section at `y` [m] of a 3-D case
+    /// (None in 2-D): the cells are the bodies' and the water zones' cut by that plane.
+    pub fn section_of_case(
+        case: &CaseFile,
+        file: &Path,
+        cell: f64,
+        river_level: Option<f64>,
+        y: Option<f64>,
+    ) -> Result<SeepageGrid, CaseError> {
+        let dim = case.simulation.dim as usize;
+        match (dim, y) {
+            (2, None) => {}
+            (3, Some(_)) => {}
+            (3, None) => return Err(CaseError::new(
                 file,
                 "simulation.dim",
-                "steady seepage is solved on 2-D sections only",
-            ));
+                "a 3-D case's steady seepage is solved on its x–z sections: give the section's y",
+            )),
+            _ => return Err(CaseError::new(
+                file,
+                "simulation.dim",
+                "steady seepage is solved on 2-D sections (of a 2-D case, or along y of a 3-D one)",
+            )),
         }
-        if !case.domain.periodic.is_empty() {
+        // A section's flow stays in its plane: an axis along it may not wrap around, the axis
+        // across (y, in 3-D) may.
+        if case.domain.periodic.iter().any(|a| dim == 2 || a != "y") {
             return Err(CaseError::new(
                 file,
                 "domain.periodic",
-                "steady seepage needs a closed section: periodic axes are not supported",
+                "steady seepage needs a closed section: only y of a 3-D case may be periodic",
             ));
         }
         if let Some(g) = &case.simulation.gravity {
-            if g[0] != 0.0 || g[1] >= 0.0 {
+            if g[..dim - 1].iter().any(|&c| c != 0.0) || g[dim - 1] >= 0.0 {
                 return Err(CaseError::new(
                     file,
                     "simulation.gravity",
-                    "steady seepage takes the head along the vertical: gravity must be [0, −g]",
+                    "steady seepage takes the head along the vertical: gravity must point down the last axis",
                 ));
             }
         }
         if cell.is_nan() || cell <= 0.0 {
             return Err(CaseError::new(file, "(cell)", "the cell size must be > 0"));
         }
+        let v = dim - 1;
         let (dmin, dmax) = (&case.domain.min, &case.domain.max);
+        // A point of the section in the case's coordinates.
+        let point = |x: [f64; 2]| -> Vec<f64> {
+            match y {
+                Some(y) => vec![x[0], y, x[1]],
+                None => vec![x[0], x[1]],
+            }
+        };
         let nx = ((dmax[0] - dmin[0]) / cell).round() as usize;
-        let nz = ((dmax[1] - dmin[1]) / cell).round() as usize;
+        let nz = ((dmax[v] - dmin[v]) / cell).round() as usize;
         if nx < 2 || nz < 2 || nx * nz > 20_000_000 {
             return Err(CaseError::new(
                 file,
@@ -159,14 +283,19 @@ impl SeepageGrid {
             ));
         }
         let mut grid = SeepageGrid {
-            origin: [dmin[0], dmin[1]],
+            origin: [dmin[0], dmin[v]],
             cell,
             nx,
             nz,
             cells: vec![SeepageCell::Air; nx * nz],
             edges: [SeepageCell::Air; 4],
         };
-        for (f, name) in ["x-", "x+", "y-", "y+"].iter().enumerate() {
+        let faces = if dim == 3 {
+            ["x-", "x+", "z-", "z+"]
+        } else {
+            ["x-", "x+", "y-", "y+"]
+        };
+        for (f, name) in faces.iter().enumerate() {
             if case.domain.walls.iter().any(|w| w == name) {
                 grid.edges[f] = SeepageCell::Wall;
             }
@@ -181,10 +310,10 @@ impl SeepageGrid {
                 continue;
             };
             let n = crate::case::soil_porosity(m).unwrap_or(0.0);
-            let (lo, hi) = body_bounds(b, 2, dmin, dmax);
+            let (lo, hi) = body_bounds(b, dim, dmin, dmax);
             for j in 0..nz {
                 for i in 0..nx {
-                    let x = grid.centre(i, j);
+                    let x = point(grid.centre(i, j));
                     if body_contains(b, &x, &lo, &hi) {
                         let c = grid.index(i, j);
                         grid.cells[c] = SeepageCell::Soil { k, n };
@@ -224,6 +353,12 @@ impl SeepageGrid {
             ));
         }
         for (source, (zone, level)) in waters.into_iter().enumerate() {
+            // In 3-D a zone that this section does not cut floods nothing of it.
+            if let Some(y) = y {
+                if y < zone.min[1] || y >= zone.max[1] {
+                    continue;
+                }
+            }
             grid.flood(zone, level, source);
         }
         Ok(grid)
@@ -232,14 +367,15 @@ impl SeepageGrid {
     /// Marks ponded at `level` every non-soil cell below it that water reaches from the cells
     /// of `zone` without crossing soil or a wall (4-connected).
     fn flood(&mut self, zone: &crate::case::BoxShape, level: f64, source: usize) {
+        let v = zone.min.len() - 1;
         let mut stack = vec![];
         for j in 0..self.nz {
             for i in 0..self.nx {
                 let x = self.centre(i, j);
                 let inside = x[0] >= zone.min[0]
                     && x[0] < zone.max[0]
-                    && x[1] >= zone.min[1]
-                    && x[1] < zone.max[1];
+                    && x[1] >= zone.min[v]
+                    && x[1] < zone.max[v];
                 if inside && x[1] < level && self.cells[self.index(i, j)] == SeepageCell::Air {
                     stack.push((i, j));
                 }
@@ -665,6 +801,8 @@ impl SeepageSolution {
 /// What `sanso seepage` writes: seepage.json and seepage_p.png.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct SeepageReport {
+    /// 3-D cases: the y of the x–z section solved [m].
+    pub section_y: Option<f64>,
     /// The cell size Δ [m].
     pub cell: f64,
     /// The grid's columns and rows.
@@ -705,10 +843,11 @@ pub fn seepage_report(
     cell: Option<f64>,
     river_level: Option<f64>,
     slope: Option<([f64; 2], f64)>,
+    section_y: Option<f64>,
     out: Option<&Path>,
 ) -> anyhow::Result<(SeepageReport, SeepageGrid, SeepageSolution)> {
     let cell = cell.unwrap_or(0.25 * case.simulation.spacing);
-    let grid = SeepageGrid::from_case(case, file, cell, river_level)?;
+    let grid = SeepageGrid::section_of_case(case, file, cell, river_level, section_y)?;
     let sol = solve(&grid).map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?;
     let mut waters = vec![];
     if let Some(r) = &case.reservoir {
@@ -735,6 +874,7 @@ pub fn seepage_report(
         .collect();
     let (_, _, mismatch) = sol.balance();
     let report = SeepageReport {
+        section_y,
         cell,
         grid: [grid.nx, grid.nz],
         river_level: case
@@ -855,7 +995,8 @@ pub struct SlopeFactor {
 /// The least Bishop factor (src/limit_equilibrium.rs) of circles entering and leaving the ground
 /// within `x_range` and sliding toward `facing` (±1 along x), with the soil moist (ρ̄_s g) above
 /// the phreatic surface and saturated ((ρ̄_s + n ρ_w) g) below it, and the pore pressure
-/// ρ_w g ψ of the steady heads; c and tan φ of the section's soil. One soil only.
+/// ρ_w g ψ of the steady heads; c and tan φ of the section's soil. Its soils may differ only in
+/// their hydraulic conductivity.
 pub fn slope_factor(
     case: &CaseFile,
     file: &Path,
@@ -877,11 +1018,20 @@ pub fn slope_factor(
             "no soil body: no slope to analyse",
         ));
     };
-    if soils.iter().any(|m| !std::ptr::eq(*m, *soil)) {
+    // Soils that differ only in their conductivity (a permeable lens) are one soil to the
+    // slices: the strength and the weight are what they sum.
+    let same_slices = |m: &crate::case::Material| {
+        m.density == soil.density
+            && m.cohesion == soil.cohesion
+            && crate::case::soil_friction_angle(m) == crate::case::soil_friction_angle(soil)
+            && crate::case::soil_porosity(m) == crate::case::soil_porosity(soil)
+    };
+    if soils.iter().any(|m| !same_slices(m)) {
         return Err(CaseError::new(
             file,
             "bodies",
-            "the slope's factor is computed for sections of one soil material",
+            "the slope's factor is computed for sections whose soils share their density, \
+             cohesion, friction and porosity (they may differ in hydraulic_conductivity)",
         ));
     }
     let tan_phi = crate::case::soil_friction_angle(soil).tan();
@@ -984,8 +1134,9 @@ pub fn reset_pore_water(
     use crate::physics::{PHASE_SOIL, PHASE_WATER};
     let file = Path::new(&scene.name);
     let dp = scene.spacing;
-    let grid = SeepageGrid::from_case(&scene.case, file, START_CELL_SHARE * dp, Some(level))?;
-    let sol = solve(&grid).map_err(|e| anyhow::anyhow!("the steady seepage of {level} m: {e}"))?;
+    let dim = scene.dim as usize;
+    let seep = SectionSeepage::solve_case(&scene.case, file, Some(level))
+        .map_err(|e| anyhow::anyhow!("the steady seepage of {level} m: {e}"))?;
     let r = scene
         .case
         .reservoir
@@ -997,16 +1148,28 @@ pub fn reset_pore_water(
         .position(|m| m.name == r.material)
         .expect("validated");
     let wm = &scene.materials[water];
-    let g = -scene.gravity[1];
+    let g = -scene.gravity[dim - 1];
     let o = scene.grid_origin;
-    let at = |pos: &[f32; 4]| [o[0] + pos[0] as f64, o[1] + pos[1] as f64];
+    let at = |pos: &[f32; 4]| -> [f64; 3] {
+        let mut x = [0.0; 3];
+        for a in 0..dim {
+            x[a] = o[a] + pos[a] as f64;
+        }
+        x
+    };
     let mut out = PoreWaterReset {
         level,
         ..Default::default()
     };
     // The water particles by lattice cell, to find the pores without water.
-    let cell_of = |x: [f64; 2]| ((x[0] / dp).floor() as i64, (x[1] / dp).floor() as i64);
-    let mut water_cells: std::collections::HashMap<(i64, i64), Vec<[f64; 2]>> =
+    let cell_of = |x: [f64; 3]| {
+        [
+            (x[0] / dp).floor() as i64,
+            (x[1] / dp).floor() as i64,
+            (x[2] / dp).floor() as i64,
+        ]
+    };
+    let mut water_cells: std::collections::HashMap<[i64; 3], Vec<[f64; 3]>> =
         std::collections::HashMap::new();
     for k in 0..d.info.len() {
         let info = d.info[k][1];
@@ -1016,7 +1179,7 @@ pub fn reset_pore_water(
         }
         let x = at(&d.pos[k]);
         water_cells.entry(cell_of(x)).or_default().push(x);
-        let Some(psi) = sol.pressure_head(&grid, x[0], x[1]) else {
+        let Some(psi) = seep.pressure_head(&x[..dim]) else {
             continue;
         };
         if psi < 0.0 {
@@ -1038,7 +1201,12 @@ pub fn reset_pore_water(
             free.insert(id, k);
         }
     }
-    let vol = dp * dp;
+    let vol = dp.powi(dim as i32);
+    // The lattice cells within one of a cell, in the case's dimensions.
+    let reach: Vec<[i64; 3]> = (-1..=1)
+        .flat_map(|a| (-1..=1).flat_map(move |b| (-1..=1).map(move |c| [a, b, c])))
+        .filter(|o| dim == 3 || o[2] == 0)
+        .collect();
     for s in 0..d.info.len() {
         let info = d.info[s][1];
         let m = &scene.materials[material_index(info)];
@@ -1049,20 +1217,21 @@ pub fn reset_pore_water(
             continue;
         };
         let x = at(&d.pos[s]);
-        let Some(psi) = sol.pressure_head(&grid, x[0], x[1]) else {
+        let Some(psi) = seep.pressure_head(&x[..dim]) else {
             continue;
         };
         if psi < 0.0 {
             continue;
         }
-        let (ci, cj) = cell_of(x);
-        let wet = (ci - 1..=ci + 1).any(|a| {
-            (cj - 1..=cj + 1).any(|b| {
-                water_cells.get(&(a, b)).is_some_and(|v| {
-                    v.iter()
-                        .any(|w| (w[0] - x[0]).powi(2) + (w[1] - x[1]).powi(2) < 0.25 * dp * dp)
+        let c = cell_of(x);
+        let wet = reach.iter().any(|o| {
+            water_cells
+                .get(&[c[0] + o[0], c[1] + o[1], c[2] + o[2]])
+                .is_some_and(|v| {
+                    v.iter().any(|w| {
+                        (0..dim).map(|a| (w[a] - x[a]).powi(2)).sum::<f64>() < 0.25 * dp * dp
+                    })
                 })
-            })
         });
         if wet {
             continue;
@@ -1088,7 +1257,7 @@ pub fn reset_pore_water(
             (n * wm.density_at(p)) as f32,
         ];
         crate::reservoir::activate_water(d, slot, pos, vel, p, n);
-        water_cells.entry((ci, cj)).or_default().push(x);
+        water_cells.entry(c).or_default().push(x);
         out.added += 1;
         out.slots.push(slot);
     }
@@ -1149,13 +1318,14 @@ pub fn transient_seepage(
     dt: f64,
     every: f64,
     slope: Option<([f64; 2], f64)>,
+    section_y: Option<f64>,
 ) -> anyhow::Result<(Vec<TransientRecord>, SeepageGrid, SeepageSolution)> {
     anyhow::ensure!(
         dt > 0.0 && until > 0.0 && every >= dt,
         "the transient needs dt > 0, until > 0 and every ≥ dt"
     );
     let level = |t: f64| crate::reservoir::level_at_table(levels, t);
-    let grid0 = SeepageGrid::from_case(case, file, cell, Some(level(0.0)))?;
+    let grid0 = SeepageGrid::section_of_case(case, file, cell, Some(level(0.0)), section_y)?;
     let mut sol = solve(&grid0).map_err(|e| anyhow::anyhow!("the start's steady seepage: {e}"))?;
     let stored0 = stored_water(&grid0, &sol);
     let record = |t: f64,
@@ -1189,7 +1359,7 @@ pub fn transient_seepage(
     let mut grid = grid0.clone();
     for k in 1..=steps {
         let t = k as f64 * dt;
-        grid = SeepageGrid::from_case(case, file, cell, Some(level(t)))?;
+        grid = SeepageGrid::section_of_case(case, file, cell, Some(level(t)), section_y)?;
         sol = step(&grid, &sol, dt)
             .map_err(|e| anyhow::anyhow!("the transient seepage at t = {t} s: {e}"))?;
         let (inflow, outflow, _) = sol.balance();

@@ -112,7 +112,14 @@ fn mutated_cases_never_panic() {
             let mut rng = Lcg(2026 + 7919 * c as u64);
             let mut outcomes = [0usize; 2];
             let mut text = std::fs::read_to_string(path).unwrap();
-            if path.ends_with("levee_3d.toml") || path.ends_with("levee_saturated_2d.toml") {
+            if path.ends_with("levee_3d.toml") {
+                // The 3-D main job builds 1.0·10⁵ particles and solves the steady seepage of
+                // its 40 sections: fuzz its keys at five times the spacing (8 sections).
+                text = text.replacen("\nspacing = 0.01 ", "\nspacing = 0.05 ", 1);
+            }
+            if path.ends_with("levee_sudden_rise_3d.toml")
+                || path.ends_with("levee_saturated_2d.toml")
+            {
                 // The 3-D levee's 1.1·10⁵ particles take 0.45 s to build, 8× the rest together,
                 // and the main job's start solves a steady seepage on 560 × 120 cells (1.3 s):
                 // fuzz the same keys at twice the spacing (1.4·10⁴ particles; 280 × 60 cells).

@@ -227,7 +227,7 @@ fn a_walls_walk_skips_only_the_cells_without_fluid_or_soil() {
     for (file, spacing) in [
         ("dam_break_2d.toml", None),
         ("levee_dry_air_2d.toml", Some("0.02")),
-        ("levee_3d.toml", Some("0.025")),
+        ("levee_sudden_rise_3d.toml", Some("0.025")),
     ] {
         let path = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("cases")
@@ -386,14 +386,18 @@ fn the_trimmed_cell_walk_keeps_every_pair_of_the_full_walk_in_order() {
             ("infiltration_2d".into(), build_scene(&case, &path).unwrap())
         },
         {
-            let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_3d.toml");
+            let path =
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_sudden_rise_3d.toml");
             let text = std::fs::read_to_string(&path).unwrap().replacen(
                 "\nspacing = 0.01 ",
                 "\nspacing = 0.025 ",
                 1,
             );
             let case = parse_case(&text, &path).unwrap();
-            ("levee_3d".into(), build_scene(&case, &path).unwrap())
+            (
+                "levee_sudden_rise_3d".into(),
+                build_scene(&case, &path).unwrap(),
+            )
         },
     ];
     for (name, scene) in &scenes {

@@ -565,6 +565,7 @@ fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cp
                         Some(level.parse().unwrap()),
                         Some(([0.625, 1.4], 1.0)),
                         None,
+                        None,
                     )
                     .unwrap();
                     let out = common::tmp_dir(&format!("levee-main-{level}"));

@@ -159,7 +159,8 @@ pool = 100
     let levels = vec![vec![0.0, d], vec![dt, d + s0]];
     let (t, x) = (25.0, 0.2);
     let (recs, grid, sol) =
-        sanso::seepage::transient_seepage(&case, path, cell, &levels, t, dt, t, None).unwrap();
+        sanso::seepage::transient_seepage(&case, path, cell, &levels, t, dt, t, None, None)
+            .unwrap();
     let last = recs.last().unwrap();
     // The balance of the stored water: implicit Euler conserves it to the Picard iteration's
     // tolerance (10⁻⁷ of the head range per step; 3e-5 of the change measured).
@@ -219,5 +220,155 @@ fn a_raised_head_spreads_into_an_unconfined_aquifer_as_boussinesq_says_two_resol
         "the error must fall: {:+.2} % then {:+.2} %",
         100.0 * errors[0],
         100.0 * errors[1]
+    );
+}
+
+/// The 3-D main job's sections (`cases/levee_3d.toml`, cells of 5 mm): one outside the seam is
+/// the 2-D main job's section cell for cell, so its heads and discharge are the 2-D case's
+/// exactly; the section through the seam, whose mouth lies above the first river level,
+/// passes the same discharge at 0.10 m (the seam drained: within 0.1 %) and at 0.14 m, with
+/// the river over its mouth, more of it, out of a seepage face reaching higher up the landside
+/// slope, whose Bishop factor falls below the plain section's. The control of the seam's effect
+/// is the plain section of the same case and level.
+#[test]
+fn a_3d_levees_sections_solve_alone_and_its_seam_matters_once_the_river_covers_its_mouth() {
+    let cell = 0.005;
+    let slope = Some(([0.625, 1.4], 1.0));
+    let report = |file: &str, level: f64, y: Option<f64>| {
+        let path = Path::new(file);
+        let case = load_case(path).unwrap();
+        sanso::seepage::seepage_report(&case, path, Some(cell), Some(level), slope, y, None)
+            .unwrap()
+    };
+    for level in [0.1, 0.14] {
+        let (flat, g2, s2) = report("cases/levee_saturated_2d.toml", level, None);
+        let (plain, g3, s3) = report("cases/levee_3d.toml", level, Some(0.05));
+        let (seam, _, _) = report("cases/levee_3d.toml", level, Some(0.2));
+        let q = |r: &sanso::seepage::SeepageReport| r.waters[0].inflow;
+        let top = |r: &sanso::seepage::SeepageReport| r.seepage_face_extent.unwrap()[1][1];
+        let f = |r: &sanso::seepage::SeepageReport| r.slope.as_ref().unwrap().factor;
+        eprintln!(
+            "river at {level} m: 2-D q = {:.5e} m²/s, F = {:.3}; 3-D plain q = {:.5e}, face top {:.4} m, F = {:.3}; seam q = {:.5e}, face top {:.4} m, F = {:.3}",
+            q(&flat),
+            f(&flat),
+            q(&plain),
+            top(&plain),
+            f(&plain),
+            q(&seam),
+            top(&seam),
+            f(&seam)
+        );
+        let bits = |h: &[f64]| h.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert!(
+            g2.cells == g3.cells && bits(&s2.head) == bits(&s3.head),
+            "the plain 3-D section is not the 2-D one"
+        );
+        assert_eq!(q(&flat), q(&plain));
+        if level < 0.12 {
+            assert!(
+                (q(&seam) / q(&plain) - 1.0).abs() < 1e-3 && (f(&seam) - f(&plain)).abs() < 1e-3,
+                "the drained seam changed the first level's seepage"
+            );
+        } else {
+            assert!(
+                q(&seam) > 1.3 * q(&plain)
+                    && top(&seam) > top(&plain) + 0.02
+                    && f(&seam) < f(&plain) - 0.05,
+                "the river over the seam's mouth did not carry its head into the levee"
+            );
+        }
+    }
+}
+
+/// The 3-D main job's start (`cases/levee_3d.toml` at dp = 0.02 m) against the 2-D main job's:
+/// outside the seam every soil particle starts at the 2-D section's effective stress (from the
+/// same steady seepage's pore pressure), site for site, along the whole reach; and the seam's
+/// particles, a body inside the levee's body, start under the levee's sand above them (the
+/// overburden of every soil body over a site, not only its own body's: the 2-D sand's stress
+/// at the same site, where the seam's own 3 cm would give at most a third of it). The soil under
+/// the river carries the pond's weight: every site starts in compression.
+#[test]
+fn the_3d_main_jobs_start_is_the_2d_sections_along_its_length_seam_included() {
+    let coarse = [("\nspacing = 0.01 ", "\nspacing = 0.02 ")];
+    let flat = common::case_with("levee_saturated_2d.toml", &coarse);
+    let reach = common::case_with("levee_3d.toml", &coarse);
+    let key = |x: f64, z: f64| ((x / 1e-4).round() as i64, (z / 1e-4).round() as i64);
+    const SOIL: u32 = sanso::physics::PHASE_SOIL;
+    // Under the river the pond's weight is on the soil: no site starts in tension.
+    let g = 9.81;
+    for i in (0..flat.pool_start).filter(|&i| flat.phase_of(i) == SOIL) {
+        let [x, z, _] = flat.pos[i];
+        assert!(
+            flat.stress[i][1] < 0.0,
+            "the soil at ({x:.3}, {z:.3}) starts in tension: σ_v = {:.1} Pa (a pond of ρ_w g h = {:.0} Pa over it)",
+            flat.stress[i][1],
+            1000.0 * g * (0.1 - (x - 0.25) / 2.5).max(0.0)
+        );
+    }
+    let mut sites = std::collections::HashMap::new();
+    for i in (0..flat.pool_start).filter(|&i| flat.phase_of(i) == SOIL) {
+        sites.insert(
+            (key(flat.pos[i][0], flat.pos[i][1]), flat.phase_of(i)),
+            (flat.stress[i][1], flat.stress[i][0]),
+        );
+    }
+    let seam_material = reach
+        .materials
+        .iter()
+        .position(|m| m.name == "seam")
+        .unwrap() as u32;
+    let (mut compared, mut seam_sites, mut worst_seam_row) = (0, 0, 0.0f64);
+    for i in 0..reach.pool_start {
+        let p = reach.pos[i];
+        if reach.phase_of(i) != SOIL {
+            continue;
+        }
+        let Some(&(sv, sh)) = sites.get(&(key(p[0], p[2]), SOIL)) else {
+            panic!("a soil site at {p:?} that the 2-D section does not hold");
+        };
+        let in_seam = reach.material[i] == seam_material;
+        if in_seam {
+            seam_sites += 1;
+        }
+        // Outside the seam's sections, stresses from the same depths by other sums: within
+        // rounding. In them, the drained seam still conducts 30 × 1e-4 of the sand: the heads
+        // move by a few 1e-4 of their range (the discharge by 2e-4); allow 1 Pa.
+        let seam_row = (0.15..0.25).contains(&p[1]);
+        let tol = |b: f64| {
+            if seam_row {
+                1.0 + 1e-3 * b.abs()
+            } else {
+                1e-9 * (1.0 + b.abs())
+            }
+        };
+        let (dv, dh) = (
+            (reach.stress[i][2] - sv).abs(),
+            (reach.stress[i][0] - sh).abs(),
+        );
+        if seam_row {
+            worst_seam_row = worst_seam_row.max(dv);
+        }
+        assert!(
+            dv <= tol(sv) && dh <= tol(sh),
+            "site ({:.3}, {:.3}, {:.3}){}: σ_v, σ_h = {:.6}, {:.6} Pa in 3-D against {sv:.6}, {sh:.6} Pa in 2-D",
+            p[0],
+            p[1],
+            p[2],
+            if in_seam { " in the seam" } else { "" },
+            reach.stress[i][2],
+            reach.stress[i][0]
+        );
+        compared += 1;
+    }
+    eprintln!(
+        "{compared} sites compared, {seam_sites} of them in the seam; σ_v within {worst_seam_row:.3} Pa in the seam's sections"
+    );
+    assert!(
+        seam_sites > 0
+            && compared
+                == reach.pool_start
+                    - (0..reach.pool_start)
+                        .filter(|&i| reach.phase_of(i) != SOIL)
+                        .count()
     );
 }

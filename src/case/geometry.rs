@@ -767,18 +767,13 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     check_lattice_size(case, dim, dp, h, file)?;
     // The steady seepage that `steady_seepage` water bodies start from.
     let seep = if case.bodies.iter().any(|b| b.steady_seepage) {
-        let cell = crate::seepage::START_CELL_SHARE * dp;
-        let grid = crate::seepage::SeepageGrid::from_case(case, file, cell, None)?;
-        let sol = crate::seepage::solve(&grid)
-            .map_err(|e| CaseError::new(file, "bodies", format!("the steady seepage: {e}")))?;
-        Some((grid, sol))
+        Some(crate::seepage::SectionSeepage::solve_case(
+            case, file, None,
+        )?)
     } else {
         None
     };
-    let seepage_head = |x: f64, z: f64| -> Option<f64> {
-        let (grid, sol) = seep.as_ref()?;
-        sol.pressure_head_near(grid, x, z)
-    };
+    let seepage_head = |x: &[f64]| -> Option<f64> { seep.as_ref()?.pressure_head_near(x) };
     let sites = fill_sites(case, &materials, &mat_index, dim, dp, &seepage_head);
     if sites.is_empty() {
         return Err(CaseError::new(
@@ -819,6 +814,48 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                 .or_insert((f64::NEG_INFINITY, share));
             if z_top > e.0 {
                 *e = (z_top, share);
+            }
+        }
+    }
+    // The soil of other bodies above each soil body in its lattice column (a lens inside a
+    // levee is under the levee's soil above it): per (body, column) the mass per unit area of
+    // the soil sites of other bodies above the body's own top [kg/m²], and per column the top
+    // of all its soil [m].
+    let mut soil_above: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
+    let mut soil_top: BTreeMap<(i64, i64), f64> = BTreeMap::new();
+    {
+        let mut soil_sites: BTreeMap<(i64, i64), Vec<(f64, usize, f64)>> = BTreeMap::new();
+        for ((idx, layer), (bi, mi)) in &sites {
+            if *layer != 1 {
+                continue;
+            }
+            let col = if dim == 3 {
+                (idx[0], idx[1])
+            } else {
+                (idx[0], 0)
+            };
+            let z = site(dim - 1, idx[dim - 1]);
+            soil_sites
+                .entry(col)
+                .or_default()
+                .push((z, *bi, materials[*mi as usize].rho0));
+            let e = soil_top.entry(col).or_insert(f64::NEG_INFINITY);
+            *e = e.max(z + 0.5 * dp);
+        }
+        for (col, list) in &soil_sites {
+            let mut bodies: Vec<usize> = list.iter().map(|s| s.1).collect();
+            bodies.sort_unstable();
+            bodies.dedup();
+            for bi in bodies {
+                let top = column_top[&(bi, col.0, col.1)];
+                let above: f64 = list
+                    .iter()
+                    .filter(|s| s.1 != bi && s.0 > top)
+                    .map(|s| s.2 * dp)
+                    .sum();
+                if above > 0.0 {
+                    soil_above.insert((bi, col.0, col.1), above);
+                }
             }
         }
     }
@@ -958,7 +995,7 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
             x[a] = site(a, idx[a]);
         }
         let p = if b.steady_seepage {
-            m.rho0 * g_vert * seepage_head(x[0], x[dim - 1]).unwrap_or(0.0).max(0.0)
+            m.rho0 * g_vert * seepage_head(&x[..dim]).unwrap_or(0.0).max(0.0)
         } else if b.hydrostatic {
             hydrostatic_pressure(idx)
         } else {
@@ -992,10 +1029,12 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                     };
                     let z = x[dim - 1];
                     let depth = column_top[&col] - z;
+                    let above = soil_above.get(&col).copied().unwrap_or(0.0);
+                    let top = soil_top[&(col.1, col.2)];
                     // Below the water table the skeleton carries its buoyant weight only.
                     let (submerged, share) = water_top
                         .get(&(col.1, col.2))
-                        .map(|&(wt, share)| ((wt.min(column_top[&col]) - z).max(0.0), share))
+                        .map(|&(wt, share)| ((wt.min(top) - z).max(0.0), share))
                         .unwrap_or((0.0, 1.0));
                     let n = sm.porosity.unwrap_or(0.0);
                     // The effective stress: the total vertical stress less the pore pressure,
@@ -1003,19 +1042,31 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
                     // under the column's water table.
                     let sv = match seepage_pore_water.get(&(col.1, col.2)) {
                         Some(_) => {
-                            let pore =
-                                rho_water * g_vert * seepage_head(x[0], z).unwrap_or(0.0).max(0.0);
-                            g_vert * (m.rho0 * depth + n * share * rho_water * submerged) - pore
+                            let pore = rho_water
+                                * g_vert
+                                * seepage_head(&x[..dim]).unwrap_or(0.0).max(0.0);
+                            // Ponded water over the column (the river over its slope) weighs on
+                            // it by its pressure at the soil's surface.
+                            let mut surface = x;
+                            surface[dim - 1] = top;
+                            let pond = rho_water
+                                * g_vert
+                                * seepage_head(&surface[..dim]).unwrap_or(0.0).max(0.0);
+                            g_vert * (m.rho0 * depth + above + n * share * rho_water * submerged)
+                                + pond
+                                - pore
                         }
                         None => {
-                            g_vert * (m.rho0 * depth - (1.0 - n) * share * rho_water * submerged)
+                            g_vert
+                                * (m.rho0 * depth + above
+                                    - (1.0 - n) * share * rho_water * submerged)
                         }
                     };
                     let k0 = b.k0.unwrap_or(sm.poisson / (1.0 - sm.poisson));
                     // The along-layer weight of the pore water reaches the skeleton by the drag
                     // of the seepage it drives, so the skeleton carries the saturated weight's
                     // shear.
-                    let column_mass = m.rho0 * depth + n * share * rho_water * submerged;
+                    let column_mass = m.rho0 * depth + above + n * share * rho_water * submerged;
                     // Along x, and in 3-D along y: the horizontal axes.
                     let shear_y = if dim == 3 { gravity[1] } else { 0.0 };
                     let shear = [gravity[0] * column_mass, shear_y * column_mass];
@@ -1154,7 +1205,7 @@ fn fill_sites(
     mat_index: &BTreeMap<String, u32>,
     dim: usize,
     dp: f64,
-    seepage_head: &dyn Fn(f64, f64) -> Option<f64>,
+    seepage_head: &dyn Fn(&[f64]) -> Option<f64>,
 ) -> BTreeMap<([i64; 3], u8), (usize, u32)> {
     let (dmin, dmax) = (&case.domain.min, &case.domain.max);
     let site = |a: usize, i: i64| dmin[a] + (i as f64 + 0.5) * dp;
@@ -1177,8 +1228,7 @@ fn fill_sites(
                     let inside_domain = (0..dim).all(|a| x[a] > dmin[a] && x[a] < dmax[a]);
                     // A steady-seepage body takes the soil's saturated pores alone.
                     let saturated = || {
-                        !b.steady_seepage
-                            || seepage_head(x[0], x[dim - 1]).is_some_and(|psi| psi >= 0.0)
+                        !b.steady_seepage || seepage_head(&x[..dim]).is_some_and(|psi| psi >= 0.0)
                     };
                     if inside_domain
                         && body_contains(b, &x, &lo, &hi)

@@ -660,8 +660,8 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 Some("the first stage starts from the bodies: give the pore water's body `steady_seepage = true`")
             } else if c.reservoir.is_none() {
                 Some("the steady seepage is that of the reservoir's level: the case has no [reservoir]")
-            } else if dim != 2 || !c.domain.periodic.is_empty() {
-                Some("steady seepage is solved on closed 2-D sections only")
+            } else if let Some(why) = seepage_sections_refused(c, dim) {
+                Some(why)
             } else {
                 None
             };
@@ -1103,12 +1103,8 @@ fn validate_body_keys(c: &CaseFile, b: &Body, i: usize, f: &Path) -> Result<(), 
                 "is a water key; this body is not water",
             ));
         }
-        if dim != 2 {
-            return Err(CaseError::new(
-                f,
-                k("steady_seepage"),
-                "steady seepage is solved on 2-D sections only",
-            ));
+        if let Some(why) = seepage_sections_refused(c, dim) {
+            return Err(CaseError::new(f, k("steady_seepage"), why));
         }
         if c.reservoir.is_none() && c.drains.is_empty() {
             return Err(CaseError::new(
@@ -1142,6 +1138,19 @@ fn validate_body_keys(c: &CaseFile, b: &Body, i: usize, f: &Path) -> Result<(), 
         }
     }
     Ok(())
+}
+
+/// Why the steady seepage cannot be solved on the case's sections, if it cannot: it is solved
+/// on closed vertical x–z sections (src/seepage.rs), so a 2-D case may not wrap around and a
+/// 3-D case only along y, across its sections.
+fn seepage_sections_refused(c: &CaseFile, dim: usize) -> Option<&'static str> {
+    if dim == 2 && !c.domain.periodic.is_empty() {
+        Some("steady seepage is solved on closed sections: a 2-D case may not be periodic")
+    } else if dim == 3 && c.domain.periodic.iter().any(|a| a != "y") {
+        Some("steady seepage is solved on closed x–z sections: a 3-D case may be periodic along y only")
+    } else {
+        None
+    }
 }
 
 /// A body's one shape (box, polygon with its extrusion, or circle), inside the domain.

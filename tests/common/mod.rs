@@ -207,6 +207,11 @@ pub const SMALL_CASES: &[SmallCase] = &[
         &[("\nspacing = 0.01 ", "\nspacing = 0.05 ")],
         0.01,
     ),
+    (
+        "levee_sudden_rise_3d.toml",
+        &[("\nspacing = 0.01 ", "\nspacing = 0.05 ")],
+        0.01,
+    ),
     ("levee_dry_2d.toml", &[COARSE], 0.01),
     ("levee_dry_air_2d.toml", &[COARSE], 0.002),
     (
