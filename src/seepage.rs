@@ -231,17 +231,39 @@ impl SeepageGrid {
         let dim = case.simulation.dim as usize;
         match (dim, y) {
             (2, None) => {}
-            (3, Some(_)) => {}
-            (3, None) => return Err(CaseError::new(
-                file,
-                "simulation.dim",
-                "a 3-D case's steady seepage is solved on its x–z sections: give the section's y",
-            )),
-            _ => return Err(CaseError::new(
-                file,
-                "simulation.dim",
-                "steady seepage is solved on 2-D sections (of a 2-D case, or along y of a 3-D one)",
-            )),
+            (3, Some(y)) => {
+                let (lo, hi) = (case.domain.min[1], case.domain.max[1]);
+                if !(y >= lo && y < hi) {
+                    return Err(CaseError::new(
+                        file,
+                        "(y)",
+                        format!(
+                            "the section's y = {y} m lies outside the domain's y range [{lo}, {hi})"
+                        ),
+                    ));
+                }
+            }
+            (2, Some(_)) => {
+                return Err(CaseError::new(
+                    file,
+                    "(y)",
+                    "a 2-D case is its own section: leave out the section's y",
+                ));
+            }
+            (3, None) => {
+                return Err(CaseError::new(
+                    file,
+                    "simulation.dim",
+                    "a 3-D case's steady seepage is solved on its x–z sections: give the section's y",
+                ));
+            }
+            _ => {
+                return Err(CaseError::new(
+                    file,
+                    "simulation.dim",
+                    "steady seepage is solved on 2-D sections (of a 2-D case, or along y of a 3-D one)",
+                ));
+            }
         }
         // A section's flow stays in its plane: an axis along it may not wrap around, the axis
         // across (y, in 3-D) may.

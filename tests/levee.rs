@@ -648,3 +648,108 @@ fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cp
     assert!(r["placed"].as_u64().unwrap() > 0, "{r}");
     assert_eq!(h["placed"].as_u64().unwrap(), 0, "{h}");
 }
+
+/// The 3-D main job (`cases/levee_3d.toml`: a periodic reach 0.4 m long with a gravelly seam
+/// over y ∈ [0.15, 0.25] m whose mouth lies above the first river level) at dp = 0.025 m, its
+/// first stage cut to 0.01 s and its second to 0.1 s (cpu-f32, about a minute). The control is
+/// the first stage, the seam in place but dry: every row along y moves alike. Raised over the
+/// seam's mouth, the river's head reaches into the levee over the seam (the section's Bishop
+/// factor 0.77 against 0.87 elsewhere): the landside slope moves most over the seam, and the
+/// rows farthest from it (0.1 m and more from its edges) least.
+/// Measured: through the first stage all rows 0.022 mm; 0.1 s after the rise 0.514–0.520 mm over
+/// the seam, falling along y to 0.477–0.480 mm in the farthest rows (+8 %).
+#[test]
+fn the_3d_main_job_slides_first_over_its_seam_once_the_river_covers_its_mouth_cpu() {
+    let scene = common::case_with(
+        "levee_3d.toml",
+        &[
+            ("\nspacing = 0.01 ", "\nspacing = 0.025 "),
+            ("end_time = 1.5 ", "end_time = 0.11 "),
+            ("frame_interval = 0.05 ", "frame_interval = 0.01 "),
+            ("pool = 15000", "pool = 1200"),
+            ("duration = 0.5 ", "duration = 0.01 "),
+            ("duration = 1.0 ", "duration = 0.1 "),
+        ],
+    );
+    let out = common::tmp_dir("levee-3d-seam");
+    let Some(s) = common::run_on("cpu-f32", &scene, &out) else {
+        return;
+    };
+    assert!(s.last.first_non_finite().is_none());
+    // The landside slope's soil (x0 ∈ [0.725, 1.1] m), by lattice row along y.
+    let dp = scene.spacing;
+    let rows = ((scene.case.domain.max[1] - scene.case.domain.min[1]) / dp).round() as usize;
+    let mut members: Vec<Vec<usize>> = vec![vec![]; rows];
+    for i in 0..scene.pool_start {
+        let p = scene.pos[i];
+        if scene.phase_of(i) == SOIL as u32 && p[0] >= 0.725 && p[0] <= 1.1 {
+            members[(p[1] / dp).floor() as usize].push(i);
+        }
+    }
+    let row_y = |r: usize| (r as f64 + 0.5) * dp;
+    let profile = |dir: &Path| -> Vec<f64> {
+        let x: Vec<f32> = common::npy(dir, "x.npy");
+        members
+            .iter()
+            .map(|m| {
+                m.iter()
+                    .map(|&i| {
+                        let p0 = scene.pos[i];
+                        ((x[3 * i] as f64 - p0[0]).powi(2) + (x[3 * i + 2] as f64 - p0[2]).powi(2))
+                            .sqrt()
+                    })
+                    .sum::<f64>()
+                    / m.len() as f64
+            })
+            .collect()
+    };
+    let frames = frame_dirs(&out);
+    let at = |t: f64| {
+        profile(
+            &frames
+                .iter()
+                .find(|f| (f.0 - t).abs() < 1e-9)
+                .unwrap_or_else(|| panic!("no frame at {t} s"))
+                .1,
+        )
+    };
+    let (first, last) = (at(0.01), at(0.11));
+    for r in 0..rows {
+        eprintln!(
+            "row y = {:.4} m: the landside slope's mean displacement {:.3} mm after the first stage, {:.3} mm 0.1 s after the rise",
+            row_y(r),
+            1e3 * first[r],
+            1e3 * last[r]
+        );
+    }
+    let mean = |v: &[f64], pick: &dyn Fn(f64) -> bool| {
+        let sel: Vec<f64> = (0..rows)
+            .filter(|&r| pick(row_y(r)))
+            .map(|r| v[r])
+            .collect();
+        sel.iter().sum::<f64>() / sel.len() as f64
+    };
+    let all = mean(&first, &|_| true);
+    let spread = first.iter().fold(0.0f64, |m, d| m.max((d - all).abs()));
+    assert!(
+        spread < 0.01 * all,
+        "through the first stage the dry seam's rows moved apart: {:.3e} m about {:.3e} m",
+        spread,
+        all
+    );
+    let over = mean(&last, &|y| (0.15..0.25).contains(&y));
+    // The farthest rows: 0.1 m and more from the seam's edges, around the periodic reach.
+    let far = mean(&last, &|y| !(0.05..0.35).contains(&y));
+    assert!(
+        over > 1.04 * far,
+        "raised, the slope over the seam moved {over:.3e} m against {far:.3e} m far from it"
+    );
+    let peak = (0..rows)
+        .max_by(|&a, &b| last[a].total_cmp(&last[b]))
+        .unwrap();
+    assert!(
+        (0.15..0.25).contains(&row_y(peak)),
+        "raised, the slope moved most at y = {:.3} m, not over the seam",
+        row_y(peak)
+    );
+}
