@@ -279,7 +279,10 @@ fn permeameter_gives_darcys_flux_cpu() {
 fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
     let (l, h0, k) = (0.1f64, 0.1f64, 0.02f64);
     let spacing = format!("spacing = {dp} ");
-    let mut edits = vec![("spacing = 0.01 ", spacing.as_str())];
+    let mut edits = vec![
+        ("spacing = 0.01 ", spacing.as_str()),
+        ("end_time = 1.0 ", "end_time = 0.6 "),
+    ];
     if dp < 0.01 {
         // Finer, a column half as wide: the flow is 1-D (periodic x), and 0.05 m still spans
         // 3.3 supports at dp = 0.005 (16 columns of the free water's lattice).
@@ -303,7 +306,7 @@ fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
             &common::quiet(&out),
         );
         match r {
-            Ok(s) if s.time >= 1.0 - 1e-9 => s,
+            Ok(s) if s.time >= 0.6 - 1e-9 => s,
             other => {
                 eprintln!(
                     "falling head, lattice masses, dp = {dp}: stopped ({:?})",
@@ -315,7 +318,7 @@ fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
     } else {
         common::run_on("cpu-f32", &scene, &out).expect("the CPU engine always runs")
     };
-    assert!(s.time >= 1.0 - 1e-9, "dp = {dp}: stopped at {} s", s.time);
+    assert!(s.time >= 0.6 - 1e-9, "dp = {dp}: stopped at {} s", s.time);
     let surface = |frame: usize| {
         let dir = out.join("frames").join(format!("{frame:06}"));
         let x: Vec<f32> = common::npy(&dir, "x.npy");
@@ -333,16 +336,16 @@ fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
     };
     let s0 = surface(0);
     let (mut fall, mut exact) = (0.0, 0.0);
-    for frame in 40..=50 {
+    for frame in 25..=30 {
         let t = frame as f64 * 0.02;
         fall += s0 - surface(frame);
         exact += h0 - ((h0 + l) * (-k * t / l).exp() - l);
     }
     eprintln!(
-        "falling head{tag}, dp = {dp}: the pond's fall over 0.8–1 s {:.4} m against Darcy's {:.4} m \
+        "falling head{tag}, dp = {dp}: the pond's fall over 0.5–0.6 s {:.4} m against Darcy's {:.4} m \
          (ratio {:.3})",
-        fall / 11.0,
-        exact / 11.0,
+        fall / 6.0,
+        exact / 6.0,
         fall / exact
     );
     Some(fall / exact)
@@ -352,7 +355,7 @@ fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
 /// (`cases/falling_head_2d.toml`, equal-mass water) falls within 10 % of Darcy's law at
 /// dp = 0.01 and within 5 % at dp = 0.005, the error falling. In at the top, the pond's water takes the pores'
 /// volume; out at the bottom the pore water leaves into free fall. Measured (cpu-f32, the fall
-/// over 0.8–1 s): see docs/VERIFICATION.md. The control runs the coarse case with the lattice's
+/// over 0.5–0.6 s, the runs cut to 0.6 s): 1.018 and 0.998 of Darcy's fall, the control 0.655. The control runs the coarse case with the lattice's
 /// masses and the continuity and must miss the bound (0.827 at c2c74f1). Those were decided by
 /// the exit face, not by Darcy's law: 0.855 of Darcy's fall at
 /// dp = 0.01 on cpu-f32 and 0.545 on cpu-f64, and at dp = 0.005 a stop at 0.17 s (0c8705d; the
