@@ -1,4 +1,4 @@
-//! The 3-D reach (`cases/levee_3d.toml`, periodic along y) against the 2-D section at the same
+//! The 3-D reach (`cases/levee_sudden_rise_3d.toml`, periodic along y) against the 2-D section at the same
 //! spacing (dp = 0.02 m, the reach 9 columns wide, 0.1 s: the river's rise and the first
 //! seepage). The problem does not vary along y, so the 3-D solution averaged over y must be the
 //! 2-D one up to the kernels' difference (the 2-D and 3-D cubic splines weigh the same lattice
@@ -18,7 +18,7 @@ const SOIL: u8 = 3;
 
 fn main() {
     let reach = common::case_with(
-        "levee_3d.toml",
+        "levee_sudden_rise_3d.toml",
         &[
             ("spacing = 0.01 ", "spacing = 0.02 "),
             ("end_time = 1.5 ", "end_time = 0.1 "),
