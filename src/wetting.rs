@@ -258,10 +258,21 @@ pub fn wetting_study(out: &Path, times: &[f64]) -> Result<WettingStudy> {
     let png = out.join("wetting_fronts.png");
     crate::output::picture::write_png(&spec, &png)
         .with_context(|| format!("writing {}", png.display()))?;
+    // The river's level at a frame's time is its stage's level table (run.json's stages,
+    // each with its start).
+    let starts: Vec<f64> = doc["stages"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|s| s["start"].as_f64())
+        .collect();
     let waterline = fronts
         .iter()
         .map(|f| {
-            let h = crate::reservoir::level_at(scene.case.reservoir.as_ref()?, f.time);
+            let stage = starts.iter().rposition(|&t0| t0 <= f.time + 1e-9);
+            let staged = stage.map(|i| crate::stages::stage_scene(&scene, i, &starts));
+            let case = &staged.as_ref().unwrap_or(&scene).case;
+            let h = crate::reservoir::level_at(case.reservoir.as_ref()?, f.time);
             // The highest row of the slope under the river's level.
             surface.iter().rev().find(|r| r.0 <= h).map(|r| r.1)
         })

@@ -190,24 +190,22 @@ fn wetting_history(out: &std::path::Path) -> Vec<(f64, usize, f64, usize)> {
     hist
 }
 
-/// The dry levee (seed fig. 10, `cases/levee_dry_2d.toml`, empty pores): after the river's
-/// rise the water enters the riverside slope and the wetted zone grows and moves landward; a
-/// phreatic line (the wetted zone's top) is extracted in every frame; no water is lost.
+/// The dry levee (seed figs. 8 and 10, `cases/levee_dry_2d.toml`, empty pores, staged: the
+/// first level for 0.05 s, then the river raised with the skeleton held and k × 10) run to
+/// `until`: the water enters the riverside slope and the wetted zone grows and moves landward;
+/// a phreatic line (the wetted zone's top) is extracted in every frame; no water is lost.
 fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
-    // E = 1 MPa instead of the case's 5 MPa, as in the overtopping test: the step is the soil's
-    // (2.5× longer here), and the wetting does not depend on the stiffness (measured, cpu-f32:
-    // the wetted count frame by frame the same to 0.60 s at both; 5 MPa stops at 0.70 s, 1 MPa
-    // at 0.80 s, the front's step coming one frame later; 46 s against 21 s alone).
+    // E = 1 MPa instead of the case's 5 MPa: the first stage's step is the soil's (2.2× longer
+    // here); the second holds the skeleton, and the wetting does not depend on the stiffness.
     let scene = common::case_with(
         "levee_dry_2d.toml",
         &[
-            ("end_time = 3.0 ", until),
+            ("end_time = 2.05 ", until),
             ("young_modulus = 5e6 ", "young_modulus = 1e6 "),
         ],
     );
     let out = common::tmp_dir(&format!("levee-dry-{engine}"));
-    let advanced = |out: &Path, _: &RunSummary| dry_levee_advanced(&wetting_history(out)).is_ok();
-    let Some(s) = common::run_until(engine, &scene, &out, 0.1, advanced) else {
+    let Some(s) = common::run_on(engine, &scene, &out) else {
         return vec![];
     };
     assert!(s.last.first_non_finite().is_none());
@@ -238,9 +236,7 @@ fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
 }
 
 /// The wetting has advanced since the first frame after the start (0.05 s): twice the wetted
-/// particles, and the front more than a spacing landward. The run stops once it has (at most
-/// 1 s; measured, cpu-f32 at the test's E = 1 MPa: 17 → 50 wetted and the landward edge
-/// 0.484 → 0.508 m by 0.80 s, where it stops).
+/// particles, and the front more than a spacing landward.
 fn dry_levee_advanced(hist: &[(f64, usize, f64, usize)]) -> Result<(), String> {
     let (Some(first), Some(last)) = (hist.get(1), hist.last()) else {
         return Err("fewer than two frames".into());
@@ -260,24 +256,50 @@ fn dry_levee_advanced(hist: &[(f64, usize, f64, usize)]) -> Result<(), String> {
     Ok(())
 }
 
+/// The staged dry levee to 1.0 s (cpu-f32, dp = 0.01): it wets, and the wetting study of the
+/// run (`sanso study wetting`) finds the seed's wetting line: beyond the river's waterline on
+/// the riverside slope it sags below its chord (convex downward, the least-squares parabola's
+/// sag over the span > dp/4), the front running ahead along the floor of where it stands at
+/// mid-height. Measured: see docs/VERIFICATION.md.
 #[test]
 fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let hist = check_dry_levee("cpu-f32", "end_time = 1.0 ");
     if let Err(why) = dry_levee_advanced(&hist) {
         panic!("{why}");
     }
-    // The wetting study on the same run: the front along the floor moved landward by more
-    // than two spacings, and the picture and the tables are written.
     let out = common::tmp_dir_keep("levee-dry-cpu-f32");
     let scene = common::case_with("levee_dry_2d.toml", &[]);
     std::fs::write(out.join("case.toml"), toml::to_string(&scene.case).unwrap()).unwrap();
-    let t_end = hist.last().unwrap().0;
-    let fronts = sanso::wetting::wetting_study(&out, &[0.05, t_end])
-        .unwrap()
-        .fronts;
-    let (a, b) = (fronts[0].at_floor().unwrap(), fronts[1].at_floor().unwrap());
-    eprintln!("wetting front at the floor: {a:.3} m at 0.05 s, {b:.3} m at {t_end:.2} s");
+    let study = sanso::wetting::wetting_study(&out, &[0.05, 0.5, 1.0]).unwrap();
+    let fronts = &study.fronts;
+    let depth = |f: &sanso::wetting::Front, row: usize| {
+        let (z, x) = f.rows[row];
+        sanso::wetting::depth_into_soil(&study.surface, z, x).unwrap()
+    };
+    for (f, xw) in fronts.iter().zip(&study.waterline) {
+        eprintln!(
+            "t = {:.2} s: the front at the floor {:.3} m ({:.3} m into the soil), at mid-height {:.3} m into it; the wetting line's sag beyond the waterline {:?} m",
+            f.time,
+            f.at_floor().unwrap(),
+            depth(f, 0),
+            depth(f, f.rows.len() / 2),
+            xw.and_then(|x| f.sag_below_chord(x))
+        );
+    }
+    let (a, b) = (fronts[0].at_floor().unwrap(), fronts[2].at_floor().unwrap());
     assert!(b > a + 2.0 * scene.spacing, "{a} → {b} m");
+    let last = &fronts[2];
+    let sag = study.waterline[2]
+        .and_then(|x| last.sag_below_chord(x))
+        .expect("no wetting line beyond the waterline at 1 s");
+    assert!(
+        sag > 0.25 * scene.spacing,
+        "the wetting line at 1 s is not convex downward: sag {sag:+.4} m"
+    );
+    assert!(
+        depth(last, 0) > depth(last, last.rows.len() / 2) + 2.0 * scene.spacing,
+        "at 1 s the front does not run ahead along the floor"
+    );
     for f in [
         "wetting_fronts.png",
         "wetting_fronts.csv",

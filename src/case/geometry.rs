@@ -824,7 +824,9 @@ pub fn build_scene(case: &CaseFile, file: &Path) -> Result<Scene, CaseError> {
     let mut soil_above: BTreeMap<(usize, i64, i64), f64> = BTreeMap::new();
     let mut soil_top: BTreeMap<(i64, i64), f64> = BTreeMap::new();
     {
-        let mut soil_sites: BTreeMap<(i64, i64), Vec<(f64, usize, f64)>> = BTreeMap::new();
+        // Per lattice column: (z [m], body, ρ0 [kg/m³]) of each soil site.
+        type ColumnSites = Vec<(f64, usize, f64)>;
+        let mut soil_sites: BTreeMap<(i64, i64), ColumnSites> = BTreeMap::new();
         for ((idx, layer), (bi, mi)) in &sites {
             if *layer != 1 {
                 continue;

@@ -660,10 +660,8 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
                 Some("the first stage starts from the bodies: give the pore water's body `steady_seepage = true`")
             } else if c.reservoir.is_none() {
                 Some("the steady seepage is that of the reservoir's level: the case has no [reservoir]")
-            } else if let Some(why) = seepage_sections_refused(c, dim) {
-                Some(why)
             } else {
-                None
+                seepage_sections_refused(c, dim)
             };
             if let Some(why) = why {
                 return Err(CaseError::new(f, k("pore_water"), why));
