@@ -859,16 +859,25 @@ fn seepage_reports_the_factor_falling_as_the_river_rises_and_refuses_bad_options
     for r in &held {
         assert!((factor(r) - first).abs() < 0.01, "held: F {:.3}", factor(r));
     }
+    // Bad options, and the sections: a 3-D case is solved section by section, so it needs the
+    // section's y, inside its domain; a 2-D case has none.
+    const MAIN: &str = "cases/levee_saturated_2d.toml";
     for (args, says) in [
-        (vec!["--slope", "0.6"], "--slope needs two numbers"),
-        (vec!["--toward", "2"], "--toward must be 1 or -1"),
+        (vec![MAIN, "--slope", "0.6"], "--slope needs two numbers"),
+        (vec![MAIN, "--toward", "2"], "--toward must be 1 or -1"),
         (
-            vec!["--transient", "10", "--levels", "0,0.1,5"],
+            vec![MAIN, "--transient", "10", "--levels", "0,0.1,5"],
             "--levels needs pairs",
         ),
-        (vec!["--cell", "0"], "cell size"),
+        (vec![MAIN, "--cell", "0"], "cell size"),
+        (vec!["cases/levee_3d.toml"], "give the section's y"),
+        (
+            vec!["cases/levee_3d.toml", "--y", "0.5"],
+            "outside the domain's y range",
+        ),
+        (vec![MAIN, "--y", "0.1"], "leave out the section's y"),
     ] {
-        let mut a = vec!["seepage", "cases/levee_saturated_2d.toml"];
+        let mut a = vec!["seepage"];
         a.extend(args.iter());
         let o = sanso(&a);
         assert!(!o.status.success(), "{args:?} accepted");
@@ -881,29 +890,6 @@ fn seepage_reports_the_factor_falling_as_the_river_rises_and_refuses_bad_options
     let o = sanso(&["seepage", "cases/dam_break_2d.toml"]);
     assert!(!o.status.success());
     assert!(text(&o.stderr).contains("no soil"), "{}", text(&o.stderr));
-    // A 3-D case is solved section by section: it needs the section's y, inside its domain;
-    // a 2-D case has none.
-    for (args, says) in [
-        (vec!["cases/levee_3d.toml"], "give the section's y"),
-        (
-            vec!["cases/levee_3d.toml", "--y", "0.5"],
-            "outside the domain's y range",
-        ),
-        (
-            vec!["cases/levee_saturated_2d.toml", "--y", "0.1"],
-            "leave out the section's y",
-        ),
-    ] {
-        let mut a = vec!["seepage"];
-        a.extend(args.iter());
-        let o = sanso(&a);
-        assert!(!o.status.success(), "{args:?} accepted");
-        assert!(
-            text(&o.stderr).contains(says),
-            "{args:?}: {}",
-            text(&o.stderr)
-        );
-    }
 }
 
 /// The steady-seepage keys refuse what they cannot do, each with its key and reason: a soil body

@@ -114,8 +114,9 @@ fn mutated_cases_never_panic() {
             let mut text = std::fs::read_to_string(path).unwrap();
             if path.ends_with("levee_3d.toml") {
                 // The 3-D main job builds 1.0·10⁵ particles and solves the steady seepage of
-                // its 40 sections: fuzz its keys at five times the spacing (8 sections).
-                text = text.replacen("\nspacing = 0.01 ", "\nspacing = 0.05 ", 1);
+                // its 40 sections: fuzz its keys at four times the spacing (10 sections; its
+                // periodic 0.4 m spans three supports up to dp = 0.044).
+                text = text.replacen("\nspacing = 0.01 ", "\nspacing = 0.04 ", 1);
             }
             if path.ends_with("levee_sudden_rise_3d.toml")
                 || path.ends_with("levee_saturated_2d.toml")

@@ -673,24 +673,24 @@ fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cp
 
 /// The 3-D main job (`cases/levee_3d.toml`: a periodic reach 0.4 m long with a gravelly seam
 /// over y ∈ [0.15, 0.25] m whose mouth lies above the first river level) at dp = 0.025 m, its
-/// first stage cut to 0.01 s and its second to 0.1 s (cpu-f32, about a minute). The control is
+/// first stage cut to 0.01 s and its second to 0.05 s (cpu-f32, about 20 s). The control is
 /// the first stage, the seam in place but dry: every row along y moves alike. Raised over the
 /// seam's mouth, the river's head reaches into the levee over the seam (the section's Bishop
 /// factor 0.77 against 0.87 elsewhere): the landside slope moves most over the seam, and the
 /// rows farthest from it (0.1 m and more from its edges) least.
-/// Measured: through the first stage all rows 0.022 mm; 0.1 s after the rise 0.514–0.520 mm over
-/// the seam, falling along y to 0.477–0.480 mm in the farthest rows (+8 %).
+/// Measured: through the first stage all rows 0.022 mm; 0.05 s after the rise 0.218–0.220 mm over
+/// the seam, falling along y to 0.202–0.203 mm in the farthest rows (+8 %).
 #[test]
 fn the_3d_main_job_slides_first_over_its_seam_once_the_river_covers_its_mouth_cpu() {
     let scene = common::case_with(
         "levee_3d.toml",
         &[
             ("\nspacing = 0.01 ", "\nspacing = 0.025 "),
-            ("end_time = 1.5 ", "end_time = 0.11 "),
+            ("end_time = 1.5 ", "end_time = 0.06 "),
             ("frame_interval = 0.05 ", "frame_interval = 0.01 "),
             ("pool = 15000", "pool = 1200"),
             ("duration = 0.5 ", "duration = 0.01 "),
-            ("duration = 1.0 ", "duration = 0.1 "),
+            ("duration = 1.0 ", "duration = 0.05 "),
         ],
     );
     let out = common::tmp_dir("levee-3d-seam");
@@ -735,10 +735,10 @@ fn the_3d_main_job_slides_first_over_its_seam_once_the_river_covers_its_mouth_cp
                 .1,
         )
     };
-    let (first, last) = (at(0.01), at(0.11));
+    let (first, last) = (at(0.01), at(0.06));
     for r in 0..rows {
         eprintln!(
-            "row y = {:.4} m: the landside slope's mean displacement {:.3} mm after the first stage, {:.3} mm 0.1 s after the rise",
+            "row y = {:.4} m: the landside slope's mean displacement {:.3} mm after the first stage, {:.3} mm 0.05 s after the rise",
             row_y(r),
             1e3 * first[r],
             1e3 * last[r]

@@ -204,7 +204,7 @@ pub const SMALL_CASES: &[SmallCase] = &[
     ("interface_flow_2d.toml", &[], 0.01),
     (
         "levee_3d.toml",
-        &[("\nspacing = 0.01 ", "\nspacing = 0.05 ")],
+        &[("\nspacing = 0.01 ", "\nspacing = 0.04 ")],
         0.01,
     ),
     (
