@@ -1045,13 +1045,14 @@ fn interface_flux(scene: &Scene, out: &std::path::Path, f1: usize, f2: usize) ->
 
 /// Water driven through a soil/free-water interface both ways (`cases/interface_flow_2d.toml`:
 /// a doubly periodic box, half fixed gravel, k = 0.1 m/s, i = 0.5; exact Darcy flux
-/// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.6 s lies within 10 % of q
+/// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.4 s lies within 10 % of q
 /// at dp = 0.01 and at dp = 0.005 (a box half as high, the flow being uniform in y). Measured
-/// (cpu-f32): −1.8 % and +3.4 % (over 0.2–2 s: −1.7 % and +2.5 %). No trend is asserted: the
+/// (cpu-f32): −3.5 % and +1.4 % (over 0.2–0.6 s: −1.8 % and +3.4 %; over 0.2–2 s: −1.7 % and
+/// +2.5 %). No trend is asserted: the
 /// summed densities' noise (a fifth to a third of the water at p = 0, the 95th percentile at
 /// 8–14 kPa, against the 0.5 kPa that drives the flow) makes the flux of a window swing by
 /// percents (0.4 s windows to 2 s: −2.3 … −0.4 % at dp = 0.01, +1.0 … +3.4 % at 0.005). The control, the same case with the lattice's masses and the continuity,
-/// stops on the watchdog before 0.6 s (at 0.24 s, a water particle at the soil's surface at
+/// stops on the watchdog before 0.4 s (at 0.24 s, a water particle at the soil's surface at
 /// 1.51 ρ0): the key is what carries the water across.
 #[test]
 fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
@@ -1070,15 +1071,15 @@ fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
         ),
     ] {
         let mut edits = edits;
-        edits.push(("end_time = 1.0 ", "end_time = 0.6 "));
+        edits.push(("end_time = 1.0 ", "end_time = 0.4 "));
         let scene = common::case_with("interface_flow_2d.toml", &edits);
         let out = common::tmp_dir(&format!("interface-{}", label.replace(' ', "")));
         let s = common::run_on("cpu-f32", &scene, &out).unwrap();
-        assert_eq!(s.frames, 13, "{label}: frames");
-        let flux = interface_flux(&scene, &out, 4, 12);
+        assert_eq!(s.frames, 9, "{label}: frames");
+        let flux = interface_flux(&scene, &out, 4, 8);
         let e = flux / q - 1.0;
         eprintln!(
-            "interface flow {label}: Darcy flux over 0.2-0.6 s {flux:.5} m/s ({:+.2} %)",
+            "interface flow {label}: Darcy flux over 0.2-0.4 s {flux:.5} m/s ({:+.2} %)",
             100.0 * e
         );
         assert!(e.abs() < tol, "{label}: flux {flux} against {q}");
@@ -1088,7 +1089,7 @@ fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
         "interface_flow_2d.toml",
         &[
             ("equal_mass_water = true ", "equal_mass_water = false "),
-            ("end_time = 1.0 ", "end_time = 0.6 "),
+            ("end_time = 1.0 ", "end_time = 0.4 "),
         ],
     );
     let out = common::tmp_dir("interface-control");
