@@ -204,7 +204,11 @@ pub const SMALL_CASES: &[SmallCase] = &[
     ("interface_flow_2d.toml", &[], 0.01),
     (
         "levee_3d.toml",
-        &[("\nspacing = 0.01 ", "\nspacing = 0.04 ")],
+        &[
+            ("\nspacing = 0.01 ", "\nspacing = 0.04 "),
+            // Its short runs neither raise the river nor reset the pores: a token pool.
+            ("pool = 15000 ", "pool = 200 "),
+        ],
         0.01,
     ),
     (
