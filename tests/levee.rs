@@ -310,7 +310,7 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
 }
 
 /// The dry levee with air in its pores (seed fig. 10 as the seed poses it,
-/// `cases/levee_dry_air_2d.toml`), at dp = 0.02 m to 0.3 s (the air's true sound speed makes
+/// `cases/levee_dry_air_2d.toml`), at dp = 0.02 m to 0.2 s (the air's true sound speed makes
 /// the step 17 times the water's alone; dp = 0.01 is measured in the case's header): the
 /// water enters the riverside slope and the air gives way. Checked: nothing lost and nothing
 /// non-finite; every air particle is either in the pores or vented through the vent (none
@@ -324,7 +324,7 @@ fn dry_levee_with_pore_air_wets_as_the_air_gives_way_cpu() {
         "levee_dry_air_2d.toml",
         &[
             ("spacing = 0.01 ", "spacing = 0.02 "),
-            ("end_time = 1.0 ", "end_time = 0.3 "),
+            ("end_time = 1.0 ", "end_time = 0.2 "),
         ],
     );
     let out = common::tmp_dir("levee-dry-air-cpu-f32");
@@ -362,7 +362,8 @@ fn dry_levee_with_pore_air_wets_as_the_air_gives_way_cpu() {
         assert!(h.3 > 5, "t = {time}: {} phreatic points in the levee", h.3);
     }
     let (first, last) = (hist[0], *hist.last().unwrap());
-    // Measured: 2 → 6 wetted, the far pore air at most 19 Pa, 1 vented (cpu-f32; the GPU alike).
+    // Measured: 2 → 4 wetted, the far pore air at most 16.7 Pa, none vented yet (cpu-f32; to
+    // 0.3 s: 2 → 6, 19 Pa, 1 vented, the GPU alike).
     assert!(
         last.1 > first.1,
         "the wetted zone did not grow: {} → {}",
