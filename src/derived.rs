@@ -67,7 +67,9 @@ pub fn soil_motion(scene: &Scene, f: &HostFrame) -> (f32, f64) {
 /// a yielded particle started within 1.5 dp of the crest height; "overtopping": water beyond the
 /// crest's landside edge (+x), in the upper half of the soil's height, above the soil's initial
 /// surface there (outside the levee's outline, so not pore water however thin the overflowing
-/// sheet is: a sheet a few spacings thick sees the soil's porosity through the kernel). The run
+/// sheet is: a sheet a few spacings thick sees the soil's porosity through the kernel) and a
+/// quarter spacing over the highest soil particle of its column now (not the pore water of a
+/// slid slope's bulge). The run
 /// adds "pore_water_reset" where a stage starts from steady seepage (src/sim.rs).
 #[derive(Clone, Debug, Default)]
 pub struct Events {
@@ -162,17 +164,27 @@ impl Events {
             }
         }
         if !self.happened("overtopping") {
+            // The soil's surface now, per column: a slid slope bulges over its initial outline,
+            // and the pore water in the bulge (a steady-seepage reset fills it) is not overflow.
+            let mut surface_now: std::collections::BTreeMap<i64, f64> = Default::default();
+            for i in 0..f.x.len() {
+                if f.active[i] == 1 && f.phase[i] as u32 == PHASE_SOIL {
+                    let e = surface_now
+                        .entry(column_of(scene, f.x[i][0]))
+                        .or_insert(f64::NEG_INFINITY);
+                    *e = e.max(f.x[i][v]);
+                }
+            }
             let over = (0..f.x.len()).find(|&i| {
-                let surface = self
-                    .surface0
-                    .get(&column_of(scene, f.x[i][0]))
-                    .copied()
-                    .unwrap_or(f64::NEG_INFINITY);
+                let c = column_of(scene, f.x[i][0]);
+                let outline = self.surface0.get(&c).copied().unwrap_or(f64::NEG_INFINITY);
+                let now = surface_now.get(&c).copied().unwrap_or(f64::NEG_INFINITY);
                 f.active[i] == 1
                     && f.phase[i] as u32 == PHASE_WATER
                     && f.x[i][0] > self.crest_x + dp
                     && f.x[i][v] > 0.5 * (self.base0 + self.crest0)
-                    && f.x[i][v] > surface
+                    && f.x[i][v] > outline
+                    && f.x[i][v] > now + 0.25 * dp
             });
             if let Some(i) = over {
                 self.log
@@ -248,6 +260,22 @@ mod tests {
             !observed([0.9, 0.07, 0.0], 0.4),
             "seepage in the lower half"
         );
+        // The slope's top particle in that column pushed a spacing over the outline (a slid
+        // slope's bulge), with pore water beside it at its height.
+        let bulge = (0..scene.n())
+            .filter(|&i| scene.phase_of(i) == PHASE_SOIL && column_of(&scene, scene.pos[i][0]) == column_of(&scene, x))
+            .max_by(|&a, &b| scene.pos[a][1].total_cmp(&scene.pos[b][1]))
+            .unwrap();
+        let mut f = initial_frame(&scene);
+        f.x[bulge][1] += dp;
+        f.x[river] = [f.x[bulge][0] + 0.2 * dp, f.x[bulge][1], 0.0];
+        f.porosity[river] = 0.4;
+        let mut ev = Events::new(&scene);
+        ev.observe(&scene, &f);
+        assert!(!ev.happened("overtopping"), "pore water in a bulge of the slope");
+        f.x[river][1] += 0.5 * dp;
+        ev.observe(&scene, &f);
+        assert!(ev.happened("overtopping"), "water over the bulge");
         assert!(
             !observed([0.7, 0.16, 0.0], 1.0),
             "water on the crest, not beyond it"

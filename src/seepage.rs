@@ -56,6 +56,23 @@ pub struct SectionSeepage {
 }
 
 impl SectionSeepage {
+    /// Builds (without solving) the sections of `case` with the reservoir at `river_level`:
+    /// what `solve_case` would refuse about the level, found before a run reaches the stage.
+    pub fn check_level(case: &CaseFile, file: &Path, river_level: f64) -> Result<(), CaseError> {
+        let dp = case.simulation.spacing;
+        let cell = START_CELL_SHARE * dp;
+        if case.simulation.dim == 2 {
+            return SeepageGrid::from_case(case, file, cell, Some(river_level)).map(|_| ());
+        }
+        let (y0, y1) = (case.domain.min[1], case.domain.max[1]);
+        let rows = (((y1 - y0) / dp).round() as usize).max(1);
+        for r in 0..rows {
+            let y = y0 + (r as f64 + 0.5) * dp;
+            SeepageGrid::section_of_case(case, file, cell, Some(river_level), Some(y))?;
+        }
+        Ok(())
+    }
+
     /// Solves the sections of `case` on cells of `START_CELL_SHARE` of its spacing, with the
     /// reservoir at `river_level` (None: its level at t = 0).
     pub fn solve_case(
@@ -381,6 +398,19 @@ impl SeepageGrid {
                     continue;
                 }
             }
+            if source == 0 {
+                if let Some(crest) = grid.spilled_over(zone, level) {
+                    return Err(CaseError::new(
+                        file,
+                        "reservoir.level",
+                        format!(
+                            "the river at {level} m stands over the soil's top ({crest} m) and would pond on its far side: \
+                             a steady seepage under overflowing water is not solved; take the steady seepage of the river \
+                             at the crest and raise it after (a stage's level table [[0, crest], [t, over]], docs/CASES.md)"
+                        ),
+                    ));
+                }
+            }
             grid.flood(zone, level, source);
         }
         Ok(grid)
@@ -425,6 +455,33 @@ impl SeepageGrid {
                 stack.push((i, j + 1));
             }
         }
+    }
+
+    /// Where the river at `level` from `zone` would reach, over the soil's top, cells below
+    /// that top that it cannot reach at the top's height (the far side of a levee it
+    /// overflows): the soil's top [m], else None. An overflow is a thin sheet, not a pond at
+    /// the river's level.
+    fn spilled_over(&self, zone: &crate::case::BoxShape, level: f64) -> Option<f64> {
+        let top = (0..self.nz)
+            .flat_map(|j| (0..self.nx).map(move |i| (i, j)))
+            .filter(|&(i, j)| matches!(self.cells[self.index(i, j)], SeepageCell::Soil { .. }))
+            .map(|(i, j)| self.centre(i, j)[1] + 0.5 * self.cell)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if level <= top {
+            return None;
+        }
+        let (mut over, mut at_top) = (self.clone(), self.clone());
+        over.flood(zone, level, 0);
+        at_top.flood(zone, top, 0);
+        let spilled = (0..self.nz).any(|j| {
+            (0..self.nx).any(|i| {
+                let c = self.index(i, j);
+                self.centre(i, j)[1] < top
+                    && matches!(over.cells[c], SeepageCell::Ponded { .. })
+                    && at_top.cells[c] == SeepageCell::Air
+            })
+        });
+        spilled.then_some(top)
     }
 
     fn sources(&self) -> usize {

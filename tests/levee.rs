@@ -2,12 +2,13 @@
 //! started from the steady seepage of its first river level it stands, and under the raised
 //! level's steady seepage it slides from the landside toe upward, as Bishop's factors of the
 //! same section and seepage say (F = 1.10 and 0.86); the level held, it stands (the control).
+//! Soaked from the river at its crest and the river raised over it, it overtops and the
+//! overflow carries the crest away; the river held at the crest, it does not.
 //! `cases/levee_sudden_rise_2d.toml` (a straight phreatic line to the landside toe, c = 0):
 //! that initial state gives way by itself, the first soil to yield (ε_p > 1 %) at the landside
 //! toe (started within 0.2 m of the toe and in the lowest third of the height), no crest
 //! particle yielded by then, the yielded zone climbing; every frame carries a phreatic line
-//! inside the levee. The surge of a sudden rise, the dry levee's wetting and the overtopping
-//! follow.
+//! inside the levee. The surge of a sudden rise and the dry levee's wetting follow.
 
 mod common;
 
@@ -381,15 +382,6 @@ struct Overtopping {
     settlement: f64,
 }
 
-/// The overtopping case with `edits`, and its output folder.
-fn overtopping_scene(engine: &str, tag: &str, edits: &[(&str, &str)]) -> (Scene, PathBuf) {
-    let scene = common::case_with("levee_overtopping_2d.toml", edits);
-    (
-        scene,
-        common::tmp_dir(&format!("levee-over-{tag}-{engine}")),
-    )
-}
-
 /// What the run in `out` shows at its last frame `s`.
 fn overtopping_measure(scene: &Scene, out: &Path, s: &RunSummary, tag: &str) -> Overtopping {
     assert!(
@@ -432,58 +424,62 @@ fn overtopped(r: &Overtopping) -> bool {
     r.events.iter().any(|e| e["kind"] == "overtopping")
 }
 
-/// Overtopping (the end of seed fig. 9, `cases/levee_overtopping_2d.toml`, dp = 0.0125 m) until
-/// the crest is carried (at most 1 s): with the river 5 cm over the crest run.json logs
-/// "overtopping", the overflow carries the crest's surface rows landward by more than 3 spacings
-/// and the crest settles by more than one; the same levee with the river held 1 cm under its
-/// crest logs no overtopping and its crest creeps (the landside slope's own slip) by less than a
-/// third of that. The two runs go side by side.
+/// The main job's third stage, overtopping (the end of seed fig. 9), at dp = 0.0125 m (12
+/// particles over the height) with its first two stages cut to one frame each (0.05 s): the
+/// pore water takes the steady seepage of the river at the crest (0.15 m), and the river rises
+/// 5 cm over it. run.json logs "overtopping", and the overflow carries the crest's surface rows
+/// landward by more than two spacings and lowers the crest by more than half of one. The
+/// control is the same run with the river held at the crest: the same soaked levee, no
+/// overflow, no overtopping logged, its crest creeping (the landside slope's own slip) by less
+/// than a third of that. The two runs go side by side, a frame (0.05 s) at a time, and stop
+/// together once the crest is carried (at most 1.4 s).
+/// Measured: overtopping logged at 1.05 s, when the crest rows had moved 4.25 cm landward and
+/// the crest settled 1.31 cm; with the river at the crest 0.86 and 0.22 cm (2 × 40 s).
 #[test]
-fn overtopping_carries_the_crest_landward_cpu() {
+fn the_main_job_overtops_once_the_river_is_raised_over_its_crest_cpu() {
     // E = 1 MPa instead of the case's 5 MPa: the soil's P-wave speed sets the step (65 m/s →
-    // 29 m/s), and the stiffness plays no part in what is checked. Measured at both (cpu-f32, at
-    // 0.75 s): 5 MPa 3.98 / 1.77 cm with overflow and 0.84 / 0.39 cm without, overtopping logged
-    // at 0.70 s; 1 MPa 3.85 / 1.54 cm and 0.95 / 0.44 cm, at 0.70 s; 84 s against 49 s alone.
-    const COARSE: [(&str, &str); 2] = [
-        ("end_time = 1.5 ", "end_time = 1.0 "),
+    // 29 m/s), and the stiffness plays no part in what is checked.
+    const COARSE: [(&str, &str); 6] = [
+        ("\nspacing = 0.01 ", "\nspacing = 0.0125 "),
+        ("end_time = 2.5 ", "end_time = 1.4 "),
         ("young_modulus = 5e6 ", "young_modulus = 1e6 "),
+        ("duration = 0.5 ", "duration = 0.05 "),
+        ("duration = 1.0 ", "duration = 0.05 "),
+        ("duration = 1.0 ", "duration = 1.3 "),
     ];
-    let mut under = COARSE.to_vec();
-    under.extend([
-        (
-            "[0.625, 0.15], [0.625, 0.2], [0.0, 0.2]]",
-            "[0.6, 0.14], [0.0, 0.14]]",
-        ),
-        ("level = [[0.0, 0.2]]", "level = [[0.0, 0.14]]"),
-    ]);
+    let mut held = COARSE.to_vec();
+    held.push((
+        "level = [[0.0, 0.15], [0.05, 0.2]]",
+        "level = [[0.0, 0.15]]",
+    ));
     let dp = 0.0125;
-    let (over_scene, over_out) = overtopping_scene("cpu-f32", "over", &COARSE);
-    let (under_scene, under_out) = overtopping_scene("cpu-f32", "under", &under);
-    let carried = |r: &Overtopping| overtopped(r) && r.crest_shift > 3.0 * dp && r.settlement > dp;
-    // The two runs go side by side, a frame (0.05 s) at a time, and stop together once the
-    // overflow has carried the crest (at most 1 s): the levee without overflow is compared at
-    // the same time. Measured (cpu-f32): overtopping logged at 0.70 s; at 0.75 s the crest rows
-    // 3.96 cm landward and 1.75 cm down (4.75 and 1.91 cm by 1 s), without overflow 0.84 and
-    // 0.39 cm (0.98 and 0.44 cm by 1 s).
+    let over_scene = common::case_with("levee_saturated_2d.toml", &COARSE);
+    let held_scene = common::case_with("levee_saturated_2d.toml", &held);
+    let (over_out, held_out) = (
+        common::tmp_dir("levee-main-over"),
+        common::tmp_dir("levee-main-over-held"),
+    );
+    let carried =
+        |r: &Overtopping| overtopped(r) && r.crest_shift > 2.0 * dp && r.settlement > 0.5 * dp;
     let mut t = 0.0;
-    let (over, under) = loop {
+    let (over, held) = loop {
         t = ((t + 0.05) * 20.0f64).round() / 20.0;
         let span = |scene: &Scene, out: &Path, tag: &str| {
             let s = common::run_span("cpu-f32", scene, out, t, t > 0.05 + 1e-9).unwrap();
             overtopping_measure(scene, out, &s, tag)
         };
-        let (over, under) = std::thread::scope(|s| {
+        let (over, held) = std::thread::scope(|s| {
             let a = s.spawn(|| span(&over_scene, &over_out, "over"));
-            let b = s.spawn(|| span(&under_scene, &under_out, "under"));
+            let b = s.spawn(|| span(&held_scene, &held_out, "held"));
             (a.join().unwrap(), b.join().unwrap())
         });
-        if t >= 1.0 - 1e-9 || carried(&over) {
-            break (over, under);
+        if t >= 1.4 - 1e-9 || carried(&over) {
+            break (over, held);
         }
     };
-    for (r, tag) in [(&over, "over"), (&under, "under")] {
+    for (r, tag) in [(&over, "over the crest"), (&held, "at the crest")] {
         eprintln!(
-            "cpu-f32 {tag} at {t:.2} s: crest rows moved {:.4} m landward, crest settled {:.4} m, events {:?}",
+            "cpu-f32 river {tag} at {t:.2} s: crest rows moved {:.4} m landward, crest settled {:.4} m, events {:?}",
             r.crest_shift,
             r.settlement,
             r.events
@@ -492,27 +488,38 @@ fn overtopping_carries_the_crest_landward_cpu() {
                 .collect::<Vec<_>>()
         );
     }
+    // Both runs soaked the levee at the third stage's start from the river at the crest.
+    for r in [&over, &held] {
+        let resets: Vec<_> = r
+            .events
+            .iter()
+            .filter(|e| e["kind"] == "pore_water_reset")
+            .collect();
+        assert_eq!(resets.len(), 2, "{resets:?}");
+        assert!((resets[1]["time"].as_f64().unwrap() - 0.1).abs() < 1e-9);
+        assert_eq!(resets[1]["level"].as_f64().unwrap(), 0.15);
+    }
     assert!(
         overtopped(&over),
         "no overtopping logged: {:?}",
         over.events
     );
     assert!(
-        !overtopped(&under),
-        "overtopping logged under the crest: {:?}",
-        under.events
+        !overtopped(&held),
+        "overtopping logged with the river at the crest: {:?}",
+        held.events
     );
     assert!(
-        over.crest_shift > 3.0 * dp && over.settlement > dp,
+        over.crest_shift > 2.0 * dp && over.settlement > 0.5 * dp,
         "the overflow did not carry the crest: {:.4} m landward, {:.4} m down",
         over.crest_shift,
         over.settlement
     );
     assert!(
-        under.crest_shift < over.crest_shift / 3.0 && under.settlement < 0.75 * dp,
+        held.crest_shift < over.crest_shift / 3.0 && held.settlement < over.settlement / 2.0,
         "the crest moved as much without overflow: {:.4} m landward, {:.4} m down",
-        under.crest_shift,
-        under.settlement
+        held.crest_shift,
+        held.settlement
     );
 }
 
@@ -570,7 +577,7 @@ fn the_main_job_stands_at_the_first_level_and_slides_when_the_river_is_raised_cp
                         "levee_saturated_2d.toml",
                         &[
                             ("spacing = 0.01 ", "spacing = 0.02 "),
-                            ("end_time = 1.5 ", "end_time = 0.8 "),
+                            ("end_time = 2.5 ", "end_time = 0.8 "),
                             ("duration = 0.5 ", "duration = 0.3 "),
                             ("duration = 1.0 ", "duration = 0.5 "),
                             (

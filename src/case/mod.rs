@@ -666,6 +666,14 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             if let Some(why) = why {
                 return Err(CaseError::new(f, k("pore_water"), why));
             }
+            // The reset's level: the stage's own table at its start (a stage without one keeps
+            // the river where the run has it; that level is checked when the stage starts).
+            if let Some(level) = &st.level {
+                let start = crate::reservoir::level_at_table(level, 0.0);
+                crate::seepage::SectionSeepage::check_level(c, f, start).map_err(|e| {
+                    CaseError::new(f, k("level"), format!("its start's steady seepage: {}", e.reason))
+                })?;
+            }
         }
         if let Some(s) = st.conductivity_scale {
             if !(s.is_finite() && s > 0.0) {
