@@ -892,6 +892,48 @@ fn seepage_reports_the_factor_falling_as_the_river_rises_and_refuses_bad_options
     assert!(text(&o.stderr).contains("no soil"), "{}", text(&o.stderr));
 }
 
+/// A river over the soil's top has no steady seepage on the grid (its flood would pond the far
+/// side of the levee it overflows): `sanso seepage --level` over the crest, and a stage whose
+/// reset starts over it, are one error line each, the stage's at load. The control: the same
+/// stage starting at the crest and rising over it after (the bundled main job) loads, and the
+/// seepage at the crest's level solves.
+#[test]
+fn a_steady_seepage_under_an_overflowing_river_is_refused() {
+    const MAIN: &str = "cases/levee_saturated_2d.toml";
+    let o = sanso(&["seepage", MAIN, "--level", "0.2", "--cell", "0.01"]);
+    assert!(!o.status.success());
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("`reservoir.level`")
+            && err.contains("the river at 0.2 m stands over the soil's top (0.15 m)"),
+        "{err}"
+    );
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    let out = scratch("seepage-at-crest");
+    let o = sanso(&[
+        "seepage",
+        MAIN,
+        "--level",
+        "0.15",
+        "--cell",
+        "0.01",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let main = std::fs::read_to_string(root().join(MAIN)).unwrap();
+    let (_, info) = info_of("overflow-ok", &main);
+    assert!(info.status.success(), "{}", text(&info.stderr));
+    let from = "level = [[0.0, 0.15], [0.05, 0.2]]";
+    assert_eq!(main.matches(from).count(), 1);
+    assert_case_error(
+        "overflow-reset",
+        &main.replacen(from, "level = [[0.0, 0.2]]", 1),
+        "stages[2].level",
+        &["stands over the soil's top (0.15 m)", "at the crest"],
+    );
+}
+
 /// The steady-seepage keys refuse what they cannot do, each with its key and reason: a soil body
 /// that asks for `steady_seepage`, a case with no head for it, a first stage that asks for a
 /// pore-water reset (the bodies start the first stage), a reset with no reservoir.
