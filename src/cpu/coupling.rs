@@ -6,14 +6,14 @@
 //! their true density is ρ̄/φ with φ the porosity around them, and their pressure follows from the
 //! true density. Soil particles carry ρ̄_s = (1 − n) ρ_g.
 
-use super::grid::{dot3, for_each_neighbour, pair_vector};
+use super::grid::{dot3, for_each_neighbour, for_each_neighbour_of, pair_vector, phases};
 use super::{Params, Real, State, V4};
 use crate::cpu::fluid::is_fluid;
 use crate::model::{phase_bits, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
 pub use crate::physics::{
     porosity_from_sums, CHI_GAIN, OPEN_SPACE_MIN, PORE_WATER_SHARE, POROSITY_MIN,
 };
-use crate::physics::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
+use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use rayon::prelude::*;
 
 /// Porosity of a soil particle from its density, n = 1 − ρ̄_s/ρ_g (0 for a dry soil).
@@ -440,7 +440,12 @@ fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLaye
     let is_soil = phase == PHASE_SOIL;
     let s2 = p.support * p.support;
     let mut o = OtherLayer::<R>::default();
-    for_each_neighbour(p, s, i, |j| {
+    let other_layer = if is_soil {
+        phases(&[PHASE_WATER, PHASE_AIR])
+    } else {
+        phases(&[PHASE_SOIL])
+    };
+    for_each_neighbour_of(p, s, i, other_layer, |j| {
         let r = pair_vector(p, &s.pos[i], &s.pos[j]);
         let r2 = dot3(r, r);
         if r2 >= s2 {

@@ -1,23 +1,32 @@
 //! Weakly compressible fluid: the CPU twins of `shaders/fluid_pressure.wgsl` and
 //! `shaders/fluid_forces.wgsl`.
 
-use super::grid::{dot3, for_each_neighbour, pair_vector};
+use super::grid::{dot3, for_each_neighbour_of, pair_vector, phases};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::ADIABATIC_GAMMA;
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
-use crate::physics::{PHASE_SOIL, PHASE_WALL};
+use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use rayon::prelude::*;
 
 pub use crate::physics::is_fluid;
 
-/// Equation of state p(ρ) [Pa]: Tait p = B((ρ/ρ0)^7 − 1) (its 7th power by multiplication, as in
-/// the shader, so the engines agree to rounding), adiabatic p = B((ρ/ρ0)^1.4 − 1), or linear.
-#[inline]
+/// The neighbours the fluid loops read: the fluids and the walls (the soil only through the
+/// porosity, gathered in `fluid_porosity`).
+const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
+const FLUIDS: u32 = phases(&[PHASE_WATER, PHASE_AIR]);
+
+/// The walls and the phase of material `mat`: the loops over the pairs of one material (a wall
+/// particle may share a fluid's material slot).
+fn phases_of_own<R: Real>(p: &Params<R>, mat: u32) -> u32 {
+    phases(&[PHASE_WALL, p.materials[mat as usize].phase])
+}
+
 /// A fluid particle's pressure from its true density: the equation of state, but where the
 /// density is summed (`summation_density`) no tension. A kernel cut by a free surface sums too
 /// little, and its pressure would pull the surface's particles apart and throw the top row off
 /// (a pond over sand: −55 kPa at its surface, the row flying up at 1.9 m/s); water without
 /// capillarity holds no tension anyway. Twin: fluid_pressure_eos in shaders/fluid_pressure.wgsl.
+#[inline]
 pub fn fluid_pressure_eos<R: Real>(p: &Params<R>, m: &MaterialR<R>, rho: R) -> R {
     let pressure = pressure_eos(m, rho);
     if p.summation_density {
@@ -27,6 +36,8 @@ pub fn fluid_pressure_eos<R: Real>(p: &Params<R>, m: &MaterialR<R>, rho: R) -> R
     }
 }
 
+/// Equation of state p(ρ) [Pa]: Tait p = B((ρ/ρ0)^7 − 1) (its 7th power by multiplication, as in
+/// the shader, so the engines agree to rounding), adiabatic p = B((ρ/ρ0)^1.4 − 1), or linear.
 pub fn pressure_eos<R: Real>(m: &MaterialR<R>, rho: R) -> R {
     if m.eos == EOS_TAIT {
         let x = rho / m.rho0;
@@ -130,7 +141,7 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let (mut sw, mut spw) = (z, z);
             let mut srw = [z; 3];
             let mut svw = [z; 3];
-            for_each_neighbour(p, s, i, |j| {
+            for_each_neighbour_of(p, s, i, FLUIDS, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
@@ -202,7 +213,7 @@ pub fn fluid_density_gradient<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let s2 = p.support * p.support;
             let rho_true_i = s.vel[i][3] / phi_i;
             let mut sums = GradientSums::default();
-            for_each_neighbour(p, s, i, |j| {
+            for_each_neighbour_of(p, s, i, phases_of_own(p, mat_i), |j| {
                 if j == i {
                     return;
                 }
@@ -382,7 +393,7 @@ pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
     let mat_i = s.info[i][1] & MATERIAL_MASK;
     let mut sum = s.pos[i][3] * p.kernel.w(R::zero());
     let mut wall = R::zero();
-    for_each_neighbour(p, s, i, |j| {
+    for_each_neighbour_of(p, s, i, phases_of_own(p, mat_i), |j| {
         if j == i {
             return;
         }
@@ -459,7 +470,7 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             // Σ V_j (v_i − v_j)·(B⁻¹∇W) = Σ_a (B⁻¹ G_a)_a after it.
             let mut bm = [[z; 3]; 3];
             let mut gm = [[z; 3]; 3];
-            for_each_neighbour(p, s, i, |j| {
+            for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
                 if j == i {
                     return;
                 }
@@ -597,7 +608,7 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let contact = p.wall_contact;
             let mut acc = [z; 3];
             let mut gradient = GradientSums::default();
-            for_each_neighbour(p, s, i, |j| {
+            for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
                 if j == i {
                     return;
                 }

@@ -210,8 +210,30 @@ struct ListChunk {
 /// Particles per parallel chunk of the list's build.
 const CHUNK: usize = 512;
 
+/// A list entry is the neighbour's index with its phase (`PHASE_WALL` … `PHASE_SOIL`, two bits)
+/// in the top bits: a loop that reads some phases only ([`for_each_neighbour_of`]) passes over
+/// the others without loading their positions. Phases do not change while a list is valid
+/// (whatever writes particles invalidates it).
+const LIST_PHASE_SHIFT: u32 = 30;
+const LIST_INDEX_MASK: u32 = (1 << LIST_PHASE_SHIFT) - 1;
+
+/// The set of phases of [`for_each_neighbour_of`]: bit `PHASE_…` for each phase visited.
+pub const fn phases(list: &[u32]) -> u32 {
+    let mut m = 0;
+    let mut k = 0;
+    while k < list.len() {
+        m |= 1 << list[k];
+        k += 1;
+    }
+    m
+}
+
 impl<R: Real> NeighbourList<R> {
     fn build(&mut self, p: &Params<R>, s: &State<R>) {
+        assert!(
+            s.pos.len() <= LIST_INDEX_MASK as usize + 1,
+            "the CPU neighbour list holds at most 2^30 particles"
+        );
         let radius = p.support + p.list_skin;
         let s2 = radius * radius;
         let reach = p.list_reach;
@@ -246,18 +268,24 @@ impl<R: Real> NeighbourList<R> {
                                 [xi[0] - xj[0], xi[1] - xj[1], xi[2] - xj[2]]
                             }
                         };
+                        let slots_info = &s.info[slots.clone()];
                         if wall_i {
-                            for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
+                            for (k, (xj, inf)) in
+                                s.pos[slots.clone()].iter().zip(slots_info).enumerate()
+                            {
                                 let j = slots.start + k;
                                 let d = r(xj);
-                                let keep = phase_bits(s.info[j][1]) != PHASE_WALL;
-                                index[len] = j as u32;
-                                len += (dot3(d, d) < s2 && keep) as usize;
+                                let phase = phase_bits(inf[1]);
+                                index[len] = j as u32 | phase << LIST_PHASE_SHIFT;
+                                len += (dot3(d, d) < s2 && phase != PHASE_WALL) as usize;
                             }
                         } else {
-                            for (k, xj) in s.pos[slots.clone()].iter().enumerate() {
+                            for (k, (xj, inf)) in
+                                s.pos[slots.clone()].iter().zip(slots_info).enumerate()
+                            {
                                 let d = r(xj);
-                                index[len] = (slots.start + k) as u32;
+                                index[len] =
+                                    (slots.start + k) as u32 | phase_bits(inf[1]) << LIST_PHASE_SHIFT;
                                 len += (dot3(d, d) < s2) as usize;
                             }
                         }
@@ -328,8 +356,30 @@ pub fn for_each_neighbour<R: Real>(
     assert!(nb.valid, "neighbour list used after the particles moved");
     let chunk = &nb.chunks[i / CHUNK];
     let k = i % CHUNK;
-    for &j in &chunk.index[chunk.start[k] as usize..chunk.start[k + 1] as usize] {
-        f(j as usize);
+    for &e in &chunk.index[chunk.start[k] as usize..chunk.start[k + 1] as usize] {
+        f((e & LIST_INDEX_MASK) as usize);
+    }
+}
+
+/// [`for_each_neighbour`] restricted to the neighbours whose phase is in `phases` (a
+/// [`phases`] set), in the same order: a loop that returns early on the other phases visits
+/// the same pairs in the same order, and sums alike to the bit.
+#[inline(always)]
+pub fn for_each_neighbour_of<R: Real>(
+    _p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+    phases: u32,
+    mut f: impl FnMut(usize),
+) {
+    let nb = &s.neighbours;
+    assert!(nb.valid, "neighbour list used after the particles moved");
+    let chunk = &nb.chunks[i / CHUNK];
+    let k = i % CHUNK;
+    for &e in &chunk.index[chunk.start[k] as usize..chunk.start[k + 1] as usize] {
+        if phases >> (e >> LIST_PHASE_SHIFT) & 1 != 0 {
+            f((e & LIST_INDEX_MASK) as usize);
+        }
     }
 }
 

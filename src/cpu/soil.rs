@@ -153,10 +153,10 @@ pub fn soil_stress_update<R: Real>(
 //   pres.yzw of a wall: the ghost velocity the soil sees (written by `soil_walls` after the fluid
 //   stages have used their own, and read by `soil_stress` and `soil_forces` in the same step).
 
-use super::grid::{dot3, for_each_neighbour, pair_vector};
+use super::grid::{dot3, for_each_neighbour_of, pair_vector, phases};
 use super::{Params, State, V4};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
-use crate::physics::{PHASE_SOIL, PHASE_WALL, PHASE_WATER};
+use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use rayon::prelude::*;
 
 /// What a soil stage writes for one particle: (stress_a, stress_b, three components of `pres`),
@@ -237,7 +237,7 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let s2 = p.support * p.support;
             let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
             let mut l = [[z; 3]; 3];
-            for_each_neighbour(p, s, i, |j| {
+            for_each_neighbour_of(p, s, i, phases(&[PHASE_WALL, PHASE_SOIL]), |j| {
                 if j == i {
                     return;
                 }
@@ -343,7 +343,13 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut rho_water = z;
             let mut ss = [z; 6];
             let mut sv = [z; 3];
-            for_each_neighbour(p, s, i, |j| {
+            // A wall's list holds no walls; the water only tells whether it is submerged.
+            let seen = if p.coupled {
+                phases(&[PHASE_WATER, PHASE_SOIL])
+            } else {
+                phases(&[PHASE_SOIL])
+            };
+            for_each_neighbour_of(p, s, i, seen, |j| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
                 if r2 >= s2 {
@@ -467,7 +473,13 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let pore = p.coupled && m.grain_density > z;
             let (mut spw, mut sw) = (z, z);
             let (mut spg, mut sg) = ([z; 3], [z; 3]);
-            for_each_neighbour(p, s, i, |j| {
+            // Dry, the fluid around is not read.
+            let seen = if pore {
+                phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR, PHASE_SOIL])
+            } else {
+                phases(&[PHASE_WALL, PHASE_SOIL])
+            };
+            for_each_neighbour_of(p, s, i, seen, |j| {
                 if j == i {
                     return;
                 }
