@@ -263,7 +263,10 @@ mod tests {
         // The slope's top particle in that column pushed a spacing over the outline (a slid
         // slope's bulge), with pore water beside it at its height.
         let bulge = (0..scene.n())
-            .filter(|&i| scene.phase_of(i) == PHASE_SOIL && column_of(&scene, scene.pos[i][0]) == column_of(&scene, x))
+            .filter(|&i| {
+                scene.phase_of(i) == PHASE_SOIL
+                    && column_of(&scene, scene.pos[i][0]) == column_of(&scene, x)
+            })
             .max_by(|&a, &b| scene.pos[a][1].total_cmp(&scene.pos[b][1]))
             .unwrap();
         let mut f = initial_frame(&scene);
@@ -272,7 +275,10 @@ mod tests {
         f.porosity[river] = 0.4;
         let mut ev = Events::new(&scene);
         ev.observe(&scene, &f);
-        assert!(!ev.happened("overtopping"), "pore water in a bulge of the slope");
+        assert!(
+            !ev.happened("overtopping"),
+            "pore water in a bulge of the slope"
+        );
         f.x[river][1] += 0.5 * dp;
         ev.observe(&scene, &f);
         assert!(ev.happened("overtopping"), "water over the bulge");

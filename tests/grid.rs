@@ -544,3 +544,58 @@ fn the_cpu_list_holds_every_pair_within_the_support_for_as_long_as_it_is_kept() 
         "a list kept {steps} steps without the displacement test still held every pair"
     );
 }
+
+/// The CPU list's entries carry their neighbour's phase (`for_each_neighbour_of`): on the
+/// main job's coupled start (walls, river and pore water, soil), for every particle and every
+/// set of phases, the filtered walk visits exactly the entries of the whole walk whose phase is
+/// in the set, in the same order. Control: the whole walk holds every phase, so a filter that
+/// passed everything (or nothing) would fail on some set.
+#[test]
+fn the_cpu_lists_phase_filter_keeps_the_walks_order() {
+    use sanso::cpu::grid::{for_each_neighbour, for_each_neighbour_of, phases};
+    use sanso::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WATER};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/levee_saturated_2d.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replacen(
+        "\nspacing = 0.01 ",
+        "\nspacing = 0.02 ",
+        1,
+    );
+    let scene = build_scene(&parse_case(&text, &path).unwrap(), &path).unwrap();
+    let mut cpu = CpuEngine::<f32>::new(&scene);
+    cpu.prime().unwrap();
+    for p in Pass::NEIGHBOUR_GRID {
+        cpu.run_stage(p).unwrap();
+    }
+    let (p, s) = (&cpu.params, &mut cpu.state);
+    sanso::cpu::grid::NeighbourList::ensure(p, s);
+    let all = [PHASE_WALL, PHASE_WATER, PHASE_AIR, PHASE_SOIL];
+    let mut seen = [0usize; 4];
+    for i in 0..s.pos.len() {
+        let mut whole = vec![];
+        for_each_neighbour(p, s, i, |j| whole.push(j));
+        for &j in &whole {
+            seen[phase_bits(s.info[j][1]) as usize] += 1;
+        }
+        for set in 0u32..16 {
+            let chosen: Vec<u32> = all
+                .iter()
+                .copied()
+                .filter(|&ph| set >> ph & 1 != 0)
+                .collect();
+            let mut got = vec![];
+            for_each_neighbour_of(p, s, i, phases(&chosen), |j| got.push(j));
+            let want: Vec<usize> = whole
+                .iter()
+                .copied()
+                .filter(|&j| chosen.contains(&phase_bits(s.info[j][1])))
+                .collect();
+            assert_eq!(got, want, "particle {i}, phases {chosen:?}");
+        }
+    }
+    assert!(
+        seen[PHASE_WALL as usize] > 0
+            && seen[PHASE_WATER as usize] > 0
+            && seen[PHASE_SOIL as usize] > 0,
+        "the walk met walls, water and soil: {seen:?}"
+    );
+}

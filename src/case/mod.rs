@@ -671,7 +671,11 @@ fn validate_stages(c: &CaseFile, f: &Path) -> Result<(), CaseError> {
             if let Some(level) = &st.level {
                 let start = crate::reservoir::level_at_table(level, 0.0);
                 crate::seepage::SectionSeepage::check_level(c, f, start).map_err(|e| {
-                    CaseError::new(f, k("level"), format!("its start's steady seepage: {}", e.reason))
+                    CaseError::new(
+                        f,
+                        k("level"),
+                        format!("its start's steady seepage: {}", e.reason),
+                    )
                 })?;
             }
         }

@@ -4,7 +4,7 @@
 use super::{Params, Real, State};
 use crate::model::phase_bits;
 use crate::model::{INACTIVE, SCAN_BLOCK};
-use crate::physics::PHASE_WALL;
+use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
 use rayon::prelude::*;
 
 /// Cell of a position relative to the grid origin, or None when it lies outside the grid (or is
@@ -284,8 +284,8 @@ impl<R: Real> NeighbourList<R> {
                                 s.pos[slots.clone()].iter().zip(slots_info).enumerate()
                             {
                                 let d = r(xj);
-                                index[len] =
-                                    (slots.start + k) as u32 | phase_bits(inf[1]) << LIST_PHASE_SHIFT;
+                                index[len] = (slots.start + k) as u32
+                                    | phase_bits(inf[1]) << LIST_PHASE_SHIFT;
                                 len += (dot3(d, d) < s2) as usize;
                             }
                         }
@@ -346,19 +346,9 @@ impl<R: Real> NeighbourList<R> {
 /// tests the distance itself, so that walking the cells would visit the same pairs in the
 /// same order.
 #[inline(always)]
-pub fn for_each_neighbour<R: Real>(
-    _p: &Params<R>,
-    s: &State<R>,
-    i: usize,
-    mut f: impl FnMut(usize),
-) {
-    let nb = &s.neighbours;
-    assert!(nb.valid, "neighbour list used after the particles moved");
-    let chunk = &nb.chunks[i / CHUNK];
-    let k = i % CHUNK;
-    for &e in &chunk.index[chunk.start[k] as usize..chunk.start[k + 1] as usize] {
-        f((e & LIST_INDEX_MASK) as usize);
-    }
+pub fn for_each_neighbour<R: Real>(p: &Params<R>, s: &State<R>, i: usize, f: impl FnMut(usize)) {
+    const EVERY_PHASE: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR, PHASE_SOIL]);
+    for_each_neighbour_of(p, s, i, EVERY_PHASE, f)
 }
 
 /// [`for_each_neighbour`] restricted to the neighbours whose phase is in `phases` (a
