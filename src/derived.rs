@@ -90,6 +90,22 @@ fn column_of(scene: &Scene, x: f64) -> i64 {
     ((x - scene.case.domain.min[0]) / scene.spacing).floor() as i64
 }
 
+/// Per lattice column along x, the height of the highest of `points` in it [m].
+fn column_tops<'a>(
+    scene: &Scene,
+    points: impl Iterator<Item = &'a [f64; 3]>,
+) -> std::collections::BTreeMap<i64, f64> {
+    let v = scene.dim as usize - 1;
+    let mut tops: std::collections::BTreeMap<i64, f64> = Default::default();
+    for x in points {
+        let e = tops
+            .entry(column_of(scene, x[0]))
+            .or_insert(f64::NEG_INFINITY);
+        *e = e.max(x[v]);
+    }
+    tops
+}
+
 impl Events {
     pub fn new(scene: &Scene) -> Self {
         let v = scene.dim as usize - 1;
@@ -109,13 +125,7 @@ impl Events {
             .iter()
             .map(|&i| scene.pos[i][v])
             .fold(f64::INFINITY, f64::min);
-        let mut surface0: std::collections::BTreeMap<i64, f64> = Default::default();
-        for &i in &soil {
-            let e = surface0
-                .entry(column_of(scene, scene.pos[i][0]))
-                .or_insert(f64::NEG_INFINITY);
-            *e = e.max(scene.pos[i][v]);
-        }
+        let surface0 = column_tops(scene, soil.iter().map(|&i| &scene.pos[i]));
         Events {
             log: vec![],
             crest0,
@@ -166,15 +176,12 @@ impl Events {
         if !self.happened("overtopping") {
             // The soil's surface now, per column: a slid slope bulges over its initial outline,
             // and the pore water in the bulge (a steady-seepage reset fills it) is not overflow.
-            let mut surface_now: std::collections::BTreeMap<i64, f64> = Default::default();
-            for i in 0..f.x.len() {
-                if f.active[i] == 1 && f.phase[i] as u32 == PHASE_SOIL {
-                    let e = surface_now
-                        .entry(column_of(scene, f.x[i][0]))
-                        .or_insert(f64::NEG_INFINITY);
-                    *e = e.max(f.x[i][v]);
-                }
-            }
+            let surface_now = column_tops(
+                scene,
+                (0..f.x.len())
+                    .filter(|&i| f.active[i] == 1 && f.phase[i] as u32 == PHASE_SOIL)
+                    .map(|i| &f.x[i]),
+            );
             let over = (0..f.x.len()).find(|&i| {
                 let c = column_of(scene, f.x[i][0]);
                 let outline = self.surface0.get(&c).copied().unwrap_or(f64::NEG_INFINITY);

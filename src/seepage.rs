@@ -56,18 +56,22 @@ pub struct SectionSeepage {
 }
 
 impl SectionSeepage {
+    /// The y of each lattice row's section of a 3-D case (its rows along y, each a spacing wide).
+    fn section_rows(case: &CaseFile) -> impl Iterator<Item = f64> {
+        let dp = case.simulation.spacing;
+        let (y0, y1) = (case.domain.min[1], case.domain.max[1]);
+        let rows = (((y1 - y0) / dp).round() as usize).max(1);
+        (0..rows).map(move |r| y0 + (r as f64 + 0.5) * dp)
+    }
+
     /// Builds (without solving) the sections of `case` with the reservoir at `river_level`:
     /// what `solve_case` would refuse about the level, found before a run reaches the stage.
     pub fn check_level(case: &CaseFile, file: &Path, river_level: f64) -> Result<(), CaseError> {
-        let dp = case.simulation.spacing;
-        let cell = START_CELL_SHARE * dp;
+        let cell = START_CELL_SHARE * case.simulation.spacing;
         if case.simulation.dim == 2 {
             return SeepageGrid::from_case(case, file, cell, Some(river_level)).map(|_| ());
         }
-        let (y0, y1) = (case.domain.min[1], case.domain.max[1]);
-        let rows = (((y1 - y0) / dp).round() as usize).max(1);
-        for r in 0..rows {
-            let y = y0 + (r as f64 + 0.5) * dp;
+        for y in Self::section_rows(case) {
             SeepageGrid::section_of_case(case, file, cell, Some(river_level), Some(y))?;
         }
         Ok(())
@@ -96,12 +100,10 @@ impl SectionSeepage {
                 dp,
             });
         }
-        let (y0, y1) = (case.domain.min[1], case.domain.max[1]);
-        let rows = (((y1 - y0) / dp).round() as usize).max(1);
+        let y0 = case.domain.min[1];
         let mut sections: Vec<(SeepageGrid, SeepageSolution)> = vec![];
-        let mut row_section = Vec::with_capacity(rows);
-        for r in 0..rows {
-            let y = y0 + (r as f64 + 0.5) * dp;
+        let mut row_section = vec![];
+        for y in Self::section_rows(case) {
             let grid = SeepageGrid::section_of_case(case, file, cell, river_level, Some(y))?;
             let same = sections
                 .iter()
@@ -398,8 +400,11 @@ impl SeepageGrid {
                     continue;
                 }
             }
-            if source == 0 {
-                if let Some(crest) = grid.spilled_over(zone, level) {
+            // The reservoir (the river) floods first: the grid before it is the bare section.
+            let bare = (source == 0 && case.reservoir.is_some()).then(|| grid.clone());
+            grid.flood(zone, level, source);
+            if let Some(bare) = bare {
+                if let Some(crest) = grid.spilled_over(&bare, zone, level) {
                     return Err(CaseError::new(
                         file,
                         "reservoir.level",
@@ -411,7 +416,6 @@ impl SeepageGrid {
                     ));
                 }
             }
-            grid.flood(zone, level, source);
         }
         Ok(grid)
     }
@@ -457,11 +461,16 @@ impl SeepageGrid {
         }
     }
 
-    /// Where the river at `level` from `zone` would reach, over the soil's top, cells below
-    /// that top that it cannot reach at the top's height (the far side of a levee it
-    /// overflows): the soil's top [m], else None. An overflow is a thin sheet, not a pond at
-    /// the river's level.
-    fn spilled_over(&self, zone: &crate::case::BoxShape, level: f64) -> Option<f64> {
+    /// Whether the river at `level` flooded from `zone` into this grid (`before`: the grid
+    /// without it) reached, over the soil's top, cells below that top that it cannot reach at the top's
+    /// height (the far side of a levee it overflows): the soil's top [m], else None. An
+    /// overflow is a thin sheet, not a pond at the river's level.
+    fn spilled_over(
+        &self,
+        before: &SeepageGrid,
+        zone: &crate::case::BoxShape,
+        level: f64,
+    ) -> Option<f64> {
         let top = (0..self.nz)
             .flat_map(|j| (0..self.nx).map(move |i| (i, j)))
             .filter(|&(i, j)| matches!(self.cells[self.index(i, j)], SeepageCell::Soil { .. }))
@@ -470,14 +479,13 @@ impl SeepageGrid {
         if level <= top {
             return None;
         }
-        let (mut over, mut at_top) = (self.clone(), self.clone());
-        over.flood(zone, level, 0);
+        let mut at_top = before.clone();
         at_top.flood(zone, top, 0);
         let spilled = (0..self.nz).any(|j| {
             (0..self.nx).any(|i| {
                 let c = self.index(i, j);
                 self.centre(i, j)[1] < top
-                    && matches!(over.cells[c], SeepageCell::Ponded { .. })
+                    && matches!(self.cells[c], SeepageCell::Ponded { source: 0, .. })
                     && at_top.cells[c] == SeepageCell::Air
             })
         });
