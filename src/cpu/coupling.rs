@@ -66,34 +66,30 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 return (soil_n, s.saturation[i]);
             }
             let s2 = p.support * p.support;
-            let (mut solid, mut soil, mut fluid, mut water, mut own, mut wall) = (z, z, z, z, z, z);
-            for_each_neighbour(p, s, i, |j| {
+            let mut sums = PorositySums::default();
+            let add = |sums: &mut PorositySums<R>, j: usize| {
                 let r = pair_vector(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot3(r, r);
-                if r2 >= s2 {
-                    return;
+                if r2 < s2 {
+                    sums.add(p, s, i, j, r2.sqrt());
                 }
-                let phase_j = phase_bits(s.info[j][1]);
-                if phase_j == PHASE_SOIL {
-                    let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
-                    if rg > z {
-                        let w = p.kernel.w(r2.sqrt());
-                        solid = solid + s.pos[j][3] / rg * w;
-                        soil = soil + s.pos[j][3] / s.vel[j][3] * w;
-                    }
-                } else if phase_j == PHASE_WALL {
-                    wall = wall + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
-                } else if crate::cpu::fluid::is_fluid(phase_j) {
-                    let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
-                    fluid = fluid + vw;
-                    if phase_j == PHASE_WATER {
-                        water = water + vw;
-                    }
-                    if j == i {
-                        own = vw;
-                    }
+            };
+            if is_soil || p.unsaturated {
+                for_each_neighbour(p, s, i, |j| add(&mut sums, j));
+            } else {
+                // The soil first, apart: a fluid particle with none within its support has
+                // φ = 1 whatever the rest (`porosity_from_sums`), and in a saturated scene needs
+                // no other sum, which spares the free water (a river, a pond) its kernel sums.
+                // Each sum takes only its own phase's terms, in the list's order, so the two
+                // walks sum to the bit what one would (the GPU twin walks once).
+                for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| add(&mut sums, j));
+                if sums.soil <= z {
+                    return (R::one(), R::one());
                 }
-            });
+                const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
+                for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
+            }
+            let PorositySums { solid, soil, fluid, water, own, wall } = sums;
             let sat = if !p.unsaturated {
                 R::one()
             } else if is_soil {
@@ -129,6 +125,47 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
     for (i, g) in s.density_gradient.iter_mut().enumerate() {
         if s.info[i][1] & INACTIVE == 0 {
             g[3] = s.porosity[i];
+        }
+    }
+}
+
+/// The kernel sums around particle i that its porosity and saturation come from
+/// ([`fluid_porosity`]), each of one phase's neighbours.
+#[derive(Default)]
+struct PorositySums<R> {
+    /// Σ_soil (m_j/ρ_g,j) W and Σ_soil V_j W.
+    solid: R,
+    soil: R,
+    /// Σ V_j W over the fluid, over its water, and i's own term.
+    fluid: R,
+    water: R,
+    own: R,
+    /// Σ_wall V_j W.
+    wall: R,
+}
+
+impl<R: Real> PorositySums<R> {
+    #[inline(always)]
+    fn add(&mut self, p: &Params<R>, s: &State<R>, i: usize, j: usize, r: R) {
+        let phase_j = phase_bits(s.info[j][1]);
+        if phase_j == PHASE_SOIL {
+            let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
+            if rg > R::zero() {
+                let w = p.kernel.w(r);
+                self.solid = self.solid + s.pos[j][3] / rg * w;
+                self.soil = self.soil + s.pos[j][3] / s.vel[j][3] * w;
+            }
+        } else if phase_j == PHASE_WALL {
+            self.wall = self.wall + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r);
+        } else if is_fluid(phase_j) {
+            let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r);
+            self.fluid = self.fluid + vw;
+            if phase_j == PHASE_WATER {
+                self.water = self.water + vw;
+            }
+            if j == i {
+                self.own = vw;
+            }
         }
     }
 }
