@@ -124,13 +124,15 @@ impl NearZone {
     /// None in scenes without soil or air: every site sees φ = 1 and has no air to displace.
     pub(crate) fn new(scene: &Scene, d: &FrameData, zone: &crate::case::BoxShape) -> Option<Self> {
         let air = crate::physics::PHASE_AIR;
-        if !scene
+        scene
             .materials
             .iter()
             .any(|m| m.soil.is_some() || m.phase == air)
-        {
-            return None;
-        }
+            .then(|| Self::of(scene, d, zone))
+    }
+
+    /// The active particles within two supports of `zone`, by cell.
+    pub(crate) fn of(scene: &Scene, d: &FrameData, zone: &crate::case::BoxShape) -> Self {
         let support = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h).support();
         let mut period = [0.0; 3];
         for ax in &scene.case.domain.periodic {
@@ -152,7 +154,7 @@ impl NearZone {
                 near.insert(scene, d, k);
             }
         }
-        Some(near)
+        near
     }
 
     pub(crate) fn absolute(&self, scene: &Scene, d: &FrameData, k: usize) -> [f64; 3] {
@@ -226,6 +228,16 @@ impl NearZone {
             if mat.phase == crate::physics::PHASE_AIR {
                 found.push(k);
             }
+        });
+        found
+    }
+
+    /// Whether an active water particle lies closer to `w` than `radius`.
+    fn water_within(&self, scene: &Scene, d: &FrameData, w: &[f64; 3], radius: f64) -> bool {
+        let mut found = false;
+        self.for_each_within(scene, d, w, radius, |k, _| {
+            let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
+            found |= mat.phase == crate::physics::PHASE_WATER;
         });
         found
     }
@@ -308,6 +320,14 @@ fn displace_air(d: &mut FrameData, st: &mut ReservoirState, changed: &mut Vec<us
 /// A new site displaces every air particle nearer than this many spacings, whatever its column.
 pub const AIR_CLEARANCE: f64 = 0.9;
 
+/// A site is left empty when a water particle lies nearer than this many spacings, in any
+/// column: a particle at rest placed beside one in flight (a drop falling onto the surface, a
+/// wave in the next column) would be squeezed to a few per cent over its density, which the
+/// water's stiffness turns into tens of kPa, and it would be shot up out of the river. The
+/// site is filled at a later control, once clear. (0.9 ds: water on the lattice beside the
+/// site, exactly ds away, does not block it.)
+pub const WATER_CLEARANCE: f64 = 0.9;
+
 /// With equal-mass water a site is left empty when a soil particle lies nearer than this
 /// fraction of dp + s_f: at the start the nearest free-water site is (dp + s_f)/2 from the
 /// soil's surface row (the soil's centre dp/2 inside its surface, the water's s_f/2 outside),
@@ -335,7 +355,9 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
         .expect("validated");
     let zc = ZoneColumns::survey(scene, r, st, d);
     let lowest = zc.surface.iter().copied().fold(f64::INFINITY, f64::min);
-    let mut near = NearZone::new(scene, d, &r.zone);
+    // Every fill looks around its sites (for water in flight; and soil, air where the scene
+    // has them).
+    let mut near = NearZone::of(scene, d, &r.zone);
     let mut changed = vec![];
     'columns: for iy in 0..zc.ncy {
         for ix in 0..zc.ncx {
@@ -361,10 +383,11 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 // are filled; the pores take their water from the free water, as they do
                 // from the start.
                 if equal_mass
-                    && near.as_ref().is_some_and(|nz| {
-                        nz.soil_within(scene, d, &w, SOIL_CLEARANCE * (scene.spacing + ds))
-                    })
+                    && near.soil_within(scene, d, &w, SOIL_CLEARANCE * (scene.spacing + ds))
                 {
+                    continue;
+                }
+                if near.water_within(scene, d, &w, WATER_CLEARANCE * ds) {
                     continue;
                 }
                 let Some(&slot) = zc.slot_of.get(&st.next) else {
@@ -385,15 +408,11 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 // of its volume by a particle a thousand times heavier and shot out at tens of
                 // m/s: it leaves too. (0.9 ds: air on the lattice beside the zone, exactly ds
                 // away, stays.)
-                if let Some(nz) = near.as_ref() {
-                    for k in nz.air_within(scene, d, &w, AIR_CLEARANCE * ds) {
-                        displace_air(d, st, &mut changed, k);
-                    }
+                for k in near.air_within(scene, d, &w, AIR_CLEARANCE * ds) {
+                    displace_air(d, st, &mut changed, k);
                 }
-                place_water(scene, mat, d, near.as_ref(), slot, &w, h);
-                if let Some(nz) = near.as_mut() {
-                    nz.insert(scene, d, slot);
-                }
+                place_water(scene, mat, d, &near, slot, &w, h);
+                near.insert(scene, d, slot);
                 changed.push(slot);
             }
         }
@@ -493,7 +512,7 @@ fn place_water(
     scene: &Scene,
     mat: usize,
     d: &mut FrameData,
-    near: Option<&NearZone>,
+    near: &NearZone,
     slot: usize,
     w: &[f64; 3],
     h: f64,
@@ -512,10 +531,11 @@ fn place_water(
     // it is placed (its site lies outside the pores).
     let vol = site_spacing(scene).powi(dim as i32);
     let has_soil = scene.materials.iter().any(|m| m.soil.is_some());
-    let phi = near
-        .filter(|_| has_soil)
-        .map(|nz| site_porosity(scene, d, nz, w, vol * m.rho0 / rho_true))
-        .unwrap_or(1.0);
+    let phi = if has_soil {
+        site_porosity(scene, d, near, w, vol * m.rho0 / rho_true)
+    } else {
+        1.0
+    };
     let mass = if crate::case::equal_mass_porosity(&scene.case).is_some() {
         (m.rho0 * vol) as f32
     } else {
