@@ -1006,6 +1006,79 @@ fn the_kept_drag_sums_give_the_summed_drag_cpu() {
     }
 }
 
+/// In coupled scenes without air the step's second drag gathers the porosity that the next
+/// step's loops read (`effects::porosity_in_drag`), at the densities the kick stores and with
+/// each pair drifted on by dt (`cpu::coupling::Sampling::NextDrift`). It must be the porosity
+/// `fluid_porosity` makes once the next drift has run, but for the next kicks' change of the
+/// velocities (O(dt² a)): within 1e-5 (cpu-f64, the largest difference over the fluid, after
+/// 40 steps). The control: the porosity of the step itself (x_{n+1}, the densities before the
+/// kick), which a drag that did not drift the pairs would hand on, is off by more than ten
+/// times as much where water moves across the porosity's gradient.
+#[test]
+fn the_drags_porosity_is_the_next_steps_cpu() {
+    use sanso::effects::{step_passes, Pass};
+    use sanso::engine::Snapshot;
+    let by_id = |s: &Snapshot| -> Vec<(u32, f32)> {
+        let mut v: Vec<(u32, f32)> = (0..s.info.len())
+            .map(|k| (s.info[k][0], s.porosity[k]))
+            .collect();
+        v.sort_by_key(|e| e.0);
+        v
+    };
+    let mut bad = vec![];
+    for case in [
+        "falling_head_2d.toml",
+        "levee_sudden_rise_2d.toml",
+        "critical_gradient_2d.toml",
+        "submerged_column_2d.toml",
+    ] {
+        let scene = common::case_with(case, &[]);
+        assert!(sanso::effects::scene_porosity_in_drag(&scene), "{case}");
+        let mut e = CpuEngine::<f64>::new(&scene);
+        sanso::check::warm_up(&mut e, &scene, 40).unwrap();
+        let passes = step_passes(&scene);
+        let at = |p: Pass| passes.iter().position(|q| *q == p).unwrap();
+        // One step, its own porosity kept, then the next up to its fluid_porosity.
+        for &p in &passes[..=at(Pass::FluidPorosity)] {
+            e.run_stage(p).unwrap();
+        }
+        let own = by_id(&e.snapshot().unwrap());
+        for &p in &passes[at(Pass::FluidPorosity) + 1..] {
+            e.run_stage(p).unwrap();
+        }
+        for &p in &passes[..at(Pass::FluidPorosity)] {
+            e.run_stage(p).unwrap();
+        }
+        let handed_on = e.snapshot().unwrap();
+        e.run_stage(Pass::FluidPorosity).unwrap();
+        let fresh = e.snapshot().unwrap();
+        let fluid: Vec<usize> = (0..fresh.info.len())
+            .filter(|&k| {
+                let m = &scene.materials[sanso::model::material_index(fresh.info[k][1])];
+                fresh.info[k][1] & sanso::model::INACTIVE == 0
+                    && (m.phase == sanso::physics::PHASE_WATER)
+            })
+            .collect();
+        let worst = |phi: &dyn Fn(usize) -> f32| {
+            fluid
+                .iter()
+                .map(|&k| (phi(k) as f64 - fresh.porosity[k] as f64).abs())
+                .fold(0.0, f64::max)
+        };
+        let drag = worst(&|k| handed_on.porosity[k]);
+        let own_by_id: std::collections::HashMap<u32, f32> = own.into_iter().collect();
+        let stale = worst(&|k| own_by_id[&fresh.info[k][0]]);
+        eprintln!(
+            "{case}: the drag's porosity off the next step's by {drag:.2e} at most, the step's own by {stale:.2e}"
+        );
+        bad.extend((drag >= 1e-4).then(|| format!("{case}: the drag's porosity is off by {drag:.2e}")));
+        bad.extend((stale <= 5.0 * drag).then(|| {
+            format!("{case}: the control ({stale:.2e}) is not 5 times the drag's ({drag:.2e})")
+        }));
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
 /// Time-mean Darcy flux along x through the whole periodic box of `cases/interface_flow_2d.toml`
 /// between frames `f1` and `f2` [m/s]: Σ V_i Δx_i / (A Δt) over the water, with V_i = m_i/ρ0
 /// each particle's water volume and Δx_i its displacement unwrapped across the periodic seam

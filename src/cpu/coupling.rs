@@ -64,13 +64,22 @@ enum Sampling {
     NextDrift,
 }
 
+/// The time the next step's drift will take, as the drag sees it: this step's dt, but no more
+/// than what the frame has left after this step (`integrate::dt_reduce` clips the last step of
+/// a frame to land on its end; the frame's next first step makes its porosity afresh).
+fn next_drift<R: Real>(s: &State<R>) -> R {
+    let c = &s.clock;
+    let left = (c.frame_end - (c.elapsed + c.dt)) + c.elapsed_lo;
+    c.dt.min(left.max(R::zero()))
+}
+
 /// Particle i's porosity and water saturation ([`fluid_porosity`]).
 fn porosity_at<R: Real>(p: &Params<R>, s: &State<R>, i: usize, at: Sampling) -> (R, R) {
     let rho = |k: usize| match at {
         Sampling::Now => s.vel[k][3],
         Sampling::NextDrift => crate::cpu::integrate::kicked_density(p, s, k),
     };
-    let dt = s.clock.dt;
+    let dt = next_drift(s);
     let velocity = |k: usize| {
         if crate::cpu::integrate::movable(p, s.info[k]) {
             [s.vel[k][0], s.vel[k][1], s.vel[k][2]]
