@@ -17,48 +17,12 @@
 @group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
 // Water saturation of fluid particles (read only when UNSATURATED).
 @group(0) @binding(8) var<storage, read> saturation: array<f32>;
-// Porosity each fluid particle sees (fluid_porosity, or the last drag), for the drag's surface
-// share; where the drag gathers the next step's (coupled scenes without air:
-// effects::porosity_in_drag) written after it is read, here and in density_gradient.w.
-@group(0) @binding(9) var<storage, read_write> porosity: array<f32>;
+// Porosity each fluid particle sees (fluid_porosity), for the drag's surface share.
+@group(0) @binding(9) var<storage, read> porosity: array<f32>;
 // The drag sums (twin: cpu::coupling::DragSums).
 @group(0) @binding(10) var<storage, read_write> drag_velocity: array<vec4<f32>>;
 @group(0) @binding(11) var<storage, read_write> drag_acceleration: array<vec4<f32>>;
 @group(0) @binding(12) var<storage, read_write> drag_surface: array<vec4<f32>>;
-// (∇ρ̃, φ): w written where the drag gathers the porosity (xyz is the force loop's, kept).
-@group(0) @binding(13) var<storage, read_write> density_gradient: array<vec4<f32>>;
-
-// The densities the kick is about to store (fluid: fluid_density's, soil: soil_stress's), at
-// which the porosity is gathered.
-@group(0) @binding(14) var<storage, read> rho_new: array<f32>;
-@group(0) @binding(15) var<storage, read> stress_b: array<vec4<f32>>;
-
-// Neither a wall, nor inactive, nor of a fixed material (twin: cpu::integrate::movable).
-fn movable(k: u32) -> bool {
-    let inf = info[k];
-    return is_active(inf) && phase_bits(inf) != PHASE_WALL
-        && (material_of(inf).flags & MATERIAL_FIXED) == 0u;
-}
-
-// The density particle k carries once this step's kick has run (twin:
-// cpu::integrate::kicked_density).
-fn kicked_density(k: u32) -> f32 {
-    if !movable(k) { return vel[k].w; }
-    if phase_bits(info[k]) == PHASE_SOIL { return stress_b[k].w; }
-    return rho_new[k];
-}
-
-// The velocity the next drift moves particle k with, but for the next kicks (walls and fixed
-// materials stay).
-fn drift_velocity(k: u32) -> vec3<f32> {
-    if !movable(k) { return vec3<f32>(0.0); }
-    return vel[k].xyz;
-}
-
-fn set_porosity(i: u32, phi: f32) {
-    porosity[i] = phi;
-    density_gradient[i].w = phi;
-}
 
 // Twin: cpu::coupling::upwind_saturation.
 fn upwind_saturation(fluid_phase: u32, soil_sat: f32, fluid_sat: f32) -> f32 {
@@ -91,19 +55,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if applies == DRAG_KEEPS { leave_alone(i, a_i); return; }
     if applies == DRAG_ZERO { leave_alone(i, vec4<f32>(0.0)); return; }
     let is_soil = phase == PHASE_SOIL;
-    // The next step's porosity from this walk's pairs (twin: cpu::coupling::fluid_porosity's
-    // sums, the saturated case): the soil's from its density, a fluid particle's from the
-    // soil, walls and fluid within its support.
-    let porosity_here = !UNSATURATED;
-    let phi_i = porosity[i];
-    if porosity_here && is_soil {
-        set_porosity(i, soil_porosity(params.soil[mat_i].grain_density, kicked_density(i)));
-    }
-    var solid = 0.0;
-    var soil = 0.0;
-    var fluid = 0.0;
-    var wall = 0.0;
-    let v_drift = drift_velocity(i);
     let h = clock.dt * 0.5;
     let s2 = params.support * params.support;
     let xi = pos[i].xyz;
@@ -134,23 +85,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 if r2 >= s2 { continue; }
                 let ij = info[j];
                 let phase_j = phase_bits(ij);
-                // Each pair as the next drift will find it (twin: cpu::coupling::Sampling::NextDrift).
-                let rn = r + clock.dt * (v_drift - drift_velocity(j));
-                let rn2 = dot(rn, rn);
-                if porosity_here && !is_soil && rn2 < s2 {
-                    let w = kernel_w(sqrt(rn2));
-                    if phase_j == PHASE_SOIL {
-                        let rg = params.soil[ij.y & MATERIAL_MASK].grain_density;
-                        if rg > 0.0 {
-                            solid = solid + pos[j].w / rg * w;
-                            soil = soil + pos[j].w / kicked_density(j) * w;
-                        }
-                    } else if phase_j == PHASE_WALL {
-                        wall = wall + pos[j].w / vel[j].w * w;
-                    } else if is_fluid(phase_j) {
-                        fluid = fluid + pos[j].w / kicked_density(j) * w;
-                    }
-                }
                 let other = select(phase_j == PHASE_SOIL, is_fluid(phase_j), is_soil);
                 if !other { continue; }
                 let mat_j = ij.y & MATERIAL_MASK;
@@ -192,11 +126,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             }
         }
     }
-    if porosity_here && !is_soil { set_porosity(i, porosity_from_sums(solid, soil, fluid, wall)); }
     if rho_o <= 0.0 || k_o <= 0.0 { leave_alone(i, a_i); return; }
     // The layer (twin: cpu::coupling::OtherLayer::layer).
     var share = 1.0;
-    if !is_soil && params.drag_surface_share == 1u { share = surface_share(phi_i, n_o / vol_o); }
+    if !is_soil && params.drag_surface_share == 1u { share = surface_share(porosity[i], n_o / vol_o); }
     var nh = vec3<f32>(0.0);
     if share < 1.0 {
         let gm = sqrt(dot(into_soil, into_soil));

@@ -255,19 +255,18 @@ fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Ve
         }
         // A permutation: exact, by id (the sentinel range may be in another order).
         Pass::ReorderFluid => {
-            // With the porosity that follows the gradient's w where the drag gathers it.
             let by_id = |s: &Snapshot| {
-                let mut v: Vec<(u32, [f32; 4], f32)> = (0..s.info.len())
-                    .map(|k| (s.info[k][0], s.density_gradient[k], s.porosity[k]))
+                let mut v: Vec<(u32, [f32; 4])> = (0..s.info.len())
+                    .map(|k| (s.info[k][0], s.density_gradient[k]))
                     .collect();
                 v.sort_by_key(|e| e.0);
-                v.into_iter().map(|e| (e.1, e.2)).unzip::<_, _, Vec<_>, Vec<_>>()
+                v.into_iter().map(|e| e.1).collect::<Vec<_>>()
             };
-            let ((ga, pa), (gb, pb)) = (by_id(gpu), by_id(cpu));
-            vec![
-                d("density_gradient", rel4(&ga, &gb, 0..4), 0.0),
-                d("porosity", rel1(&pa, &pb), 0.0),
-            ]
+            vec![d(
+                "density_gradient",
+                rel4(&by_id(gpu), &by_id(cpu), 0..4),
+                0.0,
+            )]
         }
         Pass::Kick => vec![
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
@@ -391,14 +390,6 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                 d("drag_acceleration.w (K̄)", rel4(aa, ab, 3..4), TOL_SUM),
                 d("drag_surface (1 − share) n̂", abs4(&sa, &sb, 0..3), TOL_SUM),
                 d("drag_surface.w (share)", rel4(&sa, &sb, 3..4), TOL_SUM),
-                // The next step's porosity where the drag gathers it (effects::porosity_in_drag),
-                // with fluid_porosity's sums.
-                d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM),
-                d(
-                    "density_gradient.w (porosity)",
-                    rel4(&gpu.density_gradient, &cpu.density_gradient, 3..4),
-                    TOL_SUM,
-                ),
             ]
         }
         // Per particle from the kept sums, but the closed form's terms cancel where the

@@ -37,8 +37,7 @@ pub enum Pass {
     /// Gather the soil stress into the new cell order.
     ReorderSoil,
     /// Gather the density gradient the last force loop gathered into the new cell order
-    /// (scenes whose force loop gathers it: `cpu::fluid::gradient_in_forces`), and the
-    /// porosity the last drag gathered (`porosity_in_drag`).
+    /// (scenes whose force loop gathers it: `cpu::fluid::gradient_in_forces`).
     ReorderFluid,
     /// Soil strain rate and spin, Jaumann stress update and Drucker–Prager return, continuity
     /// density, artificial stress.
@@ -329,9 +328,7 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     }
     let gradient = e.contains(&Effect::DensityGradient);
     if e.contains(&Effect::WeaklyCompressibleFluid) {
-        // The gradient the last force loop gathered, and where the drag gathers it the
-        // porosity, follow the particles into the new order.
-        if gradient || scene_porosity_in_drag(scene) {
+        if gradient {
             p.push(Pass::ReorderFluid);
         }
         if coupled {
@@ -360,33 +357,6 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     p.push(Pass::Kick);
     p.push(Pass::DtReduce);
     p
-}
-
-/// Whether a step's second drag gathers the porosity that the next step's loops read, so that
-/// `fluid_porosity` runs on a frame's first step only: coupled scenes without air. Where air
-/// shares the soil the drag reads its neighbours' water saturation, which the same walk would
-/// then be rewriting, and `fluid_porosity` stays a pass of every step. The porosity the drag
-/// gathers is at the drag's positions, x_{n+1} for the loops at x_{n+2}: one drift old, as the
-/// density gradient of the force loop is (`cpu::fluid::gradient_in_forces`); a frame's first
-/// step makes it afresh (the host may have moved, placed or reordered particles between frames,
-/// and a resumed run starts there).
-pub fn porosity_in_drag(coupled: bool, unsaturated: bool) -> bool {
-    coupled && !unsaturated
-}
-
-/// [`porosity_in_drag`] for a scene.
-pub fn scene_porosity_in_drag(scene: &Scene) -> bool {
-    let e = effects(scene);
-    porosity_in_drag(
-        e.contains(&Effect::PorousCoupling),
-        e.contains(&Effect::PartialSaturation),
-    )
-}
-
-/// Whether `pass` runs on the steps after a frame's first: all but `fluid_porosity` where the
-/// drag gathers the porosity ([`porosity_in_drag`]).
-pub fn runs_after_frame_start(pass: Pass, porosity_in_drag: bool) -> bool {
-    !(porosity_in_drag && pass == Pass::FluidPorosity)
 }
 
 /// Whether the state holds a density gradient (`density_gradient`, (∇ρ̃, φ)): on Antuono's

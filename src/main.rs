@@ -639,14 +639,11 @@ fn info(case: &Path) -> Result<()> {
         .map(|p| p.name())
         .collect();
     println!("passes      frame_begin | {}", passes.join(" → "));
-    let mut swapped: Vec<String> = sanso::effects::step_passes(&scene)
+    let swapped: Vec<String> = sanso::effects::step_passes(&scene)
         .iter()
         .filter(|p| p.at_frame_start() != **p)
         .map(|p| format!("{} in place of {}", p.at_frame_start().name(), p.name()))
         .collect();
-    if sanso::effects::scene_porosity_in_drag(&scene) {
-        swapped.push("fluid_porosity, on it alone (later steps: the last drag's)".into());
-    }
     if !swapped.is_empty() {
         println!("            a frame's first step: {}", swapped.join(", "));
     }

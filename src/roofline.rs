@@ -235,10 +235,7 @@ pub fn roofline(scene: &Scene) -> Result<Vec<PassCost>> {
     let (p, s) = (&cpu.params, &cpu.state);
     let s2 = p.support * p.support;
     let mut out = vec![];
-    let in_drag = crate::effects::scene_porosity_in_drag(scene);
-    // A step after a frame's first, as nearly every step is.
-    let passes = step_passes(scene).into_iter();
-    for pass in passes.filter(|&p| crate::effects::runs_after_frame_start(p, in_drag)) {
+    for pass in step_passes(scene) {
         let decl = stage_decl(pass);
         let bytes: u64 = decl
             .bindings

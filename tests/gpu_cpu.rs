@@ -417,7 +417,7 @@ fn split_particle_arrays_change_nothing() {
         // Not a multiple of anything, so a workgroup straddles the seam.
         let half = scene.n() as u32 / 2 + 7;
         let at = Some(half);
-        // A coupled scene's drag binds 24 storage buffers split: an adapter with fewer (GL's
+        // A coupled scene's drag binds 19 storage buffers split: an adapter with fewer (GL's
         // 16) refuses the split layout with a clear error, and runs such scenes unsplit only.
         let consts = sanso::model::Constants::from_scene(&scene);
         let need = sanso::gpu::split_storage_buffers(consts.coupled);

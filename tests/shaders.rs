@@ -394,8 +394,8 @@ fn the_roofline_finds_each_stage_s_neighbour_loop() {
 
 /// A water-only or dry-soil scene's stages bind at most 8 storage buffers each (WebGPU's default
 /// `maxStorageBuffersPerShaderStage`, which every adapter offers without asking); a coupled
-/// scene's at most 15 (the drag's, which keeps its sums for the next step's first drag and
-/// gathers the next step's porosity; GL's 16 and lavapipe's 32 hold it). Unsplit particle arrays: the split layout asks for more and
+/// scene's at most 12 (the drag's, which keeps its sums for the next step's first drag; GL's
+/// 16 and lavapipe's 32 hold it). Unsplit particle arrays: the split layout asks for more and
 /// says so (`gpu::split_storage_buffers`).
 #[test]
 fn every_stage_of_an_uncoupled_scene_binds_at_most_eight_storage_buffers() {
@@ -403,8 +403,8 @@ fn every_stage_of_an_uncoupled_scene_binds_at_most_eight_storage_buffers() {
         ("dam_break_2d.toml", 8),
         ("dam_break_3d.toml", 8),
         ("column_collapse_2d.toml", 8),
-        ("levee_sudden_rise_2d.toml", 15),
-        ("levee_dry_air_2d.toml", 15),
+        ("levee_sudden_rise_2d.toml", 12),
+        ("levee_dry_air_2d.toml", 12),
     ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("cases")

@@ -45,133 +45,78 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
-        .map(|i| porosity_at(p, s, i, Sampling::Now))
+        .map(|i| {
+            let info = s.info[i];
+            let z = R::zero();
+            if info[1] & INACTIVE != 0 {
+                return (s.porosity[i], s.saturation[i]);
+            }
+            let phase = phase_bits(info[1]);
+            if phase == PHASE_WALL {
+                return (R::one(), R::one());
+            }
+            let is_soil = phase == PHASE_SOIL;
+            let soil_n = if is_soil {
+                let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
+                soil_porosity(m.grain_density, s.vel[i][3])
+            } else {
+                z
+            };
+            if is_soil && !p.unsaturated {
+                return (soil_n, s.saturation[i]);
+            }
+            let s2 = p.support * p.support;
+            let mut sums = PorositySums::default();
+            let add = |sums: &mut PorositySums<R>, j: usize| {
+                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot3(r, r);
+                if r2 < s2 {
+                    sums.add(p, s, i, j, r2.sqrt());
+                }
+            };
+            if is_soil || p.unsaturated {
+                for_each_neighbour(p, s, i, |j| add(&mut sums, j));
+            } else {
+                // The soil first, apart: a fluid particle with none within its support has
+                // φ = 1 whatever the rest (`porosity_from_sums`), and in a saturated scene needs
+                // no other sum, which spares the free water (a river, a pond) its kernel sums.
+                // Each sum takes only its own phase's terms, in the list's order, so the two
+                // walks sum to the bit what one would (the GPU twin walks once).
+                for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| add(&mut sums, j));
+                if sums.soil <= z {
+                    return (R::one(), R::one());
+                }
+                const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
+                for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
+            }
+            let PorositySums { solid, soil, fluid, water, own, wall } = sums;
+            let sat = if !p.unsaturated {
+                R::one()
+            } else if is_soil {
+                if fluid > z {
+                    water / fluid
+                } else {
+                    z
+                }
+            } else {
+                // A fluid particle: the saturation of the fluid around it, itself left out.
+                let is_water = phase == PHASE_WATER;
+                let (f, w) = (fluid - own, if is_water { water - own } else { water });
+                if f > z {
+                    w / f
+                } else if is_water {
+                    R::one()
+                } else {
+                    z
+                }
+            };
+            if is_soil {
+                (soil_n, sat)
+            } else {
+                (porosity_from_sums(solid, soil, fluid, wall), sat)
+            }
+        })
         .collect();
-    set_porosity(s, out);
-}
-
-/// Where and at which densities [`porosity_at`] finds the particles.
-#[derive(Clone, Copy)]
-enum Sampling {
-    /// As they are (`fluid_porosity`).
-    Now,
-    /// As the next step's loops will (the drag's porosity, `effects::porosity_in_drag`): at
-    /// the densities this step's kick stores, and each pair drifted on by dt at the velocities
-    /// the drag sees, r + dt (v_i − v_j) (walls and fixed materials stay), which is the next
-    /// drift but for the next kicks' change of velocity and of dt, O(dt² a). Pairs within
-    /// the support now only: one entering it over the drift would add W at its edge,
-    /// (|v| dt/h)³ ≈ 10⁻⁵ of a neighbour's weight.
-    NextDrift,
-}
-
-/// The time the next step's drift will take, as the drag sees it: this step's dt, but no more
-/// than what the frame has left after this step (`integrate::dt_reduce` clips the last step of
-/// a frame to land on its end; the frame's next first step makes its porosity afresh).
-fn next_drift<R: Real>(s: &State<R>) -> R {
-    let c = &s.clock;
-    let left = (c.frame_end - (c.elapsed + c.dt)) + c.elapsed_lo;
-    c.dt.min(left.max(R::zero()))
-}
-
-/// Particle i's porosity and water saturation ([`fluid_porosity`]).
-fn porosity_at<R: Real>(p: &Params<R>, s: &State<R>, i: usize, at: Sampling) -> (R, R) {
-    let rho = |k: usize| match at {
-        Sampling::Now => s.vel[k][3],
-        Sampling::NextDrift => crate::cpu::integrate::kicked_density(p, s, k),
-    };
-    let dt = next_drift(s);
-    let velocity = |k: usize| {
-        if crate::cpu::integrate::movable(p, s.info[k]) {
-            [s.vel[k][0], s.vel[k][1], s.vel[k][2]]
-        } else {
-            [R::zero(); 3]
-        }
-    };
-    let info = s.info[i];
-    let z = R::zero();
-    if info[1] & INACTIVE != 0 {
-        return (s.porosity[i], s.saturation[i]);
-    }
-    let phase = phase_bits(info[1]);
-    if phase == PHASE_WALL {
-        return (R::one(), R::one());
-    }
-    let is_soil = phase == PHASE_SOIL;
-    let soil_n = if is_soil {
-        let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
-        soil_porosity(m.grain_density, rho(i))
-    } else {
-        z
-    };
-    if is_soil && !p.unsaturated {
-        return (soil_n, s.saturation[i]);
-    }
-    let s2 = p.support * p.support;
-    let mut sums = PorositySums::default();
-    let v_i = velocity(i);
-    let add = |sums: &mut PorositySums<R>, j: usize| {
-        let mut r = pair_vector(p, &s.pos[i], &s.pos[j]);
-        let mut r2 = dot3(r, r);
-        if r2 >= s2 {
-            return;
-        }
-        if let Sampling::NextDrift = at {
-            let v_j = velocity(j);
-            for a in 0..3 {
-                r[a] = r[a] + dt * (v_i[a] - v_j[a]);
-            }
-            r2 = dot3(r, r);
-            if r2 >= s2 {
-                return;
-            }
-        }
-        sums.add(p, s, i, j, r2.sqrt(), rho(j));
-    };
-    if is_soil || p.unsaturated {
-        for_each_neighbour(p, s, i, |j| add(&mut sums, j));
-    } else {
-        // The soil first, apart: a fluid particle with none within its support has
-        // φ = 1 whatever the rest (`porosity_from_sums`), and in a saturated scene needs
-        // no other sum, which spares the free water (a river, a pond) its kernel sums.
-        // Each sum takes only its own phase's terms, in the list's order, so the two
-        // walks sum to the bit what one would (the GPU twin walks once).
-        for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| add(&mut sums, j));
-        if sums.soil <= z {
-            return (R::one(), R::one());
-        }
-        const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
-        for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
-    }
-    let PorositySums { solid, soil, fluid, water, own, wall } = sums;
-    let sat = if !p.unsaturated {
-        R::one()
-    } else if is_soil {
-        if fluid > z {
-            water / fluid
-        } else {
-            z
-        }
-    } else {
-        // A fluid particle: the saturation of the fluid around it, itself left out.
-        let is_water = phase == PHASE_WATER;
-        let (f, w) = (fluid - own, if is_water { water - own } else { water });
-        if f > z {
-            w / f
-        } else if is_water {
-            R::one()
-        } else {
-            z
-        }
-    };
-    if is_soil {
-        (soil_n, sat)
-    } else {
-        (porosity_from_sums(solid, soil, fluid, wall), sat)
-    }
-}
-
-/// Store the porosity and saturation of every particle.
-fn set_porosity<R: Real>(s: &mut State<R>, out: Vec<(R, R)>) {
     s.porosity = out.iter().map(|x| x.0).collect();
     s.saturation = out.into_iter().map(|x| x.1).collect();
     // The GPU's density and force loops read the porosity from the gradient's w (a binding
@@ -201,19 +146,19 @@ struct PorositySums<R> {
 
 impl<R: Real> PorositySums<R> {
     #[inline(always)]
-    fn add(&mut self, p: &Params<R>, s: &State<R>, i: usize, j: usize, r: R, rho_j: R) {
+    fn add(&mut self, p: &Params<R>, s: &State<R>, i: usize, j: usize, r: R) {
         let phase_j = phase_bits(s.info[j][1]);
         if phase_j == PHASE_SOIL {
             let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
             if rg > R::zero() {
                 let w = p.kernel.w(r);
                 self.solid = self.solid + s.pos[j][3] / rg * w;
-                self.soil = self.soil + s.pos[j][3] / rho_j * w;
+                self.soil = self.soil + s.pos[j][3] / s.vel[j][3] * w;
             }
         } else if phase_j == PHASE_WALL {
-            self.wall = self.wall + s.pos[j][3] / rho_j * p.kernel.w(r);
+            self.wall = self.wall + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r);
         } else if is_fluid(phase_j) {
-            let vw = s.pos[j][3] / rho_j * p.kernel.w(r);
+            let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r);
             self.fluid = self.fluid + vw;
             if phase_j == PHASE_WATER {
                 self.water = self.water + vw;
@@ -355,20 +300,6 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
     s.drag_velocity = out.iter().map(|x| x.1.velocity).collect();
     s.drag_acceleration = out.iter().map(|x| x.1.acceleration).collect();
     s.drag_surface = out.iter().map(|x| x.1.surface).collect();
-    if p.porosity_in_drag {
-        // The next step's porosity, from the pairs this walk visits (the GPU's drag sums it in
-        // the same loop), after the drag has read this step's, as the next step's loops will
-        // find the particles (`Sampling::NextDrift`). Walls, inactive particles and fixed
-        // materials (whose density never changes) keep theirs.
-        let next: Vec<(R, R)> = (0..s.pos.len())
-            .into_par_iter()
-            .map(|i| match drag_applies(p, s.info[i]) {
-                DragApplies::Relaxes => porosity_at(p, s, i, Sampling::NextDrift),
-                _ => (s.porosity[i], s.saturation[i]),
-            })
-            .collect();
-        set_porosity(s, next);
-    }
 }
 
 /// The first drag of a step after a frame's first (see [`drag`] for the closed form): the other

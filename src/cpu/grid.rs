@@ -145,17 +145,13 @@ pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
 }
 
 /// Gather the density gradient of the last force loop into the new cell order, like
-/// [`reorder`] (scenes where `fluid::gradient_in_forces`), and with it the porosity the last
-/// drag gathered (`effects::porosity_in_drag`).
-pub fn reorder_fluid<R: Real>(p: &Params<R>, s: &mut State<R>) {
+/// [`reorder`] (scenes where `fluid::gradient_in_forces`).
+pub fn reorder_fluid<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
     s.density_gradient = perm
         .par_iter()
         .map(|&j| s.density_gradient[j as usize])
         .collect();
-    if p.porosity_in_drag {
-        s.porosity = perm.par_iter().map(|&j| s.porosity[j as usize]).collect();
-    }
 }
 
 /// Each particle's candidate neighbours (itself included), in the order of the cell walk: every

@@ -14,32 +14,10 @@ use rayon::prelude::*;
 pub const DT_NONE: f64 = 3.0e38;
 
 /// Neither a wall, nor inactive, nor of a fixed material.
-pub fn movable<R: Real>(p: &Params<R>, info: [u32; 2]) -> bool {
+fn movable<R: Real>(p: &Params<R>, info: [u32; 2]) -> bool {
     info[1] & INACTIVE == 0
         && phase_bits(info[1]) != PHASE_WALL
         && p.materials[material_index(info[1])].flags & MATERIAL_FIXED == 0
-}
-
-/// The density a movable particle's kick stores: soil keeps its continuity density with its
-/// stress (soil_stress), fluid its new density (fluid_density). Twin: kick.wgsl.
-#[inline]
-fn new_density<R: Real>(info: [u32; 2], rho_new: R, stress_b_w: R) -> R {
-    if phase_bits(info[1]) == PHASE_SOIL {
-        stress_b_w
-    } else {
-        rho_new
-    }
-}
-
-/// The density particle k carries in `vel.w` once this step's kick has run (twin:
-/// `kicked_density` in drag.wgsl): the new one where it moves, its own otherwise.
-#[inline]
-pub fn kicked_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize) -> R {
-    if movable(p, s.info[k]) {
-        new_density(s.info[k], s.rho_new[k], s.stress_b[k][3])
-    } else {
-        s.vel[k][3]
-    }
 }
 
 /// Start a frame: elapsed = 0, first dt = min(dt_cfl, target), dispatches armed (unless the
@@ -109,7 +87,12 @@ pub fn kick<R: Real>(p: &Params<R>, s: &mut State<R>) {
             for k in 0..3 {
                 v[k] = v[k] + half * a[k];
             }
-            v[3] = new_density(info[i], rho_new[i], stress_b[i][3]);
+            // Soil keeps its continuity density with its stress (soil_stress).
+            v[3] = if phase_bits(info[i][1]) == PHASE_SOIL {
+                stress_b[i][3]
+            } else {
+                rho_new[i]
+            };
             let m = &p.materials[material_index(info[i][1])];
             let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let amag = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();

@@ -60,8 +60,6 @@ pub struct Params<R> {
     pub coupled: bool,
     /// Air and soil share the domain (saturation, relative permeability, air drag).
     pub unsaturated: bool,
-    /// The step's second drag gathers the next step's porosity (`effects::porosity_in_drag`).
-    pub porosity_in_drag: bool,
     pub spacing: R,
     pub domain_lo: [R; 3],
     pub domain_hi: [R; 3],
@@ -141,7 +139,6 @@ impl<R: Real> Params<R> {
             walled_faces: c.walled_faces,
             coupled: c.coupled,
             unsaturated: c.unsaturated,
-            porosity_in_drag: crate::effects::porosity_in_drag(c.coupled, c.unsaturated),
             spacing: l(c.spacing),
             domain_lo: v3(c.domain_lo),
             domain_hi: v3(c.domain_hi),
@@ -392,15 +389,10 @@ impl<R: Real> CpuEngine<R> {
             } else {
                 self.passes[i]
             };
-            if self.runs(p, &mut regrid) && (first || self.runs_after_frame_start(p)) {
+            if self.runs(p, &mut regrid) {
                 self.stage(p);
             }
         }
-    }
-
-    /// Whether `pass` runs on a step other than a frame's first (`effects::runs_after_frame_start`).
-    fn runs_after_frame_start(&self, pass: Pass) -> bool {
-        crate::effects::runs_after_frame_start(pass, self.params.porosity_in_drag)
     }
 
     /// Whether a step runs `pass`: the grid and the reorders (which then would not change the
@@ -425,9 +417,8 @@ impl<R: Real> CpuEngine<R> {
             for (k, time) in t.iter_mut().enumerate() {
                 let pass = self.passes[k];
                 let t0 = std::time::Instant::now();
-                // As a frame's later steps decide it, the test of the list timed with the
-                // grid's first pass.
-                if self.runs(pass, &mut regrid) && self.runs_after_frame_start(pass) {
+                // As `step` decides it, the test of the list timed with the grid's first pass.
+                if self.runs(pass, &mut regrid) {
                     self.stage(pass);
                 }
                 *time += t0.elapsed().as_secs_f64();

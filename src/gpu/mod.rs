@@ -273,7 +273,7 @@ const ALLOCATED: [Buf; 28] = [
 ];
 
 /// Storage buffers per stage the split layout needs: the widest stage's bindings, each vec4
-/// particle array bound twice. Coupled scenes add the drag's stages (the drag binds 24 split,
+/// particle array bound twice. Coupled scenes add the drag's stages (the drag binds 19 split,
 /// above GL's 16: there a coupled scene's particle arrays cannot be split).
 pub fn split_storage_buffers(coupled: bool) -> u32 {
     use crate::gpu::stages::stage_decl;
@@ -740,11 +740,8 @@ impl GpuEngine {
                 }
                 for _ in 0..chunk {
                     for &p in &self.passes {
-                        if frame_start {
-                            self.encode_stage(&mut cp, p.at_frame_start());
-                        } else if self.runs_after_frame_start(p) {
-                            self.encode_stage(&mut cp, p);
-                        }
+                        let p = if frame_start { p.at_frame_start() } else { p };
+                        self.encode_stage(&mut cp, p);
                     }
                     frame_start = false;
                 }
@@ -898,12 +895,6 @@ impl GpuEngine {
         self.params.unsaturated == 1
     }
 
-    /// Whether `pass` runs on a step other than a frame's first (`effects::runs_after_frame_start`).
-    fn runs_after_frame_start(&self, pass: Pass) -> bool {
-        let in_drag = crate::effects::porosity_in_drag(self.coupled(), self.unsaturated());
-        crate::effects::runs_after_frame_start(pass, in_drag)
-    }
-
     /// The upper part of a split particle array.
     fn upper_part(&self, lower: &wgpu::Buffer) -> Option<&wgpu::Buffer> {
         self.split_hi
@@ -990,8 +981,6 @@ impl GpuEngine {
                     label: Some("profile"),
                 });
             for (k, &p) in self.passes.iter().enumerate() {
-                // As a frame's later steps run it (an empty pass where they skip the stage).
-                let runs = self.runs_after_frame_start(p);
                 let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some(p.name()),
                     timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
@@ -1000,9 +989,7 @@ impl GpuEngine {
                         end_of_pass_write_index: Some(2 * k as u32 + 1),
                     }),
                 });
-                if runs {
-                    self.encode_stage(&mut cp, p);
-                }
+                self.encode_stage(&mut cp, p);
             }
             enc.resolve_query_set(&qs, 0..(2 * np) as u32, &resolve, 0);
             self.ctx.queue.submit([enc.finish()]);
