@@ -89,7 +89,14 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
                 for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
             }
-            let PorositySums { solid, soil, fluid, water, own, wall } = sums;
+            let PorositySums {
+                solid,
+                soil,
+                fluid,
+                water,
+                own,
+                wall,
+            } = sums;
             let sat = if !p.unsaturated {
                 R::one()
             } else if is_soil {
