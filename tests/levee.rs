@@ -224,6 +224,31 @@ fn check_dry_levee(engine: &str, until: &str) -> Vec<(f64, usize, f64, usize)> {
         );
         assert!(h.3 > 5, "t = {}: {} phreatic points in the levee", h.0, h.3);
     }
+    // The river rises over 0.1 s and its fill must not throw water up: no water more than
+    // three spacings over the highest level of any stage (measured: 1.4 cm over it as the rise
+    // ends, 0.1 cm after; the reservoir's fill placing particles against water in flight threw
+    // spray to 0.29 m, 15 cm over the river, before `reservoir::WATER_CLEARANCE`).
+    let stage_levels = scene.case.stages.iter().filter_map(|st| st.level.as_ref());
+    let river = stage_levels
+        .flatten()
+        .map(|p| p[1])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let mut highest = f64::NEG_INFINITY;
+    for (_, dir) in frame_dirs(&out) {
+        let x: Vec<f32> = common::npy(&dir, "x.npy");
+        let phase: Vec<u8> = common::npy(&dir, "phase.npy");
+        let active: Vec<u8> = common::npy(&dir, "active.npy");
+        for i in (0..phase.len()).filter(|&i| phase[i] == 1 && active[i] == 1) {
+            highest = highest.max(x[2 * i + 1] as f64);
+        }
+    }
+    eprintln!(
+        "{engine}: dry levee: the highest water {highest:.3} m, the river at most {river:.3} m"
+    );
+    assert!(
+        highest < river + 3.0 * scene.spacing,
+        "{engine}: water thrown up to {highest:.3} m over a river at {river:.3} m"
+    );
     for w in hist.windows(2).skip(1) {
         assert!(
             w[1].1 as f64 >= 0.9 * w[0].1 as f64,
