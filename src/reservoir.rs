@@ -7,6 +7,7 @@
 use crate::case::{Reservoir, Scene};
 use crate::engine::FrameData;
 use crate::model::INACTIVE;
+use crate::physics::{PHASE_SOIL, PHASE_WATER};
 
 /// What the reservoir has done so far (saved in the checkpoint, so a resumed run fills alike).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -232,22 +233,19 @@ impl NearZone {
         found
     }
 
-    /// Whether an active water particle lies closer to `w` than `radius`.
-    fn water_within(&self, scene: &Scene, d: &FrameData, w: &[f64; 3], radius: f64) -> bool {
+    /// Whether an active particle of `phase` lies closer to `w` than `radius`.
+    fn phase_within(
+        &self,
+        scene: &Scene,
+        d: &FrameData,
+        w: &[f64; 3],
+        radius: f64,
+        phase: u32,
+    ) -> bool {
         let mut found = false;
         self.for_each_within(scene, d, w, radius, |k, _| {
             let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
-            found |= mat.phase == crate::physics::PHASE_WATER;
-        });
-        found
-    }
-
-    /// Whether an active soil particle lies closer to `w` than `radius`.
-    fn soil_within(&self, scene: &Scene, d: &FrameData, w: &[f64; 3], radius: f64) -> bool {
-        let mut found = false;
-        self.for_each_within(scene, d, w, radius, |k, _| {
-            let mat = &scene.materials[crate::model::material_index(d.info[k][1])];
-            found |= mat.phase == crate::physics::PHASE_SOIL;
+            found |= mat.phase == phase;
         });
         found
     }
@@ -383,11 +381,17 @@ pub fn fill(scene: &Scene, st: &mut ReservoirState, d: &mut FrameData, t: f64) -
                 // are filled; the pores take their water from the free water, as they do
                 // from the start.
                 if equal_mass
-                    && near.soil_within(scene, d, &w, SOIL_CLEARANCE * (scene.spacing + ds))
+                    && near.phase_within(
+                        scene,
+                        d,
+                        &w,
+                        SOIL_CLEARANCE * (scene.spacing + ds),
+                        PHASE_SOIL,
+                    )
                 {
                     continue;
                 }
-                if near.water_within(scene, d, &w, WATER_CLEARANCE * ds) {
+                if near.phase_within(scene, d, &w, WATER_CLEARANCE * ds, PHASE_WATER) {
                     continue;
                 }
                 let Some(&slot) = zc.slot_of.get(&st.next) else {
