@@ -8,7 +8,7 @@
 
 use super::grid::{dot3, for_each_neighbour, for_each_neighbour_of, pair_vector, phases};
 use super::{Params, Real, State, V4};
-use crate::cpu::fluid::is_fluid;
+use crate::cpu::fluid::{is_fluid, WALLS_AND_FLUIDS};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
 pub use crate::physics::{
     porosity_from_sums, CHI_GAIN, OPEN_SPACE_MIN, PORE_WATER_SHARE, POROSITY_MIN,
@@ -86,7 +86,6 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if sums.soil <= z {
                     return (R::one(), R::one());
                 }
-                const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
                 for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
             }
             let PorositySums {

@@ -12,7 +12,7 @@ pub use crate::physics::is_fluid;
 
 /// The neighbours the fluid loops read: the fluids and the walls (the soil only through the
 /// porosity, gathered in `fluid_porosity`).
-const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
+pub(crate) const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
 const FLUIDS: u32 = phases(&[PHASE_WATER, PHASE_AIR]);
 
 /// The walls and the phase of material `mat`: the loops over the pairs of one material (a wall
