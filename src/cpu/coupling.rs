@@ -6,7 +6,9 @@
 //! their true density is ρ̄/φ with φ the porosity around them, and their pressure follows from the
 //! true density. Soil particles carry ρ̄_s = (1 − n) ρ_g.
 
-use super::grid::{dot3, for_each_neighbour, for_each_neighbour_of, pair_vector, phases};
+use super::grid::{
+    dot3, dot_in, for_each_neighbour, for_each_neighbour_of, pair_vector_in, phases,
+};
 use super::{Params, Real, State, V4};
 use crate::cpu::fluid::{is_fluid, WALLS_AND_FLUIDS};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
@@ -43,6 +45,16 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// in sand at S_w = 0.521 saw 0.574, air 0.463); one with no fluid around keeps its own phase.
 /// The drag reads it (relative permeability, at the pair's `upwind_saturation`).
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        fluid_porosity_in::<R, 2>(p, s)
+    } else {
+        fluid_porosity_in::<R, 3>(p, s)
+    }
+}
+
+/// [`fluid_porosity`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn fluid_porosity_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
@@ -68,8 +80,8 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let s2 = p.support * p.support;
             let mut sums = PorositySums::default();
             let add = |sums: &mut PorositySums<R>, j: usize| {
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 < s2 {
                     sums.add(p, s, i, j, r2.sqrt());
                 }
@@ -283,6 +295,16 @@ pub fn relax_factor<R: Real>(x: R) -> R {
 /// kick will find it, in `drag_velocity`, `drag_acceleration` and `drag_surface`
 /// ([`DragSums`]): the next step's first drag ([`drag_from_sums`]) then walks no neighbours.
 pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        drag_in::<R, 2>(p, s)
+    } else {
+        drag_in::<R, 3>(p, s)
+    }
+}
+
+/// [`drag`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn drag_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let h = s.clock.dt * R::lit(0.5);
     let out: Vec<(V4<R>, DragSums<R>)> = (0..s.pos.len())
         .into_par_iter()
@@ -293,7 +315,7 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 DragApplies::Zero => return ([R::zero(); 4], DragSums::none()),
                 DragApplies::Relaxes => {}
             }
-            let sums = drag_other_layer(p, s, i);
+            let sums = drag_other_layer_in::<R, D>(p, s, i);
             if sums.rho <= R::zero() || sums.k_sum <= R::zero() {
                 return (a_i, DragSums::none());
             }
@@ -483,7 +505,11 @@ struct OtherLayer<R> {
 }
 
 /// The neighbour sums of [`drag`] for particle i (soil or fluid, active, not fixed).
-fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLayer<R> {
+fn drag_other_layer_in<R: Real, const D: usize>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+) -> OtherLayer<R> {
     let z = R::zero();
     let info = s.info[i];
     let phase = phase_bits(info[1]);
@@ -497,8 +523,8 @@ fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLaye
         phases(&[PHASE_SOIL])
     };
     for_each_neighbour_of(p, s, i, other_layer, |j| {
-        let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-        let r2 = dot3(r, r);
+        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot_in::<R, D>(r, r);
         if r2 >= s2 {
             return;
         }
@@ -547,11 +573,11 @@ fn drag_other_layer<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> OtherLaye
         if !is_soil {
             o.porosity_sum = o.porosity_sum + kw * n;
             let fv = p.kernel.grad_factor(r2.sqrt()) * s.pos[j][3] / s.vel[j][3];
-            for a in 0..3 {
+            for a in 0..D {
                 o.into_soil[a] = o.into_soil[a] + fv * r[a];
             }
         }
-        for a in 0..3 {
+        for a in 0..D {
             o.momentum[a] = o.momentum[a] + mw * s.vel[j][a];
             o.force[a] = o.force[a] + mw * s.acc[j][a];
         }

@@ -1,7 +1,7 @@
 //! Weakly compressible fluid: the CPU twins of `shaders/fluid_pressure.wgsl` and
 //! `shaders/fluid_forces.wgsl`.
 
-use super::grid::{dot3, for_each_neighbour_of, pair_vector, phases};
+use super::grid::{dot3, dot_in, for_each_neighbour_of, pair_vector, pair_vector_in, phases};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::ADIABATIC_GAMMA;
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
@@ -342,6 +342,16 @@ pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid:
 /// sum also gives n ρ0 in the pores and ρ0 in free water without any weighting: the
 /// particles' number density carries the porosity.
 pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
+    if p.dim == 2 {
+        summation_density_in::<R, 2>(p, s, i)
+    } else {
+        summation_density_in::<R, 3>(p, s, i)
+    }
+}
+
+/// [`summation_density`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn summation_density_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usize) -> R {
     let s2 = p.support * p.support;
     let mat_i = s.info[i][1] & MATERIAL_MASK;
     let mut sum = s.pos[i][3] * p.kernel.w(R::zero());
@@ -350,8 +360,8 @@ pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
         if j == i {
             return;
         }
-        let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-        let r2 = dot3(r, r);
+        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot_in::<R, D>(r, r);
         if r2 >= s2 {
             return;
         }
@@ -392,6 +402,16 @@ pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
 /// velocity of [`continuity_wall_velocity`].
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        fluid_density_in::<R, 2>(p, s)
+    } else {
+        fluid_density_in::<R, 3>(p, s)
+    }
+}
+
+/// [`fluid_density`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let out: Vec<(R, R)> = (0..s.pos.len())
         .into_par_iter()
@@ -411,7 +431,7 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let two = R::lit(2.0);
             let s2 = p.support * p.support;
             if p.summation_density {
-                return (summation_density(p, s, i), z);
+                return (summation_density_in::<R, D>(p, s, i), z);
             }
             let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
             let c = mi.sound_speed;
@@ -429,8 +449,8 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 // Distance first: most candidates lie outside the support. (Inactive
                 // particles sit in the sentinel cell, which no loop visits.)
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 >= s2 {
                     return;
                 }
@@ -452,14 +472,14 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 };
                 let v_ij = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
                 if p.renormalised_continuity {
-                    for a in 0..3 {
-                        for c in 0..3 {
+                    for a in 0..D {
+                        for c in 0..D {
                             bm[a][c] = bm[a][c] - gw[a] * vol_j * r[c];
                             gm[a][c] = gm[a][c] + vol_j * v_ij[a] * gw[c];
                         }
                     }
                 } else {
-                    drho = drho + rho_i * vol_j * dot3(v_ij, gw);
+                    drho = drho + rho_i * vol_j * dot_in::<R, D>(v_ij, gw);
                 }
                 if p.delta > z && mat_j == mat_i {
                     // On the true densities: partial densities jump with the porosity at the
@@ -473,14 +493,14 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
                             + (gi[2] + gj[2]) * r[2]);
                         two * d - linear
                     } else {
-                        two * (d + mi.rho0 * dot3(p.gravity, r) / (c * c))
+                        two * (d + mi.rho0 * dot_in::<R, D>(p.gravity, r) / (c * c))
                     };
                     drho = drho
                         + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
                 }
             });
             if p.renormalised_continuity {
-                for a in 0..3 {
+                for a in 0..D {
                     drho = drho + rho_i * solve_moments(p.dim, &bm, gm[a])[a];
                 }
             }
@@ -531,6 +551,16 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// - where [`gradient_in_forces`], the density gradient of the next step's density loop, over
 ///   the pairs of one material (written to `density_gradient`).
 pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        fluid_forces_in::<R, 2>(p, s)
+    } else {
+        fluid_forces_in::<R, 3>(p, s)
+    }
+}
+
+/// [`fluid_forces`] over the first `D` components: in 2-D the third is zero throughout, and
+/// its terms add exact zeros.
+fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let fused_gradient = gradient_in_forces(p);
     let out: Vec<(V4<R>, V4<R>)> = (0..s.pos.len())
         .into_par_iter()
@@ -567,8 +597,8 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 // Distance first: most candidates lie outside the support. (Inactive
                 // particles sit in the sentinel cell, which no loop visits.)
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 >= s2 {
                     return;
                 }
@@ -597,19 +627,19 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     // one pore pressure, each side carried to the midpoint along its own
                     // hydrostatic gradient (see `pore_pressure_share`).
                     let beta = pore_pressure_share(phi_i, phi_j);
-                    let g_r = dot3(p.gravity, r);
+                    let g_r = dot_in::<R, D>(p.gravity, r);
                     let p_mid = (p_i + p_j) * R::lit(0.5) - (ti - tj) * g_r * R::lit(0.25);
                     p_tilde = p_tilde + beta * (p_mid - p_tilde);
                 }
                 let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
-                for a in 0..3 {
+                for a in 0..D {
                     acc[a] = acc[a] - fp * gw[a];
                 }
                 if is_wall {
                     let rr = r2.sqrt();
                     if rr < contact && rr > z {
                         let k = c * c / (p.spacing * contact) * ((contact - rr) / rr);
-                        for a in 0..3 {
+                        for a in 0..D {
                             acc[a] = acc[a] + k * r[a];
                         }
                     }
@@ -628,11 +658,11 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                             v_i[2] - s.vel[j][2],
                         ]
                     };
-                    let vr = dot3(vv, r);
+                    let vr = dot_in::<R, D>(vv, r);
                     if vr < z {
                         let mu = p.h * vr / (r2 + p.eta2);
                         let pi_ij = -mi.alpha * c * mu / ((rho_i + rho_j) / two);
-                        for a in 0..3 {
+                        for a in 0..D {
                             acc[a] = acc[a] - m_j * pi_ij * gw[a];
                         }
                     }

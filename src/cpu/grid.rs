@@ -515,12 +515,33 @@ pub fn dot3<R: Real>(a: [R; 3], b: [R; 3]) -> R {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// [`dot3`] over the first `D` components (a 2-D scene's third is zero: the same sum less an
+/// exact zero).
+#[inline(always)]
+pub fn dot_in<R: Real, const D: usize>(a: [R; 3], b: [R; 3]) -> R {
+    if D == 2 {
+        a[0] * b[0] + a[1] * b[1]
+    } else {
+        dot3(a, b)
+    }
+}
+
 /// The vector from b to a, across the seam of periodic axes (the nearest image). The twin of
 /// `pair_vector` in shaders/shared/grid.wgsl.
 #[inline]
 pub fn pair_vector<R: Real>(p: &Params<R>, a: &[R; 4], b: &[R; 4]) -> [R; 3] {
-    let mut r = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
-    for k in 0..3 {
+    pair_vector_in::<R, 3>(p, a, b)
+}
+
+/// [`pair_vector`] over the first `D` components (the third zero in 2-D).
+#[inline(always)]
+pub fn pair_vector_in<R: Real, const D: usize>(p: &Params<R>, a: &[R; 4], b: &[R; 4]) -> [R; 3] {
+    let mut r = [
+        a[0] - b[0],
+        a[1] - b[1],
+        if D == 2 { R::zero() } else { a[2] - b[2] },
+    ];
+    for k in 0..D {
         let l = p.period[k];
         // Within 0.49 of a period r/l rounds to 0 (its rounding cannot reach ½), and r stays:
         // the division and the round (a libm call on baseline x86-64) only near the seam.

@@ -153,7 +153,7 @@ pub fn soil_stress_update<R: Real>(
 //   pres.yzw of a wall: the ghost velocity the soil sees (written by `soil_walls` after the fluid
 //   stages have used their own, and read by `soil_stress` and `soil_forces` in the same step).
 
-use super::grid::{dot3, for_each_neighbour_of, pair_vector, phases};
+use super::grid::{dot_in, for_each_neighbour_of, pair_vector_in, phases};
 use super::{Params, State, V4};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
 use crate::physics::{PHASE_AIR, PHASE_SOIL, PHASE_WALL, PHASE_WATER};
@@ -224,6 +224,16 @@ pub fn artificial_stress<R: Real>(dim: u32, eps: R, sigma: &[R; 6], rho: R) -> [
 /// particles end below 0.5 ρ0 (0.25 ρ0 the least), runout 0.523 m and top 0.102 m. The bound
 /// keeps the band a blow-up detector for soil without changing the flow.
 pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        soil_stress_in::<R, 2>(p, s)
+    } else {
+        soil_stress_in::<R, 3>(p, s)
+    }
+}
+
+/// [`soil_stress`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn soil_stress_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let out: Vec<SoilSlots<R>> = (0..s.pos.len())
         .into_par_iter()
@@ -241,8 +251,8 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if j == i {
                     return;
                 }
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 >= s2 {
                     return;
                 }
@@ -261,7 +271,7 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     return;
                 };
                 let f = p.kernel.grad_factor(r2.sqrt());
-                for a in 0..3 {
+                for a in 0..D {
                     let dv = vol_j * (v_j[a] - v_i[a]);
                     for b in 0..3 {
                         l[a][b] = l[a][b] + dv * f * r[b];
@@ -326,6 +336,16 @@ pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// walls carried the soil's shear and a vertical-shear mode of a confined column grew slowly
 /// until its top corners tore (found by a helper's experiments; docs/VERIFICATION.md).
 pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        soil_walls_in::<R, 2>(p, s)
+    } else {
+        soil_walls_in::<R, 3>(p, s)
+    }
+}
+
+/// [`soil_walls`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn soil_walls_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<SoilSlots<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
@@ -350,8 +370,8 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 phases(&[PHASE_SOIL])
             };
             for_each_neighbour_of(p, s, i, seen, |j| {
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 >= s2 {
                     return;
                 }
@@ -368,7 +388,7 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let sj = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
                 sw = sw + w;
                 srho = srho + rho_j * w;
-                let gr = dot3(p.gravity, r) * w;
+                let gr = dot_in::<R, D>(p.gravity, r) * w;
                 sgr = sgr + rho_j * gr;
                 // (1 − n) = ρ̄_s/ρ_g: the solid fraction, for the buoyancy below water.
                 let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
@@ -446,6 +466,16 @@ pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// with their ghost velocity), walls of mass ρ_w V0 and stress as set by [`soil_walls`] (no
 /// artificial stress), and ζ the material's settling damping (0 by default).
 pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        soil_forces_in::<R, 2>(p, s)
+    } else {
+        soil_forces_in::<R, 3>(p, s)
+    }
+}
+
+/// [`soil_forces`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let w_dp = p.kernel.w(p.spacing);
     let out: Vec<Option<V4<R>>> = (0..s.pos.len())
         .into_par_iter()
@@ -483,8 +513,8 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 if j == i {
                     return;
                 }
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 >= s2 {
                     return;
                 }
@@ -502,7 +532,7 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                     let p_j = s.pres[j][0];
                     sw = sw + vol_j * w;
                     spw = spw + vol_j * p_j * w;
-                    for a in 0..3 {
+                    for a in 0..D {
                         sg[a] = sg[a] + vol_j * f * r[a];
                         spg[a] = spg[a] + vol_j * p_j * f * r[a];
                     }
@@ -552,9 +582,14 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let f = p.kernel.grad_factor(rr);
                 let g = [f * r[0], f * r[1], f * r[2]];
-                acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1] + t[5] * g[2]);
-                acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1] + t[4] * g[2]);
-                acc[2] = acc[2] + m_j * (t[5] * g[0] + t[4] * g[1] + t[2] * g[2]);
+                if D == 2 {
+                    acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1]);
+                    acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1]);
+                } else {
+                    acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1] + t[5] * g[2]);
+                    acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1] + t[4] * g[2]);
+                    acc[2] = acc[2] + m_j * (t[5] * g[0] + t[4] * g[1] + t[2] * g[2]);
+                }
                 if mi.alpha > z {
                     let v_j = if is_wall {
                         [s.pres[j][1], s.pres[j][2], s.pres[j][3]]
@@ -562,11 +597,11 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
                         [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
                     };
                     let vv = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
-                    let vr = dot3(vv, r);
+                    let vr = dot_in::<R, D>(vv, r);
                     if vr < z {
                         let mu = p.h * vr / (r2 + p.eta2);
                         let pi_ij = -mi.alpha * mi.sound_speed * mu / ((rho_i + rho_j) / two);
-                        for a in 0..3 {
+                        for a in 0..D {
                             acc[a] = acc[a] - m_j * pi_ij * g[a];
                         }
                     }
@@ -577,7 +612,7 @@ pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
             // pressure gives no force.
             if pore && sw > z {
                 let p_tilde = spw / sw;
-                for a in 0..3 {
+                for a in 0..D {
                     acc[a] = acc[a] - (spg[a] - p_tilde * sg[a]) / m.grain_density;
                 }
             }
