@@ -1,7 +1,7 @@
 //! Weakly compressible fluid: the CPU twins of `shaders/fluid_pressure.wgsl` and
 //! `shaders/fluid_forces.wgsl`.
 
-use super::grid::{dot3, dot_in, for_each_neighbour_of, pair_vector, pair_vector_in, phases};
+use super::grid::{dot_in, for_each_neighbour_of, pair_vector_in, phases};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::ADIABATIC_GAMMA;
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
@@ -114,6 +114,16 @@ pub fn true_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R
 /// A wall also stores its density ρ_w = ρ(p_w) (its own material's equation of state) in
 /// `vel.w`, so the fluid loops read it like a fluid particle's.
 pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.dim == 2 {
+        fluid_pressure_in::<R, 2>(p, s)
+    } else {
+        fluid_pressure_in::<R, 3>(p, s)
+    }
+}
+
+/// [`fluid_pressure`] over the first `D` components of its pair vectors: in 2-D the third is zero
+/// throughout and its terms add exact zeros.
+fn fluid_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let out: Vec<V4<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
@@ -142,8 +152,8 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
             let mut srw = [z; 3];
             let mut svw = [z; 3];
             for_each_neighbour_of(p, s, i, FLUIDS, |j| {
-                let r = pair_vector(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot3(r, r);
+                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                let r2 = dot_in::<R, D>(r, r);
                 if r2 >= s2 {
                     return;
                 }
@@ -156,13 +166,13 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 let rho_j = true_density(p, s, j, s.rho_new[j]);
                 sw = sw + w;
                 spw = spw + fluid_pressure_eos(p, mj, rho_j) * w;
-                for a in 0..3 {
+                for a in 0..D {
                     srw[a] = srw[a] + rho_j * r[a] * w;
                     svw[a] = svw[a] + s.vel[j][a] * w;
                 }
             });
             if sw > z {
-                let pw = (spw + dot3(p.gravity, srw)) / sw;
+                let pw = (spw + dot_in::<R, D>(p.gravity, srw)) / sw;
                 [pw, -svw[0] / sw, -svw[1] / sw, -svw[2] / sw]
             } else {
                 [z; 4]

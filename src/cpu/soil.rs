@@ -400,7 +400,7 @@ fn soil_walls_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                 for k in 0..6 {
                     ss[k] = ss[k] + sj[k] * w;
                 }
-                for a in 0..3 {
+                for a in 0..D {
                     sv[a] = sv[a] + s.vel[j][a] * w;
                 }
             });
