@@ -599,3 +599,41 @@ fn the_cpu_lists_phase_filter_keeps_the_walks_order() {
         "the walk met walls, water and soil: {seen:?}"
     );
 }
+
+/// The CPU neighbour loops of a 2-D scene sum two components of each pair vector
+/// (`Params::pair_components`): the third is zero there, and its terms only added exact zeros.
+/// Every bundled 2-D scene (`common::SMALL_CASES`, one frame, cpu-f32) run over three components
+/// gives the same frame to the bit: positions, velocities, pressures, accelerations, stresses
+/// and porosities.
+#[test]
+fn two_dimensional_pair_loops_over_two_components_change_nothing() {
+    common::bundled_cases();
+    let mut compared = 0;
+    for &(case, edits, interval) in common::SMALL_CASES {
+        let scene = common::case_with(case, edits);
+        if scene.case.simulation.dim != 2 {
+            continue;
+        }
+        let mut two = CpuEngine::<f32>::new(&scene);
+        let mut three = CpuEngine::<f32>::new(&scene);
+        assert_eq!(two.params.pair_components, 2, "{case}");
+        three.params.pair_components = 3;
+        let (a, b) = (
+            two.run_frame(interval).unwrap(),
+            three.run_frame(interval).unwrap(),
+        );
+        assert!(a.clock.step > 0, "{case}: no step");
+        let same = a.clock == b.clock
+            && a.pos == b.pos
+            && a.vel == b.vel
+            && a.pres == b.pres
+            && a.acc == b.acc
+            && a.stress_a == b.stress_a
+            && a.stress_b == b.stress_b
+            && a.porosity == b.porosity;
+        assert!(same, "{case}: the 2-D loops differ from the 3-D ones");
+        compared += 1;
+    }
+    eprintln!("{compared} 2-D scenes: the same frames over two and three components");
+    assert!(compared >= 20, "only {compared} 2-D scenes");
+}

@@ -45,7 +45,7 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// in sand at S_w = 0.521 saw 0.574, air 0.463); one with no fluid around keeps its own phase.
 /// The drag reads it (relative permeability, at the pair's `upwind_saturation`).
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         fluid_porosity_in::<R, 2>(p, s)
     } else {
         fluid_porosity_in::<R, 3>(p, s)
@@ -295,7 +295,7 @@ pub fn relax_factor<R: Real>(x: R) -> R {
 /// kick will find it, in `drag_velocity`, `drag_acceleration` and `drag_surface`
 /// ([`DragSums`]): the next step's first drag ([`drag_from_sums`]) then walks no neighbours.
 pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         drag_in::<R, 2>(p, s)
     } else {
         drag_in::<R, 3>(p, s)

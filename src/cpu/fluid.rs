@@ -114,7 +114,7 @@ pub fn true_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R
 /// A wall also stores its density ρ_w = ρ(p_w) (its own material's equation of state) in
 /// `vel.w`, so the fluid loops read it like a fluid particle's.
 pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         fluid_pressure_in::<R, 2>(p, s)
     } else {
         fluid_pressure_in::<R, 3>(p, s)
@@ -352,7 +352,7 @@ pub fn continuity_wall_velocity<R: Real>(p: &Params<R>, x_wall: &V4<R>, v_fluid:
 /// sum also gives n ρ0 in the pores and ρ0 in free water without any weighting: the
 /// particles' number density carries the porosity.
 pub fn summation_density<R: Real>(p: &Params<R>, s: &State<R>, i: usize) -> R {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         summation_density_in::<R, 2>(p, s, i)
     } else {
         summation_density_in::<R, 3>(p, s, i)
@@ -412,7 +412,7 @@ fn summation_density_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i:
 /// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
 /// velocity of [`continuity_wall_velocity`].
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         fluid_density_in::<R, 2>(p, s)
     } else {
         fluid_density_in::<R, 3>(p, s)
@@ -561,7 +561,7 @@ fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
 /// - where [`gradient_in_forces`], the density gradient of the next step's density loop, over
 ///   the pairs of one material (written to `density_gradient`).
 pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         fluid_forces_in::<R, 2>(p, s)
     } else {
         fluid_forces_in::<R, 3>(p, s)

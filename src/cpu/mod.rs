@@ -23,6 +23,10 @@ pub type V4<R> = [R; 4];
 #[derive(Clone, Debug)]
 pub struct Params<R> {
     pub dim: u32,
+    /// The components of a pair vector that the neighbour loops sum (`grid::pair_vector_in`):
+    /// 2 in a 2-D scene, whose third is zero throughout, else 3. Three on a 2-D scene give the
+    /// same bits (tests/grid.rs checks it).
+    pub pair_components: u32,
     pub gravity: [R; 3],
     pub grid_extent: [R; 3],
     pub grid_dims: [u32; 3],
@@ -111,6 +115,7 @@ impl<R: Real> Params<R> {
         let v3 = |v: [f64; 3]| [l(v[0]), l(v[1]), l(v[2])];
         Params {
             dim: c.dim,
+            pair_components: if c.dim == 2 { 2 } else { 3 },
             gravity: v3(c.gravity),
             grid_extent: v3(c.grid_extent),
             grid_dims: c.grid_dims,

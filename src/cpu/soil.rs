@@ -224,7 +224,7 @@ pub fn artificial_stress<R: Real>(dim: u32, eps: R, sigma: &[R; 6], rho: R) -> [
 /// particles end below 0.5 ρ0 (0.25 ρ0 the least), runout 0.523 m and top 0.102 m. The bound
 /// keeps the band a blow-up detector for soil without changing the flow.
 pub fn soil_stress<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         soil_stress_in::<R, 2>(p, s)
     } else {
         soil_stress_in::<R, 3>(p, s)
@@ -336,7 +336,7 @@ fn soil_stress_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
 /// walls carried the soil's shear and a vertical-shear mode of a confined column grew slowly
 /// until its top corners tore (found by a helper's experiments; docs/VERIFICATION.md).
 pub fn soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         soil_walls_in::<R, 2>(p, s)
     } else {
         soil_walls_in::<R, 3>(p, s)
@@ -466,7 +466,7 @@ fn soil_walls_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
 /// with their ghost velocity), walls of mass ρ_w V0 and stress as set by [`soil_walls`] (no
 /// artificial stress), and ζ the material's settling damping (0 by default).
 pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.dim == 2 {
+    if p.pair_components == 2 {
         soil_forces_in::<R, 2>(p, s)
     } else {
         soil_forces_in::<R, 3>(p, s)
