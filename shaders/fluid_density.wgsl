@@ -1,11 +1,14 @@
 // The fluid density loop with the half-step velocities: ρ_new = ρ + dt·(continuity + δ-SPH
 // diffusion of what is not linear (Antuono) or not hydrostatic (Fourtakas)). See cpu::fluid::fluid_density (its twin) for the
-// equations and why this is a loop of its own.
+// equations and why this is a loop of its own. A wall particle's thread gathers the wall's
+// pressure instead (wall_pressure).
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
 //#include neighbours.wgsl
+//#include wall_neighbours.wgsl
 //#include moments.wgsl
+//#include eos.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
@@ -20,6 +23,10 @@
 // Kahan compensation of ρ̄ (coupled scenes; a stub otherwise), updated in place: this stage and
 // the kick that commits rho_new run in the same steps.
 @group(0) @binding(8) var<storage, read_write> rho_lo: array<f32>;
+// Walls: (p_w, ghost velocity), each wall's thread writes its own; fluid: (p, the density's rate
+// over the last step), which the walls' threads read (fluid_pressure writes it).
+@group(0) @binding(9) var<storage, read_write> pres: array<vec4<f32>>;
+@group(0) @binding(10) var<storage, read> cell_mobile: array<u32>;
 
 fn porosity_of(k: u32) -> f32 {
     if COUPLED { return density_gradient[k].w; }
@@ -72,6 +79,50 @@ fn summation_density(i: u32, mat_i: u32) -> f32 {
     return sum + vel[i].w * wall;
 }
 
+// A wall's pressure extrapolated from the fluid around it with the body-force term, and the
+// mirrored velocity for no-slip walls (Adami, Hu & Adams 2012), from each fluid neighbour's
+// density extrapolated over the step from the rate of the last (vel.w + dt·pres.y: this loop
+// makes the new densities beside it; why, in the twin). Twin: cpu::fluid::wall_pressure_in.
+fn wall_pressure(i: u32) -> vec4<f32> {
+    let xi = pos[i].xyz;
+    let s2 = params.support * params.support;
+    var sw = 0.0;
+    var spw = 0.0;
+    var srw = vec3<f32>(0.0);
+    var svw = vec3<f32>(0.0);
+    let c = vec3<u32>(cell_coords(xi).xyz);
+    let axes = cell_axes(xi);
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    for (var oz = -rz; oz <= rz; oz++) {
+        for (var oy = -ry; oy <= ry; oy++) {
+            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
+            for (var part = 0u; part < 2u; part++) {
+                let range = mobile_row_range(axes, c, oy, oz, part);
+                for (var j = range.x; j < range.y; j++) {
+                    let r = pair_vector(xi, pos[j].xyz);
+                    let r2 = dot(r, r);
+                    if r2 >= s2 { continue; }
+                    let ij = info[j];
+                    if !is_fluid(phase_bits(ij)) { continue; }
+                    let mj = material_of(ij);
+                    let w = kernel_w(sqrt(r2));
+                    let vj = vel[j];
+                    let rho_j = (vj.w + clock.dt * pres[j].y) / porosity_of(j);
+                    sw += w;
+                    spw += fluid_pressure_eos(mj, rho_j) * w;
+                    srw += rho_j * r * w;
+                    svw += vj.xyz * w;
+            }
+            }
+        }
+    }
+    if sw > 0.0 {
+        return vec4<f32>((spw + dot(params.gravity.xyz, srw)) / sw, -svw / sw);
+    }
+    return vec4<f32>(0.0);
+}
+
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let i = flat_index(gid, nwg);
@@ -81,6 +132,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if !is_active(inf) { rho_new[i] = rho_i; return; }
     let mat_i = inf.y & MATERIAL_MASK;
     let mi = params.materials[mat_i];
+    if mi.phase == PHASE_WALL { rho_new[i] = rho_i; pres[i] = wall_pressure(i); return; }
     if !is_fluid(mi.phase) { rho_new[i] = rho_i; return; }
     if SUMMATION_DENSITY {
         // Only in coupled scenes (the effect needs a porous soil): the band on ρ̄/φ as below.

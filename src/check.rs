@@ -255,18 +255,33 @@ fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Ve
         }
         // A permutation: exact, by id (the sentinel range may be in another order).
         Pass::ReorderFluid => {
-            let by_id = |s: &Snapshot| {
-                let mut v: Vec<(u32, [f32; 4])> = (0..s.info.len())
-                    .map(|k| (s.info[k][0], s.density_gradient[k]))
-                    .collect();
+            let by_id = |s: &Snapshot, f: &dyn Fn(usize) -> [f32; 4]| {
+                let mut v: Vec<(u32, [f32; 4])> =
+                    (0..s.info.len()).map(|k| (s.info[k][0], f(k))).collect();
                 v.sort_by_key(|e| e.0);
                 v.into_iter().map(|e| e.1).collect::<Vec<_>>()
             };
-            vec![d(
-                "density_gradient",
-                rel4(&by_id(gpu), &by_id(cpu), 0..4),
+            let mut v = vec![d(
+                "pres",
+                rel4(
+                    &by_id(gpu, &|k| gpu.pres[k]),
+                    &by_id(cpu, &|k| cpu.pres[k]),
+                    0..4,
+                ),
                 0.0,
-            )]
+            )];
+            if !gpu.density_gradient.is_empty() {
+                v.push(d(
+                    "density_gradient",
+                    rel4(
+                        &by_id(gpu, &|k| gpu.density_gradient[k]),
+                        &by_id(cpu, &|k| cpu.density_gradient[k]),
+                        0..4,
+                    ),
+                    0.0,
+                ));
+            }
+            v
         }
         Pass::Kick => vec![
             d("vel", rel4(&gpu.vel, &cpu.vel, 0..4), TOL_LOCAL),
@@ -299,6 +314,9 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
             let mut v = vec![
                 d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM),
                 d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL),
+                // The walls' extrapolated pressure and ghost velocity (a neighbour sum); the
+                // other particles' entries are the stage's inputs, untouched by both.
+                d("pres (walls)", rel4(&gpu.pres, &cpu.pres, 0..4), TOL_SUM),
                 // Coupled scenes: the watchdog's density band on the true density.
                 d(
                     "clock.bad_id",

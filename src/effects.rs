@@ -108,7 +108,6 @@ impl Pass {
             self,
             Pass::FluidPorosity
                 | Pass::FluidDensity
-                | Pass::FluidPressure
                 | Pass::FluidForces
                 | Pass::SoilStress
                 | Pass::SoilWalls
@@ -326,11 +325,8 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     if soil {
         p.push(Pass::ReorderSoil);
     }
-    let gradient = e.contains(&Effect::DensityGradient);
     if e.contains(&Effect::WeaklyCompressibleFluid) {
-        if gradient {
-            p.push(Pass::ReorderFluid);
-        }
+        p.push(Pass::ReorderFluid);
         if coupled {
             p.push(Pass::FluidPorosity);
         }

@@ -187,10 +187,12 @@ fn walks(pass: Pass, consts: &Constants, material: usize) -> bool {
     let m = &consts.materials[material];
     let (phase, fixed) = (m.phase, m.flags & MATERIAL_FIXED != 0);
     match pass {
-        Pass::FluidDensity | Pass::FluidForces => is_fluid(phase),
+        // The walls' pressure is gathered by their threads of the density loop.
+        Pass::FluidDensity => is_fluid(phase) || phase == PHASE_WALL,
+        Pass::FluidForces => is_fluid(phase),
         Pass::FluidPorosity => is_fluid(phase) || (phase == PHASE_SOIL && consts.unsaturated),
         Pass::Drag => (is_fluid(phase) || phase == PHASE_SOIL) && !fixed,
-        Pass::FluidPressure | Pass::SoilWalls => phase == PHASE_WALL,
+        Pass::SoilWalls => phase == PHASE_WALL,
         Pass::SoilStress | Pass::SoilForces => phase == PHASE_SOIL,
         _ => false,
     }

@@ -1275,7 +1275,8 @@ pub fn reset_pore_water(
         let p = m.rho0 * g * psi;
         let phi = d.porosity[k] as f64;
         d.vel[k][3] = (phi * m.density_at(p)) as f32;
-        d.pres[k][0] = p as f32;
+        // A density set anew has no rate (`cpu::fluid::fluid_pressure`'s pres.y).
+        d.pres[k] = [p as f32, 0.0, 0.0, 0.0];
         d.rho_lo[k] = 0.0;
         out.set += 1;
         out.slots.push(k);

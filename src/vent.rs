@@ -152,6 +152,8 @@ fn keep_true_density_beside(scene: &Scene, d: &mut FrameData, leaving: &[usize])
         for (&j, &rho) in beside.iter().zip(&next) {
             change = change.max((rho / d.vel[j][3] as f64 - 1.0).abs());
             d.vel[j][3] = rho as f32;
+            // A density set anew has no rate (`cpu::fluid::fluid_pressure`'s pres.y).
+            d.pres[j][1] = 0.0;
         }
         if change < 1e-6 {
             break;

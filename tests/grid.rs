@@ -216,7 +216,7 @@ fn check_mobile_counts(s: &Snapshot) {
 }
 
 /// A wall's walk (`walk_cell_rows` with `mobile_only`, the twin of `mobile_row_range` that
-/// fluid_pressure.wgsl and soil_walls.wgsl use) visits, for every wall, exactly the fluid and
+/// fluid_density.wgsl and soil_walls.wgsl use) visits, for every wall, exactly the fluid and
 /// soil particles within the support that the full walk visits, in the same order, and skips
 /// the cells that hold only walls. The control: the full walk of the same walls reads several
 /// times the slots. The GPU's trimmed loops are checked against the CPU twins' outputs in

@@ -285,6 +285,7 @@ const NOT_COMPARED: &[(&str, &str, &str)] = &[
     ),
     ("kick_drift", "clock", READS_DT),
     ("fluid_density", "clock", READS_DT),
+    ("fluid_pressure", "clock", READS_DT),
     ("soil_stress", "clock", READS_DT),
     ("drag", "clock", READS_DT),
     ("drag_from_sums", "clock", READS_DT),
@@ -392,17 +393,19 @@ fn the_roofline_finds_each_stage_s_neighbour_loop() {
     }
 }
 
-/// A water-only or dry-soil scene's stages bind at most 8 storage buffers each (WebGPU's default
-/// `maxStorageBuffersPerShaderStage`, which every adapter offers without asking); a coupled
-/// scene's at most 12 (the drag's, which keeps its sums for the next step's first drag; GL's
-/// 16 and lavapipe's 32 hold it). Unsplit particle arrays: the split layout asks for more and
-/// says so (`gpu::split_storage_buffers`).
+/// A water-only or dry-soil scene's stages bind at most 10 storage buffers each (the density
+/// loop's: its wall threads write the walls' pressure and trim their rows to the cells with
+/// fluid, two more than WebGPU's default `maxStorageBuffersPerShaderStage` of 8, for one walk
+/// of the neighbours less each step); a coupled scene's at most 12 (the drag's, which keeps its
+/// sums for the next step's first drag). GL's 16 and lavapipe's 32 hold both, and the engine
+/// asks for the adapter's own limits. Unsplit particle arrays: the split layout asks for more
+/// and says so (`gpu::split_storage_buffers`).
 #[test]
-fn every_stage_of_an_uncoupled_scene_binds_at_most_eight_storage_buffers() {
+fn every_stage_of_an_uncoupled_scene_binds_at_most_ten_storage_buffers() {
     for (file, most) in [
-        ("dam_break_2d.toml", 8),
-        ("dam_break_3d.toml", 8),
-        ("column_collapse_2d.toml", 8),
+        ("dam_break_2d.toml", 10),
+        ("dam_break_3d.toml", 10),
+        ("column_collapse_2d.toml", 10),
         ("levee_sudden_rise_2d.toml", 12),
         ("levee_dry_air_2d.toml", 12),
     ] {

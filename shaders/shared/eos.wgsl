@@ -15,6 +15,14 @@ fn pressure_eos(m: Material, rho: f32) -> f32 {
     return m.sound_speed * m.sound_speed * (rho - m.rho0);
 }
 
+// The equation of state, with no tension where the density is summed. Twin:
+// cpu::fluid::fluid_pressure_eos (why, there).
+fn fluid_pressure_eos(m: Material, rho: f32) -> f32 {
+    let p = pressure_eos(m, rho);
+    if SUMMATION_DENSITY { return max(p, 0.0); }
+    return p;
+}
+
 fn density_eos(m: Material, p: f32) -> f32 {
     if m.eos == EOS_TAIT {
         let base = max(1.0 + p / m.tait_b, 1e-6);

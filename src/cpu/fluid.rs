@@ -108,22 +108,15 @@ pub fn true_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R
     }
 }
 
-/// Fluid particles: p from their equation of state. Wall particles: pressure extrapolated from
-/// the fluid around them with the body-force term, p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the
-/// mirrored ("ghost") velocity −Σ v_f W/Σ W for no-slip walls (Adami, Hu & Adams 2012, eqs. 22, 27).
-/// A wall also stores its density ρ_w = ρ(p_w) (its own material's equation of state) in
-/// `vel.w`, so the fluid loops read it like a fluid particle's.
+/// After the density loop: fluid particles take p from their equation of state of ρ_new, and
+/// keep the rate of their density over the step, (ρ_new − ρ)/dt [kg/(m³ s)], in `pres.y` for
+/// the next step's walls ([`wall_pressure_in`]; 0 at dt = 0); wall particles take their density
+/// ρ_w = ρ(p_w) (their own material's equation of state) into `vel.w`, so the fluid loops read it
+/// like a fluid particle's, and on a free-slip wall the fluid's mean velocity along it into
+/// `vel.xyz`, both from the extrapolation that `fluid_density` gathered. A pass over the
+/// particles alone: it walks no neighbours. Twin: shaders/fluid_pressure.wgsl.
 pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.pair_components == 2 {
-        fluid_pressure_in::<R, 2>(p, s)
-    } else {
-        fluid_pressure_in::<R, 3>(p, s)
-    }
-}
-
-/// [`fluid_pressure`] over the first `D` components of its pair vectors: in 2-D the third is zero
-/// throughout and its terms add exact zeros.
-fn fluid_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
+    let dt = s.clock.dt;
     let out: Vec<V4<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
@@ -138,45 +131,21 @@ fn fluid_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             if mi.phase == PHASE_SOIL {
                 return [z; 4];
             }
-            if mi.phase != PHASE_WALL {
-                // Pore water: the equation of state of the true density ρ̄/φ.
-                return [
-                    fluid_pressure_eos(p, mi, s.rho_new[i] / porosity(p, s, i)),
-                    z,
-                    z,
-                    z,
-                ];
+            if mi.phase == PHASE_WALL {
+                return s.pres[i];
             }
-            let s2 = p.support * p.support;
-            let (mut sw, mut spw) = (z, z);
-            let mut srw = [z; 3];
-            let mut svw = [z; 3];
-            for_each_neighbour_of(p, s, i, FLUIDS, |j| {
-                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot_in::<R, D>(r, r);
-                if r2 >= s2 {
-                    return;
-                }
-                let ij = s.info[j];
-                if !is_fluid(phase_bits(ij[1])) {
-                    return;
-                }
-                let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
-                let w = p.kernel.w(r2.sqrt());
-                let rho_j = true_density(p, s, j, s.rho_new[j]);
-                sw = sw + w;
-                spw = spw + fluid_pressure_eos(p, mj, rho_j) * w;
-                for a in 0..D {
-                    srw[a] = srw[a] + rho_j * r[a] * w;
-                    svw[a] = svw[a] + s.vel[j][a] * w;
-                }
-            });
-            if sw > z {
-                let pw = (spw + dot_in::<R, D>(p.gravity, srw)) / sw;
-                [pw, -svw[0] / sw, -svw[1] / sw, -svw[2] / sw]
+            // Pore water: the equation of state of the true density ρ̄/φ.
+            let rate = if dt > z {
+                (s.rho_new[i] - s.vel[i][3]) / dt
             } else {
-                [z; 4]
-            }
+                z
+            };
+            [
+                fluid_pressure_eos(p, mi, s.rho_new[i] / porosity(p, s, i)),
+                rate,
+                z,
+                z,
+            ]
         })
         .collect();
     for i in 0..s.pos.len() {
@@ -193,6 +162,52 @@ fn fluid_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
         }
     }
     s.pres = out;
+}
+
+/// A wall particle's pressure extrapolated from the fluid around it with the body-force term,
+/// p_w = (Σ p_f W + g·Σ ρ_f r_wf W)/Σ W, and the mirrored ("ghost") velocity −Σ v_f W/Σ W for
+/// no-slip walls (Adami, Hu & Adams 2012, eqs. 22, 27), as (p_w, ghost velocity); zero with no
+/// fluid in its support. Gathered by the wall's thread of `fluid_density`, so a step walks the
+/// neighbours once less (a water-only step twice instead of three times). That loop makes the
+/// fluid's new densities beside it, so the wall takes each fluid neighbour's density
+/// extrapolated over the step from the rate of the last one, ρ_f + dt·ρ̇_f (ρ_f its `vel.w`,
+/// ρ̇_f its `pres.y`: `fluid_pressure`), an error of dt² ρ̈. With ρ_f alone the walls' pressure
+/// lagged the fluid's by a step, an error of dt ∂p/∂t: after the sudden rise of
+/// `cases/reservoir_2d.toml` the floor pressure's ringing moved by up to 125 Pa of its ±900 Pa
+/// (half that at half the step); with the rate, by 8 Pa. Positions, velocities and porosities
+/// are the step's own. Twin: wall_pressure in shaders/fluid_density.wgsl.
+fn wall_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usize) -> V4<R> {
+    let z = R::zero();
+    let s2 = p.support * p.support;
+    let (mut sw, mut spw) = (z, z);
+    let mut srw = [z; 3];
+    let mut svw = [z; 3];
+    for_each_neighbour_of(p, s, i, FLUIDS, |j| {
+        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot_in::<R, D>(r, r);
+        if r2 >= s2 {
+            return;
+        }
+        let ij = s.info[j];
+        if !is_fluid(phase_bits(ij[1])) {
+            return;
+        }
+        let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
+        let w = p.kernel.w(r2.sqrt());
+        let rho_j = true_density(p, s, j, s.vel[j][3] + s.clock.dt * s.pres[j][1]);
+        sw = sw + w;
+        spw = spw + fluid_pressure_eos(p, mj, rho_j) * w;
+        for a in 0..D {
+            srw[a] = srw[a] + rho_j * r[a] * w;
+            svw[a] = svw[a] + s.vel[j][a] * w;
+        }
+    });
+    if sw > z {
+        let pw = (spw + dot_in::<R, D>(p.gravity, srw)) / sw;
+        [pw, -svw[0] / sw, -svw[1] / sw, -svw[2] / sw]
+    } else {
+        [z; 4]
+    }
 }
 
 /// Below this determinant of the moment matrix B (1 in a full support, ¼ at a flat free surface
@@ -409,8 +424,9 @@ fn summation_density_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i:
 ///
 /// Updating ρ with the velocities after the first half kick makes the density–velocity pair a
 /// symplectic (leapfrog) update, stable up to the acoustic CFL limit; kicking ρ like v is not.
-/// Walls take the density of their last pressure extrapolation (`fluid_pressure`) and the
-/// velocity of [`continuity_wall_velocity`].
+/// Walls enter with the density of the last step's extrapolation (committed by `fluid_pressure`)
+/// and the velocity of [`continuity_wall_velocity`]; each wall's own thread of this loop gathers
+/// this step's extrapolation ([`wall_pressure_in`]) into `pres`.
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     if p.pair_components == 2 {
         fluid_density_in::<R, 2>(p, s)
@@ -423,128 +439,153 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// throughout and its terms add exact zeros.
 fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
-    let out: Vec<(R, R)> = (0..s.pos.len())
+    // A fluid particle's (ρ_new, its Kahan compensation); a wall's [`wall_pressure_in`] beside.
+    let out: Vec<(R, R, Option<V4<R>>)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
-            let z = R::zero();
             let info = s.info[i];
-            let rho_i = s.vel[i][3];
-            let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
-            if info[1] & INACTIVE != 0 {
-                return (rho_i, lo);
+            if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
+                let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
+                return (s.vel[i][3], lo, Some(wall_pressure_in::<R, D>(p, s, i)));
             }
-            let mat_i = info[1] & MATERIAL_MASK;
-            let mi = &p.materials[mat_i as usize];
-            if !is_fluid(mi.phase) {
-                return (rho_i, lo);
-            }
-            let two = R::lit(2.0);
-            let s2 = p.support * p.support;
-            if p.summation_density {
-                return (summation_density_in::<R, D>(p, s, i), z);
-            }
-            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
-            let c = mi.sound_speed;
-            let phi_i = porosity(p, s, i);
-            let rho_true_i = rho_i / phi_i;
-            let mut drho = z;
-            // Renormalised: the moment matrix B and the velocity-difference sums
-            // G_ac = Σ V_j (v_i − v_j)_a ∇W_c over the same loop; B⁻¹ acts linearly, so
-            // Σ V_j (v_i − v_j)·(B⁻¹∇W) = Σ_a (B⁻¹ G_a)_a after it.
-            let mut bm = [[z; 3]; 3];
-            let mut gm = [[z; 3]; 3];
-            for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
-                if j == i {
-                    return;
-                }
-                // Distance first: most candidates lie outside the support. (Inactive
-                // particles sit in the sentinel cell, which no loop visits.)
-                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot_in::<R, D>(r, r);
-                if r2 >= s2 {
-                    return;
-                }
-                let ij = s.info[j];
-                let mat_j = ij[1] & MATERIAL_MASK;
-                let phase_j = phase_bits(ij[1]);
-                let is_wall = phase_j == PHASE_WALL;
-                if !is_wall && !is_fluid(phase_j) {
-                    return;
-                }
-                let f = p.kernel.grad_factor(r2.sqrt());
-                let gw = [f * r[0], f * r[1], f * r[2]];
-                // Walls carry their density from the last extrapolation in vel.w.
-                let vol_j = s.pos[j][3] / s.vel[j][3];
-                let v_j = if is_wall {
-                    continuity_wall_velocity(p, &s.pos[j], [s.vel[j][0], s.vel[j][1], s.vel[j][2]])
-                } else {
-                    [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
-                };
-                let v_ij = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
-                if p.renormalised_continuity {
-                    for a in 0..D {
-                        for c in 0..D {
-                            bm[a][c] = bm[a][c] - gw[a] * vol_j * r[c];
-                            gm[a][c] = gm[a][c] + vol_j * v_ij[a] * gw[c];
-                        }
-                    }
-                } else {
-                    drho = drho + rho_i * vol_j * dot_in::<R, D>(v_ij, gw);
-                }
-                if p.delta > z && mat_j == mat_i {
-                    // On the true densities: partial densities jump with the porosity at the
-                    // soil's surface, which diffusion must not smooth away.
-                    let d = true_density(p, s, j, s.vel[j][3]) - rho_true_i;
-                    let psi = if p.density_gradient {
-                        let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
-                        // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
-                        let linear = -((gi[0] + gj[0]) * r[0]
-                            + (gi[1] + gj[1]) * r[1]
-                            + (gi[2] + gj[2]) * r[2]);
-                        two * d - linear
-                    } else {
-                        two * (d + mi.rho0 * dot_in::<R, D>(p.gravity, r) / (c * c))
-                    };
-                    drho = drho
-                        + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
-                }
-            });
-            if p.renormalised_continuity {
-                for a in 0..D {
-                    drho = drho + rho_i * solve_moments(p.dim, &bm, gm[a])[a];
-                }
-            }
-            if p.coupled {
-                // Kahan-compensated: in slow seepage the increments fall below half an ulp of
-                // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
-                let y = dt * drho - lo;
-                let t = rho_i + y;
-                (t, (t - rho_i) - y)
-            } else {
-                (rho_i + dt * drho, lo)
-            }
+            let (rho, lo) = fluid_density_of::<R, D>(p, s, i, dt);
+            (rho, lo, None)
         })
         .collect();
     if p.coupled {
         s.rho_lo = out.iter().map(|x| x.1).collect();
     }
+    for (i, x) in out.iter().enumerate() {
+        if let Some(pw) = x.2 {
+            s.pres[i] = pw;
+        }
+    }
     s.rho_new = out.into_iter().map(|x| x.0).collect();
     // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
     // sees only the partial one), where the density is made.
     if p.coupled {
-        for i in 0..s.pos.len() {
-            let info = s.info[i];
-            let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
-            if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
-                let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
-                // A summed density falls by geometry at a free surface (a drop: its own
-                // kernel alone), which is no blow-up: only the band's top applies there.
-                #[allow(clippy::neg_cmp_op_on_partial_ord)]
-                if !(ratio <= p.density_ratio_hi)
-                    || (!p.summation_density && !(ratio >= p.density_ratio_lo))
-                {
-                    s.clock.bad_id = s.clock.bad_id.min(info[0]);
+        density_band(p, s);
+    }
+}
+
+/// One fluid particle's new density in [`fluid_density`]: (ρ_new, its Kahan compensation).
+fn fluid_density_of<R: Real, const D: usize>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+    dt: R,
+) -> (R, R) {
+    let z = R::zero();
+    let info = s.info[i];
+    let rho_i = s.vel[i][3];
+    let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
+    if info[1] & INACTIVE != 0 {
+        return (rho_i, lo);
+    }
+    let mat_i = info[1] & MATERIAL_MASK;
+    let mi = &p.materials[mat_i as usize];
+    if !is_fluid(mi.phase) {
+        return (rho_i, lo);
+    }
+    let two = R::lit(2.0);
+    let s2 = p.support * p.support;
+    if p.summation_density {
+        return (summation_density_in::<R, D>(p, s, i), z);
+    }
+    let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+    let c = mi.sound_speed;
+    let phi_i = porosity(p, s, i);
+    let rho_true_i = rho_i / phi_i;
+    let mut drho = z;
+    // Renormalised: the moment matrix B and the velocity-difference sums
+    // G_ac = Σ V_j (v_i − v_j)_a ∇W_c over the same loop; B⁻¹ acts linearly, so
+    // Σ V_j (v_i − v_j)·(B⁻¹∇W) = Σ_a (B⁻¹ G_a)_a after it.
+    let mut bm = [[z; 3]; 3];
+    let mut gm = [[z; 3]; 3];
+    for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
+        if j == i {
+            return;
+        }
+        // Distance first: most candidates lie outside the support. (Inactive
+        // particles sit in the sentinel cell, which no loop visits.)
+        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot_in::<R, D>(r, r);
+        if r2 >= s2 {
+            return;
+        }
+        let ij = s.info[j];
+        let mat_j = ij[1] & MATERIAL_MASK;
+        let phase_j = phase_bits(ij[1]);
+        let is_wall = phase_j == PHASE_WALL;
+        if !is_wall && !is_fluid(phase_j) {
+            return;
+        }
+        let f = p.kernel.grad_factor(r2.sqrt());
+        let gw = [f * r[0], f * r[1], f * r[2]];
+        // Walls carry their density from the last extrapolation in vel.w.
+        let vol_j = s.pos[j][3] / s.vel[j][3];
+        let v_j = if is_wall {
+            continuity_wall_velocity(p, &s.pos[j], [s.vel[j][0], s.vel[j][1], s.vel[j][2]])
+        } else {
+            [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
+        };
+        let v_ij = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
+        if p.renormalised_continuity {
+            for a in 0..D {
+                for c in 0..D {
+                    bm[a][c] = bm[a][c] - gw[a] * vol_j * r[c];
+                    gm[a][c] = gm[a][c] + vol_j * v_ij[a] * gw[c];
                 }
+            }
+        } else {
+            drho = drho + rho_i * vol_j * dot_in::<R, D>(v_ij, gw);
+        }
+        if p.delta > z && mat_j == mat_i {
+            // On the true densities: partial densities jump with the porosity at the
+            // soil's surface, which diffusion must not smooth away.
+            let d = true_density(p, s, j, s.vel[j][3]) - rho_true_i;
+            let psi = if p.density_gradient {
+                let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
+                // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
+                let linear =
+                    -((gi[0] + gj[0]) * r[0] + (gi[1] + gj[1]) * r[1] + (gi[2] + gj[2]) * r[2]);
+                two * d - linear
+            } else {
+                two * (d + mi.rho0 * dot_in::<R, D>(p.gravity, r) / (c * c))
+            };
+            drho = drho + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
+        }
+    });
+    if p.renormalised_continuity {
+        for a in 0..D {
+            drho = drho + rho_i * solve_moments(p.dim, &bm, gm[a])[a];
+        }
+    }
+    if p.coupled {
+        // Kahan-compensated: in slow seepage the increments fall below half an ulp of
+        // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
+        let y = dt * drho - lo;
+        let t = rho_i + y;
+        (t, (t - rho_i) - y)
+    } else {
+        (rho_i + dt * drho, lo)
+    }
+}
+
+/// The watchdog's density band on the true density ρ̄/φ of coupled scenes' fluid.
+fn density_band<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    for i in 0..s.pos.len() {
+        let info = s.info[i];
+        let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
+        if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
+            let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
+            // A summed density falls by geometry at a free surface (a drop: its own
+            // kernel alone), which is no blow-up: only the band's top applies there.
+            #[allow(clippy::neg_cmp_op_on_partial_ord)]
+            if !(ratio <= p.density_ratio_hi)
+                || (!p.summation_density && !(ratio >= p.density_ratio_lo))
+            {
+                s.clock.bad_id = s.clock.bad_id.min(info[0]);
             }
         }
     }

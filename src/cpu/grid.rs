@@ -144,14 +144,19 @@ pub fn reorder<R: Real>(p: &Params<R>, s: &mut State<R>) {
     s.neighbours = list;
 }
 
-/// Gather the density gradient of the last force loop into the new cell order, like
-/// [`reorder`] (scenes where `fluid::gradient_in_forces`).
-pub fn reorder_fluid<R: Real>(_p: &Params<R>, s: &mut State<R>) {
+/// Gather what the fluid carries from one step to the next besides [`reorder`]'s fields into
+/// the new cell order: `pres` (the density's rate in y, which the walls of the next density
+/// loop read: `fluid::fluid_pressure`) and, where `fluid::gradient_in_forces`, the density
+/// gradient of the last force loop.
+pub fn reorder_fluid<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
-    s.density_gradient = perm
-        .par_iter()
-        .map(|&j| s.density_gradient[j as usize])
-        .collect();
+    if p.density_gradient {
+        s.density_gradient = perm
+            .par_iter()
+            .map(|&j| s.density_gradient[j as usize])
+            .collect();
+    }
+    s.pres = perm.par_iter().map(|&j| s.pres[j as usize]).collect();
 }
 
 /// Each particle's candidate neighbours (itself included), in the order of the cell walk: every

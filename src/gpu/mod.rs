@@ -636,8 +636,9 @@ impl GpuEngine {
             .max_storage_buffers_per_shader_stage;
         if storage_buffers > limit {
             bail!(
-                "stage {} binds {storage_buffers} storage buffers with its particle arrays split, above this adapter's {limit} per stage",
-                pass.name()
+                "stage {} binds {storage_buffers} storage buffers{}, above this adapter's {limit} per stage (maxStorageBuffersPerShaderStage); the GL backend offers 16 and Vulkan adapters more",
+                pass.name(),
+                if self.split_at.is_some() { " with its particle arrays split" } else { "" }
             );
         }
         let name = pass.name();
