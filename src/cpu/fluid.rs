@@ -117,51 +117,46 @@ pub fn true_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R
 /// particles alone: it walks no neighbours. Twin: shaders/fluid_pressure.wgsl.
 pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
-    let out: Vec<V4<R>> = (0..s.pos.len())
-        .into_par_iter()
-        .map(|i| {
-            let z = R::zero();
-            let info = s.info[i];
+    let z = R::zero();
+    let free_slip = moves_in_continuity(p);
+    let (info, rho_new, porosity) = (&s.info, &s.rho_new, &s.porosity);
+    s.pres
+        .par_iter_mut()
+        .zip(s.vel.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (pres, vel))| {
+            let info = info[i];
             if info[1] & INACTIVE != 0 {
-                return [z; 4];
+                *pres = [z; 4];
+                return;
             }
             let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
+            if mi.phase == PHASE_WALL {
+                vel[3] = density_eos(mi, pres[0]);
+                if free_slip {
+                    // The fluid's velocity along a free-slip wall, for the next continuity sum
+                    // (`continuity_wall_velocity`); walls never move, so vel.xyz is free.
+                    for a in 0..3 {
+                        vel[a] = -pres[1 + a];
+                    }
+                }
+                return;
+            }
             // Soil keeps its artificial stress here (soil_stress), none while the skeleton is
             // held.
             if mi.phase == PHASE_SOIL {
-                return [z; 4];
-            }
-            if mi.phase == PHASE_WALL {
-                return s.pres[i];
+                *pres = [z; 4];
+                return;
             }
             // Pore water: the equation of state of the true density ρ̄/φ.
             let rate = if dt > z {
-                (s.rho_new[i] - s.vel[i][3]) / dt
+                (rho_new[i] - vel[3]) / dt
             } else {
                 z
             };
-            [
-                fluid_pressure_eos(p, mi, s.rho_new[i] / porosity(p, s, i)),
-                rate,
-                z,
-                z,
-            ]
-        })
-        .collect();
-    for i in 0..s.pos.len() {
-        let info = s.info[i];
-        if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
-            s.vel[i][3] = density_eos(&p.materials[(info[1] & MATERIAL_MASK) as usize], out[i][0]);
-            if moves_in_continuity(p) {
-                // The fluid's velocity along a free-slip wall, for the next continuity sum
-                // (`continuity_wall_velocity`); walls never move, so vel.xyz is free.
-                for a in 0..3 {
-                    s.vel[i][a] = -out[i][1 + a];
-                }
-            }
-        }
-    }
-    s.pres = out;
+            let phi = if p.coupled { porosity[i] } else { R::one() };
+            *pres = [fluid_pressure_eos(p, mi, rho_new[i] / phi), rate, z, z];
+        });
 }
 
 /// A wall particle's pressure extrapolated from the fluid around it with the body-force term,
