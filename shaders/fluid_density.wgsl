@@ -1,7 +1,9 @@
 // The fluid density loop with the half-step velocities: ρ_new = ρ + dt·(continuity + δ-SPH
 // diffusion of what is not linear (Antuono) or not hydrostatic (Fourtakas)). See cpu::fluid::fluid_density (its twin) for the
 // equations and why this is a loop of its own. A wall particle's thread gathers the wall's
-// pressure instead (wall_pressure).
+// pressure instead (wall_pressure). In coupled scenes the same walk sums the porosity and
+// saturation each particle sees (porosity.wgsl), while it reads its neighbours' porosity from
+// the step before, extrapolated over the step (porosity_before).
 //#include params.wgsl
 //#include kernel.wgsl
 //#include grid.wgsl
@@ -9,6 +11,7 @@
 //#include wall_neighbours.wgsl
 //#include moments.wgsl
 //#include eos.wgsl
+//#include porosity.wgsl
 
 @group(0) @binding(1) var<storage, read_write> clock: Clock;
 @group(0) @binding(2) var<storage, read> pos: array<vec4<f32>>;
@@ -17,20 +20,31 @@
 @group(0) @binding(5) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(6) var<storage, read_write> rho_new: array<f32>;
 // (∇ρ̃, φ): the renormalised gradient of the true density the last force loop gathered (Antuono's
-// scheme) and the porosity each particle sees, from this step's fluid_porosity (coupled scenes).
-// A stub when neither is used.
-@group(0) @binding(7) var<storage, read> density_gradient: array<vec4<f32>>;
+// scheme), read, and the porosity each particle sees (coupled scenes), which each particle's
+// thread writes for itself (nothing in this stage reads w). A stub when neither is used.
+@group(0) @binding(7) var<storage, read_write> density_gradient: array<vec4<f32>>;
 // Kahan compensation of ρ̄ (coupled scenes; a stub otherwise), updated in place: this stage and
 // the kick that commits rho_new run in the same steps.
 @group(0) @binding(8) var<storage, read_write> rho_lo: array<f32>;
 // Walls: (p_w, ghost velocity), each wall's thread writes its own; fluid: (p, the density's rate
-// over the last step), which the walls' threads read (fluid_pressure writes it).
+// over the last step, and in coupled scenes the porosity's rate and the porosity), which the
+// threads read of their neighbours (fluid_pressure writes it).
 @group(0) @binding(9) var<storage, read_write> pres: array<vec4<f32>>;
 @group(0) @binding(10) var<storage, read> cell_mobile: array<u32>;
+// Water saturation (written only when UNSATURATED; a stub otherwise).
+@group(0) @binding(11) var<storage, read_write> saturation: array<f32>;
 
-fn porosity_of(k: u32) -> f32 {
-    if COUPLED { return density_gradient[k].w; }
+// The porosity fluid particle k saw at the last step, extrapolated over this one, φ + dt·φ̇
+// (1 outside coupled scenes). Twin: cpu::fluid::porosity_before.
+fn porosity_before(k: u32) -> f32 {
+    if COUPLED { return pres[k].w + clock.dt * pres[k].z; }
     return 1.0;
+}
+
+// Coupled scenes: what a thread hands on of its porosity sums.
+fn write_porosity(i: u32, ps: vec2<f32>) {
+    density_gradient[i].w = ps.x;
+    if UNSATURATED { saturation[i] = ps.y; }
 }
 
 // A wall in the continuity: at rest if no-slip or in a coupled scene; if free-slip, the fluid's
@@ -108,7 +122,7 @@ fn wall_pressure(i: u32) -> vec4<f32> {
                     let mj = material_of(ij);
                     let w = kernel_w(sqrt(r2));
                     let vj = vel[j];
-                    let rho_j = (vj.w + clock.dt * pres[j].y) / porosity_of(j);
+                    let rho_j = (vj.w + clock.dt * pres[j].y) / porosity_before(j);
                     sw += w;
                     spw += fluid_pressure_eos(mj, rho_j) * w;
                     srw += rho_j * r * w;
@@ -132,16 +146,30 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     if !is_active(inf) { rho_new[i] = rho_i; return; }
     let mat_i = inf.y & MATERIAL_MASK;
     let mi = params.materials[mat_i];
-    if mi.phase == PHASE_WALL { rho_new[i] = rho_i; pres[i] = wall_pressure(i); return; }
-    if !is_fluid(mi.phase) { rho_new[i] = rho_i; return; }
+    let phase = phase_bits(inf);
+    if phase == PHASE_WALL {
+        rho_new[i] = rho_i;
+        pres[i] = wall_pressure(i);
+        if COUPLED { write_porosity(i, vec2<f32>(1.0)); }
+        return;
+    }
+    if !is_fluid(phase) {
+        rho_new[i] = rho_i;
+        // Soil: its porosity from its density, its saturation where air is near from a walk of
+        // its own (this loop's walk is the fluid's).
+        if COUPLED { write_porosity(i, porosity_walk(i, 1.0)); }
+        return;
+    }
     if SUMMATION_DENSITY {
         // Only in coupled scenes (the effect needs a porous soil): the band on ρ̄/φ as below.
         let t = summation_density(i, mat_i);
         rho_lo[i] = 0.0;
         rho_new[i] = t;
+        let ps = porosity_walk(i, 1.0);
+        write_porosity(i, ps);
         // Only the band's top: a summed density falls by geometry at a free surface (see the
         // twin).
-        let ratio = (t / porosity_of(i)) / mi.rho0;
+        let ratio = (t / ps.x) / mi.rho0;
         if !(ratio <= params.density_ratio_hi) {
             atomicMin(&clock.bad_id, inf.x);
         }
@@ -151,8 +179,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let v_i = vel[i].xyz;
     let c_s = mi.sound_speed;
-    let phi_i = porosity_of(i);
-    let rho_true_i = rho_i / phi_i;
+    // The diffusion's ρ̃_i needs the φ_i this walk sums: the pairs take the extrapolated φ*_i,
+    // and after the walk the diffusion, linear in ρ̃_i, is corrected to φ_i (see the twin).
+    let phi_star = porosity_before(i);
+    let rho_true_i = rho_i / phi_star;
+    var diffusion = 0.0;
+    var kernel_sum = 0.0;
+    var sums = no_porosity_sums();
     // Read once: the pair loop below needs only the neighbour's gradient.
     var grad_i = vec3<f32>(0.0);
     if DENSITY_GRADIENT { grad_i = density_gradient[i].xyz; }
@@ -171,12 +204,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             for (var part = 0u; part < 2u; part++) {
                 let range = neighbour_row_range(axes, c, oy, oz, part);
                 for (var j = range.x; j < range.y; j++) {
-                    if j == i { continue; }
                     // Distance first: most candidates lie outside the support. (Inactive
                     // particles sit in the sentinel cell, which no loop visits.)
                     let r = pair_vector(xi, pos[j].xyz);
                     let r2 = dot(r, r);
                     if r2 >= s2 { continue; }
+                    if COUPLED { add_porosity_term(&sums, i, j, r2); }
+                    if j == i { continue; }
                     let ij = info[j];
                     let mat_j = ij.y & MATERIAL_MASK;
                     let phase_j = phase_bits(ij);
@@ -201,7 +235,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     }
                     if params.density_diffusion > 0.0 && mat_j == mat_i {
                         // On true densities (see the twin).
-                        let d = vj.w / porosity_of(j) - rho_true_i;
+                        let d = vj.w / porosity_before(j) - rho_true_i;
                         var psi: f32;
                         if DENSITY_GRADIENT {
                             // Antuono: ψ = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
@@ -212,7 +246,13 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                             // Fourtakas: ψ = 2 (ρ̃_j − ρ̃_i − Δρ^H), Δρ^H = −ρ0 g·r/c².
                             psi = 2.0 * (d + mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s));
                         }
-                        drho += phi_i * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
+                        let k = (-f * r2) / (r2 + params.eta2) * vol_j;
+                        let term = phi_star * (params.density_diffusion * params.h * c_s * psi * k);
+                        drho += term;
+                        if COUPLED {
+                            diffusion += term;
+                            kernel_sum += k;
+                        }
                     }
             }
             }
@@ -224,6 +264,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         }
     }
     if COUPLED {
+        let ps = porosity_and_saturation(sums, i, 1.0);
+        let phi_i = ps.x;
+        write_porosity(i, ps);
+        // The diffusion at φ_i: (1 + e) Σ φ*_i δhc ψ*_ij K + 2 ρ̄_i e δhc Σ K, e = φ_i/φ*_i − 1.
+        if params.density_diffusion > 0.0 {
+            let e = phi_i / phi_star - 1.0;
+            drho += e * (diffusion + 2.0 * rho_i * params.density_diffusion * params.h * c_s * kernel_sum);
+        }
         let lo = rho_lo[i];
         let y = clock.dt * drho - lo;
         // × unit (= 1): stops the compiler from reducing (t − ρ) − y to 0.

@@ -335,6 +335,20 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                     .fold(0f32, |m, (a, b)| m.max((a - b).abs()));
                 v.push(d("rho_lo (Kahan)", (diff / scale) as f64, TOL_SUM));
             }
+            // Coupled scenes: the porosity the same walk sums (a ratio of neighbour sums), in
+            // the gradient's w, and the saturation (all ones without air).
+            if !gpu.density_gradient.is_empty() {
+                v.push(d(
+                    "density_gradient.w (porosity)",
+                    rel4(&gpu.density_gradient, &cpu.density_gradient, 3..4),
+                    TOL_SUM,
+                ));
+            }
+            v.push(d(
+                "saturation",
+                rel1(&gpu.saturation, &cpu.saturation),
+                TOL_SUM,
+            ));
             v
         }
         Pass::FluidPressure => vec![
@@ -344,6 +358,8 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                 rel4(&gpu.vel, &cpu.vel, 3..4),
                 TOL_SUM,
             ),
+            // The porosity handed on (a copy: exact).
+            d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_LOCAL),
         ],
         // Where the loop gathers the next step's density gradient (a sum through an inverse,
         // as the gradient stage's), that too; elsewhere the field is untouched, or absent.
@@ -358,21 +374,12 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
             }
             v
         }
-        Pass::FluidPorosity => vec![
-            d("porosity", rel1(&gpu.porosity, &cpu.porosity), TOL_SUM),
-            // A ratio of two neighbour sums (all ones without air).
-            d(
-                "saturation",
-                rel1(&gpu.saturation, &cpu.saturation),
-                TOL_SUM,
-            ),
-            // The porosity's copy for the density and force loops.
-            d(
-                "density_gradient.w (porosity)",
-                rel4(&gpu.density_gradient, &cpu.density_gradient, 3..4),
-                TOL_SUM,
-            ),
-        ],
+        // The fluid's porosity for the next density loop, and its rate (set to 0).
+        Pass::FluidPorosity => vec![d(
+            "pres.zw (porosity, its rate)",
+            rel4(&gpu.pres, &cpu.pres, 2..4),
+            TOL_SUM,
+        )],
         // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
         // acceleration) with the exponential factor: a neighbour-sum tolerance. So do the sums
         // it keeps; the normal into the soil as (1 − share) n̂, which is continuous where the
@@ -540,8 +547,8 @@ pub fn warm_up(e: &mut dyn Engine, scene: &Scene, steps: usize) -> anyhow::Resul
     e.prime()?;
     e.set_frame_target(1e9)?;
     let passes = step_passes(scene);
-    for _ in 0..steps {
-        for &p in &passes {
+    for step in 0..steps {
+        for p in passes.iter().filter_map(|p| p.in_step(step == 0)) {
             e.run_stage(p)?;
         }
     }
@@ -549,7 +556,9 @@ pub fn warm_up(e: &mut dyn Engine, scene: &Scene, steps: usize) -> anyhow::Resul
 }
 
 /// Every stage of the step from one state: both engines start each stage from the CPU's
-/// state, so a disagreement points at one stage.
+/// state, so a disagreement points at one stage. A pass that only a frame's first step runs
+/// (`Pass::frame_start_only`) is compared from that state, and the next starts from the same
+/// state, as a later step of the frame would.
 pub fn check_stages(
     scene: &Scene,
     gpu: &mut dyn Engine,
@@ -569,7 +578,8 @@ pub fn check_stages(
         out.extend(compare_stage(pass, &state, &g, &c));
         // A comparison of two no-ops proves nothing: stages that always change the state must.
         // (The grid stages may legitimately rebuild what the last step left when no particle
-        // changed cells, and walls beside a soil at rest take the same stress again.)
+        // changed cells, walls beside a soil at rest take the same stress again, and pore
+        // water at rest sees the porosity the last step handed on, with a rate of 0.)
         let must_change = !matches!(
             pass,
             Pass::GridClear
@@ -579,6 +589,7 @@ pub fn check_stages(
                 | Pass::ReorderSoil
                 | Pass::ReorderFluid
                 | Pass::SoilWalls
+                | Pass::FluidPorosity
         );
         if must_change && c == state {
             out.push(FieldDiff {
@@ -588,7 +599,9 @@ pub fn check_stages(
                 tol: 0.0,
             });
         }
-        state = c;
+        if !pass.frame_start_only() {
+            state = c;
+        }
     }
     Ok(out)
 }

@@ -23,13 +23,16 @@ pub enum Pass {
     GridScatter,
     GridSortCells,
     Reorder,
-    /// Porosity seen by each fluid particle, φ = 1 − Σ_soil (m_j/ρ_g) W (coupled scenes), and
-    /// where air shares the soil the water saturation S_w of fluid and soil particles.
+    /// A frame's first step only (coupled scenes): the porosity each fluid particle sees at the
+    /// step's positions, which the density loop reads for its neighbours in place of the last
+    /// step's extrapolated (`cpu::coupling::fluid_porosity`).
     FluidPorosity,
     /// Fluid density loop: ρ_{n+1} = ρ_n + dt·dρ/dt with the half-step velocities (continuity
-    /// and density diffusion). A loop of its own because the pressure force needs its result.
+    /// and density diffusion); the walls' pressure extrapolated from the fluid (Adami et al.
+    /// 2012) in their threads; in coupled scenes also the porosity φ and the water saturation
+    /// S_w each particle sees. A loop of its own because the pressure force needs its result.
     FluidDensity,
-    /// Fluid equation of state; wall pressure extrapolated from the fluid (Adami et al. 2012).
+    /// Fluid equation of state; the walls' density from their pressure; the porosity handed on.
     FluidPressure,
     /// The fused fluid force loop: pressure force, artificial viscosity, gravity, and on
     /// Antuono's δ-SPH the next step's density gradient (`cpu::fluid::gradient_in_forces`).
@@ -99,6 +102,25 @@ impl Pass {
             Pass::Drag
         } else {
             self
+        }
+    }
+
+    /// Whether only a frame's first step runs the pass: it makes anew what the other steps
+    /// carry from the step before (the porosity, extrapolated over the step), where the host
+    /// may have written, moved or removed particles since (see [`Pass::at_frame_start`]).
+    pub fn frame_start_only(self) -> bool {
+        self == Pass::FluidPorosity
+    }
+
+    /// The pass a step runs in place of this one of the scene's list, if any: a frame's first
+    /// step ([`Pass::at_frame_start`]) or another ([`Pass::frame_start_only`]).
+    pub fn in_step(self, frame_start: bool) -> Option<Pass> {
+        if frame_start {
+            Some(self.at_frame_start())
+        } else if self.frame_start_only() {
+            None
+        } else {
+            Some(self)
         }
     }
 
@@ -327,6 +349,8 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     }
     if e.contains(&Effect::WeaklyCompressibleFluid) {
         p.push(Pass::ReorderFluid);
+        // The density loop sums the porosity too, but reads its neighbours' from the step
+        // before, extrapolated over the step; a frame's first step makes them anew.
         if coupled {
             p.push(Pass::FluidPorosity);
         }
@@ -358,7 +382,7 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
 /// Whether the state holds a density gradient (`density_gradient`, (∇ρ̃, φ)): on Antuono's
 /// δ-SPH the gradient the force loop of the step before gathered
 /// (`cpu::fluid::gradient_in_forces`), which the checkpoint then keeps; in coupled scenes the
-/// porosity (w) that `fluid_porosity` packs there for the density and force loops (a binding
+/// porosity (w) that the density loop writes there for itself and the force loop (a binding
 /// fewer for them on the GPU).
 pub fn holds_density_gradient(coupled: bool, density_gradient: bool) -> bool {
     coupled || density_gradient

@@ -641,8 +641,14 @@ fn info(case: &Path) -> Result<()> {
     println!("passes      frame_begin | {}", passes.join(" → "));
     let swapped: Vec<String> = sanso::effects::step_passes(&scene)
         .iter()
-        .filter(|p| p.at_frame_start() != **p)
-        .map(|p| format!("{} in place of {}", p.at_frame_start().name(), p.name()))
+        .filter_map(|p| {
+            if p.frame_start_only() {
+                Some(format!("{} (on it alone)", p.name()))
+            } else {
+                (p.at_frame_start() != *p)
+                    .then(|| format!("{} in place of {}", p.at_frame_start().name(), p.name()))
+            }
+        })
         .collect();
     if !swapped.is_empty() {
         println!("            a frame's first step: {}", swapped.join(", "));

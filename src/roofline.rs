@@ -187,10 +187,12 @@ fn walks(pass: Pass, consts: &Constants, material: usize) -> bool {
     let m = &consts.materials[material];
     let (phase, fixed) = (m.phase, m.flags & MATERIAL_FIXED != 0);
     match pass {
-        // The walls' pressure is gathered by their threads of the density loop.
-        Pass::FluidDensity => is_fluid(phase) || phase == PHASE_WALL,
-        Pass::FluidForces => is_fluid(phase),
-        Pass::FluidPorosity => is_fluid(phase) || (phase == PHASE_SOIL && consts.unsaturated),
+        // The walls' pressure is gathered by their threads of the density loop, and where air
+        // shares the soil the soil's saturation by its own.
+        Pass::FluidDensity => {
+            is_fluid(phase) || phase == PHASE_WALL || (phase == PHASE_SOIL && consts.unsaturated)
+        }
+        Pass::FluidForces | Pass::FluidPorosity => is_fluid(phase),
         Pass::Drag => (is_fluid(phase) || phase == PHASE_SOIL) && !fixed,
         Pass::SoilWalls => phase == PHASE_WALL,
         Pass::SoilStress | Pass::SoilForces => phase == PHASE_SOIL,
@@ -228,7 +230,8 @@ impl PassCost {
     }
 }
 
-/// The roofline of `scene`'s step at its initial state, pass by pass in step order.
+/// The roofline of `scene`'s step at its initial state, pass by pass in step order: a step
+/// after a frame's first (`Pass::in_step`).
 pub fn roofline(scene: &Scene) -> Result<Vec<PassCost>> {
     let consts = Constants::from_scene(scene);
     let n = scene.n().max(1) as f64;
@@ -237,7 +240,10 @@ pub fn roofline(scene: &Scene) -> Result<Vec<PassCost>> {
     let (p, s) = (&cpu.params, &cpu.state);
     let s2 = p.support * p.support;
     let mut out = vec![];
-    for pass in step_passes(scene) {
+    for pass in step_passes(scene)
+        .into_iter()
+        .filter_map(|p| p.in_step(false))
+    {
         let decl = stage_decl(pass);
         let bytes: u64 = decl
             .bindings

@@ -393,19 +393,20 @@ fn the_roofline_finds_each_stage_s_neighbour_loop() {
     }
 }
 
-/// A water-only or dry-soil scene's stages bind at most 10 storage buffers each (the density
+/// A water-only or dry-soil scene's stages bind at most 11 storage buffers each (the density
 /// loop's: its wall threads write the walls' pressure and trim their rows to the cells with
-/// fluid, two more than WebGPU's default `maxStorageBuffersPerShaderStage` of 8, for one walk
-/// of the neighbours less each step); a coupled scene's at most 12 (the drag's, which keeps its
-/// sums for the next step's first drag). GL's 16 and lavapipe's 32 hold both, and the engine
-/// asks for the adapter's own limits. Unsplit particle arrays: the split layout asks for more
-/// and says so (`gpu::split_storage_buffers`).
+/// fluid, and in coupled scenes its threads write the porosity and saturation they sum, three
+/// more than WebGPU's default `maxStorageBuffersPerShaderStage` of 8, for two walks of the
+/// neighbours less each coupled step, one less each water-only step); a coupled scene's at
+/// most 12 (the drag's, which keeps its sums for the next step's first drag). GL's 16 and
+/// lavapipe's 32 hold both, and the engine asks for the adapter's own limits. Unsplit particle
+/// arrays: the split layout asks for more and says so (`gpu::split_storage_buffers`).
 #[test]
-fn every_stage_of_an_uncoupled_scene_binds_at_most_ten_storage_buffers() {
+fn every_stage_of_an_uncoupled_scene_binds_at_most_eleven_storage_buffers() {
     for (file, most) in [
-        ("dam_break_2d.toml", 10),
-        ("dam_break_3d.toml", 10),
-        ("column_collapse_2d.toml", 10),
+        ("dam_break_2d.toml", 11),
+        ("dam_break_3d.toml", 11),
+        ("column_collapse_2d.toml", 11),
         ("levee_sudden_rise_2d.toml", 12),
         ("levee_dry_air_2d.toml", 12),
     ] {

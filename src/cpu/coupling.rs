@@ -6,9 +6,7 @@
 //! their true density is ρ̄/φ with φ the porosity around them, and their pressure follows from the
 //! true density. Soil particles carry ρ̄_s = (1 − n) ρ_g.
 
-use super::grid::{
-    dot3, dot_in, for_each_neighbour, for_each_neighbour_of, pair_vector_in, phases,
-};
+use super::grid::{dot3, dot_in, for_each_neighbour_of, pair_vector_in, phases};
 use super::{Params, Real, State, V4};
 use crate::cpu::fluid::{is_fluid, WALLS_AND_FLUIDS};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_FIXED, MATERIAL_MASK};
@@ -44,6 +42,14 @@ pub fn soil_porosity<R: Real>(grain_density: R, rho: R) -> R {
 /// around i. A fluid particle's sums leave itself out: its own kernel weight biased it (water
 /// in sand at S_w = 0.521 saw 0.574, air 0.463); one with no fluid around keeps its own phase.
 /// The drag reads it (relative permeability, at the pair's `upwind_saturation`).
+///
+/// The density loop (`fluid::fluid_density`) gathers these sums beside its own and writes φ
+/// and S_w for the rest of the step, but the neighbours' φ it reads itself (in the density
+/// diffusion and the walls' pressure) must exist before it: those are the last step's,
+/// extrapolated over the step, φ + dt·φ̇ (`pres.w` and `pres.z` of a fluid particle, kept by
+/// `fluid::fluid_pressure`). This pass, which only a frame's first step runs
+/// (`Pass::frame_start_only`), makes them anew at the step's positions, φ with a rate of 0:
+/// the host may have filled, reset or removed particles since the last step.
 pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
     if p.pair_components == 2 {
         fluid_porosity_in::<R, 2>(p, s)
@@ -55,102 +61,61 @@ pub fn fluid_porosity<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// [`fluid_porosity`] over the first `D` components of its pair vectors: in 2-D the third is zero
 /// throughout and its terms add exact zeros.
 fn fluid_porosity_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
-    let out: Vec<(R, R)> = (0..s.pos.len())
+    let out: Vec<Option<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let info = s.info[i];
-            let z = R::zero();
-            if info[1] & INACTIVE != 0 {
-                return (s.porosity[i], s.saturation[i]);
-            }
-            let phase = phase_bits(info[1]);
-            if phase == PHASE_WALL {
-                return (R::one(), R::one());
-            }
-            let is_soil = phase == PHASE_SOIL;
-            let soil_n = if is_soil {
-                let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
-                soil_porosity(m.grain_density, s.vel[i][3])
-            } else {
-                z
-            };
-            if is_soil && !p.unsaturated {
-                return (soil_n, s.saturation[i]);
-            }
-            let s2 = p.support * p.support;
-            let mut sums = PorositySums::default();
-            let add = |sums: &mut PorositySums<R>, j: usize| {
-                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot_in::<R, D>(r, r);
-                if r2 < s2 {
-                    sums.add(p, s, i, j, r2.sqrt());
-                }
-            };
-            if is_soil || p.unsaturated {
-                for_each_neighbour(p, s, i, |j| add(&mut sums, j));
-            } else {
-                // The soil first, apart: a fluid particle with none within its support has
-                // φ = 1 whatever the rest (`porosity_from_sums`), and in a saturated scene needs
-                // no other sum, which spares the free water (a river, a pond) its kernel sums.
-                // Each sum takes only its own phase's terms, in the list's order, so the two
-                // walks sum to the bit what one would (the GPU twin walks once).
-                for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| add(&mut sums, j));
-                if sums.soil <= z {
-                    return (R::one(), R::one());
-                }
-                for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
-            }
-            let PorositySums {
-                solid,
-                soil,
-                fluid,
-                water,
-                own,
-                wall,
-            } = sums;
-            let sat = if !p.unsaturated {
-                R::one()
-            } else if is_soil {
-                if fluid > z {
-                    water / fluid
-                } else {
-                    z
-                }
-            } else {
-                // A fluid particle: the saturation of the fluid around it, itself left out.
-                let is_water = phase == PHASE_WATER;
-                let (f, w) = (fluid - own, if is_water { water - own } else { water });
-                if f > z {
-                    w / f
-                } else if is_water {
-                    R::one()
-                } else {
-                    z
-                }
-            };
-            if is_soil {
-                (soil_n, sat)
-            } else {
-                (porosity_from_sums(solid, soil, fluid, wall), sat)
-            }
+            let active_fluid = info[1] & INACTIVE == 0 && is_fluid(phase_bits(info[1]));
+            active_fluid.then(|| porosity_walk_in::<R, D>(p, s, i).0)
         })
         .collect();
-    s.porosity = out.iter().map(|x| x.0).collect();
-    s.saturation = out.into_iter().map(|x| x.1).collect();
-    // The GPU's density and force loops read the porosity from the gradient's w (a binding
-    // fewer); the twin keeps it there too, so that a state handed over between the engines
-    // carries it.
-    for (i, g) in s.density_gradient.iter_mut().enumerate() {
-        if s.info[i][1] & INACTIVE == 0 {
-            g[3] = s.porosity[i];
+    for (pres, phi) in s.pres.iter_mut().zip(out) {
+        if let Some(phi) = phi {
+            pres[2] = R::zero();
+            pres[3] = phi;
         }
     }
 }
 
+/// The porosity and water saturation (φ, S_w) of active particle `i` ([`fluid_porosity`]) by a
+/// walk of its own: for [`fluid_porosity`], and where the density loop does not walk the
+/// particle's neighbours itself (a soil particle beside air, equal-mass water).
+pub(crate) fn porosity_walk_in<R: Real, const D: usize>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+) -> (R, R) {
+    let phase = phase_bits(s.info[i][1]);
+    if phase == PHASE_WALL {
+        return (R::one(), R::one());
+    }
+    let s2 = p.support * p.support;
+    let mut sums = PorositySums::default();
+    let add = |sums: &mut PorositySums<R>, j: usize| {
+        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+        let r2 = dot_in::<R, D>(r, r);
+        if r2 < s2 {
+            sums.add(p, s, i, j, r2);
+        }
+    };
+    if phase == PHASE_SOIL && !p.unsaturated {
+        return sums.porosity_and_saturation(p, s, i);
+    }
+    // The soil first, apart: a fluid particle with none within its support has φ = 1 whatever
+    // the rest (`porosity_from_sums`), and in a saturated scene needs no other sum, which spares
+    // the free water (a river, a pond) its kernel sums. Each sum takes only its own phase's
+    // terms, in the list's order, so the two walks sum to the bit what one would.
+    for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| add(&mut sums, j));
+    if sums.needs_others(p) {
+        for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| add(&mut sums, j));
+    }
+    sums.porosity_and_saturation(p, s, i)
+}
+
 /// The kernel sums around particle i that its porosity and saturation come from
 /// ([`fluid_porosity`]), each of one phase's neighbours.
-#[derive(Default)]
-struct PorositySums<R> {
+#[derive(Default, Clone, Copy)]
+pub(crate) struct PorositySums<R> {
     /// Σ_soil (m_j/ρ_g,j) W and Σ_soil V_j W.
     solid: R,
     soil: R,
@@ -163,20 +128,21 @@ struct PorositySums<R> {
 }
 
 impl<R: Real> PorositySums<R> {
+    /// Neighbour `j` of `i` at squared distance `r2` (within the support; `j == i` too).
     #[inline(always)]
-    fn add(&mut self, p: &Params<R>, s: &State<R>, i: usize, j: usize, r: R) {
+    pub(crate) fn add(&mut self, p: &Params<R>, s: &State<R>, i: usize, j: usize, r2: R) {
         let phase_j = phase_bits(s.info[j][1]);
         if phase_j == PHASE_SOIL {
             let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
             if rg > R::zero() {
-                let w = p.kernel.w(r);
+                let w = p.kernel.w(r2.sqrt());
                 self.solid = self.solid + s.pos[j][3] / rg * w;
                 self.soil = self.soil + s.pos[j][3] / s.vel[j][3] * w;
             }
         } else if phase_j == PHASE_WALL {
-            self.wall = self.wall + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r);
+            self.wall = self.wall + s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
         } else if is_fluid(phase_j) {
-            let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r);
+            let vw = s.pos[j][3] / s.vel[j][3] * p.kernel.w(r2.sqrt());
             self.fluid = self.fluid + vw;
             if phase_j == PHASE_WATER {
                 self.water = self.water + vw;
@@ -184,6 +150,64 @@ impl<R: Real> PorositySums<R> {
             if j == i {
                 self.own = vw;
             }
+        }
+    }
+
+    /// Whether the sums need the walls' and the fluid's terms once the soil's are in: where
+    /// air shares the soil (the saturation), or where soil is near.
+    #[inline(always)]
+    pub(crate) fn needs_others(&self, p: &Params<R>) -> bool {
+        p.unsaturated || self.soil > R::zero()
+    }
+
+    /// (φ, S_w) of active particle `i` from its sums: a soil particle's porosity from its own
+    /// density, its saturation kept outside unsaturated scenes; a fluid particle's from the
+    /// sums, S_w = 1 outside unsaturated scenes.
+    pub(crate) fn porosity_and_saturation(&self, p: &Params<R>, s: &State<R>, i: usize) -> (R, R) {
+        let z = R::zero();
+        let info = s.info[i];
+        let phase = phase_bits(info[1]);
+        if phase == PHASE_WALL {
+            return (R::one(), R::one());
+        }
+        let is_soil = phase == PHASE_SOIL;
+        let PorositySums {
+            solid,
+            soil,
+            fluid,
+            water,
+            own,
+            wall,
+        } = *self;
+        let sat = if !p.unsaturated {
+            if is_soil {
+                s.saturation[i]
+            } else {
+                R::one()
+            }
+        } else if is_soil {
+            if fluid > z {
+                water / fluid
+            } else {
+                z
+            }
+        } else {
+            // A fluid particle: the saturation of the fluid around it, itself left out.
+            let is_water = phase == PHASE_WATER;
+            let (f, w) = (fluid - own, if is_water { water - own } else { water });
+            if f > z {
+                w / f
+            } else if is_water {
+                R::one()
+            } else {
+                z
+            }
+        };
+        if is_soil {
+            let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
+            (soil_porosity(m.grain_density, s.vel[i][3]), sat)
+        } else {
+            (porosity_from_sums(solid, soil, fluid, wall), sat)
         }
     }
 }

@@ -108,9 +108,25 @@ pub fn true_density<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R
     }
 }
 
-/// After the density loop: fluid particles take p from their equation of state of ρ_new, and
+/// The porosity fluid particle `k` saw at the last step, extrapolated over this one,
+/// φ + dt·φ̇ (its `pres.w` and `pres.z`: [`fluid_pressure`]; a frame's first step makes φ anew
+/// with a rate of 0: `coupling::fluid_porosity`), for the density loop, which makes this step's
+/// beside it: an error of dt² φ̈. 1 outside coupled scenes.
+#[inline(always)]
+pub fn porosity_before<R: Real>(p: &Params<R>, s: &State<R>, k: usize) -> R {
+    if p.coupled {
+        s.pres[k][3] + s.clock.dt * s.pres[k][2]
+    } else {
+        R::one()
+    }
+}
+
+/// After the density loop: fluid particles take p from their equation of state of ρ_new/φ, and
 /// keep the rate of their density over the step, (ρ_new − ρ)/dt [kg/(m³ s)], in `pres.y` for
-/// the next step's walls ([`wall_pressure_in`]; 0 at dt = 0); wall particles take their density
+/// the next step's walls ([`wall_pressure_in`]; 0 at dt = 0), and in coupled scenes the
+/// porosity φ the density loop made and its rate over the step in `pres.w` and `pres.z`, for
+/// the next density loop ([`porosity_before`]); every particle's φ goes to `porosity` (the drag
+/// and the frames read it there, the loops from the gradient's w); wall particles take their density
 /// ρ_w = ρ(p_w) (their own material's equation of state) into `vel.w`, so the fluid loops read it
 /// like a fluid particle's, and on a free-slip wall the fluid's mean velocity along it into
 /// `vel.xyz`, both from the extrapolation that `fluid_density` gathered. A pass over the
@@ -119,16 +135,22 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
     let z = R::zero();
     let free_slip = moves_in_continuity(p);
-    let (info, rho_new, porosity) = (&s.info, &s.rho_new, &s.porosity);
+    let (info, rho_new, gradient) = (&s.info, &s.rho_new, &s.density_gradient);
+    let coupled = p.coupled;
     s.pres
         .par_iter_mut()
         .zip(s.vel.par_iter_mut())
+        .zip(s.porosity.par_iter_mut())
         .enumerate()
-        .for_each(|(i, (pres, vel))| {
+        .for_each(|(i, ((pres, vel), porosity))| {
             let info = info[i];
             if info[1] & INACTIVE != 0 {
                 *pres = [z; 4];
                 return;
+            }
+            let phi = if coupled { gradient[i][3] } else { R::one() };
+            if coupled {
+                *porosity = phi;
             }
             let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
             if mi.phase == PHASE_WALL {
@@ -149,13 +171,18 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
                 return;
             }
             // Pore water: the equation of state of the true density ρ̄/φ.
-            let rate = if dt > z {
-                (rho_new[i] - vel[3]) / dt
+            let rate = |new: R, old: R| if dt > z { (new - old) / dt } else { z };
+            let (phi_rate, phi_kept) = if coupled {
+                (rate(phi, pres[3]), phi)
             } else {
-                z
+                (z, z)
             };
-            let phi = if p.coupled { porosity[i] } else { R::one() };
-            *pres = [fluid_pressure_eos(p, mi, rho_new[i] / phi), rate, z, z];
+            *pres = [
+                fluid_pressure_eos(p, mi, rho_new[i] / phi),
+                rate(rho_new[i], vel[3]),
+                phi_rate,
+                phi_kept,
+            ];
         });
 }
 
@@ -166,11 +193,12 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// neighbours once less (a water-only step twice instead of three times). That loop makes the
 /// fluid's new densities beside it, so the wall takes each fluid neighbour's density
 /// extrapolated over the step from the rate of the last one, ρ_f + dt·ρ̇_f (ρ_f its `vel.w`,
-/// ρ̇_f its `pres.y`: `fluid_pressure`), an error of dt² ρ̈. With ρ_f alone the walls' pressure
+/// ρ̇_f its `pres.y`: `fluid_pressure`), an error of dt² ρ̈, over the porosity likewise
+/// extrapolated ([`porosity_before`]). With ρ_f alone the walls' pressure
 /// lagged the fluid's by a step, an error of dt ∂p/∂t: after the sudden rise of
 /// `cases/reservoir_2d.toml` the floor pressure's ringing moved by up to 125 Pa of its ±900 Pa
-/// (half that at half the step); with the rate, by 8 Pa. Positions, velocities and porosities
-/// are the step's own. Twin: wall_pressure in shaders/fluid_density.wgsl.
+/// (half that at half the step); with the rate, by 8 Pa. Positions and velocities are the
+/// step's own. Twin: wall_pressure in shaders/fluid_density.wgsl.
 fn wall_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usize) -> V4<R> {
     let z = R::zero();
     let s2 = p.support * p.support;
@@ -189,7 +217,7 @@ fn wall_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usi
         }
         let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
         let w = p.kernel.w(r2.sqrt());
-        let rho_j = true_density(p, s, j, s.vel[j][3] + s.clock.dt * s.pres[j][1]);
+        let rho_j = (s.vel[j][3] + s.clock.dt * s.pres[j][1]) / porosity_before(p, s, j);
         sw = sw + w;
         spw = spw + fluid_pressure_eos(p, mj, rho_j) * w;
         for a in 0..D {
@@ -434,28 +462,52 @@ pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// throughout and its terms add exact zeros.
 fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     let dt = s.clock.dt;
-    // A fluid particle's (ρ_new, its Kahan compensation); a wall's [`wall_pressure_in`] beside.
-    let out: Vec<(R, R, Option<V4<R>>)> = (0..s.pos.len())
+    let out: Vec<DensityOut<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let info = s.info[i];
-            if info[1] & INACTIVE == 0 && phase_bits(info[1]) == PHASE_WALL {
-                let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
-                return (s.vel[i][3], lo, Some(wall_pressure_in::<R, D>(p, s, i)));
+            let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
+            let kept = DensityOut {
+                rho: s.vel[i][3],
+                lo,
+                wall: None,
+                porosity: None,
+            };
+            if info[1] & INACTIVE != 0 {
+                return kept;
             }
-            let (rho, lo) = fluid_density_of::<R, D>(p, s, i, dt);
-            (rho, lo, None)
+            let phase = phase_bits(info[1]);
+            if phase == PHASE_WALL {
+                return DensityOut {
+                    wall: Some(wall_pressure_in::<R, D>(p, s, i)),
+                    porosity: p.coupled.then_some((R::one(), R::one())),
+                    ..kept
+                };
+            }
+            if !is_fluid(phase) {
+                // Soil: its porosity from its density, its saturation where air is near from
+                // a walk of its own (this loop's walk is the fluid's).
+                let porosity = p
+                    .coupled
+                    .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i));
+                return DensityOut { porosity, ..kept };
+            }
+            fluid_density_of::<R, D>(p, s, i, dt)
         })
         .collect();
     if p.coupled {
-        s.rho_lo = out.iter().map(|x| x.1).collect();
+        s.rho_lo = out.iter().map(|x| x.lo).collect();
     }
     for (i, x) in out.iter().enumerate() {
-        if let Some(pw) = x.2 {
+        if let Some(pw) = x.wall {
             s.pres[i] = pw;
         }
+        if let Some((phi, sat)) = x.porosity {
+            s.density_gradient[i][3] = phi;
+            s.saturation[i] = sat;
+        }
     }
-    s.rho_new = out.into_iter().map(|x| x.0).collect();
+    s.rho_new = out.into_iter().map(|x| x.rho).collect();
     // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
     // sees only the partial one), where the density is made.
     if p.coupled {
@@ -463,49 +515,84 @@ fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
     }
 }
 
-/// One fluid particle's new density in [`fluid_density`]: (ρ_new, its Kahan compensation).
+/// What [`fluid_density`] makes for one particle.
+struct DensityOut<R> {
+    /// ρ_new and its Kahan compensation (coupled scenes).
+    rho: R,
+    lo: R,
+    /// A wall's [`wall_pressure_in`].
+    wall: Option<V4<R>>,
+    /// Coupled scenes: the (φ, S_w) the particle sees (`coupling::fluid_porosity`).
+    porosity: Option<(R, R)>,
+}
+
+/// One active fluid particle's new density in [`fluid_density`], and in coupled scenes its
+/// porosity and saturation from the sums of the same walk.
 fn fluid_density_of<R: Real, const D: usize>(
     p: &Params<R>,
     s: &State<R>,
     i: usize,
     dt: R,
-) -> (R, R) {
+) -> DensityOut<R> {
     let z = R::zero();
     let info = s.info[i];
     let rho_i = s.vel[i][3];
     let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
-    if info[1] & INACTIVE != 0 {
-        return (rho_i, lo);
-    }
     let mat_i = info[1] & MATERIAL_MASK;
     let mi = &p.materials[mat_i as usize];
-    if !is_fluid(mi.phase) {
-        return (rho_i, lo);
-    }
     let two = R::lit(2.0);
     let s2 = p.support * p.support;
     if p.summation_density {
-        return (summation_density_in::<R, D>(p, s, i), z);
+        return DensityOut {
+            rho: summation_density_in::<R, D>(p, s, i),
+            lo: z,
+            wall: None,
+            porosity: p
+                .coupled
+                .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i)),
+        };
     }
     let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
     let c = mi.sound_speed;
-    let phi_i = porosity(p, s, i);
-    let rho_true_i = rho_i / phi_i;
+    // The diffusion's ρ̃_i = ρ̄_i/φ_i needs the φ_i this walk sums: the pairs take the
+    // extrapolated φ*_i (as the neighbours' φ_j), and after the walk the diffusion, linear in
+    // ρ̃_i, is corrected to φ_i (see below).
+    let phi_star = porosity_before(p, s, i);
+    let rho_true_i = rho_i / phi_star;
     let mut drho = z;
+    // Coupled scenes: the diffusion's pair sum Σ φ*_i δhc ψ_ij K_ij and Σ K_ij,
+    // K_ij = (r_ji·∇W_ij)/(r² + η²) V_j, for that correction, and the porosity's sums.
+    let (mut diffusion, mut kernel_sum) = (z, z);
+    let mut sums = super::coupling::PorositySums::default();
+    if p.coupled {
+        // The soil first, apart (as `coupling::fluid_porosity` walks it): without soil near,
+        // the walk below needs no porosity terms in a saturated scene.
+        for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| {
+            let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+            let r2 = dot_in::<R, D>(r, r);
+            if r2 < s2 {
+                sums.add(p, s, i, j, r2);
+            }
+        });
+    }
+    let porosity_terms = p.coupled && sums.needs_others(p);
     // Renormalised: the moment matrix B and the velocity-difference sums
     // G_ac = Σ V_j (v_i − v_j)_a ∇W_c over the same loop; B⁻¹ acts linearly, so
     // Σ V_j (v_i − v_j)·(B⁻¹∇W) = Σ_a (B⁻¹ G_a)_a after it.
     let mut bm = [[z; 3]; 3];
     let mut gm = [[z; 3]; 3];
     for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
-        if j == i {
-            return;
-        }
         // Distance first: most candidates lie outside the support. (Inactive
         // particles sit in the sentinel cell, which no loop visits.)
         let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
         let r2 = dot_in::<R, D>(r, r);
         if r2 >= s2 {
+            return;
+        }
+        if porosity_terms {
+            sums.add(p, s, i, j, r2);
+        }
+        if j == i {
             return;
         }
         let ij = s.info[j];
@@ -538,7 +625,7 @@ fn fluid_density_of<R: Real, const D: usize>(
         if p.delta > z && mat_j == mat_i {
             // On the true densities: partial densities jump with the porosity at the
             // soil's surface, which diffusion must not smooth away.
-            let d = true_density(p, s, j, s.vel[j][3]) - rho_true_i;
+            let d = s.vel[j][3] / porosity_before(p, s, j) - rho_true_i;
             let psi = if p.density_gradient {
                 let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
                 // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
@@ -548,7 +635,13 @@ fn fluid_density_of<R: Real, const D: usize>(
             } else {
                 two * (d + mi.rho0 * dot_in::<R, D>(p.gravity, r) / (c * c))
             };
-            drho = drho + phi_i * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
+            let k = (-f * r2) / (r2 + p.eta2) * vol_j;
+            let term = phi_star * (p.delta * p.h * c * psi * k);
+            drho = drho + term;
+            if p.coupled {
+                diffusion = diffusion + term;
+                kernel_sum = kernel_sum + k;
+            }
         }
     });
     if p.renormalised_continuity {
@@ -556,14 +649,31 @@ fn fluid_density_of<R: Real, const D: usize>(
             drho = drho + rho_i * solve_moments(p.dim, &bm, gm[a])[a];
         }
     }
-    if p.coupled {
-        // Kahan-compensated: in slow seepage the increments fall below half an ulp of
-        // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
-        let y = dt * drho - lo;
-        let t = rho_i + y;
-        (t, (t - rho_i) - y)
-    } else {
-        (rho_i + dt * drho, lo)
+    if !p.coupled {
+        return DensityOut {
+            rho: rho_i + dt * drho,
+            lo,
+            wall: None,
+            porosity: None,
+        };
+    }
+    let (phi_i, sat) = sums.porosity_and_saturation(p, s, i);
+    // The diffusion at φ_i: Σ φ_i δhc (2(ρ̃_j − ρ̄_i/φ_i) − lin) K
+    // = (1 + e) Σ φ*_i δhc ψ*_ij K + 2 ρ̄_i e δhc Σ K, e = φ_i/φ*_i − 1 (of order dt² φ̈; 0 on
+    // a frame's first step and wherever φ stays).
+    if p.delta > z {
+        let e = phi_i / phi_star - R::one();
+        drho = drho + e * (diffusion + two * rho_i * p.delta * p.h * c * kernel_sum);
+    }
+    // Kahan-compensated: in slow seepage the increments fall below half an ulp of
+    // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
+    let y = dt * drho - lo;
+    let t = rho_i + y;
+    DensityOut {
+        rho: t,
+        lo: (t - rho_i) - y,
+        wall: None,
+        porosity: Some((phi_i, sat)),
     }
 }
 
@@ -573,7 +683,7 @@ fn density_band<R: Real>(p: &Params<R>, s: &mut State<R>) {
         let info = s.info[i];
         let mi = &p.materials[(info[1] & MATERIAL_MASK) as usize];
         if info[1] & INACTIVE == 0 && is_fluid(mi.phase) {
-            let ratio = s.rho_new[i] / s.porosity[i] / mi.rho0;
+            let ratio = s.rho_new[i] / s.density_gradient[i][3] / mi.rho0;
             // A summed density falls by geometry at a free surface (a drop: its own
             // kernel alone), which is no blow-up: only the band's top applies there.
             #[allow(clippy::neg_cmp_op_on_partial_ord)]

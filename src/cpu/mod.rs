@@ -389,10 +389,8 @@ impl<R: Real> CpuEngine<R> {
         let mut regrid = true;
         let first = std::mem::take(&mut self.frame_first);
         for i in 0..self.passes.len() {
-            let p = if first {
-                self.passes[i].at_frame_start()
-            } else {
-                self.passes[i]
+            let Some(p) = self.passes[i].in_step(first) else {
+                continue;
             };
             if self.runs(p, &mut regrid) {
                 self.stage(p);
@@ -412,15 +410,21 @@ impl<R: Real> CpuEngine<R> {
 
     /// Wall time of each pass of the step [s], summed over `steps` steps, in step order (a
     /// pass dispatched twice a step is listed twice): the CPU side of `sanso bench`'s
-    /// per-pass table. The steps run even past the frame's end, as the GPU's profile does.
+    /// per-pass table. The steps run even past the frame's end, as the GPU's profile does, and
+    /// are steps after a frame's first (`Pass::in_step`).
     pub fn profile_steps(&mut self, steps: usize) -> Vec<(&'static str, f64)> {
-        let mut t = vec![0.0; self.passes.len()];
+        let passes: Vec<Pass> = self
+            .passes
+            .iter()
+            .filter_map(|p| p.in_step(false))
+            .collect();
+        let mut t = vec![0.0; passes.len()];
         let armed = self.state.armed;
         for _ in 0..steps {
             self.state.armed = true;
             let mut regrid = true;
             for (k, time) in t.iter_mut().enumerate() {
-                let pass = self.passes[k];
+                let pass = passes[k];
                 let t0 = std::time::Instant::now();
                 // As `step` decides it, the test of the list timed with the grid's first pass.
                 if self.runs(pass, &mut regrid) {
@@ -430,7 +434,7 @@ impl<R: Real> CpuEngine<R> {
             }
         }
         self.state.armed = armed;
-        self.passes.iter().map(|p| p.name()).zip(t).collect()
+        passes.iter().map(|p| p.name()).zip(t).collect()
     }
 
     fn stage(&mut self, pass: Pass) {

@@ -740,8 +740,7 @@ impl GpuEngine {
                     frame_start = true;
                 }
                 for _ in 0..chunk {
-                    for &p in &self.passes {
-                        let p = if frame_start { p.at_frame_start() } else { p };
+                    for p in self.passes.iter().filter_map(|p| p.in_step(frame_start)) {
                         self.encode_stage(&mut cp, p);
                     }
                     frame_start = false;
@@ -955,12 +954,18 @@ impl GpuEngine {
     }
 
     /// Run `steps` steps with every stage in its own compute pass and timestamps around each:
-    /// GPU seconds per stage (summed over steps). None when the adapter has no timestamps.
+    /// GPU seconds per stage (summed over steps), of the steps after a frame's first. None when
+    /// the adapter has no timestamps.
     pub fn profile_steps(&mut self, steps: usize) -> Result<Option<Vec<(&'static str, f64)>>> {
         if !self.ctx.timestamps {
             return Ok(None);
         }
-        let np = self.passes.len();
+        let passes: Vec<Pass> = self
+            .passes
+            .iter()
+            .filter_map(|p| p.in_step(false))
+            .collect();
+        let np = passes.len();
         let qs = self.ctx.device.create_query_set(&wgpu::QuerySetDescriptor {
             label: Some("ts"),
             ty: wgpu::QueryType::Timestamp,
@@ -981,7 +986,7 @@ impl GpuEngine {
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                     label: Some("profile"),
                 });
-            for (k, &p) in self.passes.iter().enumerate() {
+            for (k, &p) in passes.iter().enumerate() {
                 let mut cp = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
                     label: Some(p.name()),
                     timestamp_writes: Some(wgpu::ComputePassTimestampWrites {
@@ -1001,7 +1006,7 @@ impl GpuEngine {
             }
         }
         Ok(Some(
-            self.passes
+            passes
                 .iter()
                 .zip(totals)
                 .map(|(p, t)| (p.name(), t))

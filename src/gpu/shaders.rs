@@ -35,6 +35,10 @@ pub const SHARED: &[(&str, &str)] = &[
         include_str!("../../shaders/shared/moments.wgsl"),
     ),
     ("drag.wgsl", include_str!("../../shaders/shared/drag.wgsl")),
+    (
+        "porosity.wgsl",
+        include_str!("../../shaders/shared/porosity.wgsl"),
+    ),
 ];
 
 /// Stage shaders, by stage name (= file stem in `shaders/`).
