@@ -246,12 +246,11 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                             // Fourtakas: ψ = 2 (ρ̃_j − ρ̃_i − Δρ^H), Δρ^H = −ρ0 g·r/c².
                             psi = 2.0 * (d + mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s));
                         }
-                        let k = (-f * r2) / (r2 + params.eta2) * vol_j;
-                        let term = phi_star * (params.density_diffusion * params.h * c_s * psi * k);
+                        let term = phi_star * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
                         drho += term;
                         if COUPLED {
                             diffusion += term;
-                            kernel_sum += k;
+                            kernel_sum += (-f * r2) / (r2 + params.eta2) * vol_j;
                         }
                     }
             }

@@ -635,12 +635,11 @@ fn fluid_density_of<R: Real, const D: usize>(
             } else {
                 two * (d + mi.rho0 * dot_in::<R, D>(p.gravity, r) / (c * c))
             };
-            let k = (-f * r2) / (r2 + p.eta2) * vol_j;
-            let term = phi_star * (p.delta * p.h * c * psi * k);
+            let term = phi_star * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
             drho = drho + term;
             if p.coupled {
                 diffusion = diffusion + term;
-                kernel_sum = kernel_sum + k;
+                kernel_sum = kernel_sum + (-f * r2) / (r2 + p.eta2) * vol_j;
             }
         }
     });
