@@ -17,7 +17,7 @@
 @group(0) @binding(7) var<storage, read_write> acc_eff: array<vec4<f32>>;
 // Water saturation of fluid particles (read only when UNSATURATED).
 @group(0) @binding(8) var<storage, read> saturation: array<f32>;
-// Porosity each fluid particle sees (fluid_porosity), for the drag's surface share.
+// Porosity each fluid particle sees (the density loop's, handed on by fluid_pressure), for the drag's surface share.
 @group(0) @binding(9) var<storage, read> porosity: array<f32>;
 // The drag sums (twin: cpu::coupling::DragSums).
 @group(0) @binding(10) var<storage, read_write> drag_velocity: array<vec4<f32>>;

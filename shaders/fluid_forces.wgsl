@@ -16,7 +16,7 @@
 @group(0) @binding(5) var<storage, read> pres: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> rho_new: array<f32>;
 @group(0) @binding(7) var<storage, read_write> acc: array<vec4<f32>>;
-// (∇ρ̃, φ). Coupled scenes: the porosity each particle sees (w, from fluid_porosity) is read. On
+// (∇ρ̃, φ). Coupled scenes: the porosity each particle sees (w, from fluid_density) is read. On
 // Antuono's δ-SPH the gradient (xyz) is written for the next step's density loop, component by
 // component: a particle writes the bytes of its own xyz alone, and the others read only w.
 // Otherwise a stub, untouched.

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 pub use crate::physics::is_fluid;
 
 /// The neighbours the fluid loops read: the fluids and the walls (the soil only through the
-/// porosity, gathered in `fluid_porosity`).
+/// porosity, which the density loop sums).
 pub(crate) const WALLS_AND_FLUIDS: u32 = phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR]);
 const FLUIDS: u32 = phases(&[PHASE_WATER, PHASE_AIR]);
 
@@ -836,7 +836,7 @@ fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
         })
         .collect();
     if fused_gradient {
-        // The porosity (w) stays: this step's, from `fluid_porosity` (1 outside coupled scenes).
+        // The porosity (w) stays: this step's, from `fluid_density` (1 outside coupled scenes).
         for (g, x) in s.density_gradient.iter_mut().zip(&out) {
             g[..3].copy_from_slice(&x.1[..3]);
         }
