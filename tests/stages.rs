@@ -160,6 +160,41 @@ fn a_held_stage_runs_no_soil_stress_or_soil_force_pass() {
     assert_eq!(free.gravity[1], -5.0);
 }
 
+/// How often a step walks its neighbours (issue 27, item 1): a water-only step twice (density,
+/// forces), a coupled one six times (density with the porosity, forces, soil_walls,
+/// soil_stress, soil_forces, drag), and a coupled frame's first step twice more: its first
+/// drag sums anew (`Pass::at_frame_start`) and its porosity is made anew
+/// (`Pass::frame_start_only`), which no later step runs.
+#[test]
+fn a_coupled_step_walks_its_neighbours_six_times_a_water_only_step_twice() {
+    let walks = |scene: &sanso::case::Scene, first: bool| -> Vec<&'static str> {
+        step_passes(scene)
+            .into_iter()
+            .filter_map(|p| p.in_step(first))
+            .filter(|p| p.walks_neighbours())
+            .map(|p| p.name())
+            .collect()
+    };
+    let water = common::case_with("dam_break_2d.toml", &[]);
+    assert_eq!(walks(&water, false), ["fluid_density", "fluid_forces"]);
+    assert_eq!(walks(&water, true), walks(&water, false));
+    let coupled = common::case_with("levee_sudden_rise_2d.toml", &[]);
+    let later = [
+        "fluid_density",
+        "fluid_forces",
+        "soil_walls",
+        "soil_stress",
+        "soil_forces",
+        "drag",
+    ];
+    assert_eq!(walks(&coupled, false), later);
+    let first = walks(&coupled, true);
+    assert_eq!(first[..2], ["drag", "fluid_porosity"]);
+    assert_eq!(first[2..], later);
+    assert!(Pass::FluidPorosity.frame_start_only());
+    assert_eq!(Pass::FluidPorosity.in_step(false), None);
+}
+
 /// Bad stage input is one clear error naming the key.
 #[test]
 fn bad_stage_input_is_one_clear_error() {
