@@ -179,12 +179,10 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let v_i = vel[i].xyz;
     let c_s = mi.sound_speed;
-    // The diffusion's ρ̃_i needs the φ_i this walk sums: the pairs take the extrapolated φ*_i,
-    // and after the walk the diffusion, linear in ρ̃_i, is corrected to φ_i (see the twin).
+    // The diffusion takes i's porosity as its neighbours', extrapolated, not the φ_i this walk
+    // sums (why, in the twin).
     let phi_star = porosity_before(i);
     let rho_true_i = rho_i / phi_star;
-    var diffusion = 0.0;
-    var kernel_sum = 0.0;
     var sums = no_porosity_sums();
     // Read once: the pair loop below needs only the neighbour's gradient.
     var grad_i = vec3<f32>(0.0);
@@ -246,12 +244,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                             // Fourtakas: ψ = 2 (ρ̃_j − ρ̃_i − Δρ^H), Δρ^H = −ρ0 g·r/c².
                             psi = 2.0 * (d + mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s));
                         }
-                        let term = phi_star * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
-                        drho += term;
-                        if COUPLED {
-                            diffusion += term;
-                            kernel_sum += (-f * r2) / (r2 + params.eta2) * vol_j;
-                        }
+                        drho += phi_star * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
                     }
             }
             }
@@ -266,11 +259,6 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
         let ps = porosity_and_saturation(sums, i, 1.0);
         let phi_i = ps.x;
         write_porosity(i, ps);
-        // The diffusion at φ_i: (1 + e) Σ φ*_i δhc ψ*_ij K + 2 ρ̄_i e δhc Σ K, e = φ_i/φ*_i − 1.
-        if params.density_diffusion > 0.0 {
-            let e = phi_i / phi_star - 1.0;
-            drho += e * (diffusion + 2.0 * rho_i * params.density_diffusion * params.h * c_s * kernel_sum);
-        }
         let lo = rho_lo[i];
         let y = clock.dt * drho - lo;
         // × unit (= 1): stops the compiler from reducing (t − ρ) − y to 0.

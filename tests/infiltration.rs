@@ -188,9 +188,9 @@ fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
 /// entering water jet ahead of its volume. Measured (cpu-f64, dp = 0.01): the watchdog at
 /// 0.024 s, a water particle at 0.50 ρ0 entering the pores (2239e1b); with the density
 /// gradient a step fresher (its own stage, f93059e) the run went on to 0.6 s with the front
-/// +31 % of Green–Ampt and the volume that crossed −27 %; with the density loop reading its
-/// neighbours' porosity from the step before, extrapolated (the porosity summed in that loop),
-/// front +21.5 %, volume −18.7 %: the front runs ahead of the water that has entered. The
+/// +31 % of Green–Ampt and the volume that crossed −27 %; with the density loop reading the
+/// porosity from the step before, extrapolated (the porosity summed in that loop), front
+/// +33.4 %, volume −37.8 %: the front runs ahead of the water that has entered. The
 /// control fails what the renormalised run at the same spacing passes at 0.6 s
 /// ([`wetting_front_follows_green_ampt_cpu_two_resolutions`]: the volume within 15 %, the
 /// front within 25 %, where the front lies behind its volume, as packed water does).

@@ -554,15 +554,12 @@ fn fluid_density_of<R: Real, const D: usize>(
     }
     let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
     let c = mi.sound_speed;
-    // The diffusion's ρ̃_i = ρ̄_i/φ_i needs the φ_i this walk sums: the pairs take the
-    // extrapolated φ*_i (as the neighbours' φ_j), and after the walk the diffusion, linear in
-    // ρ̃_i, is corrected to φ_i (see below).
+    // The diffusion takes i's porosity as its neighbours', extrapolated (`porosity_before`),
+    // not the φ_i this walk sums: on a uniform porosity ψ then vanishes whatever the
+    // extrapolation's error, and the increment depends on the step's inputs alone.
     let phi_star = porosity_before(p, s, i);
     let rho_true_i = rho_i / phi_star;
     let mut drho = z;
-    // Coupled scenes: the diffusion's pair sum Σ φ*_i δhc ψ_ij K_ij and Σ K_ij,
-    // K_ij = (r_ji·∇W_ij)/(r² + η²) V_j, for that correction, and the porosity's sums.
-    let (mut diffusion, mut kernel_sum) = (z, z);
     let mut sums = super::coupling::PorositySums::default();
     if p.coupled {
         // The soil first, apart (as `coupling::fluid_porosity` walks it): without soil near,
@@ -635,12 +632,7 @@ fn fluid_density_of<R: Real, const D: usize>(
             } else {
                 two * (d + mi.rho0 * dot_in::<R, D>(p.gravity, r) / (c * c))
             };
-            let term = phi_star * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
-            drho = drho + term;
-            if p.coupled {
-                diffusion = diffusion + term;
-                kernel_sum = kernel_sum + (-f * r2) / (r2 + p.eta2) * vol_j;
-            }
+            drho = drho + phi_star * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
         }
     });
     if p.renormalised_continuity {
@@ -657,13 +649,6 @@ fn fluid_density_of<R: Real, const D: usize>(
         };
     }
     let (phi_i, sat) = sums.porosity_and_saturation(p, s, i);
-    // The diffusion at φ_i: Σ φ_i δhc (2(ρ̃_j − ρ̄_i/φ_i) − lin) K
-    // = (1 + e) Σ φ*_i δhc ψ*_ij K + 2 ρ̄_i e δhc Σ K, e = φ_i/φ*_i − 1 (of order dt² φ̈; 0 on
-    // a frame's first step and wherever φ stays).
-    if p.delta > z {
-        let e = phi_i / phi_star - R::one();
-        drho = drho + e * (diffusion + two * rho_i * p.delta * p.h * c * kernel_sum);
-    }
     // Kahan-compensated: in slow seepage the increments fall below half an ulp of
     // ρ̄, and the stiff pore water turns each lost ulp into ~1 Pa (see rho_lo).
     let y = dt * drho - lo;
