@@ -121,6 +121,17 @@ pub fn porosity_before<R: Real>(p: &Params<R>, s: &State<R>, k: usize) -> R {
     }
 }
 
+/// The true density ρ̄/φ of fluid particle `k` whose partial density is `rho`, with the
+/// porosity of [`porosity_before`]: `rho` itself outside coupled scenes (no division per pair).
+#[inline(always)]
+pub fn true_density_before<R: Real>(p: &Params<R>, s: &State<R>, k: usize, rho: R) -> R {
+    if p.coupled {
+        rho / porosity_before(p, s, k)
+    } else {
+        rho
+    }
+}
+
 /// After the density loop: fluid particles take p from their equation of state of ρ_new/φ, and
 /// keep the rate of their density over the step, (ρ_new − ρ)/dt [kg/(m³ s)], in `pres.y` for
 /// the next step's walls ([`wall_pressure_in`]; 0 at dt = 0), and in coupled scenes the
@@ -217,7 +228,7 @@ fn wall_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usi
         }
         let mj = &p.materials[(ij[1] & MATERIAL_MASK) as usize];
         let w = p.kernel.w(r2.sqrt());
-        let rho_j = (s.vel[j][3] + s.clock.dt * s.pres[j][1]) / porosity_before(p, s, j);
+        let rho_j = true_density_before(p, s, j, s.vel[j][3] + s.clock.dt * s.pres[j][1]);
         sw = sw + w;
         spw = spw + fluid_pressure_eos(p, mj, rho_j) * w;
         for a in 0..D {
@@ -622,7 +633,7 @@ fn fluid_density_of<R: Real, const D: usize>(
         if p.delta > z && mat_j == mat_i {
             // On the true densities: partial densities jump with the porosity at the
             // soil's surface, which diffusion must not smooth away.
-            let d = s.vel[j][3] / porosity_before(p, s, j) - rho_true_i;
+            let d = true_density_before(p, s, j, s.vel[j][3]) - rho_true_i;
             let psi = if p.density_gradient {
                 let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
                 // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
