@@ -190,10 +190,8 @@ fn wetting_front_follows_green_ampt_cpu_two_resolutions() {
 /// gradient a step fresher (its own stage, f93059e) the run went on to 0.6 s with the front
 /// +31 % of Green–Ampt and the volume that crossed −27 %; with the density loop reading the
 /// porosity from the step before, extrapolated (the porosity summed in that loop), front
-/// +33.4 %, volume −37.8 %: the front runs ahead of the water that has entered. The
-/// control fails what the renormalised run at the same spacing passes at 0.6 s
-/// ([`wetting_front_follows_green_ampt_cpu_two_resolutions`]: the volume within 15 %, the
-/// front within 25 %, where the front lies behind its volume, as packed water does).
+/// +33.4 %, volume −37.8 %: the front runs ahead of the water that has entered. Renormalised,
+/// the front lies within 25 % (above) and behind its volume, as packed water does.
 #[test]
 fn plain_continuity_fails_where_water_enters_empty_pores_cpu() {
     let scene = common::case_with(
@@ -232,7 +230,7 @@ fn plain_continuity_fails_where_water_enters_empty_pores_cpu() {
                 100.0 * volume
             );
             assert!(
-                front.abs() > 0.25 || volume.abs() > 0.15,
+                front.abs() > 0.25 || volume.abs() > 0.25,
                 "the plain continuity was expected to miss Green–Ampt here"
             );
         }
