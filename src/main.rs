@@ -643,7 +643,7 @@ fn info(case: &Path) -> Result<()> {
         .iter()
         .filter_map(|p| {
             if p.frame_start_only() {
-                Some(format!("{} (on it alone)", p.name()))
+                Some(format!("{} as well, which only that step runs", p.name()))
             } else {
                 (p.at_frame_start() != *p)
                     .then(|| format!("{} in place of {}", p.at_frame_start().name(), p.name()))

@@ -717,6 +717,34 @@ fn fos_brackets_a_factor_and_refuses_what_it_cannot_do() {
     );
 }
 
+/// `sanso info` says what a frame's first step runs besides the others: in a coupled scene the
+/// drag summed anew and the porosity made anew (`Pass::at_frame_start`,
+/// `Pass::frame_start_only`); a water-only scene's first step is like the others.
+#[test]
+fn info_names_what_a_frames_first_step_runs() {
+    let info = |case: &str| {
+        let o = Command::new(env!("CARGO_BIN_EXE_sanso"))
+            .args(["info", case])
+            .current_dir(root())
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        text(&o.stdout)
+    };
+    let coupled = info("cases/levee_sudden_rise_2d.toml");
+    let first = coupled
+        .lines()
+        .find(|l| l.contains("a frame's first step:"))
+        .unwrap_or_else(|| panic!("no frame-first line in:\n{coupled}"));
+    assert!(
+        first.contains("drag in place of drag_from_sums")
+            && first.contains("fluid_porosity as well, which only that step runs"),
+        "{first}"
+    );
+    let water = info("cases/dam_break_2d.toml");
+    assert!(!water.contains("a frame's first step:"), "{water}");
+}
+
 /// `sanso info case | head`: a reader that closes the pipe before the report is written ends
 /// the command quietly (SIGPIPE's default on Unix), without a panic on stderr.
 #[test]
