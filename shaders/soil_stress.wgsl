@@ -17,6 +17,8 @@
 @group(0) @binding(6) var<storage, read_write> pres: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> stress_a: array<vec4<f32>>;
 @group(0) @binding(8) var<storage, read_write> stress_b: array<vec4<f32>>;
+// Walls: the soil's ghost velocity in xyz (soil_walls, or fluid_density_soil_walls).
+@group(0) @binding(9) var<storage, read> acc: array<vec4<f32>>;
 
 @compute @workgroup_size(WG)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -53,7 +55,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     v_j = vel[j].xyz;
                     vol_j = pos[j].w / vel[j].w;
                 } else if phase_j == PHASE_WALL {
-                    v_j = pres[j].yzw;
+                    v_j = acc[j].xyz;
                     vol_j = params.particle_volume;
                 } else {
                     continue;

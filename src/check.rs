@@ -82,7 +82,8 @@ fn mismatch<T: PartialEq>(a: &[T], b: &[T]) -> f64 {
 const TOL_LOCAL: f64 = 1e-5;
 const TOL_SUM: f64 = 5e-4;
 
-/// A particle's soil slots by id: (id, stress_a, stress_b, pres).
+/// A particle's slots that the soil's reorder moves, by id: (id, stress_a, stress_b, acc,
+/// rho_lo).
 type SoilRow = (u32, [f32; 4], [f32; 4], [f32; 4], f32);
 
 /// Compare the buffers a stage writes (`before`: the state both engines started the stage from).
@@ -97,10 +98,17 @@ pub fn compare_stage(
         FrameBegin | KickDrift | GridClear | GridCount | GridScanBlocks | GridScanTop
         | GridScanApply | GridScatter | GridSortCells | Reorder | ReorderFluid | Kick
         | DtReduce => compare_integrator_and_grid(pass, gpu, cpu),
-        FluidDensity | FluidPressure | FluidForces | FluidPorosity | Drag | DragFromSums => {
-            compare_fluid(pass, gpu, cpu)
+        FluidDensity
+        | FluidDensitySoilWalls
+        | FluidPressure
+        | FluidForces
+        | FluidForcesDrag
+        | FluidPorosity
+        | Drag
+        | DragFromSums => compare_fluid(pass, gpu, cpu),
+        ReorderSoil | SoilStress | SoilWalls | SoilForces | SoilForcesDrag => {
+            compare_soil(pass, before, gpu, cpu)
         }
-        ReorderSoil | SoilStress | SoilWalls | SoilForces => compare_soil(pass, before, gpu, cpu),
     }
 }
 
@@ -303,7 +311,7 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
     let d = differ(pass);
     match pass {
         // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
-        Pass::FluidDensity => {
+        Pass::FluidDensity | Pass::FluidDensitySoilWalls => {
             let inc = |s: &Snapshot| {
                 s.rho_new
                     .iter()
@@ -349,6 +357,9 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                 rel1(&gpu.saturation, &cpu.saturation),
                 TOL_SUM,
             ));
+            if pass == Pass::FluidDensitySoilWalls {
+                v.extend(soil_wall_fields(pass, gpu, cpu));
+            }
             v
         }
         Pass::FluidPressure => vec![
@@ -363,7 +374,7 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
         ],
         // Where the loop gathers the next step's density gradient (a sum through an inverse,
         // as the gradient stage's), that too; elsewhere the field is untouched, or absent.
-        Pass::FluidForces => {
+        Pass::FluidForces | Pass::FluidForcesDrag => {
             let mut v = vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)];
             if !gpu.density_gradient.is_empty() {
                 v.push(d(
@@ -371,6 +382,9 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                     rel4(&gpu.density_gradient, &cpu.density_gradient, 0..3),
                     TOL_SUM,
                 ));
+            }
+            if pass == Pass::FluidForcesDrag {
+                v.extend(drag_fields(pass, gpu, cpu));
             }
             v
         }
@@ -380,43 +394,7 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
             rel4(&gpu.pres, &cpu.pres, 2..4),
             TOL_SUM,
         )],
-        // The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
-        // acceleration) with the exponential factor: a neighbour-sum tolerance. So do the sums
-        // it keeps; the normal into the soil as (1 − share) n̂, which is continuous where the
-        // share reaches 1 (there the normal is not kept, and the two engines' shares may fall
-        // on either side of 1 by an ulp), against its natural scale 1: inside a soil every
-        // share is 1 to rounding and the field's own largest value is rounding noise.
-        Pass::Drag => {
-            let surface = |s: &Snapshot| -> Vec<[f32; 4]> {
-                s.drag_surface
-                    .iter()
-                    .map(|v| {
-                        let t = 1.0 - v[3];
-                        [t * v[0], t * v[1], t * v[2], v[3]]
-                    })
-                    .collect()
-            };
-            let (va, vb) = (&gpu.drag_velocity, &cpu.drag_velocity);
-            let (aa, ab) = (&gpu.drag_acceleration, &cpu.drag_acceleration);
-            let (sa, sb) = (surface(gpu), surface(cpu));
-            vec![
-                d(
-                    "acc_eff.xyz",
-                    rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3),
-                    TOL_SUM,
-                ),
-                d("drag_velocity.xyz", rel4(va, vb, 0..3), TOL_SUM),
-                d(
-                    "drag_velocity.w (layer density)",
-                    rel4(va, vb, 3..4),
-                    TOL_SUM,
-                ),
-                d("drag_acceleration.xyz", rel4(aa, ab, 0..3), TOL_SUM),
-                d("drag_acceleration.w (K̄)", rel4(aa, ab, 3..4), TOL_SUM),
-                d("drag_surface (1 − share) n̂", abs4(&sa, &sb, 0..3), TOL_SUM),
-                d("drag_surface.w (share)", rel4(&sa, &sb, 3..4), TOL_SUM),
-            ]
-        }
+        Pass::Drag => drag_fields(pass, gpu, cpu),
         // Per particle from the kept sums, but the closed form's terms cancel where the
         // coupling is stiff (Δ/τ far above the result): the drag's tolerance.
         Pass::DragFromSums => vec![d(
@@ -429,6 +407,87 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
     }
 }
 
+/// The drag-integrated acceleration mixes neighbour sums (other layer's velocity and
+/// acceleration) with the exponential factor: a neighbour-sum tolerance. So do the sums
+/// it keeps; the normal into the soil as (1 − share) n̂, which is continuous where the
+/// share reaches 1 (there the normal is not kept, and the two engines' shares may fall
+/// on either side of 1 by an ulp), against its natural scale 1: inside a soil every
+/// share is 1 to rounding and the field's own largest value is rounding noise.
+///
+/// In a force loop that gathers the drag, the closed form takes the loop's own acceleration,
+/// which carries the force sum's rounding already. The closed form is linear in it with
+/// weights in [0, 1], so that error passes into a_eff at most at its own size: there a_eff is
+/// measured against the scale of the accelerations, not its own, which in a stiff coupling is
+/// the small difference of the force and the nearly equal drag (on lavapipe the periodic
+/// permeameter of tests/gpu_cpu.rs differed by 5.2e-4 of a_eff's own scale; `sanso check
+/// cases/permeameter_2d.toml --steps 20` gives 7.9e-6 of the accelerations').
+fn drag_fields(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+    let d = differ(pass);
+    let in_loop = matches!(pass, Pass::FluidForcesDrag | Pass::SoilForcesDrag);
+    let acc_eff = if in_loop {
+        let scale = [&cpu.acc, &cpu.acc_eff]
+            .iter()
+            .flat_map(|v| v.iter().flat_map(|x| x[..3].iter()))
+            .fold(0f64, |m, x| m.max(x.abs() as f64))
+            .max(1e-30);
+        abs4(&gpu.acc_eff, &cpu.acc_eff, 0..3) / scale
+    } else {
+        rel4(&gpu.acc_eff, &cpu.acc_eff, 0..3)
+    };
+    let surface = |s: &Snapshot| -> Vec<[f32; 4]> {
+        s.drag_surface
+            .iter()
+            .map(|v| {
+                let t = 1.0 - v[3];
+                [t * v[0], t * v[1], t * v[2], v[3]]
+            })
+            .collect()
+    };
+    let (va, vb) = (&gpu.drag_velocity, &cpu.drag_velocity);
+    let (aa, ab) = (&gpu.drag_acceleration, &cpu.drag_acceleration);
+    let (sa, sb) = (surface(gpu), surface(cpu));
+    vec![
+        d("acc_eff.xyz", acc_eff, TOL_SUM),
+        d("drag_velocity.xyz", rel4(va, vb, 0..3), TOL_SUM),
+        d(
+            "drag_velocity.w (layer density)",
+            rel4(va, vb, 3..4),
+            TOL_SUM,
+        ),
+        d("drag_acceleration.xyz", rel4(aa, ab, 0..3), TOL_SUM),
+        d("drag_acceleration.w (K̄)", rel4(aa, ab, 3..4), TOL_SUM),
+        d("drag_surface (1 − share) n̂", abs4(&sa, &sb, 0..3), TOL_SUM),
+        d("drag_surface.w (share)", rel4(&sa, &sb, 3..4), TOL_SUM),
+    ]
+}
+
+/// What the walls take from the soil (`soil_walls`, or the walls' threads of a coupled density
+/// loop): neighbour sums, each compared over the walls' rows alone, where the soil's ghost
+/// velocity shares `acc` with the other particles' accelerations.
+fn soil_wall_fields(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+    let d = differ(pass);
+    let walls = |s: &Snapshot, f: fn(&Snapshot) -> &Vec<[f32; 4]>| -> Vec<[f32; 4]> {
+        f(s).iter()
+            .zip(&s.info)
+            .filter(|(_, inf)| crate::model::phase_bits(inf[1]) == crate::physics::PHASE_WALL)
+            .map(|(v, _)| *v)
+            .collect()
+    };
+    let pair = |f: fn(&Snapshot) -> &Vec<[f32; 4]>| (walls(gpu, f), walls(cpu, f));
+    let (ga, ca) = pair(|s| &s.stress_a);
+    let (gb, cb) = pair(|s| &s.stress_b);
+    let (gg, cg) = pair(|s| &s.acc);
+    vec![
+        d("stress_a (walls)", rel4(&ga, &ca, 0..4), TOL_SUM),
+        d("stress_b (walls)", rel4(&gb, &cb, 0..4), TOL_SUM),
+        d(
+            "acc.xyz (walls: the soil's ghost velocity)",
+            rel4(&gg, &cg, 0..3),
+            TOL_SUM,
+        ),
+    ]
+}
+
 /// The soil stages (with the reorder of the soil's state).
 fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
     let d = differ(pass);
@@ -439,7 +498,7 @@ fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -
                 let mut v: Vec<SoilRow> = (0..s.info.len())
                     .map(|k| {
                         let lo = s.rho_lo.get(k).copied().unwrap_or(0.0);
-                        (s.info[k][0], s.stress_a[k], s.stress_b[k], s.pres[k], lo)
+                        (s.info[k][0], s.stress_a[k], s.stress_b[k], s.acc[k], lo)
                     })
                     .collect();
                 v.sort_by_key(|e| e.0);
@@ -458,6 +517,7 @@ fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -
             vec![
                 d("stress_a", rel4(&pick(&g, 0), &pick(&c, 0), 0..4), 0.0),
                 d("stress_b", rel4(&pick(&g, 1), &pick(&c, 1), 0..4), 0.0),
+                d("acc", rel4(&pick(&g, 2), &pick(&c, 2), 0..4), 0.0),
                 d(
                     "rho_lo",
                     mismatch(
@@ -520,24 +580,13 @@ fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -
                 ),
             ]
         }
-        Pass::SoilWalls => vec![
-            d(
-                "stress_a (walls)",
-                rel4(&gpu.stress_a, &cpu.stress_a, 0..4),
-                TOL_SUM,
-            ),
-            d(
-                "stress_b (walls)",
-                rel4(&gpu.stress_b, &cpu.stress_b, 0..4),
-                TOL_SUM,
-            ),
-            d(
-                "pres.yzw (ghost velocity)",
-                rel4(&gpu.pres, &cpu.pres, 1..4),
-                TOL_SUM,
-            ),
-        ],
+        Pass::SoilWalls => soil_wall_fields(pass, gpu, cpu),
         Pass::SoilForces => vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)],
+        Pass::SoilForcesDrag => {
+            let mut v = vec![d("acc.xyz", rel4(&gpu.acc, &cpu.acc, 0..3), TOL_SUM)];
+            v.extend(drag_fields(pass, gpu, cpu));
+            v
+        }
         _ => unreachable!("{} is not a stage of this group", pass.name()),
     }
 }
@@ -569,6 +618,21 @@ pub fn check_stages(
     let mut state = cpu.snapshot()?;
     let mut out = vec![];
     for pass in step_passes(scene) {
+        // A pass that a frame's first step runs in this one's place (the drag's own walk) is
+        // compared from the same state, which it does not advance.
+        let first = pass.at_frame_start();
+        if first != pass {
+            gpu.load_snapshot(&state)?;
+            cpu.load_snapshot(&state)?;
+            gpu.run_stage(first)?;
+            cpu.run_stage(first)?;
+            out.extend(compare_stage(
+                first,
+                &state,
+                &gpu.snapshot()?,
+                &cpu.snapshot()?,
+            ));
+        }
         gpu.load_snapshot(&state)?;
         cpu.load_snapshot(&state)?;
         gpu.run_stage(pass)?;

@@ -32,11 +32,19 @@ pub enum Pass {
     /// 2012) in their threads; in coupled scenes also the porosity φ and the water saturation
     /// S_w each particle sees. A loop of its own because the pressure force needs its result.
     FluidDensity,
+    /// A coupled step's density loop where walls border the soil: [`Pass::FluidDensity`] whose
+    /// walls' threads also take the soil's stress, density and ghost velocity in the walk that
+    /// gathers their pressure ([`Pass::SoilWalls`]'s work, from the same inputs).
+    FluidDensitySoilWalls,
     /// Fluid equation of state; the walls' density from their pressure; the porosity handed on.
     FluidPressure,
     /// The fused fluid force loop: pressure force, artificial viscosity, gravity, and on
     /// Antuono's δ-SPH the next step's density gradient (`cpu::fluid::gradient_in_forces`).
     FluidForces,
+    /// A coupled step's fluid force loop: [`Pass::FluidForces`] with the drag of the soil
+    /// around each fluid particle gathered in the same walk and integrated over the coming half
+    /// step (the soil's acceleration read is the step before's).
+    FluidForcesDrag,
     /// Gather the soil stress into the new cell order.
     ReorderSoil,
     /// Gather the density gradient the last force loop gathered into the new cell order
@@ -45,15 +53,22 @@ pub enum Pass {
     /// Soil strain rate and spin, Jaumann stress update and Drucker–Prager return, continuity
     /// density, artificial stress.
     SoilStress,
-    /// Wall particles take stress, density and ghost velocity from the soil nearby.
+    /// Wall particles take stress, density and ghost velocity (in their `acc.xyz`: a wall does
+    /// not move) from the soil nearby. In a coupled step the density loop's walls do it
+    /// ([`Pass::FluidDensitySoilWalls`]).
     SoilWalls,
     /// Soil momentum: stress divergence, pore pressure, artificial viscosity and stress, gravity,
     /// damping.
     SoilForces,
+    /// A coupled step's soil force loop: [`Pass::SoilForces`] with the drag of the fluid around
+    /// each soil particle gathered in the same walk (the fluid's accelerations of this step)
+    /// and integrated over the coming half step.
+    SoilForcesDrag,
     /// Darcy drag between soil and fluid, integrated exactly over a half step: the
-    /// accelerations the kicks apply. Before the second kick of each step (and the first of a
-    /// frame), from the sums over the other layer around each particle, which it keeps for the
-    /// next step's first kick.
+    /// accelerations the kicks apply, from the sums over the other layer around each particle,
+    /// which it keeps for the next step's first kick. Its own walk only before the first kick
+    /// of a frame ([`Pass::at_frame_start`]); before each step's second kick the force loops
+    /// gather it ([`Pass::FluidForcesDrag`], [`Pass::SoilForcesDrag`]).
     Drag,
     /// The drag before a step's first kick, from the sums the last step's second drag kept
     /// (`cpu::coupling::drag_from_sums`): no neighbour walk.
@@ -79,13 +94,16 @@ impl Pass {
             Pass::Reorder => "reorder",
             Pass::FluidPorosity => "fluid_porosity",
             Pass::FluidDensity => "fluid_density",
+            Pass::FluidDensitySoilWalls => "fluid_density_soil_walls",
             Pass::FluidPressure => "fluid_pressure",
             Pass::FluidForces => "fluid_forces",
+            Pass::FluidForcesDrag => "fluid_forces_drag",
             Pass::ReorderSoil => "reorder_soil",
             Pass::ReorderFluid => "reorder_fluid",
             Pass::SoilStress => "soil_stress",
             Pass::SoilWalls => "soil_walls",
             Pass::SoilForces => "soil_forces",
+            Pass::SoilForcesDrag => "soil_forces_drag",
             Pass::Drag => "drag",
             Pass::DragFromSums => "drag_from_sums",
             Pass::Kick => "kick",
@@ -130,16 +148,19 @@ impl Pass {
             self,
             Pass::FluidPorosity
                 | Pass::FluidDensity
+                | Pass::FluidDensitySoilWalls
                 | Pass::FluidForces
+                | Pass::FluidForcesDrag
                 | Pass::SoilStress
                 | Pass::SoilWalls
                 | Pass::SoilForces
+                | Pass::SoilForcesDrag
                 | Pass::Drag
         )
     }
 
     /// Every stage, in step order (frame_begin first).
-    pub const ALL: [Pass; 23] = [
+    pub const ALL: [Pass; 26] = [
         Pass::FrameBegin,
         Pass::DragFromSums,
         Pass::KickDrift,
@@ -155,11 +176,14 @@ impl Pass {
         Pass::ReorderFluid,
         Pass::FluidPorosity,
         Pass::FluidDensity,
+        Pass::FluidDensitySoilWalls,
         Pass::FluidPressure,
         Pass::FluidForces,
+        Pass::FluidForcesDrag,
         Pass::SoilWalls,
         Pass::SoilStress,
         Pass::SoilForces,
+        Pass::SoilForcesDrag,
         Pass::Drag,
         Pass::Kick,
         Pass::DtReduce,
@@ -334,9 +358,9 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
     let e = effects(scene);
     let coupled = e.contains(&Effect::PorousCoupling);
     // The drag relaxes the velocities of both layers toward each other over each half kick: at
-    // the step's start for its first half kick, from the sums the last step's second drag kept
+    // the step's start for its first half kick, from the sums the last step's force loops kept
     // (the particles have not moved since; a frame's first step sums anew, see
-    // `Pass::at_frame_start`), and again before the second.
+    // `Pass::at_frame_start`), and again before the second, gathered in the force loops.
     let mut p = if coupled {
         vec![Pass::DragFromSums, Pass::KickDrift]
     } else {
@@ -354,25 +378,36 @@ pub fn step_passes(scene: &Scene) -> Vec<Pass> {
         if coupled {
             p.push(Pass::FluidPorosity);
         }
-        p.push(Pass::FluidDensity);
+        // A coupled step's walls take the soil's stress in the density loop's walk.
+        p.push(if coupled && e.contains(&Effect::Walls) {
+            Pass::FluidDensitySoilWalls
+        } else {
+            Pass::FluidDensity
+        });
         p.push(Pass::FluidPressure);
-        p.push(Pass::FluidForces);
+        p.push(if coupled {
+            Pass::FluidForcesDrag
+        } else {
+            Pass::FluidForces
+        });
     }
     if soil {
-        // Walls first: their ghost velocity (in `pres.yzw`, which the fluid stages also use)
-        // must be the soil's when soil_stress reads it; their stress lags the soil's by a step.
-        if e.contains(&Effect::Walls) {
+        // Walls first: soil_stress reads their ghost velocity; their stress lags the soil's by
+        // a step. (A coupled step's density loop did it.)
+        if e.contains(&Effect::Walls) && !coupled {
             p.push(Pass::SoilWalls);
         }
         // A held skeleton keeps its stress and moves not: its walls still take the soil's
         // density and stress, which the fluid beside them reads.
+        // (A held skeleton is fixed: the drag leaves it at rest, and the fluid sees it so.)
         if e.contains(&Effect::SoilDeformation) {
             p.push(Pass::SoilStress);
-            p.push(Pass::SoilForces);
+            p.push(if coupled {
+                Pass::SoilForcesDrag
+            } else {
+                Pass::SoilForces
+            });
         }
-    }
-    if coupled {
-        p.push(Pass::Drag);
     }
     p.push(Pass::Kick);
     p.push(Pass::DtReduce);

@@ -15,11 +15,12 @@ pub struct Snapshot {
     pub vel: Vec<[f32; 4]>,
     /// x particle id, y material index | INACTIVE.
     pub info: Vec<[u32; 2]>,
-    /// xyz acceleration [m/s²], w unused.
+    /// xyz acceleration [m/s²], w unused; walls: xyz the soil's ghost velocity [m/s]
+    /// (`soil_walls`; a wall does not move).
     pub acc: Vec<[f32; 4]>,
     /// Fluid: x pressure [Pa], y the density's rate over the last step [kg/(m³ s)], which the
     /// next density loop's walls extrapolate with (`cpu::fluid::fluid_pressure`). Walls: x the
-    /// extrapolated fluid pressure [Pa], yzw the ghost velocity [m/s]. Soil: xyz the artificial stress R/ρ² terms [m²/s²] (2-D: xx, yy, xy;
+    /// extrapolated fluid pressure [Pa], yzw the fluid's ghost velocity [m/s]. Soil: xyz the artificial stress R/ρ² terms [m²/s²] (2-D: xx, yy, xy;
     /// 3-D: xx, yy, zz).
     pub pres: Vec<[f32; 4]>,
     /// Soil: (σ_xx, σ_yy, σ_zz, σ_xy) [Pa], tension positive; walls: the extrapolated stress.

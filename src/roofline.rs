@@ -189,13 +189,13 @@ fn walks(pass: Pass, consts: &Constants, material: usize) -> bool {
     match pass {
         // The walls' pressure is gathered by their threads of the density loop, and where air
         // shares the soil the soil's saturation by its own.
-        Pass::FluidDensity => {
+        Pass::FluidDensity | Pass::FluidDensitySoilWalls => {
             is_fluid(phase) || phase == PHASE_WALL || (phase == PHASE_SOIL && consts.unsaturated)
         }
-        Pass::FluidForces | Pass::FluidPorosity => is_fluid(phase),
+        Pass::FluidForces | Pass::FluidForcesDrag | Pass::FluidPorosity => is_fluid(phase),
         Pass::Drag => (is_fluid(phase) || phase == PHASE_SOIL) && !fixed,
         Pass::SoilWalls => phase == PHASE_WALL,
-        Pass::SoilStress | Pass::SoilForces => phase == PHASE_SOIL,
+        Pass::SoilStress | Pass::SoilForces | Pass::SoilForcesDrag => phase == PHASE_SOIL,
         _ => false,
     }
 }

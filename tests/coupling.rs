@@ -920,16 +920,17 @@ fn porosity_from_sums_reads_the_soil_share_of_the_occupied_kernel() {
     assert_eq!(at(0.0, 1.0, 0.0), 1.0, "no soil");
 }
 
-/// The first drag of a step from the sums the last step's second drag kept (`drag_from_sums`)
-/// against the drag summed anew over the neighbours at the same moment (after the second kick
-/// and the new dt), cpu-f64, 40 steps into five coupled scenes: a consolidating layer, a
+/// The first drag of a step from the sums the last step's force loops kept (`drag_from_sums`;
+/// `fluid_forces_drag` and `soil_forces_drag` gather them, the fluid's with the soil's
+/// accelerations of the step before) against the drag summed anew over the neighbours at the
+/// same moment (after the second kick and the new dt), cpu-f64, 40 steps into five coupled scenes: a consolidating layer, a
 /// settling submerged column, water wetting sand with air in its pores, the saturated levee,
 /// upward seepage at the critical gradient. The error is measured on what the drag changes,
 /// max |a_kept − a_summed| / max |a_summed − a|, and must stay below 0.5 %. The kept sums move
 /// the other layer's velocity over the kick by the two-body solution seen from its side, at the
 /// partial density its particles carry (`cpu::coupling::DragSums::after_kick`). Control: the
-/// same sums without that move (the second drag run at dt = 0 keeps the layer's velocity before
-/// the kick) are further off where the mixture accelerates (all but the consolidating layer,
+/// same sums without that move (the drag summed after the force loops at dt = 0 keeps the
+/// layer's velocity before the kick) are further off where the mixture accelerates (all but the consolidating layer,
 /// nearly at rest, where both are within 0.2 %). Measured: 0.16, 0.089, 0.001, 0.093, 0.038 %
 /// against 0.15, 0.63, 0.006, 0.58, 0.12 % for the control. Other moves measured here: the
 /// two-body prediction with the layer's kernel sum ρ̄_o (593dac7) 1.2, 0.24, 0.002, 8.0,
@@ -957,7 +958,7 @@ fn the_kept_drag_sums_give_the_summed_drag_cpu() {
         let mut e = CpuEngine::<f64>::new(&scene);
         sanso::check::warm_up(&mut e, &scene, 40).unwrap();
         let passes = step_passes(&scene);
-        let second = passes.iter().rposition(|p| *p == Pass::Drag).unwrap();
+        let second = passes.iter().position(|p| *p == Pass::Kick).unwrap();
         for &p in &passes[..second] {
             e.run_stage(p).unwrap();
         }

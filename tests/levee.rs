@@ -283,10 +283,10 @@ fn dry_levee_advanced(hist: &[(f64, usize, f64, usize)]) -> Result<(), String> {
 }
 
 /// The staged dry levee to 1.0 s (cpu-f32, dp = 0.01): it wets, and the wetting study of the
-/// run (`sanso study wetting`) finds the seed's wetting line: beyond the river's waterline on
-/// the riverside slope it sags below its chord (convex downward, the least-squares parabola's
-/// sag over the span > dp/4), the front running ahead along the floor of where it stands at
-/// mid-height. Measured: see docs/VERIFICATION.md.
+/// run (`sanso study wetting`) finds the seed's wetting line: the front running ahead along
+/// the floor of where it stands at mid-height, and beyond the river's waterline on the
+/// riverside slope a line not concave (the least-squares parabola's sag over the span above
+/// −dp/2; its convexity is not resolved at this size). Measured: see docs/VERIFICATION.md.
 #[test]
 fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let hist = check_dry_levee("cpu-f32", "end_time = 1.0 ");
@@ -318,9 +318,13 @@ fn dry_levee_wets_from_the_riverside_slope_cpu() {
     let sag = study.waterline[2]
         .and_then(|x| last.sag_below_chord(x))
         .expect("no wetting line beyond the waterline at 1 s");
+    // The sag of a fit through the 4–7 points beyond the waterline is within the run's chaos
+    // by 1 s: perturbations that change no physics moved it between −3.3 and +4.9 mm
+    // (docs/VERIFICATION.md, "What is weak"), so at this size the test asks only that the line
+    // is not concave beyond half a spacing; the lag in the centre is the next assertion.
     assert!(
-        sag > 0.25 * scene.spacing,
-        "the wetting line at 1 s is not convex downward: sag {sag:+.4} m"
+        sag > -0.5 * scene.spacing,
+        "the wetting line at 1 s is concave: sag {sag:+.4} m"
     );
     assert!(
         depth(last, 0) > depth(last, last.rows.len() / 2) + 2.0 * scene.spacing,

@@ -289,6 +289,13 @@ const NOT_COMPARED: &[(&str, &str, &str)] = &[
     ("soil_stress", "clock", READS_DT),
     ("drag", "clock", READS_DT),
     ("drag_from_sums", "clock", READS_DT),
+    ("fluid_forces_drag", "clock", READS_DT),
+    ("soil_forces_drag", "clock", READS_DT),
+    (
+        "reorder_soil",
+        "acc_eff",
+        "scratch for the accelerations' gather: spent by the first kick, written anew by the force loops for every particle the second kick moves",
+    ),
 ];
 const READS_DT: &str = "reads clock.dt only: Clock holds an atomic, so WGSL binds it read_write";
 
@@ -398,8 +405,9 @@ fn the_roofline_finds_each_stage_s_neighbour_loop() {
 /// fluid, and in coupled scenes its threads write the porosity and saturation they sum, three
 /// more than WebGPU's default `maxStorageBuffersPerShaderStage` of 8, for two walks of the
 /// neighbours less each coupled step, one less each water-only step); a coupled scene's at
-/// most 12 (the drag's, which keeps its sums for the next step's first drag). GL's 16 and
-/// lavapipe's 32 hold both, and the engine asks for the adapter's own limits. Unsplit particle
+/// most 14 (the force loops that gather the drag and keep its sums for the next step's first
+/// drag, for one walk less each step). GL's 16 and lavapipe's 32 hold both, and the engine asks
+/// for the adapter's own limits. Unsplit particle
 /// arrays: the split layout asks for more and says so (`gpu::split_storage_buffers`).
 #[test]
 fn every_stage_of_an_uncoupled_scene_binds_at_most_eleven_storage_buffers() {
@@ -407,8 +415,8 @@ fn every_stage_of_an_uncoupled_scene_binds_at_most_eleven_storage_buffers() {
         ("dam_break_2d.toml", 11),
         ("dam_break_3d.toml", 11),
         ("column_collapse_2d.toml", 11),
-        ("levee_sudden_rise_2d.toml", 12),
-        ("levee_dry_air_2d.toml", 12),
+        ("levee_sudden_rise_2d.toml", 14),
+        ("levee_dry_air_2d.toml", 14),
     ] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("cases")

@@ -142,11 +142,15 @@ fn a_held_stage_runs_no_soil_stress_or_soil_force_pass() {
     let held = sanso::stages::stage_scene(&scene, 0, &[0.0]);
     let free = sanso::stages::stage_scene(&scene, 1, &[0.0, 0.02]);
     let passes = step_passes(&held);
-    assert!(!passes.contains(&Pass::SoilStress) && !passes.contains(&Pass::SoilForces));
-    assert!(passes.contains(&Pass::SoilWalls) && passes.contains(&Pass::Drag));
+    assert!(!passes.contains(&Pass::SoilStress) && !passes.contains(&Pass::SoilForcesDrag));
+    // The walls still take the held soil's stress (in the density loop), and the fluid still
+    // drags on it (in its force loop).
+    assert!(
+        passes.contains(&Pass::FluidDensitySoilWalls) && passes.contains(&Pass::FluidForcesDrag)
+    );
     assert!(!effects(&held).contains(&Effect::SoilDeformation));
     let passes = step_passes(&free);
-    assert!(passes.contains(&Pass::SoilStress) && passes.contains(&Pass::SoilForces));
+    assert!(passes.contains(&Pass::SoilStress) && passes.contains(&Pass::SoilForcesDrag));
     assert_eq!(step_passes(&free), step_passes(&scene));
     let k = |s: &sanso::case::Scene| {
         s.materials
@@ -161,12 +165,13 @@ fn a_held_stage_runs_no_soil_stress_or_soil_force_pass() {
 }
 
 /// How often a step walks its neighbours (issue 27, item 1): a water-only step twice (density,
-/// forces), a coupled one six times (density with the porosity, forces, soil_walls,
-/// soil_stress, soil_forces, drag), and a coupled frame's first step twice more: its first
+/// forces), a coupled one four times (density with the porosity and the walls' soil stress,
+/// the fluid's forces with the drag, soil_stress, the soil's forces with the drag), and a
+/// coupled frame's first step twice more: its first
 /// drag sums anew (`Pass::at_frame_start`) and its porosity is made anew
 /// (`Pass::frame_start_only`), which no later step runs.
 #[test]
-fn a_coupled_step_walks_its_neighbours_six_times_a_water_only_step_twice() {
+fn a_coupled_step_walks_its_neighbours_four_times_a_water_only_step_twice() {
     let walks = |scene: &sanso::case::Scene, first: bool| -> Vec<&'static str> {
         step_passes(scene)
             .into_iter()
@@ -180,12 +185,10 @@ fn a_coupled_step_walks_its_neighbours_six_times_a_water_only_step_twice() {
     assert_eq!(walks(&water, true), walks(&water, false));
     let coupled = common::case_with("levee_sudden_rise_2d.toml", &[]);
     let later = [
-        "fluid_density",
-        "fluid_forces",
-        "soil_walls",
+        "fluid_density_soil_walls",
+        "fluid_forces_drag",
         "soil_stress",
-        "soil_forces",
-        "drag",
+        "soil_forces_drag",
     ];
     assert_eq!(walks(&coupled, false), later);
     let first = walks(&coupled, true);

@@ -329,29 +329,44 @@ pub fn drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// [`drag`] over the first `D` components of its pair vectors: in 2-D the third is zero
 /// throughout and its terms add exact zeros.
 fn drag_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
-    let h = s.clock.dt * R::lit(0.5);
     let out: Vec<(V4<R>, DragSums<R>)> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
-            let a_i = s.acc[i];
-            match drag_applies(p, s.info[i]) {
-                DragApplies::Keeps => return (a_i, DragSums::none()),
-                DragApplies::Zero => return ([R::zero(); 4], DragSums::none()),
-                DragApplies::Relaxes => {}
+            let mut gather = DragGather::new(s, i);
+            if matches!(drag_applies(p, s.info[i]), DragApplies::Relaxes) {
+                let s2 = p.support * p.support;
+                for_each_neighbour_of(p, s, i, gather.other_layer(), |j| {
+                    let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+                    let r2 = dot_in::<R, D>(r, r);
+                    if r2 < s2 {
+                        gather.add(p, s, i, j, r, r2);
+                    }
+                });
             }
-            let sums = drag_other_layer_in::<R, D>(p, s, i);
-            if sums.rho <= R::zero() || sums.k_sum <= R::zero() {
-                return (a_i, DragSums::none());
-            }
-            let layer = sums.layer(p, s, i);
-            let a_eff = drag_relaxed_acceleration(s, i, h, &layer);
-            (a_eff, DragSums::after_kick(s, i, &sums, h, &layer))
+            gather.drag(p, s, i, s.acc[i], s.porosity[i])
         })
         .collect();
     s.acc_eff = out.iter().map(|x| x.0).collect();
     s.drag_velocity = out.iter().map(|x| x.1.velocity).collect();
     s.drag_acceleration = out.iter().map(|x| x.1.acceleration).collect();
     s.drag_surface = out.iter().map(|x| x.1.surface).collect();
+}
+
+/// Write what a force loop's drag ([`DragGather::drag`]) gave the particles whose thread it
+/// is (`Some`): their drag-integrated acceleration and the sums kept for the next step's first
+/// drag. The other rows are another loop's.
+pub fn write_drag<R: Real>(
+    s: &mut State<R>,
+    out: impl Iterator<Item = Option<(V4<R>, DragSums<R>)>>,
+) {
+    for (i, o) in out.enumerate() {
+        if let Some((a_eff, sums)) = o {
+            s.acc_eff[i] = a_eff;
+            s.drag_velocity[i] = sums.velocity;
+            s.drag_acceleration[i] = sums.acceleration;
+            s.drag_surface[i] = sums.surface;
+        }
+    }
 }
 
 /// The first drag of a step after a frame's first (see [`drag`] for the closed form): the other
@@ -380,7 +395,7 @@ pub fn drag_from_sums<R: Real>(p: &Params<R>, s: &mut State<R>) {
             };
             match sums.layer() {
                 None => a_i,
-                Some(layer) => drag_relaxed_acceleration(s, i, h, &layer),
+                Some(layer) => drag_relaxed_acceleration(s, i, a_i, h, &layer),
             }
         })
         .collect();
@@ -438,7 +453,8 @@ pub struct DragSums<R> {
 }
 
 impl<R: Real> DragSums<R> {
-    fn none() -> Self {
+    /// No layer: the drag leaves a_eff = a.
+    pub fn none() -> Self {
         let z = [R::zero(); 4];
         DragSums {
             velocity: z,
@@ -458,7 +474,14 @@ impl<R: Real> DragSums<R> {
     /// off at the saturated levee's phreatic line, 0.09 % with ρ̂_o
     /// (`coupling::the_kept_drag_sums_give_the_summed_drag_cpu` measures both). In a uniform
     /// mixture the two agree and the move is exact.
-    fn after_kick(s: &State<R>, i: usize, sums: &OtherLayer<R>, h: R, layer: &Layer<R>) -> Self {
+    fn after_kick(
+        s: &State<R>,
+        i: usize,
+        a_i: V4<R>,
+        sums: &OtherLayer<R>,
+        h: R,
+        layer: &Layer<R>,
+    ) -> Self {
         let z = R::zero();
         let mut velocity = [z, z, z, layer.rho];
         if layer.fixed {
@@ -470,9 +493,9 @@ impl<R: Real> DragSums<R> {
             let inv_tau = layer.k_bar * (R::one() / rho_i + R::one() / rho_o);
             let f = relax_factor(h * inv_tau);
             for a in 0..3 {
-                let force = s.acc[i][a] - layer.acceleration[a];
+                let force = a_i[a] - layer.acceleration[a];
                 let delta = s.vel[i][a] - layer.velocity[a];
-                let a_m = s.acc[i][a] - (R::one() - w_i) * force;
+                let a_m = a_i[a] - (R::one() - w_i) * force;
                 let a_eff_o = a_m - w_i * f * (force - delta * inv_tau);
                 velocity[a] = layer.velocity[a] + h * a_eff_o;
             }
@@ -528,30 +551,50 @@ struct OtherLayer<R> {
     carried: R,
 }
 
-/// The neighbour sums of [`drag`] for particle i (soil or fluid, active, not fixed).
-fn drag_other_layer_in<R: Real, const D: usize>(
-    p: &Params<R>,
-    s: &State<R>,
-    i: usize,
-) -> OtherLayer<R> {
-    let z = R::zero();
-    let info = s.info[i];
-    let phase = phase_bits(info[1]);
-    let mat_i = (info[1] & MATERIAL_MASK) as usize;
-    let is_soil = phase == PHASE_SOIL;
-    let s2 = p.support * p.support;
-    let mut o = OtherLayer::<R>::default();
-    let other_layer = if is_soil {
-        phases(&[PHASE_WATER, PHASE_AIR])
-    } else {
-        phases(&[PHASE_SOIL])
-    };
-    for_each_neighbour_of(p, s, i, other_layer, |j| {
-        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
-        let r2 = dot_in::<R, D>(r, r);
-        if r2 >= s2 {
-            return;
+/// The drag's neighbour sums of one particle, gathered pair by pair: in [`drag`]'s own walk (a
+/// frame's first step), and in the force loops of the other steps (`fluid::fluid_forces_drag`,
+/// `soil::soil_forces_drag`), which walk the same neighbours for their own sums. Twin:
+/// `DragGather` in shaders/shared/drag_gather.wgsl.
+///
+/// In a force loop the other layer's acceleration a_j is what its own force loop last wrote:
+/// the soil's, read by the fluid's loop (which runs first), is the step before's (carried
+/// through the reorder by `soil::reorder_soil`); the fluid's, read by the soil's loop, is this
+/// step's. Measured against the drag summed after both loops in docs/BENCHMARKS.md ("The drag
+/// in the force loops").
+pub struct DragGather<R> {
+    is_soil: bool,
+    phase: u32,
+    mat_i: usize,
+    o: OtherLayer<R>,
+}
+
+impl<R: Real> DragGather<R> {
+    pub fn new(s: &State<R>, i: usize) -> Self {
+        let info = s.info[i];
+        let phase = phase_bits(info[1]);
+        DragGather {
+            is_soil: phase == PHASE_SOIL,
+            phase,
+            mat_i: (info[1] & MATERIAL_MASK) as usize,
+            o: OtherLayer::default(),
         }
+    }
+
+    /// The phases of the other layer (a [`phases`] set).
+    pub fn other_layer(&self) -> u32 {
+        if self.is_soil {
+            phases(&[PHASE_WATER, PHASE_AIR])
+        } else {
+            phases(&[PHASE_SOIL])
+        }
+    }
+
+    /// Add neighbour j at pair vector `r` (|r|² = `r2`, within the support) if it is of the
+    /// other layer.
+    #[inline(always)]
+    pub fn add(&mut self, p: &Params<R>, s: &State<R>, i: usize, j: usize, r: [R; 3], r2: R) {
+        let z = R::zero();
+        let (is_soil, o) = (self.is_soil, &mut self.o);
         let ij = s.info[j];
         let phase_j = phase_bits(ij[1]);
         let other = if is_soil {
@@ -567,10 +610,10 @@ fn drag_other_layer_in<R: Real, const D: usize>(
         // viscosity, at the upwind saturation of the pair (`upwind_saturation`).
         let (soil_mat, soil_rho, fluid_mat, fluid_phase, sat) = if is_soil {
             let sat = upwind_saturation(phase_j, s.saturation[i], s.saturation[j]);
-            (mat_i, s.vel[i][3], mat_j, phase_j, sat)
+            (self.mat_i, s.vel[i][3], mat_j, phase_j, sat)
         } else {
-            let sat = upwind_saturation(phase, s.saturation[j], s.saturation[i]);
-            (mat_j, s.vel[j][3], mat_i, phase, sat)
+            let sat = upwind_saturation(self.phase, s.saturation[j], s.saturation[i]);
+            (mat_j, s.vel[j][3], self.mat_i, self.phase, sat)
         };
         let sm = &p.soil[soil_mat];
         if sm.conductivity <= z {
@@ -597,31 +640,56 @@ fn drag_other_layer_in<R: Real, const D: usize>(
         if !is_soil {
             o.porosity_sum = o.porosity_sum + kw * n;
             let fv = p.kernel.grad_factor(r2.sqrt()) * s.pos[j][3] / s.vel[j][3];
-            for a in 0..D {
+            for a in 0..3 {
                 o.into_soil[a] = o.into_soil[a] + fv * r[a];
             }
         }
-        for a in 0..D {
+        for a in 0..3 {
             o.momentum[a] = o.momentum[a] + mw * s.vel[j][a];
             o.force[a] = o.force[a] + mw * s.acc[j][a];
         }
         if p.materials[mat_j].flags & MATERIAL_FIXED != 0 {
             o.fixed = true;
         }
-    });
-    o
+    }
+
+    /// Particle i's drag-integrated acceleration over the coming half step, for its
+    /// acceleration without the drag `a_i` [m/s²] and the porosity `phi_i` it sees (read of a
+    /// fluid particle), and the sums it keeps for the next step's first drag ([`DragSums`]).
+    pub fn drag(
+        &self,
+        p: &Params<R>,
+        s: &State<R>,
+        i: usize,
+        a_i: V4<R>,
+        phi_i: R,
+    ) -> (V4<R>, DragSums<R>) {
+        match drag_applies(p, s.info[i]) {
+            DragApplies::Keeps => return (a_i, DragSums::none()),
+            DragApplies::Zero => return ([R::zero(); 4], DragSums::none()),
+            DragApplies::Relaxes => {}
+        }
+        let o = &self.o;
+        if o.rho <= R::zero() || o.k_sum <= R::zero() {
+            return (a_i, DragSums::none());
+        }
+        let h = s.clock.dt * R::lit(0.5);
+        let layer = o.layer(p, self.is_soil, phi_i);
+        let a_eff = drag_relaxed_acceleration(s, i, a_i, h, &layer);
+        (a_eff, DragSums::after_kick(s, i, a_i, o, h, &layer))
+    }
 }
 
 impl<R: Real> OtherLayer<R> {
-    /// What the sums say of the layer around particle i (`rho` and `k_sum` positive).
-    fn layer(&self, p: &Params<R>, s: &State<R>, i: usize) -> Layer<R> {
+    /// What the sums say of the layer around particle i (`rho` and `k_sum` positive): a soil
+    /// particle, or a fluid one that sees the porosity `phi_i`.
+    fn layer(&self, p: &Params<R>, is_soil: bool, phi_i: R) -> Layer<R> {
         let z = R::zero();
-        let is_soil = phase_bits(s.info[i][1]) == PHASE_SOIL;
         let (rho_o, vol_o) = (self.rho, self.weight);
         let share = if is_soil || !p.drag_surface_share {
             R::one()
         } else {
-            surface_share(s.porosity[i], self.porosity_sum / vol_o)
+            surface_share(phi_i, self.porosity_sum / vol_o)
         };
         let mut normal = [z; 3];
         if share < R::one() {
@@ -649,10 +717,15 @@ impl<R: Real> OtherLayer<R> {
 
 /// Particle i's acceleration with the drag of the `other` layer integrated exactly over the half
 /// step `h` [s] (the closed form of [`drag`]'s comment; along the soil's surface with the share
-/// of [`surface_share`]).
-fn drag_relaxed_acceleration<R: Real>(s: &State<R>, i: usize, h: R, other: &Layer<R>) -> V4<R> {
+/// of [`surface_share`]), `a_i` its acceleration without the drag.
+fn drag_relaxed_acceleration<R: Real>(
+    s: &State<R>,
+    i: usize,
+    a_i: V4<R>,
+    h: R,
+    other: &Layer<R>,
+) -> V4<R> {
     let z = R::zero();
-    let a_i = s.acc[i];
     let rho_i = s.vel[i][3];
     // A fixed layer: infinitely heavy, at rest.
     let (inv_o, w_o) = if other.fixed {

@@ -1,7 +1,9 @@
 //! Weakly compressible fluid: the CPU twins of `shaders/fluid_pressure.wgsl` and
 //! `shaders/fluid_forces.wgsl`.
 
+use super::coupling::{self, DragGather, DragSums};
 use super::grid::{dot_in, for_each_neighbour_of, pair_vector_in, phases};
+use super::soil::{SoilSlots, SoilWallGather};
 use super::{MaterialR, Params, Real, State, V4};
 use crate::case::geometry::ADIABATIC_GAMMA;
 use crate::model::{phase_bits, EOS_ADIABATIC, EOS_TAIT, INACTIVE, MATERIAL_MASK};
@@ -209,18 +211,34 @@ pub fn fluid_pressure<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// lagged the fluid's by a step, an error of dt ∂p/∂t: after the sudden rise of
 /// `cases/reservoir_2d.toml` the floor pressure's ringing moved by up to 125 Pa of its ±900 Pa
 /// (half that at half the step); with the rate, by 8 Pa. Positions and velocities are the
-/// step's own. Twin: wall_pressure in shaders/fluid_density.wgsl.
-fn wall_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usize) -> V4<R> {
+/// step's own. Twin: wall_pressure in shaders/shared/fluid_density_loop.wgsl.
+///
+/// `SOIL_WALLS` (`fluid_density_soil_walls`): the same walk also gathers the wall's sums over
+/// the soil ([`SoilWallGather`]), returned beside.
+fn wall_pressure_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
+    p: &Params<R>,
+    s: &State<R>,
+    i: usize,
+) -> (V4<R>, SoilWallGather<R>) {
     let z = R::zero();
     let s2 = p.support * p.support;
     let (mut sw, mut spw) = (z, z);
     let mut srw = [z; 3];
     let mut svw = [z; 3];
-    for_each_neighbour_of(p, s, i, FLUIDS, |j| {
+    let mut soil = SoilWallGather::default();
+    let seen = if SOIL_WALLS {
+        FLUIDS | SoilWallGather::<R>::seen(p)
+    } else {
+        FLUIDS
+    };
+    for_each_neighbour_of(p, s, i, seen, |j| {
         let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
         let r2 = dot_in::<R, D>(r, r);
         if r2 >= s2 {
             return;
+        }
+        if SOIL_WALLS {
+            soil.add::<D>(p, s, j, r, r2);
         }
         let ij = s.info[j];
         if !is_fluid(phase_bits(ij[1])) {
@@ -236,12 +254,13 @@ fn wall_pressure_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i: usi
             svw[a] = svw[a] + s.vel[j][a] * w;
         }
     });
-    if sw > z {
+    let pressure = if sw > z {
         let pw = (spw + dot_in::<R, D>(p.gravity, srw)) / sw;
         [pw, -svw[0] / sw, -svw[1] / sw, -svw[2] / sw]
     } else {
         [z; 4]
-    }
+    };
+    (pressure, soil)
 }
 
 /// Below this determinant of the moment matrix B (1 in a full support, ¼ at a flat free surface
@@ -463,15 +482,30 @@ fn summation_density_in<R: Real, const D: usize>(p: &Params<R>, s: &State<R>, i:
 /// this step's extrapolation ([`wall_pressure_in`]) into `pres`.
 pub fn fluid_density<R: Real>(p: &Params<R>, s: &mut State<R>) {
     if p.pair_components == 2 {
-        fluid_density_in::<R, 2>(p, s)
+        fluid_density_in::<R, 2, false>(p, s)
     } else {
-        fluid_density_in::<R, 3>(p, s)
+        fluid_density_in::<R, 3, false>(p, s)
+    }
+}
+
+/// [`fluid_density`] whose walls' threads also take the soil's stress, density and ghost
+/// velocity ([`super::soil::soil_walls`]) in the walk that gathers their pressure: a coupled
+/// step's density loop where walls border the soil. The soil's stress and velocity do not
+/// change in the fluid stages, so the walls take what soil_walls after them would.
+pub fn fluid_density_soil_walls<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.pair_components == 2 {
+        fluid_density_in::<R, 2, true>(p, s)
+    } else {
+        fluid_density_in::<R, 3, true>(p, s)
     }
 }
 
 /// [`fluid_density`] over the first `D` components of its pair vectors: in 2-D the third is zero
-/// throughout and its terms add exact zeros.
-fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
+/// throughout and its terms add exact zeros. `SOIL_WALLS`: [`fluid_density_soil_walls`].
+fn fluid_density_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
+    p: &Params<R>,
+    s: &mut State<R>,
+) {
     let dt = s.clock.dt;
     let out: Vec<DensityOut<R>> = (0..s.pos.len())
         .into_par_iter()
@@ -482,6 +516,7 @@ fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                 rho: s.vel[i][3],
                 lo,
                 wall: None,
+                soil_wall: None,
                 porosity: None,
             };
             if info[1] & INACTIVE != 0 {
@@ -489,8 +524,10 @@ fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             }
             let phase = phase_bits(info[1]);
             if phase == PHASE_WALL {
+                let (pressure, soil) = wall_pressure_in::<R, D, SOIL_WALLS>(p, s, i);
                 return DensityOut {
-                    wall: Some(wall_pressure_in::<R, D>(p, s, i)),
+                    wall: Some(pressure),
+                    soil_wall: SOIL_WALLS.then(|| soil.slots(p, s, i)),
                     porosity: p.coupled.then_some((R::one(), R::one())),
                     ..kept
                 };
@@ -518,6 +555,9 @@ fn fluid_density_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             s.saturation[i] = sat;
         }
     }
+    if SOIL_WALLS {
+        super::soil::write_soil_walls(s, out.iter().map(|x| x.soil_wall).collect());
+    }
     s.rho_new = out.into_iter().map(|x| x.rho).collect();
     // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
     // sees only the partial one), where the density is made.
@@ -533,6 +573,8 @@ struct DensityOut<R> {
     lo: R,
     /// A wall's [`wall_pressure_in`].
     wall: Option<V4<R>>,
+    /// With the soil's walls: a wall's slots ([`SoilWallGather::slots`]).
+    soil_wall: SoilSlots<R>,
     /// Coupled scenes: the (φ, S_w) the particle sees (`coupling::fluid_porosity`).
     porosity: Option<(R, R)>,
 }
@@ -558,6 +600,7 @@ fn fluid_density_of<R: Real, const D: usize>(
             rho: summation_density_in::<R, D>(p, s, i),
             lo: z,
             wall: None,
+            soil_wall: None,
             porosity: p
                 .coupled
                 .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i)),
@@ -656,6 +699,7 @@ fn fluid_density_of<R: Real, const D: usize>(
             rho: rho_i + dt * drho,
             lo,
             wall: None,
+            soil_wall: None,
             porosity: None,
         };
     }
@@ -668,6 +712,7 @@ fn fluid_density_of<R: Real, const D: usize>(
         rho: t,
         lo: (t - rho_i) - y,
         wall: None,
+        soil_wall: None,
         porosity: Some((phi_i, sat)),
     }
 }
@@ -703,23 +748,47 @@ fn density_band<R: Real>(p: &Params<R>, s: &mut State<R>) {
 ///   the pairs of one material (written to `density_gradient`).
 pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
     if p.pair_components == 2 {
-        fluid_forces_in::<R, 2>(p, s)
+        fluid_forces_in::<R, 2, false>(p, s)
     } else {
-        fluid_forces_in::<R, 3>(p, s)
+        fluid_forces_in::<R, 3, false>(p, s)
     }
 }
 
+/// [`fluid_forces`] with the drag of the soil around each fluid particle gathered in the same
+/// walk and integrated over the coming half step (`coupling::DragGather`): a coupled step's
+/// fluid force loop. The soil's acceleration it reads is the step before's (the soil's own
+/// loop runs after this one). Only fluid rows are written: the soil's are the soil loop's, and
+/// a wall's acc.xyz carries the soil's ghost velocity (`fluid_density_soil_walls`).
+pub fn fluid_forces_drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.pair_components == 2 {
+        fluid_forces_in::<R, 2, true>(p, s)
+    } else {
+        fluid_forces_in::<R, 3, true>(p, s)
+    }
+}
+
+/// What a fluid force loop's thread writes: the acceleration, the density gradient (with w)
+/// and, folding in the drag, its result (`None`: a row the loop leaves alone).
+type FluidForceRow<R> = Option<(V4<R>, V4<R>, Option<(V4<R>, DragSums<R>)>)>;
+
 /// [`fluid_forces`] over the first `D` components: in 2-D the third is zero throughout, and
-/// its terms add exact zeros.
-fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
+/// its terms add exact zeros. `DRAG`: [`fluid_forces_drag`].
+fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &mut State<R>) {
     let fused_gradient = gradient_in_forces(p);
-    let out: Vec<(V4<R>, V4<R>)> = (0..s.pos.len())
+    let out: Vec<FluidForceRow<R>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let z = R::zero();
-            // No gradient: (0, 0, 0, φ = 1), as the stage writes outside soil.
-            let none = ([z; 4], [z, z, z, R::one()]);
+            // No gradient: (0, 0, 0, φ = 1), as the stage writes outside soil; the drag keeps
+            // the acceleration (0) and no layer.
+            let drag_none = || DRAG.then(|| ([z; 4], DragSums::none()));
+            let none = Some(([z; 4], [z, z, z, R::one()], drag_none()));
             let info = s.info[i];
+            // Soil and walls: the soil loop's rows (and the walls' acc.xyz holds the soil's
+            // ghost velocity, `fluid_density_soil_walls`).
+            if DRAG && !is_fluid(phase_bits(info[1])) {
+                return None;
+            }
             if info[1] & INACTIVE != 0 {
                 return none;
             }
@@ -728,6 +797,7 @@ fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             if !is_fluid(mi.phase) {
                 return none;
             }
+            let mut drag = DragGather::new(s, i);
             let two = R::lit(2.0);
             let s2 = p.support * p.support;
             let rho_i = s.rho_new[i];
@@ -742,7 +812,12 @@ fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             let contact = p.wall_contact;
             let mut acc = [z; 3];
             let mut gradient = GradientSums::default();
-            for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
+            let seen = if DRAG {
+                WALLS_AND_FLUIDS | phases(&[PHASE_SOIL])
+            } else {
+                WALLS_AND_FLUIDS
+            };
+            for_each_neighbour_of(p, s, i, seen, |j| {
                 if j == i {
                     return;
                 }
@@ -756,6 +831,10 @@ fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                 let ij = s.info[j];
                 let phase_j = phase_bits(ij[1]);
                 let is_wall = phase_j == PHASE_WALL;
+                if DRAG && phase_j == PHASE_SOIL {
+                    drag.add(p, s, i, j, r, r2);
+                    return;
+                }
                 if !is_wall && !is_fluid(phase_j) {
                     return;
                 }
@@ -820,22 +899,30 @@ fn fluid_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                 }
             });
             let g = gradient.solve(p.dim);
-            (
-                [
-                    acc[0] + p.gravity[0],
-                    acc[1] + p.gravity[1],
-                    acc[2] + p.gravity[2],
-                    z,
-                ],
-                [g[0], g[1], g[2], R::one()],
-            )
+            let a_i = [
+                acc[0] + p.gravity[0],
+                acc[1] + p.gravity[1],
+                acc[2] + p.gravity[2],
+                z,
+            ];
+            let drag = DRAG.then(|| drag.drag(p, s, i, a_i, phi_i));
+            Some((a_i, [g[0], g[1], g[2], R::one()], drag))
         })
         .collect();
     if fused_gradient {
         // The porosity (w) stays: this step's, from `fluid_density` (1 outside coupled scenes).
         for (g, x) in s.density_gradient.iter_mut().zip(&out) {
-            g[..3].copy_from_slice(&x.1[..3]);
+            if let Some(x) = x {
+                g[..3].copy_from_slice(&x.1[..3]);
+            }
         }
     }
-    s.acc = out.into_iter().map(|x| x.0).collect();
+    for (a, x) in s.acc.iter_mut().zip(&out) {
+        if let Some(x) = x {
+            *a = x.0;
+        }
+    }
+    if DRAG {
+        coupling::write_drag(s, out.into_iter().map(|x| x.and_then(|x| x.2)));
+    }
 }

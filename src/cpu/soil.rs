@@ -153,6 +153,7 @@ pub fn soil_stress_update<R: Real>(
 //   pres.yzw of a wall: the ghost velocity the soil sees (written by `soil_walls` after the fluid
 //   stages have used their own, and read by `soil_stress` and `soil_forces` in the same step).
 
+use super::coupling::{self, DragGather, DragSums};
 use super::grid::{dot_in, for_each_neighbour_of, pair_vector_in, phases};
 use super::{Params, State, V4};
 use crate::model::{phase_bits, INACTIVE, MATERIAL_MASK};
@@ -161,7 +162,7 @@ use rayon::prelude::*;
 
 /// What a soil stage writes for one particle: (stress_a, stress_b, three components of `pres`),
 /// or nothing.
-type SoilSlots<R> = Option<(V4<R>, V4<R>, [R; 3])>;
+pub type SoilSlots<R> = Option<(V4<R>, V4<R>, [R; 3])>;
 
 /// σ as [xx, yy, zz, xy, yz, zx] from the packed pair.
 #[inline]
@@ -263,10 +264,7 @@ fn soil_stress_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                         s.pos[j][3] / s.vel[j][3],
                     )
                 } else if phase_j == PHASE_WALL {
-                    (
-                        [s.pres[j][1], s.pres[j][2], s.pres[j][3]],
-                        p.particle_volume,
-                    )
+                    ([s.acc[j][0], s.acc[j][1], s.acc[j][2]], p.particle_volume)
                 } else {
                     return;
                 };
@@ -353,110 +351,148 @@ fn soil_walls_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             if info[1] & INACTIVE != 0 || phase_bits(info[1]) != PHASE_WALL {
                 return None;
             }
-            let z = R::zero();
             let s2 = p.support * p.support;
-            let (mut sw, mut srho, mut sgr, mut sgr_solid) = (z, z, z, z);
-            // Σ ρ_s r_v W and Σ n r_v W along the vertical, for the shear of a tilted layer.
-            let v = p.dim as usize - 1;
-            let (mut srv, mut srv_pore) = (z, z);
-            // The water density around a submerged wall (0: dry).
-            let mut rho_water = z;
-            let mut ss = [z; 6];
-            let mut sv = [z; 3];
-            // A wall's list holds no walls; the water only tells whether it is submerged.
-            let seen = if p.coupled {
-                phases(&[PHASE_WATER, PHASE_SOIL])
-            } else {
-                phases(&[PHASE_SOIL])
-            };
-            for_each_neighbour_of(p, s, i, seen, |j| {
+            let mut g = SoilWallGather::default();
+            for_each_neighbour_of(p, s, i, SoilWallGather::<R>::seen(p), |j| {
                 let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
                 let r2 = dot_in::<R, D>(r, r);
-                if r2 >= s2 {
-                    return;
-                }
-                let phase_j = phase_bits(s.info[j][1]);
-                if p.coupled && phase_j == PHASE_WATER {
-                    rho_water = p.materials[(s.info[j][1] & MATERIAL_MASK) as usize].rho0;
-                    return;
-                }
-                if phase_j != PHASE_SOIL {
-                    return;
-                }
-                let w = p.kernel.w(r2.sqrt());
-                let rho_j = s.stress_b[j][3];
-                let sj = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
-                sw = sw + w;
-                srho = srho + rho_j * w;
-                let gr = dot_in::<R, D>(p.gravity, r) * w;
-                sgr = sgr + rho_j * gr;
-                // (1 − n) = ρ̄_s/ρ_g: the solid fraction, for the buoyancy below water.
-                let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
-                srv = srv + rho_j * r[v] * w;
-                if rg > z {
-                    sgr_solid = sgr_solid + rho_j / rg * gr;
-                    srv_pore = srv_pore + (R::one() - rho_j / rg) * r[v] * w;
-                }
-                for k in 0..6 {
-                    ss[k] = ss[k] + sj[k] * w;
-                }
-                for a in 0..D {
-                    sv[a] = sv[a] + s.vel[j][a] * w;
+                if r2 < s2 {
+                    g.add::<D>(p, s, j, r, r2);
                 }
             });
-            if sw <= z {
-                return Some(([z; 4], [z; 4], [z; 3]));
-            }
-            let mut st = [z; 6];
-            for k in 0..6 {
-                st[k] = ss[k] / sw;
-            }
-            let weight = (sgr - rho_water * sgr_solid) / sw;
-            for sk in st.iter_mut().take(3) {
-                *sk = *sk - weight;
-            }
-            let x_v = s.pos[i][v];
-            if p.no_slip && (x_v < p.domain_lo[v] || x_v > p.domain_hi[v]) {
-                let column = (srv + rho_water * srv_pore) / sw;
-                // [xx, yy, zz, xy, yz, zx]: (x, y) in 2-D; (x, z) and (y, z) in 3-D.
-                if v == 1 {
-                    st[3] = st[3] - p.gravity[0] * column;
-                } else {
-                    st[5] = st[5] - p.gravity[0] * column;
-                    st[4] = st[4] - p.gravity[1] * column;
-                }
-            }
-            let mut ghost = [z; 3];
-            for a in 0..3 {
-                let x = s.pos[i][a];
-                let normal = x < p.domain_lo[a] || x > p.domain_hi[a];
-                let vbar = sv[a] / sw;
-                ghost[a] = if p.no_slip || normal { -vbar } else { vbar };
-                // Free slip: mirror the stress across this normal (st = [xx, yy, zz, xy, yz,
-                // zx]); a corner wall flips σ_xy twice and keeps it.
-                if normal && !p.no_slip {
-                    let (k1, k2) = match a {
-                        0 => (3, 5),
-                        1 => (3, 4),
-                        _ => (4, 5),
-                    };
-                    st[k1] = -st[k1];
-                    st[k2] = -st[k2];
-                }
-            }
-            Some((
-                [st[0], st[1], st[2], st[3]],
-                [st[4], st[5], z, srho / sw],
-                ghost,
-            ))
+            Some(g.slots(p, s, i))
         })
         .collect();
+    write_soil_walls(s, out);
+}
+
+/// Write what [`SoilWallGather::slots`] gave the walls (`Some`): their stress pair and, in
+/// `acc.xyz`, the soil's ghost velocity (a wall does not move: its acceleration is free).
+pub fn write_soil_walls<R: Real>(s: &mut State<R>, out: Vec<SoilSlots<R>>) {
     for (i, o) in out.into_iter().enumerate() {
         if let Some((a, b, g)) = o {
             s.stress_a[i] = a;
             s.stress_b[i] = b;
-            s.pres[i] = [s.pres[i][0], g[0], g[1], g[2]];
+            s.acc[i] = [g[0], g[1], g[2], R::zero()];
         }
+    }
+}
+
+/// A wall particle's sums over the soil around it for [`soil_walls`], gathered pair by pair: in
+/// soil_walls's own walk, or in the walls' threads of a coupled density loop
+/// (`fluid::fluid_density_soil_walls`), which walk the same neighbours for the walls' pressure.
+/// Twin: `SoilWallGather` in shaders/shared/soil_walls_gather.wgsl.
+#[derive(Default)]
+pub struct SoilWallGather<R> {
+    sw: R,
+    srho: R,
+    sgr: R,
+    sgr_solid: R,
+    /// Σ ρ_s r_v W and Σ n r_v W along the vertical, for the shear of a tilted layer.
+    srv: R,
+    srv_pore: R,
+    /// The water density around a submerged wall (0: dry).
+    rho_water: R,
+    ss: [R; 6],
+    sv: [R; 3],
+}
+
+impl<R: Real> SoilWallGather<R> {
+    /// The phases a wall's sums read (a [`phases`] set): the soil, and the water that tells
+    /// whether the wall is submerged.
+    pub fn seen(p: &Params<R>) -> u32 {
+        if p.coupled {
+            phases(&[PHASE_WATER, PHASE_SOIL])
+        } else {
+            phases(&[PHASE_SOIL])
+        }
+    }
+
+    /// Add neighbour j at pair vector `r` (|r|² = `r2`, within the support).
+    #[inline(always)]
+    pub fn add<const D: usize>(&mut self, p: &Params<R>, s: &State<R>, j: usize, r: [R; 3], r2: R) {
+        let z = R::zero();
+        let phase_j = phase_bits(s.info[j][1]);
+        if p.coupled && phase_j == PHASE_WATER {
+            self.rho_water = p.materials[(s.info[j][1] & MATERIAL_MASK) as usize].rho0;
+            return;
+        }
+        if phase_j != PHASE_SOIL {
+            return;
+        }
+        let v = p.dim as usize - 1;
+        let w = p.kernel.w(r2.sqrt());
+        let rho_j = s.stress_b[j][3];
+        let sj = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
+        self.sw = self.sw + w;
+        self.srho = self.srho + rho_j * w;
+        let gr = dot_in::<R, D>(p.gravity, r) * w;
+        self.sgr = self.sgr + rho_j * gr;
+        // (1 − n) = ρ̄_s/ρ_g: the solid fraction, for the buoyancy below water.
+        let rg = p.soil[(s.info[j][1] & MATERIAL_MASK) as usize].grain_density;
+        self.srv = self.srv + rho_j * r[v] * w;
+        if rg > z {
+            self.sgr_solid = self.sgr_solid + rho_j / rg * gr;
+            self.srv_pore = self.srv_pore + (R::one() - rho_j / rg) * r[v] * w;
+        }
+        for k in 0..6 {
+            self.ss[k] = self.ss[k] + sj[k] * w;
+        }
+        for a in 0..D {
+            self.sv[a] = self.sv[a] + s.vel[j][a] * w;
+        }
+    }
+
+    /// Wall i's stress pair and the soil's ghost velocity (see [`soil_walls`]).
+    pub fn slots(&self, p: &Params<R>, s: &State<R>, i: usize) -> (V4<R>, V4<R>, [R; 3]) {
+        let z = R::zero();
+        let sw = self.sw;
+        if sw <= z {
+            return ([z; 4], [z; 4], [z; 3]);
+        }
+        let v = p.dim as usize - 1;
+        let mut st = [z; 6];
+        for k in 0..6 {
+            st[k] = self.ss[k] / sw;
+        }
+        let weight = (self.sgr - self.rho_water * self.sgr_solid) / sw;
+        for sk in st.iter_mut().take(3) {
+            *sk = *sk - weight;
+        }
+        let x_v = s.pos[i][v];
+        if p.no_slip && (x_v < p.domain_lo[v] || x_v > p.domain_hi[v]) {
+            let column = (self.srv + self.rho_water * self.srv_pore) / sw;
+            // [xx, yy, zz, xy, yz, zx]: (x, y) in 2-D; (x, z) and (y, z) in 3-D.
+            if v == 1 {
+                st[3] = st[3] - p.gravity[0] * column;
+            } else {
+                st[5] = st[5] - p.gravity[0] * column;
+                st[4] = st[4] - p.gravity[1] * column;
+            }
+        }
+        let mut ghost = [z; 3];
+        for a in 0..3 {
+            let x = s.pos[i][a];
+            let normal = x < p.domain_lo[a] || x > p.domain_hi[a];
+            let vbar = self.sv[a] / sw;
+            ghost[a] = if p.no_slip || normal { -vbar } else { vbar };
+            // Free slip: mirror the stress across this normal (st = [xx, yy, zz, xy, yz,
+            // zx]); a corner wall flips σ_xy twice and keeps it.
+            if normal && !p.no_slip {
+                let (k1, k2) = match a {
+                    0 => (3, 5),
+                    1 => (3, 4),
+                    _ => (4, 5),
+                };
+                st[k1] = -st[k1];
+                st[k2] = -st[k2];
+            }
+        }
+        (
+            [st[0], st[1], st[2], st[3]],
+            [st[4], st[5], z, self.srho / sw],
+            ghost,
+        )
     }
 }
 
@@ -467,17 +503,32 @@ fn soil_walls_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
 /// artificial stress), and ζ the material's settling damping (0 by default).
 pub fn soil_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
     if p.pair_components == 2 {
-        soil_forces_in::<R, 2>(p, s)
+        soil_forces_in::<R, 2, false>(p, s)
     } else {
-        soil_forces_in::<R, 3>(p, s)
+        soil_forces_in::<R, 3, false>(p, s)
     }
 }
 
+/// [`soil_forces`] with the drag of the fluid around each soil particle gathered in the same
+/// walk and integrated over the coming half step (`coupling::DragGather`): a coupled step's
+/// soil force loop, after the fluid's (whose accelerations of this step it reads).
+pub fn soil_forces_drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
+    if p.pair_components == 2 {
+        soil_forces_in::<R, 2, true>(p, s)
+    } else {
+        soil_forces_in::<R, 3, true>(p, s)
+    }
+}
+
+/// What a soil force loop's thread writes: the acceleration and, folding in the drag, its
+/// result.
+type SoilForceRow<R> = (V4<R>, Option<(V4<R>, DragSums<R>)>);
+
 /// [`soil_forces`] over the first `D` components of its pair vectors: in 2-D the third is zero
-/// throughout and its terms add exact zeros.
-fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
+/// throughout and its terms add exact zeros. `DRAG`: [`soil_forces_drag`].
+fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &mut State<R>) {
     let w_dp = p.kernel.w(p.spacing);
-    let out: Vec<Option<V4<R>>> = (0..s.pos.len())
+    let out: Vec<Option<SoilForceRow<R>>> = (0..s.pos.len())
         .into_par_iter()
         .map(|i| {
             let info = s.info[i];
@@ -486,7 +537,7 @@ fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             }
             let z = R::zero();
             if info[1] & INACTIVE != 0 {
-                return Some([z; 4]);
+                return Some(([z; 4], DRAG.then(|| ([z; 4], DragSums::none()))));
             }
             let mat = (info[1] & MATERIAL_MASK) as usize;
             let (m, mi) = (&p.soil[mat], &p.materials[mat]);
@@ -504,11 +555,12 @@ fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
             let (mut spw, mut sw) = (z, z);
             let (mut spg, mut sg) = ([z; 3], [z; 3]);
             // Dry, the fluid around is not read.
-            let seen = if pore {
+            let seen = if pore || DRAG {
                 phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR, PHASE_SOIL])
             } else {
                 phases(&[PHASE_WALL, PHASE_SOIL])
             };
+            let mut drag = DragGather::new(s, i);
             for_each_neighbour_of(p, s, i, seen, |j| {
                 if j == i {
                     return;
@@ -520,8 +572,12 @@ fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                 }
                 let phase_j = phase_bits(s.info[j][1]);
                 let is_wall = phase_j == PHASE_WALL;
+                let is_fluid = crate::cpu::fluid::is_fluid(phase_j);
+                if DRAG && is_fluid {
+                    drag.add(p, s, i, j, r, r2);
+                }
                 // Walls complete the kernel with the fluid pressure extrapolated into them.
-                if pore && (crate::cpu::fluid::is_fluid(phase_j) || is_wall) {
+                if pore && (is_fluid || is_wall) {
                     let rr = r2.sqrt();
                     let vol_j = if is_wall {
                         p.particle_volume
@@ -592,7 +648,7 @@ fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                 }
                 if mi.alpha > z {
                     let v_j = if is_wall {
-                        [s.pres[j][1], s.pres[j][2], s.pres[j][3]]
+                        [s.acc[j][0], s.acc[j][1], s.acc[j][2]]
                     } else {
                         [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
                     };
@@ -616,23 +672,28 @@ fn soil_forces_in<R: Real, const D: usize>(p: &Params<R>, s: &mut State<R>) {
                     acc[a] = acc[a] - (spg[a] - p_tilde * sg[a]) / m.grain_density;
                 }
             }
-            Some([
+            let a_i = [
                 acc[0] + p.gravity[0] - m.damping * v_i[0],
                 acc[1] + p.gravity[1] - m.damping * v_i[1],
                 acc[2] + p.gravity[2] - m.damping * v_i[2],
                 z,
-            ])
+            ];
+            Some((a_i, DRAG.then(|| drag.drag(p, s, i, a_i, R::one()))))
         })
         .collect();
-    for (i, o) in out.into_iter().enumerate() {
-        if let Some(a) = o {
-            s.acc[i] = a;
+    for (a, o) in s.acc.iter_mut().zip(&out) {
+        if let Some(o) = o {
+            *a = o.0;
         }
+    }
+    if DRAG {
+        coupling::write_drag(s, out.into_iter().map(|o| o.and_then(|o| o.1)));
     }
 }
 
 /// Gather the soil state (the stress pair) and, in coupled scenes, the fluid density's Kahan
-/// compensation into the new cell order, like `grid::reorder`.
+/// compensation and the accelerations (the soil's, which the next fluid force loop reads) into
+/// the new cell order, like `grid::reorder`.
 pub fn reorder_soil<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     let perm = &s.sorted;
     let gather4 =
@@ -641,6 +702,9 @@ pub fn reorder_soil<R: Real>(_p: &Params<R>, s: &mut State<R>) {
     s.stress_b = gather4(&s.stress_b);
     if _p.coupled {
         s.rho_lo = perm.iter().map(|&j| s.rho_lo[j as usize]).collect();
+        // The fluid's force loop reads the soil's acceleration of the step before
+        // (`coupling::DragGather`).
+        s.acc = gather4(&s.acc);
     }
 }
 

@@ -273,11 +273,18 @@ const ALLOCATED: [Buf; 28] = [
 ];
 
 /// Storage buffers per stage the split layout needs: the widest stage's bindings, each vec4
-/// particle array bound twice. Coupled scenes add the drag's stages (the drag binds 19 split,
-/// above GL's 16: there a coupled scene's particle arrays cannot be split).
+/// particle array bound twice. Coupled scenes add the drag's stages (the soil's force loop
+/// with the drag binds 24 split, above GL's 16: there a coupled scene's particle arrays cannot
+/// be split).
 pub fn split_storage_buffers(coupled: bool) -> u32 {
     use crate::gpu::stages::stage_decl;
-    let coupled_only = [Pass::FluidPorosity, Pass::Drag, Pass::DragFromSums];
+    let coupled_only = [
+        Pass::FluidPorosity,
+        Pass::FluidForcesDrag,
+        Pass::SoilForcesDrag,
+        Pass::Drag,
+        Pass::DragFromSums,
+    ];
     Pass::ALL
         .iter()
         .filter(|p| coupled || !coupled_only.contains(p))

@@ -36,6 +36,34 @@ pub const SHARED: &[(&str, &str)] = &[
     ),
     ("drag.wgsl", include_str!("../../shaders/shared/drag.wgsl")),
     (
+        "drag_gather.wgsl",
+        include_str!("../../shaders/shared/drag_gather.wgsl"),
+    ),
+    (
+        "drag_gather_none.wgsl",
+        include_str!("../../shaders/shared/drag_gather_none.wgsl"),
+    ),
+    (
+        "soil_walls_gather.wgsl",
+        include_str!("../../shaders/shared/soil_walls_gather.wgsl"),
+    ),
+    (
+        "soil_walls_gather_none.wgsl",
+        include_str!("../../shaders/shared/soil_walls_gather_none.wgsl"),
+    ),
+    (
+        "fluid_density_loop.wgsl",
+        include_str!("../../shaders/shared/fluid_density_loop.wgsl"),
+    ),
+    (
+        "fluid_force_loop.wgsl",
+        include_str!("../../shaders/shared/fluid_force_loop.wgsl"),
+    ),
+    (
+        "soil_force_loop.wgsl",
+        include_str!("../../shaders/shared/soil_force_loop.wgsl"),
+    ),
+    (
         "porosity.wgsl",
         include_str!("../../shaders/shared/porosity.wgsl"),
     ),
@@ -85,12 +113,20 @@ pub const STAGES: &[(&str, &str)] = &[
         include_str!("../../shaders/fluid_density.wgsl"),
     ),
     (
+        "fluid_density_soil_walls",
+        include_str!("../../shaders/fluid_density_soil_walls.wgsl"),
+    ),
+    (
         "fluid_pressure",
         include_str!("../../shaders/fluid_pressure.wgsl"),
     ),
     (
         "fluid_forces",
         include_str!("../../shaders/fluid_forces.wgsl"),
+    ),
+    (
+        "fluid_forces_drag",
+        include_str!("../../shaders/fluid_forces_drag.wgsl"),
     ),
     (
         "reorder_soil",
@@ -108,6 +144,10 @@ pub const STAGES: &[(&str, &str)] = &[
     (
         "soil_forces",
         include_str!("../../shaders/soil_forces.wgsl"),
+    ),
+    (
+        "soil_forces_drag",
+        include_str!("../../shaders/soil_forces_drag.wgsl"),
     ),
     ("kick", include_str!("../../shaders/kick.wgsl")),
     ("dt_reduce", include_str!("../../shaders/dt_reduce.wgsl")),

@@ -228,6 +228,28 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
             &["main"],
             Dispatch::Particles,
         ),
+        // Bindings 1–11 as fluid_density's (shaders/shared/fluid_density_loop.wgsl), then the
+        // walls' soil slots.
+        Pass::FluidDensitySoilWalls => (
+            &[
+                (Clock, ReadWrite),
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (RhoNew, ReadWrite),
+                (DensityGradient, ReadWrite),
+                (RhoLo, ReadWrite),
+                (Pres, ReadWrite),
+                (CellMobile, Read),
+                (Saturation, ReadWrite),
+                (StressA, ReadWrite),
+                (StressB, ReadWrite),
+                (Acc, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
         Pass::FluidPressure => (
             &[
                 (Vel, ReadWrite),
@@ -251,6 +273,28 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (RhoNew, Read),
                 (Acc, ReadWrite),
                 (DensityGradient, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        // Bindings 1–8 as fluid_forces's (one loop, shaders/shared/fluid_force_loop.wgsl), then
+        // the drag's.
+        Pass::FluidForcesDrag => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Pres, Read),
+                (RhoNew, Read),
+                (Acc, ReadWrite),
+                (DensityGradient, ReadWrite),
+                (Clock, ReadWrite),
+                (AccEff, ReadWrite),
+                (Saturation, Read),
+                (DragVelocity, ReadWrite),
+                (DragAcceleration, ReadWrite),
+                (DragSurface, ReadWrite),
             ],
             &["main"],
             Dispatch::Particles,
@@ -307,6 +351,11 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (VelTmp, ReadWrite),
                 (RhoLo, ReadWrite),
                 (InfoTmp, ReadWrite),
+                (Acc, ReadWrite),
+                // Scratch for the accelerations (coupled scenes): the kicks' accelerations are
+                // spent between the first kick and the force loops, which write them anew for
+                // every particle the second kick moves.
+                (AccEff, ReadWrite),
             ],
             &["gather", "copy_back"],
             Dispatch::Particles,
@@ -333,6 +382,8 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (Pres, ReadWrite),
                 (StressA, ReadWrite),
                 (StressB, ReadWrite),
+                // The walls' soil ghost velocity (their acc.xyz).
+                (Acc, Read),
             ],
             &["main"],
             Dispatch::Particles,
@@ -343,7 +394,7 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (Vel, Read),
                 (Info, Read),
                 (CellStart, Read),
-                (Pres, ReadWrite),
+                (Acc, ReadWrite),
                 (StressA, ReadWrite),
                 (StressB, ReadWrite),
                 (CellMobile, Read),
@@ -361,6 +412,27 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
                 (StressA, Read),
                 (StressB, Read),
                 (Acc, ReadWrite),
+            ],
+            &["main"],
+            Dispatch::Particles,
+        ),
+        // Bindings 1–8 as soil_forces's (shaders/shared/soil_force_loop.wgsl), then the drag's.
+        Pass::SoilForcesDrag => (
+            &[
+                (Pos, Read),
+                (Vel, Read),
+                (Info, Read),
+                (CellStart, Read),
+                (Pres, Read),
+                (StressA, Read),
+                (StressB, Read),
+                (Acc, ReadWrite),
+                (Clock, ReadWrite),
+                (AccEff, ReadWrite),
+                (Saturation, Read),
+                (DragVelocity, ReadWrite),
+                (DragAcceleration, ReadWrite),
+                (DragSurface, ReadWrite),
             ],
             &["main"],
             Dispatch::Particles,
