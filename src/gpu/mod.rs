@@ -280,6 +280,7 @@ pub fn split_storage_buffers(coupled: bool) -> u32 {
     use crate::gpu::stages::stage_decl;
     let coupled_only = [
         Pass::FluidPorosity,
+        Pass::FluidDensitySoilWalls,
         Pass::FluidForcesDrag,
         Pass::SoilForcesDrag,
         Pass::Drag,
