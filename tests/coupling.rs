@@ -922,21 +922,22 @@ fn porosity_from_sums_reads_the_soil_share_of_the_occupied_kernel() {
 
 /// The first drag of a step from the sums the last step's force loops kept (`drag_from_sums`;
 /// `fluid_forces_drag` and `soil_forces_drag` gather them, the fluid's with the soil's
-/// accelerations of the step before) against the drag summed anew over the neighbours at the
-/// same moment (after the second kick and the new dt), cpu-f64, 40 steps into five coupled scenes: a consolidating layer, a
-/// settling submerged column, water wetting sand with air in its pores, the saturated levee,
-/// upward seepage at the critical gradient. The error is measured on what the drag changes,
-/// max |a_kept − a_summed| / max |a_summed − a|, and must stay below 0.5 %. The kept sums move
-/// the other layer's velocity over the kick by the two-body solution seen from its side, at the
-/// partial density its particles carry (`cpu::coupling::DragSums::after_kick`). Control: the
-/// same sums without that move (the drag summed after the force loops at dt = 0 keeps the
-/// layer's velocity before the kick) are further off where the mixture accelerates (all but the consolidating layer,
-/// nearly at rest, where both are within 0.2 %). Measured: 0.16, 0.089, 0.001, 0.093, 0.038 %
-/// against 0.15, 0.63, 0.006, 0.58, 0.12 % for the control. Other moves measured here: the
-/// two-body prediction with the layer's kernel sum ρ̄_o (593dac7) 1.2, 0.24, 0.002, 8.0,
-/// 0.039 %; the mixture's acceleration alone (3b67fad) 0.19, 0.28, 0.003, 0.32, 0.036 %, which
-/// also broke the exact relaxation of `drag_relaxes_the_relative_velocity_exactly_*` (Δ/Δ0
-/// 0.3617 for 0.3679); the two smoothed layers (6848acb, i's own layer summed too, a quarter
+/// accelerations of the step before) against the drag summed anew over the neighbours at the same
+/// moment (after the second kick and the new dt), cpu-f64, 40 steps into five coupled scenes: a
+/// consolidating layer, a settling submerged column, water wetting sand with air in its pores, the
+/// saturated levee, upward seepage at the critical gradient. The error is measured on what the drag
+/// changes, max |a_kept − a_summed| / max |a_summed − a|, and must stay below 0.5 %. The kept sums
+/// move the other layer's velocity over the kick by the two-body solution seen from its side, at
+/// the partial density its particles carry (`cpu::coupling::DragSums::after_kick`). Control: the
+/// same sums without that move (the drag summed after the force loops at dt = 0 keeps the layer's
+/// velocity before the kick) are further off where the mixture accelerates (all but the
+/// consolidating layer, nearly at rest, where both are within 0.2 %). Measured: 0.16, 0.071, 0.001,
+/// 0.137, 0.042 % against 0.15, 0.63, 0.007, 0.60, 0.18 % for the control (with the drag summed in
+/// a walk of its own after both force loops, e96ba46: 0.16, 0.089, 0.001, 0.093, 0.038 %). Other
+/// moves measured here: the two-body prediction with the layer's kernel sum ρ̄_o (593dac7) 1.2,
+/// 0.24, 0.002, 8.0, 0.039 %; the mixture's acceleration alone (3b67fad) 0.19, 0.28, 0.003, 0.32,
+/// 0.036 %, which also broke the exact relaxation of `drag_relaxes_the_relative_velocity_exactly_*`
+/// (Δ/Δ0 0.3617 for 0.3679); the two smoothed layers (6848acb, i's own layer summed too, a quarter
 /// more work in the drag's loop) 0.12, 0.042, 0.000, 0.044, 0.020 %.
 #[test]
 fn the_kept_drag_sums_give_the_summed_drag_cpu() {

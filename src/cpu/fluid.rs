@@ -507,42 +507,47 @@ fn fluid_density_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
     s: &mut State<R>,
 ) {
     let dt = s.clock.dt;
-    let out: Vec<DensityOut<R>> = (0..s.pos.len())
-        .into_par_iter()
-        .map(|i| {
-            let info = s.info[i];
-            let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
-            let kept = DensityOut {
-                rho: s.vel[i][3],
-                lo,
-                wall: None,
-                soil_wall: None,
-                porosity: None,
+    // A particle's results, and with `SOIL_WALLS` a wall's soil slots.
+    let row = |i: usize| -> (DensityOut<R>, SoilSlots<R>) {
+        let info = s.info[i];
+        let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
+        let kept = DensityOut {
+            rho: s.vel[i][3],
+            lo,
+            wall: None,
+            porosity: None,
+        };
+        if info[1] & INACTIVE != 0 {
+            return (kept, None);
+        }
+        let phase = phase_bits(info[1]);
+        if phase == PHASE_WALL {
+            let (pressure, soil) = wall_pressure_in::<R, D, SOIL_WALLS>(p, s, i);
+            let out = DensityOut {
+                wall: Some(pressure),
+                porosity: p.coupled.then_some((R::one(), R::one())),
+                ..kept
             };
-            if info[1] & INACTIVE != 0 {
-                return kept;
-            }
-            let phase = phase_bits(info[1]);
-            if phase == PHASE_WALL {
-                let (pressure, soil) = wall_pressure_in::<R, D, SOIL_WALLS>(p, s, i);
-                return DensityOut {
-                    wall: Some(pressure),
-                    soil_wall: SOIL_WALLS.then(|| soil.slots(p, s, i)),
-                    porosity: p.coupled.then_some((R::one(), R::one())),
-                    ..kept
-                };
-            }
-            if !is_fluid(phase) {
-                // Soil: its porosity from its density, its saturation where air is near from
-                // a walk of its own (this loop's walk is the fluid's).
-                let porosity = p
-                    .coupled
-                    .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i));
-                return DensityOut { porosity, ..kept };
-            }
-            fluid_density_of::<R, D>(p, s, i, dt)
-        })
-        .collect();
+            return (out, SOIL_WALLS.then(|| soil.slots(p, s, i)));
+        }
+        if !is_fluid(phase) {
+            // Soil: its porosity from its density, its saturation where air is near from
+            // a walk of its own (this loop's walk is the fluid's).
+            let porosity = p
+                .coupled
+                .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i));
+            return (DensityOut { porosity, ..kept }, None);
+        }
+        (fluid_density_of::<R, D>(p, s, i, dt), None)
+    };
+    let n = s.pos.len();
+    // Without the walls' soil slots the rows are collected alone (a water-only step's 32 B a
+    // particle, not 80).
+    let (out, soil_walls): (Vec<DensityOut<R>>, Vec<SoilSlots<R>>) = if SOIL_WALLS {
+        (0..n).into_par_iter().map(row).unzip()
+    } else {
+        ((0..n).into_par_iter().map(|i| row(i).0).collect(), vec![])
+    };
     if p.coupled {
         s.rho_lo = out.iter().map(|x| x.lo).collect();
     }
@@ -556,7 +561,7 @@ fn fluid_density_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
         }
     }
     if SOIL_WALLS {
-        super::soil::write_soil_walls(s, out.iter().map(|x| x.soil_wall).collect());
+        super::soil::write_soil_walls(s, soil_walls);
     }
     s.rho_new = out.into_iter().map(|x| x.rho).collect();
     // Coupled scenes: the watchdog's density band on the true density of the fluid (the kick
@@ -573,8 +578,6 @@ struct DensityOut<R> {
     lo: R,
     /// A wall's [`wall_pressure_in`].
     wall: Option<V4<R>>,
-    /// With the soil's walls: a wall's slots ([`SoilWallGather::slots`]).
-    soil_wall: SoilSlots<R>,
     /// Coupled scenes: the (φ, S_w) the particle sees (`coupling::fluid_porosity`).
     porosity: Option<(R, R)>,
 }
@@ -600,7 +603,6 @@ fn fluid_density_of<R: Real, const D: usize>(
             rho: summation_density_in::<R, D>(p, s, i),
             lo: z,
             wall: None,
-            soil_wall: None,
             porosity: p
                 .coupled
                 .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i)),
@@ -699,7 +701,6 @@ fn fluid_density_of<R: Real, const D: usize>(
             rho: rho_i + dt * drho,
             lo,
             wall: None,
-            soil_wall: None,
             porosity: None,
         };
     }
@@ -712,7 +713,6 @@ fn fluid_density_of<R: Real, const D: usize>(
         rho: t,
         lo: (t - rho_i) - y,
         wall: None,
-        soil_wall: None,
         porosity: Some((phi_i, sat)),
     }
 }
@@ -775,146 +775,168 @@ type FluidForceRow<R> = Option<(V4<R>, V4<R>, Option<(V4<R>, DragSums<R>)>)>;
 /// its terms add exact zeros. `DRAG`: [`fluid_forces_drag`].
 fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &mut State<R>) {
     let fused_gradient = gradient_in_forces(p);
-    let out: Vec<FluidForceRow<R>> = (0..s.pos.len())
-        .into_par_iter()
-        .map(|i| {
-            let z = R::zero();
-            // No gradient: (0, 0, 0, φ = 1), as the stage writes outside soil; the drag keeps
-            // the acceleration (0) and no layer.
-            let drag_none = || DRAG.then(|| ([z; 4], DragSums::none()));
-            let none = Some(([z; 4], [z, z, z, R::one()], drag_none()));
-            let info = s.info[i];
-            // Soil and walls: the soil loop's rows (and the walls' acc.xyz holds the soil's
-            // ghost velocity, `fluid_density_soil_walls`).
-            if DRAG && !is_fluid(phase_bits(info[1])) {
-                return None;
+    let row = |i: usize| -> FluidForceRow<R> {
+        let z = R::zero();
+        // No gradient: (0, 0, 0, φ = 1), as the stage writes outside soil; the drag keeps
+        // the acceleration (0) and no layer.
+        let drag_none = || DRAG.then(|| ([z; 4], DragSums::none()));
+        let none = Some(([z; 4], [z, z, z, R::one()], drag_none()));
+        let info = s.info[i];
+        // Soil and walls: the soil loop's rows (and the walls' acc.xyz holds the soil's
+        // ghost velocity, `fluid_density_soil_walls`).
+        if DRAG && !is_fluid(phase_bits(info[1])) {
+            return None;
+        }
+        if info[1] & INACTIVE != 0 {
+            return none;
+        }
+        let mat_i = info[1] & MATERIAL_MASK;
+        let mi = &p.materials[mat_i as usize];
+        if !is_fluid(mi.phase) {
+            return none;
+        }
+        let mut drag = DragGather::new(s, i);
+        let two = R::lit(2.0);
+        let s2 = p.support * p.support;
+        let rho_i = s.rho_new[i];
+        let m_i = s.pos[i][3];
+        let p_i = s.pres[i][0];
+        let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+        let vol_i = m_i / rho_i;
+        let c = mi.sound_speed;
+        // The pressure acceleration is −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
+        let phi_i = porosity(p, s, i);
+        // Wall contact (`physics::WALL_CONTACT`): the distance r0 [m], 0 for none.
+        let contact = p.wall_contact;
+        let mut acc = [z; 3];
+        let mut gradient = GradientSums::default();
+        let seen = if DRAG {
+            WALLS_AND_FLUIDS | phases(&[PHASE_SOIL])
+        } else {
+            WALLS_AND_FLUIDS
+        };
+        for_each_neighbour_of(p, s, i, seen, |j| {
+            if j == i {
+                return;
             }
-            if info[1] & INACTIVE != 0 {
-                return none;
+            // Distance first: most candidates lie outside the support. (Inactive
+            // particles sit in the sentinel cell, which no loop visits.)
+            let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+            let r2 = dot_in::<R, D>(r, r);
+            if r2 >= s2 {
+                return;
             }
-            let mat_i = info[1] & MATERIAL_MASK;
-            let mi = &p.materials[mat_i as usize];
-            if !is_fluid(mi.phase) {
-                return none;
+            let ij = s.info[j];
+            let phase_j = phase_bits(ij[1]);
+            let is_wall = phase_j == PHASE_WALL;
+            if DRAG && phase_j == PHASE_SOIL {
+                drag.add(p, s, i, j, r, r2);
+                return;
             }
-            let mut drag = DragGather::new(s, i);
-            let two = R::lit(2.0);
-            let s2 = p.support * p.support;
-            let rho_i = s.rho_new[i];
-            let m_i = s.pos[i][3];
-            let p_i = s.pres[i][0];
-            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
-            let vol_i = m_i / rho_i;
-            let c = mi.sound_speed;
-            // The pressure acceleration is −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
-            let phi_i = porosity(p, s, i);
-            // Wall contact (`physics::WALL_CONTACT`): the distance r0 [m], 0 for none.
-            let contact = p.wall_contact;
-            let mut acc = [z; 3];
-            let mut gradient = GradientSums::default();
-            let seen = if DRAG {
-                WALLS_AND_FLUIDS | phases(&[PHASE_SOIL])
-            } else {
-                WALLS_AND_FLUIDS
-            };
-            for_each_neighbour_of(p, s, i, seen, |j| {
-                if j == i {
-                    return;
-                }
-                // Distance first: most candidates lie outside the support. (Inactive
-                // particles sit in the sentinel cell, which no loop visits.)
-                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot_in::<R, D>(r, r);
-                if r2 >= s2 {
-                    return;
-                }
-                let ij = s.info[j];
-                let phase_j = phase_bits(ij[1]);
-                let is_wall = phase_j == PHASE_WALL;
-                if DRAG && phase_j == PHASE_SOIL {
-                    drag.add(p, s, i, j, r, r2);
-                    return;
-                }
-                if !is_wall && !is_fluid(phase_j) {
-                    return;
-                }
-                let f = p.kernel.grad_factor(r2.sqrt());
-                let gw = [f * r[0], f * r[1], f * r[2]];
-                let p_j = s.pres[j][0];
-                let m_j = s.pos[j][3];
-                // Walls: the density of this step's extrapolation, stored in vel.w.
-                let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
-                let vol_j = m_j / rho_j;
-                // Weighted by the true densities: the partial ones jump with the porosity.
-                let phi_j = porosity(p, s, j);
-                let (ti, tj) = (rho_i / phi_i, true_density(p, s, j, rho_j));
-                if fused_gradient && ij[1] & MATERIAL_MASK == mat_i {
-                    gradient.add(p.dim, f, r, vol_j, tj - ti);
-                }
-                let mut p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
-                if !is_wall && phase_j != mi.phase {
-                    // A water–air pair across a porosity contrast (the soil's surface): toward
-                    // one pore pressure, each side carried to the midpoint along its own
-                    // hydrostatic gradient (see `pore_pressure_share`).
-                    let beta = pore_pressure_share(phi_i, phi_j);
-                    let g_r = dot_in::<R, D>(p.gravity, r);
-                    let p_mid = (p_i + p_j) * R::lit(0.5) - (ti - tj) * g_r * R::lit(0.25);
-                    p_tilde = p_tilde + beta * (p_mid - p_tilde);
-                }
-                let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
-                for a in 0..D {
-                    acc[a] = acc[a] - fp * gw[a];
-                }
-                if is_wall {
-                    let rr = r2.sqrt();
-                    if rr < contact && rr > z {
-                        let k = c * c / (p.spacing * contact) * ((contact - rr) / rr);
-                        for a in 0..D {
-                            acc[a] = acc[a] + k * r[a];
-                        }
+            if !is_wall && !is_fluid(phase_j) {
+                return;
+            }
+            let f = p.kernel.grad_factor(r2.sqrt());
+            let gw = [f * r[0], f * r[1], f * r[2]];
+            let p_j = s.pres[j][0];
+            let m_j = s.pos[j][3];
+            // Walls: the density of this step's extrapolation, stored in vel.w.
+            let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
+            let vol_j = m_j / rho_j;
+            // Weighted by the true densities: the partial ones jump with the porosity.
+            let phi_j = porosity(p, s, j);
+            let (ti, tj) = (rho_i / phi_i, true_density(p, s, j, rho_j));
+            if fused_gradient && ij[1] & MATERIAL_MASK == mat_i {
+                gradient.add(p.dim, f, r, vol_j, tj - ti);
+            }
+            let mut p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+            if !is_wall && phase_j != mi.phase {
+                // A water–air pair across a porosity contrast (the soil's surface): toward
+                // one pore pressure, each side carried to the midpoint along its own
+                // hydrostatic gradient (see `pore_pressure_share`).
+                let beta = pore_pressure_share(phi_i, phi_j);
+                let g_r = dot_in::<R, D>(p.gravity, r);
+                let p_mid = (p_i + p_j) * R::lit(0.5) - (ti - tj) * g_r * R::lit(0.25);
+                p_tilde = p_tilde + beta * (p_mid - p_tilde);
+            }
+            let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
+            for a in 0..D {
+                acc[a] = acc[a] - fp * gw[a];
+            }
+            if is_wall {
+                let rr = r2.sqrt();
+                if rr < contact && rr > z {
+                    let k = c * c / (p.spacing * contact) * ((contact - rr) / rr);
+                    for a in 0..D {
+                        acc[a] = acc[a] + k * r[a];
                     }
                 }
-                if mi.alpha > z && (!is_wall || p.no_slip) {
-                    let vv = if is_wall {
-                        [
-                            v_i[0] - s.pres[j][1],
-                            v_i[1] - s.pres[j][2],
-                            v_i[2] - s.pres[j][3],
-                        ]
-                    } else {
-                        [
-                            v_i[0] - s.vel[j][0],
-                            v_i[1] - s.vel[j][1],
-                            v_i[2] - s.vel[j][2],
-                        ]
-                    };
-                    let vr = dot_in::<R, D>(vv, r);
-                    if vr < z {
-                        let mu = p.h * vr / (r2 + p.eta2);
-                        let pi_ij = -mi.alpha * c * mu / ((rho_i + rho_j) / two);
-                        for a in 0..D {
-                            acc[a] = acc[a] - m_j * pi_ij * gw[a];
-                        }
+            }
+            if mi.alpha > z && (!is_wall || p.no_slip) {
+                let vv = if is_wall {
+                    [
+                        v_i[0] - s.pres[j][1],
+                        v_i[1] - s.pres[j][2],
+                        v_i[2] - s.pres[j][3],
+                    ]
+                } else {
+                    [
+                        v_i[0] - s.vel[j][0],
+                        v_i[1] - s.vel[j][1],
+                        v_i[2] - s.vel[j][2],
+                    ]
+                };
+                let vr = dot_in::<R, D>(vv, r);
+                if vr < z {
+                    let mu = p.h * vr / (r2 + p.eta2);
+                    let pi_ij = -mi.alpha * c * mu / ((rho_i + rho_j) / two);
+                    for a in 0..D {
+                        acc[a] = acc[a] - m_j * pi_ij * gw[a];
                     }
                 }
-            });
-            let g = gradient.solve(p.dim);
-            let a_i = [
-                acc[0] + p.gravity[0],
-                acc[1] + p.gravity[1],
-                acc[2] + p.gravity[2],
-                z,
-            ];
-            let drag = DRAG.then(|| drag.drag(p, s, i, a_i, phi_i));
-            Some((a_i, [g[0], g[1], g[2], R::one()], drag))
-        })
-        .collect();
-    if fused_gradient {
-        // The porosity (w) stays: this step's, from `fluid_density` (1 outside coupled scenes).
-        for (g, x) in s.density_gradient.iter_mut().zip(&out) {
-            if let Some(x) = x {
+            }
+        });
+        let g = gradient.solve(p.dim);
+        let a_i = [
+            acc[0] + p.gravity[0],
+            acc[1] + p.gravity[1],
+            acc[2] + p.gravity[2],
+            z,
+        ];
+        let drag = DRAG.then(|| drag.drag(p, s, i, a_i, phi_i));
+        Some((a_i, [g[0], g[1], g[2], R::one()], drag))
+    };
+    let n = s.pos.len();
+    if !DRAG {
+        // Every row is written, and no drag: the rows without their Option (a water-only
+        // step collects 32 B a particle, not the drag's 100).
+        let out: Vec<(V4<R>, V4<R>)> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                row(i)
+                    .map(|x| (x.0, x.1))
+                    .expect("every row without the drag")
+            })
+            .collect();
+        if fused_gradient {
+            // The porosity (w) stays: this step's, from `fluid_density` (1 outside coupled
+            // scenes).
+            for (g, x) in s.density_gradient.iter_mut().zip(&out) {
                 g[..3].copy_from_slice(&x.1[..3]);
             }
+        }
+        s.acc = out.into_iter().map(|x| x.0).collect();
+        return;
+    }
+    let out: Vec<FluidForceRow<R>> = (0..n).into_par_iter().map(row).collect();
+    if fused_gradient {
+        for (g, x) in s
+            .density_gradient
+            .iter_mut()
+            .zip(&out)
+            .filter_map(|(g, x)| Some((g, x.as_ref()?)))
+        {
+            g[..3].copy_from_slice(&x.1[..3]);
         }
     }
     for (a, x) in s.acc.iter_mut().zip(&out) {
@@ -922,7 +944,5 @@ fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: 
             *a = x.0;
         }
     }
-    if DRAG {
-        coupling::write_drag(s, out.into_iter().map(|x| x.and_then(|x| x.2)));
-    }
+    coupling::write_drag(s, out.into_iter().map(|x| x.and_then(|x| x.2)));
 }

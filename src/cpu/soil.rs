@@ -528,167 +528,177 @@ type SoilForceRow<R> = (V4<R>, Option<(V4<R>, DragSums<R>)>);
 /// throughout and its terms add exact zeros. `DRAG`: [`soil_forces_drag`].
 fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &mut State<R>) {
     let w_dp = p.kernel.w(p.spacing);
-    let out: Vec<Option<SoilForceRow<R>>> = (0..s.pos.len())
-        .into_par_iter()
-        .map(|i| {
-            let info = s.info[i];
-            if phase_bits(info[1]) != PHASE_SOIL {
-                return None;
+    let row = |i: usize| -> Option<SoilForceRow<R>> {
+        let info = s.info[i];
+        if phase_bits(info[1]) != PHASE_SOIL {
+            return None;
+        }
+        let z = R::zero();
+        if info[1] & INACTIVE != 0 {
+            return Some(([z; 4], DRAG.then(|| ([z; 4], DragSums::none()))));
+        }
+        let mat = (info[1] & MATERIAL_MASK) as usize;
+        let (m, mi) = (&p.soil[mat], &p.materials[mat]);
+        let s2 = p.support * p.support;
+        let two = R::lit(2.0);
+        let rho_i = s.stress_b[i][3];
+        let sig_i = unpack_stress(&s.stress_a[i], &s.stress_b[i]);
+        let ri2 = R::one() / (rho_i * rho_i);
+        let art_i = [s.pres[i][0], s.pres[i][1], s.pres[i][2]];
+        let use_art = m.artificial_stress > z;
+        let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
+        let mut acc = [z; 3];
+        // Pore pressure around the particle: Σ V p W, Σ V W, Σ V p ∇W, Σ V ∇W over water.
+        let pore = p.coupled && m.grain_density > z;
+        let (mut spw, mut sw) = (z, z);
+        let (mut spg, mut sg) = ([z; 3], [z; 3]);
+        // Dry, the fluid around is not read.
+        let seen = if pore || DRAG {
+            phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR, PHASE_SOIL])
+        } else {
+            phases(&[PHASE_WALL, PHASE_SOIL])
+        };
+        let mut drag = DragGather::new(s, i);
+        for_each_neighbour_of(p, s, i, seen, |j| {
+            if j == i {
+                return;
             }
-            let z = R::zero();
-            if info[1] & INACTIVE != 0 {
-                return Some(([z; 4], DRAG.then(|| ([z; 4], DragSums::none()))));
+            let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+            let r2 = dot_in::<R, D>(r, r);
+            if r2 >= s2 {
+                return;
             }
-            let mat = (info[1] & MATERIAL_MASK) as usize;
-            let (m, mi) = (&p.soil[mat], &p.materials[mat]);
-            let s2 = p.support * p.support;
-            let two = R::lit(2.0);
-            let rho_i = s.stress_b[i][3];
-            let sig_i = unpack_stress(&s.stress_a[i], &s.stress_b[i]);
-            let ri2 = R::one() / (rho_i * rho_i);
-            let art_i = [s.pres[i][0], s.pres[i][1], s.pres[i][2]];
-            let use_art = m.artificial_stress > z;
-            let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
-            let mut acc = [z; 3];
-            // Pore pressure around the particle: Σ V p W, Σ V W, Σ V p ∇W, Σ V ∇W over water.
-            let pore = p.coupled && m.grain_density > z;
-            let (mut spw, mut sw) = (z, z);
-            let (mut spg, mut sg) = ([z; 3], [z; 3]);
-            // Dry, the fluid around is not read.
-            let seen = if pore || DRAG {
-                phases(&[PHASE_WALL, PHASE_WATER, PHASE_AIR, PHASE_SOIL])
-            } else {
-                phases(&[PHASE_WALL, PHASE_SOIL])
-            };
-            let mut drag = DragGather::new(s, i);
-            for_each_neighbour_of(p, s, i, seen, |j| {
-                if j == i {
-                    return;
-                }
-                let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
-                let r2 = dot_in::<R, D>(r, r);
-                if r2 >= s2 {
-                    return;
-                }
-                let phase_j = phase_bits(s.info[j][1]);
-                let is_wall = phase_j == PHASE_WALL;
-                let is_fluid = crate::cpu::fluid::is_fluid(phase_j);
-                if DRAG && is_fluid {
-                    drag.add(p, s, i, j, r, r2);
-                }
-                // Walls complete the kernel with the fluid pressure extrapolated into them.
-                if pore && (is_fluid || is_wall) {
-                    let rr = r2.sqrt();
-                    let vol_j = if is_wall {
-                        p.particle_volume
-                    } else {
-                        s.pos[j][3] / s.vel[j][3]
-                    };
-                    let (w, f) = (p.kernel.w(rr), p.kernel.grad_factor(rr));
-                    let p_j = s.pres[j][0];
-                    sw = sw + vol_j * w;
-                    spw = spw + vol_j * p_j * w;
-                    for a in 0..D {
-                        sg[a] = sg[a] + vol_j * f * r[a];
-                        spg[a] = spg[a] + vol_j * p_j * f * r[a];
-                    }
-                    if !is_wall {
-                        return;
-                    }
-                }
-                if !is_wall && phase_j != PHASE_SOIL {
-                    return;
-                }
-                let rho_j = s.stress_b[j][3];
-                // A wall at the very edge of the support may see no soil at all in f32
-                // (W rounds to 0 there): it carries nothing.
-                if rho_j <= z {
-                    return;
-                }
-                let m_j = if is_wall {
-                    rho_j * p.particle_volume
-                } else {
-                    s.pos[j][3]
-                };
-                let sig_j = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
-                let rj2 = R::one() / (rho_j * rho_j);
-                // T = σ_i/ρ_i² + σ_j/ρ_j², symmetric, as [xx, yy, zz, xy, yz, zx].
-                let mut t = [z; 6];
-                for k in 0..6 {
-                    t[k] = sig_i[k] * ri2 + sig_j[k] * rj2;
-                }
+            let phase_j = phase_bits(s.info[j][1]);
+            let is_wall = phase_j == PHASE_WALL;
+            let is_fluid = crate::cpu::fluid::is_fluid(phase_j);
+            if DRAG && is_fluid {
+                drag.add(p, s, i, j, r, r2);
+            }
+            // Walls complete the kernel with the fluid pressure extrapolated into them.
+            if pore && (is_fluid || is_wall) {
                 let rr = r2.sqrt();
-                if use_art {
-                    let fw = p.kernel.w(rr) / w_dp;
-                    let f4 = (fw * fw) * (fw * fw);
-                    let art_j = if is_wall {
-                        [z; 3]
-                    } else {
-                        [s.pres[j][0], s.pres[j][1], s.pres[j][2]]
-                    };
-                    if p.dim == 3 {
-                        for k in 0..3 {
-                            t[k] = t[k] + (art_i[k] + art_j[k]) * f4;
-                        }
-                    } else {
-                        t[0] = t[0] + (art_i[0] + art_j[0]) * f4;
-                        t[1] = t[1] + (art_i[1] + art_j[1]) * f4;
-                        t[3] = t[3] + (art_i[2] + art_j[2]) * f4;
-                    }
-                }
-                let f = p.kernel.grad_factor(rr);
-                let g = [f * r[0], f * r[1], f * r[2]];
-                if D == 2 {
-                    acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1]);
-                    acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1]);
+                let vol_j = if is_wall {
+                    p.particle_volume
                 } else {
-                    acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1] + t[5] * g[2]);
-                    acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1] + t[4] * g[2]);
-                    acc[2] = acc[2] + m_j * (t[5] * g[0] + t[4] * g[1] + t[2] * g[2]);
-                }
-                if mi.alpha > z {
-                    let v_j = if is_wall {
-                        [s.acc[j][0], s.acc[j][1], s.acc[j][2]]
-                    } else {
-                        [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
-                    };
-                    let vv = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
-                    let vr = dot_in::<R, D>(vv, r);
-                    if vr < z {
-                        let mu = p.h * vr / (r2 + p.eta2);
-                        let pi_ij = -mi.alpha * mi.sound_speed * mu / ((rho_i + rho_j) / two);
-                        for a in 0..D {
-                            acc[a] = acc[a] - m_j * pi_ij * g[a];
-                        }
-                    }
-                }
-            });
-            // −(1 − n)∇p per mixture volume, i.e. −∇p/ρ_g per unit soil mass, with ∇p in the
-            // difference form Σ V_j (p_j − p̃_i) ∇W (p̃_i the Shepard pore pressure): a uniform
-            // pressure gives no force.
-            if pore && sw > z {
-                let p_tilde = spw / sw;
+                    s.pos[j][3] / s.vel[j][3]
+                };
+                let (w, f) = (p.kernel.w(rr), p.kernel.grad_factor(rr));
+                let p_j = s.pres[j][0];
+                sw = sw + vol_j * w;
+                spw = spw + vol_j * p_j * w;
                 for a in 0..D {
-                    acc[a] = acc[a] - (spg[a] - p_tilde * sg[a]) / m.grain_density;
+                    sg[a] = sg[a] + vol_j * f * r[a];
+                    spg[a] = spg[a] + vol_j * p_j * f * r[a];
+                }
+                if !is_wall {
+                    return;
                 }
             }
-            let a_i = [
-                acc[0] + p.gravity[0] - m.damping * v_i[0],
-                acc[1] + p.gravity[1] - m.damping * v_i[1],
-                acc[2] + p.gravity[2] - m.damping * v_i[2],
-                z,
-            ];
-            Some((a_i, DRAG.then(|| drag.drag(p, s, i, a_i, R::one()))))
-        })
-        .collect();
+            if !is_wall && phase_j != PHASE_SOIL {
+                return;
+            }
+            let rho_j = s.stress_b[j][3];
+            // A wall at the very edge of the support may see no soil at all in f32
+            // (W rounds to 0 there): it carries nothing.
+            if rho_j <= z {
+                return;
+            }
+            let m_j = if is_wall {
+                rho_j * p.particle_volume
+            } else {
+                s.pos[j][3]
+            };
+            let sig_j = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
+            let rj2 = R::one() / (rho_j * rho_j);
+            // T = σ_i/ρ_i² + σ_j/ρ_j², symmetric, as [xx, yy, zz, xy, yz, zx].
+            let mut t = [z; 6];
+            for k in 0..6 {
+                t[k] = sig_i[k] * ri2 + sig_j[k] * rj2;
+            }
+            let rr = r2.sqrt();
+            if use_art {
+                let fw = p.kernel.w(rr) / w_dp;
+                let f4 = (fw * fw) * (fw * fw);
+                let art_j = if is_wall {
+                    [z; 3]
+                } else {
+                    [s.pres[j][0], s.pres[j][1], s.pres[j][2]]
+                };
+                if p.dim == 3 {
+                    for k in 0..3 {
+                        t[k] = t[k] + (art_i[k] + art_j[k]) * f4;
+                    }
+                } else {
+                    t[0] = t[0] + (art_i[0] + art_j[0]) * f4;
+                    t[1] = t[1] + (art_i[1] + art_j[1]) * f4;
+                    t[3] = t[3] + (art_i[2] + art_j[2]) * f4;
+                }
+            }
+            let f = p.kernel.grad_factor(rr);
+            let g = [f * r[0], f * r[1], f * r[2]];
+            if D == 2 {
+                acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1]);
+                acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1]);
+            } else {
+                acc[0] = acc[0] + m_j * (t[0] * g[0] + t[3] * g[1] + t[5] * g[2]);
+                acc[1] = acc[1] + m_j * (t[3] * g[0] + t[1] * g[1] + t[4] * g[2]);
+                acc[2] = acc[2] + m_j * (t[5] * g[0] + t[4] * g[1] + t[2] * g[2]);
+            }
+            if mi.alpha > z {
+                let v_j = if is_wall {
+                    [s.acc[j][0], s.acc[j][1], s.acc[j][2]]
+                } else {
+                    [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
+                };
+                let vv = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
+                let vr = dot_in::<R, D>(vv, r);
+                if vr < z {
+                    let mu = p.h * vr / (r2 + p.eta2);
+                    let pi_ij = -mi.alpha * mi.sound_speed * mu / ((rho_i + rho_j) / two);
+                    for a in 0..D {
+                        acc[a] = acc[a] - m_j * pi_ij * g[a];
+                    }
+                }
+            }
+        });
+        // −(1 − n)∇p per mixture volume, i.e. −∇p/ρ_g per unit soil mass, with ∇p in the
+        // difference form Σ V_j (p_j − p̃_i) ∇W (p̃_i the Shepard pore pressure): a uniform
+        // pressure gives no force.
+        if pore && sw > z {
+            let p_tilde = spw / sw;
+            for a in 0..D {
+                acc[a] = acc[a] - (spg[a] - p_tilde * sg[a]) / m.grain_density;
+            }
+        }
+        let a_i = [
+            acc[0] + p.gravity[0] - m.damping * v_i[0],
+            acc[1] + p.gravity[1] - m.damping * v_i[1],
+            acc[2] + p.gravity[2] - m.damping * v_i[2],
+            z,
+        ];
+        Some((a_i, DRAG.then(|| drag.drag(p, s, i, a_i, R::one()))))
+    };
+    let n = s.pos.len();
+    if !DRAG {
+        // The accelerations alone (a soil step collects 20 B a particle, not the drag's 100).
+        let out: Vec<Option<V4<R>>> = (0..n)
+            .into_par_iter()
+            .map(|i| row(i).map(|o| o.0))
+            .collect();
+        for (a, o) in s.acc.iter_mut().zip(out) {
+            if let Some(o) = o {
+                *a = o;
+            }
+        }
+        return;
+    }
+    let out: Vec<Option<SoilForceRow<R>>> = (0..n).into_par_iter().map(row).collect();
     for (a, o) in s.acc.iter_mut().zip(&out) {
         if let Some(o) = o {
             *a = o.0;
         }
     }
-    if DRAG {
-        coupling::write_drag(s, out.into_iter().map(|o| o.and_then(|o| o.1)));
-    }
+    coupling::write_drag(s, out.into_iter().map(|o| o.and_then(|o| o.1)));
 }
 
 /// Gather the soil state (the stress pair) and, in coupled scenes, the fluid density's Kahan
