@@ -40,6 +40,10 @@ pub const SHARED: &[(&str, &str)] = &[
         include_str!("../../shaders/shared/drag_gather.wgsl"),
     ),
     (
+        "drag_loop_bindings.wgsl",
+        include_str!("../../shaders/shared/drag_loop_bindings.wgsl"),
+    ),
+    (
         "drag_gather_none.wgsl",
         include_str!("../../shaders/shared/drag_gather_none.wgsl"),
     ),

@@ -128,6 +128,86 @@ pub struct StageDecl {
     pub dispatch: Dispatch,
 }
 
+/// `a` then `b`: a fused stage's bindings are its plain stage's, then what the fusion adds (the
+/// shaders include one loop body, so the first bindings must stay the same).
+const fn concat<const A: usize, const B: usize, const C: usize>(
+    a: [(Buf, Access); A],
+    b: [(Buf, Access); B],
+) -> [(Buf, Access); C] {
+    assert!(A + B == C);
+    let mut out = [(Buf::Clock, Access::Read); C];
+    let mut k = 0;
+    while k < A {
+        out[k] = a[k];
+        k += 1;
+    }
+    while k < C {
+        out[k] = b[k - A];
+        k += 1;
+    }
+    out
+}
+
+const FLUID_DENSITY: [(Buf, Access); 11] = [
+    (Buf::Clock, Access::ReadWrite),
+    (Buf::Pos, Access::Read),
+    (Buf::Vel, Access::Read),
+    (Buf::Info, Access::Read),
+    (Buf::CellStart, Access::Read),
+    (Buf::RhoNew, Access::ReadWrite),
+    (Buf::DensityGradient, Access::ReadWrite),
+    (Buf::RhoLo, Access::ReadWrite),
+    (Buf::Pres, Access::ReadWrite),
+    (Buf::CellMobile, Access::Read),
+    (Buf::Saturation, Access::ReadWrite),
+];
+
+const FLUID_DENSITY_SOIL_WALLS: [(Buf, Access); 14] = concat(
+    FLUID_DENSITY,
+    [
+        (Buf::StressA, Access::ReadWrite),
+        (Buf::StressB, Access::ReadWrite),
+        // The walls' soil ghost velocity (their acc.xyz).
+        (Buf::Acc, Access::ReadWrite),
+    ],
+);
+
+const FLUID_FORCES: [(Buf, Access); 8] = [
+    (Buf::Pos, Access::Read),
+    (Buf::Vel, Access::Read),
+    (Buf::Info, Access::Read),
+    (Buf::CellStart, Access::Read),
+    (Buf::Pres, Access::Read),
+    (Buf::RhoNew, Access::Read),
+    (Buf::Acc, Access::ReadWrite),
+    (Buf::DensityGradient, Access::ReadWrite),
+];
+
+const SOIL_FORCES: [(Buf, Access); 8] = [
+    (Buf::Pos, Access::Read),
+    (Buf::Vel, Access::Read),
+    (Buf::Info, Access::Read),
+    (Buf::CellStart, Access::Read),
+    (Buf::Pres, Access::Read),
+    (Buf::StressA, Access::Read),
+    (Buf::StressB, Access::Read),
+    (Buf::Acc, Access::ReadWrite),
+];
+
+/// What a force loop that gathers the drag binds besides its own (keep in sync with
+/// shaders/shared/drag_loop_bindings.wgsl).
+const DRAG_IN_LOOP: [(Buf, Access); 6] = [
+    (Buf::Clock, Access::ReadWrite),
+    (Buf::AccEff, Access::ReadWrite),
+    (Buf::Saturation, Access::Read),
+    (Buf::DragVelocity, Access::ReadWrite),
+    (Buf::DragAcceleration, Access::ReadWrite),
+    (Buf::DragSurface, Access::ReadWrite),
+];
+
+const FLUID_FORCES_DRAG: [(Buf, Access); 14] = concat(FLUID_FORCES, DRAG_IN_LOOP);
+const SOIL_FORCES_DRAG: [(Buf, Access); 14] = concat(SOIL_FORCES, DRAG_IN_LOOP);
+
 /// The declaration of `pass`'s stage.
 pub fn stage_decl(pass: Pass) -> StageDecl {
     use Access::*;
@@ -211,45 +291,10 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
             &["gather", "copy_back"],
             Dispatch::Particles,
         ),
-        Pass::FluidDensity => (
-            &[
-                (Clock, ReadWrite),
-                (Pos, Read),
-                (Vel, Read),
-                (Info, Read),
-                (CellStart, Read),
-                (RhoNew, ReadWrite),
-                (DensityGradient, ReadWrite),
-                (RhoLo, ReadWrite),
-                (Pres, ReadWrite),
-                (CellMobile, Read),
-                (Saturation, ReadWrite),
-            ],
-            &["main"],
-            Dispatch::Particles,
-        ),
-        // Bindings 1–11 as fluid_density's (shaders/shared/fluid_density_loop.wgsl), then the
-        // walls' soil slots.
-        Pass::FluidDensitySoilWalls => (
-            &[
-                (Clock, ReadWrite),
-                (Pos, Read),
-                (Vel, Read),
-                (Info, Read),
-                (CellStart, Read),
-                (RhoNew, ReadWrite),
-                (DensityGradient, ReadWrite),
-                (RhoLo, ReadWrite),
-                (Pres, ReadWrite),
-                (CellMobile, Read),
-                (Saturation, ReadWrite),
-                (StressA, ReadWrite),
-                (StressB, ReadWrite),
-                (Acc, ReadWrite),
-            ],
-            &["main"],
-            Dispatch::Particles,
-        ),
+        Pass::FluidDensity => (&FLUID_DENSITY, &["main"], Dispatch::Particles),
+        // fluid_density's bindings (shaders/shared/fluid_density_loop.wgsl), then the walls'
+        // soil slots.
+        Pass::FluidDensitySoilWalls => (&FLUID_DENSITY_SOIL_WALLS, &["main"], Dispatch::Particles),
         Pass::FluidPressure => (
             &[
                 (Vel, ReadWrite),
@@ -263,42 +308,10 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
             &["main"],
             Dispatch::Particles,
         ),
-        Pass::FluidForces => (
-            &[
-                (Pos, Read),
-                (Vel, Read),
-                (Info, Read),
-                (CellStart, Read),
-                (Pres, Read),
-                (RhoNew, Read),
-                (Acc, ReadWrite),
-                (DensityGradient, ReadWrite),
-            ],
-            &["main"],
-            Dispatch::Particles,
-        ),
-        // Bindings 1–8 as fluid_forces's (one loop, shaders/shared/fluid_force_loop.wgsl), then
-        // the drag's.
-        Pass::FluidForcesDrag => (
-            &[
-                (Pos, Read),
-                (Vel, Read),
-                (Info, Read),
-                (CellStart, Read),
-                (Pres, Read),
-                (RhoNew, Read),
-                (Acc, ReadWrite),
-                (DensityGradient, ReadWrite),
-                (Clock, ReadWrite),
-                (AccEff, ReadWrite),
-                (Saturation, Read),
-                (DragVelocity, ReadWrite),
-                (DragAcceleration, ReadWrite),
-                (DragSurface, ReadWrite),
-            ],
-            &["main"],
-            Dispatch::Particles,
-        ),
+        Pass::FluidForces => (&FLUID_FORCES, &["main"], Dispatch::Particles),
+        // fluid_forces's bindings (one loop, shaders/shared/fluid_force_loop.wgsl), then the
+        // drag's.
+        Pass::FluidForcesDrag => (&FLUID_FORCES_DRAG, &["main"], Dispatch::Particles),
         Pass::FluidPorosity => (
             &[
                 (Pos, Read),
@@ -402,41 +415,9 @@ pub fn stage_decl(pass: Pass) -> StageDecl {
             &["main"],
             Dispatch::Particles,
         ),
-        Pass::SoilForces => (
-            &[
-                (Pos, Read),
-                (Vel, Read),
-                (Info, Read),
-                (CellStart, Read),
-                (Pres, Read),
-                (StressA, Read),
-                (StressB, Read),
-                (Acc, ReadWrite),
-            ],
-            &["main"],
-            Dispatch::Particles,
-        ),
-        // Bindings 1–8 as soil_forces's (shaders/shared/soil_force_loop.wgsl), then the drag's.
-        Pass::SoilForcesDrag => (
-            &[
-                (Pos, Read),
-                (Vel, Read),
-                (Info, Read),
-                (CellStart, Read),
-                (Pres, Read),
-                (StressA, Read),
-                (StressB, Read),
-                (Acc, ReadWrite),
-                (Clock, ReadWrite),
-                (AccEff, ReadWrite),
-                (Saturation, Read),
-                (DragVelocity, ReadWrite),
-                (DragAcceleration, ReadWrite),
-                (DragSurface, ReadWrite),
-            ],
-            &["main"],
-            Dispatch::Particles,
-        ),
+        Pass::SoilForces => (&SOIL_FORCES, &["main"], Dispatch::Particles),
+        // soil_forces's bindings (shaders/shared/soil_force_loop.wgsl), then the drag's.
+        Pass::SoilForcesDrag => (&SOIL_FORCES_DRAG, &["main"], Dispatch::Particles),
         Pass::Kick => (
             &[
                 (Clock, ReadWrite),
