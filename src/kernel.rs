@@ -31,6 +31,8 @@ pub struct Kernel<R> {
     /// σ_d/h² [m^-dim-2], the scale of [`Kernel::grad_factor`], computed once (the same
     /// arithmetic as per call, so the same value: a division fewer per pair).
     grad_scale: R,
+    /// 1/h [m^-1]: q = r/h as a product (the divider is the pair loops' bottleneck on the CPU).
+    inv_h: R,
 }
 
 /// Normalisation constant σ_d of a kernel [m^-dim].
@@ -58,6 +60,7 @@ impl<R: Float> Kernel<R> {
             h: hr,
             sigma,
             grad_scale: sigma / (hr * hr),
+            inv_h: R::one() / hr,
         }
     }
 
@@ -68,7 +71,7 @@ impl<R: Float> Kernel<R> {
 
     /// W(r) [m^-dim].
     pub fn w(&self, r: R) -> R {
-        let q = r / self.h;
+        let q = r * self.inv_h;
         let one = R::one();
         let two = one + one;
         if q >= two {
@@ -96,7 +99,7 @@ impl<R: Float> Kernel<R> {
 
     /// dW/dr [m^-dim-1] (≤ 0).
     pub fn dw_dr(&self, r: R) -> R {
-        let q = r / self.h;
+        let q = r * self.inv_h;
         let one = R::one();
         let two = one + one;
         if q >= two {
@@ -125,7 +128,7 @@ impl<R: Float> Kernel<R> {
 
     /// F(r) = (dW/dr)/r [m^-dim-2], so that ∇_i W_ij = F(r_ij) (x_i − x_j). Finite at r → 0.
     pub fn grad_factor(&self, r: R) -> R {
-        let q = r / self.h;
+        let q = r * self.inv_h;
         let one = R::one();
         let two = one + one;
         if q >= two {

@@ -54,6 +54,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let v_i = vel[i].xyz;
     let p_i = pres[i].x;
     let vol_i = m_i / rho_i;
+    let inv_m_i = 1.0 / m_i;
     let c_s = mi.sound_speed;
     let no_slip = params.wall_slip == 1u;
     // −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
@@ -113,7 +114,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         let p_mid = 0.5 * (p_i + p_j) - 0.25 * (ti - tj) * g_r;
                         p_tilde += beta * (p_mid - p_tilde);
                     }
-                    let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
+                    let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde * inv_m_i);
                     a -= fp * gw;
                     if is_wall {
                         let rr = sqrt(r2);
@@ -126,8 +127,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                         let vv = select(v_ij, v_i - pj.yzw, is_wall);
                         let vr = dot(vv, r);
                         if vr < 0.0 {
-                            let mu = params.h * vr / (r2 + params.eta2);
-                            let pi_ij = -mi.alpha * c_s * mu / ((rho_i + rho_j) / 2.0);
+                            // One division: μ/ρ̄_ij = h v·r / ((r² + η²) ρ̄_ij).
+                            let pi_ij = -mi.alpha * c_s * (params.h * vr) / ((r2 + params.eta2) * (0.5 * (rho_i + rho_j)));
                             a -= m_j * pi_ij * gw;
                         }
                     }

@@ -507,6 +507,13 @@ fn fluid_density_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
     s: &mut State<R>,
 ) {
     let dt = s.clock.dt;
+    // Each particle's volume m/ρ, divided once here rather than once per pair.
+    let volume: Vec<R> = s
+        .pos
+        .par_iter()
+        .zip(s.vel.par_iter())
+        .map(|(x, v)| x[3] / v[3])
+        .collect();
     // A particle's results, and with `SOIL_WALLS` a wall's soil slots.
     let row = |i: usize| -> (DensityOut<R>, SoilSlots<R>) {
         let info = s.info[i];
@@ -538,7 +545,13 @@ fn fluid_density_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
                 .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i));
             return (DensityOut { porosity, ..kept }, None);
         }
-        (fluid_density_of::<R, D>(p, s, i, dt), None)
+        // A water-only scene's continuity without renormalisation, compiled apart: the loop
+        // then keeps its sums in registers (the general one spills them, measured).
+        if !p.coupled && !p.renormalised_continuity {
+            (fluid_density_of::<R, D, true>(p, s, &volume, i, dt), None)
+        } else {
+            (fluid_density_of::<R, D, false>(p, s, &volume, i, dt), None)
+        }
     };
     let n = s.pos.len();
     // Without the walls' soil slots the rows are collected alone (a water-only step's 32 B a
@@ -584,16 +597,20 @@ struct DensityOut<R> {
 
 /// One active fluid particle's new density in [`fluid_density`], and in coupled scenes its
 /// porosity and saturation from the sums of the same walk.
-fn fluid_density_of<R: Real, const D: usize>(
+fn fluid_density_of<R: Real, const D: usize, const PLAIN: bool>(
     p: &Params<R>,
     s: &State<R>,
+    volume: &[R],
     i: usize,
     dt: R,
 ) -> DensityOut<R> {
+    // `PLAIN`: neither coupled nor renormalised (known to the compiler).
+    let coupled = !PLAIN && p.coupled;
+    let renormalised = !PLAIN && p.renormalised_continuity;
     let z = R::zero();
     let info = s.info[i];
     let rho_i = s.vel[i][3];
-    let lo = if p.coupled { s.rho_lo[i] } else { R::zero() };
+    let lo = if coupled { s.rho_lo[i] } else { R::zero() };
     let mat_i = info[1] & MATERIAL_MASK;
     let mi = &p.materials[mat_i as usize];
     let two = R::lit(2.0);
@@ -613,11 +630,15 @@ fn fluid_density_of<R: Real, const D: usize>(
     // The diffusion takes i's porosity as its neighbours', extrapolated (`porosity_before`),
     // not the φ_i this walk sums: on a uniform porosity ψ then vanishes whatever the
     // extrapolation's error, and the increment depends on the step's inputs alone.
-    let phi_star = porosity_before(p, s, i);
+    let phi_star = if PLAIN {
+        R::one()
+    } else {
+        porosity_before(p, s, i)
+    };
     let rho_true_i = rho_i / phi_star;
     let mut drho = z;
     let mut sums = super::coupling::PorositySums::default();
-    if p.coupled {
+    if coupled {
         // The soil first, apart (as `coupling::fluid_porosity` walks it): without soil near,
         // the walk below needs no porosity terms in a saturated scene.
         for_each_neighbour_of(p, s, i, phases(&[PHASE_SOIL]), |j| {
@@ -628,16 +649,29 @@ fn fluid_density_of<R: Real, const D: usize>(
             }
         });
     }
-    let porosity_terms = p.coupled && sums.needs_others(p);
+    let porosity_terms = coupled && sums.needs_others(p);
     // Renormalised: the moment matrix B and the velocity-difference sums
     // G_ac = Σ V_j (v_i − v_j)_a ∇W_c over the same loop; B⁻¹ acts linearly, so
     // Σ V_j (v_i − v_j)·(B⁻¹∇W) = Σ_a (B⁻¹ G_a)_a after it.
     let mut bm = [[z; 3]; 3];
     let mut gm = [[z; 3]; 3];
+    // Every array the pairs index cut to one length, and j checked against it once: the
+    // compiler then drops the per-array bounds checks (8 % of the loops' time, measured).
+    let n = s.pos.len();
+    let (pos, vel, info, gradient, volume) = (
+        &s.pos[..n],
+        &s.vel[..n],
+        &s.info[..n],
+        &s.density_gradient[..n],
+        &volume[..n],
+    );
     for_each_neighbour_of(p, s, i, WALLS_AND_FLUIDS, |j| {
+        if j >= n {
+            unreachable!("a neighbour index beyond the particles");
+        }
         // Distance first: most candidates lie outside the support. (Inactive
         // particles sit in the sentinel cell, which no loop visits.)
-        let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+        let r = pair_vector_in::<R, D>(p, &pos[i], &pos[j]);
         let r2 = dot_in::<R, D>(r, r);
         if r2 >= s2 {
             return;
@@ -648,7 +682,7 @@ fn fluid_density_of<R: Real, const D: usize>(
         if j == i {
             return;
         }
-        let ij = s.info[j];
+        let ij = info[j];
         let mat_j = ij[1] & MATERIAL_MASK;
         let phase_j = phase_bits(ij[1]);
         let is_wall = phase_j == PHASE_WALL;
@@ -658,14 +692,14 @@ fn fluid_density_of<R: Real, const D: usize>(
         let f = p.kernel.grad_factor(r2.sqrt());
         let gw = [f * r[0], f * r[1], f * r[2]];
         // Walls carry their density from the last extrapolation in vel.w.
-        let vol_j = s.pos[j][3] / s.vel[j][3];
+        let vol_j = volume[j];
         let v_j = if is_wall {
-            continuity_wall_velocity(p, &s.pos[j], [s.vel[j][0], s.vel[j][1], s.vel[j][2]])
+            continuity_wall_velocity(p, &pos[j], [vel[j][0], vel[j][1], vel[j][2]])
         } else {
-            [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
+            [vel[j][0], vel[j][1], vel[j][2]]
         };
         let v_ij = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
-        if p.renormalised_continuity {
+        if renormalised {
             for a in 0..D {
                 for c in 0..D {
                     bm[a][c] = bm[a][c] - gw[a] * vol_j * r[c];
@@ -678,9 +712,14 @@ fn fluid_density_of<R: Real, const D: usize>(
         if p.delta > z && mat_j == mat_i {
             // On the true densities: partial densities jump with the porosity at the
             // soil's surface, which diffusion must not smooth away.
-            let d = true_density_before(p, s, j, s.vel[j][3]) - rho_true_i;
+            let rho_true_j = if PLAIN {
+                vel[j][3]
+            } else {
+                true_density_before(p, s, j, vel[j][3])
+            };
+            let d = rho_true_j - rho_true_i;
             let psi = if p.density_gradient {
-                let (gi, gj) = (&s.density_gradient[i], &s.density_gradient[j]);
+                let (gi, gj) = (&gradient[i], &gradient[j]);
                 // (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
                 let linear =
                     -((gi[0] + gj[0]) * r[0] + (gi[1] + gj[1]) * r[1] + (gi[2] + gj[2]) * r[2]);
@@ -691,12 +730,12 @@ fn fluid_density_of<R: Real, const D: usize>(
             drho = drho + phi_star * (p.delta * p.h * c * psi * (-f * r2) / (r2 + p.eta2) * vol_j);
         }
     });
-    if p.renormalised_continuity {
+    if renormalised {
         for a in 0..D {
             drho = drho + rho_i * solve_moments(p.dim, &bm, gm[a])[a];
         }
     }
-    if !p.coupled {
+    if !coupled {
         return DensityOut {
             rho: rho_i + dt * drho,
             lo,
@@ -747,10 +786,12 @@ fn density_band<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// - where [`gradient_in_forces`], the density gradient of the next step's density loop, over
 ///   the pairs of one material (written to `density_gradient`).
 pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
-    if p.pair_components == 2 {
-        fluid_forces_in::<R, 2, false>(p, s)
-    } else {
-        fluid_forces_in::<R, 3, false>(p, s)
+    // Outside coupled scenes compiled apart (`PLAIN`), as `fluid_density_of`.
+    match (p.pair_components == 2, p.coupled) {
+        (true, false) => fluid_forces_in::<R, 2, false, true>(p, s),
+        (true, true) => fluid_forces_in::<R, 2, false, false>(p, s),
+        (false, false) => fluid_forces_in::<R, 3, false, true>(p, s),
+        (false, true) => fluid_forces_in::<R, 3, false, false>(p, s),
     }
 }
 
@@ -761,9 +802,9 @@ pub fn fluid_forces<R: Real>(p: &Params<R>, s: &mut State<R>) {
 /// a wall's acc.xyz carries the soil's ghost velocity (`fluid_density_soil_walls`).
 pub fn fluid_forces_drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
     if p.pair_components == 2 {
-        fluid_forces_in::<R, 2, true>(p, s)
+        fluid_forces_in::<R, 2, true, false>(p, s)
     } else {
-        fluid_forces_in::<R, 3, true>(p, s)
+        fluid_forces_in::<R, 3, true, false>(p, s)
     }
 }
 
@@ -772,9 +813,32 @@ pub fn fluid_forces_drag<R: Real>(p: &Params<R>, s: &mut State<R>) {
 type FluidForceRow<R> = Option<(V4<R>, V4<R>, Option<(V4<R>, DragSums<R>)>)>;
 
 /// [`fluid_forces`] over the first `D` components: in 2-D the third is zero throughout, and
-/// its terms add exact zeros. `DRAG`: [`fluid_forces_drag`].
-fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &mut State<R>) {
+/// its terms add exact zeros. `DRAG`: [`fluid_forces_drag`]. `PLAIN`: not coupled (every
+/// porosity 1, the true densities the partial ones: the same bits without the loads).
+fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool, const PLAIN: bool>(
+    p: &Params<R>,
+    s: &mut State<R>,
+) {
     let fused_gradient = gradient_in_forces(p);
+    // Each particle's volume m/ρ (walls: the density of this step's extrapolation, in vel.w),
+    // divided once here rather than once per pair.
+    let volume: Vec<R> = (0..s.pos.len())
+        .into_par_iter()
+        .map(|j| {
+            let wall = phase_bits(s.info[j][1]) == PHASE_WALL;
+            s.pos[j][3] / if wall { s.vel[j][3] } else { s.rho_new[j] }
+        })
+        .collect();
+    // Every array the pairs index cut to one length: one bounds check per pair.
+    let n = s.pos.len();
+    let (pos, vel, infos, pres, rho_new, volume) = (
+        &s.pos[..n],
+        &s.vel[..n],
+        &s.info[..n],
+        &s.pres[..n],
+        &s.rho_new[..n],
+        &volume[..n],
+    );
     let row = |i: usize| -> FluidForceRow<R> {
         let z = R::zero();
         // No gradient: (0, 0, 0, φ = 1), as the stage writes outside soil; the drag keeps
@@ -796,16 +860,16 @@ fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: 
             return none;
         }
         let mut drag = DragGather::new(s, i);
-        let two = R::lit(2.0);
         let s2 = p.support * p.support;
         let rho_i = s.rho_new[i];
         let m_i = s.pos[i][3];
         let p_i = s.pres[i][0];
         let v_i = [s.vel[i][0], s.vel[i][1], s.vel[i][2]];
         let vol_i = m_i / rho_i;
+        let inv_m_i = R::one() / m_i;
         let c = mi.sound_speed;
         // The pressure acceleration is −∇p/ρ with ρ the true density: −(φ/ρ̄)∇p.
-        let phi_i = porosity(p, s, i);
+        let phi_i = if PLAIN { R::one() } else { porosity(p, s, i) };
         // Wall contact (`physics::WALL_CONTACT`): the distance r0 [m], 0 for none.
         let contact = p.wall_contact;
         let mut acc = [z; 3];
@@ -816,17 +880,18 @@ fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: 
             WALLS_AND_FLUIDS
         };
         for_each_neighbour_of(p, s, i, seen, |j| {
-            if j == i {
+            // One check for the arrays cut to n below (as in `fluid_density_of`).
+            if j == i || j >= n {
                 return;
             }
             // Distance first: most candidates lie outside the support. (Inactive
             // particles sit in the sentinel cell, which no loop visits.)
-            let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+            let r = pair_vector_in::<R, D>(p, &pos[i], &pos[j]);
             let r2 = dot_in::<R, D>(r, r);
             if r2 >= s2 {
                 return;
             }
-            let ij = s.info[j];
+            let ij = infos[j];
             let phase_j = phase_bits(ij[1]);
             let is_wall = phase_j == PHASE_WALL;
             if DRAG && phase_j == PHASE_SOIL {
@@ -838,16 +903,24 @@ fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: 
             }
             let f = p.kernel.grad_factor(r2.sqrt());
             let gw = [f * r[0], f * r[1], f * r[2]];
-            let p_j = s.pres[j][0];
-            let m_j = s.pos[j][3];
+            let p_j = pres[j][0];
+            let m_j = pos[j][3];
             // Walls: the density of this step's extrapolation, stored in vel.w.
-            let rho_j = if is_wall { s.vel[j][3] } else { s.rho_new[j] };
-            let vol_j = m_j / rho_j;
+            let rho_j = if is_wall { vel[j][3] } else { rho_new[j] };
+            let vol_j = volume[j];
             // Weighted by the true densities: the partial ones jump with the porosity.
-            let phi_j = porosity(p, s, j);
-            let (ti, tj) = (rho_i / phi_i, true_density(p, s, j, rho_j));
+            let (phi_j, ti, tj) = if PLAIN {
+                (R::one(), rho_i, rho_j)
+            } else {
+                (
+                    porosity(p, s, j),
+                    rho_i / phi_i,
+                    true_density(p, s, j, rho_j),
+                )
+            };
             if fused_gradient && ij[1] & MATERIAL_MASK == mat_i {
-                gradient.add(p.dim, f, r, vol_j, tj - ti);
+                // D, not p.dim: a 2-D scene's third components are exact zeros.
+                gradient.add(D as u32, f, r, vol_j, tj - ti);
             }
             let mut p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
             if !is_wall && phase_j != mi.phase {
@@ -859,7 +932,8 @@ fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: 
                 let p_mid = (p_i + p_j) * R::lit(0.5) - (ti - tj) * g_r * R::lit(0.25);
                 p_tilde = p_tilde + beta * (p_mid - p_tilde);
             }
-            let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde / m_i);
+            let fp = (vol_i * vol_i + vol_j * vol_j) * p_tilde * inv_m_i;
+            let fp = if PLAIN { fp } else { phi_i * fp };
             for a in 0..D {
                 acc[a] = acc[a] - fp * gw[a];
             }
@@ -875,21 +949,18 @@ fn fluid_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: 
             if mi.alpha > z && (!is_wall || p.no_slip) {
                 let vv = if is_wall {
                     [
-                        v_i[0] - s.pres[j][1],
-                        v_i[1] - s.pres[j][2],
-                        v_i[2] - s.pres[j][3],
+                        v_i[0] - pres[j][1],
+                        v_i[1] - pres[j][2],
+                        v_i[2] - pres[j][3],
                     ]
                 } else {
-                    [
-                        v_i[0] - s.vel[j][0],
-                        v_i[1] - s.vel[j][1],
-                        v_i[2] - s.vel[j][2],
-                    ]
+                    [v_i[0] - vel[j][0], v_i[1] - vel[j][1], v_i[2] - vel[j][2]]
                 };
                 let vr = dot_in::<R, D>(vv, r);
                 if vr < z {
-                    let mu = p.h * vr / (r2 + p.eta2);
-                    let pi_ij = -mi.alpha * c * mu / ((rho_i + rho_j) / two);
+                    // One division: μ/ρ̄_ij = h v·r / ((r² + η²) ρ̄_ij).
+                    let pi_ij = -mi.alpha * c * (p.h * vr)
+                        / ((r2 + p.eta2) * (R::lit(0.5) * (rho_i + rho_j)));
                     for a in 0..D {
                         acc[a] = acc[a] - m_j * pi_ij * gw[a];
                     }
