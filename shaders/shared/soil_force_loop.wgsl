@@ -31,7 +31,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let ri2 = 1.0 / (rho_i * rho_i);
     let art_i = pres[i].xyz;
     let use_art = m.artificial_stress > 0.0;
-    let w_dp = kernel_w(params.spacing);
+    let inv_w_dp = 1.0 / kernel_w(params.spacing);
     let xi = pos[i].xyz;
     let v_i = vel[i].xyz;
     var a = vec3<f32>(0.0);
@@ -84,7 +84,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                 for (var k = 0u; k < 6u; k++) { t[k] = sig_i[k] * ri2 + sig_j[k] * rj2; }
                 let rr = sqrt(r2);
                 if use_art {
-                    let fw = kernel_w(rr) / w_dp;
+                    let fw = kernel_w(rr) * inv_w_dp;
                     let f4 = (fw * fw) * (fw * fw);
                     let art_j = select(pres[j].xyz, vec3<f32>(0.0), is_wall);
                     if params.dim == 3u {
@@ -104,8 +104,8 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
                     let v_j = select(vel[j].xyz, acc[j].xyz, is_wall);
                     let vr = dot(v_i - v_j, r);
                     if vr < 0.0 {
-                        let mu = params.h * vr / (r2 + params.eta2);
-                        let pi_ij = -mi.alpha * mi.sound_speed * mu / ((rho_i + rho_j) / 2.0);
+                        // One division, as the fluid's twin.
+                        let pi_ij = -mi.alpha * mi.sound_speed * (params.h * vr) / ((r2 + params.eta2) * (0.5 * (rho_i + rho_j)));
                         a -= m_j * pi_ij * g;
                     }
                 }

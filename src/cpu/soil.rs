@@ -527,7 +527,33 @@ type SoilForceRow<R> = (V4<R>, Option<(V4<R>, DragSums<R>)>);
 /// [`soil_forces`] over the first `D` components of its pair vectors: in 2-D the third is zero
 /// throughout and its terms add exact zeros. `DRAG`: [`soil_forces_drag`].
 fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &mut State<R>) {
-    let w_dp = p.kernel.w(p.spacing);
+    let inv_w_dp = R::one() / p.kernel.w(p.spacing);
+    // Per particle once rather than per pair: the fluid's volume m/ρ and every particle's
+    // 1/ρ_s² (the soil's density in stress_b.w; 0 where it is not positive: such a wall
+    // carries nothing). Same bits as per pair.
+    let n = s.pos.len();
+    let (volume, inv_rho2): (Vec<R>, Vec<R>) = (0..n)
+        .into_par_iter()
+        .map(|j| {
+            let rho = s.stress_b[j][3];
+            let inv = if rho > R::zero() {
+                R::one() / (rho * rho)
+            } else {
+                R::zero()
+            };
+            (s.pos[j][3] / s.vel[j][3], inv)
+        })
+        .unzip();
+    let (pos, vel, infos, pres, stress_a, stress_b, volume, inv_rho2) = (
+        &s.pos[..n],
+        &s.vel[..n],
+        &s.info[..n],
+        &s.pres[..n],
+        &s.stress_a[..n],
+        &s.stress_b[..n],
+        &volume[..n],
+        &inv_rho2[..n],
+    );
     let row = |i: usize| -> Option<SoilForceRow<R>> {
         let info = s.info[i];
         if phase_bits(info[1]) != PHASE_SOIL {
@@ -540,7 +566,6 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
         let mat = (info[1] & MATERIAL_MASK) as usize;
         let (m, mi) = (&p.soil[mat], &p.materials[mat]);
         let s2 = p.support * p.support;
-        let two = R::lit(2.0);
         let rho_i = s.stress_b[i][3];
         let sig_i = unpack_stress(&s.stress_a[i], &s.stress_b[i]);
         let ri2 = R::one() / (rho_i * rho_i);
@@ -560,15 +585,16 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
         };
         let mut drag = DragGather::new(s, i);
         for_each_neighbour_of(p, s, i, seen, |j| {
-            if j == i {
+            // One bounds check for the arrays cut to n.
+            if j == i || j >= n {
                 return;
             }
-            let r = pair_vector_in::<R, D>(p, &s.pos[i], &s.pos[j]);
+            let r = pair_vector_in::<R, D>(p, &pos[i], &pos[j]);
             let r2 = dot_in::<R, D>(r, r);
             if r2 >= s2 {
                 return;
             }
-            let phase_j = phase_bits(s.info[j][1]);
+            let phase_j = phase_bits(infos[j][1]);
             let is_wall = phase_j == PHASE_WALL;
             let is_fluid = crate::cpu::fluid::is_fluid(phase_j);
             if DRAG && is_fluid {
@@ -580,10 +606,10 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
                 let vol_j = if is_wall {
                     p.particle_volume
                 } else {
-                    s.pos[j][3] / s.vel[j][3]
+                    volume[j]
                 };
                 let (w, f) = (p.kernel.w(rr), p.kernel.grad_factor(rr));
-                let p_j = s.pres[j][0];
+                let p_j = pres[j][0];
                 sw = sw + vol_j * w;
                 spw = spw + vol_j * p_j * w;
                 for a in 0..D {
@@ -597,7 +623,7 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
             if !is_wall && phase_j != PHASE_SOIL {
                 return;
             }
-            let rho_j = s.stress_b[j][3];
+            let rho_j = stress_b[j][3];
             // A wall at the very edge of the support may see no soil at all in f32
             // (W rounds to 0 there): it carries nothing.
             if rho_j <= z {
@@ -606,10 +632,10 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
             let m_j = if is_wall {
                 rho_j * p.particle_volume
             } else {
-                s.pos[j][3]
+                pos[j][3]
             };
-            let sig_j = unpack_stress(&s.stress_a[j], &s.stress_b[j]);
-            let rj2 = R::one() / (rho_j * rho_j);
+            let sig_j = unpack_stress(&stress_a[j], &stress_b[j]);
+            let rj2 = inv_rho2[j];
             // T = σ_i/ρ_i² + σ_j/ρ_j², symmetric, as [xx, yy, zz, xy, yz, zx].
             let mut t = [z; 6];
             for k in 0..6 {
@@ -617,12 +643,12 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
             }
             let rr = r2.sqrt();
             if use_art {
-                let fw = p.kernel.w(rr) / w_dp;
+                let fw = p.kernel.w(rr) * inv_w_dp;
                 let f4 = (fw * fw) * (fw * fw);
                 let art_j = if is_wall {
                     [z; 3]
                 } else {
-                    [s.pres[j][0], s.pres[j][1], s.pres[j][2]]
+                    [pres[j][0], pres[j][1], pres[j][2]]
                 };
                 if p.dim == 3 {
                     for k in 0..3 {
@@ -648,13 +674,14 @@ fn soil_forces_in<R: Real, const D: usize, const DRAG: bool>(p: &Params<R>, s: &
                 let v_j = if is_wall {
                     [s.acc[j][0], s.acc[j][1], s.acc[j][2]]
                 } else {
-                    [s.vel[j][0], s.vel[j][1], s.vel[j][2]]
+                    [vel[j][0], vel[j][1], vel[j][2]]
                 };
                 let vv = [v_i[0] - v_j[0], v_i[1] - v_j[1], v_i[2] - v_j[2]];
                 let vr = dot_in::<R, D>(vv, r);
                 if vr < z {
-                    let mu = p.h * vr / (r2 + p.eta2);
-                    let pi_ij = -mi.alpha * mi.sound_speed * mu / ((rho_i + rho_j) / two);
+                    // One division, as the fluid's twin.
+                    let pi_ij = -mi.alpha * mi.sound_speed * (p.h * vr)
+                        / ((r2 + p.eta2) * (R::lit(0.5) * (rho_i + rho_j)));
                     for a in 0..D {
                         acc[a] = acc[a] - m_j * pi_ij * g[a];
                     }
