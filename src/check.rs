@@ -542,16 +542,33 @@ fn compare_soil(pass: Pass, before: &Snapshot, gpu: &Snapshot, cpu: &Snapshot) -
                     .map(|(x, y)| [x[0] - y[0], x[1] - y[1], x[2] - y[2], x[3] - y[3]])
                     .collect()
             };
+            // Each engine rounds σ_new to f32, so two increments can differ by an ulp of the
+            // stress whatever the sum's accuracy: where the increment is small beside the
+            // stress (a quasi-static layer: on the granular incline ε·σ is 1.1e-3 of the
+            // increment's scale, and the engines' increments differ by 3.6e-4 or 7.3e-4, one or
+            // two ulps, as the kernel's rounding goes) the bound widens by 2ε of the stress.
+            let scale = |x: &[[f32; 4]], comps: std::ops::Range<usize>| {
+                x.iter()
+                    .flat_map(|v| v[comps.clone()].iter())
+                    .fold(0f64, |m, x| m.max(x.abs() as f64))
+                    .max(1e-30)
+            };
+            let inc_tol = |a: bool, comps: std::ops::Range<usize>| {
+                let field = if a { &cpu.stress_a } else { &cpu.stress_b };
+                let ulps = 2.0 * f32::EPSILON as f64 * scale(field, comps.clone())
+                    / scale(&inc(cpu, a), comps);
+                TOL_SUM + ulps
+            };
             vec![
                 d(
                     "Δstress_a",
                     rel4(&inc(gpu, true), &inc(cpu, true), 0..4),
-                    TOL_SUM,
+                    inc_tol(true, 0..4),
                 ),
                 d(
                     "Δσ_yz, Δσ_zx",
                     rel4(&inc(gpu, false), &inc(cpu, false), 0..2),
-                    TOL_SUM,
+                    inc_tol(false, 0..2),
                 ),
                 d(
                     "Δε_p",

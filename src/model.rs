@@ -148,6 +148,10 @@ pub struct SimParams {
     /// 1 when the water's partial density is its kernel sum (`fluid_density`), 0 for the
     /// continuity.
     pub summation_density: u32,
+    /// 1/h [m^-1] as the CPU engine divides it (f32: 1 / f32(h)), so that q = r·(1/h) rounds
+    /// alike on both engines (a shader's own 1.0/h need not be correctly rounded: GL's is not).
+    pub inv_h: f32,
+    pub _pad_inv_h: [u32; 3],
     /// The domain box (without wall layers) relative to the grid origin [m]: a fluid particle
     /// past the first wall layer (half a spacing beyond a walled face) has penetrated the wall.
     pub domain_lo: [f32; 4],
@@ -478,6 +482,8 @@ impl Constants {
             drag_surface_share: self.drag_surface_share as u32,
             wall_contact: self.wall_contact as f32,
             summation_density: self.summation_density as u32,
+            inv_h: 1.0 / (self.h as f32),
+            _pad_inv_h: [0; 3],
             domain_lo: [
                 self.domain_lo[0] as f32,
                 self.domain_lo[1] as f32,

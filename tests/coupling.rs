@@ -355,7 +355,8 @@ fn falling_head(dp: f64, lattice_masses: bool) -> Option<f64> {
 /// (`cases/falling_head_2d.toml`, equal-mass water) falls within 10 % of Darcy's law at
 /// dp = 0.01 and within 5 % at dp = 0.005, the error falling. In at the top, the pond's water takes the pores'
 /// volume; out at the bottom the pore water leaves into free fall. Measured (cpu-f32, the fall
-/// over 0.5–0.6 s, the runs cut to 0.6 s): 1.018 and 0.998 of Darcy's fall, the control 0.655. The control runs the coarse case with the lattice's
+/// over 0.5–0.6 s, the runs cut to 0.6 s, 8c9ba76): 0.950 and 1.007 of Darcy's fall, the control
+/// 0.722 (1.018, 0.998 and 0.581 at 64ec65e, whose pair loops rounded otherwise). The control runs the coarse case with the lattice's
 /// masses and the continuity and must miss the bound (0.827 at c2c74f1). Those were decided by
 /// the exit face, not by Darcy's law: 0.855 of Darcy's fall at
 /// dp = 0.01 on cpu-f32 and 0.545 on cpu-f64, and at dp = 0.005 a stop at 0.17 s (0c8705d; the

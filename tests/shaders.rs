@@ -100,6 +100,7 @@ fn shared_structs_match_rust_layouts() {
     );
     assert_eq!(off("wall_slip"), std::mem::offset_of!(SimParams, wall_slip));
     assert_eq!(off("h"), std::mem::offset_of!(SimParams, h));
+    assert_eq!(off("inv_h"), std::mem::offset_of!(SimParams, inv_h));
     assert_eq!(
         off("kernel_sigma"),
         std::mem::offset_of!(SimParams, kernel_sigma)

@@ -868,7 +868,7 @@ fn incline_flow(
 /// comment). The layer's mean velocity over 2.5–3 s lies within 10 % of Bagnold's
 /// ū = (3/5) u(H) at dp = 0.005 and within 6 % at 0.0025, the error falling, and each band
 /// above the base within 8 % at 0.0025 (the lowest band, beside the no-slip base's ghosts, is
-/// left out). Measured (cpu-f32): −6.9 % and −3.8 %, the bands −1.0 … −4.3 %. These include the
+/// left out). Measured (cpu-f32, 8c9ba76): −7.3 % and −4.5 %, the bands −3.2 … −5.1 %. These include the
 /// last of the approach from rest: the plateau the flow reaches by 4–5 s lies at −4.4 % and
 /// −3.2 % (8 s runs), so the error falls with dp there too; most of it is the artificial
 /// viscosity (α = 0.1): at α = 0.02 the coarse layer holds −2.5 % (cpu-f32; −1.2 % at 4 s on

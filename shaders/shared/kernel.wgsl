@@ -3,7 +3,7 @@ const KERNEL_CUBIC_SPLINE: u32 = 0u;
 const KERNEL_WENDLAND_C2: u32 = 1u;
 
 fn kernel_w(r: f32) -> f32 {
-    let q = r * (1.0 / params.h);
+    let q = r * params.inv_h;
     if q >= 2.0 { return 0.0; }
     let s = params.kernel_sigma;
     if params.kernel_kind == KERNEL_CUBIC_SPLINE {
@@ -18,7 +18,7 @@ fn kernel_w(r: f32) -> f32 {
 
 // F(r) = (dW/dr)/r, so that ∇_i W_ij = F (x_i − x_j).
 fn kernel_grad_factor(r: f32) -> f32 {
-    let q = r * (1.0 / params.h);
+    let q = r * params.inv_h;
     if q >= 2.0 { return 0.0; }
     let s = params.kernel_sigma / (params.h * params.h);
     if params.kernel_kind == KERNEL_CUBIC_SPLINE {

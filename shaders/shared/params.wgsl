@@ -76,6 +76,10 @@ struct Params {
     drag_surface_share: u32, // 1: the drag along the soil's surface on free fluid takes its share
     wall_contact: f32,       // wall contact distance r0 [m], 0 without it
     summation_density: u32,  // 1: the water's partial density is its kernel sum (fluid_density)
+    inv_h: f32,              // 1/h [m^-1], divided on the host as the CPU engine divides it
+    pad_inv_h_0: u32,
+    pad_inv_h_1: u32,
+    pad_inv_h_2: u32,
     domain_lo: vec4<f32>,    // domain box relative to the grid origin [m]
     domain_hi: vec4<f32>,
     period: vec4<f32>,       // per axis: the period [m] of a periodic axis, 0 otherwise
