@@ -545,8 +545,8 @@ fn fluid_density_in<R: Real, const D: usize, const SOIL_WALLS: bool>(
                 .then(|| super::coupling::porosity_walk_in::<R, D>(p, s, i));
             return (DensityOut { porosity, ..kept }, None);
         }
-        // A water-only scene's continuity without renormalisation, compiled apart: the loop
-        // then keeps its sums in registers (the general one spills them, measured).
+        // A water-only scene's continuity without renormalisation, compiled apart: the
+        // porosity loads and the moments' sums leave its loop (2–6 % of the pass, measured).
         if !p.coupled && !p.renormalised_continuity {
             (fluid_density_of::<R, D, true>(p, s, &volume, i, dt), None)
         } else {
