@@ -24,21 +24,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var sums = no_porosity_sums();
     let xi = pos[i].xyz;
     let s2 = params.support * params.support;
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
-            for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 < s2 { add_porosity_term(&sums, i, j, r2); }
-                }
-            }
+    let walk = neighbour_walk(xi);
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+            let r = pair_vector(xi, pos[j].xyz);
+            let r2 = dot(r, r);
+            if r2 < s2 { add_porosity_term(&sums, i, j, r2); }
         }
     }
     let phi = porosity_and_saturation(sums, i, 1.0).x;

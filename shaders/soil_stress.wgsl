@@ -34,39 +34,32 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var l0 = vec3<f32>(0.0);
     var l1 = vec3<f32>(0.0);
     var l2 = vec3<f32>(0.0);
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
-            for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                if j == i { continue; }
-                let r = pair_vector(xi, pos[j].xyz);
-                let r2 = dot(r, r);
-                if r2 >= s2 { continue; }
-                let phase_j = phase_bits(info[j]);
-                var v_j: vec3<f32>;
-                var vol_j: f32;
-                if phase_j == PHASE_SOIL {
-                    v_j = vel[j].xyz;
-                    vol_j = pos[j].w / vel[j].w;
-                } else if phase_j == PHASE_WALL {
-                    v_j = acc[j].xyz;
-                    vol_j = params.particle_volume;
-                } else {
-                    continue;
-                }
-                let f = kernel_grad_factor(sqrt(r2));
-                let dv = vol_j * (v_j - v_i);
-                l0 += dv.x * f * r;
-                l1 += dv.y * f * r;
-                l2 += dv.z * f * r;
+    let walk = neighbour_walk(xi);
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+            if j == i { continue; }
+            let r = pair_vector(xi, pos[j].xyz);
+            let r2 = dot(r, r);
+            if r2 >= s2 { continue; }
+            let phase_j = phase_bits(info[j]);
+            var v_j: vec3<f32>;
+            var vol_j: f32;
+            if phase_j == PHASE_SOIL {
+                v_j = vel[j].xyz;
+                vol_j = pos[j].w / vel[j].w;
+            } else if phase_j == PHASE_WALL {
+                v_j = acc[j].xyz;
+                vol_j = params.particle_volume;
+            } else {
+                continue;
             }
-            }
+            let f = kernel_grad_factor(sqrt(r2));
+            let dv = vol_j * (v_j - v_i);
+            l0 += dv.x * f * r;
+            l1 += dv.y * f * r;
+            l2 += dv.z * f * r;
         }
     }
     let rate = array<f32, 6>(l0.x, l1.y, l2.z, 0.5 * (l0.y + l1.x), 0.5 * (l1.z + l2.y), 0.5 * (l2.x + l0.z));

@@ -29,21 +29,14 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let xi = pos[i].xyz;
     let s2 = params.support * params.support;
     var g = soil_walls_begin();
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
-            for (var part = 0u; part < 2u; part++) {
-                let range = mobile_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 < s2 { soil_walls_pair(&g, j, r, r2); }
-                }
-            }
+    let walk = neighbour_walk(xi);
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_mobile_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+            let r = pair_vector(xi, pos[j].xyz);
+            let r2 = dot(r, r);
+            if r2 < s2 { soil_walls_pair(&g, j, r, r2); }
         }
     }
     soil_walls_end(i, g);

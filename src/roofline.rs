@@ -30,9 +30,10 @@ pub struct ShaderOps {
     pub per_pair: u32,
 }
 
-/// Loops around a neighbour loop's body: z rows, y rows, the periodic seam's two parts, the
-/// slots (`neighbour_row_range` in shaders/shared/neighbours.wgsl).
-const NEIGHBOUR_LOOP_DEPTH: u32 = 4;
+/// Loops around a neighbour loop's body: the walk's rows (z, y and the periodic seam's two
+/// parts, numbered as one) and the slots of each (`neighbour_walk` and `walk_row_range` in
+/// shaders/shared/neighbours.wgsl).
+const NEIGHBOUR_LOOP_DEPTH: u32 = 2;
 
 /// f32 operations of one expression: a vector operation counts its components, `dot` of n
 /// components 2n − 1, `length` 2n, `fma` and `mix` 2 and 3 per component, any other built-in 1

@@ -56,26 +56,20 @@ fn summation_density(i: u32, mat_i: u32) -> f32 {
     let xi = pos[i].xyz;
     var sum = pos[i].w * kernel_w(0.0);
     var wall = 0.0;
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    if j == i { continue; }
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 >= s2 { continue; }
-                    let ij = info[j];
-                    if phase_bits(ij) == PHASE_WALL {
-                        wall += params.particle_volume * kernel_w(sqrt(r2));
-                    } else if (ij.y & MATERIAL_MASK) == mat_i {
-                        sum += pos[j].w * kernel_w(sqrt(r2));
-                    }
-                }
+    let walk = neighbour_walk(xi);
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+            if j == i { continue; }
+            let r = pair_vector(xi, pos[j].xyz);
+            let r2 = dot(r, r);
+            if r2 >= s2 { continue; }
+            let ij = info[j];
+            if phase_bits(ij) == PHASE_WALL {
+                wall += params.particle_volume * kernel_w(sqrt(r2));
+            } else if (ij.y & MATERIAL_MASK) == mat_i {
+                sum += pos[j].w * kernel_w(sqrt(r2));
             }
         }
     }
@@ -96,32 +90,25 @@ fn wall_pressure(i: u32) -> vec4<f32> {
     var srw = vec3<f32>(0.0);
     var svw = vec3<f32>(0.0);
     var soil = soil_walls_begin();
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
-            for (var part = 0u; part < 2u; part++) {
-                let range = mobile_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 >= s2 { continue; }
-                    soil_walls_pair(&soil, j, r, r2);
-                    let ij = info[j];
-                    if !is_fluid(phase_bits(ij)) { continue; }
-                    let mj = material_of(ij);
-                    let w = kernel_w(sqrt(r2));
-                    let vj = vel[j];
-                    let rho_j = (vj.w + clock.dt * pres[j].y) / porosity_before(j);
-                    sw += w;
-                    spw += fluid_pressure_eos(mj, rho_j) * w;
-                    srw += rho_j * r * w;
-                    svw += vj.xyz * w;
-            }
-            }
+    let walk = neighbour_walk(xi);
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_mobile_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+                let r = pair_vector(xi, pos[j].xyz);
+                let r2 = dot(r, r);
+                if r2 >= s2 { continue; }
+                soil_walls_pair(&soil, j, r, r2);
+                let ij = info[j];
+                if !is_fluid(phase_bits(ij)) { continue; }
+                let mj = material_of(ij);
+                let w = kernel_w(sqrt(r2));
+                let vj = vel[j];
+                let rho_j = (vj.w + clock.dt * pres[j].y) / porosity_before(j);
+                sw += w;
+                spw += fluid_pressure_eos(mj, rho_j) * w;
+                srw += rho_j * r * w;
+                svw += vj.xyz * w;
         }
     }
     soil_walls_end(i, soil);
@@ -182,66 +169,59 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var grad_i = vec3<f32>(0.0);
     if DENSITY_GRADIENT { grad_i = density_gradient[i].xyz; }
     var drho = 0.0;
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
+    let walk = neighbour_walk(xi);
     // Renormalised: B and G_ac = Σ V_j (v_i − v_j)_a ∇W_c in this loop, Σ_a (B⁻¹ G_a)_a after it
     // (B⁻¹ acts linearly; see the twin).
     var bm = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
     var gm = mat3x3<f32>(vec3<f32>(0.0), vec3<f32>(0.0), vec3<f32>(0.0));
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
-            for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    // Distance first: most candidates lie outside the support. (Inactive
-                    // particles sit in the sentinel cell, which no loop visits.)
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 >= s2 { continue; }
-                    if COUPLED { add_porosity_term(&sums, i, j, r2); }
-                    if j == i { continue; }
-                    let ij = info[j];
-                    let mat_j = ij.y & MATERIAL_MASK;
-                    let phase_j = phase_bits(ij);
-                    let is_wall = phase_j == PHASE_WALL;
-                    if !is_wall && !is_fluid(phase_j) { continue; }
-                    let f = kernel_grad_factor(sqrt(r2));
-                    let gw = f * r;
-                    let vj = vel[j];
-                    // Walls carry their last extrapolated density in vel.w.
-                    let vol_j = pos[j].w / vj.w;
-                    var v_ij = v_i - vj.xyz;
-                    if is_wall { v_ij = v_i - continuity_wall_velocity(pos[j].xyz, vj.xyz); }
-                    if RENORMALISED_CONTINUITY {
-                        for (var a = 0; a < 3; a++) {
-                            for (var k = 0; k < 3; k++) {
-                                bm[a][k] = bm[a][k] - gw[a] * vol_j * r[k];
-                                gm[a][k] = gm[a][k] + vol_j * v_ij[a] * gw[k];
-                            }
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+                // Distance first: most candidates lie outside the support. (Inactive
+                // particles sit in the sentinel cell, which no loop visits.)
+                let r = pair_vector(xi, pos[j].xyz);
+                let r2 = dot(r, r);
+                if r2 >= s2 { continue; }
+                if COUPLED { add_porosity_term(&sums, i, j, r2); }
+                if j == i { continue; }
+                let ij = info[j];
+                let mat_j = ij.y & MATERIAL_MASK;
+                let phase_j = phase_bits(ij);
+                let is_wall = phase_j == PHASE_WALL;
+                if !is_wall && !is_fluid(phase_j) { continue; }
+                let f = kernel_grad_factor(sqrt(r2));
+                let gw = f * r;
+                let vj = vel[j];
+                // Walls carry their last extrapolated density in vel.w.
+                let vol_j = pos[j].w / vj.w;
+                var v_ij = v_i - vj.xyz;
+                if is_wall { v_ij = v_i - continuity_wall_velocity(pos[j].xyz, vj.xyz); }
+                if RENORMALISED_CONTINUITY {
+                    for (var a = 0; a < 3; a++) {
+                        for (var k = 0; k < 3; k++) {
+                            bm[a][k] = bm[a][k] - gw[a] * vol_j * r[k];
+                            gm[a][k] = gm[a][k] + vol_j * v_ij[a] * gw[k];
                         }
+                    }
+                } else {
+                    drho += rho_i * vol_j * dot(v_ij, gw);
+                }
+                if params.density_diffusion > 0.0 && mat_j == mat_i {
+                    // On true densities (see the twin).
+                    let d = vj.w / porosity_before(j) - rho_true_i;
+                    var psi: f32;
+                    if DENSITY_GRADIENT {
+                        // Antuono: ψ = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
+                        let gsum = grad_i + density_gradient[j].xyz;
+                        let linear = -(gsum.x * r.x + gsum.y * r.y + gsum.z * r.z);
+                        psi = 2.0 * d - linear;
                     } else {
-                        drho += rho_i * vol_j * dot(v_ij, gw);
+                        // Fourtakas: ψ = 2 (ρ̃_j − ρ̃_i − Δρ^H), Δρ^H = −ρ0 g·r/c².
+                        psi = 2.0 * (d + mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s));
                     }
-                    if params.density_diffusion > 0.0 && mat_j == mat_i {
-                        // On true densities (see the twin).
-                        let d = vj.w / porosity_before(j) - rho_true_i;
-                        var psi: f32;
-                        if DENSITY_GRADIENT {
-                            // Antuono: ψ = 2 (ρ̃_j − ρ̃_i) − (⟨∇ρ̃⟩_i + ⟨∇ρ̃⟩_j)·r_ji, r_ji = −r.
-                            let gsum = grad_i + density_gradient[j].xyz;
-                            let linear = -(gsum.x * r.x + gsum.y * r.y + gsum.z * r.z);
-                            psi = 2.0 * d - linear;
-                        } else {
-                            // Fourtakas: ψ = 2 (ρ̃_j − ρ̃_i − Δρ^H), Δρ^H = −ρ0 g·r/c².
-                            psi = 2.0 * (d + mi.rho0 * dot(params.gravity.xyz, r) / (c_s * c_s));
-                        }
-                        drho += phi_star * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
-                    }
-            }
-            }
+                    drho += phi_star * (params.density_diffusion * params.h * c_s * psi * (-f * r2) / (r2 + params.eta2) * vol_j);
+                }
         }
     }
     if RENORMALISED_CONTINUITY {

@@ -64,77 +64,70 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     var a = vec3<f32>(0.0);
     var gradient = gradient_sums();
     var drag = drag_gather_begin(i);
-    let c = vec3<u32>(cell_coords(xi).xyz);
-    let axes = cell_axes(xi);
-    let rz = neighbour_reach_z();
-    let ry = i32(params.cell_reach);
-    for (var oz = -rz; oz <= rz; oz++) {
-        for (var oy = -ry; oy <= ry; oy++) {
-            // A row of 2·reach + 1 cells is one slot range (two across a periodic seam).
-            for (var part = 0u; part < 2u; part++) {
-                let range = neighbour_row_range(axes, c, oy, oz, part);
-                for (var j = range.x; j < range.y; j++) {
-                    if j == i { continue; }
-                    // Distance first: most candidates lie outside the support. (Inactive
-                    // particles sit in the sentinel cell, which no loop visits.)
-                    let r = pair_vector(xi, pos[j].xyz);
-                    let r2 = dot(r, r);
-                    if r2 >= s2 { continue; }
-                    let ij = info[j];
-                    let mat_j = ij.y & MATERIAL_MASK;
-                    let phase_j = phase_bits(ij);
-                    let is_wall = phase_j == PHASE_WALL;
-                    if phase_j == PHASE_SOIL {
-                        drag_gather_pair(&drag, i, j, r, r2);
-                        continue;
+    let walk = neighbour_walk(xi);
+    // Rows of 2·reach + 1 cells, each one slot range (two across a periodic seam).
+    for (var row = 0u; row < walk.rows; row++) {
+        let range = walk_row_range(walk, row);
+        for (var j = range.x; j < range.y; j++) {
+                if j == i { continue; }
+                // Distance first: most candidates lie outside the support. (Inactive
+                // particles sit in the sentinel cell, which no loop visits.)
+                let r = pair_vector(xi, pos[j].xyz);
+                let r2 = dot(r, r);
+                if r2 >= s2 { continue; }
+                let ij = info[j];
+                let mat_j = ij.y & MATERIAL_MASK;
+                let phase_j = phase_bits(ij);
+                let is_wall = phase_j == PHASE_WALL;
+                if phase_j == PHASE_SOIL {
+                    drag_gather_pair(&drag, i, j, r, r2);
+                    continue;
+                }
+                if !is_wall && !is_fluid(phase_j) { continue; }
+                let f = kernel_grad_factor(sqrt(r2));
+                let gw = f * r;
+                let pj = pres[j];
+                let p_j = pj.x;
+                let m_j = pos[j].w;
+                // Walls: this step's extrapolated density, stored in vel.w.
+                let rho_j = select(rho_new[j], vel[j].w, is_wall);
+                let vol_j = m_j / rho_j;
+                let v_ij = v_i - vel[j].xyz;
+                // Weighted by the true densities: the partial ones jump with the porosity.
+                let phi_j = porosity_of(j);
+                let ti = rho_i / phi_i;
+                let tj = rho_j / phi_j;
+                if fused_gradient && mat_j == mat_i {
+                    gradient_sums_add(&gradient, f, r, vol_j, tj - ti);
+                }
+                var p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
+                if !is_wall && phase_j != mi.phase {
+                    // Water–air pair across a porosity contrast: toward one pore pressure
+                    // (cpu::fluid::pore_pressure_share).
+                    let beta = min(PORE_PRESSURE_GAIN * abs(phi_i - phi_j), 1.0);
+                    let g_r = dot(params.gravity.xyz, r);
+                    let p_mid = 0.5 * (p_i + p_j) - 0.25 * (ti - tj) * g_r;
+                    p_tilde += beta * (p_mid - p_tilde);
+                }
+                let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde * inv_m_i);
+                a -= fp * gw;
+                if is_wall {
+                    let rr = sqrt(r2);
+                    if rr < contact && rr > 0.0 {
+                        a += c_s * c_s / (params.spacing * contact) * ((contact - rr) / rr) * r;
                     }
-                    if !is_wall && !is_fluid(phase_j) { continue; }
-                    let f = kernel_grad_factor(sqrt(r2));
-                    let gw = f * r;
-                    let pj = pres[j];
-                    let p_j = pj.x;
-                    let m_j = pos[j].w;
-                    // Walls: this step's extrapolated density, stored in vel.w.
-                    let rho_j = select(rho_new[j], vel[j].w, is_wall);
-                    let vol_j = m_j / rho_j;
-                    let v_ij = v_i - vel[j].xyz;
-                    // Weighted by the true densities: the partial ones jump with the porosity.
-                    let phi_j = porosity_of(j);
-                    let ti = rho_i / phi_i;
-                    let tj = rho_j / phi_j;
-                    if fused_gradient && mat_j == mat_i {
-                        gradient_sums_add(&gradient, f, r, vol_j, tj - ti);
-                    }
-                    var p_tilde = (tj * p_i + ti * p_j) / (ti + tj);
-                    if !is_wall && phase_j != mi.phase {
-                        // Water–air pair across a porosity contrast: toward one pore pressure
-                        // (cpu::fluid::pore_pressure_share).
-                        let beta = min(PORE_PRESSURE_GAIN * abs(phi_i - phi_j), 1.0);
-                        let g_r = dot(params.gravity.xyz, r);
-                        let p_mid = 0.5 * (p_i + p_j) - 0.25 * (ti - tj) * g_r;
-                        p_tilde += beta * (p_mid - p_tilde);
-                    }
-                    let fp = phi_i * ((vol_i * vol_i + vol_j * vol_j) * p_tilde * inv_m_i);
-                    a -= fp * gw;
-                    if is_wall {
-                        let rr = sqrt(r2);
-                        if rr < contact && rr > 0.0 {
-                            a += c_s * c_s / (params.spacing * contact) * ((contact - rr) / rr) * r;
-                        }
-                    }
+                }
 
-                    if mi.alpha > 0.0 && (!is_wall || no_slip) {
-                        let vv = select(v_ij, v_i - pj.yzw, is_wall);
-                        let vr = dot(vv, r);
-                        if vr < 0.0 {
-                            // One division: μ/ρ̄_ij = h v·r / ((r² + η²) ρ̄_ij).
-                            let pi_ij = -mi.alpha * c_s * (params.h * vr) / ((r2 + params.eta2) * (0.5 * (rho_i + rho_j)));
-                            a -= m_j * pi_ij * gw;
-                        }
+                if mi.alpha > 0.0 && (!is_wall || no_slip) {
+                    let vv = select(v_ij, v_i - pj.yzw, is_wall);
+                    let vr = dot(vv, r);
+                    if vr < 0.0 {
+                        // One division: μ/ρ̄_ij = h v·r / ((r² + η²) ρ̄_ij).
+                        let pi_ij = -mi.alpha * c_s * (params.h * vr) / ((r2 + params.eta2) * (0.5 * (rho_i + rho_j)));
+                        a -= m_j * pi_ij * gw;
                     }
+                }
 
-            }
-            }
         }
     }
     let a_i = vec4<f32>(a + params.gravity.xyz, 0.0);

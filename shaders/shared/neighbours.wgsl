@@ -1,6 +1,7 @@
 // The neighbour loop of the stages that walk neighbours (they bind `cell_start`); the twin of
 // cpu::grid::for_each_neighbour. Usage:
-//   for oz in −neighbour_reach_z()…, oy in −reach…reach, part in 0..2: range = neighbour_row_range(…)
+//   let walk = neighbour_walk(xi);
+//   for (var row = 0u; row < walk.rows; row++) { let range = walk_row_range(walk, row); … }
 
 // Position x along axis a in cells (u, the arithmetic of cell_coords), a cell's width [m] (w)
 // and the margin [cells] cell_gap leaves for rounding: 2 % of a cell, and more on long axes.
@@ -100,4 +101,35 @@ fn neighbour_row_range(ax: CellAxes, c: vec3<u32>, oy: i32, oz: i32, part: u32) 
 // Rows of the neighbourhood along z: none beyond the plane in 2-D.
 fn neighbour_reach_z() -> i32 {
     return select(0, i32(params.cell_reach), params.grid_dims.z > 1u);
+}
+
+// A particle's walk: its cell, its axes and its rows, numbered 0 … rows − 1 in the order of
+// cpu::grid::walk_cell_rows (oz, then oy, outer; the two parts of a row across a periodic seam
+// inner), so that every loop sums its pairs in one order.
+struct NeighbourWalk {
+    c: vec3<u32>,
+    axes: CellAxes,
+    rz: i32,
+    ry: i32,
+    rows: u32,
+}
+
+fn neighbour_walk(x: vec3<f32>) -> NeighbourWalk {
+    let rz = neighbour_reach_z();
+    let ry = i32(params.cell_reach);
+    let rows = u32(2 * rz + 1) * u32(2 * ry + 1) * 2u;
+    return NeighbourWalk(vec3<u32>(cell_coords(x).xyz), cell_axes(x), rz, ry, rows);
+}
+
+// Row `k`'s offsets (oy, oz) and part.
+fn walk_row(w: NeighbourWalk, k: u32) -> vec3<i32> {
+    let ny = u32(2 * w.ry + 1);
+    let t = k / 2u;
+    return vec3<i32>(i32(t % ny) - w.ry, i32(t / ny) - w.rz, i32(k % 2u));
+}
+
+// Slots [x, y) of row `k` of the walk (`neighbour_row_range`).
+fn walk_row_range(w: NeighbourWalk, k: u32) -> vec2<u32> {
+    let o = walk_row(w, k);
+    return neighbour_row_range(w.axes, w.c, o.x, o.y, u32(o.z));
 }

@@ -15,3 +15,9 @@ fn mobile_row_range(ax: CellAxes, c: vec3<u32>, oy: i32, oz: i32, part: u32) -> 
     if a == b { return vec2<u32>(0u, 0u); }
     return vec2<u32>(cell_start[a], cell_start[b]);
 }
+
+// Slots of row `k` of the walk (`walk_row_range`), trimmed as `mobile_row_range`.
+fn walk_mobile_row_range(w: NeighbourWalk, k: u32) -> vec2<u32> {
+    let o = walk_row(w, k);
+    return mobile_row_range(w.axes, w.c, o.x, o.y, u32(o.z));
+}
