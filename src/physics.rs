@@ -68,11 +68,7 @@ pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R, wall: R) -> R {
     let open = (R::one() - wall).max(R::lit(OPEN_SPACE_MIN));
     let free = (fluid - R::lit(PORE_WATER_SHARE) * soil).max(R::zero());
     let occupied = (soil + free).min(open);
-    let chi = if std::env::var("SANSO_CHI").is_ok() {
-        (soil / open).min(R::one())
-    } else {
-        (R::lit(CHI_GAIN) * soil / occupied).min(R::one())
-    };
+    let chi = (R::lit(CHI_GAIN) * soil / occupied).min(R::one());
     (R::one() - chi * (solid / soil))
         .max(R::lit(POROSITY_MIN))
         .min(R::one())

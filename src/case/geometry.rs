@@ -512,45 +512,6 @@ fn calibrate_summed_masses(scene: &mut Scene, porosity: &[f64]) {
             }
         })
         .collect();
-    if std::env::var("SANSO_CAL").is_ok() {
-        let dp = scene.spacing;
-        let sf = super::free_water_spacing(&scene.case, n);
-        let dim = scene.dim as usize;
-        let lattice_sum = |s: f64| -> f64 {
-            let k = (support / s).ceil() as i64 + 1;
-            let mut sum = 0.0;
-            let range = |a: usize| if a < dim { -k..=k } else { 0..=0 };
-            for kz in range(2) {
-                for ky in range(1) {
-                    for kx in range(0) {
-                        let r = s * ((kx * kx + ky * ky + kz * kz) as f64).sqrt();
-                        if r < support {
-                            sum += kernel.w(r);
-                        }
-                    }
-                }
-            }
-            sum
-        };
-        let (s_pore, s_free) = (lattice_sum(dp), lattice_sum(sf));
-        let lo = scene.case.domain.min.clone();
-        for i in 0..scene.n() {
-            if scene.phase_of(i) != PHASE_WATER {
-                continue;
-            }
-            let on_pore_lattice = (0..dim).all(|a| {
-                let u = (scene.pos[i][a] - lo[a]) / dp - 0.5;
-                (u - u.round()).abs() < 1e-6
-            });
-            let rho_true = scene.density[i] / porosity[i];
-            scene.mass[i] = if on_pore_lattice {
-                n * rho_true / s_pore
-            } else {
-                rho_true / s_free
-            };
-        }
-        return;
-    }
     for _ in 0..SWEEPS {
         let scene_ref = &*scene;
         let factor: Vec<f64> = (0..scene_ref.n())
