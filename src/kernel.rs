@@ -64,6 +64,26 @@ impl<R: Float> Kernel<R> {
         }
     }
 
+    /// Σ_k W(|k| s) over the sites k of a square (cubic) lattice of spacing `s` [m] in `dim`
+    /// dimensions [m^-dim]: the kernel sum of any site of the infinite lattice.
+    pub fn lattice_sum(&self, s: R, dim: usize) -> R {
+        let support = self.support();
+        let reach = (support / s).to_f64().unwrap_or(0.0).ceil() as i64;
+        let range = |a: usize| if a < dim { -reach..=reach } else { 0..=0 };
+        let mut sum = R::zero();
+        for kz in range(2) {
+            for ky in range(1) {
+                for kx in range(0) {
+                    let r = s * R::from(((kx * kx + ky * ky + kz * kz) as f64).sqrt()).unwrap();
+                    if r < support {
+                        sum = sum + self.w(r);
+                    }
+                }
+            }
+        }
+        sum
+    }
+
     /// Support radius 2h [m]: W and ∇W vanish beyond it.
     pub fn support(&self) -> R {
         self.h + self.h
@@ -236,6 +256,31 @@ mod tests {
                             gmag * k.h
                         );
                     }
+                }
+            }
+        }
+    }
+
+    /// `lattice_sum` is the kernel sum of a lattice site, Σ_j W(|x_i − x_j|) over the lattice
+    /// of the test's own points, in 2-D and 3-D (1-D is not a lattice the solver fills), and
+    /// times dp^dim it lies within the partition-of-unity tolerance of 1.
+    #[test]
+    fn lattice_sum_is_a_sites_kernel_sum() {
+        for kind in [KernelKind::CubicSpline, KernelKind::WendlandC2] {
+            for dim in 2..=3u32 {
+                for h_over_dp in [1.3, 1.5, 2.0] {
+                    let dp = 0.01;
+                    let k = Kernel::<f64>::new(kind, dim, h_over_dp * dp);
+                    let brute: f64 = lattice(dim, dp, 2.0 * k.h, 0.0)
+                        .iter()
+                        .map(|p| k.w((p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()))
+                        .sum();
+                    let s = k.lattice_sum(dp, dim as usize);
+                    assert!(
+                        (s / brute - 1.0).abs() < 1e-12,
+                        "{kind:?} dim {dim} h/dp {h_over_dp}: {s} against {brute}"
+                    );
+                    assert!((s * dp.powi(dim as i32) - 1.0).abs() < 0.02);
                 }
             }
         }

@@ -60,15 +60,29 @@ pub const PORE_WATER_SHARE: f64 = 0.8;
 /// open space 1 − Σ_wall V W. Against a pond the occupied space is the whole open kernel, so χ
 /// falls across the soil's surface whatever the pore water's packing; against vacuum it is the
 /// soil's own sum, so pore water at the surface stays in its pores (χ = 1).
+///
+/// `summed`: the fluid's partial density is its kernel sum (`simulation.equal_mass_water`).
+/// Then χ is the soil's share of the open kernel, Σ_soil V W/(1 − Σ_wall V W), without the
+/// gain: the sum ρ̄ = Σ m W averages the pore water (n ρ0) and the free water (ρ0) over the
+/// kernel with the soil's own weights, and ρ̄/φ is the true density only where φ averages alike.
+/// The gained χ saturates before the soil fills the kernel: across a pond's bed it read the top
+/// row of pore water at +16–20 % of ρ0 at rest (the falling head's start: 100–140 kPa, the
+/// pond thrown out of the domain) and the free water over it at −5 to −10 % (p = 0: a void
+/// band). Against vacuum this χ falls too, and the surface's summed water reads a pressure of
+/// 0 there, as at any free surface.
 #[inline]
-pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R, wall: R) -> R {
+pub fn porosity_from_sums<R: Real>(solid: R, soil: R, fluid: R, wall: R, summed: bool) -> R {
     if soil <= R::zero() {
         return R::one();
     }
     let open = (R::one() - wall).max(R::lit(OPEN_SPACE_MIN));
-    let free = (fluid - R::lit(PORE_WATER_SHARE) * soil).max(R::zero());
-    let occupied = (soil + free).min(open);
-    let chi = (R::lit(CHI_GAIN) * soil / occupied).min(R::one());
+    let chi = if summed {
+        (soil / open).min(R::one())
+    } else {
+        let free = (fluid - R::lit(PORE_WATER_SHARE) * soil).max(R::zero());
+        let occupied = (soil + free).min(open);
+        (R::lit(CHI_GAIN) * soil / occupied).min(R::one())
+    };
     (R::one() - chi * (solid / soil))
         .max(R::lit(POROSITY_MIN))
         .min(R::one())

@@ -303,7 +303,14 @@ pub(crate) fn porosity_without(
     });
     // The particle's own term V_i W(0): with the partial mass φ ρ0 dp^dim its volume is
     // dp^dim ρ0/ρ whatever φ.
-    crate::physics::porosity_from_sums(solid, soil, fluid + own_volume * kernel.w(0.0), wall)
+    let summed = crate::case::equal_mass_porosity(&scene.case).is_some();
+    crate::physics::porosity_from_sums(
+        solid,
+        soil,
+        fluid + own_volume * kernel.w(0.0),
+        wall,
+        summed,
+    )
 }
 
 /// Air pushed out of the domain by the rising water: deactivated at rest, counted, and marked
@@ -531,8 +538,9 @@ fn place_water(
     let rho_true = m.density_at(p);
     // As at the start (geometry: pore water), a particle placed in the pores carries the
     // partial mass φ ρ0 dp^dim: a zone may lie in fixed soil (a reservoir filled through
-    // gravel), and one beside soil sees φ < 1. Equal-mass water carries ρ0 s_f^dim wherever
-    // it is placed (its site lies outside the pores).
+    // gravel), and one beside soil sees φ < 1. Equal-mass water carries what a free-water
+    // site of the start carries, ρ(p)/S_f with S_f its lattice's kernel sum (geometry's
+    // calibrate_summed_masses), wherever it is placed (its site lies outside the pores).
     let vol = site_spacing(scene).powi(dim as i32);
     let has_soil = scene.materials.iter().any(|m| m.soil.is_some());
     let phi = if has_soil {
@@ -541,7 +549,8 @@ fn place_water(
         1.0
     };
     let mass = if crate::case::equal_mass_porosity(&scene.case).is_some() {
-        (m.rho0 * vol) as f32
+        let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
+        (rho_true / kernel.lattice_sum(site_spacing(scene), dim)) as f32
     } else {
         (phi * m.rho0 * vol) as f32
     };

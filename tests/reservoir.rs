@@ -329,8 +329,9 @@ fn bad_reservoir_keys_name_themselves() {
 }
 
 /// With `simulation.equal_mass_water` the reservoir fills the free water's lattice (spacing
-/// s_f = dp·n^(1/dim)) with particles of the pore water's mass n ρ0 dp^dim and leaves the
-/// pores alone: the Dupuit dam (n = (5/8)², s_f = 5/8 dp) with its zone widened over the dam and
+/// s_f = dp·n^(1/dim)) with particles of the pore water's mass, a free-water site's of the
+/// start, ρ(p)/S_f (S_f the lattice's kernel sum: within a percent of n ρ0 dp^dim), and leaves
+/// the pores alone: the Dupuit dam (n = (5/8)², s_f = 5/8 dp) with its zone widened over the dam and
 /// its level raised to 0.17 m, over the crest at 0.14 m, called directly after a first step.
 /// The control, the same fill on the soil's lattice (n = 0.4, the key off), places water inside
 /// the dam's empty pores.
@@ -377,12 +378,17 @@ fn an_equal_mass_reservoir_fills_the_free_lattice_and_not_the_pores() {
         .collect();
     let clearance = sanso::reservoir::SOIL_CLEARANCE * (dp + sf);
     let mut over_dam = 0;
+    let lattice_sum =
+        sanso::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h).lattice_sum(sf, 2);
     for &k in &slots {
         let w = at(&d, k);
         let mass = d.pos[k][3] as f64;
+        let water = &scene.materials[sanso::model::material_index(d.info[k][1])];
+        let expected = water.density_at(rho0 * 9.81 * (0.17 - w[1])) / lattice_sum;
         assert!(
-            (mass / (rho0 * sf * sf) - 1.0).abs() < 1e-6,
-            "particle {k} at {w:?}: mass {mass:.4e} kg/m against ρ0 s_f² = {:.4e}",
+            (mass / expected - 1.0).abs() < 1e-6 && (mass / (rho0 * sf * sf) - 1.0).abs() < 0.01,
+            "particle {k} at {w:?}: mass {mass:.4e} kg/m against ρ(p)/S_f = {expected:.4e} \
+             (ρ0 s_f² = {:.4e})",
             rho0 * sf * sf
         );
         for (a, c) in w.iter().enumerate() {

@@ -64,7 +64,8 @@ fn porosity_and_saturation(sums: PorositySums, i: u32, keep_sat: f32) -> vec2<f3
     if is_soil {
         return vec2<f32>(soil_porosity(params.soil[inf.y & MATERIAL_MASK].grain_density, vel[i].w), sat);
     }
-    return vec2<f32>(porosity_from_sums(sums.solid, sums.soil, sums.fluid, sums.wall), sat);
+    return vec2<f32>(porosity_from_sums(sums.solid, sums.soil, sums.fluid, sums.wall,
+        params.summation_density != 0u), sat);
 }
 
 // (φ, S_w) of active particle i by a walk of its own, over every phase at once (each sum takes

@@ -166,12 +166,18 @@ const OPEN_SPACE_MIN: f32 = 0.25;
 const PORE_WATER_SHARE: f32 = 0.8;
 
 // χ: the soil's share of the occupied kernel, soil plus the fluid beyond its pore water, at
-// most the open space 1 − Σ_wall V W. Twin: cpu::coupling::porosity_from_sums.
-fn porosity_from_sums(solid: f32, soil: f32, fluid: f32, wall: f32) -> f32 {
+// most the open space 1 − Σ_wall V W; with `summed` (a summed partial density) the soil's
+// share of the open space, without the gain. Twin: physics::porosity_from_sums (why, there).
+fn porosity_from_sums(solid: f32, soil: f32, fluid: f32, wall: f32, summed: bool) -> f32 {
     if soil <= 0.0 { return 1.0; }
     let open = max(1.0 - wall, OPEN_SPACE_MIN);
-    let free = max(fluid - PORE_WATER_SHARE * soil, 0.0);
-    let chi = min(CHI_GAIN * soil / min(soil + free, open), 1.0);
+    var chi: f32;
+    if summed {
+        chi = min(soil / open, 1.0);
+    } else {
+        let free = max(fluid - PORE_WATER_SHARE * soil, 0.0);
+        chi = min(CHI_GAIN * soil / min(soil + free, open), 1.0);
+    }
     return min(max(1.0 - chi * (solid / soil), POROSITY_MIN), 1.0);
 }
 

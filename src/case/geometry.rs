@@ -363,6 +363,7 @@ impl SiteCells {
 /// kernel sums of the soil, the fluid and the walls, so the pore water starts at its intended
 /// pressure rather than at a lattice error times the water's stiffness).
 fn fill_pores(scene: &mut Scene) -> Vec<f64> {
+    let summed = super::equal_mass_porosity(&scene.case).is_some();
     let grain: Vec<f64> = scene
         .materials
         .iter()
@@ -434,7 +435,7 @@ fn fill_pores(scene: &mut Scene) -> Vec<f64> {
                     }
                 }
             }
-            crate::physics::porosity_from_sums(solid, soil, fluid, wall)
+            crate::physics::porosity_from_sums(solid, soil, fluid, wall, summed)
         })
         .collect();
     for (i, phi) in phis.iter().enumerate() {
@@ -444,90 +445,44 @@ fn fill_pores(scene: &mut Scene) -> Vec<f64> {
     phis
 }
 
-/// Equal-mass water: each water particle's mass scaled so that the engines' first summed density
-/// (`cpu::fluid::summation_density`) is the density the start intends, φ ρ(p), wherever its
-/// kernel is full and it lies off the soil's surface. A summed density has no memory of the
-/// start: on the lattices as filled it would read the lattice's kernel sum (off ρ0 by up to a
-/// percent on the soil's lattice at h = 1.5 dp), without the hydrostatic compression, and a
-/// stiff water turns 0.1 % into ρ0 c² · 10⁻³ (400 Pa at c = 20 m/s, a 4 cm head). Jacobi sweeps
-/// of m_i ← m_i ρ̄_i/Σ_j m_j W_ij. Where the kernel is cut (a free surface: the volume sum under
-/// 0.97) the mass stays, and the sum reads low there, which the pressure takes as none. In the
-/// porosity's ramp across the soil's surface (φ neither n nor 1) the mass stays too, the pore
-/// fill's φ ρ0 V_site: the two lattices' sums miss φ ρ0 there by up to a half, and masses bent
-/// to match them carried the mismatch into the flow (docs/PHYSICS.md). Elsewhere the masses
-/// end within 3 % of n ρ0 dp^dim: equal in what matters, the factor n.
+/// Equal-mass water: each water particle's mass set so that the engines' first summed density
+/// (`cpu::fluid::summation_density`) is the density the start intends, φ ρ(p): on a lattice of
+/// spacing s every site's kernel sum is the lattice's S = Σ_k W(|k| s), so a pore-water particle
+/// (on the soil's lattice) takes n ρ(p)/S_dp and a free-water particle (on its own lattice of
+/// s_f) ρ(p)/S_f, the pressure p its site's. A summed density has no memory of the start: on the
+/// lattices as filled (m = ρ0 V_site) it would read S V_site ρ0, off ρ0 by up to a percent on the
+/// soil's lattice at h = 1.5 dp, without the hydrostatic compression, and a stiff water turns
+/// 0.1 % into ρ0 c² · 10⁻³ (400 Pa at c = 20 m/s, a 4 cm head). The masses vary with p alone,
+/// smoothly, so the sum of a kernel over both lattices (the porosity's ramp across the soil's
+/// surface) meets the porosity there (`physics::porosity_from_sums` with `summed`): the falling
+/// head's column starts hydrostatic within 50 Pa. Matching each particle's own sum instead
+/// (Jacobi sweeps m_i ← m_i ρ̄_i/Σ_j m_j W_ij, the ramp left out) rang from the ramp and the
+/// free surface into the water: rows alternating 0 and 2.4 kPa. The masses end within 3 % of
+/// n ρ0 dp^dim (the factor n is what matters).
 fn calibrate_summed_masses(scene: &mut Scene, porosity: &[f64]) {
-    use rayon::prelude::*;
-    const SWEEPS: usize = 8;
-    const FULL: f64 = 0.97;
-    const RAMP: f64 = 0.01;
-    let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
-    let support = scene.support();
-    let grid = SiteCells::new(scene);
-    let mut water_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
-    let mut wall_cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
-    for i in 0..scene.n() {
-        match scene.phase_of(i) {
-            PHASE_WATER => water_cells
-                .entry(grid.cell(&scene.pos[i]))
-                .or_default()
-                .push(i),
-            PHASE_WALL => wall_cells
-                .entry(grid.cell(&scene.pos[i]))
-                .or_default()
-                .push(i),
-            _ => {}
-        }
-    }
-    // (Σ_j m_j W_ij, Σ_j V_j W_ij over the water, Σ_w V_w W_iw over the walls) at site i.
-    let sums = |scene: &Scene, i: usize| -> (f64, f64, f64) {
-        let (mut mass, mut volume, mut wall) = (0.0, 0.0, 0.0);
-        for key in grid.near(grid.cell(&scene.pos[i])) {
-            for &j in water_cells.get(&key).into_iter().flatten() {
-                let r = grid.distance(&scene.pos[i], &scene.pos[j]);
-                if r < support && scene.material[j] == scene.material[i] {
-                    let w = kernel.w(r);
-                    mass += scene.mass[j] * w;
-                    volume += scene.mass[j] / scene.density[j] * w;
-                }
-            }
-            for &j in wall_cells.get(&key).into_iter().flatten() {
-                let r = grid.distance(&scene.pos[i], &scene.pos[j]);
-                if r < support {
-                    wall += scene.mass[j] / scene.density[j] * kernel.w(r);
-                }
-            }
-        }
-        (mass, volume, wall)
-    };
     let n = super::equal_mass_porosity(&scene.case).expect("equal-mass water");
-    let full: Vec<bool> = (0..scene.n())
-        .into_par_iter()
-        .map(|i| {
-            // Off the soil's surface: in the pores (φ = n) or in free water (φ = 1).
-            let off_ramp = (porosity[i] - n).abs() < RAMP || porosity[i] > 1.0 - RAMP;
-            scene.phase_of(i) == PHASE_WATER && off_ramp && {
-                let (_, volume, wall) = sums(scene, i);
-                volume + wall >= FULL
-            }
-        })
-        .collect();
-    for _ in 0..SWEEPS {
-        let scene_ref = &*scene;
-        let factor: Vec<f64> = (0..scene_ref.n())
-            .into_par_iter()
-            .map(|i| {
-                if !full[i] {
-                    return 1.0;
-                }
-                let (mass, _, wall) = sums(scene_ref, i);
-                let rho = scene_ref.density[i];
-                rho / (mass + rho * wall)
-            })
-            .collect();
-        for (m, f) in scene.mass.iter_mut().zip(factor) {
-            *m *= f;
+    let kernel = crate::kernel::Kernel::<f64>::new(scene.kernel, scene.dim, scene.h);
+    let (dp, dim) = (scene.spacing, scene.dim as usize);
+    let sf = super::free_water_spacing(&scene.case, n);
+    let (s_pore, s_free) = (kernel.lattice_sum(dp, dim), kernel.lattice_sum(sf, dim));
+    let lo = scene.case.domain.min.clone();
+    for i in 0..scene.n() {
+        if scene.phase_of(i) != PHASE_WATER {
+            continue;
         }
+        // The soil's lattice has its sites at (k + ½) dp from the domain's corner; the free
+        // water's at (k + ½) s_f, s_f = (5/8) dp or another ratio whose sites never meet them.
+        let on_pore_lattice = (0..dim).all(|a| {
+            let u = (scene.pos[i][a] - lo[a]) / dp - 0.5;
+            (u - u.round()).abs() < 1e-6
+        });
+        // fill_pores scaled the density by φ: the site's true density ρ(p).
+        let rho_true = scene.density[i] / porosity[i];
+        scene.mass[i] = if on_pore_lattice {
+            n * rho_true / s_pore
+        } else {
+            rho_true / s_free
+        };
     }
 }
 

@@ -207,7 +207,10 @@ impl<R: Real> PorositySums<R> {
             let m = &p.soil[(info[1] & MATERIAL_MASK) as usize];
             (soil_porosity(m.grain_density, s.vel[i][3]), sat)
         } else {
-            (porosity_from_sums(solid, soil, fluid, wall), sat)
+            (
+                porosity_from_sums(solid, soil, fluid, wall, p.summation_density),
+                sat,
+            )
         }
     }
 }
