@@ -1169,18 +1169,20 @@ fn interface_flux(scene: &Scene, out: &std::path::Path, f1: usize, f2: usize) ->
 
 /// Water driven through a soil/free-water interface both ways (`cases/interface_flow_2d.toml`:
 /// a doubly periodic box, half fixed gravel, k = 0.1 m/s, i = 0.5; exact Darcy flux
-/// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.4 s lies within 10 % of q
-/// at dp = 0.01 and at dp = 0.005 (a box half as high, the flow being uniform in y). Measured
-/// (cpu-f32): −5.43 % and −5.77 % (over 0.2–1 s: −5.4 % and −5.5 %). No trend is asserted: the
-/// bias does not fall with dp (the soil's faces carry pressure jumps, docs/VERIFICATION.md).
+/// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.4 s lies within 3 % of q
+/// at dp = 0.01 and at dp = 0.005 (a box half as high, the flow being uniform in y), the error
+/// falling. Measured (cpu-f32): +1.20 % and +0.51 % (over 0.2–1 s: +1.4 % and +0.7 %); at the
+/// case's former α = 0.1, −5.4 % and −5.8 %: the artificial viscosity's loss where the water
+/// changes speed at the soil's faces, which does not fall with dp (the case's comment).
 /// The control, the same case with the lattice's masses and the continuity,
-/// stops on the watchdog before 0.4 s (at 0.28 s, a water particle at the soil's surface at
-/// 1.54 ρ0): the key is what carries the water across.
+/// stops on the watchdog before 0.4 s (at 0.13 s, a water particle at the soil's exit face at
+/// 1.50 ρ0): the key is what carries the water across.
 #[test]
 fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
     let q = 0.1;
+    let mut errors = Vec::new();
     for (label, edits, tol) in [
-        ("dp = 0.01", vec![], 0.10),
+        ("dp = 0.01", vec![], 0.03),
         (
             "dp = 0.005",
             vec![
@@ -1189,7 +1191,7 @@ fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
                 ("max = [0.1, 0.1] }", "max = [0.1, 0.05] }"),
                 ("max = [0.2, 0.1] }", "max = [0.2, 0.05] }"),
             ],
-            0.10,
+            0.03,
         ),
     ] {
         let mut edits = edits;
@@ -1205,7 +1207,12 @@ fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
             100.0 * e
         );
         assert!(e.abs() < tol, "{label}: flux {flux} against {q}");
+        errors.push(e.abs());
     }
+    assert!(
+        errors[1] < errors[0],
+        "the flux's error does not fall with dp: {errors:?}"
+    );
     // Control: the lattice's masses, the continuity.
     let scene = common::case_with(
         "interface_flow_2d.toml",
@@ -1284,6 +1291,21 @@ fn equal_mass_water_carries_one_mass_and_refuses_what_it_cannot_fill() {
         &[("porosity = 0.390625 ", "porosity = 0.4 ")],
         "whole number of free-water spacings",
     );
+    // A porosity of 1e-12 puts the free water on a lattice of 1e-8 m: refused by its count
+    // before anything is filled (it allocated 6 GB and more).
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/interface_flow_2d.toml");
+    let text = std::fs::read_to_string(&path).unwrap().replacen(
+        "porosity = 0.390625 ",
+        "porosity = 1e-12 ",
+        1,
+    );
+    let case = sanso::case::parse_case(&text, &path).expect("a valid case");
+    let err = sanso::case::build_scene(&case, &path)
+        .expect_err("10¹⁴ free-water sites")
+        .to_string();
+    eprintln!("refused: {err}");
+    assert!(err.contains("equal-mass lattice"), "{err}");
     refused(
         &[(
             "[materials.water]",

@@ -1092,12 +1092,24 @@ fn check_lattice_size(
     let sites_bound: f64 = (0..dim)
         .map(|a| (dmax[a] - dmin[a]) / dp + 2.0 * layers_est + 1.0)
         .product();
-    if !(sites_bound <= MAX_PARTICLES as f64) {
+    // Equal-mass water fills its free water on a lattice of s_f = dp·n^(1/dim): 1/n as many
+    // sites (a mistyped porosity of 1e-12 must not fill 10¹⁵ of them).
+    let free_bound: f64 = super::equal_mass_porosity(case).map_or(0.0, |n| {
+        let sf = super::free_water_spacing(case, n);
+        (0..dim).map(|a| (dmax[a] - dmin[a]) / sf + 1.0).product()
+    });
+    let bound = sites_bound + free_bound;
+    if !(bound <= MAX_PARTICLES as f64) {
+        let lattice = if free_bound > 0.0 {
+            " (the free water on its equal-mass lattice of spacing dp·n^(1/dim))"
+        } else {
+            ""
+        };
         return Err(CaseError::new(
             file,
             "simulation.spacing",
             format!(
-                "the domain holds up to {sites_bound:.3e} particles at this spacing, above the limit of {MAX_PARTICLES}: use a larger spacing or a smaller domain"
+                "the domain holds up to {bound:.3e} particles at this spacing{lattice}, above the limit of {MAX_PARTICLES}: use a larger spacing or a smaller domain"
             ),
         ));
     }
