@@ -86,12 +86,14 @@ const TOL_SUM: f64 = 5e-4;
 /// rho_lo).
 type SoilRow = (u32, [f32; 4], [f32; 4], [f32; 4], f32);
 
-/// Compare the buffers a stage writes (`before`: the state both engines started the stage from).
+/// Compare the buffers a stage writes (`before`: the state both engines started the stage from;
+/// `summed`: the water's density is its kernel sum, `simulation.equal_mass_water`).
 pub fn compare_stage(
     pass: Pass,
     before: &Snapshot,
     gpu: &Snapshot,
     cpu: &Snapshot,
+    summed: bool,
 ) -> Vec<FieldDiff> {
     use Pass::*;
     match pass {
@@ -105,7 +107,7 @@ pub fn compare_stage(
         | FluidForcesDrag
         | FluidPorosity
         | Drag
-        | DragFromSums => compare_fluid(pass, gpu, cpu),
+        | DragFromSums => compare_fluid(pass, gpu, cpu, summed),
         ReorderSoil | SoilStress | SoilWalls | SoilForces | SoilForcesDrag => {
             compare_soil(pass, before, gpu, cpu)
         }
@@ -307,7 +309,7 @@ fn compare_integrator_and_grid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Ve
 
 /// The fluid and coupling stages: neighbour sums within TOL_SUM, per-particle results within
 /// TOL_LOCAL.
-fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
+fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot, summed: bool) -> Vec<FieldDiff> {
     let d = differ(pass);
     match pass {
         // ρ_new = ρ + dt·dρ/dt: the sum's error enters scaled by dt, so compare the increment.
@@ -319,8 +321,21 @@ fn compare_fluid(pass: Pass, gpu: &Snapshot, cpu: &Snapshot) -> Vec<FieldDiff> {
                     .map(|(r, v)| r - v[3])
                     .collect::<Vec<f32>>()
             };
+            // A summed density (equal-mass water) is a fresh sum of some thirty terms in each
+            // engine's own order, not ρ plus an increment: two sums differ by a few ulps of ρ
+            // whatever their accuracy. Where the change is small beside ρ (water that starts
+            // at its calibrated density: the submerged column's first summed step changes ρ by
+            // 2e-5 of it, and GL's sums differ from the CPU's by a third of an ulp, 1.6e-3 of
+            // the change) the bound widens by 4ε of the density. The continuity's increment
+            // keeps TOL_SUM.
+            let scale = |x: &[f32]| x.iter().fold(0f64, |m, x| m.max(x.abs() as f64)).max(1e-30);
+            let ulps = if summed {
+                4.0 * f32::EPSILON as f64 * scale(&cpu.rho_new) / scale(&inc(cpu))
+            } else {
+                0.0
+            };
             let mut v = vec![
-                d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM),
+                d("rho_new − rho", rel1(&inc(gpu), &inc(cpu)), TOL_SUM + ulps),
                 d("rho_new", rel1(&gpu.rho_new, &cpu.rho_new), TOL_LOCAL),
                 // The walls' extrapolated pressure and ghost velocity (a neighbour sum); the
                 // other particles' entries are the stage's inputs, untouched by both.
@@ -633,6 +648,7 @@ pub fn check_stages(
 ) -> anyhow::Result<Vec<FieldDiff>> {
     warm_up(cpu, scene, warm_steps)?;
     let mut state = cpu.snapshot()?;
+    let summed = crate::case::equal_mass_porosity(&scene.case).is_some();
     let mut out = vec![];
     for pass in step_passes(scene) {
         // A pass that a frame's first step runs in this one's place (the drag's own walk) is
@@ -648,6 +664,7 @@ pub fn check_stages(
                 &state,
                 &gpu.snapshot()?,
                 &cpu.snapshot()?,
+                summed,
             ));
         }
         gpu.load_snapshot(&state)?;
@@ -656,7 +673,7 @@ pub fn check_stages(
         cpu.run_stage(pass)?;
         let g = gpu.snapshot()?;
         let c = cpu.snapshot()?;
-        out.extend(compare_stage(pass, &state, &g, &c));
+        out.extend(compare_stage(pass, &state, &g, &c, summed));
         // A comparison of two no-ops proves nothing: stages that always change the state must.
         // (The grid stages may legitimately rebuild what the last step left when no particle
         // changed cells, walls beside a soil at rest take the same stress again, and pore

@@ -322,7 +322,7 @@ fn the_gpu_cpu_comparison_covers_what_each_stage_writes() {
     let mut problems = vec![];
     for pass in sanso::effects::Pass::ALL {
         let name = pass.name();
-        let compared: Vec<String> = sanso::check::compare_stage(pass, &s, &s, &s)
+        let compared: Vec<String> = sanso::check::compare_stage(pass, &s, &s, &s, false)
             .iter()
             .map(|d| compared_buffer(d.field))
             .collect();
