@@ -419,20 +419,21 @@ fn falling_head(dp: f64, lattice_masses: bool, conductivity: Option<&str>) -> Op
 /// against Darcy's k (H + L)/L for the pond's depth H over 0.2–0.6 s, lies within 10 % at
 /// dp = 0.01 and within 5 % at dp = 0.005, the error falling, and the column stays saturated
 /// (its water, averaged over the window, within 5 % of n L): the pond's water enters the pores
-/// as fast as they drain, and leaves at the bottom into free fall. Measured (cpu-f32):
-/// discharge 1.027 and 1.010 of Darcy's, fill 1.020 and 1.006 (the least frame 0.960 and
-/// 0.971: rows of the pore lattice cross the column's faces together).
+/// as fast as they drain, and leaves at the bottom into free fall. Measured (cpu-f32, the
+/// case's Wendland C2): discharge 1.021 and 1.016 of Darcy's, fill 1.017 and 0.997 (the least
+/// frame 0.959 and 0.960: rows of the pore lattice cross the column's faces together); on the
+/// cubic spline 1.027 and 1.010.
 ///
 /// Controls: the same column with k = 2e-5 m/s passes nothing measurable (the flow is the
 /// soil's conductivity, not a leak along the lattice); and with the lattice's masses and the
-/// continuity the finer column misses the bound (or stops): its discharge 1.198 of Darcy's, its
-/// column 0.857 full, the pond's top falling at 0.704 of Darcy's rate (at dp = 0.01 it passes:
-/// 0.941, fill 0.945).
+/// continuity the finer column misses the bound (or stops): its discharge 1.147 of Darcy's, its
+/// column 0.767 full (on the cubic spline 1.198 and 0.857; at dp = 0.01 it passed there: 0.941,
+/// fill 0.945).
 ///
-/// The pond's top falls faster than the water leaves, 1.30 and 1.17 of Darcy's rate over the
+/// The pond's top falls faster than the water leaves, 1.105 and 1.068 of Darcy's rate over the
 /// window (printed, not asserted): the band within a support of a summed free surface reads
-/// p = 0 and settles into the water beneath, 3.8 mm in 0.4 s in the column at k = 2e-5 m/s,
-/// where no water leaves (docs/VERIFICATION.md).
+/// p = 0 and settles into the water beneath, 1.3 mm in 0.4 s in the column at k = 2e-5 m/s,
+/// where no water leaves (on the cubic spline 1.30 and 1.17, 3.8 mm; docs/VERIFICATION.md).
 #[test]
 fn falling_head_permeameter_drains_at_darcys_rate_cpu() {
     // The runs side by side (a scene this small keeps one core busy).
