@@ -1172,12 +1172,13 @@ fn interface_flux(scene: &Scene, out: &std::path::Path, f1: usize, f2: usize) ->
 /// a doubly periodic box, half fixed gravel, k = 0.1 m/s, i = 0.5; exact Darcy flux
 /// q = k i L/L_s = 0.1 m/s): with equal-mass water the flux over 0.2–0.4 s lies within 3 % of q
 /// at dp = 0.01 and at dp = 0.005 (a box half as high, the flow being uniform in y), the error
-/// falling. Measured (cpu-f32): +1.20 % and +0.51 % (over 0.2–1 s: +1.4 % and +0.7 %); at the
+/// falling. Measured (cpu-f32, the case's Wendland C2): +0.67 % and +0.43 % (on the cubic
+/// spline +1.20 % and +0.51 %, over 0.2–1 s +1.4 % and +0.7 %); at the
 /// case's former α = 0.1, −5.4 % and −5.8 %: the artificial viscosity's loss where the water
 /// changes speed at the soil's faces, which does not fall with dp (the case's comment).
 /// The control, the same case with the lattice's masses and the continuity,
 /// stops on the watchdog before 0.4 s (at 0.13 s, a water particle at the soil's exit face at
-/// 1.50 ρ0): the key is what carries the water across.
+/// 1.53 ρ0): the key is what carries the water across.
 #[test]
 fn water_crosses_the_soils_surface_at_darcys_flux_both_ways_cpu() {
     let q = 0.1;
